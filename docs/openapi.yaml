@@ -5,7 +5,8 @@ info:
   description: |
     The map server of rfsurvey (`rfsurvey serve`). docs/api.md explains the
     model, the error codes, the tus upload protocol and durability, with curl
-    examples. Every route needs `Authorization: Bearer <token>`; the scopes
+    examples. Every route needs `Authorization: Bearer <token>` except the web
+    viewer's files (`/` and `/web/{path}`, `x-scopes: [public]`); the scopes
     each route admits are listed under `x-scopes` (admin is always admitted).
     Every error response is an `Error` body. tests/server_api_test.cc checks
     that the paths and methods here are exactly the server's routes.
@@ -408,18 +409,255 @@ paths:
 
   /api/v1/fingerprint-maps:
     get:
-      summary: Placeholder until the fingerprint issue; always 501
+      summary: The fingerprint maps (through the server's FingerprintTileSource; 501 until one is plugged in)
       x-scopes: [analyst]
       responses:
+        "200":
+          description: The maps, without their AP lists
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  fingerprint_maps: {type: array, items: {$ref: "#/components/schemas/FingerprintMap"}}
+                  total: {type: integer}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "501": {$ref: "#/components/responses/NotImplemented"}
   /api/v1/fingerprint-maps/{id}:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
     get:
-      summary: Placeholder until the fingerprint issue; always 501
+      summary: One fingerprint map with its APs and the heatmap legend (dBm colour stops)
       x-scopes: [analyst]
       responses:
+        "200":
+          description: The map
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/FingerprintMap"}
+        "404": {$ref: "#/components/responses/NotFound"}
         "501": {$ref: "#/components/responses/NotImplemented"}
+  /api/v1/fingerprint-maps/{id}/sites.geojson:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+      - {name: bssid, in: query, description: "only the sites that heard this AP, with its mean, std and samples", schema: {type: string}}
+    get:
+      summary: The map's fingerprint sites as GeoJSON Points in the building frame (metres)
+      x-scopes: [analyst]
+      responses:
+        "200":
+          description: A FeatureCollection
+          content:
+            application/geo+json:
+              schema: {$ref: "#/components/schemas/FeatureCollection"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "501": {$ref: "#/components/responses/NotImplemented"}
+  /api/v1/fingerprint-maps/{id}/aps/{bssid}/tiles/{z}/{x}/{y}.png:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+      - {name: bssid, in: path, required: true, schema: {type: string, example: "aa:bb:cc:dd:ee:ff"}}
+      - {$ref: "#/components/parameters/TileZ"}
+      - {$ref: "#/components/parameters/TileX"}
+      - {$ref: "#/components/parameters/TileY"}
+    get:
+      summary: One AP's signal heatmap tile (interpolated site means, transparent where there is no data)
+      x-scopes: [analyst]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200": {$ref: "#/components/responses/Tile"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "501": {$ref: "#/components/responses/NotImplemented"}
+  /api/v1/locate:
+    post:
+      summary: Where the readings were taken (through the server's Locator; 501 until one is plugged in)
+      x-scopes: [locate, analyst]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [scans]
+              properties:
+                map_id: {type: string}
+                scans:
+                  type: array
+                  minItems: 1
+                  maxItems: 600
+                  items:
+                    type: object
+                    required: [readings]
+                    properties:
+                      t_ns: {type: integer}
+                      readings:
+                        type: array
+                        items:
+                          type: object
+                          required: [bssid, rssi_dbm]
+                          properties:
+                            bssid: {type: string}
+                            rssi_dbm: {type: number, minimum: -150, maximum: 30}
+                            noise_dbm: {type: number}
+      responses:
+        "200":
+          description: The estimate in the building frame
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  map_id: {type: string}
+                  position:
+                    type: object
+                    properties:
+                      x_m: {type: number}
+                      y_m: {type: number}
+                      frame: {type: string, enum: [building]}
+                  uncertainty_m: {type: number}
+                  method: {type: string}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "501": {$ref: "#/components/responses/NotImplemented"}
+
+  /api/v1/tiles:
+    get:
+      summary: The tile pyramid (tile size, zoom range, metres per pixel at each zoom, heatmap legend)
+      x-scopes: [analyst]
+      responses:
+        "200":
+          description: docs/api.md "Tiles"
+          content:
+            application/json:
+              schema: {type: object}
+  /api/v1/runs/{id}/tiles/{z}/{x}/{y}.png:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer}}
+      - {$ref: "#/components/parameters/TileZ"}
+      - {$ref: "#/components/parameters/TileX"}
+      - {$ref: "#/components/parameters/TileY"}
+    get:
+      summary: A tile of the run's occupancy grid (artifacts map.pgm + map.yaml) in the building frame
+      x-scopes: [analyst]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200": {$ref: "#/components/responses/Tile"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/v1/runs/{id}/trajectory.geojson:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer}}
+      - {name: tolerance_mm, in: query, description: "Ramer-Douglas-Peucker tolerance; 0 keeps every pose", schema: {type: integer, minimum: 0, maximum: 1000, default: 10}}
+    get:
+      summary: The run's trajectory as a GeoJSON LineString in the building frame, with its placement
+      x-scopes: [analyst]
+      responses:
+        "200":
+          description: A FeatureCollection of one LineString; properties name the placement (registered, aligned or map) and building_T_map
+          content:
+            application/geo+json:
+              schema: {$ref: "#/components/schemas/FeatureCollection"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/v1/surveys/{id}/landmarks.geojson:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      summary: The survey's QR landmarks as GeoJSON Points in the building frame
+      x-scopes: [analyst]
+      responses:
+        "200":
+          description: A FeatureCollection; properties id, text, theta_rad, size_m
+          content:
+            application/geo+json:
+              schema: {$ref: "#/components/schemas/FeatureCollection"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/v1/surveys/{id}/frames:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+      - {$ref: "#/components/parameters/Limit"}
+      - {$ref: "#/components/parameters/Offset"}
+      - {name: step, in: query, description: "every step-th frame (by index)", schema: {type: integer, minimum: 1, default: 1}}
+    get:
+      summary: The survey's camera frames (index, time, image URL)
+      x-scopes: [analyst]
+      responses:
+        "200":
+          description: "{survey_id, frames: [{index, t_ns, rgb_name, rgb_url}], total, step, limit, offset}"
+          content:
+            application/json:
+              schema: {type: object}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/v1/surveys/{id}/frames/{index}/rgb:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+      - {name: index, in: path, required: true, schema: {type: integer, minimum: 0}}
+      - {name: width, in: query, description: "0: the stored image; 16-4096: a JPEG scaled down to this width", schema: {type: integer, default: 0}}
+    get:
+      summary: A frame's RGB image from the frame store (ETag is its SHA-256)
+      x-scopes: [analyst]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200":
+          description: The image
+          content:
+            image/jpeg: {schema: {type: string, format: binary}}
+            image/png: {schema: {type: string, format: binary}}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/v1/surveys/{id}/wifi:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+      - {name: from_ns, in: query, schema: {type: integer}}
+      - {name: to_ns, in: query, schema: {type: integer}}
+      - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 5000, default: 200}}
+    get:
+      summary: The survey's WiFi scans in [from_ns, to_ns] (a held-out window for the locate panel)
+      x-scopes: [analyst]
+      responses:
+        "200":
+          description: "{survey_id, scans: [{t_ns, readings: [{bssid, ssid, freq_mhz, rssi_dbm, noise_dbm}]}], limit, truncated}"
+          content:
+            application/json:
+              schema: {type: object}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+
+  /:
+    get:
+      summary: The web viewer (web/app/index.html); public, no token
+      x-scopes: [public]
+      security: []
+      responses:
+        "200":
+          description: HTML
+          content:
+            text/html: {schema: {type: string}}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /web/{path}:
+    parameters:
+      - {name: path, in: path, required: true, description: "a path under web/app/ (slashes allowed), or vendor/leaflet/... for Leaflet's dist/ files", schema: {type: string}}
+    get:
+      summary: The viewer's files (ES modules, CSS, Leaflet); public, no token
+      x-scopes: [public]
+      security: []
+      responses:
+        "200":
+          description: The file, with a weak ETag and Cache-Control no-cache
+        "304": {$ref: "#/components/responses/NotModified"}
+        "404": {$ref: "#/components/responses/NotFound"}
 
 components:
   securitySchemes:
@@ -441,7 +679,38 @@ components:
       name: offset
       in: query
       schema: {type: integer, minimum: 0, default: 0}
+    TileZ:
+      name: z
+      in: path
+      required: true
+      description: "zoom 0-12: a pixel is 2^-z m"
+      schema: {type: integer, minimum: 0, maximum: 12}
+    TileX:
+      name: x
+      in: path
+      required: true
+      description: "column: building x in [x, x+1) * 256 * 2^-z m; |x| < 2^(z+4)"
+      schema: {type: integer}
+    TileY:
+      name: y
+      in: path
+      required: true
+      description: "row, growing towards -y: building y in (-(y+1), -y] * 256 * 2^-z m; |y| < 2^(z+4)"
+      schema: {type: integer}
+    IfNoneMatch:
+      name: If-None-Match
+      in: header
+      schema: {type: string}
   responses:
+    Tile:
+      description: "A 256 x 256 RGBA PNG (transparent off the data), with ETag and Cache-Control: private, no-cache"
+      headers:
+        ETag: {schema: {type: string}}
+        Cache-Control: {schema: {type: string}}
+      content:
+        image/png: {schema: {type: string, format: binary}}
+    NotModified:
+      description: "The ETag matched If-None-Match: no body"
     BadRequest:
       description: "invalid_argument"
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
@@ -485,6 +754,47 @@ components:
       description: "unavailable: the database stayed busy; retry after Retry-After"
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
   schemas:
+    FeatureCollection:
+      type: object
+      description: "GeoJSON (RFC 7946) whose coordinates are building-frame metres [x, y], not WGS84; `frame: building` says so"
+      properties:
+        type: {type: string, enum: [FeatureCollection]}
+        frame: {type: string, enum: [building]}
+        features: {type: array, items: {type: object}}
+    FingerprintMap:
+      type: object
+      properties:
+        id: {type: string}
+        name: {type: string}
+        survey_id: {type: string}
+        run_id: {type: integer, nullable: true}
+        building: {type: string}
+        floor: {type: string}
+        site_count: {type: integer}
+        ap_count: {type: integer}
+        version: {type: string}
+        created_at: {type: string}
+        url: {type: string}
+        aps:
+          type: array
+          description: only in GET /api/v1/fingerprint-maps/{id}
+          items:
+            type: object
+            properties:
+              bssid: {type: string}
+              ssid: {type: string}
+              site_count: {type: integer}
+              min_rssi_dbm: {type: number}
+              max_rssi_dbm: {type: number}
+              tiles: {type: string}
+        legend:
+          type: object
+          properties:
+            unit: {type: string}
+            min_dbm: {type: number}
+            max_dbm: {type: number}
+            stops: {type: array, items: {type: object, properties: {dbm: {type: number}, color: {type: string}}}}
+            radius_m: {type: number}
     Error:
       type: object
       required: [error]

@@ -12,6 +12,7 @@ rfs_add_module(server
     api/api.cc
     api/render.cc
     api/run_variants.cc
+    api/viewer_api.cc
     auth/auth.cc
     db_pool.cc
     http/encoding.cc
@@ -28,11 +29,23 @@ rfs_add_module(server
     runs/run_job.cc
     runs/survey_inputs.cc
     server.cc
+    tiles/heatmap_tiles.cc
+    tiles/occupancy_tiles.cc
+    tiles/png.cc
+    tiles/tile_cache.cc
+    tiles/tile_grid.cc
     tus/tus_service.cc
     upload/upload_client.cc
   PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::sim rfs::slam
               httplib::httplib nlohmann_json::nlohmann_json spdlog::spdlog
-  PRIVATE_DEPS CLI11::CLI11 fmt::fmt OpenSSL::Crypto)
+  PRIVATE_DEPS CLI11::CLI11 fmt::fmt OpenSSL::Crypto ZLIB::ZLIB)
+# Where `rfsurvey serve` finds the web viewer unless --web-dir says otherwise.
+set(RFS_WEB_DIR "${PROJECT_SOURCE_DIR}/web" CACHE PATH "The web viewer's folder (web/)")
+set_source_files_properties(server.cc PROPERTIES COMPILE_DEFINITIONS "RFS_WEB_DIR=\"${RFS_WEB_DIR}\"")
+
+# Helpers for tests and benchmarks that need a realistic occupancy grid.
+add_library(rfs_tiles_testing STATIC tiles/testing/floor_plan.cc)
+target_link_libraries(rfs_tiles_testing PUBLIC rfs::server PRIVATE rfs_warnings)
 
 rfs_add_tests(server_test
   SOURCES
@@ -43,6 +56,7 @@ rfs_add_tests(server_test
     http/metrics_test.cc
     jobs/job_runner_test.cc
     tus/tus_metadata_test.cc
+    tiles/tiles_test.cc
   DEPS rfs::server)
 
 add_executable(rfsurvey cli/main.cc)

@@ -70,6 +70,7 @@ struct Server::Impl {
   std::unique_ptr<jobs::JobRunner> runner;
   std::unique_ptr<tus::TusService> tus;
   std::unique_ptr<api::Api> api;
+  std::unique_ptr<api::ViewerApi> viewer;
   std::unique_ptr<http::HttpServer> http;
   int port = 0;
   bool started = false;
@@ -191,6 +192,15 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
                                          impl->metrics,
                                          !options.http.tls_cert_file.empty());
 
+  api::ViewerOptions viewer;
+  viewer.web_dir = options.web_dir;
+  viewer.tile_cache.memory_bytes = options.tile_cache_bytes;
+  viewer.tile_cache.disk_dir = root / "cache" / "tiles";
+  impl->viewer = std::make_unique<api::ViewerApi>(*impl->pool,
+                                                  std::move(viewer),
+                                                  options.fingerprint_maps,
+                                                  options.locator);
+
   RFS_ASSIGN_OR_RETURN(std::shared_ptr<spdlog::logger> access,
                        MakeAccessLog(options.access_log));
   impl->http = std::make_unique<http::HttpServer>(
@@ -208,8 +218,17 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
       std::move(access));
   impl->tus->AddRoutes(*impl->http);
   impl->api->AddRoutes(*impl->http);
+  impl->viewer->AddRoutes(*impl->http);
   RFS_ASSIGN_OR_RETURN(impl->port, impl->http->Bind());
   return std::unique_ptr<Server>(new Server(std::move(impl)));
+}
+
+std::filesystem::path ServerOptions::DefaultWebDir() {
+#ifdef RFS_WEB_DIR
+  return RFS_WEB_DIR;
+#else
+  return {};
+#endif
 }
 
 jobs::JobKindRegistry& Server::job_kinds() { return impl_->kinds; }

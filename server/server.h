@@ -9,6 +9,7 @@
 
 #include "core/status.h"
 #include "server/api/run_variants.h"
+#include "server/api/viewer_api.h"
 #include "server/http/http_server.h"
 #include "server/jobs/job_runner.h"
 
@@ -32,6 +33,19 @@ struct ServerOptions {
   int db_busy_timeout_ms = 30'000;
   // Where access log lines go: a file path, "-" for stderr, "" for none.
   std::string access_log = "-";
+  // The web viewer's folder, served at / (the source tree's web/ by
+  // default, set at build time); empty serves no viewer.
+  std::filesystem::path web_dir = DefaultWebDir();
+  // PNG bytes of rendered tiles kept in memory; they are also kept on disk
+  // under DATA/cache/tiles.
+  uint64_t tile_cache_bytes = 64ull << 20;
+  // The fingerprint maps and the localiser the viewer, the AP heatmap tiles
+  // and POST /api/v1/locate use; without them those routes answer 501.
+  std::shared_ptr<tiles::FingerprintTileSource> fingerprint_maps;
+  std::shared_ptr<tiles::Locator> locator;
+
+  // RFS_WEB_DIR from the build (the source tree's web/).
+  static std::filesystem::path DefaultWebDir();
 };
 
 // rfsurvey serve: the data directory, the HTTP API, the tus uploads and the

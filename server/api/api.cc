@@ -562,14 +562,6 @@ void Api::CompareRuns(http::Exchange& ex) {
            {"differences", differences}});
 }
 
-void Api::FingerprintMaps(http::Exchange& ex) {
-  ex.Error(501,
-           http::code::kNotImplemented,
-           "fingerprint maps are not built by this server yet; the "
-           "fingerprint issue adds them",
-           {{"resource", "fingerprint-maps"}});
-}
-
 void Api::ListVariants(http::Exchange& ex) {
   nlohmann::json items = nlohmann::json::array();
   for (const std::string& name : variants_.Names()) {
@@ -778,16 +770,6 @@ void Api::AddRoutes(http::HttpServer& server) {
               "/api/v1/surveys/{id}/groundtruth",
               analyst,
               h(&Api::GetSurveyGroundTruth),
-              nullptr});
-  server.Add({"GET",
-              "/api/v1/fingerprint-maps",
-              analyst,
-              h(&Api::FingerprintMaps),
-              nullptr});
-  server.Add({"GET",
-              "/api/v1/fingerprint-maps/{id}",
-              analyst,
-              h(&Api::FingerprintMaps),
               nullptr});
 }
 

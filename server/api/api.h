@@ -17,7 +17,7 @@
 namespace rfs::server::api {
 
 // The REST resources other than uploads: health, metrics, surveys, jobs,
-// runs and the fingerprint-map placeholders. Thread-safe; the references
+// runs (ViewerApi has the fingerprint maps, tiles and the viewer's files). Thread-safe; the references
 // must outlive it.
 class Api {
  public:
@@ -46,7 +46,6 @@ class Api {
   void GetRunTrajectory(http::Exchange& ex);
   void GetRunArtifact(http::Exchange& ex);
   void GetSurveyGroundTruth(http::Exchange& ex);
-  void FingerprintMaps(http::Exchange& ex);
 
   // Rendered survey list pages, valid while the database is unchanged: a
   // page is served again only when no connection has committed since it was

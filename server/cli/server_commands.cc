@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -31,6 +32,7 @@ struct ServeArgs {
   uint64_t max_chunk_bytes = 64ull << 20;
   uint64_t max_body_bytes = 1ull << 20;
   double shutdown_grace_s = 10;
+  uint64_t tile_cache_mb = 64;
 };
 
 StatusOr<std::pair<std::string, int>> ParseListen(const std::string& text) {
@@ -65,6 +67,12 @@ int RunServe(ServeArgs& a) {
   o.http.max_stream_bytes = a.max_chunk_bytes;
   o.http.max_body_bytes = a.max_body_bytes;
   o.access_log = a.access_log == "off" ? "" : a.access_log;
+  o.tile_cache_bytes = a.tile_cache_mb << 20;
+  if (!o.web_dir.empty() &&
+      !std::filesystem::exists(o.web_dir / "app" / "index.html")) {
+    spdlog::warn("no web viewer at {} (app/index.html is missing): / answers 404",
+                 o.web_dir.string());
+  }
 
   // Signals are taken by sigwait below; every thread started from here on
   // inherits the mask, so none of them is interrupted by them.
@@ -198,6 +206,17 @@ void RegisterServe(CommandRegistry& registry) {
       ->capture_default_str();
   c->add_option("--log-level", a->log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
+      ->capture_default_str();
+  c->add_option("--web-dir",
+                o.web_dir,
+                "The web viewer's folder, served at / (app/ and "
+                "node_modules/leaflet from npm ci); '' serves none")
+      ->capture_default_str();
+  c->add_option("--tile-cache-mb",
+                a->tile_cache_mb,
+                "MiB of rendered tiles kept in memory (also cached on disk "
+                "under DATA/cache/tiles)")
+      ->check(CLI::Range(0, 65536))
       ->capture_default_str();
 }
 

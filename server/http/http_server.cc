@@ -44,14 +44,16 @@ bool IsGoodRequestId(std::string_view id) {
   return true;
 }
 
-// "/api/v1/jobs/{id}" -> "/api/v1/jobs/([^/]+)".
-std::string TemplateToRegex(const std::string& path) {
+// "/api/v1/jobs/{id}" -> "/api/v1/jobs/([^/]+)"; with `rest_of_path` the
+// last parameter matches slashes too.
+std::string TemplateToRegex(const std::string& path, bool rest_of_path) {
   std::string out;
+  const size_t last_param = path.rfind('{');
   for (size_t i = 0; i < path.size(); ++i) {
     const char c = path[i];
     if (c == '{') {
       const size_t end = path.find('}', i);
-      out += "([^/]+)";
+      out += rest_of_path && i == last_param ? "(.+)" : "([^/]+)";
       i = end;
     } else if (std::string_view(".^$|()[]*+?\\").find(c) !=
                std::string_view::npos) {
@@ -158,7 +160,7 @@ HttpServer::~HttpServer() {
 
 void HttpServer::Add(Route route) {
   auto entry = std::make_unique<Entry>();
-  entry->pattern = TemplateToRegex(route.path);
+  entry->pattern = TemplateToRegex(route.path, route.rest_of_path);
   entry->regex = std::regex(entry->pattern);
   entry->route = std::move(route);
   entries_.push_back(std::move(entry));
@@ -167,7 +169,10 @@ void HttpServer::Add(Route route) {
 std::vector<RouteInfo> HttpServer::Routes() const {
   std::vector<RouteInfo> out;
   for (const auto& e : entries_) {
-    out.push_back({e->route.method, e->route.path, e->route.scopes.Names()});
+    out.push_back({e->route.method,
+                   e->route.path,
+                   e->route.public_access ? std::vector<std::string>{"public"}
+                                          : e->route.scopes.Names()});
   }
   return out;
 }
@@ -190,6 +195,21 @@ void HttpServer::Dispatch(const Entry& entry,
     WriteError(res, error, request_id);
   };
 
+  if (entry.route.public_access) {
+    static const auth::Principal kAnonymous{0, "", auth::TokenScope::kLocate};
+    Exchange ex(req, res, request_id, kAnonymous);
+    try {
+      entry.route.handler(ex);
+    } catch (const std::exception& e) {
+      WriteError(res,
+                 {500,
+                  std::string(code::kInternal),
+                  std::string("unexpected exception: ") + e.what(),
+                  nlohmann::json::object()},
+                 request_id);
+    }
+    return;
+  }
   const std::string header = req.get_header_value("Authorization");
   std::string_view token;
   if (header.size() > 7 && (header.compare(0, 7, "Bearer ") == 0 ||

@@ -90,12 +90,18 @@ struct Route {
   auth::ScopeSet scopes;
   Handler handler;             // Exactly one of the two.
   StreamingHandler streaming;  // POST, PATCH or DELETE only.
+  // Served without a token (the web viewer's own files, which hold no data):
+  // `scopes` is ignored and the handler sees an anonymous principal.
+  bool public_access = false;
+  // The path's last "{param}" takes the rest of the path, slashes included
+  // ("/web/{path}" matches "/web/vendor/leaflet/leaflet.js").
+  bool rest_of_path = false;
 };
 
 struct RouteInfo {
   std::string method;
   std::string path;
-  std::vector<std::string> scopes;
+  std::vector<std::string> scopes;  // {"public"} for a public route.
 };
 
 // Looks a bearer token up: the principal, nullopt for an unknown or revoked

@@ -152,6 +152,24 @@ nlohmann::json ComputeRunMetrics(const SurveyInputs& inputs,
   return out;
 }
 
+StatusOr<Rigid3d> AlignTrajectories(
+    const std::vector<storage::RunPose>& estimate,
+    const std::vector<storage::RunPose>& reference) {
+  auto [e, g] = ResampleGroundTruth(ToTrajectory(estimate),
+                                    ToTrajectory(reference),
+                                    Duration::FromMilliseconds(500));
+  if (e.size() < 2) {
+    return InvalidArgumentError(
+        "fewer than two poses of the trajectory fall within the reference's "
+        "time span");
+  }
+  slam::AteOptions options;
+  options.alignment = slam::Alignment::kSe2;
+  options.association.max_difference = Duration::FromMilliseconds(1);
+  RFS_ASSIGN_OR_RETURN(slam::AteResult ate, slam::ComputeAte(e, g, options));
+  return ate.ground_truth_T_estimate;
+}
+
 StatusOr<EnqueuedRun> EnqueueRun(storage::Database& db,
                                  const api::RunVariant& variant,
                                  const SurveyId& survey,

@@ -98,6 +98,16 @@ nlohmann::json ComputeRunMetrics(const SurveyInputs& inputs,
                                  const storage::RunResults& results,
                                  std::string* plot_png = nullptr);
 
+// reference_T_estimate: the planar rigid transform (SE(2), no scale) that
+// best fits `estimate` onto `reference` in the least-squares sense, the
+// reference interpolated at each estimate time (the alignment ate_map uses).
+// The viewer places map-frame results in the building frame with it.
+// kInvalidArgument when fewer than two estimate times fall inside the
+// reference.
+StatusOr<Rigid3d> AlignTrajectories(
+    const std::vector<storage::RunPose>& estimate,
+    const std::vector<storage::RunPose>& reference);
+
 }  // namespace rfs::server::runs
 
 #endif  // RFS_SERVER_RUNS_RUN_JOB_H_

@@ -1,0 +1,61 @@
+#ifndef RFS_SERVER_API_VIEWER_API_H_
+#define RFS_SERVER_API_VIEWER_API_H_
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "core/rigid.h"
+#include "server/db_pool.h"
+#include "server/http/http_server.h"
+#include "server/tiles/fingerprint_source.h"
+#include "server/tiles/heatmap_tiles.h"
+#include "server/tiles/occupancy_tiles.h"
+#include "server/tiles/tile_cache.h"
+
+namespace rfs::server::api {
+
+struct ViewerOptions {
+  // The web viewer's folder (web/ of the source tree): app/ holds its
+  // files, node_modules/leaflet/dist Leaflet's (npm ci). Empty: the viewer
+  // routes answer 404 with a message saying so.
+  std::filesystem::path web_dir;
+  tiles::TileCacheOptions tile_cache;
+  tiles::HeatmapOptions heatmap;
+};
+
+// Where a run's results sit in the building frame, for drawing them over
+// the building's landmarks and ground truth (docs/api.md, "Placement").
+struct RunPlacement {
+  // "registered": the run has a building-frame trajectory; "aligned": its
+  // map frame fitted to the survey's building-frame ground truth (SE(2), as
+  // ate_map); "map": neither, the map frame drawn as if it were building.
+  std::string method = "map";
+  Rigid2d building_T_map;
+};
+
+// What the web viewer needs besides the REST resources of Api: the viewer's
+// own files at / (public), occupancy and AP heatmap tiles, GeoJSON overlays
+// (trajectories, landmarks, fingerprint sites), frame images, a survey's
+// WiFi scans, and the fingerprint-map and locate routes over the pluggable
+// FingerprintTileSource and Locator (501 without them). Thread-safe; `pool`
+// must outlive it.
+class ViewerApi {
+ public:
+  ViewerApi(DbPool& pool,
+            ViewerOptions options,
+            std::shared_ptr<tiles::FingerprintTileSource> fingerprints,
+            std::shared_ptr<tiles::Locator> locator);
+  ~ViewerApi();
+
+  void AddRoutes(http::HttpServer& server);
+  tiles::TileCacheStats tile_cache_stats() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace rfs::server::api
+
+#endif  // RFS_SERVER_API_VIEWER_API_H_
