@@ -31,3 +31,9 @@ target_link_libraries(rfs_upload_bench PRIVATE rfs_bench_util rfs::server rfs_wa
 add_executable(rfs_http_bench http_bench.cc)
 target_link_libraries(rfs_http_bench PRIVATE rfs_bench_util rfs::server rfs_ingest_testing
                                              rfs_warnings)
+
+# Tiles (issue 11): render ms of occupancy and heatmap tiles, cold tiles over
+# HTTP and cached tiles under wrk.
+add_executable(rfs_tiles_bench tiles_bench.cc)
+target_link_libraries(rfs_tiles_bench PRIVATE rfs_bench_util rfs::server rfs_tiles_testing
+                                              rfs_warnings)

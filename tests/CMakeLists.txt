@@ -51,6 +51,22 @@ rfs_add_tests(tus_js_test
   SOURCES tus_js_test.cc
   DEPS rfs_server_testing)
 
+# The web viewer's routes (issue 11): tiles, GeoJSON, frames, fingerprint
+# and locate routes, the viewer's files.
+rfs_add_tests(viewer_api_test
+  SOURCES viewer_api_test.cc
+  DEPS rfs_server_testing)
+
+# The viewer in Debian's headless chromium through playwright-core
+# (tests/browser/package-lock.json; Leaflet from web/package-lock.json);
+# scripts/test runs `npm ci` in both, and the test skips without them.
+rfs_add_tests(browser_test
+  SOURCES browser_test.cc
+  DEPS rfs_server_testing rfs_tiles_testing)
+add_dependencies(browser_test rfsurvey)
+target_compile_definitions(browser_test PRIVATE
+  RFS_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME check_includes_test
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_includes_test.py

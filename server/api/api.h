@@ -17,8 +17,8 @@
 namespace rfs::server::api {
 
 // The REST resources other than uploads: health, metrics, surveys, jobs,
-// runs (ViewerApi has the fingerprint maps, tiles and the viewer's files). Thread-safe; the references
-// must outlive it.
+// runs (ViewerApi has the fingerprint maps, tiles and the viewer's files).
+// Thread-safe; the references must outlive it.
 class Api {
  public:
   Api(DbPool& pool,

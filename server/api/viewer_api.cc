@@ -154,9 +154,8 @@ std::string HexColour(const std::array<uint8_t, 3>& rgb) {
 nlohmann::json LegendJson(const tiles::HeatmapOptions& o) {
   nlohmann::json stops = nlohmann::json::array();
   for (const auto& s : tiles::HeatmapRamp()) {
-    stops.push_back(
-        {{"dbm", o.min_dbm + s.fraction * (o.max_dbm - o.min_dbm)},
-         {"color", HexColour(s.rgb)}});
+    stops.push_back({{"dbm", o.min_dbm + s.fraction * (o.max_dbm - o.min_dbm)},
+                     {"color", HexColour(s.rgb)}});
   }
   return {{"unit", "dBm"},
           {"min_dbm", o.min_dbm},
@@ -187,15 +186,14 @@ nlohmann::json MapInfoJson(const tiles::FingerprintMapInfo& m,
   if (with_aps) {
     nlohmann::json aps = nlohmann::json::array();
     for (const auto& ap : m.aps) {
-      aps.push_back(
-          {{"bssid", ap.bssid},
-           {"ssid", ap.ssid},
-           {"site_count", ap.site_count},
-           {"min_rssi_dbm", ap.min_rssi_dbm},
-           {"max_rssi_dbm", ap.max_rssi_dbm},
-           {"tiles",
-            "/api/v1/fingerprint-maps/" + m.id + "/aps/" + ap.bssid +
-                "/tiles/{z}/{x}/{y}.png"}});
+      aps.push_back({{"bssid", ap.bssid},
+                     {"ssid", ap.ssid},
+                     {"site_count", ap.site_count},
+                     {"min_rssi_dbm", ap.min_rssi_dbm},
+                     {"max_rssi_dbm", ap.max_rssi_dbm},
+                     {"tiles",
+                      "/api/v1/fingerprint-maps/" + m.id + "/aps/" + ap.bssid +
+                          "/tiles/{z}/{x}/{y}.png"}});
     }
     j["aps"] = std::move(aps);
     j["legend"] = LegendJson(o);
@@ -254,8 +252,8 @@ struct ViewerApi::Impl {
         fingerprints(std::move(f)),
         locator(std::move(l)),
         cache(options.tile_cache) {
-    auto png = tiles::EncodePng(tiles::RgbaImage(tiles::kTileSizePx,
-                                                 tiles::kTileSizePx));
+    auto png = tiles::EncodePng(
+        tiles::RgbaImage(tiles::kTileSizePx, tiles::kTileSizePx));
     if (png.ok()) empty_tile = std::move(*png);
   }
 
@@ -268,8 +266,7 @@ struct ViewerApi::Impl {
       if (vendor) {
         return NotFound(ex,
                         "Leaflet is not installed: run `npm ci` in " +
-                            options.web_dir.string() +
-                            " (scripts/test does)",
+                            options.web_dir.string() + " (scripts/test does)",
                         {{"file", file.filename().string()}});
       }
       return NotFound(ex,
@@ -387,8 +384,8 @@ struct ViewerApi::Impl {
     return v;
   }
 
-  StatusOr<std::shared_ptr<const RunPlacement>> Placement(
-      storage::Database& db, const RunVersion& v) {
+  StatusOr<std::shared_ptr<const RunPlacement>> Placement(storage::Database& db,
+                                                          const RunVersion& v) {
     if (auto hit = placements.Find(v.Key())) return hit;
     storage::RunStore runs(db);
     RFS_ASSIGN_OR_RETURN(auto map_poses,
@@ -445,19 +442,19 @@ struct ViewerApi::Impl {
     const std::string key = v.Key();
     if (auto hit = grids.Find(key)) return hit;
     storage::RunStore runs(db);
-    RFS_ASSIGN_OR_RETURN(auto yaml,
-                         runs.FindArtifact(RunId(v.id), tiles::kGridYamlArtifact));
-    RFS_ASSIGN_OR_RETURN(auto pgm,
-                         runs.FindArtifact(RunId(v.id), tiles::kGridImageArtifact));
+    RFS_ASSIGN_OR_RETURN(
+        auto yaml, runs.FindArtifact(RunId(v.id), tiles::kGridYamlArtifact));
+    RFS_ASSIGN_OR_RETURN(
+        auto pgm, runs.FindArtifact(RunId(v.id), tiles::kGridImageArtifact));
     if (!yaml || !pgm) {
       return std::shared_ptr<const tiles::OccupancyTileRenderer>();
     }
     auto grid = tiles::ParseNav2Map(yaml->bytes, pgm->bytes);
     if (!grid.ok()) {
-      return DataLossError("run " + std::to_string(v.id) +
-                               "'s occupancy grid does not parse: " +
-                               grid.status().message(),
-                           grid.status().context());
+      return DataLossError(
+          "run " + std::to_string(v.id) +
+              "'s occupancy grid does not parse: " + grid.status().message(),
+          grid.status().context());
     }
     Rigid2d building_T_frame;
     if (grid->frame == "map") {
@@ -526,8 +523,7 @@ struct ViewerApi::Impl {
   }
 
   void RunGeoJson(http::Exchange& ex) {
-    const auto tolerance =
-        http::QueryInt(ex, "tolerance_mm", 10, 0, 1000);
+    const auto tolerance = http::QueryInt(ex, "tolerance_mm", 10, 0, 1000);
     if (!tolerance) return;
     auto lease = pool.Acquire();
     if (!lease.ok()) return ex.StatusError(lease.status());
@@ -537,9 +533,9 @@ struct ViewerApi::Impl {
     if (!placement.ok()) return ex.StatusError(placement.status());
     storage::RunStore runs(lease->db());
     const bool registered = (*placement)->method == "registered";
-    auto poses = runs.Poses(RunId(v->id),
-                            registered ? storage::PoseFrame::kBuilding
-                                       : storage::PoseFrame::kMap);
+    auto poses = runs.Poses(
+        RunId(v->id),
+        registered ? storage::PoseFrame::kBuilding : storage::PoseFrame::kMap);
     if (!poses.ok()) return ex.StatusError(poses.status());
     if (poses->empty()) {
       return NotFound(ex,
@@ -574,15 +570,15 @@ struct ViewerApi::Impl {
         {"start", PoseJson(to_building(poses->front()))},
         {"end", PoseJson(to_building(poses->back()))},
     };
-    ex.Json(200,
-            {{"type", "FeatureCollection"},
-             {"frame", "building"},
-             {"features",
-              nlohmann::json::array(
-                  {{{"type", "Feature"},
-                    {"geometry",
-                     {{"type", "LineString"}, {"coordinates", coords}}},
-                    {"properties", props}}})}});
+    ex.Json(
+        200,
+        {{"type", "FeatureCollection"},
+         {"frame", "building"},
+         {"features",
+          nlohmann::json::array(
+              {{{"type", "Feature"},
+                {"geometry", {{"type", "LineString"}, {"coordinates", coords}}},
+                {"properties", props}}})}});
   }
 
   // --- surveys: landmarks, frames, WiFi --------------------------------------
@@ -620,7 +616,8 @@ struct ViewerApi::Impl {
     for (const auto& l : *landmarks) {
       features.push_back(
           {{"type", "Feature"},
-           {"geometry", {{"type", "Point"}, {"coordinates", Point(l.x_m, l.y_m)}}},
+           {"geometry",
+            {{"type", "Point"}, {"coordinates", Point(l.x_m, l.y_m)}}},
            {"properties",
             {{"kind", "landmark"},
              {"id", l.id.value()},
@@ -653,8 +650,8 @@ struct ViewerApi::Impl {
         !s.ok()) {
       return ex.StatusError(s);
     }
-    auto total = lease->db().Prepare(
-        "SELECT COUNT(*) FROM frames WHERE survey = ?");
+    auto total =
+        lease->db().Prepare("SELECT COUNT(*) FROM frames WHERE survey = ?");
     if (!total.ok()) return ex.StatusError(total.status());
     const std::string id = ex.PathParam(1);
     nlohmann::json items = nlohmann::json::array();
@@ -698,9 +695,8 @@ struct ViewerApi::Impl {
     if (!key) return;
     const std::string id = ex.PathParam(1);
     if (!index) {
-      return NotFound(ex,
-                      "survey '" + id + "' has no frame '" + ex.PathParam(2) +
-                          "'");
+      return NotFound(
+          ex, "survey '" + id + "' has no frame '" + ex.PathParam(2) + "'");
     }
     auto stmt = lease->db().Prepare(
         "SELECT rgb_sha256, rgb_name FROM frames WHERE survey = ? AND idx = ?");
@@ -711,10 +707,10 @@ struct ViewerApi::Impl {
     auto row = stmt->Step();
     if (!row.ok()) return ex.StatusError(row.status());
     if (!*row) {
-      return NotFound(ex,
-                      "survey '" + id + "' has no frame " +
-                          std::to_string(*index),
-                      {{"index", *index}});
+      return NotFound(
+          ex,
+          "survey '" + id + "' has no frame " + std::to_string(*index),
+          {{"index", *index}});
     }
     const std::string sha(stmt->ColumnText(0));
     const fs::path name(std::string(stmt->ColumnText(1)));
@@ -727,10 +723,10 @@ struct ViewerApi::Impl {
     if (!bytes.ok()) return ex.StatusError(bytes.status());
     std::string ext = name.extension().string();
     for (char& c : ext) c = static_cast<char>(std::tolower(c));
-    const std::string type =
-        ext == ".png" ? "image/png"
-                      : (ext == ".jpg" || ext == ".jpeg" ? "image/jpeg"
-                                                         : "application/octet-stream");
+    const std::string type = ext == ".png" ? "image/png"
+                                           : (ext == ".jpg" || ext == ".jpeg"
+                                                  ? "image/jpeg"
+                                                  : "application/octet-stream");
     if (*width == 0) {
       ex.res.status = 200;
       ex.res.set_content(std::move(*bytes), type);
@@ -739,10 +735,10 @@ struct ViewerApi::Impl {
     auto image = slam::DecodeRgb(std::span<const uint8_t>(
         reinterpret_cast<const uint8_t*>(bytes->data()), bytes->size()));
     if (!image.ok()) {
-      return ex.StatusError(DataLossError(
-          "frame " + std::to_string(*index) + " does not decode: " +
-              image.status().message(),
-          name.string()));
+      return ex.StatusError(
+          DataLossError("frame " + std::to_string(*index) +
+                            " does not decode: " + image.status().message(),
+                        name.string()));
     }
     auto small = Downscale(*image, static_cast<int>(*width));
     auto jpg = sim::EncodeJpeg(small, 80);
@@ -756,9 +752,10 @@ struct ViewerApi::Impl {
     if (width >= in.width_px) return in;
     RgbImage out;
     out.width_px = width;
-    out.height_px = std::max(1, static_cast<int>(std::lround(
-                                    static_cast<double>(in.height_px) * width /
-                                    in.width_px)));
+    out.height_px =
+        std::max(1,
+                 static_cast<int>(std::lround(
+                     static_cast<double>(in.height_px) * width / in.width_px)));
     out.bgr.resize(static_cast<size_t>(out.width_px) * out.height_px * 3);
     for (int y = 0; y < out.height_px; ++y) {
       const int y0 = y * in.height_px / out.height_px;
@@ -887,9 +884,10 @@ struct ViewerApi::Impl {
       return NotFound(ex, "'" + ex.PathParam(2) + "' is not a BSSID");
     }
     const std::string ap = bssid->ToString();
-    const bool known = std::any_of(map->aps.begin(),
-                                   map->aps.end(),
-                                   [&](const auto& a) { return a.bssid == ap; });
+    const bool known =
+        std::any_of(map->aps.begin(), map->aps.end(), [&](const auto& a) {
+          return a.bssid == ap;
+        });
     if (!known) {
       return NotFound(ex,
                       "fingerprint map '" + map->id + "' has no AP " + ap,
@@ -906,7 +904,8 @@ struct ViewerApi::Impl {
       std::vector<tiles::ApSite> ap_sites;
       for (const auto& s : **sites) {
         for (const auto& r : s.readings) {
-          if (r.bssid == ap) ap_sites.push_back({s.x_m, s.y_m, r.mean_rssi_dbm});
+          if (r.bssid == ap)
+            ap_sites.push_back({s.x_m, s.y_m, r.mean_rssi_dbm});
         }
       }
       renderer = std::make_shared<const tiles::HeatmapTileRenderer>(
@@ -914,10 +913,10 @@ struct ViewerApi::Impl {
       heatmaps.Put(layer, renderer);
     }
     const bool inside = renderer->Intersects(*key);
-    const std::string cache_key =
-        inside ? std::string(kHeatmapRendererVersion) + "/" + layer + "/" +
-                     key->ToString()
-               : std::string("empty");
+    const std::string cache_key = inside
+                                      ? std::string(kHeatmapRendererVersion) +
+                                            "/" + layer + "/" + key->ToString()
+                                      : std::string("empty");
     const std::string etag = tiles::TileCache::ETagOf(cache_key);
     if (AnswerNotModified(ex, etag, kTileCacheControl)) return;
     auto tile = cache.Get(cache_key, [&]() -> StatusOr<std::string> {
@@ -952,9 +951,10 @@ struct ViewerApi::Impl {
                               {"scans", s.scans},
                               {"ap_count", s.readings.size()}};
       if (ap) {
-        const auto it = std::find_if(s.readings.begin(),
-                                     s.readings.end(),
-                                     [&](const auto& r) { return r.bssid == *ap; });
+        const auto it = std::find_if(
+            s.readings.begin(), s.readings.end(), [&](const auto& r) {
+              return r.bssid == *ap;
+            });
         if (it == s.readings.end()) continue;
         props["bssid"] = *ap;
         props["mean_rssi_dbm"] = it->mean_rssi_dbm;
@@ -963,7 +963,8 @@ struct ViewerApi::Impl {
       }
       features.push_back(
           {{"type", "Feature"},
-           {"geometry", {{"type", "Point"}, {"coordinates", Point(s.x_m, s.y_m)}}},
+           {"geometry",
+            {{"type", "Point"}, {"coordinates", Point(s.x_m, s.y_m)}}},
            {"properties", props}});
     }
     ex.Json(200,
@@ -1007,7 +1008,8 @@ struct ViewerApi::Impl {
       }
       tiles::LocateScan scan;
       if (s.contains("t_ns")) {
-        if (!s["t_ns"].is_number_integer()) return bad("must be an integer", at + ".t_ns");
+        if (!s["t_ns"].is_number_integer())
+          return bad("must be an integer", at + ".t_ns");
         scan.t_ns = s["t_ns"].get<int64_t>();
       }
       for (size_t j = 0; j < s["readings"].size(); ++j) {
@@ -1015,7 +1017,8 @@ struct ViewerApi::Impl {
         const std::string rat = at + ".readings[" + std::to_string(j) + "]";
         if (!r.is_object() || !r.contains("bssid") || !r["bssid"].is_string() ||
             !r.contains("rssi_dbm") || !r["rssi_dbm"].is_number()) {
-          return bad("must be {\"bssid\": \"aa:bb:..\", \"rssi_dbm\": -60}", rat);
+          return bad("must be {\"bssid\": \"aa:bb:..\", \"rssi_dbm\": -60}",
+                     rat);
         }
         auto b = Bssid::Parse(r["bssid"].get<std::string>());
         if (!b.ok()) return bad("not a BSSID", rat + ".bssid");
@@ -1042,21 +1045,22 @@ struct ViewerApi::Impl {
     }
     auto result = locator->Locate(q);
     if (!result.ok()) return ex.StatusError(result.status());
-    ex.Json(200,
-            {{"map_id", result->map_id},
-             {"position",
-              {{"x_m", result->x_m}, {"y_m", result->y_m}, {"frame", "building"}}},
-             {"uncertainty_m", result->uncertainty_m},
-             {"method", result->method}});
+    ex.Json(
+        200,
+        {{"map_id", result->map_id},
+         {"position",
+          {{"x_m", result->x_m}, {"y_m", result->y_m}, {"frame", "building"}}},
+         {"uncertainty_m", result->uncertainty_m},
+         {"method", result->method}});
   }
 
   void TilesInfo(http::Exchange& ex) {
     nlohmann::json zooms = nlohmann::json::array();
     for (int z = tiles::kMinZoom; z <= tiles::kMaxZoom; ++z) {
-      zooms.push_back({{"z", z},
-                       {"metres_per_pixel", tiles::MetresPerPixel(z)},
-                       {"tile_span_m",
-                        tiles::kTileSizePx * tiles::MetresPerPixel(z)}});
+      zooms.push_back(
+          {{"z", z},
+           {"metres_per_pixel", tiles::MetresPerPixel(z)},
+           {"tile_span_m", tiles::kTileSizePx * tiles::MetresPerPixel(z)}});
     }
     ex.Json(200,
             {{"tile_size_px", tiles::kTileSizePx},
@@ -1109,11 +1113,23 @@ void ViewerApi::AddRoutes(http::HttpServer& server) {
   assets.rest_of_path = true;
   server.Add(std::move(assets));
   add("GET", "/api/v1/tiles", analyst, &Impl::TilesInfo);
-  add("GET", "/api/v1/runs/{id}/tiles/{z}/{x}/{y}.png", analyst, &Impl::RunTile);
-  add("GET", "/api/v1/runs/{id}/trajectory.geojson", analyst, &Impl::RunGeoJson);
-  add("GET", "/api/v1/surveys/{id}/landmarks.geojson", analyst, &Impl::Landmarks);
+  add("GET",
+      "/api/v1/runs/{id}/tiles/{z}/{x}/{y}.png",
+      analyst,
+      &Impl::RunTile);
+  add("GET",
+      "/api/v1/runs/{id}/trajectory.geojson",
+      analyst,
+      &Impl::RunGeoJson);
+  add("GET",
+      "/api/v1/surveys/{id}/landmarks.geojson",
+      analyst,
+      &Impl::Landmarks);
   add("GET", "/api/v1/surveys/{id}/frames", analyst, &Impl::Frames);
-  add("GET", "/api/v1/surveys/{id}/frames/{index}/rgb", analyst, &Impl::FrameRgb);
+  add("GET",
+      "/api/v1/surveys/{id}/frames/{index}/rgb",
+      analyst,
+      &Impl::FrameRgb);
   add("GET", "/api/v1/surveys/{id}/wifi", analyst, &Impl::Wifi);
   add("GET", "/api/v1/fingerprint-maps", analyst, &Impl::ListMaps);
   add("GET", "/api/v1/fingerprint-maps/{id}", analyst, &Impl::GetMap);

@@ -70,8 +70,9 @@ int RunServe(ServeArgs& a) {
   o.tile_cache_bytes = a.tile_cache_mb << 20;
   if (!o.web_dir.empty() &&
       !std::filesystem::exists(o.web_dir / "app" / "index.html")) {
-    spdlog::warn("no web viewer at {} (app/index.html is missing): / answers 404",
-                 o.web_dir.string());
+    spdlog::warn(
+        "no web viewer at {} (app/index.html is missing): / answers 404",
+        o.web_dir.string());
   }
 
   // Signals are taken by sigwait below; every thread started from here on

@@ -20,7 +20,7 @@ namespace rfs::server::tiles {
 struct FingerprintApInfo {
   std::string bssid;  // "aa:bb:cc:dd:ee:ff"
   std::string ssid;
-  int64_t site_count = 0;  // Sites where it was heard.
+  int64_t site_count = 0;   // Sites where it was heard.
   double min_rssi_dbm = 0;  // Of its per-site means.
   double max_rssi_dbm = 0;
 };

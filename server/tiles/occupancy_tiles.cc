@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <map>
 #include <cstdio>
+#include <map>
 #include <optional>
 
 namespace rfs::server::tiles {
@@ -13,8 +13,8 @@ namespace {
 constexpr int64_t kMaxCells = 64ll << 20;
 
 std::string_view Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' ||
-                        s.front() == '\r')) {
+  while (!s.empty() &&
+         (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) {
     s.remove_prefix(1);
   }
   while (!s.empty() &&
@@ -81,7 +81,8 @@ StatusOr<std::map<std::string, std::string, std::less<>>> ParseFlatYaml(
 
 Status YamlError(std::string_view field, std::string message) {
   return InvalidArgumentError(
-      std::move(message), std::string(kGridYamlArtifact) + ": " + std::string(field));
+      std::move(message),
+      std::string(kGridYamlArtifact) + ": " + std::string(field));
 }
 
 // Reads the next header token of a PGM (skipping blanks and # comments).
@@ -160,7 +161,8 @@ StatusOr<OccupancyGrid> ParseNav2Map(std::string_view yaml,
     return YamlError("occupied_thresh", "must be in [0, 1]");
   }
   if (free_thresh < 0 || free_thresh > 1 || free_thresh >= occupied_thresh) {
-    return YamlError("free_thresh", "must be in [0, 1] and below occupied_thresh");
+    return YamlError("free_thresh",
+                     "must be in [0, 1] and below occupied_thresh");
   }
   std::string mode = "trinary";
   if (auto it = kv.find("mode"); it != kv.end()) mode = it->second;
@@ -186,11 +188,11 @@ StatusOr<OccupancyGrid> ParseNav2Map(std::string_view yaml,
     return InvalidArgumentError("malformed PGM header", where);
   }
   if (*w * *h > kMaxCells) {
-    return InvalidArgumentError(
-        "image of " + std::to_string(*w) + "x" + std::to_string(*h) +
-            " cells is larger than the " + std::to_string(kMaxCells) +
-            " accepted",
-        where);
+    return InvalidArgumentError("image of " + std::to_string(*w) + "x" +
+                                    std::to_string(*h) +
+                                    " cells is larger than the " +
+                                    std::to_string(kMaxCells) + " accepted",
+                                where);
   }
   grid.width = static_cast<int>(*w);
   grid.height = static_cast<int>(*h);
@@ -213,7 +215,8 @@ StatusOr<OccupancyGrid> ParseNav2Map(std::string_view yaml,
       const auto t = PgmToken(pgm, pos);
       if (!t || *t > *maxval) {
         return InvalidArgumentError(
-            "pixel " + std::to_string(k) + " is missing or above maxval", where);
+            "pixel " + std::to_string(k) + " is missing or above maxval",
+            where);
       }
       value = *t;
     } else if (bytes_per == 1) {
@@ -289,7 +292,8 @@ OccupancyTileRenderer::OccupancyTileRenderer(OccupancyGrid grid,
       for (int i = 0; i < prev.width; ++i) {
         int8_t& dst =
             next.cells[static_cast<size_t>(j / 2) * next.width + i / 2];
-        dst = std::max(dst, prev.cells[static_cast<size_t>(j) * prev.width + i]);
+        dst =
+            std::max(dst, prev.cells[static_cast<size_t>(j) * prev.width + i]);
       }
     }
     levels_.push_back(std::move(next));
@@ -299,9 +303,9 @@ OccupancyTileRenderer::OccupancyTileRenderer(OccupancyGrid grid,
   const double h = grid_.height * grid_.resolution_m;
   bounds_ = {1e300, -1e300, 1e300, -1e300};
   for (const Eigen::Vector2d& corner : {Eigen::Vector2d(0, 0),
-                                       Eigen::Vector2d(w, 0),
-                                       Eigen::Vector2d(0, h),
-                                       Eigen::Vector2d(w, h)}) {
+                                        Eigen::Vector2d(w, 0),
+                                        Eigen::Vector2d(0, h),
+                                        Eigen::Vector2d(w, h)}) {
     const Eigen::Vector2d p = building_T_origin * corner;
     bounds_.min_x_m = std::min(bounds_.min_x_m, p.x());
     bounds_.max_x_m = std::max(bounds_.max_x_m, p.x());

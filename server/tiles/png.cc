@@ -30,10 +30,9 @@ void PutChunk(std::string& out, const char type[4], std::string_view data) {
   const size_t start = out.size();
   out.append(type, 4);
   out.append(data);
-  const uLong crc =
-      crc32(0L,
-            reinterpret_cast<const Bytef*>(out.data() + start),
-            static_cast<uInt>(out.size() - start));
+  const uLong crc = crc32(0L,
+                          reinterpret_cast<const Bytef*>(out.data() + start),
+                          static_cast<uInt>(out.size() - start));
   PutU32(out, static_cast<uint32_t>(crc));
 }
 
@@ -51,7 +50,8 @@ uint8_t Paeth(int a, int b, int c) {
 
 StatusOr<std::string> EncodePng(const RgbaImage& image, int level) {
   if (image.width <= 0 || image.height <= 0 ||
-      image.pixels.size() != static_cast<size_t>(image.width) * image.height * 4) {
+      image.pixels.size() !=
+          static_cast<size_t>(image.width) * image.height * 4) {
     return InvalidArgumentError("an RGBA image needs width * height * 4 bytes",
                                 "png");
   }
@@ -93,8 +93,7 @@ StatusOr<std::string> EncodePng(const RgbaImage& image, int level) {
 
 StatusOr<RgbaImage> DecodePng(std::string_view bytes) {
   auto bad = [](std::string what) {
-    return InvalidArgumentError("not a PNG this decoder reads: " + what,
-                                "png");
+    return InvalidArgumentError("not a PNG this decoder reads: " + what, "png");
   };
   if (bytes.size() < kSignature.size() ||
       std::memcmp(bytes.data(), kSignature.data(), kSignature.size()) != 0) {
@@ -108,7 +107,8 @@ StatusOr<RgbaImage> DecodePng(std::string_view bytes) {
   bool ended = false;
   while (pos + 12 <= bytes.size() && !ended) {
     const uint32_t length = GetU32(p + pos);
-    if (length > bytes.size() - pos - 12) return bad("a chunk runs past the end");
+    if (length > bytes.size() - pos - 12)
+      return bad("a chunk runs past the end");
     const std::string_view type(bytes.data() + pos + 4, 4);
     const unsigned char* data = p + pos + 8;
     const uint32_t crc = GetU32(data + length);
@@ -130,11 +130,20 @@ StatusOr<RgbaImage> DecodePng(std::string_view bytes) {
   if (!ended) return bad("no IEND");
   int channels = 0;
   switch (colour) {
-    case 0: channels = 1; break;
-    case 2: channels = 3; break;
-    case 4: channels = 2; break;
-    case 6: channels = 4; break;
-    default: return bad("colour type " + std::to_string(colour));
+    case 0:
+      channels = 1;
+      break;
+    case 2:
+      channels = 3;
+      break;
+    case 4:
+      channels = 2;
+      break;
+    case 6:
+      channels = 4;
+      break;
+    default:
+      return bad("colour type " + std::to_string(colour));
   }
   if (width == 0 || height == 0 || width > 16384 || height > 16384) {
     return bad("size " + std::to_string(width) + "x" + std::to_string(height));
@@ -160,12 +169,23 @@ StatusOr<RgbaImage> DecodePng(std::string_view bytes) {
       const int c = i >= static_cast<size_t>(channels) ? prev[i - channels] : 0;
       int predictor = 0;
       switch (filter) {
-        case 0: predictor = 0; break;
-        case 1: predictor = a; break;
-        case 2: predictor = b; break;
-        case 3: predictor = (a + b) / 2; break;
-        case 4: predictor = Paeth(a, b, c); break;
-        default: return bad("filter type " + std::to_string(filter));
+        case 0:
+          predictor = 0;
+          break;
+        case 1:
+          predictor = a;
+          break;
+        case 2:
+          predictor = b;
+          break;
+        case 3:
+          predictor = (a + b) / 2;
+          break;
+        case 4:
+          predictor = Paeth(a, b, c);
+          break;
+        default:
+          return bad("filter type " + std::to_string(filter));
       }
       cur[i] = static_cast<uint8_t>(in[i + 1] + predictor);
     }
@@ -173,10 +193,23 @@ StatusOr<RgbaImage> DecodePng(std::string_view bytes) {
       const uint8_t* s = cur.data() + static_cast<size_t>(x) * channels;
       uint8_t* d = img.at(static_cast<int>(x), static_cast<int>(y));
       switch (channels) {
-        case 1: d[0] = d[1] = d[2] = s[0]; d[3] = 255; break;
-        case 2: d[0] = d[1] = d[2] = s[0]; d[3] = s[1]; break;
-        case 3: d[0] = s[0]; d[1] = s[1]; d[2] = s[2]; d[3] = 255; break;
-        default: std::memcpy(d, s, 4); break;
+        case 1:
+          d[0] = d[1] = d[2] = s[0];
+          d[3] = 255;
+          break;
+        case 2:
+          d[0] = d[1] = d[2] = s[0];
+          d[3] = s[1];
+          break;
+        case 3:
+          d[0] = s[0];
+          d[1] = s[1];
+          d[2] = s[2];
+          d[3] = 255;
+          break;
+        default:
+          std::memcpy(d, s, 4);
+          break;
       }
     }
     std::swap(prev, cur);

@@ -52,8 +52,9 @@ class TileCache {
   // The tile for `key`, rendering it with `render` (PNG bytes) on a miss.
   // A disk write that fails is logged by nobody and ignored: the cache is an
   // optimisation. Errors of `render` are returned.
-  StatusOr<CachedTile> Get(const std::string& key,
-                           const std::function<StatusOr<std::string>()>& render);
+  StatusOr<CachedTile> Get(
+      const std::string& key,
+      const std::function<StatusOr<std::string>()>& render);
   // The ETag the tile of `key` has (without rendering it): the first 32 hex
   // digits of the SHA-256 of the key, quoted. Rendering is deterministic, so
   // the key determines the bytes.

@@ -51,15 +51,13 @@ StatusOr<TileKey> ParseTileKey(std::string_view z,
                                std::string_view y) {
   const auto zv = ParseInt(z);
   if (!zv || *zv < kMinZoom || *zv > kMaxZoom) {
-    return InvalidArgumentError("zoom '" + std::string(z) +
-                                    "' is not an integer from " +
-                                    std::to_string(kMinZoom) + " to " +
-                                    std::to_string(kMaxZoom),
-                                "z");
+    return InvalidArgumentError(
+        "zoom '" + std::string(z) + "' is not an integer from " +
+            std::to_string(kMinZoom) + " to " + std::to_string(kMaxZoom),
+        "z");
   }
-  const int64_t limit =
-      static_cast<int64_t>(kHalfExtentM / (kTileSizePx * MetresPerPixel(
-                                                             static_cast<int>(*zv))));
+  const int64_t limit = static_cast<int64_t>(
+      kHalfExtentM / (kTileSizePx * MetresPerPixel(static_cast<int>(*zv))));
   const std::string range = " at zoom " + std::to_string(*zv) + " (from " +
                             std::to_string(-limit) + " to " +
                             std::to_string(limit - 1) + ")";

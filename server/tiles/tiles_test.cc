@@ -68,17 +68,17 @@ TEST(TileGridTest, ParsesKeysAndRefusesBadOnes) {
   EXPECT_EQ(*k, (TileKey{4, -3, 12}));
   // At zoom 0 a tile spans 256 m: +-4096 m is 16 tiles each way.
   EXPECT_TRUE(ParseTileKey("0", "15", "-16").ok());
-  for (auto [z, x, y, field] :
-       std::vector<std::tuple<const char*, const char*, const char*,
-                              const char*>>{{"13", "0", "0", "z"},
-                                            {"-1", "0", "0", "z"},
-                                            {"a", "0", "0", "z"},
-                                            {"", "0", "0", "z"},
-                                            {"0", "16", "0", "x"},
-                                            {"0", "0", "-17", "y"},
-                                            {"3", "1.5", "0", "x"},
-                                            {"3", "0", "0x1", "y"},
-                                            {"3", "0", "99999999999999", "y"}}) {
+  for (auto [z, x, y, field] : std::vector<
+           std::tuple<const char*, const char*, const char*, const char*>>{
+           {"13", "0", "0", "z"},
+           {"-1", "0", "0", "z"},
+           {"a", "0", "0", "z"},
+           {"", "0", "0", "z"},
+           {"0", "16", "0", "x"},
+           {"0", "0", "-17", "y"},
+           {"3", "1.5", "0", "x"},
+           {"3", "0", "0x1", "y"},
+           {"3", "0", "99999999999999", "y"}}) {
     auto bad = ParseTileKey(z, x, y);
     EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument)
         << z << "/" << x << "/" << y;
@@ -157,8 +157,7 @@ TEST(Nav2MapTest, NegateAsciiSixteenBitScaleAndFrame) {
     pgm16 += static_cast<char>(v >> 8);
     pgm16 += static_cast<char>(v & 0xff);
   }
-  auto g16 =
-      ParseNav2Map("resolution: 0.5\norigin: [0, 0, 0]\n", pgm16);
+  auto g16 = ParseNav2Map("resolution: 0.5\norigin: [0, 0, 0]\n", pgm16);
   ASSERT_TRUE(g16.ok()) << g16.status();
   EXPECT_EQ(g16->At(0, 0), 100);
   EXPECT_EQ(g16->At(1, 0), 0);
@@ -295,13 +294,14 @@ TEST(OccupancyTilesTest, PlacementRotatesTheGridIntoTheBuilding) {
 
 TEST(OccupancyTilesTest, TilesOffTheGridAreTransparent) {
   const OccupancyTileRenderer r(KnownGrid(), Rigid2d());
-  for (const TileKey k : {TileKey{4, 1, -1}, TileKey{4, 0, 0},
-                          TileKey{4, -1, -1}, TileKey{12, 0, 0}}) {
+  for (const TileKey k : {TileKey{4, 1, -1},
+                          TileKey{4, 0, 0},
+                          TileKey{4, -1, -1},
+                          TileKey{12, 0, 0}}) {
     EXPECT_FALSE(r.Intersects(k)) << k.ToString();
     const RgbaImage img = r.Render(k);
-    EXPECT_TRUE(std::all_of(img.pixels.begin(),
-                            img.pixels.end(),
-                            [](uint8_t v) { return v == 0; }))
+    EXPECT_TRUE(std::all_of(
+        img.pixels.begin(), img.pixels.end(), [](uint8_t v) { return v == 0; }))
         << k.ToString();
   }
   EXPECT_TRUE(r.Intersects({0, 0, -1}));
@@ -315,8 +315,8 @@ TEST(HeatmapTilesTest, InterpolatesWithinTheRadiusAndIsClearBeyond) {
   EXPECT_DOUBLE_EQ(*r.ValueAt(2, 0), -80);
   EXPECT_NEAR(*r.ValueAt(1, 0), -60, 1e-12);  // Equal weights.
   // Closer to the first site: 1/0.25 vs 1/2.25.
-  EXPECT_NEAR(*r.ValueAt(0.5, 0), (-40 * 4 + -80 / 2.25) / (4 + 1 / 2.25),
-              1e-9);
+  EXPECT_NEAR(
+      *r.ValueAt(0.5, 0), (-40 * 4 + -80 / 2.25) / (4 + 1 / 2.25), 1e-9);
   EXPECT_FALSE(r.ValueAt(0, 3).has_value());
   EXPECT_FALSE(r.ValueAt(-2.6, 0).has_value());
 
@@ -328,8 +328,7 @@ TEST(HeatmapTilesTest, InterpolatesWithinTheRadiusAndIsClearBeyond) {
             (std::array<uint8_t, 4>{rgb[0], rgb[1], rgb[2], o.alpha}));
   EXPECT_EQ(Pixel(img, 8, 0)[3], 0);  // y = 16 m: no site in range.
   EXPECT_FALSE(r.Intersects({4, 1, -1}));
-  EXPECT_FALSE(
-      HeatmapTileRenderer({}, o).Intersects({4, 0, -1}));
+  EXPECT_FALSE(HeatmapTileRenderer({}, o).Intersects({4, 0, -1}));
 }
 
 TEST(HeatmapTilesTest, RampEndsAndLegendOrder) {
@@ -378,9 +377,8 @@ TEST(TileCacheTest, HitsReturnTheSameBytesAndETagAndRenderOnce) {
   EXPECT_EQ(renders, 2);
   EXPECT_EQ(again.stats().disk_hits, 1);
   // Errors of the renderer come back and nothing is cached.
-  auto failed = again.Get("broken", [] {
-    return StatusOr<std::string>(InternalError("boom"));
-  });
+  auto failed = again.Get(
+      "broken", [] { return StatusOr<std::string>(InternalError("boom")); });
   EXPECT_EQ(failed.status().code(), StatusCode::kInternal);
   EXPECT_EQ(again.stats().entries, 1);
 }

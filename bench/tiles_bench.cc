@@ -1,0 +1,306 @@
+// Tiles (issue 11): milliseconds to render and encode an occupancy tile of
+// the simulated office floor (a 60 x 32 m grid of 5 cm cells) and an AP
+// heatmap tile, cold over HTTP (a fresh server, an empty cache: every tile
+// rendered) and cached (wrk, 50 connections, one tile from the memory cache).
+//   rfs_tiles_bench [WORK_DIR] [SECONDS] [CONNECTIONS]
+// Targets: cold occupancy tiles under 20 ms, cached tiles p99 under 5 ms.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "bench/bench_util.h"
+#include "server/auth/auth.h"
+#include "server/http/httplib_include.h"
+#include "server/server.h"
+#include "server/tiles/heatmap_tiles.h"
+#include "server/tiles/occupancy_tiles.h"
+#include "server/tiles/png.h"
+#include "server/tiles/testing/floor_plan.h"
+#include "sim/world.h"
+#include "storage/data_dir.h"
+#include "storage/run_store.h"
+#include "storage/survey_store.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace tiles = rfs::server::tiles;
+using rfs::bench::Emit;
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::duration d) {
+  return std::chrono::duration<double, std::milli>(d).count();
+}
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return -1;
+  std::sort(v.begin(), v.end());
+  const size_t i =
+      std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - 1);
+  return v[i];
+}
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? -1 : s / v.size();
+}
+
+// Every tile of zoom z that intersects the renderer's bounds.
+template <typename Renderer>
+std::vector<tiles::TileKey> TilesOver(const Renderer& r,
+                                      const tiles::TileBounds& b,
+                                      int z) {
+  const double span = tiles::kTileSizePx * tiles::MetresPerPixel(z);
+  std::vector<tiles::TileKey> out;
+  for (int64_t x = static_cast<int64_t>(std::floor(b.min_x_m / span));
+       x * span < b.max_x_m;
+       ++x) {
+    for (int64_t y = static_cast<int64_t>(std::floor(-b.max_y_m / span));
+         - y * span > b.min_y_m;
+         ++y) {
+      const tiles::TileKey k{z, x, y};
+      if (r.Intersects(k)) out.push_back(k);
+    }
+  }
+  return out;
+}
+
+struct WrkResult {
+  double requests_per_s = -1;
+  double p50_ms = -1;
+  double p99_ms = -1;
+  std::string text;
+};
+
+double ToMs(double value, const std::string& unit) {
+  if (unit == "us") return value / 1000;
+  if (unit == "s") return value * 1000;
+  return value;
+}
+
+WrkResult RunWrk(const std::string& url,
+                 const std::string& token,
+                 int seconds,
+                 int connections) {
+  const std::string cmd = "wrk -t2 -c" + std::to_string(connections) + " -d" +
+                          std::to_string(seconds) +
+                          "s --latency -H 'Authorization: Bearer " + token +
+                          "' '" + url + "' 2>&1";
+  WrkResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof(buf), p)) r.text.append(buf, n);
+  pclose(p);
+  std::smatch m;
+  if (std::regex_search(
+          r.text, m, std::regex(R"(Requests/sec:\s+([0-9.]+))"))) {
+    r.requests_per_s = std::stod(m[1]);
+  }
+  if (std::regex_search(
+          r.text, m, std::regex(R"(\n\s+50%\s+([0-9.]+)(us|ms|s)\b)"))) {
+    r.p50_ms = ToMs(std::stod(m[1]), m[2]);
+  }
+  if (std::regex_search(
+          r.text, m, std::regex(R"(\n\s+99%\s+([0-9.]+)(us|ms|s)\b)"))) {
+    r.p99_ms = ToMs(std::stod(m[1]), m[2]);
+  }
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const fs::path work = argc > 1
+                            ? fs::path(argv[1])
+                            : fs::temp_directory_path() / "rfs-tiles-bench";
+  const int seconds = argc > 2 ? std::atoi(argv[2]) : 20;
+  const int connections = argc > 3 ? std::atoi(argv[3]) : 50;
+  fs::remove_all(work);
+  fs::create_directories(work);
+
+  auto world = rfs::sim::MakeWorld("office");
+  if (!world.ok()) return 1;
+  const tiles::OccupancyGrid grid = tiles::testing::FloorPlanGrid(*world);
+  std::fprintf(stderr,
+               "tiles_bench: office floor plan %d x %d cells of %.2f m\n",
+               grid.width,
+               grid.height,
+               grid.resolution_m);
+
+  // In-process render + encode, every tile over the floor at zooms 2-7.
+  {
+    const tiles::OccupancyTileRenderer r(grid, rfs::Rigid2d());
+    std::vector<double> ms;
+    size_t bytes = 0;
+    for (int z = 2; z <= 7; ++z) {
+      for (const auto& k : TilesOver(r, r.bounds(), z)) {
+        const auto t0 = Clock::now();
+        auto png = tiles::EncodePng(r.Render(k), 6);
+        ms.push_back(Ms(Clock::now() - t0));
+        bytes += png.ok() ? png->size() : 0;
+      }
+    }
+    std::fprintf(stderr,
+                 "tiles_bench: %zu occupancy tiles, %.1f KB each\n",
+                 ms.size(),
+                 bytes / 1024.0 / ms.size());
+    Emit({"tiles", "occupancy_render_mean", Mean(ms), "ms", "", -1, ""});
+    const double p99 = Percentile(ms, 0.99);
+    Emit({"tiles", "occupancy_render_p99", p99, "ms", "< 20", p99 < 20, ""});
+  }
+  {
+    // A fingerprint map's sites every 2 m along the corridors.
+    std::vector<tiles::ApSite> sites;
+    std::mt19937 rng(1);
+    std::normal_distribution<double> noise(0, 3);
+    for (const auto& p : world->robot_route_m)
+      sites.push_back({p.x(), p.y(), 0});
+    std::vector<tiles::ApSite> dense;
+    for (size_t i = 0; i + 1 < sites.size(); ++i) {
+      const Eigen::Vector2d a(sites[i].x_m, sites[i].y_m);
+      const Eigen::Vector2d b(sites[i + 1].x_m, sites[i + 1].y_m);
+      const int n = std::max(1, static_cast<int>((b - a).norm() / 2));
+      for (int k = 0; k < n; ++k) {
+        const Eigen::Vector2d p = a + (b - a) * (double(k) / n);
+        dense.push_back(
+            {p.x(), p.y(), -40 - 2.0 * (p - a).norm() + noise(rng)});
+      }
+    }
+    const tiles::HeatmapTileRenderer r(dense, tiles::HeatmapOptions());
+    tiles::TileBounds b{1e300, -1e300, 1e300, -1e300};
+    for (const auto& s : dense) {
+      b.min_x_m = std::min(b.min_x_m, s.x_m - 3);
+      b.max_x_m = std::max(b.max_x_m, s.x_m + 3);
+      b.min_y_m = std::min(b.min_y_m, s.y_m - 3);
+      b.max_y_m = std::max(b.max_y_m, s.y_m + 3);
+    }
+    std::vector<double> ms;
+    for (int z = 2; z <= 6; ++z) {
+      for (const auto& k : TilesOver(r, b, z)) {
+        const auto t0 = Clock::now();
+        auto png = tiles::EncodePng(r.Render(k), 6);
+        ms.push_back(Ms(Clock::now() - t0));
+      }
+    }
+    std::fprintf(stderr,
+                 "tiles_bench: %zu heatmap tiles over %zu sites\n",
+                 ms.size(),
+                 dense.size());
+    Emit({"tiles", "heatmap_render_mean", Mean(ms), "ms", "", -1, ""});
+    Emit({"tiles",
+          "heatmap_render_p99",
+          Percentile(ms, 0.99),
+          "ms",
+          "",
+          -1,
+          ""});
+  }
+
+  // Over HTTP: a data directory with one survey and a run holding the grid.
+  const fs::path data = work / "data";
+  std::string token;
+  int64_t run_id = 0;
+  {
+    auto dir = rfs::storage::DataDir::Open(data, true);
+    if (!dir.ok()) return 1;
+    auto t = rfs::server::auth::CreateToken(
+        dir->db(), "bench", rfs::storage::TokenScope::kAnalyst);
+    if (!t.ok()) return 1;
+    token = t->secret;
+    auto tx = rfs::storage::Transaction::Begin(
+        dir->db(), rfs::storage::Transaction::Mode::kImmediate);
+    if (!tx.ok()) return 1;
+    rfs::storage::SurveyRecord s;
+    s.id = rfs::SurveyId("tiles-bench");
+    s.bundle_sha256 = std::string(64, 'a');
+    s.manifest_json = "{}";
+    auto key = rfs::storage::SurveyStore(dir->db()).InsertSurvey(s);
+    if (!key.ok()) return 1;
+    rfs::storage::RunStore runs(dir->db());
+    rfs::storage::NewRun n;
+    n.survey_id = s.id;
+    n.variant = "floor-plan";
+    n.spec_json = "{}";
+    auto id = runs.Insert(n, rfs::Time::FromNs(1));
+    if (!id.ok()) return 1;
+    rfs::storage::RunResults res;
+    res.map_poses = {{rfs::Time::FromNs(1), rfs::Rigid3d(), ""},
+                     {rfs::Time::FromNs(2), rfs::Rigid3d(), ""}};
+    res.building_poses = res.map_poses;
+    const auto files = tiles::FormatNav2Map(grid);
+    res.artifacts = {{"map.yaml", "application/yaml", files.yaml},
+                     {"map.pgm", "image/x-portable-graymap", files.pgm}};
+    if (!runs.SaveResults(*id, res, rfs::Time::FromNs(3)).ok()) return 1;
+    if (!tx->Commit().ok()) return 1;
+    run_id = id->value();
+  }
+  rfs::server::ServerOptions o;
+  o.data_dir = data;
+  o.http.port = 0;
+  o.access_log = (work / "access.log").string();
+  o.job_workers = 0;
+  auto server = rfs::server::Server::Create(o);
+  if (!server.ok() || !(*server)->Start().ok()) {
+    std::fprintf(stderr, "tiles_bench: cannot start the server\n");
+    return 1;
+  }
+  const std::string base = "/api/v1/runs/" + std::to_string(run_id) + "/tiles/";
+  {
+    // Cold: distinct tiles, one client, each rendered on first request.
+    httplib::Client c((*server)->url());
+    c.set_bearer_token_auth(token);
+    const tiles::OccupancyTileRenderer r(grid, rfs::Rigid2d());
+    std::vector<double> ms;
+    for (int z = 3; z <= 7; ++z) {
+      for (const auto& k : TilesOver(r, r.bounds(), z)) {
+        const std::string path = base + std::to_string(k.z) + "/" +
+                                 std::to_string(k.x) + "/" +
+                                 std::to_string(k.y) + ".png";
+        const auto t0 = Clock::now();
+        auto res = c.Get(path);
+        ms.push_back(Ms(Clock::now() - t0));
+        if (!res || res->status != 200) {
+          std::fprintf(stderr, "tiles_bench: %s failed\n", path.c_str());
+          return 1;
+        }
+      }
+    }
+    std::fprintf(stderr, "tiles_bench: %zu cold tiles over HTTP\n", ms.size());
+    Emit({"tiles", "http_cold_mean", Mean(ms), "ms", "", -1, ""});
+    const double p99 = Percentile(ms, 0.99);
+    Emit({"tiles", "http_cold_p99", p99, "ms", "< 20", p99 < 20, ""});
+  }
+  const std::string cached = base + "5/0/-1.png";
+  std::fprintf(stderr,
+               "tiles_bench: wrk %d connections, %d s on %s\n",
+               connections,
+               seconds,
+               cached.c_str());
+  const WrkResult w =
+      RunWrk((*server)->url() + cached, token, seconds, connections);
+  if (w.requests_per_s < 0 || w.p99_ms < 0) {
+    std::fprintf(stderr, "tiles_bench: cannot read wrk:\n%s\n", w.text.c_str());
+    return 1;
+  }
+  std::fprintf(stderr, "%s", w.text.c_str());
+  Emit({"tiles",
+        "http_cached_requests_per_s",
+        w.requests_per_s,
+        "req/s",
+        "",
+        -1,
+        ""});
+  Emit({"tiles", "http_cached_p50", w.p50_ms, "ms", "", -1, ""});
+  Emit({"tiles", "http_cached_p99", w.p99_ms, "ms", "< 5", w.p99_ms < 5, ""});
+  (*server)->Shutdown(std::chrono::seconds(10));
+  if (std::getenv("RFS_BENCH_KEEP") == nullptr) fs::remove_all(work);
+  return 0;
+}
