@@ -291,15 +291,37 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::fprintf(stderr, "%s", w.text.c_str());
+  // The same server's cheapest route right after, under the same load: how
+  // much of the latency is the machine's.
+  const WrkResult health =
+      RunWrk((*server)->url() + "/api/v1/health", token, seconds, connections);
+  std::fprintf(stderr, "%s", health.text.c_str());
+  auto peer = [](double v, const char* unit) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "health %.4g %s", v, unit);
+    return std::string(buf);
+  };
   Emit({"tiles",
         "http_cached_requests_per_s",
         w.requests_per_s,
         "req/s",
         "",
         -1,
-        ""});
-  Emit({"tiles", "http_cached_p50", w.p50_ms, "ms", "", -1, ""});
-  Emit({"tiles", "http_cached_p99", w.p99_ms, "ms", "< 5", w.p99_ms < 5, ""});
+        peer(health.requests_per_s, "req/s")});
+  Emit({"tiles",
+        "http_cached_p50",
+        w.p50_ms,
+        "ms",
+        "",
+        -1,
+        peer(health.p50_ms, "ms")});
+  Emit({"tiles",
+        "http_cached_p99",
+        w.p99_ms,
+        "ms",
+        "< 5",
+        w.p99_ms < 5,
+        peer(health.p99_ms, "ms")});
   (*server)->Shutdown(std::chrono::seconds(10));
   if (std::getenv("RFS_BENCH_KEEP") == nullptr) fs::remove_all(work);
   return 0;

@@ -6,8 +6,10 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <mutex>
 #include <set>
 #include <sstream>
+#include <unordered_map>
 
 #include "server/api/render.h"
 #include "server/http/params.h"
@@ -489,23 +491,54 @@ struct ViewerApi::Impl {
     return *key;
   }
 
+  // The run's version and grid renderer as the tile requests of the last
+  // second saw them: a burst of tiles (a map view is 20-40 of them) costs
+  // one database read. Results that a retried job replaces show within
+  // kHotTtl.
+  static constexpr std::chrono::milliseconds kHotTtl{1000};
+  struct HotRun {
+    RunVersion version;
+    std::shared_ptr<const tiles::OccupancyTileRenderer> grid;
+    std::chrono::steady_clock::time_point until;
+  };
+  std::mutex hot_mu;
+  std::unordered_map<int64_t, HotRun> hot;  // Guarded by hot_mu.
+
   void RunTile(http::Exchange& ex) {
-    auto lease = pool.Acquire();
-    if (!lease.ok()) return ex.StatusError(lease.status());
-    auto v = FindRun(ex, lease->db(), /*require_done=*/true);
-    if (!v) return;
+    const auto id = http::ParseNonNegative(ex.PathParam(1));
+    std::optional<HotRun> run;
+    if (id) {
+      std::lock_guard lock(hot_mu);
+      auto it = hot.find(*id);
+      if (it != hot.end() &&
+          it->second.until > std::chrono::steady_clock::now()) {
+        run = it->second;
+      }
+    }
+    if (!run) {
+      auto lease = pool.Acquire();
+      if (!lease.ok()) return ex.StatusError(lease.status());
+      auto v = FindRun(ex, lease->db(), /*require_done=*/true);
+      if (!v) return;
+      auto grid = Grid(lease->db(), *v);
+      if (!grid.ok()) return ex.StatusError(grid.status());
+      if (!*grid) {
+        return NotFound(ex,
+                        "run " + std::to_string(v->id) + " (" + v->variant +
+                            ") has no occupancy grid (artifacts " +
+                            tiles::kGridImageArtifact + " and " +
+                            tiles::kGridYamlArtifact + ")",
+                        {{"run_id", v->id}});
+      }
+      run = HotRun{*v, *grid, std::chrono::steady_clock::now() + kHotTtl};
+      std::lock_guard lock(hot_mu);
+      if (hot.size() >= 1024) hot.clear();
+      hot[v->id] = *run;
+    }
     const auto key = ParseKey(ex, 2);
     if (!key) return;
-    auto grid = Grid(lease->db(), *v);
-    if (!grid.ok()) return ex.StatusError(grid.status());
-    if (!*grid) {
-      return NotFound(ex,
-                      "run " + std::to_string(v->id) + " (" + v->variant +
-                          ") has no occupancy grid (artifacts " +
-                          tiles::kGridImageArtifact + " and " +
-                          tiles::kGridYamlArtifact + ")",
-                      {{"run_id", v->id}});
-    }
+    const RunVersion* v = &run->version;
+    const auto* grid = &run->grid;
     const bool inside = (*grid)->Intersects(*key);
     // Every tile off the grid is the same transparent image.
     const std::string cache_key =
