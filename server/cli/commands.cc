@@ -23,6 +23,13 @@ CLI::App* CommandRegistry::AddGroup(const std::string& name,
   return group;
 }
 
+CLI::App* CommandRegistry::FindGroup(const std::string& name) {
+  for (CLI::App* sub : app_.get_subcommands([](CLI::App*) { return true; })) {
+    if (sub->get_name() == name) return sub;
+  }
+  return nullptr;
+}
+
 int CommandRegistry::RunSelected() {
   for (const Entry& e : entries_) {
     if (e.command->parsed()) return e.run();

@@ -24,6 +24,9 @@ class CommandRegistry {
                 std::function<int()> run);
   // A command that only groups others ("bundle" in "bundle check").
   CLI::App* AddGroup(const std::string& name, const std::string& description);
+  // The group `name` that another module's commands made (so that commands
+  // of several modules can share "import" or "eval"), or null.
+  CLI::App* FindGroup(const std::string& name);
 
   // Runs the command that parsing selected; prints the group's help for a bare
   // group.
@@ -48,6 +51,8 @@ void RegisterImportCommands(CommandRegistry& registry);
 void RegisterIngestCommands(CommandRegistry& registry);
 void RegisterSimCommands(CommandRegistry& registry);
 void RegisterSlamCommands(CommandRegistry& registry);
+// After the import and slam commands: it adds to their "import" and "eval".
+void RegisterFingerprintCommands(CommandRegistry& registry);
 
 inline void RegisterAllCommands(CommandRegistry& registry) {
   RegisterCoreCommands(registry);
@@ -55,6 +60,7 @@ inline void RegisterAllCommands(CommandRegistry& registry) {
   RegisterImportCommands(registry);
   RegisterSimCommands(registry);
   RegisterSlamCommands(registry);
+  RegisterFingerprintCommands(registry);
 }
 
 }  // namespace rfs::cli

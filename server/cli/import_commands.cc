@@ -67,7 +67,8 @@ void RegisterImportCommands(CommandRegistry& registry) {
   CLI::App* group = registry.AddGroup(
       "import",
       "Turn a public dataset (TUM RGB-D, 7-Scenes, CARMEN, DP-SLAM, tinySLAM) "
-      "into a survey bundle");
+      "into a survey bundle, or a WiFi fingerprinting dataset (UJI) into a "
+      "fingerprint dataset");
 
   {
     auto args = std::make_shared<CommonArgs>();

@@ -210,7 +210,9 @@ void RegisterSlamCommands(CommandRegistry& registry) {
                   "Command-to-motion latency in seconds (default 0)");
   }
   CLI::App* eval = registry.AddGroup(
-      "eval", "Evaluate a trajectory against ground truth (TUM format files)");
+      "eval",
+      "Evaluate a trajectory against ground truth (TUM format files), or "
+      "localisation on a fingerprint dataset");
   {
     auto args = std::make_shared<EvalArgs>();
     CLI::App* c = registry.Add(
