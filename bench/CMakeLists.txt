@@ -22,3 +22,11 @@ add_executable(rfs_online_bench online_bench.cc)
 target_link_libraries(rfs_online_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing opencv_core
                                                rfs_warnings)
 target_compile_definitions(rfs_online_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
+
+# Fingerprint localisation (issue 10): library latency per query for 50 / 500 / 5000 sites and
+# the UJI protocol figures; docs/algorithms.md records them.
+add_executable(rfs_fingerprint_bench fingerprint_bench.cc)
+target_link_libraries(rfs_fingerprint_bench PRIVATE rfs_bench_util rfs::fingerprint
+                                                    rfs_fingerprint_testing rfs_testing GTest::gtest
+                                                    rfs_warnings)
+target_compile_definitions(rfs_fingerprint_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")

@@ -54,12 +54,12 @@ Status SmoothingOptions::Validate() const {
   return Status::Ok();
 }
 
-void SmoothedDistribution(std::span<const float> counts,
-                          double heard,
-                          double scans,
-                          const SmoothingOptions& smoothing,
-                          double bin_width_db,
-                          std::span<float> out) {
+SmoothedSupport SmoothedDistribution(std::span<const float> counts,
+                                     double heard,
+                                     double scans,
+                                     const SmoothingOptions& smoothing,
+                                     double bin_width_db,
+                                     std::span<float> out) {
   const int bins = static_cast<int>(counts.size());
   const double unheard = std::max(0.0, scans - heard);
   const double p_not_heard =
@@ -68,10 +68,13 @@ void SmoothedDistribution(std::span<const float> counts,
   const double heard_mass = 1.0 - p_not_heard;
   out[0] = static_cast<float>(p_not_heard);
   const double uniform = 1.0 / bins;
+  SmoothedSupport support;
   if (!(heard > 0)) {
     for (int b = 0; b < bins; ++b)
       out[b + 1] = static_cast<float>(heard_mass * uniform);
-    return;
+    support.floor_p = out[1];
+    support.floor_ln_p = std::log(support.floor_p);
+    return support;
   }
   // Kernel density over bin centres: each bin's count spreads over its
   // neighbours with Gaussian weights (normalised per source bin, so mass is
@@ -99,11 +102,20 @@ void SmoothedDistribution(std::span<const float> counts,
   double total = 0;
   for (double v : density) total += v;
   const double keep = 1.0 - smoothing.floor_fraction;
+  const double floor_p = smoothing.floor_fraction * uniform;
+  support.floor_p = static_cast<float>(heard_mass * floor_p);
+  support.floor_ln_p = std::log(support.floor_p);
   for (int b = 0; b < bins; ++b) {
-    const double p =
-        keep * density[b] / total + smoothing.floor_fraction * uniform;
-    out[b + 1] = static_cast<float>(heard_mass * p);
+    if (density[b] > 0) {
+      if (support.first_bin < 0) support.first_bin = b;
+      support.last_bin = b;
+      out[b + 1] = static_cast<float>(heard_mass *
+                                      (keep * density[b] / total + floor_p));
+    } else {
+      out[b + 1] = support.floor_p;
+    }
   }
+  return support;
 }
 
 }  // namespace rfs::fingerprint

@@ -66,15 +66,27 @@ struct SmoothingOptions {
   Status Validate() const;
 };
 
+// Where a smoothed distribution differs from its uniform floor: bins
+// first_bin..last_bin (0-based, of the B bins) carry kernel mass, every other
+// bin has exactly floor_p. first_bin is -1 when no bin does (never heard).
+// The localiser skips the bins where two distributions are both at their
+// floors (their terms are equal).
+struct SmoothedSupport {
+  int first_bin = -1;
+  int last_bin = -1;
+  float floor_p = 0;
+  float floor_ln_p = 0;  // std::log(floor_p), as the localiser's tables.
+};
+
 // Smoothed probabilities of the B + 1 outcomes, not-heard first, from the
 // per-bin counts (size B, summing to `heard`) of `scans` scans. Writes into
 // `out` (size B + 1). The counts may be weighted (combined maps).
-void SmoothedDistribution(std::span<const float> counts,
-                          double heard,
-                          double scans,
-                          const SmoothingOptions& smoothing,
-                          double bin_width_db,
-                          std::span<float> out);
+SmoothedSupport SmoothedDistribution(std::span<const float> counts,
+                                     double heard,
+                                     double scans,
+                                     const SmoothingOptions& smoothing,
+                                     double bin_width_db,
+                                     std::span<float> out);
 
 }  // namespace rfs::fingerprint
 

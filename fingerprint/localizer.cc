@@ -12,10 +12,6 @@ namespace rfs::fingerprint {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// Outcomes are padded to a multiple of this, so the per-AP loop runs on
-// whole vector registers.
-constexpr int kLanes = 8;
-
 Status Bad(const char* field, const std::string& message) {
   return InvalidArgumentError(message, field);
 }
@@ -75,9 +71,11 @@ double KlBernoulli(double a, double b) {
 // A query's statistics for one AP the map knows.
 struct QueryAp {
   uint32_t ap = 0;
-  // KL: the smoothed distribution (padded to the stride) and its sums.
+  // KL: the smoothed distribution over the outcomes (not heard, then the
+  // bins), its logarithm and sums.
   std::vector<float> p, lnp;
   DistSums sums;
+  SmoothedSupport support;
   // kNN: mean RSSI over the window, not-heard scans at the floor value.
   double knn_mean_dbm = 0;
   // Horus: sums of the readings received, and of all scans with not-heard
@@ -148,12 +146,17 @@ struct Localizer::Compiled {
   FingerprintMap map;
   LocalizerOptions options;
   int bins = 0;
-  int stride = 0;                    // Outcomes (bins + 1), padded.
   std::vector<uint32_t> site_begin;  // CSR over the sites' AP entries.
   std::vector<uint32_t> entry_ap;
-  // KL: smoothed probabilities and their logs (stride per entry), sums.
-  std::vector<float> p, lnp;
+  // KL, per entry: the sums of the smoothed distribution s, its floor
+  // (SmoothedSupport), and over its support only (offset, first bin,
+  // length into the packed arrays) s_b - floor_p and ln s_b - floor_ln_p;
+  // elsewhere s is exactly its floor. Dot products with the query then
+  // visit the site's support alone (see KL in Score).
   std::vector<DistSums> entry_sums;
+  std::vector<SmoothedSupport> entry_support;
+  std::vector<uint32_t> entry_offset;
+  std::vector<float> support_dp, support_dlnp;
   std::vector<Unheard> site_unheard;
   // kNN: mean RSSI with not-heard scans at the floor value.
   std::vector<double> entry_mean_dbm;
@@ -174,36 +177,37 @@ StatusOr<Localizer> Localizer::Create(FingerprintMap map,
   auto c = std::make_shared<Compiled>();
   c->options = options;
   c->bins = map.histogram.bins();
-  c->stride = (c->bins + 1 + kLanes - 1) / kLanes * kLanes;
   size_t entries = 0;
   for (const Site& s : map.sites) entries += s.aps.size();
   c->site_begin.reserve(map.sites.size() + 1);
   c->entry_ap.reserve(entries);
-  c->p.assign(entries * c->stride, 0.0f);
-  c->lnp.assign(entries * c->stride, 0.0f);
   c->entry_sums.reserve(entries);
+  c->entry_support.reserve(entries);
+  c->entry_offset.reserve(entries);
   c->entry_mean_dbm.reserve(entries);
   c->entry_mu_dbm.reserve(entries);
   c->entry_inv_2var.reserve(entries);
   c->entry_ln_sigma.reserve(entries);
   const SmoothingOptions& sm = options.kl.smoothing;
   const HorusOptions& horus = options.horus;
+  std::vector<float> p(static_cast<size_t>(c->bins) + 1);
+  std::vector<float> lnp(p.size());
   size_t e = 0;
   for (const Site& s : map.sites) {
     c->site_begin.push_back(static_cast<uint32_t>(e));
     c->site_unheard.push_back(MakeUnheard(s.scans, sm, c->bins));
     for (const ApFingerprint& fp : s.aps) {
       c->entry_ap.push_back(fp.ap);
-      float* p = &c->p[e * c->stride];
-      float* lnp = &c->lnp[e * c->stride];
-      SmoothedDistribution(fp.snr_counts,
-                           fp.heard,
-                           s.scans,
-                           sm,
-                           map.histogram.bin_width_db,
-                           std::span<float>(p, c->bins + 1));
-      for (int o = 0; o <= c->bins; ++o) lnp[o] = std::log(p[o]);
-      c->entry_sums.push_back(Summarise(p, lnp, c->bins));
+      const SmoothedSupport support = SmoothedDistribution(
+          fp.snr_counts, fp.heard, s.scans, sm, map.histogram.bin_width_db, p);
+      for (size_t o = 0; o < p.size(); ++o) lnp[o] = std::log(p[o]);
+      c->entry_sums.push_back(Summarise(p.data(), lnp.data(), c->bins));
+      c->entry_support.push_back(support);
+      c->entry_offset.push_back(static_cast<uint32_t>(c->support_dp.size()));
+      for (int b = support.first_bin; b >= 0 && b <= support.last_bin; ++b) {
+        c->support_dp.push_back(p[b + 1] - support.floor_p);
+        c->support_dlnp.push_back(lnp[b + 1] - support.floor_ln_p);
+      }
       c->entry_mean_dbm.push_back(
           RssiWithNotHeard(&fp, s.scans, options.knn.not_heard_rssi_dbm)
               .mean_dbm);
@@ -303,14 +307,15 @@ StatusOr<SiteScores> Localizer::Score(const std::vector<WifiScan>& window,
     a.ap = fp.ap;
     slot_of_ap[fp.ap] = static_cast<int>(i);
     if (method == Method::kKl) {
-      a.p.assign(c.stride, 0.0f);
-      a.lnp.assign(c.stride, 0.0f);
-      SmoothedDistribution(fp.snr_counts,
-                           fp.heard,
-                           n_q,
-                           sm,
-                           map.histogram.bin_width_db,
-                           std::span<float>(a.p.data(), c.bins + 1));
+      a.p.assign(static_cast<size_t>(c.bins) + 1, 0.0f);
+      a.lnp.assign(a.p.size(), 0.0f);
+      a.support =
+          SmoothedDistribution(fp.snr_counts,
+                               fp.heard,
+                               n_q,
+                               sm,
+                               map.histogram.bin_width_db,
+                               std::span<float>(a.p.data(), c.bins + 1));
       for (int b = 0; b <= c.bins; ++b) a.lnp[b] = std::log(a.p[b]);
       a.sums = Summarise(a.p.data(), a.lnp.data(), c.bins);
     }
@@ -365,29 +370,30 @@ StatusOr<SiteScores> Localizer::Score(const std::vector<WifiScan>& window,
           const int slot = slot_of_ap[c.entry_ap[e]];
           if (slot >= 0) {
             const QueryAp& a = q[static_cast<size_t>(slot)];
-            const float* sp = &c.p[static_cast<size_t>(e) * c.stride];
-            const float* sl = &c.lnp[static_cast<size_t>(e) * c.stride];
-            const float* qp = a.p.data();
-            const float* ql = a.lnp.data();
-            float lanes[kLanes] = {};
-            if (sym) {
-              for (int b = 0; b < c.stride; b += kLanes) {
-                for (int j = 0; j < kLanes; ++j)
-                  lanes[j] += (qp[b + j] - sp[b + j]) * (ql[b + j] - sl[b + j]);
-              }
-            } else if (q_to_s) {
-              for (int b = 0; b < c.stride; b += kLanes) {
-                for (int j = 0; j < kLanes; ++j)
-                  lanes[j] += qp[b + j] * (ql[b + j] - sl[b + j]);
-              }
-            } else {
-              for (int b = 0; b < c.stride; b += kLanes) {
-                for (int j = 0; j < kLanes; ++j)
-                  lanes[j] += sp[b + j] * (sl[b + j] - ql[b + j]);
-              }
+            // Over the bins, with the site's support S and floor f:
+            //   sum q ln s = sum_S q (ln s - ln f) + ln f * sum q
+            //   sum s ln q = sum_S (s - f) ln q + f * sum ln q.
+            const DistSums& x = c.entry_sums[e];
+            const SmoothedSupport& sup = c.entry_support[e];
+            const float* dp = c.support_dp.data() + c.entry_offset[e];
+            const float* dl = c.support_dlnp.data() + c.entry_offset[e];
+            const float* qp = a.p.data() + 1 + sup.first_bin;
+            const float* ql = a.lnp.data() + 1 + sup.first_bin;
+            const int n = sup.last_bin - sup.first_bin + 1;
+            float q_ln_s = 0, s_ln_q = 0;
+            for (int b = 0; b < n; ++b) {
+              q_ln_s += qp[b] * dl[b];
+              s_ln_q += dp[b] * ql[b];
             }
             double d = 0;
-            for (int j = 0; j < kLanes; ++j) d += lanes[j];
+            if (q_to_s) {
+              d += a.sums.nh * (a.sums.ln_nh - x.ln_nh) + a.sums.a -
+                   (q_ln_s + sup.floor_ln_p * a.sums.m);
+            }
+            if (s_to_q) {
+              d += x.nh * (x.ln_nh - a.sums.ln_nh) + x.a -
+                   (s_ln_q + sup.floor_p * a.sums.l);
+            }
             // Float rounding can leave a hair below 0 for equal inputs.
             d_total += std::min(std::max(d, 0.0), cap);
             ++common;
