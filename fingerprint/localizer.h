@@ -80,7 +80,8 @@ struct KlOptions {
   // grows only with its logarithm. 2 makes these contradictions count about
   // as a likelihood of the readings would (Horus multiplies a small density
   // per reading); 1 is the plain union. On the development split 1 gave
-  // 3 points less exact-point rate and 20 % more mean error.
+  // 14 % more mean error (0.54 m against 0.47 m), 3 a lower exact-point
+  // rate.
   double query_only_weight = 2.0;
   // Weight of the divergence of an AP the site heard but the query did not
   // (a short window misses weak APs, and APs switch off): 1, the plain

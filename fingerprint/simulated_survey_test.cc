@@ -109,10 +109,10 @@ TEST(SimulatedSurveyTest, NextDayWalkMedianUnderTwoMetresInTheCorridors) {
               eval->ToString().c_str());
   const ErrorStats& kl = StatsOf(*eval, Method::kKl);
   EXPECT_LT(kl.median_m, 2.0);
-  // Measured: median 0.42 m, P90 0.92 m (the paper: 1 m and 2 m along
+  // Measured: median 0.46 m, P90 0.96 m (the paper: 1 m and 2 m along
   // office corridors); every baseline is worse.
-  EXPECT_NEAR(kl.median_m, 0.42, 0.1);
-  EXPECT_NEAR(kl.p90_m, 0.92, 0.15);
+  EXPECT_NEAR(kl.median_m, 0.457, 0.1);
+  EXPECT_NEAR(kl.p90_m, 0.964, 0.15);
   for (const MethodResult& r : eval->methods) {
     if (r.method != Method::kKl) {
       EXPECT_LT(kl.mean_m, r.stats.mean_m) << MethodName(r.method);

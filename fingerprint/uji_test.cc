@@ -249,7 +249,7 @@ double RemoveAThird(std::vector<LabelledQuery>& queries) {
 TEST(UjiLibTest, RemovingAThirdOfTheApsFromTheQueries) {
   RFS_LOAD_UJI(uji);
   // Protocol (b), queries between the fingerprints: KL's mean error moves
-  // by 1 % (weighted kNN's by 23 %, Horus's by 2 %).
+  // by 1 % (weighted kNN's by 23 %, Horus's by 14 %).
   auto queries = testing::WindowsOf(uji->sets, "*");
   auto full = RunProtocol(*uji, "*", queries, true);
   EXPECT_NEAR(RemoveAThird(queries), 0.28, 0.02);  // Of the readings.
