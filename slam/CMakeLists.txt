@@ -1,31 +1,72 @@
+# zlib: tests and benchmarks read w10000.graph.gz (testing/files.h).
+find_package(ZLIB REQUIRED)
+
 # Online-stage algorithms (paper sections III-A, III-B) and trajectory evaluation. Pure functions on
 # core types: no SQLite, HTTP or file I/O; images are decoded from bytes here, inside slam/.
 rfs_add_module(slam
   SOURCES
     evaluation.cc
+    georeference.cc
     horizon_scan.cc
     image_io.cc
     internal/gaussian.cc
     occupancy.cc
+    online_stage.cc
+    pipeline.cc
+    pose_graph/chordal.cc
+    pose_graph/graph_io.cc
+    pose_graph/internal/graph_index.cc
+    pose_graph/internal/tree_sgd.cc
+    pose_graph/optimizer.cc
+    pose_graph/pose_graph.cc
+    pose_graph/qr_registration.cc
+    qr_detection.cc
+    qr_pose.cc
     tinyslam.cc
     visual_rotation.cc
     wheel_odometry.cc
   PUBLIC_DEPS rfs::core
-  PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_video)
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_video opencv_calib3d Ceres::ceres ZXing::ZXing
+               GeographicLib::GeographicLib)
 
-# Test and benchmark helpers: synthetic scans, and the real datasets read through the importers
+# Test and benchmark helpers: synthetic scans, the real datasets read through the importers
 # (testing/datasets.cc is the one place slam/ code touches ingest/; the library above never links
-# it).
-add_library(rfs_slam_testing STATIC testing/datasets.cc testing/synthetic_scans.cc)
-target_link_libraries(rfs_slam_testing PUBLIC rfs::slam rfs::core PRIVATE rfs::ingest rfs_warnings)
+# it), files (gzip included) and simulated surveys with QR sightings (testing/qr_survey.cc, on sim/).
+add_library(rfs_slam_testing STATIC
+  testing/datasets.cc testing/files.cc testing/qr_survey.cc testing/synthetic_scans.cc)
+target_link_libraries(rfs_slam_testing PUBLIC rfs::slam rfs::core rfs::sim
+                                       PRIVATE rfs::ingest ZLIB::ZLIB rfs_warnings)
+
+# Simulated surveys for the online stage's end-to-end tests and benchmark: sim/ writes the bundle,
+# ingest/ reads it back (rfs_sim is defined after slam/; CMake resolves the name at generate time).
+add_library(rfs_slam_sim_testing STATIC testing/simulated_survey.cc)
+target_link_libraries(rfs_slam_sim_testing PUBLIC rfs::slam rfs_sim PRIVATE rfs::ingest rfs_warnings)
 
 rfs_add_tests(slam_test
   SOURCES
     evaluation_test.cc
+    georeference_test.cc
     horizon_scan_test.cc
     image_io_test.cc
     occupancy_test.cc
+    online_stage_test.cc
+    pose_graph/graph_io_test.cc
+    pose_graph/internal/cost_functions_test.cc
+    pose_graph/optimizer_test.cc
+    pose_graph/qr_registration_test.cc
+    qr_detection_test.cc
+    qr_pose_test.cc
     tinyslam_test.cc
     visual_rotation_test.cc
     wheel_odometry_test.cc
-  DEPS rfs::slam rfs_slam_testing opencv_core opencv_imgproc opencv_imgcodecs)
+  DEPS rfs::slam rfs_slam_testing rfs_slam_sim_testing rfs::sim opencv_core opencv_imgproc
+       opencv_imgcodecs ZXing::ZXing GeographicLib::GeographicLib Ceres::ceres)
+
+# The online stage end to end on the simulated 6-minute office survey: its own executable and
+# label, since simulating the survey takes most of its 30 s.
+if(RFS_BUILD_TESTS)
+  add_executable(slam_office_test online_stage_office_test.cc)
+  target_link_libraries(slam_office_test PRIVATE rfs::slam rfs_slam_sim_testing rfs_testing
+                                                 GTest::gtest GTest::gtest_main rfs_warnings)
+  gtest_discover_tests(slam_office_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 300)
+endif()

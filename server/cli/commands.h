@@ -47,10 +47,14 @@ int ReportError(const Status& status);
 
 // Each module's commands, in server/cli/<module>_commands.cc.
 void RegisterCoreCommands(CommandRegistry& registry);
+void RegisterGraphCommands(CommandRegistry& registry);
 void RegisterImportCommands(CommandRegistry& registry);
 void RegisterIngestCommands(CommandRegistry& registry);
 void RegisterSimCommands(CommandRegistry& registry);
 void RegisterSlamCommands(CommandRegistry& registry);
+void RegisterServerCommands(CommandRegistry& registry);
+void RegisterRunCommands(CommandRegistry& registry);
+void RegisterDemoCommands(CommandRegistry& registry);
 // After the import and slam commands: it adds to their "import" and "eval".
 void RegisterFingerprintCommands(CommandRegistry& registry);
 
@@ -60,6 +64,10 @@ inline void RegisterAllCommands(CommandRegistry& registry) {
   RegisterImportCommands(registry);
   RegisterSimCommands(registry);
   RegisterSlamCommands(registry);
+  RegisterServerCommands(registry);
+  RegisterRunCommands(registry);
+  RegisterDemoCommands(registry);
+  RegisterGraphCommands(registry);
   RegisterFingerprintCommands(registry);
 }
 
