@@ -8,6 +8,8 @@ rfs_add_module(server
     cli/core_commands.cc
     cli/demo_commands.cc
     cli/graph_commands.cc
+    cli/fingerprint_commands.cc
+    cli/fingerprint_io.cc
     cli/import_commands.cc
     cli/ingest_commands.cc
     cli/sim_commands.cc
@@ -41,7 +43,7 @@ rfs_add_module(server
     tiles/tile_grid.cc
     tus/tus_service.cc
     upload/upload_client.cc
-  PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::sim rfs::slam
+  PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::sim rfs::slam rfs::fingerprint
               httplib::httplib nlohmann_json::nlohmann_json spdlog::spdlog
   PRIVATE_DEPS CLI11::CLI11 fmt::fmt OpenSSL::Crypto ZLIB::ZLIB)
 
