@@ -3,7 +3,6 @@
 // next-day walk, the survey uploaded through the real resumable upload,
 // every SLAM variant of this build run as a job, one table and the plots;
 // then the server stays up for the viewer until Ctrl-C (or --exit).
-#include <httplib.h>
 #include <signal.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -22,6 +21,7 @@
 #include "server/auth/auth.h"
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
+#include "server/http/httplib_include.h"
 #include "server/server.h"
 #include "server/upload/upload_client.h"
 #include "sim/plot.h"
