@@ -2,6 +2,7 @@ rfs_add_module(storage
   SOURCES
     data_dir.cc
     database.cc
+    fingerprint_store.cc
     frame_store.cc
     job_store.cc
     run_store.cc
@@ -17,6 +18,7 @@ rfs_add_tests(storage_test
   SOURCES
     data_dir_test.cc
     database_test.cc
+    fingerprint_store_test.cc
     frame_store_test.cc
     job_store_test.cc
     run_store_test.cc

@@ -290,12 +290,42 @@ CREATE TABLE run_artifacts (
 ) STRICT, WITHOUT ROWID;
 )sql";
 
+// Version 4: fingerprint maps (issue 10).
+// - A map is built from one run's trajectory by a `fingerprint-map` job, or
+//   combined from other maps; `state` follows its job (a combined map is
+//   ready at once). The map itself is one CBOR blob (sites, per-AP SNR
+//   histograms): the server loads ready maps whole into memory and never
+//   reads them per request, so there is nothing to gain from rows per site.
+// - `version` grows on every write, so caches and ETags can key on it.
+constexpr std::string_view kSchemaV4 = R"sql(
+CREATE TABLE fingerprint_maps (
+  key INTEGER PRIMARY KEY,
+  survey INTEGER NOT NULL REFERENCES surveys (key) ON DELETE CASCADE,
+  run INTEGER REFERENCES runs (key) ON DELETE SET NULL,
+  name TEXT NOT NULL CHECK (length(name) BETWEEN 1 AND 200),
+  frame TEXT NOT NULL CHECK (frame IN ('map', 'building')),
+  state TEXT NOT NULL CHECK (state IN ('queued', 'running', 'done', 'failed',
+                                       'cancelled')),
+  job INTEGER REFERENCES jobs (key) ON DELETE SET NULL,
+  options_json TEXT NOT NULL DEFAULT '{}',
+  summary_json TEXT NOT NULL DEFAULT '{}',
+  site_count INTEGER NOT NULL DEFAULT 0,
+  ap_count INTEGER NOT NULL DEFAULT 0,
+  version INTEGER NOT NULL DEFAULT 0,
+  created_at_ns INTEGER NOT NULL,
+  finished_at_ns INTEGER,
+  map_cbor BLOB
+) STRICT;
+CREATE INDEX fingerprint_maps_by_survey ON fingerprint_maps (survey);
+)sql";
+
 constexpr Migration kMigrations[] = {
     {1, "surveys, sensor streams and the blob frame store", kSchemaV1},
     {2, "tokens, jobs, uploads and runs", kSchemaV2},
     {3,
      "run results: trajectories, artifacts, summaries and metrics",
      kSchemaV3},
+    {4, "fingerprint maps", kSchemaV4},
 };
 
 }  // namespace

@@ -45,11 +45,12 @@ class DatabaseSchemaTest : public ::testing::Test {
 TEST_F(DatabaseSchemaTest, NewDatabaseHasEveryTableAtTheLatestVersion) {
   auto db = Database::Open(path(), testing::ScratchOpenOptions());
   ASSERT_TRUE(db.ok()) << db.status();
-  EXPECT_EQ(LatestSchemaVersion(), 3);
+  EXPECT_EQ(LatestSchemaVersion(), 4);
   EXPECT_EQ(*SchemaVersion(*db), LatestSchemaVersion());
   EXPECT_EQ(Tables(*db),
             (std::set<std::string>{"blobs",
                                    "commands",
+                                   "fingerprint_maps",
                                    "frames",
                                    "groundtruth",
                                    "jobs",
