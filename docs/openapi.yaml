@@ -424,6 +424,36 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "501": {$ref: "#/components/responses/NotImplemented"}
+    post:
+      summary: Build a fingerprint map from a finished run's trajectory and its survey's WiFi scans (a fingerprint-map job)
+      x-scopes: [analyst]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [run_id]
+              properties:
+                run_id: {type: integer}
+                name: {type: string, maxLength: 200}
+                options:
+                  type: object
+                  description: "site_spacing_m (2), window_s (20), min_scans_per_site (3), max_pose_gap_s (2), histogram.bin_width_db (2), histogram.default_noise_floor_dbm (-100), frame (auto|building|map)"
+      responses:
+        "202":
+          description: The map row (state queued) and its job
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  fingerprint_map: {$ref: "#/components/schemas/FingerprintMapRecord"}
+                  job: {type: object, properties: {id: {type: integer}, url: {type: string}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
   /api/v1/fingerprint-maps/{id}:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
@@ -472,9 +502,76 @@ paths:
         "400": {$ref: "#/components/responses/BadRequest"}
         "404": {$ref: "#/components/responses/NotFound"}
         "501": {$ref: "#/components/responses/NotImplemented"}
+  /api/v1/fingerprint-maps/combine:
+    post:
+      summary: Combine fingerprint maps of one floor into a new map (weighted by age or chosen weights)
+      x-scopes: [analyst]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [maps]
+              properties:
+                maps: {type: array, minItems: 2, maxItems: 32, items: {type: string}}
+                name: {type: string}
+                weighting: {type: string, enum: [age, chosen]}
+                weights: {type: array, items: {type: number, minimum: 0}}
+                half_life_days: {type: number}
+                merge_radius_m: {type: number}
+      responses:
+        "201":
+          description: The combined map, ready at once
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  fingerprint_map: {$ref: "#/components/schemas/FingerprintMapRecord"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+  /api/v1/fingerprint-maps/{id}/changes:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}, description: the later map}
+      - {name: before, in: query, required: true, schema: {type: string}, description: the earlier map}
+      - {name: shift_threshold_db, in: query, schema: {type: number, default: 6}}
+    get:
+      summary: What changed between two surveys' maps (APs that appeared, vanished or shifted in mean RSSI)
+      x-scopes: [analyst]
+      responses:
+        "200":
+          description: The change report
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  before: {type: string}
+                  after: {type: string}
+                  matched_pairs: {type: integer}
+                  aps_compared: {type: integer}
+                  text: {type: string}
+                  changes:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        bssid: {type: string}
+                        ssid: {type: string}
+                        kind: {type: string, enum: [appeared, vanished, shifted]}
+                        rms_shift_db: {type: number}
+                        median_shift_db: {type: number}
+                        pairs_before: {type: integer}
+                        pairs_after: {type: integer}
+                        pairs_both: {type: integer}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
   /api/v1/locate:
     post:
-      summary: Where the readings were taken (through the server's Locator; 501 until one is plugged in)
+      summary: Where the readings were taken (KL-divergence kernel regression by default; kNN and Horus baselines)
       x-scopes: [locate, analyst]
       requestBody:
         required: true
@@ -483,9 +580,23 @@ paths:
             schema:
               type: object
               additionalProperties: false
-              required: [scans]
+              description: "either readings (grouped into scans by t) or scans; map defaults to the newest map"
               properties:
+                map: {type: string}
                 map_id: {type: string}
+                method: {type: string, enum: [kl, knn, wknn, horus], default: kl}
+                readings:
+                  type: array
+                  minItems: 1
+                  maxItems: 20000
+                  items:
+                          type: object
+                          required: [bssid, rssi_dbm]
+                          properties:
+                            bssid: {type: string, example: "aa:bb:cc:dd:ee:ff"}
+                            rssi_dbm: {type: number, minimum: -150, maximum: 0}
+                            noise_dbm: {type: number, minimum: -150, maximum: 0}
+                            t: {type: number, description: "scan time, seconds; readings with one t form one scan"}
                 scans:
                   type: array
                   minItems: 1
@@ -498,33 +609,57 @@ paths:
                       readings:
                         type: array
                         items:
-                          type: object
-                          required: [bssid, rssi_dbm]
-                          properties:
-                            bssid: {type: string}
-                            rssi_dbm: {type: number, minimum: -150, maximum: 30}
-                            noise_dbm: {type: number}
+                            type: object
+                            required: [bssid, rssi_dbm]
+                            properties:
+                              bssid: {type: string, example: "aa:bb:cc:dd:ee:ff"}
+                              rssi_dbm: {type: number, minimum: -150, maximum: 0}
+                              noise_dbm: {type: number, minimum: -150, maximum: 0}
+                              t: {type: number, description: "scan time, seconds; readings with one t form one scan"}
       responses:
         "200":
-          description: The estimate in the building frame
+          description: The estimate
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Location"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "409": {$ref: "#/components/responses/Conflict"}
+  /api/v1/track:
+    post:
+      summary: Tracking mode, successive windows of one device smoothed over time (one estimate per window)
+      x-scopes: [locate, analyst]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [windows]
+              properties:
+                map: {type: string}
+                method: {type: string, enum: [kl, knn, wknn, horus], default: kl}
+                speed_mps: {type: number, minimum: 0, maximum: 50, default: 1.5}
+                windows:
+                  type: array
+                  minItems: 1
+                  maxItems: 2000
+                  items:
+                    type: object
+                    description: a /locate body without map and method
+      responses:
+        "200":
+          description: One estimate per window, in order
           content:
             application/json:
               schema:
                 type: object
                 properties:
-                  map_id: {type: string}
-                  position:
-                    type: object
-                    properties:
-                      x_m: {type: number}
-                      y_m: {type: number}
-                      frame: {type: string, enum: [building]}
-                  uncertainty_m: {type: number}
-                  method: {type: string}
+                  estimates: {type: array, items: {$ref: "#/components/schemas/Location"}}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
-        "404": {$ref: "#/components/responses/NotFound"}
-        "501": {$ref: "#/components/responses/NotImplemented"}
+        "409": {$ref: "#/components/responses/Conflict"}
 
   /api/v1/tiles:
     get:
@@ -754,6 +889,50 @@ components:
       description: "unavailable: the database stayed busy; retry after Retry-After"
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
   schemas:
+    FingerprintMapRecord:
+      type: object
+      properties:
+        id: {type: string}
+        name: {type: string}
+        survey_id: {type: string}
+        run_id: {type: [integer, "null"]}
+        frame: {type: string, enum: [building, map]}
+        state: {type: string, enum: [queued, running, done, failed, cancelled]}
+        job_id: {type: [integer, "null"]}
+        site_count: {type: integer}
+        ap_count: {type: integer}
+        version: {type: string}
+        created_at: {type: string}
+        statistics: {type: object}
+        url: {type: string}
+    Location:
+      type: object
+      properties:
+        map_id: {type: string}
+        method: {type: string}
+        position:
+          type: object
+          properties:
+            x_m: {type: number}
+            y_m: {type: number}
+            frame: {type: string, enum: [building, map]}
+        floor: {type: [integer, "null"]}
+        uncertainty_m: {type: number, description: weighted spread of the places behind the estimate}
+        latitude_deg: {type: number, description: when the survey is georeferenced}
+        longitude_deg: {type: number}
+        top_matches:
+          type: array
+          items:
+            type: object
+            properties:
+              x_m: {type: number}
+              y_m: {type: number}
+              floor: {type: [integer, "null"]}
+              score: {type: number}
+              weight: {type: number}
+        scans: {type: integer}
+        aps_heard: {type: integer}
+        aps_unknown: {type: integer}
     FeatureCollection:
       type: object
       description: "GeoJSON (RFC 7946) whose coordinates are building-frame metres [x, y], not WGS84; `frame: building` says so"

@@ -30,6 +30,10 @@ rfs_add_module(server
     http/params.cc
     jobs/ingest_job.cc
     jobs/job_runner.cc
+    fingerprints/fingerprint_api.cc
+    fingerprints/fingerprint_job.cc
+    fingerprints/fingerprint_service.cc
+    fingerprints/map_codec.cc
     runs/export.cc
     runs/online_variants.cc
     runs/options.cc

@@ -16,6 +16,9 @@
 #include "server/api/api.h"
 #include "server/auth/auth.h"
 #include "server/db_pool.h"
+#include "server/fingerprints/fingerprint_api.h"
+#include "server/fingerprints/fingerprint_job.h"
+#include "server/fingerprints/fingerprint_service.h"
 #include "server/http/metrics.h"
 #include "server/jobs/ingest_job.h"
 #include "server/runs/run_job.h"
@@ -71,6 +74,8 @@ struct Server::Impl {
   std::unique_ptr<tus::TusService> tus;
   std::unique_ptr<api::Api> api;
   std::unique_ptr<api::ViewerApi> viewer;
+  std::shared_ptr<fingerprints::FingerprintService> fingerprints;
+  std::unique_ptr<fingerprints::FingerprintApi> fingerprint_api;
   std::unique_ptr<http::HttpServer> http;
   int port = 0;
   bool started = false;
@@ -165,6 +170,10 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
       impl->kinds.Register(jobs::MakeIngestJobKind(root, ingest)));
   RFS_RETURN_IF_ERROR(runs::RegisterRunKinds(
       runs::BuiltInVariants(), *impl->pool, impl->kinds, impl->variants));
+  impl->fingerprints =
+      std::make_shared<fingerprints::FingerprintService>(*impl->pool);
+  RFS_RETURN_IF_ERROR(fingerprints::RegisterFingerprintJobKind(
+      *impl->pool, impl->fingerprints, impl->kinds));
 
   jobs::RunnerOptions runner;
   runner.workers = options.job_workers;
@@ -196,10 +205,16 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
   viewer.web_dir = options.web_dir;
   viewer.tile_cache.memory_bytes = options.tile_cache_bytes;
   viewer.tile_cache.disk_dir = root / "cache" / "tiles";
-  impl->viewer = std::make_unique<api::ViewerApi>(*impl->pool,
-                                                  std::move(viewer),
-                                                  options.fingerprint_maps,
-                                                  options.locator);
+  impl->viewer = std::make_unique<api::ViewerApi>(
+      *impl->pool,
+      std::move(viewer),
+      options.fingerprint_maps
+          ? options.fingerprint_maps
+          : std::shared_ptr<tiles::FingerprintTileSource>(impl->fingerprints),
+      options.locator ? options.locator
+                      : std::shared_ptr<tiles::Locator>(impl->fingerprints));
+  impl->fingerprint_api = std::make_unique<fingerprints::FingerprintApi>(
+      *impl->pool, *impl->runner, impl->fingerprints);
 
   RFS_ASSIGN_OR_RETURN(std::shared_ptr<spdlog::logger> access,
                        MakeAccessLog(options.access_log));
@@ -219,6 +234,7 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
   impl->tus->AddRoutes(*impl->http);
   impl->api->AddRoutes(*impl->http);
   impl->viewer->AddRoutes(*impl->http);
+  impl->fingerprint_api->AddRoutes(*impl->http);
   RFS_ASSIGN_OR_RETURN(impl->port, impl->http->Bind());
   return std::unique_ptr<Server>(new Server(std::move(impl)));
 }
@@ -237,6 +253,7 @@ api::RunVariantRegistry& Server::run_variants() { return impl_->variants; }
 Status Server::Start() {
   if (impl_->started) return FailedPreconditionError("already started");
   RFS_RETURN_IF_ERROR(impl_->tus->Recover());
+  RFS_RETURN_IF_ERROR(impl_->fingerprints->Refresh());
   RFS_ASSIGN_OR_RETURN(storage::RequeueSummary requeued,
                        impl_->runner->Start());
   if (!requeued.requeued.empty() || !requeued.failed.empty() ||

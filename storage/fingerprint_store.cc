@@ -97,11 +97,10 @@ StatusOr<std::optional<FingerprintMapRecord>> FingerprintStore::Find(
 
 StatusOr<std::vector<FingerprintMapRecord>> FingerprintStore::List(
     std::optional<JobState> state) {
-  RFS_ASSIGN_OR_RETURN(
-      Statement stmt,
-      db_.Prepare(std::string(kSelect) +
-                  (state ? " WHERE m.state = ? ORDER BY m.key"
-                         : " ORDER BY m.key")));
+  RFS_ASSIGN_OR_RETURN(Statement stmt,
+                       db_.Prepare(std::string(kSelect) +
+                                   (state ? " WHERE m.state = ? ORDER BY m.key"
+                                          : " ORDER BY m.key")));
   if (state) RFS_RETURN_IF_ERROR(stmt.Bind(1, JobStateName(*state)));
   std::vector<FingerprintMapRecord> out;
   while (true) {
@@ -139,10 +138,11 @@ Status FingerprintStore::SaveContent(int64_t id,
   }
   RFS_ASSIGN_OR_RETURN(
       Statement stmt,
-      db_.Prepare("UPDATE fingerprint_maps SET map_cbor = ?, site_count = ?, "
-                  "ap_count = ?, summary_json = ?, state = 'done', "
-                  "finished_at_ns = ?, version = (SELECT coalesce(max(version), "
-                  "0) + 1 FROM fingerprint_maps) WHERE key = ?"));
+      db_.Prepare(
+          "UPDATE fingerprint_maps SET map_cbor = ?, site_count = ?, "
+          "ap_count = ?, summary_json = ?, state = 'done', "
+          "finished_at_ns = ?, version = (SELECT coalesce(max(version), "
+          "0) + 1 FROM fingerprint_maps) WHERE key = ?"));
   RFS_RETURN_IF_ERROR(stmt.BindBlobNoCopy(1, content.cbor));
   RFS_RETURN_IF_ERROR(stmt.Bind(2, content.site_count));
   RFS_RETURN_IF_ERROR(stmt.Bind(3, content.ap_count));

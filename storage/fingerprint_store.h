@@ -69,7 +69,8 @@ class FingerprintStore {
   Status SetJob(int64_t id, JobId job);
   Status SetState(int64_t id, JobState state);
   // Writes the map, bumps its version and marks it done.
-  Status SaveContent(int64_t id, const FingerprintMapContent& content,
+  Status SaveContent(int64_t id,
+                     const FingerprintMapContent& content,
                      Time now);
   // The encoded map; nullopt while it has none. kNotFound for an unknown id.
   StatusOr<std::optional<std::string>> LoadCbor(int64_t id);

@@ -103,8 +103,7 @@ TEST_F(FingerprintStoreTest, RefusesBadInputNamingTheField) {
   EXPECT_EQ(store.Insert(m, {}).status().code(), StatusCode::kNotFound);
   EXPECT_EQ(store.SetState(99, JobState::kDone).code(), StatusCode::kNotFound);
   EXPECT_EQ(store.LoadCbor(99).status().code(), StatusCode::kNotFound);
-  EXPECT_EQ(store.SaveContent(99, {}, {}).code(),
-            StatusCode::kInvalidArgument);
+  EXPECT_EQ(store.SaveContent(99, {}, {}).code(), StatusCode::kInvalidArgument);
 }
 
 TEST_F(FingerprintStoreTest, MapsGoWithTheirSurvey) {

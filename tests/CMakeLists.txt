@@ -40,6 +40,10 @@ rfs_add_tests(server_api_test
   SOURCES server_api_test.cc tus_protocol_test.cc
   DEPS rfs_server_testing OpenSSL::Crypto)
 
+rfs_add_tests(fingerprint_api_test
+  SOURCES fingerprint_api_test.cc
+  DEPS rfs_server_testing rfs_fingerprint_testing)
+
 rfs_add_tests(upload_test
   SOURCES upload_test.cc
   DEPS rfs_server_testing)

@@ -321,8 +321,8 @@ TEST(ServerApiTest, RunSpecsAreValidatedAndUnknownVariantsRefused) {
   EXPECT_EQ(Body(missing)["error"]["details"]["missing"],
             nlohmann::json({1, 2}));
   auto maps = c->Get("/api/v1/fingerprint-maps");
-  EXPECT_EQ(maps->status, 501);
-  EXPECT_EQ(ErrorCode(maps), "not_implemented");
+  EXPECT_EQ(maps->status, 200);
+  EXPECT_EQ(Body(maps)["total"], 0);
 }
 
 // The run plumbing with a variant registered by the test (the SLAM issues

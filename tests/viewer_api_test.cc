@@ -401,22 +401,29 @@ TEST_F(ViewerApiTest, LandmarksFramesAndWifi) {
       400);
 }
 
-TEST_F(ViewerApiTest, FingerprintRoutesAnswer501WithoutASource) {
+// The built-in fingerprint service before any map is built: an empty list,
+// 404 for a map, 409 for a query (nothing to locate with), 400s naming the
+// field for malformed queries.
+TEST_F(ViewerApiTest, FingerprintRoutesBeforeAnyMapIsBuilt) {
+  auto list = Get("/api/v1/fingerprint-maps");
+  ASSERT_TRUE(list);
+  EXPECT_EQ(list->status, 200);
+  EXPECT_EQ(Body(list)["total"], 0);
   for (const std::string path :
-       {"/api/v1/fingerprint-maps",
-        "/api/v1/fingerprint-maps/1",
+       {"/api/v1/fingerprint-maps/1",
         "/api/v1/fingerprint-maps/1/sites.geojson",
         "/api/v1/fingerprint-maps/1/aps/aa:bb:cc:dd:ee:ff/tiles/4/0/0.png"}) {
     auto r = Get(path);
     ASSERT_TRUE(r) << path;
-    EXPECT_EQ(r->status, 501) << path;
-    EXPECT_EQ(ErrorCode(r), "not_implemented") << path;
+    EXPECT_EQ(r->status, 404) << path;
+    EXPECT_EQ(ErrorCode(r), "not_found") << path;
   }
   const std::string query =
       R"({"scans":[{"readings":[{"bssid":"aa:bb:cc:dd:ee:ff","rssi_dbm":-60}]}]})";
   auto locate = client_->Post("/api/v1/locate", query, "application/json");
   ASSERT_TRUE(locate);
-  EXPECT_EQ(locate->status, 501);
+  EXPECT_EQ(locate->status, 409);
+  EXPECT_EQ(ErrorCode(locate), "conflict");
   auto bad =
       client_->Post("/api/v1/locate", R"({"scans":[]})", "application/json");
   ASSERT_TRUE(bad);
@@ -429,11 +436,11 @@ TEST_F(ViewerApiTest, FingerprintRoutesAnswer501WithoutASource) {
   ASSERT_TRUE(bad_bssid);
   EXPECT_EQ(Body(bad_bssid)["error"]["details"]["field"],
             "scans[0].readings[0].bssid");
-  // The locate scope may locate.
+  // The locate scope may locate (and gets the same answer).
   auto as_locate = server_->Client(server_->tokens().locate)
                        ->Post("/api/v1/locate", query, "application/json");
   ASSERT_TRUE(as_locate);
-  EXPECT_EQ(as_locate->status, 501);
+  EXPECT_EQ(as_locate->status, 409);
 }
 
 // What the fingerprint module will provide, in memory.

@@ -12,6 +12,7 @@
 #include <unordered_map>
 
 #include "server/api/render.h"
+#include "server/fingerprints/fingerprint_api.h"
 #include "server/http/params.h"
 #include "server/runs/export.h"
 #include "server/runs/run_job.h"
@@ -183,8 +184,12 @@ nlohmann::json MapInfoJson(const tiles::FingerprintMapInfo& m,
       {"ap_count", m.aps.size()},
       {"version", m.version},
       {"created_at", m.created_at},
+      {"frame", m.frame},
       {"url", "/api/v1/fingerprint-maps/" + m.id},
   };
+  const nlohmann::json stats =
+      nlohmann::json::parse(m.summary_json, nullptr, false);
+  j["statistics"] = stats.is_discarded() ? nlohmann::json::object() : stats;
   if (with_aps) {
     nlohmann::json aps = nlohmann::json::array();
     for (const auto& ap : m.aps) {
@@ -1015,76 +1020,35 @@ struct ViewerApi::Impl {
                std::move(message),
                {{"field", field}});
     };
-    if (body.is_discarded() || !body.is_object()) {
-      return bad("the body must be a JSON object {\"scans\": [...]}", "");
+    if (body.is_discarded()) {
+      return bad("the body must be a JSON object {\"map\", \"readings\"}",
+                 "body");
     }
-    for (const auto& [k, v] : body.items()) {
-      if (k != "map_id" && k != "scans") {
-        return bad("unknown field '" + k + "'; a query has map_id, scans", k);
-      }
-    }
-    tiles::LocateQuery q;
-    if (body.contains("map_id")) {
-      if (!body["map_id"].is_string()) return bad("must be a string", "map_id");
-      q.map_id = body["map_id"].get<std::string>();
-    }
-    if (!body.contains("scans") || !body["scans"].is_array() ||
-        body["scans"].empty() || body["scans"].size() > 600) {
-      return bad("'scans' must be an array of 1 to 600 scans", "scans");
-    }
-    for (size_t i = 0; i < body["scans"].size(); ++i) {
-      const auto& s = body["scans"][i];
-      const std::string at = "scans[" + std::to_string(i) + "]";
-      if (!s.is_object() || !s.contains("readings") ||
-          !s["readings"].is_array()) {
-        return bad("must be an object with 'readings'", at);
-      }
-      tiles::LocateScan scan;
-      if (s.contains("t_ns")) {
-        if (!s["t_ns"].is_number_integer())
-          return bad("must be an integer", at + ".t_ns");
-        scan.t_ns = s["t_ns"].get<int64_t>();
-      }
-      for (size_t j = 0; j < s["readings"].size(); ++j) {
-        const auto& r = s["readings"][j];
-        const std::string rat = at + ".readings[" + std::to_string(j) + "]";
-        if (!r.is_object() || !r.contains("bssid") || !r["bssid"].is_string() ||
-            !r.contains("rssi_dbm") || !r["rssi_dbm"].is_number()) {
-          return bad("must be {\"bssid\": \"aa:bb:..\", \"rssi_dbm\": -60}",
-                     rat);
-        }
-        auto b = Bssid::Parse(r["bssid"].get<std::string>());
-        if (!b.ok()) return bad("not a BSSID", rat + ".bssid");
-        tiles::LocateReading reading;
-        reading.bssid = b->ToString();
-        reading.rssi_dbm = r["rssi_dbm"].get<double>();
-        if (!std::isfinite(reading.rssi_dbm) || reading.rssi_dbm < -150 ||
-            reading.rssi_dbm > 30) {
-          return bad("must be between -150 and 30 dBm", rat + ".rssi_dbm");
-        }
-        if (r.contains("noise_dbm") && r["noise_dbm"].is_number()) {
-          reading.noise_dbm = r["noise_dbm"].get<double>();
-        }
-        scan.readings.push_back(std::move(reading));
-      }
-      q.scans.push_back(std::move(scan));
+    auto q = fingerprints::ParseLocateQuery(body);
+    if (!q.ok()) {
+      return bad(std::string(q.status().message()),
+                 std::string(q.status().context()));
     }
     if (!locator) {
       return ex.Error(501,
                       http::code::kNotImplemented,
-                      "this server has no fingerprint localiser yet; the "
-                      "fingerprint issue adds it",
+                      "this server has no fingerprint localiser",
                       {{"resource", "locate"}});
     }
-    auto result = locator->Locate(q);
-    if (!result.ok()) return ex.StatusError(result.status());
-    ex.Json(
-        200,
-        {{"map_id", result->map_id},
-         {"position",
-          {{"x_m", result->x_m}, {"y_m", result->y_m}, {"frame", "building"}}},
-         {"uncertainty_m", result->uncertainty_m},
-         {"method", result->method}});
+    auto result = locator->Locate(*q);
+    if (!result.ok()) {
+      const Status& s = result.status();
+      // A map the client named that does not exist is a bad request field,
+      // like any other in the body.
+      if (s.code() == StatusCode::kNotFound ||
+          s.code() == StatusCode::kInvalidArgument) {
+        return bad(std::string(s.message()),
+                   s.context().empty() ? std::string("map")
+                                       : std::string(s.context()));
+      }
+      return ex.StatusError(s);
+    }
+    ex.Json(200, fingerprints::LocateResultJson(*result));
   }
 
   void TilesInfo(http::Exchange& ex) {

@@ -398,10 +398,56 @@ VariantDefinition OdometryBearingVariant() {
 
 }  // namespace
 
+namespace {
+
+// The survey's own ground truth as a run: the reference an analyst builds a
+// fingerprint map from before any SLAM run is registered (the simulator's
+// ground truth is exact), and a row to compare the SLAM variants against.
+// Not a SLAM variant: it reads groundtruth.csv and nothing else.
+VariantDefinition GroundTruthVariant() {
+  VariantDefinition v;
+  v.name = "groundtruth";
+  v.description =
+      "The survey's ground truth (groundtruth.csv) as a run, for reference "
+      "fingerprint maps and comparisons; fails when the survey has none.";
+  v.options = OptionTable({});
+  v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
+    const auto& gt = rc.inputs.ground_truth;
+    if (gt.size() < 2) {
+      return FailedPreconditionError("survey '" + rc.inputs.survey.id.value() +
+                                     "' has no ground truth (groundtruth.csv)");
+    }
+    const auto& info = rc.inputs.manifest.groundtruth;
+    if (info && info->body != "base") {
+      return FailedPreconditionError(
+          "the ground truth is of the " + info->body +
+          ", not the robot base; a camera trajectory cannot place WiFi "
+          "scans without the camera_T_base the bundle lacks");
+    }
+    storage::RunResults r;
+    for (const GroundTruthPose& p : gt) {
+      if (!r.map_poses.empty() && p.t <= r.map_poses.back().t) continue;
+      r.map_poses.push_back({p.t, p.reference_T_body, "groundtruth"});
+    }
+    const std::string frame = info ? info->frame : std::string("building");
+    if (frame == "building") r.building_poses = r.map_poses;
+    r.summary_json = nlohmann::json{{"poses", r.map_poses.size()},
+                                    {"ground_truth_frame", frame},
+                                    {"source", info ? info->source : ""}}
+                         .dump();
+    rc.progress(1, "ground truth copied");
+    return r;
+  };
+  return v;
+}
+
+}  // namespace
+
 const VariantCatalog& BuiltInVariants() {
   static const VariantCatalog* catalog = [] {
     auto* c = new VariantCatalog;
-    for (VariantDefinition v : {OdometryVariant(), OdometryBearingVariant()}) {
+    for (VariantDefinition v :
+         {OdometryVariant(), OdometryBearingVariant(), GroundTruthVariant()}) {
       // A failure is a programmer error: the names are fixed here.
       if (!c->Add(std::move(v)).ok()) std::abort();
     }

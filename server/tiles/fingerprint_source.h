@@ -37,7 +37,9 @@ struct FingerprintMapInfo {
   // Changes whenever the map's sites change (a build number, a content hash,
   // an update time): tile caches and ETags are keyed by it.
   std::string version;
-  std::string created_at;  // RFC 3339, for people.
+  std::string created_at;           // RFC 3339, for people.
+  std::string frame = "building";   // Of the sites: "map" when unregistered.
+  std::string summary_json = "{}";  // The build's statistics.
 };
 
 // The mean signal of one AP at one site.
@@ -84,6 +86,16 @@ struct LocateScan {
 struct LocateQuery {
   std::optional<std::string> map_id;
   std::vector<LocateScan> scans;
+  std::string method = "kl";  // "kl", "knn", "wknn", "horus".
+};
+
+// A candidate place of an answer.
+struct LocateMatch {
+  double x_m = 0;
+  double y_m = 0;
+  std::optional<int> floor;
+  double score = 0;   // The method's dissimilarity; lower is better.
+  double weight = 0;  // Share of the estimate.
 };
 struct LocateResult {
   std::string map_id;
@@ -91,6 +103,15 @@ struct LocateResult {
   double y_m = 0;
   double uncertainty_m = 0;  // Radius of the circle the viewer draws.
   std::string method;        // "kl", "knn", "horus", ...
+  std::string frame = "building";
+  std::optional<int> floor;
+  std::vector<LocateMatch> top_matches;  // Best first.
+  int scans = 0;
+  int aps_heard = 0;    // Query APs the map knows.
+  int aps_unknown = 0;  // Query APs the map lacks (ignored).
+  // When the map's survey is georeferenced.
+  std::optional<double> latitude_deg;
+  std::optional<double> longitude_deg;
 };
 
 // POST /api/v1/locate's back end. Thread-safe. kNotFound for an unknown

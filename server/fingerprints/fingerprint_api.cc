@@ -1,0 +1,591 @@
+#include "server/fingerprints/fingerprint_api.h"
+
+#include <cmath>
+#include <map>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "fingerprint/map_change.h"
+#include "server/fingerprints/fingerprint_job.h"
+#include "server/fingerprints/map_codec.h"
+#include "server/http/encoding.h"
+#include "server/http/errors.h"
+#include "storage/fingerprint_store.h"
+
+namespace rfs::server::fingerprints {
+namespace {
+
+using nlohmann::json;
+
+constexpr size_t kMaxReadings = 20'000;
+constexpr size_t kMaxWindows = 2'000;
+
+Status Bad(std::string message, std::string field) {
+  return InvalidArgumentError(std::move(message), std::move(field));
+}
+
+StatusOr<tiles::LocateReading> ParseReading(const json& r,
+                                            const std::string& at) {
+  if (!r.is_object()) return Bad("must be an object", at);
+  for (const auto& [k, v] : r.items()) {
+    if (k != "bssid" && k != "rssi_dbm" && k != "t" && k != "noise_dbm" &&
+        k != "ssid" && k != "freq_mhz") {
+      return Bad("unknown field '" + k +
+                     "'; a reading has bssid, rssi_dbm, t, noise_dbm",
+                 at + "." + k);
+    }
+  }
+  if (!r.contains("bssid") || !r["bssid"].is_string()) {
+    return Bad("must be a string like \"aa:bb:cc:dd:ee:ff\"", at + ".bssid");
+  }
+  auto bssid = Bssid::Parse(r["bssid"].get<std::string>());
+  if (!bssid.ok()) {
+    return Bad("'" + r["bssid"].get<std::string>() + "' is not a BSSID",
+               at + ".bssid");
+  }
+  if (!r.contains("rssi_dbm") || !r["rssi_dbm"].is_number()) {
+    return Bad("must be a number (dBm)", at + ".rssi_dbm");
+  }
+  tiles::LocateReading reading;
+  reading.bssid = bssid->ToString();
+  reading.rssi_dbm = r["rssi_dbm"].get<double>();
+  if (!std::isfinite(reading.rssi_dbm) || reading.rssi_dbm < -150 ||
+      reading.rssi_dbm > 0) {
+    return Bad("must be between -150 and 0 dBm", at + ".rssi_dbm");
+  }
+  if (r.contains("noise_dbm")) {
+    if (!r["noise_dbm"].is_number()) {
+      return Bad("must be a number (dBm)", at + ".noise_dbm");
+    }
+    const double n = r["noise_dbm"].get<double>();
+    if (!std::isfinite(n) || n < -150 || n > 0) {
+      return Bad("must be between -150 and 0 dBm", at + ".noise_dbm");
+    }
+    reading.noise_dbm = n;
+  }
+  return reading;
+}
+
+}  // namespace
+
+StatusOr<tiles::LocateQuery> ParseLocateQuery(const json& body,
+                                              std::string_view prefix_view) {
+  const std::string prefix(prefix_view);
+  if (!body.is_object()) {
+    return Bad("must be a JSON object {\"map\", \"method\", \"readings\"}",
+               prefix.empty() ? "body" : prefix.substr(0, prefix.size() - 1));
+  }
+  tiles::LocateQuery q;
+  for (const auto& [k, v] : body.items()) {
+    if (k != "map" && k != "map_id" && k != "method" && k != "readings" &&
+        k != "scans") {
+      return Bad("unknown field '" + k +
+                     "'; a query has map, method and readings (or scans)",
+                 prefix + k);
+    }
+  }
+  for (const char* key : {"map", "map_id"}) {
+    if (!body.contains(key)) continue;
+    const json& m = body[key];
+    if (m.is_string() && !m.get<std::string>().empty()) {
+      q.map_id = m.get<std::string>();
+    } else if (m.is_number_integer()) {
+      q.map_id = std::to_string(m.get<int64_t>());
+    } else {
+      return Bad("must be a map id", prefix + key);
+    }
+  }
+  if (body.contains("method")) {
+    if (!body["method"].is_string()) {
+      return Bad("must be one of kl, knn, wknn, horus", prefix + "method");
+    }
+    q.method = body["method"].get<std::string>();
+    auto m = fingerprint::ParseMethod(q.method);
+    if (!m.ok()) return Bad(m.status().message(), prefix + "method");
+  }
+  const bool has_readings = body.contains("readings");
+  const bool has_scans = body.contains("scans");
+  if (has_readings == has_scans) {
+    return Bad("a query has either 'readings' or 'scans'",
+               prefix + (has_scans ? "scans" : "readings"));
+  }
+  size_t total = 0;
+  if (has_readings) {
+    const json& rs = body["readings"];
+    if (!rs.is_array() || rs.empty()) {
+      return Bad("must be a non-empty array of readings", prefix + "readings");
+    }
+    if (rs.size() > kMaxReadings) {
+      return Bad("at most " + std::to_string(kMaxReadings) + " readings",
+                 prefix + "readings");
+    }
+    // One scan per distinct time: a scanner reports every AP it heard in one
+    // sweep with one time stamp.
+    std::map<int64_t, tiles::LocateScan> by_time;
+    for (size_t i = 0; i < rs.size(); ++i) {
+      const std::string at = prefix + "readings[" + std::to_string(i) + "]";
+      RFS_ASSIGN_OR_RETURN(auto reading, ParseReading(rs[i], at));
+      int64_t t_ns = 0;
+      if (rs[i].contains("t")) {
+        if (!rs[i]["t"].is_number() ||
+            !std::isfinite(rs[i]["t"].get<double>()) ||
+            std::abs(rs[i]["t"].get<double>()) > 1e10) {
+          return Bad("must be a time in seconds", at + ".t");
+        }
+        t_ns = std::llround(rs[i]["t"].get<double>() * 1e9);
+      }
+      auto& scan = by_time[t_ns];
+      scan.t_ns = t_ns;
+      scan.readings.push_back(std::move(reading));
+    }
+    for (auto& [t, scan] : by_time) q.scans.push_back(std::move(scan));
+  } else {
+    const json& ss = body["scans"];
+    if (!ss.is_array() || ss.empty() || ss.size() > 600) {
+      return Bad("must be an array of 1 to 600 scans", prefix + "scans");
+    }
+    for (size_t i = 0; i < ss.size(); ++i) {
+      const auto& s = ss[i];
+      const std::string at = prefix + "scans[" + std::to_string(i) + "]";
+      if (!s.is_object() || !s.contains("readings") ||
+          !s["readings"].is_array()) {
+        return Bad("must be an object with 'readings'", at);
+      }
+      tiles::LocateScan scan;
+      if (s.contains("t_ns")) {
+        if (!s["t_ns"].is_number_integer()) {
+          return Bad("must be an integer (ns)", at + ".t_ns");
+        }
+        scan.t_ns = s["t_ns"].get<int64_t>();
+      }
+      total += s["readings"].size();
+      if (total > kMaxReadings) {
+        return Bad("at most " + std::to_string(kMaxReadings) + " readings",
+                   prefix + "scans");
+      }
+      for (size_t j = 0; j < s["readings"].size(); ++j) {
+        RFS_ASSIGN_OR_RETURN(
+            auto reading,
+            ParseReading(s["readings"][j],
+                         at + ".readings[" + std::to_string(j) + "]"));
+        scan.readings.push_back(std::move(reading));
+      }
+      q.scans.push_back(std::move(scan));
+    }
+    size_t readings = 0;
+    for (const auto& s : q.scans) readings += s.readings.size();
+    if (readings == 0) return Bad("has no readings", prefix + "scans");
+  }
+  return q;
+}
+
+json LocateResultJson(const tiles::LocateResult& r) {
+  json matches = json::array();
+  for (const auto& m : r.top_matches) {
+    matches.push_back({{"x_m", m.x_m},
+                       {"y_m", m.y_m},
+                       {"floor", m.floor ? json(*m.floor) : json()},
+                       {"score", m.score},
+                       {"weight", m.weight}});
+  }
+  json out = {
+      {"map_id", r.map_id},
+      {"method", r.method},
+      {"position", {{"x_m", r.x_m}, {"y_m", r.y_m}, {"frame", r.frame}}},
+      {"floor", r.floor ? json(*r.floor) : json()},
+      {"uncertainty_m", r.uncertainty_m},
+      {"top_matches", std::move(matches)},
+      {"scans", r.scans},
+      {"aps_heard", r.aps_heard},
+      {"aps_unknown", r.aps_unknown},
+  };
+  if (r.latitude_deg && r.longitude_deg) {
+    out["latitude_deg"] = *r.latitude_deg;
+    out["longitude_deg"] = *r.longitude_deg;
+  }
+  return out;
+}
+
+FingerprintApi::FingerprintApi(DbPool& pool,
+                               jobs::JobRunner& runner,
+                               std::shared_ptr<FingerprintService> service)
+    : pool_(pool), runner_(runner), service_(std::move(service)) {}
+
+namespace {
+
+void BadRequest(http::Exchange& ex, std::string message, std::string field) {
+  ex.Error(400,
+           http::code::kInvalidArgument,
+           std::move(message),
+           {{"field", field.empty() ? json(nullptr) : json(field)}});
+}
+
+// A Status as a response; an InvalidArgument's context is the field.
+void Fail(http::Exchange& ex, const Status& s) {
+  if (s.code() == StatusCode::kInvalidArgument) {
+    return BadRequest(ex, std::string(s.message()), std::string(s.context()));
+  }
+  ex.StatusError(s);
+}
+
+json MapRecordJson(const storage::FingerprintMapRecord& r) {
+  const std::string id = std::to_string(r.id);
+  json summary = json::parse(r.summary_json, nullptr, false);
+  return {{"id", id},
+          {"name", r.name},
+          {"survey_id", r.survey_id.value()},
+          {"run_id", r.run ? json(r.run->value()) : json()},
+          {"frame", r.frame},
+          {"state", storage::JobStateName(r.state)},
+          {"job_id", r.job ? json(r.job->value()) : json()},
+          {"site_count", r.site_count},
+          {"ap_count", r.ap_count},
+          {"version", std::to_string(r.version)},
+          {"created_at", http::Rfc3339(r.created_at)},
+          {"statistics", summary.is_discarded() ? json::object() : summary},
+          {"url", "/api/v1/fingerprint-maps/" + id}};
+}
+
+}  // namespace
+
+void FingerprintApi::CreateMap(http::Exchange& ex) {
+  const json body = json::parse(ex.body, nullptr, false);
+  if (body.is_discarded() || !body.is_object()) {
+    return BadRequest(ex, "the body must be a JSON object {\"run_id\": N}", "");
+  }
+  for (const auto& [k, v] : body.items()) {
+    if (k != "run_id" && k != "name" && k != "options") {
+      return BadRequest(
+          ex, "unknown field '" + k + "'; a map has run_id, name, options", k);
+    }
+  }
+  if (!body.contains("run_id") || !body["run_id"].is_number_integer() ||
+      body["run_id"].get<int64_t>() <= 0) {
+    return BadRequest(ex, "must be a run id", "run_id");
+  }
+  std::string name;
+  if (body.contains("name")) {
+    if (!body["name"].is_string() || body["name"].get<std::string>().empty() ||
+        body["name"].get<std::string>().size() > 200) {
+      return BadRequest(ex, "must be a string of 1 to 200 characters", "name");
+    }
+    name = body["name"].get<std::string>();
+  }
+  json options = json::object();
+  if (body.contains("options")) {
+    if (!body["options"].is_object()) {
+      return BadRequest(ex, "must be an object", "options");
+    }
+    options = body["options"];
+  }
+  auto lease = pool_.Acquire();
+  if (!lease.ok()) return ex.StatusError(lease.status());
+  auto enqueued = EnqueueFingerprintMap(lease->db(),
+                                        RunId(body["run_id"].get<int64_t>()),
+                                        name,
+                                        options,
+                                        ex.principal.token_key,
+                                        http::Now());
+  if (!enqueued.ok()) {
+    const Status& s = enqueued.status();
+    if (s.code() == StatusCode::kInvalidArgument) {
+      return BadRequest(ex,
+                        std::string(s.message()),
+                        s.context().empty()
+                            ? std::string("options")
+                            : "options." + std::string(s.context()));
+    }
+    return ex.StatusError(s);
+  }
+  runner_.Notify();
+  auto record = storage::FingerprintStore(lease->db()).Find(enqueued->map_id);
+  if (!record.ok() || !record->has_value()) {
+    return ex.StatusError(record.ok() ? InternalError("the map vanished")
+                                      : record.status());
+  }
+  json out = {
+      {"fingerprint_map", MapRecordJson(**record)},
+      {"job",
+       {{"id", enqueued->job.value()},
+        {"url", "/api/v1/jobs/" + std::to_string(enqueued->job.value())}}}};
+  ex.res.set_header(
+      "Location",
+      "/api/v1/fingerprint-maps/" + std::to_string(enqueued->map_id));
+  ex.Json(202, out);
+}
+
+void FingerprintApi::Combine(http::Exchange& ex) {
+  const json body = json::parse(ex.body, nullptr, false);
+  if (body.is_discarded() || !body.is_object()) {
+    return BadRequest(
+        ex, "the body must be a JSON object {\"maps\": [...]}", "");
+  }
+  static const std::set<std::string> kKeys = {"maps",
+                                              "name",
+                                              "weighting",
+                                              "weights",
+                                              "half_life_days",
+                                              "merge_radius_m"};
+  for (const auto& [k, v] : body.items()) {
+    if (!kKeys.contains(k)) {
+      return BadRequest(ex,
+                        "unknown field '" + k +
+                            "'; a combination has maps, name, weighting, "
+                            "weights, half_life_days, merge_radius_m",
+                        k);
+    }
+  }
+  if (!body.contains("maps") || !body["maps"].is_array() ||
+      body["maps"].size() < 2 || body["maps"].size() > 32) {
+    return BadRequest(ex, "must list 2 to 32 map ids", "maps");
+  }
+  std::vector<std::shared_ptr<const LoadedMap>> inputs;
+  std::vector<fingerprint::FingerprintMap> maps;
+  for (size_t i = 0; i < body["maps"].size(); ++i) {
+    const json& m = body["maps"][i];
+    const std::string at = "maps[" + std::to_string(i) + "]";
+    const std::string id = m.is_string() ? m.get<std::string>()
+                           : m.is_number_integer()
+                               ? std::to_string(m.get<int64_t>())
+                               : std::string();
+    auto loaded = id.empty() ? nullptr : service_->Find(id);
+    if (!loaded) return BadRequest(ex, "no fingerprint map '" + id + "'", at);
+    if (!inputs.empty() && loaded->record.frame != inputs[0]->record.frame) {
+      return BadRequest(ex,
+                        "map " + id + " is in the " + loaded->record.frame +
+                            " frame, map " + inputs[0]->info.id + " in the " +
+                            inputs[0]->record.frame + " frame",
+                        at);
+    }
+    maps.push_back(loaded->localizer.map());
+    inputs.push_back(std::move(loaded));
+  }
+  fingerprint::CombineOptions o;
+  if (body.contains("weighting")) {
+    const json& w = body["weighting"];
+    if (w == "age") {
+      o.weighting = fingerprint::CombineWeighting::kAge;
+    } else if (w == "chosen") {
+      o.weighting = fingerprint::CombineWeighting::kChosen;
+    } else {
+      return BadRequest(ex, "must be age or chosen", "weighting");
+    }
+  }
+  if (body.contains("weights")) {
+    if (!body["weights"].is_array()) {
+      return BadRequest(ex, "must be an array of numbers", "weights");
+    }
+    for (size_t i = 0; i < body["weights"].size(); ++i) {
+      if (!body["weights"][i].is_number()) {
+        return BadRequest(
+            ex, "must be a number", "weights[" + std::to_string(i) + "]");
+      }
+      o.weights.push_back(body["weights"][i].get<double>());
+    }
+  }
+  for (auto [key, target] : {std::pair{"half_life_days", &o.half_life_days},
+                             std::pair{"merge_radius_m", &o.merge_radius_m}}) {
+    if (!body.contains(key)) continue;
+    if (!body[key].is_number()) return BadRequest(ex, "must be a number", key);
+    *target = body[key].get<double>();
+  }
+  auto combined = fingerprint::CombineMaps(maps, o);
+  if (!combined.ok()) return Fail(ex, combined.status());
+  const auto& newest = *std::max_element(
+      inputs.begin(), inputs.end(), [](const auto& a, const auto& b) {
+        return a->record.id < b->record.id;
+      });
+  std::string name = "combined";
+  for (const auto& in : inputs) name += " " + in->info.id;
+  if (body.contains("name")) {
+    if (!body["name"].is_string())
+      return BadRequest(ex, "must be a string", "name");
+    name = body["name"].get<std::string>();
+  }
+  json summary = {{"combined_from", json::array()},
+                  {"input_sites", combined->summary.input_sites},
+                  {"output_sites", combined->summary.output_sites},
+                  {"pooled_sites", combined->summary.pooled_sites},
+                  {"dropped_sites", combined->summary.dropped_sites},
+                  {"mean_site_weight", combined->summary.mean_site_weight}};
+  for (const auto& in : inputs) summary["combined_from"].push_back(in->info.id);
+  auto lease = pool_.Acquire();
+  if (!lease.ok()) return ex.StatusError(lease.status());
+  storage::FingerprintStore store(lease->db());
+  storage::NewFingerprintMap m;
+  m.survey_id = newest->record.survey_id;
+  m.name = name;
+  m.frame = newest->record.frame;
+  m.options_json =
+      json{{"weighting",
+            o.weighting == fingerprint::CombineWeighting::kAge ? "age"
+                                                               : "chosen"},
+           {"weights", o.weights},
+           {"half_life_days", o.half_life_days},
+           {"merge_radius_m", o.merge_radius_m}}
+          .dump();
+  storage::FingerprintMapContent content;
+  content.cbor = EncodeMapCbor(combined->map);
+  content.site_count = static_cast<int64_t>(combined->map.sites.size());
+  content.ap_count = static_cast<int64_t>(combined->map.access_points.size());
+  content.summary_json = summary.dump();
+  auto tx = storage::Transaction::Begin(lease->db());
+  if (!tx.ok()) return ex.StatusError(tx.status());
+  auto id = store.Insert(m, http::Now());
+  if (!id.ok()) return Fail(ex, id.status());
+  if (Status s = store.SaveContent(*id, content, http::Now()); !s.ok()) {
+    return ex.StatusError(s);
+  }
+  if (Status s = tx->Commit(); !s.ok()) return ex.StatusError(s);
+  if (Status s = service_->Refresh(); !s.ok()) return ex.StatusError(s);
+  auto record = store.Find(*id);
+  if (!record.ok() || !record->has_value()) {
+    return ex.StatusError(record.ok() ? InternalError("the map vanished")
+                                      : record.status());
+  }
+  ex.res.set_header("Location",
+                    "/api/v1/fingerprint-maps/" + std::to_string(*id));
+  ex.Json(201, {{"fingerprint_map", MapRecordJson(**record)}});
+}
+
+void FingerprintApi::Changes(http::Exchange& ex) {
+  const std::string id = ex.PathParam(1);
+  auto after = service_->Find(id);
+  if (!after) {
+    return ex.Error(404,
+                    http::code::kNotFound,
+                    "no fingerprint map '" + id + "'",
+                    {{"map", id}});
+  }
+  const auto before_id = ex.Query("before");
+  if (!before_id || before_id->empty()) {
+    return BadRequest(ex, "give the earlier map as ?before=ID", "before");
+  }
+  auto before = service_->Find(*before_id);
+  if (!before) {
+    return BadRequest(ex, "no fingerprint map '" + *before_id + "'", "before");
+  }
+  fingerprint::ChangeOptions o;
+  if (auto t = ex.Query("shift_threshold_db")) {
+    char* end = nullptr;
+    o.shift_threshold_db = std::strtod(t->c_str(), &end);
+    if (t->empty() || *end != '\0') {
+      return BadRequest(ex, "must be a number (dB)", "shift_threshold_db");
+    }
+  }
+  auto report = fingerprint::CompareMaps(
+      before->localizer.map(), after->localizer.map(), o);
+  if (!report.ok()) return Fail(ex, report.status());
+  json changes = json::array();
+  for (const auto& c : report->changes) {
+    changes.push_back({{"bssid", c.bssid.ToString()},
+                       {"ssid", c.ssid},
+                       {"kind", fingerprint::ApChangeKindName(c.kind)},
+                       {"rms_shift_db", c.rms_shift_db},
+                       {"median_shift_db", c.median_shift_db},
+                       {"pairs_before", c.pairs_before},
+                       {"pairs_after", c.pairs_after},
+                       {"pairs_both", c.pairs_both}});
+  }
+  ex.Json(200,
+          {{"before", before->info.id},
+           {"after", after->info.id},
+           {"matched_pairs", report->matched_pairs},
+           {"aps_compared", report->aps_compared},
+           {"changes", std::move(changes)},
+           {"text", report->ToString()}});
+}
+
+void FingerprintApi::Track(http::Exchange& ex) {
+  const json body = json::parse(ex.body, nullptr, false);
+  if (body.is_discarded() || !body.is_object()) {
+    return BadRequest(ex,
+                      "the body must be a JSON object {\"map\", \"method\", "
+                      "\"windows\": [{\"readings\": [...]}]}",
+                      "");
+  }
+  for (const auto& [k, v] : body.items()) {
+    if (k != "map" && k != "method" && k != "windows" && k != "speed_mps") {
+      return BadRequest(ex,
+                        "unknown field '" + k +
+                            "'; a track has map, method, windows, speed_mps",
+                        k);
+    }
+  }
+  if (!body.contains("windows") || !body["windows"].is_array() ||
+      body["windows"].empty() || body["windows"].size() > kMaxWindows) {
+    return BadRequest(
+        ex,
+        "must be an array of 1 to " + std::to_string(kMaxWindows) + " windows",
+        "windows");
+  }
+  LocateRequest request;
+  json head = json::object();
+  if (body.contains("map")) head["map"] = body["map"];
+  if (body.contains("method")) head["method"] = body["method"];
+  for (size_t i = 0; i < body["windows"].size(); ++i) {
+    const std::string prefix = "windows[" + std::to_string(i) + "].";
+    json w = body["windows"][i];
+    if (!w.is_object()) return BadRequest(ex, "must be an object", prefix);
+    for (const auto& [k, v] : head.items()) w[k] = v;
+    auto q = ParseLocateQuery(w, prefix);
+    if (!q.ok()) return Fail(ex, q.status());
+    auto scans = ScansFromReadings(q->scans);
+    if (!scans.ok()) return Fail(ex, scans.status());
+    if (i == 0) {
+      request.map_id = q->map_id;
+      request.method = *fingerprint::ParseMethod(q->method);
+    }
+    request.windows.push_back(std::move(*scans));
+  }
+  fingerprint::TrackerOptions options;
+  if (body.contains("speed_mps")) {
+    if (!body["speed_mps"].is_number() || body["speed_mps"].get<double>() < 0 ||
+        body["speed_mps"].get<double>() > 50) {
+      return BadRequest(ex, "must be a speed in m/s (0 to 50)", "speed_mps");
+    }
+    options.speed_mps = body["speed_mps"].get<double>();
+  }
+  auto answers = service_->Track(request, options);
+  if (!answers.ok()) {
+    if (answers.status().code() == StatusCode::kNotFound) {
+      return BadRequest(ex, std::string(answers.status().message()), "map");
+    }
+    return Fail(ex, answers.status());
+  }
+  json estimates = json::array();
+  for (const auto& a : *answers) {
+    estimates.push_back(LocateResultJson(ToLocateResult(a)));
+  }
+  ex.Json(200, {{"estimates", std::move(estimates)}});
+}
+
+void FingerprintApi::AddRoutes(http::HttpServer& server) {
+  const auth::ScopeSet analyst{storage::TokenScope::kAnalyst};
+  const auth::ScopeSet locate{storage::TokenScope::kLocate,
+                              storage::TokenScope::kAnalyst};
+  auto add = [&](const char* method,
+                 const char* path,
+                 const auth::ScopeSet& scopes,
+                 void (FingerprintApi::*f)(http::Exchange&)) {
+    server.Add({method,
+                path,
+                scopes,
+                [this, f](http::Exchange& ex) { (this->*f)(ex); },
+                nullptr});
+  };
+  add("POST", "/api/v1/fingerprint-maps", analyst, &FingerprintApi::CreateMap);
+  add("POST",
+      "/api/v1/fingerprint-maps/combine",
+      analyst,
+      &FingerprintApi::Combine);
+  add("GET",
+      "/api/v1/fingerprint-maps/{id}/changes",
+      analyst,
+      &FingerprintApi::Changes);
+  add("POST", "/api/v1/track", locate, &FingerprintApi::Track);
+}
+
+}  // namespace rfs::server::fingerprints

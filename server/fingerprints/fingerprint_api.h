@@ -1,0 +1,54 @@
+#ifndef RFS_SERVER_FINGERPRINTS_FINGERPRINT_API_H_
+#define RFS_SERVER_FINGERPRINTS_FINGERPRINT_API_H_
+
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string_view>
+
+#include "core/status.h"
+#include "server/db_pool.h"
+#include "server/fingerprints/fingerprint_service.h"
+#include "server/http/http_server.h"
+#include "server/jobs/job_runner.h"
+#include "server/tiles/fingerprint_source.h"
+
+namespace rfs::server::fingerprints {
+
+// Parses a localisation query body: {"map": id, "method": "kl", "readings":
+// [{"bssid", "rssi_dbm", "t", "noise_dbm"}]} (readings grouped into scans by
+// t, seconds) or {"map_id", "scans": [{"t_ns", "readings": [...]}]}, the
+// viewer's form. InvalidArgument whose context names the field
+// ("readings[3].rssi_dbm"), prefixed with `prefix` ("windows[2].").
+StatusOr<tiles::LocateQuery> ParseLocateQuery(const nlohmann::json& body,
+                                              std::string_view prefix = "");
+
+// The JSON answer of /locate (and of each /track window).
+nlohmann::json LocateResultJson(const tiles::LocateResult& result);
+
+// The fingerprint routes that build and change maps and track devices (the
+// viewer's ViewerApi serves listing, sites, tiles and /locate over the same
+// service): POST /api/v1/fingerprint-maps (a build job from a run), POST
+// /api/v1/fingerprint-maps/combine, GET
+// /api/v1/fingerprint-maps/{id}/changes?before=ID, POST /api/v1/track.
+// Thread-safe.
+class FingerprintApi {
+ public:
+  FingerprintApi(DbPool& pool,
+                 jobs::JobRunner& runner,
+                 std::shared_ptr<FingerprintService> service);
+  void AddRoutes(http::HttpServer& server);
+
+ private:
+  void CreateMap(http::Exchange& ex);
+  void Combine(http::Exchange& ex);
+  void Changes(http::Exchange& ex);
+  void Track(http::Exchange& ex);
+
+  DbPool& pool_;
+  jobs::JobRunner& runner_;
+  std::shared_ptr<FingerprintService> service_;
+};
+
+}  // namespace rfs::server::fingerprints
+
+#endif  // RFS_SERVER_FINGERPRINTS_FINGERPRINT_API_H_

@@ -1,0 +1,58 @@
+#ifndef RFS_SERVER_FINGERPRINTS_FINGERPRINT_JOB_H_
+#define RFS_SERVER_FINGERPRINTS_FINGERPRINT_JOB_H_
+
+#include <cstdint>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "core/ids.h"
+#include "core/status.h"
+#include "core/time.h"
+#include "fingerprint/map_builder.h"
+#include "server/db_pool.h"
+#include "server/fingerprints/fingerprint_service.h"
+#include "server/jobs/job_runner.h"
+#include "server/runs/options.h"
+#include "storage/database.h"
+
+namespace rfs::server::fingerprints {
+
+// Fingerprint maps are built by jobs of this kind; params {"map_id": N}.
+inline constexpr char kFingerprintMapJobKind[] = "fingerprint-map";
+
+// The options of a map build (MapBuilderOptions), validated as data so the
+// API, the CLI and docs/api.md share them: site_spacing_m, window_s,
+// min_scans_per_site, max_pose_gap_s, histogram.bin_width_db,
+// histogram.default_noise_floor_dbm, frame ("auto": building when the run
+// is registered, else map).
+const runs::OptionTable& MapBuildOptionTable();
+StatusOr<fingerprint::MapBuilderOptions> MapBuilderOptionsFrom(
+    const nlohmann::json& effective);
+
+struct EnqueuedMap {
+  int64_t map_id = 0;
+  JobId job;
+};
+
+// Inserts the map row and its job in one transaction. The run must be done
+// (kFailedPrecondition otherwise: its trajectory places the sites);
+// kNotFound for an unknown run; kInvalidArgument for bad options (context:
+// the option's dotted name).
+StatusOr<EnqueuedMap> EnqueueFingerprintMap(storage::Database& db,
+                                            RunId run,
+                                            const std::string& name,
+                                            const nlohmann::json& options,
+                                            std::optional<int64_t> owner_token,
+                                            Time now);
+
+// Registers the job kind; a finished build refreshes `service` so the map
+// serves at once.
+Status RegisterFingerprintJobKind(DbPool& pool,
+                                  std::shared_ptr<FingerprintService> service,
+                                  jobs::JobKindRegistry& kinds);
+
+}  // namespace rfs::server::fingerprints
+
+#endif  // RFS_SERVER_FINGERPRINTS_FINGERPRINT_JOB_H_

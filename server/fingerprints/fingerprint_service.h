@@ -1,0 +1,106 @@
+#ifndef RFS_SERVER_FINGERPRINTS_FINGERPRINT_SERVICE_H_
+#define RFS_SERVER_FINGERPRINTS_FINGERPRINT_SERVICE_H_
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <shared_mutex>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/status.h"
+#include "fingerprint/localizer.h"
+#include "fingerprint/tracker.h"
+#include "server/db_pool.h"
+#include "server/tiles/fingerprint_source.h"
+#include "slam/georeference.h"
+#include "storage/fingerprint_store.h"
+
+namespace rfs::server::fingerprints {
+
+// A published (built) fingerprint map as the server holds it in memory.
+struct LoadedMap {
+  storage::FingerprintMapRecord record;
+  fingerprint::Localizer localizer;
+  std::optional<slam::Georeferencer> georeferencer;  // When the survey has one.
+  tiles::FingerprintMapInfo info;
+  std::vector<tiles::FingerprintSite> sites;
+};
+
+// One window of a localisation or tracking request.
+struct LocateRequest {
+  std::optional<std::string> map_id;  // Otherwise the newest map.
+  fingerprint::Method method = fingerprint::Method::kKl;
+  std::vector<std::vector<WifiScan>> windows;  // One for /locate.
+};
+
+struct LocateAnswer {
+  std::string map_id;
+  std::string frame;  // The map's: "building" once registered.
+  fingerprint::Location location;
+  std::optional<slam::Wgs84Point> wgs84;
+};
+
+// The fingerprint maps of a data directory, loaded once into memory with a
+// compiled Localizer each and swapped atomically when Refresh sees that they
+// changed: requests (ListMaps, Locate, Track) never touch SQLite. Implements
+// the viewer's map source and locator. Thread-safe.
+class FingerprintService : public tiles::FingerprintTileSource,
+                           public tiles::Locator {
+ public:
+  FingerprintService(DbPool& pool, fingerprint::LocalizerOptions options = {});
+
+  // Loads the maps that are new or changed since the last call and forgets
+  // deleted ones; a cheap query when nothing changed. A map that no longer
+  // decodes is skipped and logged, not fatal: the others still serve.
+  Status Refresh();
+
+  std::shared_ptr<const LoadedMap> Find(std::string_view id) const;
+  // The newest map (highest id); nullptr when there is none.
+  std::shared_ptr<const LoadedMap> Newest() const;
+
+  // Errors: kNotFound for an unknown map (field "map"), kFailedPrecondition
+  // without any map, the localiser's errors for the windows.
+  StatusOr<LocateAnswer> Locate(const LocateRequest& request) const;
+  // Smooths the windows in order with the tracker (tracking mode); one answer
+  // per window.
+  StatusOr<std::vector<LocateAnswer>> Track(
+      const LocateRequest& request,
+      const fingerprint::TrackerOptions& options = {}) const;
+
+  // tiles::FingerprintTileSource
+  StatusOr<std::vector<tiles::FingerprintMapInfo>> ListMaps() override;
+  StatusOr<std::optional<tiles::FingerprintMapInfo>> FindMap(
+      std::string_view id) override;
+  StatusOr<std::optional<std::vector<tiles::FingerprintSite>>> Sites(
+      std::string_view id) override;
+  // tiles::Locator
+  StatusOr<tiles::LocateResult> Locate(
+      const tiles::LocateQuery& query) override;
+
+ private:
+  using Snapshot = std::map<std::string, std::shared_ptr<const LoadedMap>>;
+  std::shared_ptr<const Snapshot> snapshot() const;
+
+  DbPool& pool_;
+  const fingerprint::LocalizerOptions options_;
+  mutable std::shared_mutex mu_;
+  std::shared_ptr<const Snapshot> maps_;
+  std::mutex refresh_mu_;
+  std::pair<int64_t, int64_t> token_{-1, -1};
+};
+
+// The answer as the viewer's locator interface and the JSON bodies give it.
+tiles::LocateResult ToLocateResult(const LocateAnswer& answer);
+
+// The scans of a request body's readings: [{"bssid", "rssi_dbm", "t"}] (t in
+// seconds, optional) grouped into one scan per distinct t. Fields are named
+// in errors as `what[i].field`.
+StatusOr<std::vector<WifiScan>> ScansFromReadings(
+    const std::vector<tiles::LocateScan>& scans);
+
+}  // namespace rfs::server::fingerprints
+
+#endif  // RFS_SERVER_FINGERPRINTS_FINGERPRINT_SERVICE_H_
