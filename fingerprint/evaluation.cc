@@ -167,4 +167,44 @@ StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
   return eval;
 }
 
+std::vector<LabelledQuery> QueriesAlongTrajectory(
+    const std::vector<WifiScan>& scans,
+    const std::vector<StampedPose2d>& trajectory,
+    double window_s,
+    double step_s,
+    std::optional<int> floor) {
+  std::vector<LabelledQuery> out;
+  if (scans.empty() || trajectory.size() < 2 || !(window_s > 0) ||
+      !(step_s > 0)) {
+    return out;
+  }
+  const Time first = scans.front().t;
+  const Time last = scans.back().t;
+  size_t begin_index = 0;
+  for (Time end = first + Duration::FromSeconds(window_s); end <= last;
+       end = end + Duration::FromSeconds(step_s)) {
+    const Time begin = end - Duration::FromSeconds(window_s);
+    while (begin_index < scans.size() && scans[begin_index].t <= begin) {
+      ++begin_index;
+    }
+    LabelledQuery q;
+    for (size_t i = begin_index; i < scans.size() && scans[i].t <= end; ++i) {
+      q.scans.push_back(scans[i]);
+    }
+    if (q.scans.empty()) continue;
+    const Time mid = begin + Duration::FromSeconds(0.5 * window_s);
+    auto hi = std::lower_bound(
+        trajectory.begin(),
+        trajectory.end(),
+        mid,
+        [](const StampedPose2d& p, Time t) { return p.t < t; });
+    if (hi == trajectory.end()) break;
+    q.position_m = hi->map_T_base.translation();
+    q.floor = floor;
+    q.label = "t=" + std::to_string((mid - first).seconds());
+    out.push_back(std::move(q));
+  }
+  return out;
+}
+
 }  // namespace rfs::fingerprint

@@ -11,6 +11,7 @@
 #include "core/status.h"
 #include "fingerprint/fingerprint_map.h"
 #include "fingerprint/localizer.h"
+#include "fingerprint/map_builder.h"
 
 namespace rfs::fingerprint {
 
@@ -21,6 +22,19 @@ struct LabelledQuery {
   std::optional<int> floor;
   std::string label;  // Where it came from ("trn11-m01 window 7").
 };
+
+// Query windows along a walk with a known trajectory (a next-day walk with
+// ground truth, a held-out survey): every `step_s`, the scans of the last
+// `window_s`, labelled with the true position at the window's middle (the
+// pose at or after it). Windows without scans, or whose middle is past the
+// trajectory's end, are skipped. `floor` is copied into every query. Scans
+// and trajectory in time order.
+std::vector<LabelledQuery> QueriesAlongTrajectory(
+    const std::vector<WifiScan>& scans,
+    const std::vector<StampedPose2d>& trajectory,
+    double window_s,
+    double step_s,
+    std::optional<int> floor = std::nullopt);
 
 // Localisation error statistics. Percentiles interpolate linearly between
 // order statistics (numpy's default), so the median of an even count is the

@@ -10,6 +10,11 @@ rfs_add_tests(run_cli_test
   DEPS rfs::ingest rfs_ingest_testing)
 add_dependencies(run_cli_test rfsurvey)
 
+rfs_add_tests(fingerprint_cli_test
+  SOURCES fingerprint_cli_test.cc testing/run_command.cc
+  DEPS rfs::server)
+add_dependencies(fingerprint_cli_test rfsurvey)
+
 rfs_add_tests(demo_test
   SOURCES demo_test.cc testing/run_command.cc
   DEPS rfs::core)

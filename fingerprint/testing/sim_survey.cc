@@ -34,31 +34,8 @@ StatusOr<SimulatedSurvey> SimulateSurvey(
 std::vector<LabelledQuery> WalkQueries(const SimulatedSurvey& walk,
                                        double window_s,
                                        double step_s) {
-  std::vector<LabelledQuery> out;
-  if (walk.scans.empty() || walk.truth.size() < 2) return out;
-  const Time first = walk.scans.front().t;
-  const Time last = walk.scans.back().t;
-  for (Time end = first + Duration::FromSeconds(window_s); end <= last;
-       end = end + Duration::FromSeconds(step_s)) {
-    const Time begin = end - Duration::FromSeconds(window_s);
-    LabelledQuery q;
-    for (const WifiScan& s : walk.scans) {
-      if (s.t > begin && s.t <= end) q.scans.push_back(s);
-    }
-    if (q.scans.empty()) continue;
-    const Time mid = begin + Duration::FromSeconds(0.5 * window_s);
-    auto hi = std::lower_bound(
-        walk.truth.begin(),
-        walk.truth.end(),
-        mid,
-        [](const StampedPose2d& p, Time t) { return p.t < t; });
-    if (hi == walk.truth.end()) break;
-    q.position_m = hi->map_T_base.translation();
-    q.floor = 3;
-    q.label = "walk t=" + std::to_string((mid - first).seconds());
-    out.push_back(std::move(q));
-  }
-  return out;
+  // The office world's one floor is 3 (its manifest says so).
+  return QueriesAlongTrajectory(walk.scans, walk.truth, window_s, step_s, 3);
 }
 
 double DistanceToPath(const std::vector<StampedPose2d>& path,

@@ -1,9 +1,12 @@
 // rfsurvey commands of the fingerprint maps (issue 10): importers of public
 // WiFi fingerprint datasets, and the localisation evaluation of every method
 // side by side.
+#include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -11,11 +14,16 @@
 #include "fingerprint/evaluation.h"
 #include "fingerprint/localizer.h"
 #include "fingerprint/map_builder.h"
+#include "ingest/bundle_reader.h"
 #include "ingest/importers/uji_lib.h"
 #include "ingest/importers/ujiindoorloc.h"
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
 #include "server/cli/fingerprint_io.h"
+#include "server/fingerprints/map_codec.h"
+#include "server/runs/survey_inputs.h"
+#include "storage/data_dir.h"
+#include "storage/fingerprint_store.h"
 
 namespace rfs::cli {
 namespace {
@@ -40,6 +48,11 @@ Status WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes) {
 
 struct LocateArgs {
   std::string dataset;
+  // Or a built map and a walk with ground truth.
+  std::string map;
+  std::string data;
+  double window_s = 3;
+  double step_s = 2;
   std::string train = "trn*";
   std::string queries = "tst*";
   bool leave_one_out = false;
@@ -70,9 +83,155 @@ StatusOr<std::vector<fp::Method>> ParseMethods(const std::string& text) {
   return out;
 }
 
+// The map of `eval locate --map`: a file written by `rfsurvey fingerprint
+// export`, or a map id of the --data directory.
+StatusOr<fp::FingerprintMap> LoadMap(const LocateArgs& args) {
+  if (std::filesystem::is_regular_file(args.map)) {
+    std::ifstream in(args.map, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    if (!in && !in.eof()) return IoError("cannot read", args.map);
+    auto map = server::fingerprints::DecodeMap(bytes);
+    if (!map.ok()) return map.status().WithContext(args.map);
+    return map;
+  }
+  if (args.data.empty()) {
+    return NotFoundError("no such file (give --data to name a stored map)",
+                         args.map);
+  }
+  char* end = nullptr;
+  const long long id = std::strtoll(args.map.c_str(), &end, 10);
+  if (args.map.empty() || *end != '\0') {
+    return InvalidArgumentError("neither a file nor a map id", "--map");
+  }
+  RFS_ASSIGN_OR_RETURN(auto dir, storage::DataDir::Open(args.data, false));
+  RFS_ASSIGN_OR_RETURN(auto cbor,
+                       storage::FingerprintStore(dir.db()).LoadCbor(id));
+  if (!cbor) {
+    return FailedPreconditionError("fingerprint map " + args.map +
+                                   " is not built yet");
+  }
+  return server::fingerprints::DecodeMap(*cbor);
+}
+
+// The WiFi scans and ground truth of `--queries`: a bundle file, or a
+// survey id of the --data directory.
+StatusOr<std::pair<std::vector<WifiScan>, std::vector<fp::StampedPose2d>>>
+LoadWalk(const LocateArgs& args) {
+  std::vector<WifiScan> scans;
+  std::vector<GroundTruthPose> truth;
+  std::string frame = "building";
+  if (std::filesystem::is_regular_file(args.queries)) {
+    ingest::MemorySink sink;
+    ingest::ValidationReport report;
+    auto read = ingest::ReadBundle(
+        args.queries, ingest::BundleReaderOptions{}, sink, report);
+    if (!read.ok()) return read.status();
+    if (!report.ok()) return report.ToStatus().WithContext(args.queries);
+    scans = std::move(sink.wifi_scans);
+    truth = std::move(sink.groundtruth);
+    if (sink.manifest.groundtruth) frame = sink.manifest.groundtruth->frame;
+  } else {
+    if (args.data.empty()) {
+      return NotFoundError(
+          "no such bundle (give --data to name a stored survey)", args.queries);
+    }
+    RFS_ASSIGN_OR_RETURN(auto dir, storage::DataDir::Open(args.data, false));
+    RFS_ASSIGN_OR_RETURN(
+        auto inputs,
+        server::runs::LoadSurveyInputs(dir.db(), SurveyId(args.queries)));
+    scans = std::move(inputs.wifi);
+    truth = std::move(inputs.ground_truth);
+    if (inputs.manifest.groundtruth) frame = inputs.manifest.groundtruth->frame;
+  }
+  if (truth.size() < 2) {
+    return FailedPreconditionError(
+        "has no ground truth: the queries' true positions are unknown",
+        args.queries);
+  }
+  if (frame != "building") {
+    std::fprintf(stderr,
+                 "rfsurvey: warning: %s's ground truth is in the '%s' frame, "
+                 "not the building frame the map is in\n",
+                 args.queries.c_str(),
+                 frame.c_str());
+  }
+  std::sort(scans.begin(),
+            scans.end(),
+            [](const WifiScan& a, const WifiScan& b) { return a.t < b.t; });
+  std::vector<fp::StampedPose2d> path;
+  for (const GroundTruthPose& p : truth) {
+    if (!path.empty() && p.t <= path.back().t) continue;
+    path.push_back({p.t, p.reference_T_body.ToRigid2()});
+  }
+  return std::make_pair(std::move(scans), std::move(path));
+}
+
+Status WritePlot(const fp::Evaluation& eval,
+                 size_t queries,
+                 const std::string& path) {
+  std::vector<std::pair<std::string, std::vector<double>>> curves;
+  for (const fp::MethodResult& r : eval.methods)
+    curves.push_back({std::string(fp::MethodName(r.method)), r.errors_m});
+  RFS_ASSIGN_OR_RETURN(
+      auto png,
+      PlotErrorCdfPng(
+          curves,
+          "localisation error cdf, " + std::to_string(queries) + " queries"));
+  RFS_RETURN_IF_ERROR(WriteBytes(path, png));
+  std::fprintf(stderr, "wrote %s\n", path.c_str());
+  return Status::Ok();
+}
+
+int RunLocateOnMap(const LocateArgs& args,
+                   const std::vector<fp::Method>& methods) {
+  auto map = LoadMap(args);
+  if (!map.ok()) return ReportError(map.status());
+  auto walk = LoadWalk(args);
+  if (!walk.ok()) return ReportError(walk.status());
+  const auto queries = fp::QueriesAlongTrajectory(
+      walk->first, walk->second, args.window_s, args.step_s);
+  if (queries.empty()) {
+    return ReportError(FailedPreconditionError(
+        "no query window: no WiFi scans within the ground truth's span",
+        args.queries));
+  }
+  fp::LocalizerOptions options;
+  options.kl.kernel_sigma = args.kl_sigma;
+  options.kl.k = args.kl_k;
+  options.knn.k = args.knn_k;
+  auto localizer = fp::Localizer::Create(std::move(*map), options);
+  if (!localizer.ok()) return ReportError(localizer.status());
+  fp::EvaluationOptions eval_options;
+  eval_options.methods = methods;
+  auto eval = fp::EvaluateQueries(*localizer, queries, eval_options);
+  if (!eval.ok()) return ReportError(eval.status());
+  std::printf("map %s: %zu sites, %zu access points\n",
+              args.map.c_str(),
+              localizer->map().sites.size(),
+              localizer->map().access_points.size());
+  std::printf("queries %s: %zu windows of %.1f s every %.1f s\n",
+              args.queries.c_str(),
+              queries.size(),
+              args.window_s,
+              args.step_s);
+  std::printf("%s", eval->ToString().c_str());
+  if (!args.plot.empty()) {
+    if (Status s = WritePlot(*eval, queries.size(), args.plot); !s.ok()) {
+      return ReportError(s);
+    }
+  }
+  return kExitOk;
+}
+
 int RunLocate(const LocateArgs& args) {
   auto methods = ParseMethods(args.methods);
   if (!methods.ok()) return ReportError(methods.status());
+  if (args.dataset.empty() == args.map.empty()) {
+    return ReportError(InvalidArgumentError(
+        "give either --dataset (a fingerprint dataset) or --map with "
+        "--queries (a built map and a walk with ground truth)"));
+  }
+  if (!args.map.empty()) return RunLocateOnMap(args, *methods);
   LocateDatasetOptions load;
   load.train_patterns = args.train;
   load.query_patterns = args.queries;
@@ -122,17 +281,9 @@ int RunLocate(const LocateArgs& args) {
               args.leave_one_out ? ", each without its own point's sites" : "");
   std::printf("%s", eval->ToString().c_str());
   if (!args.plot.empty()) {
-    std::vector<std::pair<std::string, std::vector<double>>> curves;
-    for (const fp::MethodResult& r : eval->methods)
-      curves.push_back({std::string(fp::MethodName(r.method)), r.errors_m});
-    auto png =
-        PlotErrorCdfPng(curves,
-                        "localisation error cdf, " +
-                            std::to_string(data->queries.size()) + " queries");
-    if (!png.ok()) return ReportError(png.status());
-    const Status written = WriteBytes(args.plot, *png);
-    if (!written.ok()) return ReportError(written);
-    std::fprintf(stderr, "wrote %s\n", args.plot.c_str());
+    if (Status s = WritePlot(*eval, data->queries.size(), args.plot); !s.ok()) {
+      return ReportError(s);
+    }
   }
   return kExitOk;
 }
@@ -222,15 +373,28 @@ void RegisterFingerprintCommands(CommandRegistry& registry) {
     c->add_option("--dataset",
                   args->dataset,
                   "A fingerprint dataset directory (rfsurvey import uji-lib / "
-                  "ujiindoorloc)")
-        ->required();
+                  "ujiindoorloc)");
+    c->add_option("--map",
+                  args->map,
+                  "Or a fingerprint map: a file from `rfsurvey fingerprint "
+                  "export`, or a map id with --data");
+    c->add_option(
+        "--data", args->data, "Data directory (for map and survey ids)");
+    c->add_option("--window-s",
+                  args->window_s,
+                  "With --map: query windows of this many seconds (default 3)");
+    c->add_option("--step-s",
+                  args->step_s,
+                  "With --map: a window every this many seconds (default 2)");
     c->add_option("--train",
                   args->train,
                   "Sets that make the fingerprints: comma-separated shell "
                   "patterns (default 'trn*')");
     c->add_option("--queries",
                   args->queries,
-                  "Sets whose windows are the queries (default 'tst*')");
+                  "With --dataset: sets whose windows are the queries "
+                  "(default 'tst*'); with --map: a bundle, or a survey id "
+                  "with --data, whose ground truth labels the windows");
     c->add_flag("--leave-one-out",
                 args->leave_one_out,
                 "Answer each query without the sites of its own point");

@@ -22,12 +22,16 @@
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
 #include "server/db_pool.h"
+#include "server/fingerprints/fingerprint_job.h"
+#include "server/fingerprints/fingerprint_service.h"
+#include "server/fingerprints/map_codec.h"
 #include "server/http/encoding.h"
 #include "server/jobs/job_runner.h"
 #include "server/runs/export.h"
 #include "server/runs/run_job.h"
 #include "server/runs/survey_inputs.h"
 #include "storage/data_dir.h"
+#include "storage/fingerprint_store.h"
 #include "storage/run_store.h"
 #include "storage/survey_store.h"
 
@@ -131,6 +135,47 @@ void PrintMetrics(const nlohmann::json& metrics) {
   }
 }
 
+// Runs a queued job of `kinds` on this thread with the server's job code,
+// printing its progress; Ctrl-C cancels it (the job sees its stop flag)
+// instead of killing the process half-way through a write.
+StatusOr<storage::JobRecord> RunJobHere(
+    server::DbPool& pool,
+    const server::jobs::JobKindRegistry& kinds,
+    JobId job_id,
+    bool quiet) {
+  // The job runner logs through spdlog; the progress lines say enough here.
+  spdlog::set_level(spdlog::level::warn);
+  ProgressPrinter printer(quiet);
+  server::jobs::RunnerOptions ro;
+  ro.workers = 0;
+  ro.instance_id = server::jobs::MakeInstanceId();
+  ro.on_progress = [&printer](JobId, double f, const std::string& stage) {
+    printer.Report(f, stage);
+  };
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  server::jobs::JobRunner runner(pool, kinds, ro);
+  if (auto started = runner.Start(); !started.ok()) return started.status();
+  std::atomic<bool> finished{false};
+  std::thread watcher([&] {
+    const timespec tick{0, 200'000'000};
+    while (!finished) {
+      if (sigtimedwait(&stop_signals, nullptr, &tick) > 0) {
+        std::fprintf(stderr, "stopping...\n");
+        runner.Cancel(job_id);
+      }
+    }
+  });
+  auto job = runner.RunNow(job_id);
+  finished = true;
+  watcher.join();
+  runner.Stop(std::chrono::seconds(5));
+  return job;
+}
+
 int RunRun(const RunArgs& a) {
   const std::filesystem::path root(a.data);
   {
@@ -193,40 +238,7 @@ int RunRun(const RunArgs& a) {
                  static_cast<long long>(a.seed));
   }
 
-  // The job runner logs through spdlog; the progress lines say enough here.
-  spdlog::set_level(spdlog::level::warn);
-  ProgressPrinter printer(a.quiet);
-  server::jobs::RunnerOptions ro;
-  ro.workers = 0;
-  ro.instance_id = server::jobs::MakeInstanceId();
-  ro.on_progress = [&printer](JobId, double f, const std::string& stage) {
-    printer.Report(f, stage);
-  };
-  // Ctrl-C cancels the run (the job sees its stop flag) instead of killing
-  // the process half-way through a write.
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
-  server::jobs::JobRunner runner(pool, kinds, ro);
-  if (auto started = runner.Start(); !started.ok()) {
-    return ReportError(started.status());
-  }
-  std::atomic<bool> finished{false};
-  std::thread watcher([&] {
-    const timespec tick{0, 200'000'000};
-    while (!finished) {
-      if (sigtimedwait(&stop_signals, nullptr, &tick) > 0) {
-        std::fprintf(stderr, "stopping the run...\n");
-        runner.Cancel(queued->job);
-      }
-    }
-  });
-  auto job = runner.RunNow(queued->job);
-  finished = true;
-  watcher.join();
-  runner.Stop(std::chrono::seconds(5));
+  auto job = RunJobHere(pool, kinds, queued->job, a.quiet);
   if (!job.ok()) return ReportError(job.status());
   if (job->state != storage::JobState::kDone) {
     const nlohmann::json err =
@@ -402,6 +414,152 @@ int RunExportGroundTruth(const ExportArgs& a) {
   return kExitOk;
 }
 
+struct FingerprintBuildArgs {
+  std::string data;
+  int64_t run = 0;
+  std::string name;
+  std::string options_json;
+  bool quiet = false;
+};
+
+// rfsurvey fingerprint build: the server's fingerprint-map job, here.
+int RunFingerprintBuild(const FingerprintBuildArgs& a) {
+  const std::filesystem::path root(a.data);
+  {
+    auto dir = storage::DataDir::Open(root, /*create=*/false);
+    if (!dir.ok()) return ReportError(dir.status());
+  }
+  ServeLock lock;
+  if (Status s = lock.Take(root); !s.ok()) return ReportError(s);
+  nlohmann::json options = nlohmann::json::object();
+  if (!a.options_json.empty()) {
+    options = nlohmann::json::parse(a.options_json, nullptr, false);
+    if (options.is_discarded() || !options.is_object()) {
+      return ReportError(
+          InvalidArgumentError("not a JSON object", "--options-json"));
+    }
+  }
+  server::DbPool pool(root, storage::OpenOptions{}, 4);
+  auto service =
+      std::make_shared<server::fingerprints::FingerprintService>(pool);
+  server::jobs::JobKindRegistry kinds;
+  if (Status s = server::fingerprints::RegisterFingerprintJobKind(
+          pool, service, kinds);
+      !s.ok()) {
+    return ReportError(s);
+  }
+  StatusOr<server::fingerprints::EnqueuedMap> queued = InternalError("");
+  {
+    auto lease = pool.Acquire();
+    if (!lease.ok()) return ReportError(lease.status());
+    queued = server::fingerprints::EnqueueFingerprintMap(lease->db(),
+                                                         RunId(a.run),
+                                                         a.name,
+                                                         options,
+                                                         std::nullopt,
+                                                         server::http::Now());
+  }
+  if (!queued.ok()) {
+    const Status& s = queued.status();
+    return ReportError(s.code() == StatusCode::kInvalidArgument &&
+                               !s.context().empty()
+                           ? s.WithContext("options")
+                           : s);
+  }
+  auto job = RunJobHere(pool, kinds, queued->job, a.quiet);
+  if (!job.ok()) return ReportError(job.status());
+  if (job->state != storage::JobState::kDone) {
+    const nlohmann::json err =
+        nlohmann::json::parse(job->error_json, nullptr, false);
+    return ReportError(FailedPreconditionError(
+        "fingerprint map " + std::to_string(queued->map_id) + " failed: " +
+        (!err.is_discarded() && err.contains("message")
+             ? err["message"].get<std::string>()
+             : std::string(storage::JobStateName(job->state)))));
+  }
+  const nlohmann::json result =
+      nlohmann::json::parse(job->result_json, nullptr, false);
+  if (!a.quiet && !result.is_discarded()) {
+    std::fprintf(stderr,
+                 "%lld sites, %lld access points from %lld of %lld scans "
+                 "(%lld outside the trajectory, %lld in its gaps), %.1f m of "
+                 "path\n",
+                 result.value("sites", 0LL),
+                 result.value("access_points", 0LL),
+                 result.value("scans_used", 0LL),
+                 result.value("scans", 0LL),
+                 result.value("scans_outside_trajectory", 0LL),
+                 result.value("scans_in_trajectory_gaps", 0LL),
+                 result.value("path_length_m", 0.0));
+  }
+  std::printf("%lld\n", static_cast<long long>(queued->map_id));
+  return kExitOk;
+}
+
+int RunFingerprintList(const std::string& data) {
+  auto dir = storage::DataDir::Open(data, /*create=*/false);
+  if (!dir.ok()) return ReportError(dir.status());
+  auto maps = storage::FingerprintStore(dir->db()).List();
+  if (!maps.ok()) return ReportError(maps.status());
+  std::printf("%-5s %-24s %-10s %6s %-9s %6s %5s  %s\n",
+              "map",
+              "survey",
+              "state",
+              "run",
+              "frame",
+              "sites",
+              "aps",
+              "name");
+  for (const auto& m : *maps) {
+    std::printf("%-5lld %-24s %-10s %6s %-9s %6lld %5lld  %s\n",
+                static_cast<long long>(m.id),
+                m.survey_id.value().c_str(),
+                std::string(storage::JobStateName(m.state)).c_str(),
+                m.run ? std::to_string(m.run->value()).c_str() : "-",
+                m.frame.c_str(),
+                static_cast<long long>(m.site_count),
+                static_cast<long long>(m.ap_count),
+                m.name.c_str());
+  }
+  return kExitOk;
+}
+
+struct FingerprintExportArgs {
+  std::string data;
+  int64_t map = 0;
+  std::string output;
+  std::string format = "json";
+};
+
+int RunFingerprintExport(const FingerprintExportArgs& a) {
+  if (a.format != "json" && a.format != "cbor") {
+    return ReportError(
+        InvalidArgumentError("must be json or cbor", "--format"));
+  }
+  auto dir = storage::DataDir::Open(a.data, /*create=*/false);
+  if (!dir.ok()) return ReportError(dir.status());
+  auto cbor = storage::FingerprintStore(dir->db()).LoadCbor(a.map);
+  if (!cbor.ok()) return ReportError(cbor.status());
+  if (!*cbor) {
+    return ReportError(FailedPreconditionError(
+        "fingerprint map " + std::to_string(a.map) + " is not built yet"));
+  }
+  auto map = server::fingerprints::DecodeMap(**cbor);
+  if (!map.ok()) return ReportError(map.status().WithContext("stored map"));
+  const std::string bytes =
+      a.format == "cbor" ? **cbor : server::fingerprints::EncodeMapJson(*map);
+  std::ofstream out(a.output, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.close();
+  if (!out) return ReportError(IoError("cannot write", a.output));
+  std::fprintf(stderr,
+               "wrote %s (%zu sites, %zu access points)\n",
+               a.output.c_str(),
+               map->sites.size(),
+               map->access_points.size());
+  return kExitOk;
+}
+
 }  // namespace
 
 void RegisterRunCommands(CommandRegistry& registry) {
@@ -458,6 +616,41 @@ void RegisterRunCommands(CommandRegistry& registry) {
   c->add_option("--data", gt->data, "Data directory")->required();
   c->add_option("--format", gt->format, "tum or csv")->capture_default_str();
   c->add_option("-o,--output", gt->output, "Output file ('-': stdout)")
+      ->capture_default_str();
+
+  CLI::App* fp = registry.FindGroup("fingerprint");
+  if (fp == nullptr) {
+    fp = registry.AddGroup("fingerprint", "WiFi fingerprint maps");
+  }
+  auto build = std::make_shared<FingerprintBuildArgs>();
+  c = registry.Add(fp,
+                   "build",
+                   "Build a fingerprint map from a finished run's trajectory "
+                   "and its survey's WiFi scans (the server's fingerprint-map "
+                   "job, locally); prints the map's id",
+                   [build] { return RunFingerprintBuild(*build); });
+  c->add_option("--data", build->data, "Data directory")->required();
+  c->add_option("--run", build->run, "Run id")->required();
+  c->add_option("--name", build->name, "Map name (default: variant and run)");
+  c->add_option("--options-json",
+                build->options_json,
+                "Build options as JSON (docs/api.md: site_spacing_m, "
+                "window_s, ...)");
+  c->add_flag("--quiet", build->quiet, "No progress lines");
+  auto list = std::make_shared<std::string>();
+  c = registry.Add(fp, "list", "List the fingerprint maps", [list] {
+    return RunFingerprintList(*list);
+  });
+  c->add_option("--data", *list, "Data directory")->required();
+  auto fexport = std::make_shared<FingerprintExportArgs>();
+  c = registry.Add(fp,
+                   "export",
+                   "Write a fingerprint map to a file (for eval locate --map)",
+                   [fexport] { return RunFingerprintExport(*fexport); });
+  c->add_option("MAP", fexport->map, "Map id")->required();
+  c->add_option("--data", fexport->data, "Data directory")->required();
+  c->add_option("-o,--output", fexport->output, "Output file")->required();
+  c->add_option("--format", fexport->format, "json or cbor")
       ->capture_default_str();
 }
 

@@ -1,0 +1,185 @@
+// rfsurvey fingerprint build / list / export and eval locate --map, through
+// the binary, on a simulated survey and next-day walk.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "core/testing/test_env.h"
+#include "server/fingerprints/map_codec.h"
+#include "tests/testing/run_command.h"
+
+namespace rfs {
+namespace {
+
+using ::rfs::testing::RfsurveyBinary;
+using ::rfs::testing::RunCommand;
+using ::testing::HasSubstr;
+
+std::string Slurp(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// The median column of `method`'s row in eval locate's table.
+double Median(const std::string& table, const std::string& method) {
+  std::istringstream in(table);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::string name;
+    double mean = 0, median = -1;
+    row >> name >> mean >> median;
+    if (name == method && row) return median;
+  }
+  return -1;
+}
+
+TEST(FingerprintCliTest, BuildsExportsAndEvaluatesAMapFromARun) {
+  rfs::testing::TempDir tmp;
+  const std::string bin = RfsurveyBinary().string();
+  const std::string data = (tmp.path() / "data").string();
+  const std::string survey = (tmp.path() / "s.tar").string();
+  const std::string walk = (tmp.path() / "w.tar").string();
+  auto r = RunCommand({bin,
+                       "simulate",
+                       "-o",
+                       survey,
+                       "--duration",
+                       "300",
+                       "--seed",
+                       "1",
+                       "--radio-seed",
+                       "7",
+                       "--rate-hz",
+                       "0.2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = RunCommand({bin,
+                  "simulate",
+                  "-o",
+                  walk,
+                  "--duration",
+                  "300",
+                  "--seed",
+                  "2",
+                  "--radio-seed",
+                  "7",
+                  "--walk",
+                  "next-day"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(RunCommand({bin, "ingest", survey, "--data", data}).exit_code, 0);
+
+  // A map needs a finished run: the build of a run that does not exist
+  // fails, naming it.
+  r = RunCommand({bin, "fingerprint", "build", "--data", data, "--run", "1"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr("no run 1"));
+
+  r = RunCommand({bin,
+                  "run",
+                  "--data",
+                  data,
+                  "--survey",
+                  "sim-office-s1",
+                  "--variant",
+                  "groundtruth",
+                  "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "1\n");
+  r = RunCommand({bin,
+                  "fingerprint",
+                  "build",
+                  "--data",
+                  data,
+                  "--run",
+                  "1",
+                  "--options-json",
+                  R"({"site_spacing_m": -1})"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr("site_spacing_m"));
+  r = RunCommand({bin, "fingerprint", "build", "--data", data, "--run", "1"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string map_id = r.out.substr(0, r.out.size() - 1);
+  // 300 s at 0.23 m/s, about 67 m: a site every 2 m, all 300 scans placed.
+  EXPECT_THAT(r.err, HasSubstr("from 300 of 300 scans"));
+
+  r = RunCommand({bin, "fingerprint", "list", "--data", data});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("done"));
+  EXPECT_THAT(r.out, HasSubstr("building"));
+
+  const std::string file = (tmp.path() / "map.json").string();
+  r = RunCommand(
+      {bin, "fingerprint", "export", map_id, "--data", data, "-o", file});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto map = server::fingerprints::DecodeMap(Slurp(file));
+  ASSERT_TRUE(map.ok()) << map.status();
+  EXPECT_GT(map->sites.size(), 30u);
+  EXPECT_EQ(map->access_points.size(), 22u);
+
+  const std::string plot = (tmp.path() / "cdf.png").string();
+  r = RunCommand({bin,
+                  "eval",
+                  "locate",
+                  "--map",
+                  file,
+                  "--queries",
+                  walk,
+                  "--plot",
+                  plot});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // The walk covers the whole office, the survey 67 m of it: the medians
+  // are of every window, inside the surveyed part or not. Measured: KL and
+  // Horus 2.88 m, kNN 4.65 m.
+  EXPECT_GT(Median(r.out, "kl"), 0);
+  EXPECT_LT(Median(r.out, "kl"), 4.0) << r.out;
+  EXPECT_LT(Median(r.out, "horus"), 4.0) << r.out;
+  EXPECT_GT(Median(r.out, "knn"), 0);
+  EXPECT_EQ(Slurp(plot).substr(1, 3), "PNG");
+  // The same through the stored map's id.
+  auto by_id = RunCommand({bin,
+                           "eval",
+                           "locate",
+                           "--data",
+                           data,
+                           "--map",
+                           map_id,
+                           "--queries",
+                           walk});
+  ASSERT_EQ(by_id.exit_code, 0) << by_id.err;
+  EXPECT_EQ(Median(by_id.out, "kl"), Median(r.out, "kl"));
+
+  r = RunCommand({bin,
+                  "eval",
+                  "locate",
+                  "--data",
+                  data,
+                  "--map",
+                  "99",
+                  "--queries",
+                  walk});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr("no fingerprint map 99"));
+  r = RunCommand(
+      {bin, "eval", "locate", "--map", file, "--queries", survey + ".missing"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr(".missing"));
+  r = RunCommand({bin,
+                  "eval",
+                  "locate",
+                  "--map",
+                  file,
+                  "--dataset",
+                  data,
+                  "--queries",
+                  walk});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr("either --dataset"));
+}
+
+}  // namespace
+}  // namespace rfs
