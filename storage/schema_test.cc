@@ -47,27 +47,15 @@ TEST_F(DatabaseSchemaTest, NewDatabaseHasEveryTableAtTheLatestVersion) {
   ASSERT_TRUE(db.ok()) << db.status();
   EXPECT_EQ(LatestSchemaVersion(), 4);
   EXPECT_EQ(*SchemaVersion(*db), LatestSchemaVersion());
-  EXPECT_EQ(Tables(*db),
-            (std::set<std::string>{"blobs",
-                                   "commands",
-                                   "fingerprint_maps",
-                                   "frames",
-                                   "groundtruth",
-                                   "jobs",
-                                   "landmarks",
-                                   "odometry",
-                                   "odometry_poses",
-                                   "run_artifacts",
-                                   "run_poses",
-                                   "runs",
-                                   "scans",
-                                   "sonar",
-                                   "surveys",
-                                   "tokens",
-                                   "uploads",
-                                   "wheel_encoders",
-                                   "wifi_readings",
-                                   "wifi_scans"}));
+  EXPECT_EQ(
+      Tables(*db),
+      (std::set<std::string>{"blobs",         "commands",    "fingerprint_maps",
+                             "frames",        "groundtruth", "jobs",
+                             "landmarks",     "odometry",    "odometry_poses",
+                             "run_artifacts", "run_poses",   "runs",
+                             "scans",         "sonar",       "surveys",
+                             "tokens",        "uploads",     "wheel_encoders",
+                             "wifi_readings", "wifi_scans"}));
 }
 
 // The stream tables are read by (survey, t_ns) in time then insertion order:
