@@ -1,5 +1,6 @@
 // rfsurvey demo end to end on a short survey: the server, the simulation, the
-// resumable upload, every variant as a job, the table and the plot.
+// resumable upload, every variant as a job, the fingerprint map and the
+// next-day walk located, the table and the plots.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -29,7 +30,7 @@ TEST(DemoTest, ShortDemoPrintsEveryVariantWithItsAteAndDrawsThePlot) {
                                      out.string()},
                                     std::chrono::seconds(240));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("[6/6] results"));
+  EXPECT_THAT(r.err, HasSubstr("[7/7] results"));
   EXPECT_THAT(r.err, HasSubstr("ingested as survey sim-office-s1"));
   // One row per variant, done, with an ATE in metres: dead reckoning over a
   // minute of the simulated office stays within a metre.
@@ -46,6 +47,23 @@ TEST(DemoTest, ShortDemoPrintsEveryVariantWithItsAteAndDrawsThePlot) {
       std::regex(R"(odometry\+bearing\s+\d+\s+done\s+([0-9.]+)\s+map)")))
       << r.out;
   EXPECT_LT(std::stod(m[1]), 1.0);
+  // The next-day walk located through POST /api/v1/locate on the map the
+  // demo built: every method's row, KL's median under 3 m (the issue's bar;
+  // measured 0.5-0.6 m over the surveyed corridors).
+  for (const char* method : {"kl", "knn", "horus"}) {
+    ASSERT_TRUE(std::regex_search(
+        r.out,
+        m,
+        std::regex(std::string("\n") + method +
+                   R"(\s+([0-9.]+)\s+([0-9.]+)\s+([0-9.]+)\s+0\n)")))
+        << method << "\n"
+        << r.out;
+    if (std::string(method) == "kl") {
+      EXPECT_LT(std::stod(m[1]), 3.0) << r.out;
+    }
+  }
+  EXPECT_THAT(r.out, HasSubstr("windows of 3 s within 2 m"));
+  EXPECT_TRUE(std::filesystem::file_size(out / "localisation_cdf.png") > 5000);
   EXPECT_THAT(r.out, HasSubstr("analyst token: rfs_"));
   EXPECT_TRUE(std::filesystem::file_size(out / "trajectories.png") > 10000);
 }

@@ -8,19 +8,25 @@
 #include <spdlog/spdlog.h>
 #include <stdlib.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "fingerprint/evaluation.h"
+#include "ingest/bundle_reader.h"
 #include "server/auth/auth.h"
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
+#include "server/cli/fingerprint_io.h"
 #include "server/http/httplib_include.h"
 #include "server/server.h"
 #include "server/upload/upload_client.h"
@@ -78,6 +84,34 @@ StatusOr<nlohmann::json> GetJson(httplib::Client& c, const std::string& path) {
   return j;
 }
 
+// Polls a job until it is no longer queued or running, noting each new
+// stage; its final JSON.
+StatusOr<nlohmann::json> WaitForJob(httplib::Client& c,
+                                    int64_t job,
+                                    const std::string& name,
+                                    Steps& steps) {
+  std::string last_stage;
+  while (true) {
+    RFS_ASSIGN_OR_RETURN(nlohmann::json j,
+                         GetJson(c, "/api/v1/jobs/" + std::to_string(job)));
+    const std::string state = j["state"];
+    const std::string stage = j.value("stage", "");
+    if (stage != last_stage && !stage.empty()) {
+      last_stage = stage;
+      steps.Note(name + ": " + stage);
+    }
+    if (state != "queued" && state != "running") return j;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+}
+
+// One localisation method's errors on the next-day walk.
+struct LocateRow {
+  std::string method;
+  std::vector<double> errors_m;
+  int failed = 0;
+};
+
 struct RunRow {
   std::string variant;
   int64_t run_id = 0;
@@ -128,7 +162,7 @@ StatusOr<std::vector<Eigen::Vector2d>> BuildingPoints(
 int RunDemo(const DemoArgs& a) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("rfsurvey"));
   spdlog::set_level(spdlog::level::warn);
-  Steps steps(6);
+  Steps steps(7);
   const auto t0 = Clock::now();
 
   std::filesystem::path data = a.data;
@@ -208,6 +242,9 @@ int RunDemo(const DemoArgs& a) {
              " WiFi scans");
   sim::SimulationOptions walk_options = survey_options;
   walk_options.kind = sim::SurveyKind::kNextDayWalk;
+  // WiFi only, so cheap: long enough that the walker passes the corridors
+  // the robot surveyed however short the survey.
+  walk_options.duration_s = std::max(600.0, a.duration_s);
   walk_options.seed = a.seed + 1;
   const auto walk_path = out / "walk.tar";
   auto walk = sim::Simulate(walk_options, walk_path);
@@ -240,7 +277,11 @@ int RunDemo(const DemoArgs& a) {
   auto variants = GetJson(c, "/api/v1/variants");
   if (!variants.ok()) return ReportError(variants.status());
   std::vector<std::string> names;
-  for (const auto& v : (*variants)["variants"]) names.push_back(v["name"]);
+  for (const auto& v : (*variants)["variants"]) {
+    // The ground truth "variant" is the reference, not a SLAM result: it
+    // only stands in for a registered run below when there is none.
+    if (v["name"] != "groundtruth") names.push_back(v["name"]);
+  }
   steps.Begin("running " + std::to_string(names.size()) +
               " SLAM variants as jobs");
   slam::Trajectory gt;
@@ -261,22 +302,9 @@ int RunDemo(const DemoArgs& a) {
     const auto posted = Clock::now();
     const auto created = nlohmann::json::parse(res->body);
     row.run_id = created["id"];
-    const int64_t job = created["job_id"];
-    std::string last_stage;
-    nlohmann::json j;
-    while (true) {
-      auto got = GetJson(c, "/api/v1/jobs/" + std::to_string(job));
-      if (!got.ok()) return ReportError(got.status());
-      j = *got;
-      const std::string state = j["state"];
-      const std::string stage = j.value("stage", "");
-      if (stage != last_stage && !stage.empty()) {
-        last_stage = stage;
-        steps.Note(name + ": " + stage);
-      }
-      if (state != "queued" && state != "running") break;
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    }
+    auto waited = WaitForJob(c, created["job_id"], name, steps);
+    if (!waited.ok()) return ReportError(waited.status());
+    const nlohmann::json& j = *waited;
     row.state = j["state"];
     auto run = GetJson(c, "/api/v1/runs/" + std::to_string(row.run_id));
     if (!run.ok()) return ReportError(run.status());
@@ -299,7 +327,139 @@ int RunDemo(const DemoArgs& a) {
     rows.push_back(std::move(row));
   }
 
-  // 5. The plots.
+  // 5. The fingerprint map from the best registered run, and the next-day
+  // walk located through POST /api/v1/locate.
+  steps.Begin("building a fingerprint map and locating the next-day walk");
+  const RunRow* best = nullptr;
+  for (const RunRow& r : rows) {
+    if (r.state == "done" && r.frame == "building" && r.ate_m >= 0 &&
+        (best == nullptr || r.ate_m < best->ate_m)) {
+      best = &r;
+    }
+  }
+  int64_t map_run = 0;
+  std::string map_source;
+  if (best != nullptr) {
+    map_run = best->run_id;
+    char text[160];
+    std::snprintf(text,
+                  sizeof text,
+                  "%s run %lld (building-frame ATE %.3f m)",
+                  best->variant.c_str(),
+                  static_cast<long long>(best->run_id),
+                  best->ate_m);
+    map_source = text;
+  } else {
+    // No variant registers the trajectory to the building yet: the survey's
+    // ground truth places the sites, and the table says so.
+    auto res = c.Post("/api/v1/runs",
+                      nlohmann::json{{"survey_id", uploaded.survey_id},
+                                     {"variant", "groundtruth"}}
+                          .dump(),
+                      "application/json");
+    if (!res || res->status != 201) {
+      return ReportError(InternalError("the groundtruth run was refused: " +
+                                       (res ? res->body : "")));
+    }
+    const auto created = nlohmann::json::parse(res->body);
+    auto waited = WaitForJob(c, created["job_id"], "groundtruth", steps);
+    if (!waited.ok()) return ReportError(waited.status());
+    map_run = created["id"];
+    map_source =
+        "the survey's ground truth (no run is registered to the "
+        "building)";
+  }
+  steps.Note("map from " + map_source);
+  auto map_res = c.Post("/api/v1/fingerprint-maps",
+                        nlohmann::json{{"run_id", map_run}}.dump(),
+                        "application/json");
+  if (!map_res || map_res->status != 202) {
+    return ReportError(InternalError("the fingerprint map was refused: " +
+                                     (map_res ? map_res->body : "")));
+  }
+  const auto map_created = nlohmann::json::parse(map_res->body);
+  const std::string map_id = map_created["fingerprint_map"]["id"];
+  auto map_job =
+      WaitForJob(c, map_created["job"]["id"], "fingerprint map", steps);
+  if (!map_job.ok()) return ReportError(map_job.status());
+  if ((*map_job)["state"] != "done") {
+    return ReportError(
+        InternalError("the fingerprint map failed: " + map_job->dump()));
+  }
+  ingest::MemorySink walk_sink;
+  ingest::ValidationReport walk_report;
+  auto walk_read = ingest::ReadBundle(
+      walk_path, ingest::BundleReaderOptions{}, walk_sink, walk_report);
+  if (!walk_read.ok()) return ReportError(walk_read.status());
+  std::vector<fingerprint::StampedPose2d> walk_truth;
+  for (const GroundTruthPose& p : walk_sink.groundtruth) {
+    if (!walk_truth.empty() && p.t <= walk_truth.back().t) continue;
+    walk_truth.push_back({p.t, p.reference_T_body.ToRigid2()});
+  }
+  const auto all_windows = fingerprint::QueriesAlongTrajectory(
+      walk_sink.wifi_scans, walk_truth, 3.0, 2.0);
+  // The walk roams the whole office; the robot surveyed part of it. Only
+  // windows within 2 m of the surveyed path are asked (a map says nothing
+  // of places it never saw), as in the paper's corridor figures.
+  std::vector<const fingerprint::LabelledQuery*> windows;
+  for (const auto& q : all_windows) {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const auto& t : survey->truth) {
+      nearest = std::min(
+          nearest, (t.building_T_base.translation() - q.position_m).norm());
+    }
+    if (nearest < 2.0) windows.push_back(&q);
+  }
+  std::vector<LocateRow> located;
+  for (const char* method : {"kl", "knn", "horus"}) {
+    LocateRow row;
+    row.method = method;
+    for (const fingerprint::LabelledQuery* q : windows) {
+      nlohmann::json readings = nlohmann::json::array();
+      for (const WifiScan& scan : q->scans) {
+        for (const WifiReading& r : scan.readings) {
+          nlohmann::json reading = {{"bssid", r.bssid.ToString()},
+                                    {"rssi_dbm", r.rssi_dbm},
+                                    {"t", scan.t.seconds()}};
+          if (r.noise_dbm) reading["noise_dbm"] = *r.noise_dbm;
+          readings.push_back(std::move(reading));
+        }
+      }
+      auto res = c.Post(
+          "/api/v1/locate",
+          nlohmann::json{
+              {"map", map_id}, {"method", method}, {"readings", readings}}
+              .dump(),
+          "application/json");
+      if (!res || res->status != 200) {
+        ++row.failed;
+        continue;
+      }
+      const auto got = nlohmann::json::parse(res->body);
+      row.errors_m.push_back(
+          (Eigen::Vector2d(got["position"]["x_m"], got["position"]["y_m"]) -
+           q->position_m)
+              .norm());
+    }
+    steps.Note(std::string(method) + ": " +
+               std::to_string(row.errors_m.size()) + " windows located");
+    located.push_back(std::move(row));
+  }
+  std::vector<std::pair<std::string, std::vector<double>>> curves;
+  for (const LocateRow& r : located) curves.push_back({r.method, r.errors_m});
+  const auto cdf_path = out / "localisation_cdf.png";
+  auto cdf = PlotErrorCdfPng(
+      curves,
+      "next-day walk, " + std::to_string(windows.size()) + " windows of 3 s");
+  if (!cdf.ok()) return ReportError(cdf.status());
+  {
+    std::ofstream f(cdf_path, std::ios::binary | std::ios::trunc);
+    f.write(reinterpret_cast<const char*>(cdf->data()),
+            static_cast<std::streamsize>(cdf->size()));
+    if (!f) return ReportError(IoError("cannot write", cdf_path.string()));
+  }
+
+  // 6. The plots.
   steps.Begin("drawing the plots into " + out.string());
   sim::PlotOptions po;
   static constexpr std::array<std::array<uint8_t, 3>, 6> kColours = {
@@ -325,7 +485,9 @@ int RunDemo(const DemoArgs& a) {
   }
   steps.Note("wrote " + plan.string());
 
-  // 6. The table.
+  steps.Note("wrote " + cdf_path.string());
+
+  // 7. The table.
   steps.Begin("results");
   std::printf("\n%-28s %6s %10s %10s %10s %10s\n",
               "variant",
@@ -344,6 +506,28 @@ int RunDemo(const DemoArgs& a) {
                 ate,
                 r.frame.c_str(),
                 r.seconds);
+  }
+  std::printf(
+      "\nlocalisation of the next-day walk: %zu of %zu windows of 3 s "
+      "within 2 m of the surveyed path; map %s from %s\n",
+      windows.size(),
+      all_windows.size(),
+      map_id.c_str(),
+      map_source.c_str());
+  std::printf("%-28s %10s %10s %10s %8s\n",
+              "method",
+              "median (m)",
+              "P90 (m)",
+              "mean (m)",
+              "failed");
+  for (const LocateRow& r : located) {
+    const auto st = fingerprint::ComputeErrorStats(r.errors_m, {}, {});
+    std::printf("%-28s %10.2f %10.2f %10.2f %8d\n",
+                r.method.c_str(),
+                st.median_m,
+                st.p90_m,
+                st.mean_m,
+                r.failed);
   }
   const double total = std::chrono::duration<double>(Clock::now() - t0).count();
   std::printf("\ndemo took %.1f s; plots in %s\n", total, out.string().c_str());
