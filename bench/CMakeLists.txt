@@ -1,5 +1,5 @@
 # Benchmarks: each program prints JSON rows; scripts/bench runs them all and prints one table.
-add_library(rfs_bench_util STATIC bench_util.cc)
+add_library(rfs_bench_util STATIC bench_util.cc wrk.cc)
 target_link_libraries(rfs_bench_util PUBLIC nlohmann_json::nlohmann_json PRIVATE rfs_warnings)
 target_include_directories(rfs_bench_util PUBLIC ${PROJECT_SOURCE_DIR})
 
@@ -54,3 +54,9 @@ target_link_libraries(rfs_fingerprint_bench PRIVATE rfs_bench_util rfs::fingerpr
                                                     rfs_fingerprint_testing rfs_testing GTest::gtest
                                                     rfs_warnings)
 target_compile_definitions(rfs_fingerprint_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
+
+# Localisation over HTTP (issue 10): /locate latency for 50 / 500 / 5,000
+# sites beside the library's, and requests/s under wrk with 50 connections.
+add_executable(rfs_locate_bench locate_bench.cc)
+target_link_libraries(rfs_locate_bench PRIVATE rfs_bench_util rfs::server rfs_fingerprint_testing
+                                               rfs_ingest_testing rfs_warnings)

@@ -7,64 +7,16 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <regex>
 #include <string>
 
 #include "bench/bench_util.h"
+#include "bench/wrk.h"
 #include "ingest/ingest.h"
 #include "ingest/testing/synthetic_bundle.h"
 #include "server/auth/auth.h"
 #include "server/http/encoding.h"
 #include "server/server.h"
 #include "storage/data_dir.h"
-
-namespace {
-
-struct WrkResult {
-  double requests_per_s = -1;
-  double p50_ms = -1;
-  double p99_ms = -1;
-  std::string text;
-};
-
-double ToMs(double value, const std::string& unit) {
-  if (unit == "us") return value / 1000;
-  if (unit == "s") return value * 1000;
-  if (unit == "m") return value * 60000;
-  return value;  // ms
-}
-
-WrkResult RunWrk(const std::string& url,
-                 const std::string& token,
-                 int seconds,
-                 int connections) {
-  const std::string cmd = "wrk -t2 -c" + std::to_string(connections) + " -d" +
-                          std::to_string(seconds) +
-                          "s --latency -H 'Authorization: Bearer " + token +
-                          "' '" + url + "' 2>&1";
-  WrkResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof(buf), p)) r.text.append(buf, n);
-  pclose(p);
-  std::smatch m;
-  if (std::regex_search(
-          r.text, m, std::regex(R"(Requests/sec:\s+([0-9.]+))"))) {
-    r.requests_per_s = std::stod(m[1]);
-  }
-  if (std::regex_search(
-          r.text, m, std::regex(R"(\n\s+50%\s+([0-9.]+)(us|ms|s|m)\b)"))) {
-    r.p50_ms = ToMs(std::stod(m[1]), m[2]);
-  }
-  if (std::regex_search(
-          r.text, m, std::regex(R"(\n\s+99%\s+([0-9.]+)(us|ms|s|m)\b)"))) {
-    r.p99_ms = ToMs(std::stod(m[1]), m[2]);
-  }
-  return r;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
@@ -129,8 +81,8 @@ int main(int argc, char** argv) {
                  connections,
                  seconds,
                  t.path.c_str());
-    const WrkResult r =
-        RunWrk((*server)->url() + t.path, token, seconds, connections);
+    const rfs::bench::WrkResult r = rfs::bench::RunWrk(
+        (*server)->url() + t.path, token, seconds, connections);
     if (r.requests_per_s < 0 || r.p99_ms < 0) {
       std::fprintf(stderr,
                    "http_bench: cannot read wrk's output:\n%s\n",

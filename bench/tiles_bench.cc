@@ -10,11 +10,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <random>
-#include <regex>
 #include <string>
 #include <vector>
 
 #include "bench/bench_util.h"
+#include "bench/wrk.h"
 #include "server/auth/auth.h"
 #include "server/http/httplib_include.h"
 #include "server/server.h"
@@ -70,49 +70,6 @@ std::vector<tiles::TileKey> TilesOver(const Renderer& r,
     }
   }
   return out;
-}
-
-struct WrkResult {
-  double requests_per_s = -1;
-  double p50_ms = -1;
-  double p99_ms = -1;
-  std::string text;
-};
-
-double ToMs(double value, const std::string& unit) {
-  if (unit == "us") return value / 1000;
-  if (unit == "s") return value * 1000;
-  return value;
-}
-
-WrkResult RunWrk(const std::string& url,
-                 const std::string& token,
-                 int seconds,
-                 int connections) {
-  const std::string cmd = "wrk -t2 -c" + std::to_string(connections) + " -d" +
-                          std::to_string(seconds) +
-                          "s --latency -H 'Authorization: Bearer " + token +
-                          "' '" + url + "' 2>&1";
-  WrkResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof(buf), p)) r.text.append(buf, n);
-  pclose(p);
-  std::smatch m;
-  if (std::regex_search(
-          r.text, m, std::regex(R"(Requests/sec:\s+([0-9.]+))"))) {
-    r.requests_per_s = std::stod(m[1]);
-  }
-  if (std::regex_search(
-          r.text, m, std::regex(R"(\n\s+50%\s+([0-9.]+)(us|ms|s)\b)"))) {
-    r.p50_ms = ToMs(std::stod(m[1]), m[2]);
-  }
-  if (std::regex_search(
-          r.text, m, std::regex(R"(\n\s+99%\s+([0-9.]+)(us|ms|s)\b)"))) {
-    r.p99_ms = ToMs(std::stod(m[1]), m[2]);
-  }
-  return r;
 }
 
 }  // namespace
@@ -284,8 +241,8 @@ int main(int argc, char** argv) {
                connections,
                seconds,
                cached.c_str());
-  const WrkResult w =
-      RunWrk((*server)->url() + cached, token, seconds, connections);
+  const rfs::bench::WrkResult w = rfs::bench::RunWrk(
+      (*server)->url() + cached, token, seconds, connections);
   if (w.requests_per_s < 0 || w.p99_ms < 0) {
     std::fprintf(stderr, "tiles_bench: cannot read wrk:\n%s\n", w.text.c_str());
     return 1;
@@ -293,8 +250,8 @@ int main(int argc, char** argv) {
   std::fprintf(stderr, "%s", w.text.c_str());
   // The same server's cheapest route right after, under the same load: how
   // much of the latency is the machine's.
-  const WrkResult health =
-      RunWrk((*server)->url() + "/api/v1/health", token, seconds, connections);
+  const rfs::bench::WrkResult health = rfs::bench::RunWrk(
+      (*server)->url() + "/api/v1/health", token, seconds, connections);
   std::fprintf(stderr, "%s", health.text.c_str());
   auto peer = [](double v, const char* unit) {
     char buf[64];

@@ -1,0 +1,225 @@
+// Localisation over HTTP (issue 10): POST /api/v1/locate against the real
+// server in this process holding synthetic fingerprint maps of 50, 500 and
+// 5,000 sites with 100 APs each. Per map: latency of one client's requests
+// (p50/p99, each request timed end to end), beside the library's own time
+// for the same queries; then wrk with 50 connections on the 500-site map
+// for requests/s. Targets: at least 5,000 requests/s on this 2-core machine.
+//   rfs_locate_bench [WORK_DIR] [SECONDS] [CONNECTIONS]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "bench/bench_util.h"
+#include "bench/wrk.h"
+#include "fingerprint/localizer.h"
+#include "fingerprint/testing/synthetic.h"
+#include "ingest/ingest.h"
+#include "ingest/testing/synthetic_bundle.h"
+#include "server/auth/auth.h"
+#include "server/fingerprints/map_codec.h"
+#include "server/http/encoding.h"
+#include "server/http/httplib_include.h"
+#include "server/server.h"
+#include "storage/data_dir.h"
+#include "storage/fingerprint_store.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace fp = rfs::fingerprint;
+using rfs::bench::Emit;
+
+double Percentile(std::vector<double> v, double f) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(f * v.size()))];
+}
+
+nlohmann::json Body(const std::string& map_id,
+                    const std::vector<rfs::WifiScan>& window) {
+  nlohmann::json readings = nlohmann::json::array();
+  for (const auto& s : window) {
+    for (const auto& r : s.readings) {
+      readings.push_back({{"bssid", r.bssid.ToString()},
+                          {"rssi_dbm", r.rssi_dbm},
+                          {"t", s.t.seconds()}});
+    }
+  }
+  return {{"map", map_id}, {"method", "kl"}, {"readings", readings}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const fs::path work = argc > 1
+                            ? fs::path(argv[1])
+                            : fs::temp_directory_path() / "rfs-locate-bench";
+  const int seconds = argc > 2 ? std::atoi(argv[2]) : 20;
+  const int connections = argc > 3 ? std::atoi(argv[3]) : 50;
+  fs::remove_all(work);
+  fs::create_directories(work);
+  const fs::path data = work / "data";
+  fp::testing::SyntheticRadio radio = fp::testing::RandomRadio(100, 100, 60, 5);
+  radio.sensitivity_dbm = -150;  // Every AP heard: 100 per scan.
+  const int kSites[] = {50, 500, 5000};
+  std::vector<std::string> map_ids;
+  std::vector<fp::Localizer> localizers;
+  std::string token;
+  {
+    auto dir = rfs::storage::DataDir::Open(data, true);
+    if (!dir.ok()) return 1;
+    auto t = rfs::server::auth::CreateToken(
+        dir->db(), "bench", rfs::storage::TokenScope::kLocate);
+    if (!t.ok()) return 1;
+    token = t->secret;
+    // The maps belong to a survey (a foreign key): a tiny synthetic one.
+    rfs::ingest::testing::SyntheticOptions o;
+    o.frames = 2;
+    o.survey_id = "locate-bench";
+    const fs::path bundle = work / "b.tar";
+    if (!rfs::ingest::testing::WriteSyntheticBundle(
+             rfs::ingest::testing::MakeSyntheticSurvey(o), bundle)
+             .ok()) {
+      return 1;
+    }
+    rfs::ingest::IngestOptions io;
+    io.spool_dir = dir->spool_dir();
+    io.now = rfs::server::http::Now();
+    rfs::ingest::ValidationReport report;
+    if (!rfs::ingest::IngestBundle(bundle, dir->db(), dir->frames(), io, report)
+             .ok()) {
+      return 1;
+    }
+    rfs::storage::FingerprintStore store(dir->db());
+    for (int sites : kSites) {
+      std::fprintf(stderr, "locate_bench: a map of %d sites\n", sites);
+      fp::FingerprintMap map =
+          fp::testing::GridMap(radio, sites, 100, 60, 20, 9);
+      rfs::storage::NewFingerprintMap m;
+      m.survey_id = rfs::SurveyId("locate-bench");
+      m.name = std::to_string(sites) + " sites";
+      auto id = store.Insert(m, rfs::server::http::Now());
+      rfs::storage::FingerprintMapContent c;
+      c.cbor = rfs::server::fingerprints::EncodeMapCbor(map);
+      c.site_count = sites;
+      c.ap_count = 100;
+      if (!id.ok() ||
+          !store.SaveContent(*id, c, rfs::server::http::Now()).ok()) {
+        return 1;
+      }
+      map_ids.push_back(std::to_string(*id));
+      auto localizer = fp::Localizer::Create(std::move(map));
+      if (!localizer.ok()) return 1;
+      localizers.push_back(std::move(*localizer));
+    }
+  }
+  rfs::server::ServerOptions o;
+  o.data_dir = data;
+  o.http.port = 0;
+  o.access_log = "";
+  auto server = rfs::server::Server::Create(o);
+  if (!server.ok() || !(*server)->Start().ok()) {
+    std::fprintf(stderr, "locate_bench: cannot start the server\n");
+    return 1;
+  }
+  // 3-scan windows at random places (a phone's last 3 s).
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> x(0, 100), y(0, 60);
+  std::vector<std::vector<rfs::WifiScan>> windows;
+  for (int q = 0; q < 300; ++q) {
+    const Eigen::Vector2d p(x(rng), y(rng));
+    std::vector<rfs::WifiScan> w;
+    for (int k = 0; k < 3; ++k) {
+      w.push_back(fp::testing::SyntheticScan(
+          radio, rfs::Time::FromSeconds(2e9 + q * 10 + k), p, rng));
+    }
+    windows.push_back(std::move(w));
+  }
+  httplib::Client client((*server)->url());
+  client.set_bearer_token_auth(token);
+  client.set_keep_alive(true);
+  // One write for headers, another for the body: without it Nagle holds the
+  // body for the server's delayed ACK (40 ms a request).
+  client.set_tcp_nodelay(true);
+  for (size_t m = 0; m < map_ids.size(); ++m) {
+    std::vector<double> http_ms, lib_ms;
+    for (const auto& w : windows) {
+      const std::string body = Body(map_ids[m], w).dump();
+      auto start = std::chrono::steady_clock::now();
+      auto res = client.Post("/api/v1/locate", body, "application/json");
+      http_ms.push_back(rfs::bench::SecondsSince(start) * 1e3);
+      if (!res || res->status != 200) {
+        std::fprintf(stderr,
+                     "locate_bench: %s\n",
+                     res ? res->body.c_str() : "no answer");
+        return 1;
+      }
+      start = std::chrono::steady_clock::now();
+      auto loc = localizers[m].Locate(w, fp::Method::kKl);
+      lib_ms.push_back(rfs::bench::SecondsSince(start) * 1e3);
+      if (!loc.ok()) return 1;
+    }
+    const std::string prefix = "kl_" + std::to_string(kSites[m]) + "_sites_";
+    char peer[96];
+    std::snprintf(peer,
+                  sizeof peer,
+                  "library: p50 %.3f, p99 %.3f ms",
+                  Percentile(lib_ms, 0.5),
+                  Percentile(lib_ms, 0.99));
+    Emit({"locate",
+          prefix + "http_p50",
+          Percentile(http_ms, 0.5),
+          "ms",
+          "",
+          -1,
+          peer});
+    Emit({"locate",
+          prefix + "http_p99",
+          Percentile(http_ms, 0.99),
+          "ms",
+          "",
+          -1,
+          ""});
+  }
+  // wrk posts one fixed window to each map in turn.
+  for (size_t m = 0; m < map_ids.size(); ++m) {
+    const fs::path script = work / ("locate-" + map_ids[m] + ".lua");
+    {
+      std::ofstream lua(script);
+      lua << "wrk.method = \"POST\"\n"
+          << "wrk.headers[\"Content-Type\"] = \"application/json\"\n"
+          << "wrk.body = [==[" << Body(map_ids[m], windows[0]).dump()
+          << "]==]\n";
+    }
+    std::fprintf(stderr,
+                 "locate_bench: wrk %d connections, %d s, %d sites\n",
+                 connections,
+                 seconds,
+                 kSites[m]);
+    const auto w = rfs::bench::RunWrk((*server)->url() + "/api/v1/locate",
+                                      token,
+                                      seconds,
+                                      connections,
+                                      script.string());
+    std::fprintf(stderr, "%s", w.text.c_str());
+    if (w.requests_per_s < 0) return 1;
+    const std::string prefix = "kl_" + std::to_string(kSites[m]) + "_sites_";
+    Emit({"locate",
+          prefix + "requests_per_s",
+          w.requests_per_s,
+          "req/s",
+          ">= 5000",
+          w.requests_per_s >= 5000 ? 1 : 0,
+          ""});
+    Emit({"locate", prefix + "wrk_p99", w.p99_ms, "ms", "", -1, ""});
+  }
+  (*server)->Shutdown(std::chrono::seconds(10));
+  if (std::getenv("RFS_BENCH_KEEP") == nullptr) fs::remove_all(work);
+  return 0;
+}
