@@ -147,6 +147,12 @@ TEST(BrowserTest, ViewerSignsInComparesRunsStartsOneAndLocates) {
     ASSERT_TRUE(tx->Commit().ok());
   }
 
+  // A fingerprint map from the floor-plan run (run 3: building-frame poses).
+  r = RunCommand(
+      {bin, "fingerprint", "build", "--data", data.string(), "--run", "3"},
+      std::chrono::seconds(60));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+
   const fs::path log = tmp.path() / "serve.log";
   auto server = testing::ServerProcess::Start(
       data,
@@ -177,8 +183,11 @@ TEST(BrowserTest, ViewerSignsInComparesRunsStartsOneAndLocates) {
                             << testing::ReadFile(log).substr(0, 20000);
   std::printf("browser test: %.1f s: %s", seconds, r.out.c_str());
   EXPECT_LT(seconds, 60);
-  for (const char* shot :
-       {"surveys.png", "compare.png", "locate.png", "compare-phone.png"}) {
+  for (const char* shot : {"surveys.png",
+                           "compare.png",
+                           "fingerprints.png",
+                           "locate.png",
+                           "compare-phone.png"}) {
     const std::string bytes = testing::ReadFile(out / shot);
     auto png = tiles::DecodePng(bytes);
     ASSERT_TRUE(png.ok()) << shot << ": " << png.status();

@@ -39,14 +39,13 @@ async function main() {
     const page = await context.newPage();
     page.setDefaultTimeout(20000);
     // Console errors, uncaught exceptions and failed requests, by phase: the
-    // fingerprint phase expects the server's 501s (Chromium logs every
-    // non-2xx fetch as a console error), nothing else may fail.
+    // run form expects its 400 (Chromium logs every non-2xx fetch as a
+    // console error), nothing else may fail.
     let phase = 'start';
     const problems = [];
     page.on('console', (m) => {
       if (m.type() !== 'error') return;
       const text = m.text();
-      if (phase === 'fingerprints' && /status of 501/.test(text)) return;
       if (phase === 'run-form' && /status of 400/.test(text)) return;
       problems.push(`[${phase}] console: ${text}`);
     });
@@ -133,7 +132,7 @@ async function main() {
     // Start a run: a bad option is refused with a readable message at its
     // field, a good one runs and finishes.
     phase = 'run-form';
-    await page.goto(`${url}/#/runs/new?survey=${encodeURIComponent(surveyId)}`);
+    await page.goto(`${url}/#/runs/new?survey=${encodeURIComponent(surveyId)}&variant=odometry`);
     await page.waitForSelector('#run-form [data-option="drift_rad_per_m"]');
     await page.selectOption('#run-variant', 'odometry');
     await page.fill('[data-option="drift_rad_per_m"]', '5');
@@ -154,30 +153,36 @@ async function main() {
     await page.click('#job-compare');
     await page.waitForSelector('#compare-map[data-ready="true"]');
 
-    // Fingerprint maps and locate: the server has none yet, and says so.
+    // Fingerprint maps: the map built from the floor-plan run, an AP's
+    // heatmap over its sites, then the locate panel on a held-out window.
     phase = 'fingerprints';
     await page.goto(`${url}/#/fingerprints`);
-    await page.waitForSelector('#no-fingerprints');
+    await page.waitForSelector('a[href^="#/fingerprints/"]');
+    await page.click('a[href^="#/fingerprints/"]');
+    await page.waitForSelector('#ap-select');
+    summary.aps = await page.$$eval('#ap-select option', (os) => os.length);
+    check(summary.aps > 5, `the AP selector lists the map's APs (${summary.aps})`);
+    await page.waitForFunction(() => document.querySelectorAll(
+      '#fp-map img.leaflet-tile-loaded').length >= 1, null, {timeout: 15000});
+    await page.waitForFunction(() => document.querySelectorAll(
+      '#fp-map .leaflet-overlay-pane path').length >= 5, null, {timeout: 15000});
+    summary.heatmap_sites = await page.$$eval('#fp-map .leaflet-overlay-pane path', (ps) => ps.length);
+    await page.waitForTimeout(300);
+    await page.screenshot({path: path.join(outDir, 'fingerprints.png')});
     await page.goto(`${url}/#/locate`);
-    await page.waitForSelector('#locate-button');
+    await page.waitForSelector('#locate-button:not([disabled])');
     await page.click('#locate-button');
-    await page.waitForSelector('#locate-result .notice, #locate-result .error-box');
-    const locateText = await page.textContent('#locate-result');
-    check(/not available/.test(locateText), 'locate without a localiser says so: ' + locateText);
-    // The panel's drawing, with the server's answer stood in by the test.
-    await page.route('**/api/v1/locate', (route) => route.fulfill({
-      status: 200, contentType: 'application/json',
-      body: JSON.stringify({map_id: 'test', position: {x_m: 2, y_m: 1, frame: 'building'},
-                            uncertainty_m: 1.5, method: 'stand-in'}),
-    }));
-    await page.click('#locate-button');
-    await page.waitForFunction(() => /Estimate/.test(document.querySelector('#locate-result').textContent));
+    await page.waitForFunction(() => /Estimate|Could not/.test(
+      document.querySelector('#locate-result').textContent));
     const located = await page.textContent('#locate-result');
+    check(/Estimate \(kl, map /.test(located), 'the server locates the window: ' + located);
     check(/True position/.test(located), 'the true position is shown for a survey with ground truth: ' + located);
+    const err = /error ([0-9.]+) m/.exec(located);
+    summary.locate_error_m = err ? Number(err[1]) : null;
+    check(err && Number(err[1]) < 5, 'the estimate is within 5 m of the truth: ' + located);
     summary.locate_circles = await page.$$eval('#locate-map-view .leaflet-overlay-pane path',
                                                (ps) => ps.length);
     await page.screenshot({path: path.join(outDir, 'locate.png')});
-    await page.unroute('**/api/v1/locate');
 
     // Phone width.
     phase = 'phone';
