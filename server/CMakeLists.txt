@@ -31,8 +31,10 @@ rfs_add_module(server
     jobs/ingest_job.cc
     jobs/job_runner.cc
     runs/export.cc
+    runs/geojson.cc
     runs/online_variants.cc
     runs/options.cc
+    runs/qr_variants.cc
     runs/run_job.cc
     runs/survey_inputs.cc
     server.cc

@@ -239,7 +239,23 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
                                     const ProgressFn& progress) {
   const auto wall_start = std::chrono::steady_clock::now();
   RFS_RETURN_IF_ERROR(o.Validate());
-  RFS_ASSIGN_OR_RETURN(const World world, MakeWorld(o.world));
+  RFS_ASSIGN_OR_RETURN(World world, MakeWorld(o.world));
+  if (o.building_T_start || !o.poster_texts.empty()) {
+    if (o.building_T_start) world.building_T_start = *o.building_T_start;
+    for (const auto& [id, text] : o.poster_texts) {
+      auto it = std::find_if(
+          world.posters.begin(), world.posters.end(), [&](const Poster& p) {
+            return p.landmark.id.value() == id;
+          });
+      if (it == world.posters.end()) {
+        return InvalidArgumentError(
+            "world '" + world.name + "' has no landmark " + std::to_string(id),
+            "poster_texts");
+      }
+      it->printed_text = text;
+    }
+    RFS_ASSIGN_OR_RETURN(world, CompleteWorld(std::move(world)));
+  }
   auto report = [&](double f) {
     if (progress) progress(std::clamp(f, 0.0, 1.0));
   };
@@ -362,6 +378,7 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
     m.motion = motion;
   }
   m.groundtruth = ingest::GroundTruthInfo{"building", "base", "simulation"};
+  m.georeference = o.georeference;
 
   ingest::BundleWriterOptions wo;
   wo.zstd = o.zstd;
@@ -370,7 +387,7 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
   if (robot) {
     std::vector<ingest::LandmarkEntry> landmarks;
     for (const Poster& p : world.posters)
-      landmarks.push_back({FormatQrLandmark(p.landmark), p.code_side_m});
+      landmarks.push_back({p.Text(), p.code_side_m});
     RFS_RETURN_IF_ERROR(writer->WriteLandmarks(landmarks));
     s.landmarks = static_cast<int>(landmarks.size());
     RFS_RETURN_IF_ERROR(writer->WriteCommands(drive.commands));

@@ -4,11 +4,13 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "core/rigid.h"
 #include "core/status.h"
 #include "core/time.h"
 #include "ingest/manifest.h"
@@ -82,6 +84,15 @@ struct SimulationOptions {
       Time::FromNs(1'336'989'600'000'000'000);  // 2012-05-14 10:00Z
   // Empty: "sim-<world>-s<seed>" or "sim-<world>-walk-s<seed>".
   std::string survey_id;
+  // The robot's start instead of the world's (e.g. facing a QR code, the
+  // procedure that registers a survey from its first seconds).
+  std::optional<Rigid2d> building_T_start;
+  // Landmark id -> the text printed on that poster instead of its own (a
+  // code posted at the wrong place, or text that is no landmark); the
+  // manifest's registry lists what is printed.
+  std::map<int, std::string> poster_texts;
+  // Written to the manifest: where the building frame sits on Earth.
+  std::optional<ingest::Georeference> georeference;
 
   // InvalidArgument naming the field ("frame_rate_hz",
   // "radio.sensitivity_dbm").

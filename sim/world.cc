@@ -8,6 +8,10 @@
 #include "core/angle.h"
 
 namespace rfs::sim {
+
+std::string Poster::Text() const {
+  return printed_text.empty() ? FormatQrLandmark(landmark) : printed_text;
+}
 namespace {
 
 using Eigen::Vector2d;

@@ -41,6 +41,11 @@ struct Poster {
   // steeper angles.
   double code_side_m = 0.4;
   double center_height_m = 1.1;  // Above the floor.
+  // The text printed on the code when it is not FormatQrLandmark(landmark):
+  // a code posted at the wrong place (its text names another position) or a
+  // code of another use. Empty: the landmark's own text.
+  std::string printed_text;
+  std::string Text() const;
   // Filled by CompleteWorld: the wall the poster hangs on, the distance of its
   // centre from the wall's `a` end, and whether it is on the front face.
   int wall_index = -1;

@@ -10,6 +10,18 @@ rfs_add_tests(run_cli_test
   DEPS rfs::ingest rfs_ingest_testing)
 add_dependencies(run_cli_test rfsurvey)
 
+# The *+qr variants, export graph and export geojson on simulated surveys.
+# One ctest for the binary, not one per TEST: its tests share two simulated
+# surveys and their runs, made once per process.
+if(RFS_BUILD_TESTS)
+  add_executable(qr_variants_test qr_variants_test.cc testing/run_command.cc)
+  target_link_libraries(qr_variants_test PRIVATE rfs::sim rfs::slam
+    rfs::storage rfs_testing GTest::gtest GTest::gmock GTest::gtest_main
+    rfs_warnings)
+  add_test(NAME qr_variants_test COMMAND qr_variants_test)
+  add_dependencies(qr_variants_test rfsurvey)
+endif()
+
 rfs_add_tests(demo_test
   SOURCES demo_test.cc testing/run_command.cc
   DEPS rfs::core)

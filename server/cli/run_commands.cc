@@ -19,14 +19,18 @@
 #include <string>
 #include <thread>
 
+#include "fingerprint/map_builder.h"
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
 #include "server/db_pool.h"
 #include "server/http/encoding.h"
 #include "server/jobs/job_runner.h"
 #include "server/runs/export.h"
+#include "server/runs/geojson.h"
 #include "server/runs/run_job.h"
 #include "server/runs/survey_inputs.h"
+#include "slam/pose_graph/graph_io.h"
+#include "slam/pose_graph/qr_registration.h"
 #include "storage/data_dir.h"
 #include "storage/run_store.h"
 #include "storage/survey_store.h"
@@ -402,6 +406,176 @@ int RunExportGroundTruth(const ExportArgs& a) {
   return kExitOk;
 }
 
+// A run id from the command line, or kInvalidArgument naming `what`.
+StatusOr<RunId> ParseRunId(const std::string& text, const char* what) {
+  char* end = nullptr;
+  const long long id = std::strtoll(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || id <= 0) {
+    return InvalidArgumentError(
+        "'" + text + "' is not a run id (see rfsurvey runs)", what);
+  }
+  return RunId(id);
+}
+
+StatusOr<storage::RunRecord> FindRun(storage::RunStore& store,
+                                     RunId id,
+                                     const std::string& data) {
+  RFS_ASSIGN_OR_RETURN(auto run, store.Find(id));
+  if (!run) {
+    return NotFoundError("no run " + std::to_string(id.value()) + " in " +
+                         data);
+  }
+  return *run;
+}
+
+int RunExportGraph(const ExportArgs& a) {
+  auto id = ParseRunId(a.what, "RUN");
+  if (!id.ok()) return ReportError(id.status());
+  auto dir = storage::DataDir::Open(a.data, /*create=*/false);
+  if (!dir.ok()) return ReportError(dir.status());
+  storage::RunStore store(dir->db());
+  auto run = FindRun(store, *id, a.data);
+  if (!run.ok()) return ReportError(run.status());
+  // A +qr run stored the graph it optimised; any other run's graph is its
+  // trajectory's keyframes with the motion between them as edges.
+  auto stored = store.FindArtifact(*id, "graph.g2o");
+  if (!stored.ok()) return ReportError(stored.status());
+  std::string text;
+  std::string what;
+  if (stored->has_value()) {
+    text = (*stored)->bytes;
+    what = "the optimised pose graph of run " + a.what;
+  } else {
+    auto poses = store.Poses(*id, storage::PoseFrame::kMap);
+    if (!poses.ok()) return ReportError(poses.status());
+    if (poses->size() < 2) {
+      return ReportError(FailedPreconditionError(
+          "run " + a.what + " (" +
+          std::string(storage::JobStateName(run->state)) +
+          ") has no trajectory to build a pose graph from"));
+    }
+    std::vector<OdometryPose> map_T_base;
+    for (const storage::RunPose& p : *poses) {
+      map_T_base.push_back({p.t, p.frame_T_base.ToRigid2()});
+    }
+    auto graph = slam::BuildRunPoseGraph(map_T_base, {});
+    if (!graph.ok()) return ReportError(graph.status());
+    auto formatted =
+        slam::FormatPoseGraph(graph->graph, slam::PoseGraphFormat::kG2o);
+    if (!formatted.ok()) return ReportError(formatted.status());
+    text = "# rfsurvey run " + a.what + ", variant " + run->variant +
+           ": keyframes of its map-frame trajectory, odometry edges\n" +
+           *formatted;
+    what = "the keyframe graph of run " + a.what;
+  }
+  if (Status s = WriteText(a.output, text); !s.ok()) return ReportError(s);
+  if (a.output != "-") {
+    std::fprintf(stderr, "wrote %s to %s\n", what.c_str(), a.output.c_str());
+  }
+  return kExitOk;
+}
+
+struct GeoJsonArgs {
+  std::string run;
+  std::string survey;
+  std::string data;
+  std::string output = "-";
+};
+
+int RunExportGeoJson(const GeoJsonArgs& a) {
+  if (a.run.empty() == a.survey.empty()) {
+    return ReportError(
+        InvalidArgumentError("give a run id or --survey, not both"));
+  }
+  auto dir = storage::DataDir::Open(a.data, /*create=*/false);
+  if (!dir.ok()) return ReportError(dir.status());
+  storage::RunStore store(dir->db());
+  std::vector<storage::RunRecord> runs;
+  SurveyId survey(a.survey);
+  if (!a.run.empty()) {
+    auto id = ParseRunId(a.run, "RUN");
+    if (!id.ok()) return ReportError(id.status());
+    auto run = FindRun(store, *id, a.data);
+    if (!run.ok()) return ReportError(run.status());
+    survey = run->survey_id;
+    runs.push_back(*run);
+  } else {
+    auto all = store.ListBySurvey(survey, 100000, 0);
+    if (!all.ok()) return ReportError(all.status());
+    runs = *all;
+  }
+  auto inputs = server::runs::LoadSurveyInputs(dir->db(), survey);
+  if (!inputs.ok()) return ReportError(inputs.status());
+  if (!inputs->manifest.georeference) {
+    return ReportError(FailedPreconditionError(
+        "survey '" + survey.value() +
+        "' has no georeference in its manifest (the building frame's "
+        "latitude, longitude, height and heading): GeoJSON needs WGS84"));
+  }
+  server::runs::GeoJsonContent content;
+  content.landmarks = inputs->landmarks;
+  for (const storage::RunRecord& r : runs) {
+    auto poses = store.Poses(r.id, storage::PoseFrame::kBuilding);
+    if (!poses.ok()) return ReportError(poses.status());
+    if (poses->empty()) {
+      if (!a.run.empty()) {
+        return ReportError(FailedPreconditionError(
+            "run " + a.run + " (" + r.variant +
+            ") has no building-frame trajectory; register it with a +qr "
+            "variant (rfsurvey run --variant " +
+            r.variant + "+qr --options-json '{\"source_run\": " + a.run +
+            "}')"));
+      }
+      continue;
+    }
+    content.tracks.push_back(
+        {"run " + std::to_string(r.id.value()) + " (" + r.variant + ")",
+         {{"run_id", r.id.value()}, {"variant", r.variant}},
+         std::move(*poses)});
+  }
+  if (a.run.empty() && !inputs->ground_truth.empty() &&
+      (!inputs->manifest.groundtruth ||
+       inputs->manifest.groundtruth->frame == "building")) {
+    content.tracks.push_back(
+        {"ground truth",
+         {{"ground_truth", true}},
+         server::runs::GroundTruthPoses(inputs->ground_truth)});
+  }
+  // Fingerprint sites along the newest registered run (the server keeps no
+  // fingerprint maps of its own yet): every 2 m, from the survey's scans.
+  for (auto it = content.tracks.rbegin(); it != content.tracks.rend(); ++it) {
+    if (!it->properties.contains("run_id") || inputs->wifi.empty()) continue;
+    std::vector<fingerprint::StampedPose2d> trajectory;
+    for (const storage::RunPose& p : it->building_T_base) {
+      trajectory.push_back({p.t, p.frame_T_base.ToRigid2()});
+    }
+    auto map = fingerprint::BuildFingerprintMap(trajectory, inputs->wifi);
+    if (map.ok()) {
+      content.sites = std::move(map->map.sites);
+      content.sites_from = it->name;
+    } else {
+      std::fprintf(stderr,
+                   "no fingerprint sites: %s\n",
+                   map.status().ToString().c_str());
+    }
+    break;
+  }
+  auto text =
+      server::runs::FormatGeoJson(*inputs->manifest.georeference, content);
+  if (!text.ok()) return ReportError(text.status());
+  if (Status s = WriteText(a.output, *text); !s.ok()) return ReportError(s);
+  if (a.output != "-") {
+    std::fprintf(stderr,
+                 "wrote %zu trajectories, %zu landmarks and %zu fingerprint "
+                 "sites to %s\n",
+                 content.tracks.size(),
+                 content.landmarks.size(),
+                 content.sites.size(),
+                 a.output.c_str());
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 void RegisterRunCommands(CommandRegistry& registry) {
@@ -458,6 +632,28 @@ void RegisterRunCommands(CommandRegistry& registry) {
   c->add_option("--data", gt->data, "Data directory")->required();
   c->add_option("--format", gt->format, "tum or csv")->capture_default_str();
   c->add_option("-o,--output", gt->output, "Output file ('-': stdout)")
+      ->capture_default_str();
+  auto graph = std::make_shared<ExportArgs>();
+  c = registry.Add(group,
+                   "graph",
+                   "A run's pose graph as g2o (a +qr run's optimised graph; "
+                   "otherwise its trajectory's keyframes and odometry edges)",
+                   [graph] { return RunExportGraph(*graph); });
+  c->add_option("RUN", graph->what, "Run id")->required();
+  c->add_option("--data", graph->data, "Data directory")->required();
+  c->add_option("-o,--output", graph->output, "Output file ('-': stdout)")
+      ->capture_default_str();
+  auto geo = std::make_shared<GeoJsonArgs>();
+  c = registry.Add(group,
+                   "geojson",
+                   "A run's (or every run of a survey's) building-frame "
+                   "trajectory, the landmarks and fingerprint sites as "
+                   "GeoJSON in WGS84 (needs the manifest's georeference)",
+                   [geo] { return RunExportGeoJson(*geo); });
+  c->add_option("RUN", geo->run, "Run id");
+  c->add_option("--survey", geo->survey, "Every run of this survey instead");
+  c->add_option("--data", geo->data, "Data directory")->required();
+  c->add_option("-o,--output", geo->output, "Output file ('-': stdout)")
       ->capture_default_str();
 }
 

@@ -1,7 +1,9 @@
 #include <chrono>
 #include <cstdio>
 #include <memory>
+#include <numbers>
 #include <string>
+#include <vector>
 
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
@@ -36,6 +38,8 @@ struct SimulateArgs {
   bool zstd = false;
   std::string survey_id;
   std::string plot;
+  std::vector<double> start;         // x_m, y_m, theta_deg.
+  std::vector<double> georeference;  // lat_deg, lon_deg, height_m, heading.
 };
 
 StatusOr<sim::SimulationOptions> ToOptions(const SimulateArgs& a) {
@@ -75,6 +79,16 @@ StatusOr<sim::SimulationOptions> ToOptions(const SimulateArgs& a) {
   o.png_compression_level = a.png_level;
   o.zstd = a.zstd;
   o.survey_id = a.survey_id;
+  if (!a.start.empty()) {
+    o.building_T_start =
+        Rigid2d(a.start[0], a.start[1], a.start[2] * std::numbers::pi / 180);
+  }
+  if (!a.georeference.empty()) {
+    o.georeference = ingest::Georeference{a.georeference[0],
+                                          a.georeference[1],
+                                          a.georeference[2],
+                                          a.georeference[3]};
+  }
   return o;
 }
 
@@ -220,6 +234,18 @@ void RegisterSimCommands(CommandRegistry& registry) {
   cmd->add_flag("--zstd", a->zstd, "Compress the bundle with zstd");
   cmd->add_option(
       "--survey-id", a->survey_id, "Survey id (default sim-<world>-s<seed>)");
+  cmd->add_option("--start",
+                  a->start,
+                  "The robot's start X,Y,THETA_DEG in the building instead "
+                  "of the world's (e.g. 27.2,3.4,-90 faces code i006)")
+      ->delimiter(',')
+      ->expected(3);
+  cmd->add_option("--georeference",
+                  a->georeference,
+                  "LAT,LON,HEIGHT_M,HEADING_DEG of the building frame, "
+                  "written to the manifest (for GeoJSON exports)")
+      ->delimiter(',')
+      ->expected(4);
   cmd->add_option("--plot",
                   a->plot,
                   "Also draw the floor plan, APs, landmarks and route (PNG)");

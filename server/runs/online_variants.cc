@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "server/runs/qr_variants.h"
 #include "server/runs/run_job.h"
 #include "slam/online_stage.h"
 #include "slam/pipeline.h"
@@ -404,6 +405,12 @@ const VariantCatalog& BuiltInVariants() {
     for (VariantDefinition v : {OdometryVariant(), OdometryBearingVariant()}) {
       // A failure is a programmer error: the names are fixed here.
       if (!c->Add(std::move(v)).ok()) std::abort();
+    }
+    // Every base variant named here also has its `+qr` variant (one line
+    // each: "rgbd", "dpslam" when those variants are added above).
+    for (const char* base : {"odometry", "odometry+bearing"}) {
+      const VariantDefinition* b = c->Find(base);
+      if (b == nullptr || !c->Add(MakeQrVariant(*b)).ok()) std::abort();
     }
     return c;
   }();

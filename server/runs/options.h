@@ -36,6 +36,8 @@ class OptionTable {
   StatusOr<nlohmann::json> Validate(const nlohmann::json& options) const;
   // [{"name", "type", "default", "min", "max", "choices", "description"}].
   nlohmann::json Describe() const;
+  // The specs, in order (a derived variant extends its base's table).
+  const std::vector<OptionSpec>& specs() const { return specs_; }
 
   // Reads an effective option (after Validate) by dotted name.
   static const nlohmann::json& Get(const nlohmann::json& effective,

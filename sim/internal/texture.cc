@@ -371,7 +371,7 @@ PosterSheet PosterSheetFor(const Poster& poster, int modules) {
 
 StatusOr<PosterTexture> MakePosterTexture(const Poster& poster,
                                           int texels_per_module) {
-  const std::string text = FormatQrLandmark(poster.landmark);
+  const std::string text = poster.Text();
   ZXing::BitMatrix bits;
   try {
     ZXing::MultiFormatWriter writer(ZXing::BarcodeFormat::QRCode);

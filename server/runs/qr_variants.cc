@@ -1,0 +1,525 @@
+// The `*+qr` variants (paper section III-E): any variant's trajectory
+// registered to the building with the survey's QR landmark sightings.
+#include "server/runs/qr_variants.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <optional>
+#include <set>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "slam/image_io.h"
+#include "slam/pose_graph/graph_io.h"
+#include "slam/pose_graph/qr_registration.h"
+#include "slam/qr_detection.h"
+#include "slam/qr_pose.h"
+
+namespace rfs::server::runs {
+namespace {
+
+using Type = OptionSpec::Type;
+
+std::vector<OptionSpec> QrOptionSpecs() {
+  const slam::QrScheduleOptions schedule;
+  const slam::QrRegistrationOptions reg;
+  return {
+      {"source_run",
+       Type::kInteger,
+       0,
+       0,
+       9.2e18,
+       {},
+       "The run whose map-frame trajectory is registered (a run of the base "
+       "variant of this survey; the new run links to it). 0 runs the base "
+       "variant first, in this job, with these options and seed."},
+      {"qr.every_k_frames",
+       Type::kInteger,
+       schedule.every_k_frames,
+       1,
+       1000,
+       {},
+       "Frames examined for codes: every k-th, plus the dense passes around "
+       "sightings. Raising it saves detection time and risks missing short "
+       "passes (5 at 5 Hz: one frame a second)."},
+      {"qr.dense_radius_frames",
+       Type::kInteger,
+       schedule.dense_radius_frames,
+       0,
+       100,
+       {},
+       "Every frame within this many of a frame with a sighting or a "
+       "candidate is examined too (0: only the sparse frames)."},
+      {"qr.upscale",
+       Type::kBool,
+       true,
+       0,
+       0,
+       {},
+       "Try a 2x upscaled frame when nothing decodes at native resolution "
+       "(reads codes from 4-7 m, about 10 times the cost on such frames)."},
+      {"qr.max_sighting_distance_m",
+       Type::kNumber,
+       reg.max_sighting_distance_m,
+       0.5,
+       20,
+       {},
+       "Sightings of codes farther than this are not used (their pose is "
+       "too uncertain)."},
+      {"qr.keyframe_distance_m",
+       Type::kNumber,
+       reg.keyframe_distance_m,
+       0.01,
+       100,
+       {},
+       "A pose-graph node after this much travel (the issue's 0.5 m); lower "
+       "gives a finer correction and a slower solve."},
+      {"qr.keyframe_angle_deg",
+       Type::kNumber,
+       reg.keyframe_angle_rad * 180 / std::numbers::pi,
+       0.1,
+       180,
+       {},
+       "A node after this much turning (10 degrees)."},
+      {"qr.translation_sigma_per_sqrt_m",
+       Type::kNumber,
+       reg.translation_sigma_per_sqrt_m,
+       1e-4,
+       10,
+       {},
+       "The source trajectory's position noise per sqrt(metre) travelled; "
+       "raising it lets the sightings bend the run more."},
+      {"qr.heading_sigma_per_sqrt_m",
+       Type::kNumber,
+       reg.heading_sigma_per_sqrt_m,
+       1e-5,
+       10,
+       {},
+       "Its heading noise (radians) per sqrt(metre) travelled."},
+      {"qr.heading_sigma_per_sqrt_rad",
+       Type::kNumber,
+       reg.heading_sigma_per_sqrt_rad,
+       1e-5,
+       10,
+       {},
+       "Its heading noise (radians) per sqrt(radian) turned."},
+      {"qr.robust_loss",
+       Type::kString,
+       "cauchy",
+       0,
+       0,
+       {"cauchy", "huber", "none"},
+       "Robust loss on the sightings: a code posted at the wrong place is "
+       "down-weighted once the other codes and the run disagree with it."},
+      {"qr.robust_loss_scale",
+       Type::kNumber,
+       reg.solver.robust_loss_scale,
+       0.1,
+       100,
+       {},
+       "Where the loss starts to discount, in whitened units (sigmas); "
+       "lowering it discounts good sightings too."},
+      {"qr.reject_weight_below",
+       Type::kNumber,
+       reg.reject_weight_below,
+       0,
+       1,
+       {},
+       "Sightings the loss weighs below this are removed and the graph "
+       "solved again (0 keeps every one)."},
+      {"qr.optimizer",
+       Type::kString,
+       "ceres",
+       0,
+       0,
+       {"ceres", "sgd"},
+       "Ceres Levenberg-Marquardt, or the stochastic gradient descent of "
+       "Olson 2006 / Grisetti 2007 (TORO), as the paper compared."},
+  };
+}
+
+const nlohmann::json& Get(const RunContext& rc, const char* name) {
+  return OptionTable::Get(rc.options, name);
+}
+
+// The registered pose at t, interpolated between the poses around it
+// (clamped at the ends).
+Rigid2d PoseAt(const std::vector<OdometryPose>& poses, Time t) {
+  auto it = std::lower_bound(
+      poses.begin(), poses.end(), t, [](const OdometryPose& p, Time v) {
+        return p.t < v;
+      });
+  if (it == poses.begin()) return poses.front().odom_T_base;
+  if (it == poses.end()) return poses.back().odom_T_base;
+  const OdometryPose& b = *it;
+  const OdometryPose& a = *(it - 1);
+  const double f = b.t == a.t ? 0.0
+                              : static_cast<double>((t - a.t).ns()) /
+                                    static_cast<double>((b.t - a.t).ns());
+  return Interpolate(a.odom_T_base, b.odom_T_base, f);
+}
+
+double Round(double x, double unit) { return std::round(x / unit) * unit; }
+
+// What the QR stage found in the frames.
+struct QrScan {
+  std::vector<slam::QrAbsoluteObservation> observations;
+  std::vector<Rigid2d> base_T_qr;  // Per observation.
+  int sightings = 0;               // Decoded codes, landmark or not.
+  int frames_examined = 0;
+  int frames_with_codes = 0;
+  double detection_ms = 0;
+  // Text that is no landmark: count per text, and the codec's message.
+  std::map<std::string, std::pair<int, std::string>> warnings;
+  // Landmark sightings whose relative pose failed: count per reason.
+  std::map<std::string, int> pose_failures;
+};
+
+StatusOr<QrScan> ScanSurvey(
+    RunContext& rc,
+    const std::function<void(double, std::string_view)>& progress) {
+  const SurveyInputs& in = rc.inputs;
+  const ingest::RgbdSensor& sensor = *in.manifest.rgbd;
+  slam::RgbdGeometry geometry;
+  geometry.rgb = sensor.rgb;
+  geometry.depth = sensor.depth;
+  geometry.camera_T_depth = sensor.camera_T_depth;
+  geometry.base_T_camera = sensor.base_T_camera;
+  std::map<int64_t, double> printed_side_m;
+  for (const storage::StoredLandmark& l : in.landmarks) {
+    if (l.size_m) printed_side_m[l.id.value()] = *l.size_m;
+  }
+  slam::QrDetectionOptions detection;
+  if (!Get(rc, "qr.upscale").get<bool>()) detection.upscale_factors.clear();
+  slam::QrPoseOptions pose_options;
+  pose_options.seed = static_cast<uint64_t>(rc.seed) + 1;
+  slam::QrScheduleOptions schedule;
+  schedule.every_k_frames = Get(rc, "qr.every_k_frames");
+  schedule.dense_radius_frames = Get(rc, "qr.dense_radius_frames");
+
+  QrScan scan;
+  const auto load = [&rc](const std::string& sha) -> StatusOr<std::string> {
+    return rc.frames.Get(sha);
+  };
+  const auto bytes = [](const std::string& s) {
+    return std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(s.data()),
+                                    s.size());
+  };
+  const auto detect = [&](size_t i) -> StatusOr<slam::QrFrameDetections> {
+    if (rc.stop_requested && rc.stop_requested()) {
+      return CancelledError("the run was stopped");
+    }
+    const storage::StoredFrame& f = in.frames[i];
+    const std::string where = "frames[" + std::to_string(i) + "]";
+    RFS_ASSIGN_OR_RETURN(const std::string rgb_bytes, load(f.rgb_sha256));
+    auto rgb = slam::DecodeRgb(bytes(rgb_bytes));
+    if (!rgb.ok()) return rgb.status().WithContext(where + ".rgb");
+    RFS_ASSIGN_OR_RETURN(slam::QrDetectionResult found,
+                         slam::DetectQrCodes(*rgb, detection));
+    scan.detection_ms += found.elapsed_ms;
+    slam::QrFrameDetections out;
+    out.sightings = found.sightings;
+    out.candidates = found.candidates;
+    if (found.sightings.empty()) return out;
+    ++scan.frames_with_codes;
+    std::optional<DepthImage> depth;
+    for (const slam::QrSighting& q : found.sightings) {
+      ++scan.sightings;
+      if (!q.landmark) {
+        auto& w = scan.warnings[q.text];
+        ++w.first;
+        w.second = q.warning;
+        continue;
+      }
+      if (!depth && !f.depth_sha256.empty()) {
+        RFS_ASSIGN_OR_RETURN(const std::string d, load(f.depth_sha256));
+        auto decoded =
+            slam::DecodeDepth(bytes(d), sensor.depth_scale_m_per_unit);
+        if (!decoded.ok()) {
+          return decoded.status().WithContext(where + ".depth");
+        }
+        depth = std::move(*decoded);
+      }
+      const auto side = printed_side_m.find(q.landmark->id.value());
+      auto relative = slam::EstimateQrRelativePose(
+          q,
+          depth ? &*depth : nullptr,
+          geometry,
+          side == printed_side_m.end() ? std::nullopt
+                                       : std::optional<double>(side->second),
+          pose_options);
+      if (!relative.ok()) {
+        if (relative.status().code() == StatusCode::kInvalidArgument) {
+          return relative.status().WithContext(where);
+        }
+        ++scan.pose_failures[relative.status().message()];
+        continue;
+      }
+      RFS_ASSIGN_OR_RETURN(slam::QrAbsoluteObservation o,
+                           slam::AbsoluteFromSighting(
+                               *q.landmark, *relative, f.t, pose_options));
+      o.text = q.text;
+      scan.observations.push_back(std::move(o));
+      scan.base_T_qr.push_back(relative->base_T_qr);
+    }
+    return out;
+  };
+  RFS_ASSIGN_OR_RETURN(
+      slam::QrScanResult result,
+      slam::ScanFramesForQr(in.frames.size(), {}, detect, schedule, progress));
+  scan.frames_examined = result.frames_examined;
+  // ScanFramesForQr examines frames wave by wave; the registration wants
+  // the observations in time order (stable: one frame's codes keep theirs).
+  std::vector<size_t> order(scan.observations.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return scan.observations[a].t < scan.observations[b].t;
+  });
+  QrScan sorted = scan;
+  for (size_t i = 0; i < order.size(); ++i) {
+    sorted.observations[i] = scan.observations[order[i]];
+    sorted.base_T_qr[i] = scan.base_T_qr[order[i]];
+  }
+  return sorted;
+}
+
+StatusOr<slam::QrRegistrationOptions> RegistrationOptions(
+    const RunContext& rc) {
+  slam::QrRegistrationOptions o;
+  o.max_sighting_distance_m = Get(rc, "qr.max_sighting_distance_m");
+  o.keyframe_distance_m = Get(rc, "qr.keyframe_distance_m");
+  o.keyframe_angle_rad =
+      Get(rc, "qr.keyframe_angle_deg").get<double>() * std::numbers::pi / 180;
+  o.translation_sigma_per_sqrt_m = Get(rc, "qr.translation_sigma_per_sqrt_m");
+  o.heading_sigma_per_sqrt_m = Get(rc, "qr.heading_sigma_per_sqrt_m");
+  o.heading_sigma_per_sqrt_rad = Get(rc, "qr.heading_sigma_per_sqrt_rad");
+  o.reject_weight_below = Get(rc, "qr.reject_weight_below");
+  o.solver.robust_loss_scale = Get(rc, "qr.robust_loss_scale");
+  RFS_ASSIGN_OR_RETURN(
+      o.solver.robust_loss,
+      slam::ParseRobustLoss(Get(rc, "qr.robust_loss").get<std::string>()));
+  RFS_ASSIGN_OR_RETURN(o.solver.optimizer,
+                       slam::ParsePoseGraphOptimizer(
+                           Get(rc, "qr.optimizer").get<std::string>()));
+  RFS_RETURN_IF_ERROR(o.Validate().WithContext("qr"));
+  return o;
+}
+
+// Per landmark, after the solve: where the registered run puts the code
+// (the registered pose at each sighting times base_T_qr) against where its
+// text says it is, and the robot-pose residuals of its sightings.
+nlohmann::json LandmarkResiduals(const QrScan& scan,
+                                 const slam::QrRegistration& reg) {
+  struct Acc {
+    std::string text;
+    int sightings = 0, used = 0, rejected = 0;
+    double sum_res2 = 0, max_res = 0, sum_white2 = 0, sum_weight = 0;
+    Eigen::Vector2d sum_code = Eigen::Vector2d::Zero();
+    Eigen::Vector2d text_xy = Eigen::Vector2d::Zero();
+  };
+  std::map<int64_t, Acc> by_id;
+  for (const slam::QrFactorReport& r : reg.factors) {
+    const slam::QrAbsoluteObservation& o = scan.observations[r.observation];
+    Acc& a = by_id[o.landmark_id.value()];
+    a.text = o.text;
+    ++a.sightings;
+    const Rigid2d registered = PoseAt(reg.building_T_base, o.t);
+    // The code's position the text gives: building_T_base * base_T_qr of
+    // the observation itself.
+    a.text_xy =
+        (o.building_T_base * scan.base_T_qr[r.observation]).translation();
+    a.sum_code += (registered * scan.base_T_qr[r.observation]).translation();
+    if (r.rejected) ++a.rejected;
+    if (!r.used) continue;
+    ++a.used;
+    const double res =
+        (registered.translation() - o.building_T_base.translation()).norm();
+    a.sum_res2 += res * res;
+    a.max_res = std::max(a.max_res, res);
+    a.sum_white2 += r.whitened_error * r.whitened_error;
+    a.sum_weight += r.weight;
+  }
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& [id, a] : by_id) {
+    const Eigen::Vector2d code = a.sum_code / a.sightings;
+    nlohmann::json j = {
+        {"landmark", id},
+        {"text", a.text},
+        {"sightings", a.sightings},
+        {"used", a.used},
+        {"rejected", a.rejected},
+        {"code_offset_m", Round((code - a.text_xy).norm(), 1e-4)},
+    };
+    if (a.used > 0) {
+      j["rms_pose_residual_m"] = Round(std::sqrt(a.sum_res2 / a.used), 1e-4);
+      j["max_pose_residual_m"] = Round(a.max_res, 1e-4);
+      j["rms_whitened_error"] = Round(std::sqrt(a.sum_white2 / a.used), 1e-4);
+      j["mean_weight"] = Round(a.sum_weight / a.used, 1e-4);
+    }
+    out.push_back(std::move(j));
+  }
+  return out;
+}
+
+}  // namespace
+
+VariantDefinition MakeQrVariant(const VariantDefinition& base) {
+  VariantDefinition v;
+  v.name = base.name + "+qr";
+  v.description = "The " + base.name +
+                  " trajectory registered to the building with the QR "
+                  "landmarks of the survey's frames in a pose graph (paper "
+                  "section III-E, Fig. 3c/d); from the run named by "
+                  "source_run, or the " +
+                  base.name + " variant run first.";
+  std::vector<OptionSpec> specs = base.options.specs();
+  for (OptionSpec& s : QrOptionSpecs()) specs.push_back(std::move(s));
+  v.options = OptionTable(std::move(specs));
+  v.execute = [base](RunContext& rc) -> StatusOr<storage::RunResults> {
+    const SurveyInputs& in = rc.inputs;
+    if (!in.manifest.rgbd) {
+      return FailedPreconditionError("survey '" + in.survey.id.value() +
+                                     "' has no RGB-D sensor in its manifest: "
+                                     "no frames to read QR codes from");
+    }
+    RFS_ASSIGN_OR_RETURN(const slam::QrRegistrationOptions reg_options,
+                         RegistrationOptions(rc));
+    const auto progress = [&rc](double from, double to) {
+      return [&rc, from, to](double f, std::string_view stage) {
+        if (rc.progress) rc.progress(from + (to - from) * f, stage);
+      };
+    };
+
+    // 1. The trajectory to register.
+    std::vector<storage::RunPose> source = rc.source_map_poses;
+    nlohmann::json source_json;
+    double qr_from = 0;
+    if (source.empty()) {
+      RunContext sub{rc.inputs,
+                     rc.frames,
+                     rc.options,
+                     rc.seed,
+                     {},
+                     progress(0, 0.5),
+                     rc.stop_requested};
+      RFS_ASSIGN_OR_RETURN(storage::RunResults b, base.execute(sub));
+      source = std::move(b.map_poses);
+      const nlohmann::json bs =
+          nlohmann::json::parse(b.summary_json, nullptr, false);
+      source_json = {{"variant", base.name},
+                     {"run", nullptr},
+                     {"summary", bs.is_discarded() ? nlohmann::json() : bs}};
+      qr_from = 0.5;
+    } else {
+      source_json = {{"variant", base.name}, {"run", Get(rc, "source_run")}};
+    }
+    if (source.size() < 2) {
+      return FailedPreconditionError("the " + base.name +
+                                     " trajectory has fewer than two poses");
+    }
+    std::vector<OdometryPose> map_T_base;
+    map_T_base.reserve(source.size());
+    for (const storage::RunPose& p : source) {
+      map_T_base.push_back({p.t, p.frame_T_base.ToRigid2()});
+    }
+
+    // 2. Sightings.
+    if (rc.progress) rc.progress(qr_from, "reading QR codes");
+    RFS_ASSIGN_OR_RETURN(QrScan scan, ScanSurvey(rc, progress(qr_from, 0.95)));
+    if (rc.stop_requested && rc.stop_requested()) {
+      return CancelledError("the run was stopped");
+    }
+
+    // 3. The pose graph.
+    if (rc.progress) rc.progress(0.95, "optimising the pose graph");
+    auto registered = slam::RegisterTrajectoryWithQr(
+        map_T_base, scan.observations, reg_options);
+    if (!registered.ok()) {
+      return Status(registered.status().code(),
+                    registered.status().message() + " (" +
+                        std::to_string(scan.sightings) + " codes decoded in " +
+                        std::to_string(scan.frames_examined) +
+                        " frames examined, " +
+                        std::to_string(scan.observations.size()) +
+                        " landmark sightings with a pose)",
+                    registered.status().context());
+    }
+    const slam::QrRegistration& reg = *registered;
+
+    storage::RunResults r;
+    const Rigid2d map_T_building = reg.building_T_map.inverse();
+    for (size_t i = 0; i < source.size(); ++i) {
+      const Rigid2d& b = reg.building_T_base[i].odom_T_base;
+      r.building_poses.push_back(
+          {source[i].t, Rigid3d::FromRigid2(b), source[i].source});
+      r.map_poses.push_back({source[i].t,
+                             Rigid3d::FromRigid2(map_T_building * b),
+                             source[i].source});
+    }
+    RFS_ASSIGN_OR_RETURN(
+        std::string g2o,
+        slam::FormatPoseGraph(reg.graph, slam::PoseGraphFormat::kG2o));
+    r.artifacts.push_back({"graph.g2o", "text/plain", std::move(g2o)});
+
+    // 4. The summary.
+    std::map<std::string, int> why_not;
+    for (const slam::QrFactorReport& f : reg.factors) {
+      if (!f.used && !f.rejected) ++why_not[f.why_not];
+    }
+    nlohmann::json warnings = nlohmann::json::array();
+    for (const auto& [text, w] : scan.warnings) {
+      warnings.push_back(
+          {{"text", text}, {"sightings", w.first}, {"warning", w.second}});
+    }
+    nlohmann::json not_used = nlohmann::json::object();
+    for (const auto& [why, n] : why_not) not_used[why] = n;
+    for (const auto& [why, n] : scan.pose_failures) {
+      not_used["no relative pose: " + why] = n;
+    }
+    const slam::PoseGraphSummary& s = reg.summary;
+    const Rigid2d& bm = reg.building_T_map;
+    r.summary_json = nlohmann::json{
+        {"text", reg.Summary()},
+        {"source", source_json},
+        {"frames_examined", scan.frames_examined},
+        {"frames", in.frames.size()},
+        {"frames_with_codes", scan.frames_with_codes},
+        {"detection_ms", Round(scan.detection_ms, 0.1)},
+        {"sightings",
+         {{"found", scan.sightings},
+          {"landmark_sightings_with_pose", scan.observations.size()},
+          {"used", reg.sightings_used},
+          {"rejected", reg.sightings_rejected},
+          {"not_used", not_used},
+          {"landmarks_used", reg.landmarks_used}}},
+        {"warnings", warnings},
+        {"qr_residuals", LandmarkResiduals(scan, reg)},
+        {"keyframes", reg.keyframes.size()},
+        {"building_T_map",
+         {{"x_m", bm.translation().x()},
+          {"y_m", bm.translation().y()},
+          {"theta_rad", bm.theta()}}},
+        {"solver",
+         {{"text", s.Summary()},
+          {"optimizer", slam::PoseGraphOptimizerName(s.optimizer)},
+          {"nodes", s.nodes},
+          {"edges", s.edges},
+          {"priors", s.priors},
+          {"iterations", s.iterations},
+          {"initial_cost", s.initial_cost},
+          {"final_cost", s.final_cost},
+          {"termination", s.termination},
+          {"usable", s.usable},
+          {"solve_s",
+           s.solve_s}}}}.dump();
+    if (rc.progress) rc.progress(1, "registered to the building");
+    return r;
+  };
+  return v;
+}
+
+}  // namespace rfs::server::runs
