@@ -199,7 +199,52 @@ TEST_F(QrVariantsTest, RegistersTheSourceRunToTheBuilding) {
   }
 }
 
-// The second survey's code i005 reads a text 3 m along its wall from where
+// The same source, options and seed give the same registered run; a source
+// run of another survey is refused.
+TEST_F(QrVariantsTest, DeterministicAndChecksItsSource) {
+  const Runs& runs = AllRuns();
+  ASSERT_GT(runs.bearing_qr.id, 0);
+  const StoredRun again =
+      Run("office-qr",
+          "odometry+bearing+qr",
+          "{\"source_run\": " + std::to_string(runs.bearing.id) + "}");
+  ASSERT_EQ(again.building.size(), runs.bearing_qr.building.size());
+  for (size_t i = 0; i < again.building.size(); ++i) {
+    ASSERT_EQ(again.building[i].frame_T_base.translation(),
+              runs.bearing_qr.building[i].frame_T_base.translation())
+        << i;
+  }
+  EXPECT_EQ(again.summary["qr_residuals"],
+            runs.bearing_qr.summary["qr_residuals"]);
+
+  auto other = RunCommand(
+      {Bin(),
+       "run",
+       "--data",
+       Data(),
+       "--survey",
+       "office-qr",
+       "--variant",
+       "odometry+qr",
+       "--options-json",
+       "{\"source_run\": " + std::to_string(runs.wrong_qr.id) + "}"});
+  EXPECT_NE(other.exit_code, 0);
+  EXPECT_THAT(other.err, HasSubstr("is not a run of survey 'office-qr'"));
+  auto option = RunCommand({Bin(),
+                            "run",
+                            "--data",
+                            Data(),
+                            "--survey",
+                            "office-qr",
+                            "--variant",
+                            "odometry+qr",
+                            "--options-json",
+                            R"({"qr": {"robust_loss": "l1"}})"});
+  EXPECT_NE(option.exit_code, 0);
+  EXPECT_THAT(option.err, HasSubstr("qr.robust_loss"));
+}
+
+// The second survey's code i007 reads a text 3 m along its wall from where
 // it hangs. The robust loss rejects its sightings, and the run computed from
 // scratch (odometry+bearing first, in the job) lands within 0.1 m of the
 // clean survey's everywhere.
@@ -336,11 +381,19 @@ TEST_F(QrVariantsTest, ExportGeoJsonInWgs84) {
   const nlohmann::json all =
       nlohmann::json::parse(Slurp(Out("survey.geojson")), nullptr, false);
   ASSERT_FALSE(all.is_discarded());
-  int tracks = 0;
+  // Every registered run of the survey (not its odometry+bearing run) and
+  // the ground truth.
+  bool truth = false, registered = false, unregistered = false;
   for (const auto& f : all["features"]) {
-    tracks += f["properties"]["kind"] == "trajectory";
+    const auto& p = f["properties"];
+    if (p["kind"] != "trajectory") continue;
+    truth = truth || p.contains("ground_truth");
+    registered = registered || p.value("run_id", 0) == runs.bearing_qr.id;
+    unregistered = unregistered || p.value("run_id", 0) == runs.bearing.id;
   }
-  EXPECT_EQ(tracks, 2) << "the +qr run and the ground truth";
+  EXPECT_TRUE(truth);
+  EXPECT_TRUE(registered);
+  EXPECT_FALSE(unregistered);
 
   auto none = RunCommand({Bin(),
                           "export",
@@ -352,14 +405,14 @@ TEST_F(QrVariantsTest, ExportGeoJsonInWgs84) {
                           Out("none.geojson")});
   EXPECT_NE(none.exit_code, 0);
   EXPECT_THAT(none.err, HasSubstr("has no georeference"));
-  auto unregistered = RunCommand({Bin(),
-                                  "export",
-                                  "geojson",
-                                  std::to_string(runs.bearing.id),
-                                  "--data",
-                                  Data()});
-  EXPECT_NE(unregistered.exit_code, 0);
-  EXPECT_THAT(unregistered.err, HasSubstr("no building-frame trajectory"));
+  auto map_only = RunCommand({Bin(),
+                              "export",
+                              "geojson",
+                              std::to_string(runs.bearing.id),
+                              "--data",
+                              Data()});
+  EXPECT_NE(map_only.exit_code, 0);
+  EXPECT_THAT(map_only.err, HasSubstr("no building-frame trajectory"));
 }
 
 }  // namespace

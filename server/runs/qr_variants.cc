@@ -415,7 +415,9 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
                      {"summary", bs.is_discarded() ? nlohmann::json() : bs}};
       qr_from = 0.5;
     } else {
-      source_json = {{"variant", base.name}, {"run", Get(rc, "source_run")}};
+      // Any run of the survey may be the source (its variant is in its own
+      // record; the run links to it).
+      source_json = {{"run", Get(rc, "source_run")}};
     }
     if (source.size() < 2) {
       return FailedPreconditionError("the " + base.name +
