@@ -35,8 +35,10 @@ rfs_add_module(server
     fingerprints/fingerprint_service.cc
     fingerprints/map_codec.cc
     runs/export.cc
+    runs/geojson.cc
     runs/online_variants.cc
     runs/options.cc
+    runs/qr_variants.cc
     runs/run_job.cc
     runs/survey_inputs.cc
     server.cc
