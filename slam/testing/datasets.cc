@@ -1,8 +1,13 @@
 #include "slam/testing/datasets.h"
 
+#include <span>
+
 #include "ingest/bundle_reader.h"
 #include "ingest/importers/carmen.h"
+#include "ingest/importers/seven_scenes.h"
 #include "ingest/importers/tinyslam_log.h"
+#include "ingest/importers/tum.h"
+#include "slam/image_io.h"
 
 namespace rfs::slam::testing {
 namespace {
@@ -30,7 +35,73 @@ StatusOr<LaserLog> ReadBack(const std::filesystem::path& bundle) {
   return log;
 }
 
+std::span<const uint8_t> Bytes(const std::string& s) {
+  return {reinterpret_cast<const uint8_t*>(s.data()), s.size()};
+}
+
 }  // namespace
+
+StatusOr<RgbdTrackingInput> RgbdSequence::Load(size_t index) const {
+  if (index >= frames.size())
+    return InvalidArgumentError("no frame " + std::to_string(index));
+  const RgbdFrameRef& f = frames[index];
+  const auto rgb = blobs.find(f.rgb_ref);
+  const auto depth = blobs.find(f.depth_ref);
+  if (rgb == blobs.end() || depth == blobs.end())
+    return NotFoundError("image bytes missing", f.rgb_ref);
+  RgbdTrackingInput input;
+  input.t = f.t;
+  RFS_ASSIGN_OR_RETURN(input.rgb, DecodeRgb(Bytes(rgb->second)));
+  RFS_ASSIGN_OR_RETURN(
+      input.depth, DecodeDepth(Bytes(depth->second), depth_scale_m_per_unit));
+  return input;
+}
+
+StatusOr<RgbdSequence> LoadRgbdBundle(const std::filesystem::path& bundle) {
+  std::error_code ec;
+  const std::filesystem::path spool =
+      bundle.parent_path() / (bundle.filename().string() + ".spool");
+  std::filesystem::create_directories(spool, ec);
+  if (ec)
+    return IoError("cannot create " + spool.string() + ": " + ec.message());
+  ingest::MemorySink sink;
+  ingest::ValidationReport report;
+  ingest::BundleReaderOptions options;
+  options.spool_dir = spool;
+  auto stats = ingest::ReadBundle(bundle, options, sink, report);
+  std::filesystem::remove_all(spool, ec);
+  RFS_RETURN_IF_ERROR(stats);
+  if (!report.ok()) return report.ToStatus();
+  if (!sink.manifest.rgbd)
+    return InvalidArgumentError("the bundle has no RGB-D sensor",
+                                bundle.string());
+  const ingest::RgbdSensor& s = *sink.manifest.rgbd;
+  RgbdSequence seq;
+  seq.calibration.rgb = s.rgb;
+  seq.calibration.depth = s.depth_registered ? s.rgb : s.depth;
+  seq.calibration.depth_registered = s.depth_registered;
+  seq.calibration.camera_T_depth = s.camera_T_depth;
+  seq.depth_scale_m_per_unit = s.depth_scale_m_per_unit;
+  seq.frames = std::move(sink.frames);
+  seq.ground_truth = std::move(sink.groundtruth);
+  for (ingest::MemorySink::Blob& b : sink.blobs)
+    seq.blobs[b.member] = std::move(b.bytes);
+  return seq;
+}
+
+StatusOr<RgbdSequence> LoadTumSequence(const std::filesystem::path& dir,
+                                       const std::filesystem::path& work_dir) {
+  const std::filesystem::path bundle = work_dir / "tum.tar";
+  RFS_RETURN_IF_ERROR(ingest::ImportTum(dir, bundle));
+  return LoadRgbdBundle(bundle);
+}
+
+StatusOr<RgbdSequence> LoadSevenScenesSequence(
+    const std::filesystem::path& dir, const std::filesystem::path& work_dir) {
+  const std::filesystem::path bundle = work_dir / "7scenes.tar";
+  RFS_RETURN_IF_ERROR(ingest::ImportSevenScenes(dir, bundle));
+  return LoadRgbdBundle(bundle);
+}
 
 StatusOr<LaserLog> LoadTinySlamLog(const std::filesystem::path& log,
                                    const std::filesystem::path& work_dir) {

@@ -3,12 +3,17 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
+#include "slam/evaluation.h"
+#include "slam/rgbd_frame.h"
+#include "slam/rgbd_tracking.h"
 #include "slam/wheel_odometry.h"
 
 namespace rfs::slam::testing {
@@ -38,6 +43,32 @@ StatusOr<LaserLog> LoadTinySlamLog(const std::filesystem::path& log,
 StatusOr<LaserLog> LoadCarmenLog(const std::filesystem::path& log,
                                  const std::filesystem::path& work_dir,
                                  std::optional<uint64_t> perturb_odometry_seed);
+
+// An RGB-D sequence as slam/ sees it: the calibration of the bundle's
+// sensors.rgbd block, the frames and the images' bytes read back through the
+// bundle reader, and the ground truth.
+struct RgbdSequence {
+  RgbdCalibration calibration;
+  double depth_scale_m_per_unit = 0.001;
+  std::vector<RgbdFrameRef> frames;
+  std::vector<GroundTruthPose> ground_truth;
+  // Bundle member -> bytes.
+  std::map<std::string, std::string> blobs;
+
+  // Decodes frame `index` (thread-safe: the map is only read).
+  StatusOr<RgbdTrackingInput> Load(size_t index) const;
+  Trajectory GroundTruthTrajectory() const {
+    return TrajectoryFromGroundTruth(ground_truth);
+  }
+};
+
+// Imports a TUM RGB-D folder / a 7-Scenes folder into a bundle under
+// `work_dir` and reads it back; reads any bundle (a simulated survey).
+StatusOr<RgbdSequence> LoadTumSequence(const std::filesystem::path& dir,
+                                       const std::filesystem::path& work_dir);
+StatusOr<RgbdSequence> LoadSevenScenesSequence(
+    const std::filesystem::path& dir, const std::filesystem::path& work_dir);
+StatusOr<RgbdSequence> LoadRgbdBundle(const std::filesystem::path& bundle);
 
 }  // namespace rfs::slam::testing
 

@@ -1,0 +1,448 @@
+#include "slam/rgbd_tracking.h"
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <utility>
+
+namespace rfs::slam {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start)
+      .count();
+}
+
+uint64_t SplitMix64(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+uint64_t StepSeed(uint64_t seed, size_t reference, size_t current) {
+  return SplitMix64(seed ^ SplitMix64(reference * 0x100000001b3ULL + current));
+}
+
+StageTimes TimesOf(std::vector<double> v) {
+  StageTimes s;
+  if (v.empty()) return s;
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean_ms = sum / static_cast<double>(v.size());
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  s.median_ms = n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  s.max_ms = v.back();
+  return s;
+}
+
+// One frame made ready for matching, with what each stage cost.
+struct Prepared {
+  Status status;
+  std::shared_ptr<OdometryFrame> frame;
+  double load_ms = 0;
+  double register_ms = 0;
+  double features_ms = 0;
+  double cloud_ms = 0;
+};
+
+Prepared Prepare(size_t index,
+                 const RgbdFrameLoader& loader,
+                 const RgbdRegistrar& registrar,
+                 FeatureExtractor& extractor,
+                 const IcpOptions& icp) {
+  Prepared p;
+  auto start = Clock::now();
+  StatusOr<RgbdTrackingInput> input = loader(index);
+  p.load_ms = MsSince(start);
+  if (!input.ok()) {
+    p.status = input.status();
+    return p;
+  }
+  start = Clock::now();
+  StatusOr<RgbdFrame> frame =
+      registrar.Register(input->t, input->rgb, input->depth);
+  p.register_ms = MsSince(start);
+  if (!frame.ok()) {
+    p.status = frame.status();
+    return p;
+  }
+  start = Clock::now();
+  StatusOr<FrameFeatures> features = extractor.Extract(*frame);
+  p.features_ms = MsSince(start);
+  if (!features.ok()) {
+    p.status = features.status();
+    return p;
+  }
+  start = Clock::now();
+  StatusOr<OdometryFrame> prepared =
+      OdometryFrame::Create(std::move(*frame), std::move(*features), icp);
+  p.cloud_ms = MsSince(start);
+  if (!prepared.ok()) {
+    p.status = prepared.status();
+    return p;
+  }
+  p.frame = std::make_shared<OdometryFrame>(std::move(*prepared));
+  return p;
+}
+
+// Prepares frames on worker threads, at most `lookahead` ahead of the one
+// taken last; Take hands them out in order. With no workers, Take prepares
+// on the calling thread.
+class Pipeline {
+ public:
+  Pipeline(size_t count,
+           int workers,
+           size_t lookahead,
+           const RgbdFrameLoader& loader,
+           const RgbdRegistrar& registrar,
+           std::vector<FeatureExtractor> extractors,
+           const IcpOptions& icp)
+      : count_(count),
+        lookahead_(lookahead),
+        loader_(loader),
+        registrar_(registrar),
+        extractors_(std::move(extractors)),
+        icp_(icp) {
+    if (workers > 0) {
+      for (int w = 0; w < workers; ++w)
+        threads_.emplace_back([this, w] { Work(static_cast<size_t>(w)); });
+    }
+  }
+
+  ~Pipeline() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    changed_.notify_all();
+    for (std::thread& t : threads_) t.join();
+  }
+
+  Prepared Take(size_t index) {
+    if (threads_.empty()) {
+      return Prepare(index, loader_, registrar_, extractors_[0], icp_);
+    }
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return ready_.count(index) > 0; });
+    Prepared p = std::move(ready_[index]);
+    ready_.erase(index);
+    taken_ = index + 1;
+    lock.unlock();
+    changed_.notify_all();
+    return p;
+  }
+
+ private:
+  void Work(size_t worker) {
+    while (true) {
+      size_t index = 0;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        changed_.wait(lock, [&] {
+          return stop_ || next_ >= count_ || next_ < taken_ + lookahead_;
+        });
+        if (stop_ || next_ >= count_) return;
+        index = next_++;
+      }
+      Prepared p =
+          Prepare(index, loader_, registrar_, extractors_[worker], icp_);
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        ready_[index] = std::move(p);
+      }
+      changed_.notify_all();
+    }
+  }
+
+  const size_t count_;
+  const size_t lookahead_;
+  const RgbdFrameLoader& loader_;
+  const RgbdRegistrar& registrar_;
+  std::vector<FeatureExtractor> extractors_;
+  const IcpOptions icp_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::map<size_t, Prepared> ready_;
+  size_t next_ = 0;
+  size_t taken_ = 0;
+  bool stop_ = false;
+  std::vector<std::thread> threads_;
+};
+
+// The keyframe test's overlap for an accepted estimate.
+double OverlapOf(const MotionEstimate& e) {
+  if (e.source == MotionSource::kIcp) return e.icp_overlap;
+  return static_cast<double>(e.ransac_inliers) /
+         std::max(1, e.reference_features);
+}
+
+}  // namespace
+
+std::string_view PoseSourceName(PoseSource source) {
+  switch (source) {
+    case PoseSource::kFirstFrame:
+      return "first-frame";
+    case PoseSource::kKeyframe:
+      return "keyframe";
+    case PoseSource::kPreviousFrame:
+      return "previous-frame";
+    case PoseSource::kFallback:
+      return "fallback";
+    case PoseSource::kUnestimated:
+      return "unestimated";
+  }
+  return "unestimated";
+}
+
+Status KeyframeOptions::Validate() const {
+  if (!(max_translation_m > 0) || !std::isfinite(max_translation_m))
+    return InvalidArgumentError(
+        "must be positive, not " + std::to_string(max_translation_m),
+        "KeyframeOptions.max_translation_m");
+  if (!(max_rotation_rad > 0 && max_rotation_rad <= std::numbers::pi))
+    return InvalidArgumentError(
+        "must be within (0, pi], not " + std::to_string(max_rotation_rad),
+        "KeyframeOptions.max_rotation_rad");
+  if (!(min_overlap >= 0 && min_overlap <= 1))
+    return InvalidArgumentError(
+        "must be within [0, 1], not " + std::to_string(min_overlap),
+        "KeyframeOptions.min_overlap");
+  return Status::Ok();
+}
+
+Status RgbdTrackingOptions::Validate() const {
+  RFS_RETURN_IF_ERROR(registration.Validate());
+  RFS_RETURN_IF_ERROR(features.Validate());
+  RFS_RETURN_IF_ERROR(motion.Validate());
+  RFS_RETURN_IF_ERROR(keyframes.Validate());
+  if (threads < 1 || threads > 64)
+    return InvalidArgumentError(
+        "must be within [1, 64], not " + std::to_string(threads),
+        "RgbdTrackingOptions.threads");
+  if (lookahead_frames < 0 || lookahead_frames > 256)
+    return InvalidArgumentError(
+        "must be within [0, 256], not " + std::to_string(lookahead_frames),
+        "RgbdTrackingOptions.lookahead_frames");
+  if (build_cloud) RFS_RETURN_IF_ERROR(cloud.Validate());
+  return Status::Ok();
+}
+
+std::string RgbdTrackingResult::Summary() const {
+  std::string reasons;
+  for (size_t r = 1; r < failures_by_reason.size(); ++r) {
+    if (failures_by_reason[r] == 0) continue;
+    if (!reasons.empty()) reasons += ", ";
+    reasons += std::string(MotionFailureName(static_cast<MotionFailure>(r))) +
+               " " + std::to_string(failures_by_reason[r]);
+  }
+  char buffer[640];
+  std::snprintf(buffer,
+                sizeof(buffer),
+                "rgbd: %zu frames, %zu keyframes, %d failed (%d fallback, %d "
+                "unestimated%s%s), %d recovered against the previous frame; "
+                "per frame (median) load %.1f ms, register %.1f, features "
+                "%.1f, cloud %.1f, motion %.1f; wall %.1f ms/frame on %d "
+                "thread%s",
+                steps.size(),
+                keyframes.size(),
+                failed_steps,
+                fallback_steps,
+                unestimated_steps,
+                reasons.empty() ? "" : "; ",
+                reasons.c_str(),
+                retried_steps,
+                load.median_ms,
+                registration.median_ms,
+                features.median_ms,
+                icp_cloud.median_ms,
+                motion.median_ms,
+                wall_ms_per_frame,
+                threads,
+                threads == 1 ? "" : "s");
+  return buffer;
+}
+
+StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
+                                       const RgbdCalibration& calibration,
+                                       const RgbdFrameLoader& loader,
+                                       const MotionFallback& fallback,
+                                       const RgbdTrackingOptions& options,
+                                       const TrackingProgress& progress) {
+  const auto start = Clock::now();
+  RFS_RETURN_IF_ERROR(options.Validate());
+  if (frame_count == 0)
+    return InvalidArgumentError("no frames to track", "TrackRgbd");
+  if (!loader) return InvalidArgumentError("no frame loader", "TrackRgbd");
+  RFS_ASSIGN_OR_RETURN(
+      RgbdRegistrar registrar,
+      RgbdRegistrar::Create(calibration, options.registration));
+  const int workers = options.threads > 1 ? options.threads : 0;
+  std::vector<FeatureExtractor> extractors;
+  for (int w = 0; w < std::max(workers, 1); ++w) {
+    RFS_ASSIGN_OR_RETURN(FeatureExtractor e,
+                         FeatureExtractor::Create(options.features));
+    extractors.push_back(std::move(e));
+  }
+  const size_t lookahead = options.lookahead_frames > 0
+                               ? static_cast<size_t>(options.lookahead_frames)
+                               : static_cast<size_t>(2 * std::max(workers, 1));
+  std::optional<PointCloudMap> cloud;
+  if (options.build_cloud) {
+    RFS_ASSIGN_OR_RETURN(PointCloudMap map,
+                         PointCloudMap::Create(options.cloud));
+    cloud = std::move(map);
+  }
+
+  RgbdTrackingResult result;
+  result.threads = options.threads;
+  result.steps.reserve(frame_count);
+  result.trajectory.reserve(frame_count);
+  std::vector<double> load_ms, register_ms, features_ms, cloud_ms, motion_ms;
+
+  std::shared_ptr<OdometryFrame> keyframe, previous;
+  size_t keyframe_index = 0, previous_index = 0;
+  Rigid3d map_T_keyframe, map_T_previous;
+  {
+    Pipeline pipeline(frame_count,
+                      workers,
+                      lookahead,
+                      loader,
+                      registrar,
+                      std::move(extractors),
+                      options.motion.icp);
+    for (size_t i = 0; i < frame_count; ++i) {
+      Prepared p = pipeline.Take(i);
+      if (!p.status.ok())
+        return p.status.WithContext("frame " + std::to_string(i));
+      const auto motion_start = Clock::now();
+      RgbdTrackingStep step;
+      step.index = i;
+      step.t = p.frame->t();
+      step.load_ms = p.load_ms;
+      step.register_ms = p.register_ms;
+      step.features_ms = p.features_ms;
+      step.cloud_ms = p.cloud_ms;
+      bool new_keyframe = false;
+      if (i == 0) {
+        step.source = PoseSource::kFirstFrame;
+        new_keyframe = true;
+      } else {
+        step.reference_index = keyframe_index;
+        const std::optional<Rigid3d> increment =
+            fallback ? fallback(i - 1, i) : std::nullopt;
+        const Rigid3d keyframe_T_previous =
+            map_T_keyframe.inverse() * map_T_previous;
+        const Rigid3d prior =
+            keyframe_T_previous * increment.value_or(Rigid3d::Identity());
+        RFS_ASSIGN_OR_RETURN(
+            MotionEstimate estimate,
+            EstimateMotion(*keyframe,
+                           *p.frame,
+                           options.motion,
+                           prior,
+                           StepSeed(options.seed, keyframe_index, i)));
+        if (estimate.ok()) {
+          step.map_T_camera = map_T_keyframe * estimate.reference_T_current;
+          step.source = PoseSource::kKeyframe;
+          const Rigid3d& m = estimate.reference_T_current;
+          new_keyframe =
+              m.translation().norm() > options.keyframes.max_translation_m ||
+              m.angle_rad() > options.keyframes.max_rotation_rad ||
+              OverlapOf(estimate) < options.keyframes.min_overlap;
+          step.estimate = std::move(estimate);
+        } else {
+          step.failure = estimate.failure;
+          step.estimate = std::move(estimate);
+          bool recovered = false;
+          if (options.retry_previous_frame &&
+              previous_index != keyframe_index) {
+            RFS_ASSIGN_OR_RETURN(
+                MotionEstimate retry,
+                EstimateMotion(*previous,
+                               *p.frame,
+                               options.motion,
+                               increment.value_or(Rigid3d::Identity()),
+                               StepSeed(options.seed, previous_index, i)));
+            if (retry.ok()) {
+              step.map_T_camera = map_T_previous * retry.reference_T_current;
+              step.source = PoseSource::kPreviousFrame;
+              step.reference_index = previous_index;
+              recovered = true;
+              ++result.retried_steps;
+            }
+            step.retry = std::move(retry);
+          }
+          if (!recovered) {
+            ++result.failed_steps;
+            ++result.failures_by_reason[static_cast<size_t>(step.failure)];
+            if (increment) {
+              step.map_T_camera = map_T_previous * *increment;
+              step.source = PoseSource::kFallback;
+              ++result.fallback_steps;
+            } else {
+              step.map_T_camera = map_T_previous;
+              step.source = PoseSource::kUnestimated;
+              ++result.unestimated_steps;
+            }
+          }
+          // Tracking resumes from this frame, whatever its pose's source.
+          new_keyframe = true;
+        }
+      }
+      if (new_keyframe) {
+        step.keyframe = true;
+        result.keyframes.push_back(i);
+        if (cloud) {
+          RFS_RETURN_IF_ERROR(
+              cloud->AddFrame(p.frame->frame(), step.map_T_camera)
+                  .WithContext("frame " + std::to_string(i)));
+        }
+        keyframe = p.frame;
+        keyframe_index = i;
+        map_T_keyframe = step.map_T_camera;
+      }
+      // Only the newest frame keeps its images: its normals may still be
+      // needed (as the next keyframe, or for a retry against it); every
+      // older keyframe has been a reference already.
+      if (keyframe && keyframe != p.frame) keyframe->ReleaseImages();
+      if (previous && previous != p.frame) previous->ReleaseImages();
+      previous = p.frame;
+      previous_index = i;
+      map_T_previous = step.map_T_camera;
+      step.motion_ms = MsSince(motion_start);
+      load_ms.push_back(step.load_ms);
+      register_ms.push_back(step.register_ms);
+      features_ms.push_back(step.features_ms);
+      cloud_ms.push_back(step.cloud_ms);
+      motion_ms.push_back(step.motion_ms);
+      result.trajectory.push_back({step.t, step.map_T_camera});
+      result.steps.push_back(std::move(step));
+      if (progress)
+        progress(static_cast<double>(i + 1) / static_cast<double>(frame_count),
+                 "tracking");
+    }
+  }
+  if (cloud) {
+    result.cloud = cloud->Points();
+    result.cloud_voxel_size_m = cloud->voxel_size_m();
+    result.cloud_memory_bytes = cloud->memory_bytes();
+  }
+  result.load = TimesOf(std::move(load_ms));
+  result.registration = TimesOf(std::move(register_ms));
+  result.features = TimesOf(std::move(features_ms));
+  result.icp_cloud = TimesOf(std::move(cloud_ms));
+  result.motion = TimesOf(std::move(motion_ms));
+  result.wall_ms_per_frame = MsSince(start) / static_cast<double>(frame_count);
+  return result;
+}
+
+}  // namespace rfs::slam

@@ -1,0 +1,279 @@
+#include "slam/rgbd_tracking.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "core/testing/test_env.h"
+#include "sim/rgbd_renderer.h"
+#include "sim/world.h"
+#include "slam/evaluation.h"
+#include "slam/testing/datasets.h"
+
+namespace rfs::slam {
+namespace {
+
+using ::rfs::slam::testing::RgbdSequence;
+
+struct Accuracy {
+  double ate_m = 0;
+  double rpe_m = 0;
+  double rpe_rad = 0;
+};
+
+Accuracy Evaluate(const Trajectory& estimate, const Trajectory& truth) {
+  Accuracy a;
+  auto ate = ComputeAte(estimate, truth);
+  EXPECT_TRUE(ate.ok()) << ate.status();
+  if (ate.ok()) a.ate_m = ate->translation_m.rmse;
+  RpeOptions rpe_options;
+  rpe_options.delta = 1;
+  rpe_options.unit = DeltaUnit::kFrames;
+  auto rpe = ComputeRpe(estimate, truth, rpe_options);
+  EXPECT_TRUE(rpe.ok()) << rpe.status();
+  if (rpe.ok()) {
+    a.rpe_m = rpe->translation_m.rmse;
+    a.rpe_rad = rpe->rotation_rad.rmse;
+  }
+  return a;
+}
+
+StatusOr<RgbdTrackingResult> Track(const RgbdSequence& seq,
+                                   RgbdTrackingOptions options) {
+  if (const char* m = std::getenv("RFS_ICP")) {
+    options.motion.icp.method = *ParseIcpMethod(m);
+  }
+  if (std::getenv("RFS_NOFEAT")) {
+    options.motion.use_features = false;
+    options.motion.icp_only_min_overlap = 0.3;
+    options.motion.icp_only_max_translation_m = 0.3;
+    options.motion.icp_only_max_rotation_rad = 0.3;
+  }
+  if (const char* a = std::getenv("RFS_ALPHA"))
+    options.motion.icp.feature_weight = std::atof(a);
+  if (const char* a = std::getenv("RFS_KF"))
+    options.keyframes.max_translation_m = std::atof(a);
+  if (const char* a = std::getenv("RFS_OVL"))
+    options.keyframes.min_overlap = std::atof(a);
+  if (const char* a = std::getenv("RFS_VOX"))
+    options.motion.icp.voxel_size_m = std::atof(a);
+  if (const char* a = std::getenv("RFS_DMIN"))
+    options.motion.icp.min_correspondence_distance_m = std::atof(a);
+  if (const char* a = std::getenv("RFS_SRC"))
+    options.motion.icp.max_source_points = std::atoi(a);
+  return TrackRgbd(
+      seq.frames.size(),
+      seq.calibration,
+      [&seq](size_t i) { return seq.Load(i); },
+      {},
+      options);
+}
+
+void Print(const char* name, const RgbdTrackingResult& r, const Accuracy& a) {
+  std::printf("%s: ATE %.2f mm, RPE %.2f mm %.3f deg per frame\n  %s\n",
+              name,
+              a.ate_m * 1000,
+              a.rpe_m * 1000,
+              a.rpe_rad * 180 / M_PI,
+              r.Summary().c_str());
+  if (const char* dump = std::getenv("RFS_RGBD_DUMP")) {
+    FILE* f =
+        std::fopen((std::string(dump) + "-" + name + ".txt").c_str(), "w");
+    if (f != nullptr) {
+      std::fputs(FormatTumTrajectory(r.trajectory).c_str(), f);
+      std::fclose(f);
+    }
+  }
+  if (std::getenv("RFS_RGBD_VERBOSE") != nullptr) {
+    for (const RgbdTrackingStep& s : r.steps) {
+      std::printf(
+          "  %3zu %-14s kf=%d ref=%3zu feat %.1f match %.1f ransac %.1f icp "
+          "%.1f motion %.1f | %s\n",
+          s.index,
+          std::string(PoseSourceName(s.source)).c_str(),
+          s.keyframe ? 1 : 0,
+          s.reference_index,
+          s.features_ms,
+          s.estimate ? s.estimate->match_ms : 0,
+          s.estimate ? s.estimate->ransac_ms : 0,
+          s.estimate ? s.estimate->icp_ms : 0,
+          s.motion_ms,
+          s.estimate ? s.estimate->Summary().c_str() : "");
+    }
+  }
+}
+
+TEST(RgbdTrackingTest, TumFr1Xyz) {
+  RFS_REQUIRE_DATASET(dir, "tum-fr1-xyz");
+  rfs::testing::TempDir tmp;
+  auto seq = testing::LoadTumSequence(dir, tmp.path());
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  ASSERT_EQ(seq->frames.size(), 32u);
+  if (std::getenv("RFS_ROSCAM")) {
+    seq->calibration.rgb.fx = seq->calibration.rgb.fy = 525;
+    seq->calibration.rgb.cx = 319.5;
+    seq->calibration.rgb.cy = 239.5;
+    seq->calibration.rgb.distortion = {};
+    seq->calibration.depth = seq->calibration.rgb;
+  }
+  if (std::getenv("RFS_NODIST")) {
+    seq->calibration.rgb.distortion = {};
+    seq->calibration.depth = seq->calibration.rgb;
+  }
+  for (FeatureType type : {FeatureType::kSift, FeatureType::kOrb}) {
+    RgbdTrackingOptions options;
+    options.features.type = type;
+    auto result = Track(*seq, options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    const Accuracy a =
+        Evaluate(result->trajectory, seq->GroundTruthTrajectory());
+    Print(type == FeatureType::kSift ? "TUM sift" : "TUM orb", *result, a);
+    EXPECT_EQ(result->failed_steps, 0);
+    EXPECT_LT(a.ate_m, 0.010);
+    EXPECT_LT(a.rpe_m, 0.005);
+  }
+}
+
+TEST(RgbdTrackingTest, SevenScenesRedKitchen) {
+  RFS_REQUIRE_DATASET(dir, "rgbd-7scenes-redkitchen");
+  rfs::testing::TempDir tmp;
+  auto seq = testing::LoadSevenScenesSequence(dir, tmp.path());
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  ASSERT_EQ(seq->frames.size(), 120u);
+  for (FeatureType type : {FeatureType::kSift, FeatureType::kOrb}) {
+    RgbdTrackingOptions options;
+    options.features.type = type;
+    auto result = Track(*seq, options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    const Accuracy a =
+        Evaluate(result->trajectory, seq->GroundTruthTrajectory());
+    Print(type == FeatureType::kSift ? "7-Scenes sift" : "7-Scenes orb",
+          *result,
+          a);
+    EXPECT_EQ(result->failed_steps, 0);
+    EXPECT_LT(a.ate_m, 0.020);
+    EXPECT_LT(a.rpe_m, 0.0035);
+  }
+}
+
+// A 12 m x 2.4 m corridor: the south wall textured, the north wall
+// textured except a blank (plain paint) stretch at x 5-8 m, end walls
+// textured. Front faces look into the corridor (left of a -> b).
+StatusOr<sim::World> BlankWallCorridor() {
+  sim::World w;
+  w.name = "blank-wall corridor";
+  w.texture_seed = 5;
+  using V = Eigen::Vector2d;
+  constexpr sim::WallLook kRich = sim::WallLook::kFeatureRich;
+  w.walls = {{V(0, 0), V(12, 0), kRich, 3.5},
+             {V(12, 2.4), V(8, 2.4), kRich, 3.5},
+             {V(8, 2.4), V(5, 2.4), sim::WallLook::kFeaturePoor, 3.5},
+             {V(5, 2.4), V(0, 2.4), kRich, 3.5},
+             {V(0, 2.4), V(0, 0), kRich, 3.5},
+             {V(12, 0), V(12, 2.4), kRich, 3.5}};
+  w.corridors.push_back({"C", V(0, 1.2), V(12, 1.2), 2.4});
+  w.building_T_start = Rigid2d(5.5, 1.2, 0);
+  return sim::CompleteWorld(std::move(w));
+}
+
+// On the simulator: the robot drives 1 m east along the corridor, turns on
+// the spot to face the blank wall 1 m away (where the camera sees nothing
+// but plain paint), turns back and drives on. The blank stretch must be
+// reported as failures and follow the wheel-odometry fallback exactly;
+// everywhere else the per-step translation error stays under 1 cm.
+TEST(RgbdTrackingTest, SimulatedCorridorWithBlankWall) {
+  auto world = BlankWallCorridor();
+  ASSERT_TRUE(world.ok()) << world.status();
+  sim::RgbdOptions camera;
+  auto renderer = sim::RgbdRenderer::Create(*world, camera);
+  ASSERT_TRUE(renderer.ok()) << renderer.status();
+  constexpr double kDeg = M_PI / 180;
+  std::vector<Rigid2d> path;
+  for (int i = 0; i <= 20; ++i) path.emplace_back(5.5 + 0.05 * i, 1.2, 0.0);
+  for (int i = 1; i <= 12; ++i) path.emplace_back(6.5, 1.2, 7.5 * i * kDeg);
+  path.emplace_back(6.5, 1.2, 90 * kDeg);
+  for (int i = 11; i >= 0; --i) path.emplace_back(6.5, 1.2, 7.5 * i * kDeg);
+  for (int i = 1; i <= 10; ++i) path.emplace_back(6.5 + 0.05 * i, 1.2, 0.0);
+  const Rigid3d base_T_camera = (*renderer)->base_T_camera();
+  std::vector<Rigid3d> truth;
+  for (const Rigid2d& p : path)
+    truth.push_back(Rigid3d::FromRigid2(p) * base_T_camera);
+
+  RgbdCalibration calibration;
+  calibration.rgb = camera.rgb;
+  calibration.depth = camera.depth;
+  calibration.depth_registered = false;
+  calibration.camera_T_depth = (*renderer)->camera_T_depth();
+  const Time start = Time::FromNs(1'000'000'000);
+  auto loader = [&](size_t i) -> StatusOr<RgbdTrackingInput> {
+    RgbdTrackingInput in;
+    in.t = start + Duration::FromMilliseconds(200 * static_cast<int64_t>(i));
+    in.rgb = (*renderer)->RenderRgb(path[i], 2 * i + 1);
+    in.depth = (*renderer)->RenderDepth(path[i], 2 * i + 2);
+    return in;
+  };
+  // Wheel odometry: the true increment with the turn rate 4 % off (the
+  // paper's base turns by command timing) and a millimetre of slip.
+  auto fallback = [&](size_t from, size_t to) -> std::optional<Rigid3d> {
+    const Rigid2d delta = path[from].inverse() * path[to];
+    const Rigid2d odometry(delta.x() + 0.001, delta.y(), 1.04 * delta.theta());
+    return base_T_camera.inverse() * Rigid3d::FromRigid2(odometry) *
+           base_T_camera;
+  };
+  auto result = TrackRgbd(path.size(), calibration, loader, fallback, {});
+  ASSERT_TRUE(result.ok()) << result.status();
+  std::printf("%s\n", result->Summary().c_str());
+
+  int blank_frames = 0, vision_steps = 0;
+  double worst_m = 0;
+  for (size_t i = 1; i < path.size(); ++i) {
+    const RgbdTrackingStep& step = result->steps[i];
+    const Rigid3d estimated = result->trajectory[i - 1].frame_T_body.inverse() *
+                              result->trajectory[i].frame_T_body;
+    const Rigid3d actual = truth[i - 1].inverse() * truth[i];
+    const double error_m = (actual.inverse() * estimated).translation().norm();
+    const double heading_deg = path[i].theta() / kDeg;
+    if (std::getenv("RFS_RGBD_VERBOSE") != nullptr) {
+      std::printf("  %2zu heading %5.1f %-14s error %.1f mm | %s\n",
+                  i,
+                  heading_deg,
+                  std::string(PoseSourceName(step.source)).c_str(),
+                  1000 * error_m,
+                  step.estimate ? step.estimate->Summary().c_str() : "");
+    }
+    // Facing the blank wall (the whole view within x 5.5-7.5 m of plain
+    // paint): a failure, and the pose follows the fallback exactly.
+    if (heading_deg > 70) {
+      ++blank_frames;
+      EXPECT_EQ(step.source, PoseSource::kFallback) << "frame " << i;
+      EXPECT_NE(step.failure, MotionFailure::kNone) << "frame " << i;
+      const Rigid3d odometry = *fallback(i - 1, i);
+      EXPECT_LT((odometry.inverse() * estimated).translation().norm(), 1e-9);
+      EXPECT_LT((odometry.inverse() * estimated).angle_rad(), 1e-9);
+      continue;
+    }
+    if (step.source == PoseSource::kFallback) continue;
+    ++vision_steps;
+    worst_m = std::max(worst_m, error_m);
+    EXPECT_LT(error_m, 0.01) << "frame " << i << ": "
+                             << (step.estimate ? step.estimate->Summary() : "");
+  }
+  EXPECT_GE(blank_frames, 5);
+  EXPECT_GT(result->failed_steps, 0);
+  EXPECT_EQ(result->failed_steps, result->fallback_steps);
+  // Vision carries every step that sees texture: along the corridor and
+  // until the turn reaches the blank stretch.
+  EXPECT_GE(vision_steps, 35);
+  std::printf(
+      "blank-wall corridor: %d blank frames, %d failed steps, %d vision steps, "
+      "worst per-step error %.1f mm\n",
+      blank_frames,
+      result->failed_steps,
+      vision_steps,
+      1000 * worst_m);
+}
+
+}  // namespace
+}  // namespace rfs::slam
