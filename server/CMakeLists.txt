@@ -1,6 +1,7 @@
 rfs_add_module(server
   SOURCES
     cli/app.cc
+    cli/calibrate_commands.cc
     cli/commands.cc
     cli/core_commands.cc
     cli/import_commands.cc

@@ -37,6 +37,7 @@ rfs_add_tests(slam_test
     horizon_scan_test.cc
     image_io_test.cc
     occupancy_test.cc
+    point_cloud_map_test.cc
     rgbd_frame_test.cc
     rgbd_odometry_test.cc
     rgbd_tracking_test.cc

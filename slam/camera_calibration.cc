@@ -67,7 +67,7 @@ StatusOr<ChessboardSpec> ParseBoardSize(std::string_view text,
     return InvalidArgumentError(
         "'" + std::string(text) +
             "' is not COLSxROWS of inner corners (such as 9x6)",
-        "board");
+        "--board");
   }
   RFS_RETURN_IF_ERROR(spec.Validate());
   return spec;

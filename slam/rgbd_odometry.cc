@@ -172,6 +172,12 @@ Rigid3d RefineUnderNoise(const std::vector<internal::FeaturePair>& pairs,
   return t;
 }
 
+// The point-to-plane RMS in units of the depth noise.
+double NormalizedRms(const internal::DenseFit& fit) {
+  return fit.correspondences > 0 ? std::sqrt(fit.chi2 / fit.correspondences)
+                                 : 0.0;
+}
+
 struct Match {
   int reference = 0;
   int current = 0;
@@ -511,10 +517,10 @@ Status IcpOptions::Validate() const {
                             "min_overlap",
                             min_overlap,
                             "within [0, 1]"));
-  RFS_RETURN_IF_ERROR(Check(max_rms_m > 0 && Finite(max_rms_m),
+  RFS_RETURN_IF_ERROR(Check(max_normalized_rms > 0 && Finite(max_normalized_rms),
                             k,
-                            "max_rms_m",
-                            max_rms_m,
+                            "max_normalized_rms",
+                            max_normalized_rms,
                             "positive"));
   RFS_RETURN_IF_ERROR(Check(
       max_correction_translation_m > 0 && Finite(max_correction_translation_m),
@@ -1289,9 +1295,9 @@ StatusOr<MotionEstimate> EstimateMotion(OdometryFrame& reference,
         else if (run->fit.overlap < icp.min_overlap)
           why = "overlap " + std::to_string(run->fit.overlap) + " < " +
                 std::to_string(icp.min_overlap);
-        else if (run->fit.rms_m > icp.max_rms_m)
-          why = "rms " + std::to_string(run->fit.rms_m) + " m > " +
-                std::to_string(icp.max_rms_m);
+        else if (NormalizedRms(run->fit) > icp.max_normalized_rms)
+          why = "normalised rms " + std::to_string(NormalizedRms(run->fit)) +
+                " > " + std::to_string(icp.max_normalized_rms);
         else if (dt > icp.max_correction_translation_m ||
                  dr > icp.max_correction_rotation_rad)
           why = "moved the feature estimate by " + std::to_string(dt) + " m, " +
@@ -1348,9 +1354,9 @@ StatusOr<MotionEstimate> EstimateMotion(OdometryFrame& reference,
       else if (run.fit.overlap < options.icp_only_min_overlap)
         why = "overlap " + std::to_string(run.fit.overlap) + " < " +
               std::to_string(options.icp_only_min_overlap);
-      else if (run.fit.rms_m > icp.max_rms_m)
-        why = "rms " + std::to_string(run.fit.rms_m) + " m > " +
-              std::to_string(icp.max_rms_m);
+      else if (NormalizedRms(run.fit) > icp.max_normalized_rms)
+        why = "normalised rms " + std::to_string(NormalizedRms(run.fit)) +
+              " > " + std::to_string(icp.max_normalized_rms);
       else if (dt > options.icp_only_max_translation_m ||
                dr > options.icp_only_max_rotation_rad)
         why = "moved " + std::to_string(dt) + " m, " +

@@ -262,9 +262,11 @@ struct IcpOptions {
   // source points paired at the end; lower means the clouds do not overlap
   // (or ICP slid away).
   double min_overlap = 0.5;
-  // The point-to-plane RMS residual at the end; above it, ICP did not
-  // settle on a consistent surface.
-  double max_rms_m = 0.02;
+  // The point-to-plane RMS residual at the end in units of the depth noise
+  // (sqrt(chi2 / pairs), SensorNoiseModel); above it, ICP did not settle on
+  // a consistent surface. 1 is a perfect fit to the noise model; TUM's
+  // unsynchronised depth and the simulator's quantised far depth give 1-2.
+  double max_normalized_rms = 3.0;
   // When features gave an estimate, ICP must not move it by more than this
   // (both), and at least min_feature_agreement of the RANSAC inliers must
   // remain inliers under the ICP result: otherwise ICP diverged and the

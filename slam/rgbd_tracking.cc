@@ -178,6 +178,20 @@ class Pipeline {
   std::vector<std::thread> threads_;
 };
 
+// Whether a frame can be a keyframe after a failure: enough depth and
+// features to be matched against.
+bool UsableAsReference(const OdometryFrame& frame,
+                       const RgbdTrackingOptions& options) {
+  const RgbdFrame& f = frame.frame();
+  const double pixels =
+      static_cast<double>(f.camera.width_px) * f.camera.height_px;
+  if (f.valid_depth_pixels < options.motion.min_valid_depth_fraction * pixels)
+    return false;
+  return !options.motion.use_features ||
+         static_cast<int>(frame.features().keypoints.size()) >=
+             options.motion.ransac.min_inliers;
+}
+
 // The keyframe test's overlap for an accepted estimate.
 double OverlapOf(const MotionEstimate& e) {
   if (e.source == MotionSource::kIcp) return e.icp_overlap;
@@ -394,8 +408,11 @@ StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
               ++result.unestimated_steps;
             }
           }
-          // Tracking resumes from this frame, whatever its pose's source.
-          new_keyframe = true;
+          // Tracking resumes from this frame when it can serve as a
+          // reference; a frame without depth or features (a blank wall)
+          // cannot, and the next frame is matched against the old keyframe
+          // again (re-anchoring there when the view comes back).
+          new_keyframe = recovered || UsableAsReference(*p.frame, options);
         }
       }
       if (new_keyframe) {

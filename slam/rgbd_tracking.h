@@ -164,7 +164,12 @@ struct RgbdTrackingResult {
   std::string Summary() const;
 };
 
-// Tracks frames 0 .. frame_count - 1 through the loader. `fallback` may be
+// Tracks frames 0 .. frame_count - 1 through the loader. A frame whose
+// vision fails (against the keyframe and, with retry_previous_frame, the
+// previous frame) takes the fallback's motion, or keeps the previous pose
+// as kUnestimated without one; it becomes the next keyframe only if it has
+// the depth and features to be matched against, so that after a blank
+// stretch the frames re-anchor on the last good keyframe. `fallback` may be
 // empty. Errors: InvalidArgument for bad options, calibration or
 // frame_count 0, or a frame whose size does not match the calibration
 // (with "frame N"); the loader's error (with "frame N"); Internal for an

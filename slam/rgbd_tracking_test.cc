@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
+#include <thread>
 
 #include "core/testing/test_env.h"
 #include "sim/rgbd_renderer.h"
@@ -158,6 +161,190 @@ TEST(RgbdTrackingTest, SevenScenesRedKitchen) {
   }
 }
 
+// A TUM fr1_xyz loader over the first `count` frames, with frame `blank`'s
+// depth wiped out when given.
+struct TumLoader {
+  const RgbdSequence* seq;
+  std::optional<size_t> blank;
+  StatusOr<RgbdTrackingInput> operator()(size_t i) const {
+    auto input = seq->Load(i);
+    if (input.ok() && blank && i == *blank)
+      std::fill(input->depth.units.begin(), input->depth.units.end(), 0);
+    return input;
+  }
+};
+
+const RgbdSequence* Tum() {
+  static RgbdSequence* seq = [] {
+    const auto dir = rfs::testing::FindDataset("tum-fr1-xyz");
+    if (dir.empty()) return static_cast<RgbdSequence*>(nullptr);
+    rfs::testing::TempDir tmp;
+    auto loaded = testing::LoadTumSequence(dir, tmp.path());
+    return loaded.ok() ? new RgbdSequence(std::move(*loaded)) : nullptr;
+  }();
+  return seq;
+}
+
+// The same inputs, options and seed give the same trajectory, bit for bit,
+// with the frames prepared on the calling thread or on two workers; the
+// progress callback counts up to 1 on the calling thread.
+TEST(RgbdTrackingTest, DeterministicWhateverTheThreads) {
+  const RgbdSequence* seq = Tum();
+  if (seq == nullptr) GTEST_SKIP() << "tum-fr1-xyz not found";
+  const size_t n = 12;
+  std::vector<Trajectory> runs;
+  for (int threads : {1, 2, 2}) {
+    RgbdTrackingOptions options;
+    options.threads = threads;
+    options.features.type = FeatureType::kOrb;
+    std::vector<double> fractions;
+    const std::thread::id caller = std::this_thread::get_id();
+    bool on_caller = true;
+    auto result = TrackRgbd(
+        n,
+        seq->calibration,
+        TumLoader{seq, {}},
+        {},
+        options,
+        [&](double f, std::string_view stage) {
+          fractions.push_back(f);
+          on_caller = on_caller && std::this_thread::get_id() == caller;
+          EXPECT_EQ(stage, "tracking");
+        });
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_EQ(result->threads, threads);
+    ASSERT_EQ(fractions.size(), n);
+    EXPECT_DOUBLE_EQ(fractions.back(), 1.0);
+    EXPECT_TRUE(std::is_sorted(fractions.begin(), fractions.end()));
+    EXPECT_TRUE(on_caller);
+    runs.push_back(result->trajectory);
+  }
+  for (size_t r = 1; r < runs.size(); ++r) {
+    ASSERT_EQ(runs[r].size(), runs[0].size());
+    for (size_t i = 0; i < runs[0].size(); ++i) {
+      EXPECT_EQ(runs[r][i].t, runs[0][i].t);
+      EXPECT_EQ(runs[r][i].frame_T_body.matrix(),
+                runs[0][i].frame_T_body.matrix())
+          << "run " << r << " frame " << i;
+    }
+  }
+}
+
+// A step whose vision fails is marked, never passed off as a motion: with
+// no fallback it keeps the previous pose as kUnestimated; with one, it takes
+// the fallback's motion as kFallback; tracking resumes on the next frame.
+TEST(RgbdTrackingTest, FailedStepsAreMarked) {
+  const RgbdSequence* seq = Tum();
+  if (seq == nullptr) GTEST_SKIP() << "tum-fr1-xyz not found";
+  const size_t n = 8, blank = 4;
+  RgbdTrackingOptions options;
+  options.features.type = FeatureType::kOrb;
+  auto unestimated =
+      TrackRgbd(n, seq->calibration, TumLoader{seq, blank}, {}, options);
+  ASSERT_TRUE(unestimated.ok()) << unestimated.status();
+  const RgbdTrackingStep& failed = unestimated->steps[blank];
+  EXPECT_EQ(failed.source, PoseSource::kUnestimated);
+  EXPECT_EQ(failed.failure, MotionFailure::kNoDepth);
+  ASSERT_TRUE(failed.estimate.has_value());
+  EXPECT_FALSE(failed.estimate->ok());
+  EXPECT_EQ(failed.map_T_camera.matrix(),
+            unestimated->steps[blank - 1].map_T_camera.matrix());
+  EXPECT_EQ(unestimated->failed_steps, 1);
+  EXPECT_EQ(unestimated->unestimated_steps, 1);
+  EXPECT_EQ(unestimated->failures_by_reason[static_cast<size_t>(
+                MotionFailure::kNoDepth)],
+            1);
+  EXPECT_NE(unestimated->Summary().find("no-depth 1"), std::string::npos)
+      << unestimated->Summary();
+  // The blank frame cannot be a keyframe: the next frame is matched
+  // against the last good one again.
+  EXPECT_FALSE(failed.keyframe);
+  EXPECT_EQ(unestimated->steps[blank + 1].source, PoseSource::kKeyframe);
+  EXPECT_EQ(unestimated->steps[blank + 1].reference_index,
+            unestimated->steps[blank].reference_index);
+
+  const Rigid3d odometry(Eigen::Vector3d(0.01, 0, 0),
+                         Eigen::Quaterniond::Identity());
+  auto fallback = [&](size_t from, size_t to) -> std::optional<Rigid3d> {
+    EXPECT_EQ(to, from + 1);
+    return odometry;
+  };
+  auto with_fallback =
+      TrackRgbd(n, seq->calibration, TumLoader{seq, blank}, fallback, options);
+  ASSERT_TRUE(with_fallback.ok()) << with_fallback.status();
+  const RgbdTrackingStep& fell_back = with_fallback->steps[blank];
+  EXPECT_EQ(fell_back.source, PoseSource::kFallback);
+  EXPECT_LT(((with_fallback->steps[blank - 1].map_T_camera * odometry)
+                 .inverse() *
+             fell_back.map_T_camera)
+                .translation()
+                .norm(),
+            1e-12);
+  EXPECT_EQ(with_fallback->fallback_steps, 1);
+  for (size_t i = 1; i < n; ++i) {
+    if (i == blank) continue;
+    EXPECT_NE(with_fallback->steps[i].source, PoseSource::kFallback) << i;
+  }
+}
+
+TEST(RgbdTrackingTest, LoaderAndInputErrorsStopTheRunWithTheFrame) {
+  const RgbdSequence* seq = Tum();
+  if (seq == nullptr) GTEST_SKIP() << "tum-fr1-xyz not found";
+  auto failing = [&](size_t i) -> StatusOr<RgbdTrackingInput> {
+    if (i == 3) return DataLossError("checksum mismatch", "rgb/000003.png");
+    return seq->Load(i);
+  };
+  for (int threads : {1, 2}) {
+    RgbdTrackingOptions options;
+    options.threads = threads;
+    options.features.type = FeatureType::kOrb;
+    auto r = TrackRgbd(6, seq->calibration, failing, {}, options);
+    ASSERT_FALSE(r.ok());
+    EXPECT_EQ(r.status().code(), StatusCode::kDataLoss);
+    EXPECT_EQ(r.status().context(), "frame 3: rgb/000003.png");
+  }
+  auto wrong_size = [&](size_t i) -> StatusOr<RgbdTrackingInput> {
+    auto input = seq->Load(i);
+    if (input.ok() && i == 1) input->depth.units.resize(100);
+    return input;
+  };
+  auto r = TrackRgbd(3, seq->calibration, wrong_size, {}, {});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(r.status().context(), "frame 1");
+  EXPECT_FALSE(TrackRgbd(0, seq->calibration, TumLoader{seq, {}}, {}, {}).ok());
+  RgbdTrackingOptions bad;
+  bad.threads = 0;
+  EXPECT_EQ(TrackRgbd(3, seq->calibration, TumLoader{seq, {}}, {}, bad)
+                .status()
+                .context(),
+            "RgbdTrackingOptions.threads");
+}
+
+// The model of a run: the keyframes fused on the voxel grid, within its
+// bound, in the map frame (the first camera: the desk lies 0.5-2 m ahead).
+TEST(RgbdTrackingTest, FusesKeyframesIntoTheModel) {
+  const RgbdSequence* seq = Tum();
+  if (seq == nullptr) GTEST_SKIP() << "tum-fr1-xyz not found";
+  RgbdTrackingOptions options;
+  options.features.type = FeatureType::kOrb;
+  options.build_cloud = true;
+  options.cloud.max_voxels = 20000;
+  auto r = TrackRgbd(16, seq->calibration, TumLoader{seq, {}}, {}, options);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_GE(r->keyframes.size(), 2u);
+  EXPECT_LE(r->cloud.size(), 20000u);
+  EXPECT_GT(r->cloud.size(), 5000u);
+  EXPECT_GE(r->cloud_voxel_size_m, options.cloud.voxel_size_m);
+  int ahead = 0;
+  for (const ColoredPoint& p : r->cloud)
+    ahead += p.position_m.z() > 0.3 && p.position_m.z() < 4.0;
+  EXPECT_GT(ahead, static_cast<int>(r->cloud.size() * 0.95));
+  const std::string ply = EncodePly(r->cloud);
+  EXPECT_NE(ply.find("element vertex " + std::to_string(r->cloud.size())),
+            std::string::npos);
+}
+
 // A 12 m x 2.4 m corridor: the south wall textured, the north wall
 // textured except a blank (plain paint) stretch at x 5-8 m, end walls
 // textured. Front faces look into the corridor (left of a -> b).
@@ -182,7 +369,9 @@ StatusOr<sim::World> BlankWallCorridor() {
 // the spot to face the blank wall 1 m away (where the camera sees nothing
 // but plain paint), turns back and drives on. The blank stretch must be
 // reported as failures and follow the wheel-odometry fallback exactly;
-// everywhere else the per-step translation error stays under 1 cm.
+// the first frame that sees texture again re-anchors on the last good
+// keyframe (within 1 cm of it); everywhere else the per-step translation
+// error stays under 1 cm.
 TEST(RgbdTrackingTest, SimulatedCorridorWithBlankWall) {
   auto world = BlankWallCorridor();
   ASSERT_TRUE(world.ok()) << world.status();
@@ -226,7 +415,7 @@ TEST(RgbdTrackingTest, SimulatedCorridorWithBlankWall) {
   ASSERT_TRUE(result.ok()) << result.status();
   std::printf("%s\n", result->Summary().c_str());
 
-  int blank_frames = 0, vision_steps = 0;
+  int blank_frames = 0, vision_steps = 0, reanchored = 0;
   double worst_m = 0;
   for (size_t i = 1; i < path.size(); ++i) {
     const RgbdTrackingStep& step = result->steps[i];
@@ -256,6 +445,24 @@ TEST(RgbdTrackingTest, SimulatedCorridorWithBlankWall) {
     }
     if (step.source == PoseSource::kFallback) continue;
     ++vision_steps;
+    if (result->steps[i - 1].source == PoseSource::kFallback) {
+      // Re-anchoring on the last good keyframe: this step also undoes the
+      // fallback's error, so it is checked against the keyframe instead.
+      const size_t k = step.reference_index;
+      const Rigid3d from_keyframe =
+          result->trajectory[k].frame_T_body.inverse() *
+          result->trajectory[i].frame_T_body;
+      const Rigid3d true_from_keyframe = truth[k].inverse() * truth[i];
+      const double anchor_m =
+          (true_from_keyframe.inverse() * from_keyframe).translation().norm();
+      std::printf("re-anchored frame %zu on keyframe %zu: %.1f mm\n",
+                  i,
+                  k,
+                  1000 * anchor_m);
+      EXPECT_LT(anchor_m, 0.01) << "frame " << i;
+      ++reanchored;
+      continue;
+    }
     worst_m = std::max(worst_m, error_m);
     EXPECT_LT(error_m, 0.01) << "frame " << i << ": "
                              << (step.estimate ? step.estimate->Summary() : "");
@@ -263,6 +470,7 @@ TEST(RgbdTrackingTest, SimulatedCorridorWithBlankWall) {
   EXPECT_GE(blank_frames, 5);
   EXPECT_GT(result->failed_steps, 0);
   EXPECT_EQ(result->failed_steps, result->fallback_steps);
+  EXPECT_EQ(reanchored, 1);
   // Vision carries every step that sees texture: along the corridor and
   // until the turn reaches the blank stretch.
   EXPECT_GE(vision_steps, 35);

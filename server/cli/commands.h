@@ -48,6 +48,7 @@ void RegisterImportCommands(CommandRegistry& registry);
 void RegisterIngestCommands(CommandRegistry& registry);
 void RegisterSimCommands(CommandRegistry& registry);
 void RegisterSlamCommands(CommandRegistry& registry);
+void RegisterCalibrateCommands(CommandRegistry& registry);
 void RegisterServerCommands(CommandRegistry& registry);
 
 inline void RegisterAllCommands(CommandRegistry& registry) {
@@ -56,6 +57,7 @@ inline void RegisterAllCommands(CommandRegistry& registry) {
   RegisterImportCommands(registry);
   RegisterSimCommands(registry);
   RegisterSlamCommands(registry);
+  RegisterCalibrateCommands(registry);
   RegisterServerCommands(registry);
 }
 
