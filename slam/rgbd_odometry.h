@@ -256,8 +256,18 @@ struct IcpOptions {
   double convergence_translation_m = 1e-4;
   double convergence_rotation_rad = 1e-4;
   // alpha of RGBD-ICP: the weight of the feature term against the dense
-  // term. 0 is dense-only ICP, 1 ignores the geometry.
-  double feature_weight = 0.5;
+  // term. 0 is dense-only ICP, 1 ignores the geometry. Each term is a mean
+  // over its pairs, so at 0.5 one of ~300 keypoints weighs as much as ~8 of
+  // the 2500 dense points. The keypoints' 3D points mix the RGB image's
+  // pixel with the depth image's range, which a Kinect takes up to 17 ms
+  // apart (TUM's pairing): on a hand-held camera that is millimetres of
+  // inconsistency the dense term does not have. Measured on TUM fr1_xyz /
+  // 7-Scenes (SIFT), RPE per frame: alpha 0.5 gives 6.2 / 3.4 mm, 0.1
+  // 5.4 / -, 0.02 4.3 / 2.8 mm. At 0.02 the features still fix the
+  // directions the geometry leaves free (a wall: their Hessian block there
+  // is otherwise empty). Synchronised streams with a structured depth error
+  // (the simulator's quantised far range) want more: 0.1-0.2.
+  double feature_weight = 0.02;
   // Divergence and degeneracy checks (see MotionEstimate). The share of
   // source points paired at the end; lower means the clouds do not overlap
   // (or ICP slid away).
