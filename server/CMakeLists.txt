@@ -1,17 +1,26 @@
+# zlib: rfsurvey graph reads .gz pose graphs (w10000.graph.gz).
+find_package(ZLIB REQUIRED)
+
 rfs_add_module(server
   SOURCES
     cli/app.cc
     cli/calibrate_commands.cc
     cli/commands.cc
     cli/core_commands.cc
+    cli/demo_commands.cc
+    cli/graph_commands.cc
+    cli/fingerprint_commands.cc
+    cli/fingerprint_io.cc
     cli/import_commands.cc
     cli/ingest_commands.cc
     cli/sim_commands.cc
+    cli/run_commands.cc
     cli/slam_commands.cc
     cli/server_commands.cc
     api/api.cc
     api/render.cc
     api/run_variants.cc
+    api/viewer_api.cc
     auth/auth.cc
     db_pool.cc
     http/encoding.cc
@@ -22,12 +31,30 @@ rfs_add_module(server
     http/params.cc
     jobs/ingest_job.cc
     jobs/job_runner.cc
+    runs/export.cc
+    runs/online_variants.cc
+    runs/options.cc
+    runs/run_job.cc
+    runs/survey_inputs.cc
     server.cc
+    tiles/heatmap_tiles.cc
+    tiles/occupancy_tiles.cc
+    tiles/png.cc
+    tiles/tile_cache.cc
+    tiles/tile_grid.cc
     tus/tus_service.cc
     upload/upload_client.cc
-  PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::sim rfs::slam
+  PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::sim rfs::slam rfs::fingerprint
               httplib::httplib nlohmann_json::nlohmann_json spdlog::spdlog
-  PRIVATE_DEPS CLI11::CLI11 fmt::fmt OpenSSL::Crypto)
+  PRIVATE_DEPS CLI11::CLI11 fmt::fmt OpenSSL::Crypto ZLIB::ZLIB)
+
+# Where `rfsurvey serve` finds the web viewer unless --web-dir says otherwise.
+set(RFS_WEB_DIR "${PROJECT_SOURCE_DIR}/web" CACHE PATH "The web viewer's folder (web/)")
+set_source_files_properties(server.cc PROPERTIES COMPILE_DEFINITIONS "RFS_WEB_DIR=\"${RFS_WEB_DIR}\"")
+
+# Helpers for tests and benchmarks that need a realistic occupancy grid.
+add_library(rfs_tiles_testing STATIC tiles/testing/floor_plan.cc)
+target_link_libraries(rfs_tiles_testing PUBLIC rfs::server PRIVATE rfs_warnings)
 
 rfs_add_tests(server_test
   SOURCES
@@ -38,6 +65,7 @@ rfs_add_tests(server_test
     http/metrics_test.cc
     jobs/job_runner_test.cc
     tus/tus_metadata_test.cc
+    tiles/tiles_test.cc
   DEPS rfs::server)
 
 add_executable(rfsurvey cli/main.cc)

@@ -5,6 +5,16 @@ rfs_add_tests(cli_test
   DEPS rfs::core)
 add_dependencies(cli_test rfsurvey)
 
+rfs_add_tests(run_cli_test
+  SOURCES run_cli_test.cc testing/run_command.cc
+  DEPS rfs::ingest rfs_ingest_testing)
+add_dependencies(run_cli_test rfsurvey)
+
+rfs_add_tests(demo_test
+  SOURCES demo_test.cc testing/run_command.cc
+  DEPS rfs::core)
+add_dependencies(demo_test rfsurvey)
+
 rfs_add_tests(ingest_crash_test
   SOURCES ingest_crash_test.cc testing/run_command.cc
   DEPS rfs::ingest rfs_ingest_testing)
@@ -45,6 +55,22 @@ add_dependencies(server_process_test rfsurvey)
 rfs_add_tests(tus_js_test
   SOURCES tus_js_test.cc
   DEPS rfs_server_testing)
+
+# The web viewer's routes (issue 11): tiles, GeoJSON, frames, fingerprint
+# and locate routes, the viewer's files.
+rfs_add_tests(viewer_api_test
+  SOURCES viewer_api_test.cc
+  DEPS rfs_server_testing)
+
+# The viewer in Debian's headless chromium through playwright-core
+# (tests/browser/package-lock.json; Leaflet from web/package-lock.json);
+# scripts/test runs `npm ci` in both, and the test skips without them.
+rfs_add_tests(browser_test
+  SOURCES browser_test.cc
+  DEPS rfs_server_testing rfs_tiles_testing)
+add_dependencies(browser_test rfsurvey)
+target_compile_definitions(browser_test PRIVATE
+  RFS_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME check_includes_test

@@ -24,6 +24,9 @@ class CommandRegistry {
                 std::function<int()> run);
   // A command that only groups others ("bundle" in "bundle check").
   CLI::App* AddGroup(const std::string& name, const std::string& description);
+  // The group `name` that another module's commands made (so that commands
+  // of several modules can share "import" or "eval"), or null.
+  CLI::App* FindGroup(const std::string& name);
 
   // Runs the command that parsing selected; prints the group's help for a bare
   // group.
@@ -44,12 +47,17 @@ int ReportError(const Status& status);
 
 // Each module's commands, in server/cli/<module>_commands.cc.
 void RegisterCoreCommands(CommandRegistry& registry);
+void RegisterGraphCommands(CommandRegistry& registry);
 void RegisterImportCommands(CommandRegistry& registry);
 void RegisterIngestCommands(CommandRegistry& registry);
 void RegisterSimCommands(CommandRegistry& registry);
 void RegisterSlamCommands(CommandRegistry& registry);
 void RegisterCalibrateCommands(CommandRegistry& registry);
 void RegisterServerCommands(CommandRegistry& registry);
+void RegisterRunCommands(CommandRegistry& registry);
+void RegisterDemoCommands(CommandRegistry& registry);
+// After the import and slam commands: it adds to their "import" and "eval".
+void RegisterFingerprintCommands(CommandRegistry& registry);
 
 inline void RegisterAllCommands(CommandRegistry& registry) {
   RegisterCoreCommands(registry);
@@ -59,6 +67,10 @@ inline void RegisterAllCommands(CommandRegistry& registry) {
   RegisterSlamCommands(registry);
   RegisterCalibrateCommands(registry);
   RegisterServerCommands(registry);
+  RegisterRunCommands(registry);
+  RegisterDemoCommands(registry);
+  RegisterGraphCommands(registry);
+  RegisterFingerprintCommands(registry);
 }
 
 }  // namespace rfs::cli
