@@ -54,3 +54,11 @@ target_link_libraries(rfs_fingerprint_bench PRIVATE rfs_bench_util rfs::fingerpr
                                                     rfs_fingerprint_testing rfs_testing GTest::gtest
                                                     rfs_warnings)
 target_compile_definitions(rfs_fingerprint_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
+
+# RGB-D odometry (issue 7): ATE, RPE and ms per frame (SIFT and ORB, one and two threads) on TUM
+# fr1_xyz and 7-Scenes, beside Open3D's RGB-D odometry (open3d_rgbd_odometry.py); docs/algorithms.md
+# records its figures.
+add_executable(rfs_rgbd_bench rgbd_bench.cc)
+target_link_libraries(rfs_rgbd_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs_warnings)
+target_compile_definitions(rfs_rgbd_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}"
+                                                  RFS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -34,6 +34,7 @@ rfs_add_module(server
     runs/export.cc
     runs/online_variants.cc
     runs/options.cc
+    runs/rgbd_variant.cc
     runs/run_job.cc
     runs/survey_inputs.cc
     server.cc

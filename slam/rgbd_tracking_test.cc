@@ -109,55 +109,6 @@ void Print(const char* name, const RgbdTrackingResult& r, const Accuracy& a) {
   }
 }
 
-// TUM's depth images are taken 12-17 ms before or after their RGB images
-// (the pairing alternates sides), while the hand-held camera moves about
-// 0.35 m/s: the geometry a frame's pose is measured from (the depth, which
-// ICP aligns and the features are back-projected through) is up to 6 mm
-// away from where the camera was at the RGB time. Stamping the poses at the
-// depth times evaluates them where they were measured; at the RGB times,
-// RPE would charge the pairing's alternation (up to 11 mm per step) to the
-// odometry.
-Trajectory AtDepthTimes(const Trajectory& estimate,
-                        const std::filesystem::path& dir) {
-  std::vector<Time> depth_times;
-  FILE* f = std::fopen((dir / "depth.txt").c_str(), "r");
-  EXPECT_NE(f, nullptr);
-  if (f == nullptr) return estimate;
-  char line[512];
-  while (std::fgets(line, sizeof line, f) != nullptr) {
-    if (line[0] == '#') continue;
-    double s = 0;
-    if (std::sscanf(line, "%lf", &s) == 1)
-      depth_times.push_back(Time::FromSeconds(s));
-  }
-  std::fclose(f);
-  // associate.py's pairing: the closest pairs first, each image once.
-  struct Pair {
-    int64_t dt_ns;
-    size_t pose, depth;
-  };
-  std::vector<Pair> pairs;
-  for (size_t i = 0; i < estimate.size(); ++i) {
-    for (size_t j = 0; j < depth_times.size(); ++j) {
-      const int64_t dt = std::abs((depth_times[j] - estimate[i].t).ns());
-      if (dt < 20'000'000) pairs.push_back({dt, i, j});
-    }
-  }
-  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
-    return a.dt_ns < b.dt_ns;
-  });
-  std::vector<bool> pose_done(estimate.size()), depth_done(depth_times.size());
-  Trajectory out = estimate;
-  for (const Pair& p : pairs) {
-    if (pose_done[p.pose] || depth_done[p.depth]) continue;
-    pose_done[p.pose] = depth_done[p.depth] = true;
-    out[p.pose].t = depth_times[p.depth];
-  }
-  EXPECT_EQ(std::count(pose_done.begin(), pose_done.end(), true),
-            static_cast<long>(estimate.size()));
-  return out;
-}
-
 TEST(RgbdTrackingTest, TumFr1Xyz) {
   RFS_REQUIRE_DATASET(dir, "tum-fr1-xyz");
   rfs::testing::TempDir tmp;
@@ -182,8 +133,9 @@ TEST(RgbdTrackingTest, TumFr1Xyz) {
     ASSERT_TRUE(result.ok()) << result.status();
     const Accuracy rgb_times =
         Evaluate(result->trajectory, seq->GroundTruthTrajectory());
-    const Accuracy a = Evaluate(AtDepthTimes(result->trajectory, dir),
-                                seq->GroundTruthTrajectory());
+    auto at_depth = testing::AtTumDepthTimes(result->trajectory, dir);
+    ASSERT_TRUE(at_depth.ok()) << at_depth.status();
+    const Accuracy a = Evaluate(*at_depth, seq->GroundTruthTrajectory());
     std::printf("at the RGB times: ATE %.2f mm, RPE %.2f mm per frame\n",
                 rgb_times.ate_m * 1000,
                 rgb_times.rpe_m * 1000);
@@ -192,6 +144,45 @@ TEST(RgbdTrackingTest, TumFr1Xyz) {
     EXPECT_LT(a.ate_m, 0.010);
     EXPECT_LT(a.rpe_m, 0.005);
   }
+}
+
+// ATE alone is not enough on a short stretch: the true chain of TUM
+// motions with every step inverted is Horn-aligned back near the truth (the
+// stretch is nearly a line), while RPE sees each step's error.
+TEST(RgbdTrackingTest, InvertedTumChainIsCaughtByRpe) {
+  RFS_REQUIRE_DATASET(dir, "tum-fr1-xyz");
+  rfs::testing::TempDir tmp;
+  auto seq = testing::LoadTumSequence(dir, tmp.path());
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  const Trajectory truth = seq->GroundTruthTrajectory();
+  const auto nearest = [&](Time t) {
+    return std::min_element(truth.begin(),
+                            truth.end(),
+                            [&](const StampedPose& a, const StampedPose& b) {
+                              return std::abs((a.t - t).ns()) <
+                                     std::abs((b.t - t).ns());
+                            })
+        ->frame_T_body;
+  };
+  Trajectory inverted;
+  Rigid3d previous_truth;
+  for (const RgbdFrameRef& f : seq->frames) {
+    const Rigid3d g = nearest(f.t);
+    if (inverted.empty()) {
+      inverted.push_back({f.t, g});
+    } else {
+      const Rigid3d step = previous_truth.inverse() * g;
+      inverted.push_back({f.t, inverted.back().frame_T_body * step.inverse()});
+    }
+    previous_truth = g;
+  }
+  const Accuracy a = Evaluate(inverted, truth);
+  std::printf("inverted chain: ATE %.2f mm, RPE %.2f mm per frame\n",
+              a.ate_m * 1000,
+              a.rpe_m * 1000);
+  // Measured: ATE 3.4 mm, inside the 1 cm bar; RPE 27 mm per frame.
+  EXPECT_LT(a.ate_m, 0.010);
+  EXPECT_GT(a.rpe_m, 0.015);
 }
 
 TEST(RgbdTrackingTest, SevenScenesRedKitchen) {
@@ -255,17 +246,17 @@ TEST(RgbdTrackingTest, DeterministicWhateverTheThreads) {
     std::vector<double> fractions;
     const std::thread::id caller = std::this_thread::get_id();
     bool on_caller = true;
-    auto result = TrackRgbd(
-        n,
-        seq->calibration,
-        TumLoader{seq, {}},
-        {},
-        options,
-        [&](double f, std::string_view stage) {
-          fractions.push_back(f);
-          on_caller = on_caller && std::this_thread::get_id() == caller;
-          EXPECT_EQ(stage, "tracking");
-        });
+    auto result = TrackRgbd(n,
+                            seq->calibration,
+                            TumLoader{seq, {}},
+                            {},
+                            options,
+                            [&](double f, std::string_view stage) {
+                              fractions.push_back(f);
+                              on_caller = on_caller &&
+                                          std::this_thread::get_id() == caller;
+                              EXPECT_EQ(stage, "tracking");
+                            });
     ASSERT_TRUE(result.ok()) << result.status();
     EXPECT_EQ(result->threads, threads);
     ASSERT_EQ(fractions.size(), n);
@@ -306,9 +297,10 @@ TEST(RgbdTrackingTest, FailedStepsAreMarked) {
             unestimated->steps[blank - 1].map_T_camera.matrix());
   EXPECT_EQ(unestimated->failed_steps, 1);
   EXPECT_EQ(unestimated->unestimated_steps, 1);
-  EXPECT_EQ(unestimated->failures_by_reason[static_cast<size_t>(
-                MotionFailure::kNoDepth)],
-            1);
+  EXPECT_EQ(
+      unestimated
+          ->failures_by_reason[static_cast<size_t>(MotionFailure::kNoDepth)],
+      1);
   EXPECT_NE(unestimated->Summary().find("no-depth 1"), std::string::npos)
       << unestimated->Summary();
   // The blank frame cannot be a keyframe: the next frame is matched
@@ -329,12 +321,12 @@ TEST(RgbdTrackingTest, FailedStepsAreMarked) {
   ASSERT_TRUE(with_fallback.ok()) << with_fallback.status();
   const RgbdTrackingStep& fell_back = with_fallback->steps[blank];
   EXPECT_EQ(fell_back.source, PoseSource::kFallback);
-  EXPECT_LT(((with_fallback->steps[blank - 1].map_T_camera * odometry)
-                 .inverse() *
-             fell_back.map_T_camera)
-                .translation()
-                .norm(),
-            1e-12);
+  EXPECT_LT(
+      ((with_fallback->steps[blank - 1].map_T_camera * odometry).inverse() *
+       fell_back.map_T_camera)
+          .translation()
+          .norm(),
+      1e-12);
   EXPECT_EQ(with_fallback->fallback_steps, 1);
   for (size_t i = 1; i < n; ++i) {
     if (i == blank) continue;

@@ -10,6 +10,12 @@ rfs_add_tests(run_cli_test
   DEPS rfs::ingest rfs_ingest_testing)
 add_dependencies(run_cli_test rfsurvey)
 
+# The rgbd variant (issue 7) through the run job on a simulated survey.
+rfs_add_tests(run_rgbd_test
+  SOURCES run_rgbd_test.cc testing/run_command.cc
+  DEPS rfs::sim rfs::storage)
+add_dependencies(run_rgbd_test rfsurvey)
+
 rfs_add_tests(demo_test
   SOURCES demo_test.cc testing/run_command.cc
   DEPS rfs::core)

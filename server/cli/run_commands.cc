@@ -25,6 +25,7 @@
 #include "server/http/encoding.h"
 #include "server/jobs/job_runner.h"
 #include "server/runs/export.h"
+#include "server/runs/rgbd_variant.h"
 #include "server/runs/run_job.h"
 #include "server/runs/survey_inputs.h"
 #include "storage/data_dir.h"
@@ -402,6 +403,43 @@ int RunExportGroundTruth(const ExportArgs& a) {
   return kExitOk;
 }
 
+// The fused model of an rgbd run, as stored with it.
+int RunExportCloud(const ExportArgs& a) {
+  char* end = nullptr;
+  const long long id = std::strtoll(a.what.c_str(), &end, 10);
+  if (a.what.empty() || *end != '\0' || id <= 0) {
+    return ReportError(InvalidArgumentError(
+        "'" + a.what + "' is not a run id (see rfsurvey runs)", "RUN"));
+  }
+  auto dir = storage::DataDir::Open(a.data, /*create=*/false);
+  if (!dir.ok()) return ReportError(dir.status());
+  storage::RunStore store(dir->db());
+  auto run = store.Find(RunId(id));
+  if (!run.ok()) return ReportError(run.status());
+  if (!run->has_value()) {
+    return ReportError(NotFoundError("no run " + a.what + " in " + a.data));
+  }
+  const std::string name(server::runs::kRgbdModelArtifact);
+  auto artifact = store.FindArtifact(RunId(id), name);
+  if (!artifact.ok()) return ReportError(artifact.status());
+  if (!artifact->has_value()) {
+    return ReportError(
+        NotFoundError("run " + a.what + " (variant " + (*run)->variant + ", " +
+                      std::string(storage::JobStateName((*run)->state)) +
+                      ") has no " + name + "; the rgbd variant makes one"));
+  }
+  if (Status s = WriteText(a.output, (*artifact)->bytes); !s.ok()) {
+    return ReportError(s);
+  }
+  if (a.output != "-") {
+    std::fprintf(stderr,
+                 "wrote %zu bytes to %s\n",
+                 (*artifact)->bytes.size(),
+                 a.output.c_str());
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 void RegisterRunCommands(CommandRegistry& registry) {
@@ -449,6 +487,15 @@ void RegisterRunCommands(CommandRegistry& registry) {
       ->capture_default_str();
   c->add_option("-o,--output", traj->output, "Output file ('-': stdout)")
       ->capture_default_str();
+  auto cloud = std::make_shared<ExportArgs>();
+  c = registry.Add(group,
+                   "cloud",
+                   "An rgbd run's fused coloured point cloud (binary PLY)",
+                   [cloud] { return RunExportCloud(*cloud); });
+  c->add_option("RUN", cloud->what, "Run id")->required();
+  c->add_option("--data", cloud->data, "Data directory")->required();
+  c->add_option("-o,--output", cloud->output, "Output file ('-': stdout)")
+      ->required();
   auto gt = std::make_shared<ExportArgs>();
   c = registry.Add(group,
                    "groundtruth",

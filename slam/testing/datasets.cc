@@ -1,6 +1,10 @@
 #include "slam/testing/datasets.h"
 
+#include <algorithm>
+#include <cstdlib>
+#include <fstream>
 #include <span>
+#include <string>
 
 #include "ingest/bundle_reader.h"
 #include "ingest/importers/carmen.h"
@@ -87,6 +91,50 @@ StatusOr<RgbdSequence> LoadRgbdBundle(const std::filesystem::path& bundle) {
   for (ingest::MemorySink::Blob& b : sink.blobs)
     seq.blobs[b.member] = std::move(b.bytes);
   return seq;
+}
+
+StatusOr<Trajectory> AtTumDepthTimes(const Trajectory& estimate,
+                                     const std::filesystem::path& tum_dir) {
+  const std::filesystem::path list = tum_dir / "depth.txt";
+  std::ifstream in(list);
+  if (!in) return NotFoundError("cannot open", list.string());
+  std::vector<Time> depth_times;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    RFS_ASSIGN_OR_RETURN(Time t, ParseSeconds(line.substr(0, line.find(' '))));
+    depth_times.push_back(t);
+  }
+  // associate.py's pairing: the closest pairs first, each image once.
+  struct Pair {
+    int64_t dt_ns;
+    size_t pose, depth;
+  };
+  std::vector<Pair> pairs;
+  for (size_t i = 0; i < estimate.size(); ++i) {
+    for (size_t j = 0; j < depth_times.size(); ++j) {
+      const int64_t dt = std::abs((depth_times[j] - estimate[i].t).ns());
+      if (dt < 20'000'000) pairs.push_back({dt, i, j});
+    }
+  }
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
+    return a.dt_ns < b.dt_ns;
+  });
+  std::vector<bool> pose_done(estimate.size()), depth_done(depth_times.size());
+  Trajectory out = estimate;
+  for (const Pair& p : pairs) {
+    if (pose_done[p.pose] || depth_done[p.depth]) continue;
+    pose_done[p.pose] = depth_done[p.depth] = true;
+    out[p.pose].t = depth_times[p.depth];
+  }
+  for (size_t i = 0; i < out.size(); ++i) {
+    if (!pose_done[i]) {
+      return InvalidArgumentError(
+          "pose " + std::to_string(i) + " has no depth image within 20 ms",
+          list.string());
+    }
+  }
+  return out;
 }
 
 StatusOr<RgbdSequence> LoadTumSequence(const std::filesystem::path& dir,

@@ -70,6 +70,20 @@ StatusOr<RgbdSequence> LoadSevenScenesSequence(
     const std::filesystem::path& dir, const std::filesystem::path& work_dir);
 StatusOr<RgbdSequence> LoadRgbdBundle(const std::filesystem::path& bundle);
 
+// TUM's depth images are taken 12-17 ms before or after their RGB images
+// (the pairing alternates sides), while fr1_xyz's hand-held camera moves
+// about 0.35 m/s: the geometry a frame's pose is measured from (the depth,
+// which ICP aligns and the keypoints are back-projected through) is up to
+// 6 mm from where the camera was at the RGB time, the bundle's frame time.
+// This restamps an estimate of a TUM folder's frames with their depth
+// images' times (depth.txt, paired as associate.py does, within 20 ms), so
+// that it is evaluated where it was measured; at the RGB times RPE would
+// charge the pairing's alternation (up to 11 mm a step) to the odometry.
+// Errors: NotFound without depth.txt, InvalidArgument for a pose without a
+// depth time.
+StatusOr<Trajectory> AtTumDepthTimes(const Trajectory& estimate,
+                                     const std::filesystem::path& tum_dir);
+
 }  // namespace rfs::slam::testing
 
 #endif  // RFS_SLAM_TESTING_DATASETS_H_

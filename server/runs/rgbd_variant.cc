@@ -1,0 +1,354 @@
+// The `rgbd` variant (paper section III-C, Henry et al. 2010): SIFT (or ORB)
+// + RANSAC/SVD + RGBD-ICP frame-to-keyframe tracking, a failed step falling
+// back to the wheel odometry's increment, and the keyframes fused into a
+// coloured voxel model (model.ply).
+#include "server/runs/rgbd_variant.h"
+
+#include <cmath>
+#include <mutex>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "slam/image_io.h"
+#include "slam/rgbd_tracking.h"
+#include "slam/wheel_odometry.h"
+
+namespace rfs::server::runs {
+namespace {
+
+using Type = OptionSpec::Type;
+
+std::vector<OptionSpec> RgbdOptionSpecs() {
+  const slam::RgbdTrackingOptions d;
+  return {
+      {"features.type",
+       Type::kString,
+       "sift",
+       0,
+       0,
+       {"sift", "orb"},
+       "Keypoints and descriptors: SIFT (the paper's, Henry et al.'s) or "
+       "ORB (about 4x faster to extract, slightly less accurate)."},
+      {"features.max_features",
+       Type::kInteger,
+       d.features.max_features,
+       50,
+       20000,
+       {},
+       "Keypoints kept per frame (the strongest); more costs matching time."},
+      {"icp.method",
+       Type::kString,
+       std::string(slam::IcpMethodName(d.motion.icp.method)),
+       0,
+       0,
+       {"none", "rgbd-icp", "point-to-plane", "gicp"},
+       "Refinement after RANSAC: Henry's joint feature + point-to-plane "
+       "RGBD-ICP, PCL's point-to-plane ICP or GICP (dense only), or none."},
+      {"icp.feature_weight",
+       Type::kNumber,
+       d.motion.icp.feature_weight,
+       0,
+       1,
+       {},
+       "RGBD-ICP's alpha: weight of the keypoint term against the dense "
+       "term (low for a Kinect, whose colour and depth are not taken at "
+       "the same instant)."},
+      {"keyframes.max_translation_m",
+       Type::kNumber,
+       d.keyframes.max_translation_m,
+       0.01,
+       2,
+       {},
+       "A new keyframe when the camera moved this far from the current one."},
+      {"keyframes.max_rotation_rad",
+       Type::kNumber,
+       d.keyframes.max_rotation_rad,
+       0.01,
+       1.5,
+       {},
+       "... or turned this much."},
+      {"keyframes.min_overlap",
+       Type::kNumber,
+       d.keyframes.min_overlap,
+       0,
+       1,
+       {},
+       "... or the share of the keyframe's features still matched fell "
+       "below this."},
+      {"max_depth_m",
+       Type::kNumber,
+       d.registration.max_depth_m,
+       0.5,
+       10,
+       {},
+       "Depth beyond this is dropped (the Kinect's error grows with the "
+       "square of the range)."},
+      {"odometry_fallback",
+       Type::kBool,
+       true,
+       0,
+       0,
+       {},
+       "A step whose vision fails takes the wheel odometry's increment "
+       "(marked odometry-fallback); off keeps the previous pose (marked "
+       "unestimated)."},
+      {"threads",
+       Type::kInteger,
+       d.threads,
+       1,
+       16,
+       {},
+       "Threads preparing frames (decoding, features) ahead of the matching; "
+       "the result does not depend on it."},
+      {"cloud.voxel_size_m",
+       Type::kNumber,
+       d.cloud.voxel_size_m,
+       0.005,
+       1,
+       {},
+       "Voxel edge of the fused model (model.ply)."},
+      {"cloud.max_voxels",
+       Type::kInteger,
+       200000,
+       1000,
+       20000000,
+       {},
+       "Memory bound of the model: past it the grid coarsens (voxels double) "
+       "so a long survey's model stays within it (about 64 bytes a voxel)."},
+  };
+}
+
+// The wheel odometry's poses odom_T_base: the front encoder with the motor
+// commands (the paper's robot), a planar pose stream, or two wheel encoders,
+// the first the survey has; empty without any.
+StatusOr<std::vector<OdometryPose>> WheelOdometry(const SurveyInputs& in,
+                                                  std::string* used) {
+  if (!in.odometry.empty() && !in.commands.empty()) {
+    *used = "commands";
+    slam::CommandOdometryOptions o;
+    o.turn_speed_radps =
+        in.manifest.motion ? in.manifest.motion->turn_speed_radps : 0.46;
+    RFS_ASSIGN_OR_RETURN(auto r,
+                         slam::DeadReckonCommands(in.odometry, in.commands, o));
+    return std::move(r.poses);
+  }
+  if (!in.odometry_poses.empty()) {
+    *used = "odometry_pose";
+    return slam::DeadReckonPoseStream(in.odometry_poses, {});
+  }
+  if (!in.wheel_encoders.empty()) {
+    *used = "wheel_encoders";
+    slam::DifferentialDriveOptions o;
+    if (in.manifest.wheels) {
+      o.ticks_per_turn = in.manifest.wheels->ticks_per_turn;
+      o.wheel_radius_m = in.manifest.wheels->wheel_radius_m;
+      o.half_axle_m = in.manifest.wheels->half_axle_m;
+      o.left_right_ratio = in.manifest.wheels->left_right_ratio;
+    }
+    return slam::DeadReckonDifferentialDrive(in.wheel_encoders, o);
+  }
+  *used = "none";
+  return std::vector<OdometryPose>{};
+}
+
+std::string RunPoseSource(slam::PoseSource s) {
+  switch (s) {
+    case slam::PoseSource::kFallback:
+      return "odometry-fallback";
+    case slam::PoseSource::kUnestimated:
+      return "unestimated";
+    default:
+      return "rgbd";
+  }
+}
+
+nlohmann::json Times(const slam::StageTimes& t) {
+  return {{"mean", t.mean_ms}, {"median", t.median_ms}, {"max", t.max_ms}};
+}
+
+StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
+  const SurveyInputs& in = rc.inputs;
+  if (!in.manifest.rgbd) {
+    return FailedPreconditionError("survey '" + in.survey.id.value() +
+                                   "' has no RGB-D sensor in its manifest");
+  }
+  if (in.frames.empty()) {
+    return FailedPreconditionError("survey '" + in.survey.id.value() +
+                                   "' has no RGB-D frames");
+  }
+  const auto get = [&](const char* name) -> const nlohmann::json& {
+    return OptionTable::Get(rc.options, name);
+  };
+  const ingest::RgbdSensor& sensor = *in.manifest.rgbd;
+  slam::RgbdCalibration calibration;
+  calibration.rgb = sensor.rgb;
+  calibration.depth = sensor.depth_registered ? sensor.rgb : sensor.depth;
+  calibration.depth_registered = sensor.depth_registered;
+  calibration.camera_T_depth = sensor.camera_T_depth;
+
+  slam::RgbdTrackingOptions o;
+  RFS_ASSIGN_OR_RETURN(
+      o.features.type,
+      slam::ParseFeatureType(get("features.type").get<std::string>()));
+  o.features.max_features = get("features.max_features");
+  RFS_ASSIGN_OR_RETURN(
+      o.motion.icp.method,
+      slam::ParseIcpMethod(get("icp.method").get<std::string>()));
+  o.motion.icp.feature_weight = get("icp.feature_weight");
+  o.keyframes.max_translation_m = get("keyframes.max_translation_m");
+  o.keyframes.max_rotation_rad = get("keyframes.max_rotation_rad");
+  o.keyframes.min_overlap = get("keyframes.min_overlap");
+  o.registration.max_depth_m = get("max_depth_m");
+  o.threads = get("threads");
+  o.seed = static_cast<uint64_t>(rc.seed);
+  o.build_cloud = true;
+  o.cloud.voxel_size_m = get("cloud.voxel_size_m");
+  o.cloud.max_voxels = get("cloud.max_voxels").get<size_t>();
+
+  std::string odometry_source = "none";
+  std::vector<OdometryPose> odometry;
+  if (get("odometry_fallback").get<bool>()) {
+    RFS_ASSIGN_OR_RETURN(odometry, WheelOdometry(in, &odometry_source));
+  }
+  const Rigid3d& base_T_camera = sensor.base_T_camera;
+  const Rigid3d camera_T_base = base_T_camera.inverse();
+  // The odometry's camera motion between two frames: the base's increment
+  // seen from the camera.
+  slam::MotionFallback fallback;
+  if (!odometry.empty()) {
+    fallback = [&](size_t from, size_t to) -> std::optional<Rigid3d> {
+      const auto a = slam::InterpolatePose(odometry, in.frames[from].t);
+      const auto b = slam::InterpolatePose(odometry, in.frames[to].t);
+      if (!a || !b) return std::nullopt;
+      return camera_T_base * Rigid3d::FromRigid2(a->inverse() * *b) *
+             base_T_camera;
+    };
+  }
+
+  // The frame store is read from the worker threads; one read at a time,
+  // the decoding (most of a frame's load time) in parallel.
+  std::mutex store_mu;
+  storage::FrameStore& store = rc.frames;
+  const double depth_scale = sensor.depth_scale_m_per_unit;
+  const auto& frames = in.frames;
+  const auto& stop = rc.stop_requested;
+  const slam::RgbdFrameLoader loader =
+      [&](size_t i) -> StatusOr<slam::RgbdTrackingInput> {
+    if (stop && stop()) return CancelledError("the run was cancelled");
+    const storage::StoredFrame& f = frames[i];
+    std::string rgb, depth;
+    {
+      std::lock_guard lock(store_mu);
+      RFS_ASSIGN_OR_RETURN(rgb, store.Get(f.rgb_sha256));
+      RFS_ASSIGN_OR_RETURN(depth, store.Get(f.depth_sha256));
+    }
+    const auto bytes = [](const std::string& s) {
+      return std::span<const uint8_t>(
+          reinterpret_cast<const uint8_t*>(s.data()), s.size());
+    };
+    slam::RgbdTrackingInput input;
+    input.t = f.t;
+    auto decoded_rgb = slam::DecodeRgb(bytes(rgb));
+    if (!decoded_rgb.ok()) return decoded_rgb.status().WithContext(f.rgb_name);
+    input.rgb = std::move(*decoded_rgb);
+    auto decoded_depth = slam::DecodeDepth(bytes(depth), depth_scale);
+    if (!decoded_depth.ok())
+      return decoded_depth.status().WithContext(f.depth_name);
+    input.depth = std::move(*decoded_depth);
+    return input;
+  };
+
+  rc.progress(0, "tracking");
+  auto tracked = slam::TrackRgbd(
+      frames.size(), calibration, loader, fallback, o, rc.progress);
+  if (!tracked.ok()) {
+    if (tracked.status().code() == StatusCode::kCancelled || (stop && stop()))
+      return CancelledError("the run was cancelled");
+    return tracked.status();
+  }
+  const slam::RgbdTrackingResult& t = *tracked;
+
+  // The map frame: the odometry frame when there is odometry (the first
+  // base pose is the odometry's at that time), the first base pose
+  // otherwise; either way on the floor, z up, as the other variants.
+  Rigid3d map_T_base0;
+  if (!odometry.empty()) {
+    if (auto p = slam::InterpolatePose(odometry, frames.front().t))
+      map_T_base0 = Rigid3d::FromRigid2(*p);
+  }
+  storage::RunResults r;
+  r.map_poses.reserve(t.steps.size());
+  for (const slam::RgbdTrackingStep& step : t.steps) {
+    if (!r.map_poses.empty() && step.t <= r.map_poses.back().t) continue;
+    r.map_poses.push_back(
+        {step.t,
+         map_T_base0 * base_T_camera * step.map_T_camera * camera_T_base,
+         RunPoseSource(step.source)});
+  }
+  // The model in the same map frame (the tracker's is the first camera).
+  std::vector<slam::ColoredPoint> cloud = t.cloud;
+  const Rigid3d map_T_camera0 = map_T_base0 * base_T_camera;
+  for (slam::ColoredPoint& p : cloud) {
+    p.position_m = (map_T_camera0 * p.position_m.cast<double>()).cast<float>();
+  }
+  r.artifacts.push_back(
+      {std::string(kRgbdModelArtifact),
+       "application/x-ply",
+       slam::EncodePly(cloud,
+                       slam::PlyFormat::kBinaryLittleEndian,
+                       "rfsurvey rgbd model of survey " + in.survey.id.value() +
+                           ", map frame")});
+
+  nlohmann::json reasons = nlohmann::json::object();
+  for (size_t i = 0; i < t.failures_by_reason.size(); ++i) {
+    if (t.failures_by_reason[i] == 0) continue;
+    reasons[std::string(slam::MotionFailureName(
+        static_cast<slam::MotionFailure>(i)))] = t.failures_by_reason[i];
+  }
+  const int steps = static_cast<int>(t.steps.size()) - 1;
+  r.summary_json =
+      nlohmann::json{
+          {"text", t.Summary()},
+          {"frames", t.steps.size()},
+          {"keyframes", t.keyframes.size()},
+          {"failed_steps", t.failed_steps},
+          {"failed_share",
+           steps > 0 ? static_cast<double>(t.failed_steps) / steps : 0.0},
+          {"fallback_steps", t.fallback_steps},
+          {"unestimated_steps", t.unestimated_steps},
+          {"retried_steps", t.retried_steps},
+          {"failure_reasons", reasons},
+          {"odometry_source", odometry_source},
+          {"ms_per_frame",
+           {{"load", Times(t.load)},
+            {"registration", Times(t.registration)},
+            {"features", Times(t.features)},
+            {"icp_cloud", Times(t.icp_cloud)},
+            {"motion", Times(t.motion)},
+            {"wall", t.wall_ms_per_frame}}},
+          {"threads", t.threads},
+          {"model_points", cloud.size()},
+          {"model_voxel_size_m", t.cloud_voxel_size_m},
+          {"model_memory_bytes", t.cloud_memory_bytes}}
+          .dump();
+  rc.progress(1, "tracking done");
+  return r;
+}
+
+}  // namespace
+
+VariantDefinition RgbdVariant() {
+  VariantDefinition v;
+  v.name = "rgbd";
+  v.description =
+      "RGB-D odometry (paper section III-C, Henry et al.'s RGB-D Mapping): "
+      "SIFT or ORB keypoints, RANSAC over 3-point SVD motions, RGBD-ICP "
+      "refinement against keyframes; failed steps take the wheel odometry's "
+      "increment; the keyframes fused into a voxel model (model.ply).";
+  v.options = OptionTable(RgbdOptionSpecs());
+  v.execute = ExecuteRgbd;
+  return v;
+}
+
+}  // namespace rfs::server::runs
