@@ -65,12 +65,22 @@ TEST(CliTest, QrParsePrintsPoseOrOneErrorLine) {
 // an image of another size rejected by name.
 TEST(CliTest, CalibrateCameraPrintsTheSensorsBlock) {
   RFS_REQUIRE_DATASET(dir, "calib-chessboard-opencv");
-  std::vector<std::string> argv = {RfsurveyBinary().string(), "calibrate",
-                                   "camera"};
-  for (const char* name :
-       {"left01.jpg", "left02.jpg", "left03.jpg", "left04.jpg", "left05.jpg",
-        "left06.jpg", "left07.jpg", "left08.jpg", "left09.jpg", "left11.jpg",
-        "left12.jpg", "left13.jpg", "left14.jpg", "left.jpg"})
+  std::vector<std::string> argv = {
+      RfsurveyBinary().string(), "calibrate", "camera"};
+  for (const char* name : {"left01.jpg",
+                           "left02.jpg",
+                           "left03.jpg",
+                           "left04.jpg",
+                           "left05.jpg",
+                           "left06.jpg",
+                           "left07.jpg",
+                           "left08.jpg",
+                           "left09.jpg",
+                           "left11.jpg",
+                           "left12.jpg",
+                           "left13.jpg",
+                           "left14.jpg",
+                           "left.jpg"})
     argv.push_back((dir / name).string());
   argv.insert(argv.end(), {"--board", "9x6", "--square", "0.025"});
   auto r = RunCommand(argv);
@@ -84,13 +94,19 @@ TEST(CliTest, CalibrateCameraPrintsTheSensorsBlock) {
       << r.err;
   EXPECT_NE(r.err.find("left02.jpg: 54 corners"), std::string::npos) << r.err;
 
-  auto bad = RunCommand({RfsurveyBinary().string(), "calibrate", "camera",
-                         (dir / "left01.jpg").string(), "--board", "9y6"});
+  auto bad = RunCommand({RfsurveyBinary().string(),
+                         "calibrate",
+                         "camera",
+                         (dir / "left01.jpg").string(),
+                         "--board",
+                         "9y6"});
   EXPECT_EQ(bad.exit_code, 3);
   EXPECT_EQ(bad.err,
             "rfsurvey: error: INVALID_ARGUMENT: --board: '9y6' is not "
             "COLSxROWS of inner corners (such as 9x6)\n");
-  auto missing = RunCommand({RfsurveyBinary().string(), "calibrate", "camera",
+  auto missing = RunCommand({RfsurveyBinary().string(),
+                             "calibrate",
+                             "camera",
                              (dir / "no-such.jpg").string()});
   EXPECT_EQ(missing.exit_code, 4) << missing.err;
 }
