@@ -13,17 +13,17 @@ namespace {
 // A frame of a fronto-parallel wall at `z_m`, coloured by column.
 RgbdFrame Wall(double z_m, int width = 64, int height = 48) {
   RgbdFrame f;
-  f.camera = PinholeCamera{width, height, 50.0, 50.0, width / 2.0 - 0.5,
-                           height / 2.0 - 0.5, {}};
+  f.camera = PinholeCamera{
+      width, height, 50.0, 50.0, width / 2.0 - 0.5, height / 2.0 - 0.5, {}};
   f.rgb.width_px = width;
   f.rgb.height_px = height;
   f.rgb.bgr.resize(static_cast<size_t>(width) * height * 3);
   for (int y = 0; y < height; ++y) {
     for (int x = 0; x < width; ++x) {
       uint8_t* p = f.rgb.at(x, y);
-      p[0] = 10;                                // blue
-      p[1] = static_cast<uint8_t>(x * 4);       // green
-      p[2] = 200;                               // red
+      p[0] = 10;                           // blue
+      p[1] = static_cast<uint8_t>(x * 4);  // green
+      p[2] = 200;                          // red
     }
   }
   f.depth_m.assign(static_cast<size_t>(width) * height,

@@ -517,11 +517,12 @@ Status IcpOptions::Validate() const {
                             "min_overlap",
                             min_overlap,
                             "within [0, 1]"));
-  RFS_RETURN_IF_ERROR(Check(max_normalized_rms > 0 && Finite(max_normalized_rms),
-                            k,
-                            "max_normalized_rms",
-                            max_normalized_rms,
-                            "positive"));
+  RFS_RETURN_IF_ERROR(
+      Check(max_normalized_rms > 0 && Finite(max_normalized_rms),
+            k,
+            "max_normalized_rms",
+            max_normalized_rms,
+            "positive"));
   RFS_RETURN_IF_ERROR(Check(
       max_correction_translation_m > 0 && Finite(max_correction_translation_m),
       k,

@@ -119,20 +119,20 @@ int RunCalibrateCamera(const CalibrateCameraArgs& args) {
       nlohmann::ordered_json::parse(ingest::ManifestToJson(*manifest));
   nlohmann::ordered_json out;
   out["sensors"] = full["sensors"];
-  out["calibration"] = {
-      {"views", result->views.size()},
-      {"views_used", result->views_used},
-      {"rms_error_px", result->rms_error_px},
-      {"mean_view_error_px", result->mean_view_error_px},
-      {"board", args.board},
-      {"square_m", args.square_m}};
+  out["calibration"] = {{"views", result->views.size()},
+                        {"views_used", result->views_used},
+                        {"rms_error_px", result->rms_error_px},
+                        {"mean_view_error_px", result->mean_view_error_px},
+                        {"board", args.board},
+                        {"square_m", args.square_m}};
   const std::string text = out.dump(2) + "\n";
   if (args.output.empty()) {
     std::fputs(text.c_str(), stdout);
     return kExitOk;
   }
   std::ofstream file(args.output, std::ios::binary | std::ios::trunc);
-  if (!file) return ReportError(IoError("cannot open for writing", args.output));
+  if (!file)
+    return ReportError(IoError("cannot open for writing", args.output));
   file << text;
   file.close();
   if (!file) return ReportError(IoError("write failed", args.output));
@@ -152,16 +152,14 @@ void RegisterCalibrateCommands(CommandRegistry& registry) {
       "Zhang's chessboard calibration of the RGB camera (intrinsics and "
       "distortion); prints the manifest's sensors block as JSON",
       [args] { return RunCalibrateCamera(*args); });
-  c->add_option("images", args->images, "Photos of the chessboard")
-      ->required();
+  c->add_option("images", args->images, "Photos of the chessboard")->required();
   c->add_option("--board",
                 args->board,
                 "Inner corners along x and y, COLSxROWS (default 9x6)");
   c->add_option(
       "--square", args->square_m, "Square size in metres (default 0.025)");
-  c->add_option("-o,--output",
-                args->output,
-                "Write the JSON here instead of stdout");
+  c->add_option(
+      "-o,--output", args->output, "Write the JSON here instead of stdout");
   c->add_option("--base-manifest",
                 args->base_manifest,
                 "A manifest.json whose sensors block is updated (its depth "
