@@ -4,6 +4,7 @@ find_package(ZLIB REQUIRED)
 rfs_add_module(server
   SOURCES
     cli/app.cc
+    cli/calibrate_commands.cc
     cli/commands.cc
     cli/core_commands.cc
     cli/demo_commands.cc
@@ -39,6 +40,7 @@ rfs_add_module(server
     runs/online_variants.cc
     runs/options.cc
     runs/qr_variants.cc
+    runs/rgbd_variant.cc
     runs/run_job.cc
     runs/survey_inputs.cc
     server.cc

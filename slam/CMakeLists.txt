@@ -5,14 +5,17 @@ find_package(ZLIB REQUIRED)
 # core types: no SQLite, HTTP or file I/O; images are decoded from bytes here, inside slam/.
 rfs_add_module(slam
   SOURCES
+    camera_calibration.cc
     evaluation.cc
     georeference.cc
     horizon_scan.cc
     image_io.cc
     internal/gaussian.cc
+    internal/pcl_backend.cc
     occupancy.cc
     online_stage.cc
     pipeline.cc
+    point_cloud_map.cc
     pose_graph/chordal.cc
     pose_graph/graph_io.cc
     pose_graph/internal/graph_index.cc
@@ -22,12 +25,19 @@ rfs_add_module(slam
     pose_graph/qr_registration.cc
     qr_detection.cc
     qr_pose.cc
+    rgbd_frame.cc
+    rgbd_odometry.cc
+    rgbd_tracking.cc
     tinyslam.cc
     visual_rotation.cc
     wheel_odometry.cc
   PUBLIC_DEPS rfs::core
-  PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_video opencv_calib3d Ceres::ceres ZXing::ZXing
-               GeographicLib::GeographicLib)
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_video opencv_features2d
+               opencv_calib3d pcl_common pcl_kdtree pcl_search pcl_filters pcl_features
+               pcl_registration Ceres::ceres ZXing::ZXing GeographicLib::GeographicLib)
+# All PCL code sits in this one file (its headers are slow); GCC 12 gives a false -Warray-bounds in
+# Eigen's Umeyama as PCL's registration instantiates it (TOOLCHAIN.md section 6).
+set_source_files_properties(internal/pcl_backend.cc PROPERTIES COMPILE_OPTIONS -Wno-array-bounds)
 
 # Test and benchmark helpers: synthetic scans, the real datasets read through the importers
 # (testing/datasets.cc is the one place slam/ code touches ingest/; the library above never links
@@ -44,18 +54,23 @@ target_link_libraries(rfs_slam_sim_testing PUBLIC rfs::slam rfs_sim PRIVATE rfs:
 
 rfs_add_tests(slam_test
   SOURCES
+    camera_calibration_test.cc
     evaluation_test.cc
     georeference_test.cc
     horizon_scan_test.cc
     image_io_test.cc
     occupancy_test.cc
     online_stage_test.cc
+    point_cloud_map_test.cc
     pose_graph/graph_io_test.cc
     pose_graph/internal/cost_functions_test.cc
     pose_graph/optimizer_test.cc
     pose_graph/qr_registration_test.cc
     qr_detection_test.cc
     qr_pose_test.cc
+    rgbd_frame_test.cc
+    rgbd_odometry_test.cc
+    rgbd_tracking_test.cc
     tinyslam_test.cc
     visual_rotation_test.cc
     wheel_odometry_test.cc

@@ -27,6 +27,12 @@ if(RFS_BUILD_TESTS)
   add_dependencies(qr_variants_test rfsurvey)
 endif()
 
+# The rgbd variant (issue 7) through the run job on a simulated survey.
+rfs_add_tests(run_rgbd_test
+  SOURCES run_rgbd_test.cc testing/run_command.cc
+  DEPS rfs::sim rfs::storage)
+add_dependencies(run_rgbd_test rfsurvey)
+
 rfs_add_tests(demo_test
   SOURCES demo_test.cc testing/run_command.cc
   DEPS rfs::core)

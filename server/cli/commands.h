@@ -52,6 +52,7 @@ void RegisterImportCommands(CommandRegistry& registry);
 void RegisterIngestCommands(CommandRegistry& registry);
 void RegisterSimCommands(CommandRegistry& registry);
 void RegisterSlamCommands(CommandRegistry& registry);
+void RegisterCalibrateCommands(CommandRegistry& registry);
 void RegisterServerCommands(CommandRegistry& registry);
 void RegisterRunCommands(CommandRegistry& registry);
 void RegisterDemoCommands(CommandRegistry& registry);
@@ -64,6 +65,7 @@ inline void RegisterAllCommands(CommandRegistry& registry) {
   RegisterImportCommands(registry);
   RegisterSimCommands(registry);
   RegisterSlamCommands(registry);
+  RegisterCalibrateCommands(registry);
   RegisterServerCommands(registry);
   RegisterRunCommands(registry);
   RegisterDemoCommands(registry);

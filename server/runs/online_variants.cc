@@ -4,6 +4,7 @@
 #include <string>
 
 #include "server/runs/qr_variants.h"
+#include "server/runs/rgbd_variant.h"
 #include "server/runs/run_job.h"
 #include "slam/online_stage.h"
 #include "slam/pipeline.h"
@@ -447,8 +448,10 @@ VariantDefinition GroundTruthVariant() {
 const VariantCatalog& BuiltInVariants() {
   static const VariantCatalog* catalog = [] {
     auto* c = new VariantCatalog;
-    for (VariantDefinition v :
-         {OdometryVariant(), OdometryBearingVariant(), GroundTruthVariant()}) {
+    for (VariantDefinition v : {OdometryVariant(),
+                                OdometryBearingVariant(),
+                                GroundTruthVariant(),
+                                RgbdVariant()}) {
       // A failure is a programmer error: the names are fixed here.
       if (!c->Add(std::move(v)).ok()) std::abort();
     }
