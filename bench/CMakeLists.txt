@@ -22,3 +22,9 @@ add_executable(rfs_online_bench online_bench.cc)
 target_link_libraries(rfs_online_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing opencv_core
                                                rfs_warnings)
 target_compile_definitions(rfs_online_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
+
+# DP-SLAM (issue 8): loop5 and Intel at 100, 300 and 1000 particles, each in a child process (peak
+# RSS); docs/algorithms.md records its figures.
+add_executable(rfs_dpslam_bench dpslam_bench.cc)
+target_link_libraries(rfs_dpslam_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs_warnings)
+target_compile_definitions(rfs_dpslam_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")

@@ -2,11 +2,15 @@
 # core types: no SQLite, HTTP or file I/O; images are decoded from bytes here, inside slam/.
 rfs_add_module(slam
   SOURCES
+    dpslam.cc
     evaluation.cc
     horizon_scan.cc
     image_io.cc
+    internal/ancestry_map.cc
     internal/gaussian.cc
     occupancy.cc
+    occupancy_grid.cc
+    relations.cc
     tinyslam.cc
     visual_rotation.cc
     wheel_odometry.cc
@@ -16,7 +20,8 @@ rfs_add_module(slam
 # Test and benchmark helpers: synthetic scans, and the real datasets read through the importers
 # (testing/datasets.cc is the one place slam/ code touches ingest/; the library above never links
 # it).
-add_library(rfs_slam_testing STATIC testing/datasets.cc testing/synthetic_scans.cc)
+add_library(rfs_slam_testing STATIC testing/datasets.cc testing/map_checks.cc
+                                    testing/synthetic_scans.cc)
 target_link_libraries(rfs_slam_testing PUBLIC rfs::slam rfs::core PRIVATE rfs::ingest rfs_warnings)
 
 rfs_add_tests(slam_test
@@ -29,3 +34,19 @@ rfs_add_tests(slam_test
     visual_rotation_test.cc
     wheel_odometry_test.cc
   DEPS rfs::slam rfs_slam_testing opencv_core opencv_imgproc opencv_imgcodecs)
+
+# DP-SLAM's tests run whole real logs (loop5, Intel, the Mines runs) and a simulated survey: their
+# own executable, so that each binary stays within the unit-test time budget.
+# The simulated depth survey of the DP-SLAM tests (sim/ parts, no bundle).
+add_library(rfs_slam_sim_testing STATIC testing/sim_survey.cc)
+target_link_libraries(rfs_slam_sim_testing PUBLIC rfs::slam rfs::core PRIVATE rfs::sim rfs_warnings)
+
+rfs_add_tests(dpslam_test
+  SOURCES
+    dpslam_test.cc
+    internal/ancestry_map_test.cc
+    occupancy_grid_test.cc
+    relations_test.cc
+  DEPS rfs::slam rfs_slam_testing)
+rfs_add_tests(dpslam_loop5_test SOURCES dpslam_loop5_test.cc DEPS rfs::slam rfs_slam_testing)
+rfs_add_tests(dpslam_sim_explore_test SOURCES dpslam_sim_explore_test.cc DEPS rfs::slam rfs_slam_sim_testing)

@@ -2,6 +2,7 @@
 
 #include "ingest/bundle_reader.h"
 #include "ingest/importers/carmen.h"
+#include "ingest/importers/dpslam_log.h"
 #include "ingest/importers/tinyslam_log.h"
 
 namespace rfs::slam::testing {
@@ -36,6 +37,14 @@ StatusOr<LaserLog> LoadTinySlamLog(const std::filesystem::path& log,
                                    const std::filesystem::path& work_dir) {
   const std::filesystem::path bundle = work_dir / "tinyslam.tar";
   const auto imported = ingest::ImportTinySlamLog(log, bundle);
+  RFS_RETURN_IF_ERROR(imported);
+  return ReadBack(bundle);
+}
+
+StatusOr<LaserLog> LoadDpSlamLog(const std::filesystem::path& log,
+                                 const std::filesystem::path& work_dir) {
+  const std::filesystem::path bundle = work_dir / "dpslam.tar";
+  const auto imported = ingest::ImportDpSlamLog(log, bundle);
   RFS_RETURN_IF_ERROR(imported);
   return ReadBack(bundle);
 }

@@ -32,6 +32,11 @@ struct LaserLog {
 StatusOr<LaserLog> LoadTinySlamLog(const std::filesystem::path& log,
                                    const std::filesystem::path& work_dir);
 
+// Imports a DP-SLAM log (loop5.log.gz: Odometry/Laser pairs, no time stamps;
+// the importer's default 5 Hz clock) and reads it back.
+StatusOr<LaserLog> LoadDpSlamLog(const std::filesystem::path& log,
+                                 const std::filesystem::path& work_dir);
+
 // Imports a CARMEN log with reference poses as ground truth and, with a seed,
 // odometry made from the reference poses plus the importer's documented noise
 // model (OdometryNoiseModel defaults).

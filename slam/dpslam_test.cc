@@ -1,0 +1,283 @@
+#include "slam/dpslam.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "core/angle.h"
+#include "slam/testing/synthetic_scans.h"
+
+namespace rfs::slam {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// A loop of 150 poses around the 8 x 6 m test room (pillar, diagonal
+// corner), the scans a 181-beam, 180 degree laser would take, and odometry
+// with 1 degree of heading noise per 12 cm step and 3 % too long a stride:
+// after the loop it ends 0.3 m and several degrees off.
+struct RoomLoop {
+  std::vector<Scan2d> scans;
+  std::vector<OdometryPose> odometry;
+  std::vector<Rigid2d> truth;  // In the run's map frame (first pose at 0).
+};
+
+RoomLoop MakeRoomLoop(double fov_rad = kPi,
+                      double increment_rad = kPi / 180,
+                      double max_range_m = 10.0) {
+  RoomLoop loop;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, DegToRad(1.0));
+  Rigid2d odom;
+  std::vector<Rigid2d> world;
+  const int beams = static_cast<int>(std::lround(fov_rad / increment_rad)) + 1;
+  for (int k = 0; k < 150; ++k) {
+    const double a = 2 * kPi * k / 150.0;
+    const Rigid2d pose(2.6 * std::cos(a) - 2.6, 1.9 * std::sin(a), a + kPi / 2);
+    if (k > 0) {
+      const Rigid2d step = world.back().inverse() * pose;
+      odom =
+          odom *
+          Rigid2d(1.03 * step.x(), 1.03 * step.y(), step.theta() + noise(rng));
+    }
+    world.push_back(pose);
+    Scan2d scan = testing::RayCast(testing::TestRoom(),
+                                   Rigid2d(2.6, 0, 0) * pose,
+                                   -0.5 * fov_rad,
+                                   increment_rad,
+                                   beams,
+                                   max_range_m);
+    scan.t = Time::FromSeconds(0.2 * k);
+    loop.scans.push_back(scan);
+    loop.odometry.push_back({scan.t, odom});
+  }
+  for (const Rigid2d& w : world) loop.truth.push_back(world[0].inverse() * w);
+  return loop;
+}
+
+// The proposal for this odometry: its heading noise is 1 degree per step
+// whatever the motion.
+DpSlamOptions RoomOptions() {
+  DpSlamOptions options;
+  options.particles = 20;
+  options.cell_size_m = 0.05;
+  options.range_std_m = 0.05;
+  options.motion.min_rotation_std_rad = DegToRad(1.2);
+  return options;
+}
+
+double MaxError(const std::vector<OdometryPose>& estimate,
+                const std::vector<Rigid2d>& truth,
+                double* max_deg = nullptr) {
+  double worst = 0, worst_deg = 0;
+  for (size_t k = 0; k < truth.size(); ++k) {
+    const Rigid2d e = truth[k].inverse() * estimate[k].odom_T_base;
+    worst = std::max(worst, e.translation().norm());
+    worst_deg = std::max(worst_deg, RadToDeg(std::abs(e.theta())));
+  }
+  if (max_deg) *max_deg = worst_deg;
+  return worst;
+}
+
+// With a perfect map of the room, the scan likelihood (the DP-SLAM 2.0
+// full traces) peaks at the true pose: 3 cm off costs 4 to 5.5 in log
+// likelihood, 1 degree 10.5 to 11.6 (measured), with the release's 0.13 m
+// range std.
+TEST(DpSlamLikelihoodTest, PeaksAtTheTruth) {
+  DpSlamOptions options;
+  options.particles = 1;
+  options.samples_per_particle = 1;
+  options.motion.noise_scale = 0;  // The map is drawn at the true poses.
+  auto slam = DpSlam::Create(options, Rigid2d());
+  ASSERT_TRUE(slam.ok());
+  const RoomLoop loop = MakeRoomLoop();
+  for (int k = 0; k < 60; ++k) {
+    ASSERT_TRUE(slam->AddScan(loop.scans[k], loop.truth[k]).ok());
+  }
+  const Rigid2d truth = loop.truth[40];
+  const double at_truth = *slam->ScanLogLikelihood(loop.scans[40], truth);
+  for (const Rigid2d& offset : {Rigid2d(0.03, 0, 0),
+                                Rigid2d(-0.03, 0, 0),
+                                Rigid2d(0, 0.03, 0),
+                                Rigid2d(0, -0.03, 0)}) {
+    EXPECT_LT(*slam->ScanLogLikelihood(loop.scans[40], truth * offset),
+              at_truth - 3.0);
+  }
+  for (double deg : {-1.0, 1.0}) {
+    EXPECT_LT(*slam->ScanLogLikelihood(loop.scans[40],
+                                       truth * Rigid2d(0, 0, DegToRad(deg))),
+              at_truth - 8.0);
+  }
+}
+
+// DP-SLAM follows the room loop where the odometry drifts away (measured
+// with 20 particles: at most 5.5 cm and 0.9 degree off the truth; the
+// odometry ends 0.3 m off), the same seed gives the same trajectory and
+// map bit for bit, and another seed another run. The ancestry tree stays
+// below twice the particle count at every step.
+TEST(DpSlamSyntheticTest, TracksARoomLoopDeterministically) {
+  const RoomLoop loop = MakeRoomLoop();
+  const DpSlamOptions options = RoomOptions();
+  auto run = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
+  ASSERT_TRUE(run.ok()) << run.status();
+  std::printf("%s\n", run->summary.ToString().c_str());
+  ASSERT_EQ(run->trajectory.size(), loop.scans.size());
+  double max_deg = 0;
+  const double max_m = MaxError(run->trajectory, loop.truth, &max_deg);
+  std::vector<OdometryPose> odometry = loop.odometry;
+  const double odom_end =
+      (loop.truth.back().inverse() * odometry.back().odom_T_base)
+          .translation()
+          .norm();
+  std::printf(
+      "room loop: DP-SLAM within %.3f m and %.2f deg of the truth; "
+      "odometry ends %.3f m off\n",
+      max_m,
+      max_deg,
+      odom_end);
+  EXPECT_LT(max_m, 0.08);
+  EXPECT_LT(max_deg, 1.5);
+  EXPECT_GT(odom_end, 0.25);
+  for (const DpSlamStep& step : run->steps) {
+    ASSERT_LT(step.memory.ancestry_nodes, 2 * options.particles);
+    ASSERT_LE(step.particles, options.particles);
+  }
+  EXPECT_EQ(run->summary.integrated, 149);
+
+  auto again = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
+  ASSERT_TRUE(again.ok());
+  for (size_t k = 0; k < loop.scans.size(); ++k) {
+    ASSERT_EQ(again->trajectory[k].odom_T_base.translation(),
+              run->trajectory[k].odom_T_base.translation());
+    ASSERT_EQ(again->trajectory[k].odom_T_base.theta(),
+              run->trajectory[k].odom_T_base.theta());
+  }
+  EXPECT_EQ(again->map.occupancy, run->map.occupancy);
+  DpSlamOptions other = options;
+  other.seed = 99;
+  auto different = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), other);
+  ASSERT_TRUE(different.ok());
+  EXPECT_NE(different->map.occupancy, run->map.occupancy);
+
+  // The map: the room's walls occupied, its inside free, in the nav2 files.
+  const OccupancyGrid& map = run->map;
+  EXPECT_NEAR(map.resolution_m, 0.05, 1e-12);
+  int walls = 0, free = 0;
+  for (float p : map.occupancy) {
+    walls += p >= 0.65f ? 1 : 0;
+    free += p >= 0 && p <= 0.196f ? 1 : 0;
+  }
+  // 30 m of wall at 20 cells per metre, 48 m^2 of floor at 400 per m^2.
+  EXPECT_GT(walls, 400);
+  EXPECT_GT(free, 15000);
+  auto files = EncodeNav2Map(map);
+  ASSERT_TRUE(files.ok());
+  EXPECT_EQ(files->pgm.size(),
+            map.occupancy.size() + files->pgm.find("255\n") + 4);
+}
+
+// A narrow depth-camera-like scan (57 degrees, 0.25 degree bins, 5.5 m)
+// that sees nothing for a stretch: scans with fewer than min_returns
+// returns are not integrated (their odometry accumulates), and the step that
+// ends the stretch widens the motion noise by blind_noise_growth per skipped
+// scan, up to max_blind_noise_scale; tracking resumes when walls come back.
+TEST(DpSlamSyntheticTest, SparseScansWidenTheMotionNoise) {
+  RoomLoop loop = MakeRoomLoop(DegToRad(57.0), DegToRad(0.25), 5.5);
+  // Scans 40 to 59 see only a sliver of wall (8 used beams: a dark or
+  // distant surface), too little to place the robot.
+  for (int k = 40; k < 60; ++k) {
+    std::vector<float>& ranges = loop.scans[k].ranges_m;
+    for (size_t b = 0; b < ranges.size(); ++b) {
+      if (b < 100 || b >= 132) ranges[b] = 0;
+    }
+  }
+  DpSlamOptions options = RoomOptions();
+  options.beam_stride = 4;
+  auto run = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
+  ASSERT_TRUE(run.ok()) << run.status();
+  EXPECT_EQ(run->summary.skipped_sparse, 20);
+  for (int k = 40; k < 60; ++k) {
+    EXPECT_EQ(run->steps[k].kind, DpSlamStepKind::kSkippedSparse) << k;
+  }
+  EXPECT_EQ(run->steps[60].kind, DpSlamStepKind::kIntegrated);
+  EXPECT_DOUBLE_EQ(run->steps[60].floor_scale, std::sqrt(21.0));
+  EXPECT_DOUBLE_EQ(run->steps[60].noise_scale,
+                   1.0 + options.blind_noise_growth * 20);
+  EXPECT_DOUBLE_EQ(run->steps[61].floor_scale, 1.0);
+  EXPECT_DOUBLE_EQ(run->steps[61].noise_scale, 1.0);
+  double max_deg = 0;
+  const double max_m = MaxError(run->trajectory, loop.truth, &max_deg);
+  const Rigid2d end =
+      loop.truth.back().inverse() * run->trajectory.back().odom_T_base;
+  std::printf(
+      "narrow scans with a blind stretch: max %.3f m %.2f deg, end "
+      "%.3f m %.2f deg\n",
+      max_m,
+      max_deg,
+      end.translation().norm(),
+      RadToDeg(std::abs(end.theta())));
+  DpSlamOptions unwidened = options;
+  unwidened.max_blind_noise_scale = 1.0;
+  unwidened.min_returns = 0;  // Sparse scans trusted, noise never widened.
+  auto plain = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), unwidened);
+  ASSERT_TRUE(plain.ok());
+  const Rigid2d plain_end =
+      loop.truth.back().inverse() * plain->trajectory.back().odom_T_base;
+  std::printf("  without widening: end %.3f m %.2f deg\n",
+              plain_end.translation().norm(),
+              RadToDeg(std::abs(plain_end.theta())));
+}
+
+TEST(DpSlamTest, RefusesBadOptionsAndInput) {
+  DpSlamOptions bad;
+  bad.particles = 0;
+  EXPECT_EQ(DpSlam::Create(bad, Rigid2d()).status().context(),
+            "DpSlamOptions.particles");
+  bad = DpSlamOptions();
+  bad.min_beam_likelihood = 1.5;
+  EXPECT_EQ(DpSlam::Create(bad, Rigid2d()).status().context(),
+            "DpSlamOptions.min_beam_likelihood");
+  bad = DpSlamOptions();
+  bad.motion.alpha3_m_per_m = -1;
+  EXPECT_EQ(DpSlam::Create(bad, Rigid2d()).status().context(),
+            "DpSlamMotionOptions.alpha3_m_per_m");
+  bad = DpSlamOptions();
+  bad.motion.d.min_std = std::nan("");
+  EXPECT_EQ(DpSlam::Create(bad, Rigid2d()).status().context(),
+            "DpSlamMotionOptions.d");
+  EXPECT_EQ(DpSlam::Create(DpSlamOptions(), Rigid2d(std::nan(""), 0, 0))
+                .status()
+                .code(),
+            StatusCode::kInvalidArgument);
+
+  auto slam = DpSlam::Create(RoomOptions(), Rigid2d());
+  ASSERT_TRUE(slam.ok());
+  EXPECT_EQ(slam->BestMap().status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(slam->AddScan(Scan2d(), Rigid2d()).status().code(),
+            StatusCode::kInvalidArgument);
+  const RoomLoop loop = MakeRoomLoop();
+  Scan2d scan = loop.scans[0];
+  scan.angle_increment_rad = 0;
+  EXPECT_FALSE(slam->AddScan(scan, Rigid2d()).ok());
+  ASSERT_TRUE(slam->AddScan(loop.scans[0], Rigid2d()).ok());
+  EXPECT_FALSE(slam->AddScan(loop.scans[0], Rigid2d()).ok());  // Same time.
+  EXPECT_FALSE(slam->AddScan(loop.scans[1], Rigid2d(0, std::nan(""), 0)).ok());
+  // A runaway odometry pose is refused, not allocated for.
+  DpSlamOptions small = RoomOptions();
+  small.max_map_extent_m = 50;
+  auto bounded = DpSlam::Create(small, Rigid2d());
+  ASSERT_TRUE(bounded.ok());
+  ASSERT_TRUE(bounded->AddScan(loop.scans[0], Rigid2d()).ok());
+  EXPECT_EQ(bounded->AddScan(loop.scans[1], Rigid2d(1e4, 0, 0)).status().code(),
+            StatusCode::kResourceExhausted);
+  // No odometry at any scan time.
+  EXPECT_EQ(RunDpSlam(loop.scans, {}, Rigid2d(), RoomOptions()).status().code(),
+            StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace rfs::slam

@@ -1,0 +1,273 @@
+#include "slam/relations.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+
+namespace rfs::slam {
+namespace {
+
+std::vector<std::string_view> SplitBlanks(std::string_view line) {
+  std::vector<std::string_view> fields;
+  size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() &&
+           (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) {
+      ++i;
+    }
+    size_t j = i;
+    while (j < line.size() && line[j] != ' ' && line[j] != '\t' &&
+           line[j] != '\r') {
+      ++j;
+    }
+    if (j > i) fields.push_back(line.substr(i, j - i));
+    i = j;
+  }
+  return fields;
+}
+
+StatusOr<double> ParseFinite(std::string_view text) {
+  double value = 0;
+  const char* begin = text.data();
+  const char* end = text.data() + text.size();
+  if (!text.empty() && *begin == '+') ++begin;
+  const auto [ptr, ec] = std::from_chars(begin, end, value);
+  if (ec != std::errc() || ptr != end || !std::isfinite(value)) {
+    return InvalidArgumentError("not a finite number: '" + std::string(text) +
+                                "'");
+  }
+  return value;
+}
+
+// R = Rz(yaw) Ry(pitch) Rx(roll).
+Eigen::Quaterniond FromRollPitchYaw(double roll, double pitch, double yaw) {
+  return Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+         Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX());
+}
+
+Eigen::Vector3d ToRollPitchYaw(const Eigen::Quaterniond& q) {
+  const Eigen::Matrix3d r = q.toRotationMatrix();
+  const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
+  const double roll = std::atan2(r(2, 1), r(2, 2));
+  const double yaw = std::atan2(r(1, 0), r(0, 0));
+  return {roll, pitch, yaw};
+}
+
+double RotationAngle(const Eigen::Quaterniond& q) {
+  const double w = std::min(1.0, std::abs(q.normalized().w()));
+  return 2.0 * std::acos(w);
+}
+
+// The index of the estimate pose nearest in time to t, or -1 beyond
+// max_difference.
+int64_t Nearest(const Trajectory& trajectory, Time t, Duration max_difference) {
+  auto it = std::lower_bound(
+      trajectory.begin(),
+      trajectory.end(),
+      t,
+      [](const StampedPose& p, Time value) { return p.t < value; });
+  int64_t best = -1;
+  int64_t best_ns = max_difference.ns();
+  for (auto candidate : {it, it == trajectory.begin() ? it : it - 1}) {
+    if (candidate == trajectory.end()) continue;
+    const int64_t d = std::llabs((candidate->t - t).ns());
+    if (d <= best_ns) {
+      best_ns = d;
+      best = candidate - trajectory.begin();
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+StatusOr<std::vector<Relation>> ParseRelations(std::string_view text,
+                                               std::string_view name) {
+  static constexpr const char* kFields[8] = {
+      "t1", "t2", "x", "y", "z", "roll", "pitch", "yaw"};
+  std::vector<Relation> relations;
+  int line_number = 0;
+  size_t pos = 0;
+  while (pos < text.size()) {
+    size_t eol = text.find('\n', pos);
+    if (eol == std::string_view::npos) eol = text.size();
+    const std::string_view line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line_number;
+    const std::string context =
+        std::string(name) + ":" + std::to_string(line_number);
+    const std::vector<std::string_view> fields = SplitBlanks(line);
+    if (fields.empty() || fields[0].front() == '#') continue;
+    if (fields.size() != 8) {
+      return InvalidArgumentError(
+          "has " + std::to_string(fields.size()) +
+              " fields, expected 8 (t1 t2 x y z roll pitch yaw)",
+          context);
+    }
+    Relation r;
+    for (int k = 0; k < 2; ++k) {
+      StatusOr<Time> t = ParseSeconds(fields[k]);
+      if (!t.ok()) {
+        return InvalidArgumentError(t.status().message(),
+                                    context + ": " + kFields[k]);
+      }
+      (k == 0 ? r.t1 : r.t2) = *t;
+    }
+    double v[8] = {};
+    for (int k = 2; k < 8; ++k) {
+      StatusOr<double> value = ParseFinite(fields[k]);
+      if (!value.ok()) {
+        return InvalidArgumentError(value.status().message(),
+                                    context + ": " + kFields[k]);
+      }
+      v[k] = *value;
+    }
+    r.first_T_second = Rigid3d(Eigen::Vector3d(v[2], v[3], v[4]),
+                               FromRollPitchYaw(v[5], v[6], v[7]));
+    relations.push_back(r);
+  }
+  return relations;
+}
+
+std::string FormatRelations(const std::vector<Relation>& relations) {
+  std::string out;
+  char buffer[256];
+  for (const Relation& r : relations) {
+    const Eigen::Vector3d& t = r.first_T_second.translation();
+    const Eigen::Vector3d rpy = ToRollPitchYaw(r.first_T_second.rotation());
+    std::snprintf(buffer,
+                  sizeof(buffer),
+                  " %.17g %.17g %.17g %.17g %.17g %.17g\n",
+                  t.x(),
+                  t.y(),
+                  t.z(),
+                  rpy.x(),
+                  rpy.y(),
+                  rpy.z());
+    out += FormatSeconds(r.t1);
+    out += ' ';
+    out += FormatSeconds(r.t2);
+    out += buffer;
+  }
+  return out;
+}
+
+Status RelationGeneratorOptions::Validate() const {
+  if (!(max_distance_m > 0) || !std::isfinite(max_distance_m)) {
+    return InvalidArgumentError("must be positive and finite",
+                                "RelationGeneratorOptions.max_distance_m");
+  }
+  if (min_separation.ns() < 0) {
+    return InvalidArgumentError("must not be negative",
+                                "RelationGeneratorOptions.min_separation");
+  }
+  if (max_relations_per_pose < 0) {
+    return InvalidArgumentError(
+        "must not be negative",
+        "RelationGeneratorOptions.max_relations_per_pose");
+  }
+  return Status::Ok();
+}
+
+StatusOr<std::vector<Relation>> GenerateRelations(
+    const Trajectory& reference, const RelationGeneratorOptions& options) {
+  RFS_RETURN_IF_ERROR(options.Validate());
+  for (size_t i = 1; i < reference.size(); ++i) {
+    if (!(reference[i].t > reference[i - 1].t)) {
+      return InvalidArgumentError("reference pose " + std::to_string(i) +
+                                  " is not after the one before");
+    }
+  }
+  const double r2 = options.max_distance_m * options.max_distance_m;
+  std::vector<Relation> relations;
+  for (size_t i = 0; i < reference.size(); ++i) {
+    int added = 0;
+    const Rigid3d inverse = reference[i].frame_T_body.inverse();
+    for (size_t j = i + 1; j < reference.size(); ++j) {
+      if ((reference[j].t - reference[i].t).ns() <
+          options.min_separation.ns()) {
+        continue;
+      }
+      const Eigen::Vector3d d = reference[j].frame_T_body.translation() -
+                                reference[i].frame_T_body.translation();
+      if (d.squaredNorm() > r2) continue;
+      relations.push_back({reference[i].t,
+                           reference[j].t,
+                           inverse * reference[j].frame_T_body});
+      if (options.max_relations_per_pose > 0 &&
+          ++added >= options.max_relations_per_pose) {
+        break;
+      }
+    }
+  }
+  return relations;
+}
+
+std::string RelationErrorResult::Summary() const {
+  char buffer[512];
+  constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  std::snprintf(buffer,
+                sizeof(buffer),
+                "relations: %lld used (%lld skipped): translation mean %.4f m "
+                "(std %.4f, rmse %.4f, median %.4f, max %.4f), rotation mean "
+                "%.3f deg (std %.3f, max %.3f)",
+                static_cast<long long>(used),
+                static_cast<long long>(skipped),
+                translation_m.mean,
+                translation_m.std,
+                translation_m.rmse,
+                translation_m.median,
+                translation_m.max,
+                rotation_rad.mean * kDeg,
+                rotation_rad.std * kDeg,
+                rotation_rad.max * kDeg);
+  return buffer;
+}
+
+StatusOr<RelationErrorResult> ComputeRelationErrors(
+    const Trajectory& estimate,
+    const std::vector<Relation>& relations,
+    const RelationErrorOptions& options) {
+  for (size_t i = 1; i < estimate.size(); ++i) {
+    if (!(estimate[i].t > estimate[i - 1].t)) {
+      return InvalidArgumentError("estimate pose " + std::to_string(i) +
+                                  " is not after the one before");
+    }
+  }
+  RelationErrorResult result;
+  std::vector<double> translation, rotation;
+  double sq_t = 0, sq_r = 0;
+  for (const Relation& r : relations) {
+    const int64_t a = Nearest(estimate, r.t1, options.max_time_difference);
+    const int64_t b = Nearest(estimate, r.t2, options.max_time_difference);
+    if (a < 0 || b < 0) {
+      ++result.skipped;
+      continue;
+    }
+    const Rigid3d est =
+        estimate[static_cast<size_t>(a)].frame_T_body.inverse() *
+        estimate[static_cast<size_t>(b)].frame_T_body;
+    const Rigid3d error = r.first_T_second.inverse() * est;
+    const double et = error.translation().norm();
+    const double er = RotationAngle(error.rotation());
+    translation.push_back(et);
+    rotation.push_back(er);
+    sq_t += et * et;
+    sq_r += er * er;
+  }
+  result.used = static_cast<int64_t>(translation.size());
+  if (result.used == 0) {
+    return InvalidArgumentError(
+        "no relation could be evaluated: " + std::to_string(relations.size()) +
+        " relations, none with estimate poses within the time tolerance");
+  }
+  result.mean_squared_translation_m2 = sq_t / result.used;
+  result.mean_squared_rotation_rad2 = sq_r / result.used;
+  result.translation_m = ComputeErrorStats(std::move(translation));
+  result.rotation_rad = ComputeErrorStats(std::move(rotation));
+  return result;
+}
+
+}  // namespace rfs::slam

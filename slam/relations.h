@@ -1,0 +1,95 @@
+#ifndef RFS_SLAM_RELATIONS_H_
+#define RFS_SLAM_RELATIONS_H_
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/rigid.h"
+#include "core/status.h"
+#include "core/time.h"
+#include "slam/evaluation.h"
+
+namespace rfs::slam {
+
+// Relative-error evaluation after Kümmerle et al., "On measuring the accuracy
+// of SLAM algorithms" (Autonomous Robots 27(4), 2009): the error of a SLAM
+// trajectory is measured on relations, relative motions between pairs of
+// poses that a reference knows well, rather than on global poses, so that an
+// early error is not counted again at every later pose:
+//   e_ij = (P_i^-1 P_j) (ominus) delta*_ij,
+// P the estimate at the relation's two times, delta*_ij the reference
+// relative motion; its translation norm and rotation angle are the
+// translational and rotational errors. Kümmerle et al. report their mean and
+// std (and those of the squares).
+
+// One relation: the reference's relative motion from the pose at t1 to the
+// pose at t2, in the frame of the pose at t1 (a Kümmerle ".relations" line
+// "t1 t2 x y z roll pitch yaw", angles in radians).
+struct Relation {
+  Time t1;
+  Time t2;
+  Rigid3d first_T_second;
+};
+
+// Parses a relations file: one relation per line, eight blank-separated
+// numbers (times in seconds, parsed exactly; x y z in metres; roll pitch yaw
+// in radians, as Kümmerle's files: R = Rz(yaw) Ry(pitch) Rx(roll)); '#'
+// lines and blank lines are skipped. Errors: InvalidArgument with
+// "<name>:<line>: <field>" for a short line or a field that is not a finite
+// number.
+StatusOr<std::vector<Relation>> ParseRelations(
+    std::string_view text, std::string_view name = "relations");
+// The same format, times with nine decimals, numbers with 17 digits.
+std::string FormatRelations(const std::vector<Relation>& relations);
+
+// Generates relations from a reference trajectory: every pair of poses i < j
+// whose positions lie within max_distance_m of each other (Kümmerle et al.'s
+// relations link scans that overlap, which is what nearby poses do: poses
+// close in time and the places the robot comes back to), skipping pairs less
+// than min_separation apart in time (with 0, consecutive poses count).
+struct RelationGeneratorOptions {
+  double max_distance_m = 1.0;
+  Duration min_separation;
+  // Caps the pairs per pose (the nearest in time first), against the
+  // quadratic growth of a robot standing still; 0: no cap.
+  int max_relations_per_pose = 0;
+
+  Status Validate() const;
+};
+// Errors: InvalidArgument for bad options or a trajectory out of time order.
+StatusOr<std::vector<Relation>> GenerateRelations(
+    const Trajectory& reference, const RelationGeneratorOptions& options = {});
+
+struct RelationErrorOptions {
+  // An estimate pose is taken for a relation time only within this much of
+  // it (the nearest in time); relations with an end further from every
+  // estimate pose are skipped and counted.
+  Duration max_time_difference = Duration::FromMilliseconds(20);
+};
+
+struct RelationErrorResult {
+  ErrorStats translation_m;
+  ErrorStats rotation_rad;
+  // Means of the squared errors (Kümmerle et al.'s second columns).
+  double mean_squared_translation_m2 = 0;
+  double mean_squared_rotation_rad2 = 0;
+  int64_t used = 0;
+  int64_t skipped = 0;  // No estimate pose near one of the times.
+
+  // "relations: 1234 used (0 skipped): translation mean 0.031 m (std 0.026,
+  // rmse ..., max ...), rotation mean 0.45 deg (std ...)".
+  std::string Summary() const;
+};
+
+// Errors: InvalidArgument when the estimate is out of time order, or no
+// relation could be evaluated.
+StatusOr<RelationErrorResult> ComputeRelationErrors(
+    const Trajectory& estimate,
+    const std::vector<Relation>& relations,
+    const RelationErrorOptions& options = {});
+
+}  // namespace rfs::slam
+
+#endif  // RFS_SLAM_RELATIONS_H_

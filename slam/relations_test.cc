@@ -1,0 +1,127 @@
+#include "slam/relations.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace rfs::slam {
+namespace {
+
+Trajectory Square() {
+  // A 4 m square walked twice, one pose per metre: poses 0 and 4, 8, ...
+  // coincide, so they relate across the loop.
+  Trajectory t;
+  for (int k = 0; k <= 8; ++k) {
+    const int side = k % 4;
+    const double angle = side * std::numbers::pi / 2;
+    Eigen::Vector2d corners[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    const Rigid2d pose(corners[side] * 4.0, angle);
+    t.push_back({Time::FromSeconds(k), Rigid3d::FromRigid2(pose)});
+  }
+  return t;
+}
+
+TEST(RelationsTest, GeneratesPairsWithinADistance) {
+  const Trajectory reference = Square();
+  RelationGeneratorOptions options;
+  options.max_distance_m = 0.5;
+  auto relations = GenerateRelations(reference, options);
+  ASSERT_TRUE(relations.ok()) << relations.status();
+  // Poses at one corner: (0, 4, 8), (1, 5), (2, 6), (3, 7): 3 + 1 + 1 + 1.
+  EXPECT_EQ(relations->size(), 6u);
+  for (const Relation& r : *relations) {
+    EXPECT_LT(r.first_T_second.translation().norm(), 1e-9);
+  }
+  options.max_distance_m = 4.5;  // Neighbouring corners too.
+  auto more = GenerateRelations(reference, options);
+  ASSERT_TRUE(more.ok());
+  EXPECT_GT(more->size(), 6u);
+  options.min_separation = Duration::FromSeconds(5);
+  auto apart = GenerateRelations(reference, options);
+  ASSERT_TRUE(apart.ok());
+  for (const Relation& r : *apart) EXPECT_GE((r.t2 - r.t1).seconds(), 5.0);
+  options.max_distance_m = 0;
+  EXPECT_EQ(GenerateRelations(reference, options).status().context(),
+            "RelationGeneratorOptions.max_distance_m");
+}
+
+// The estimate is the reference with every pose after the first shifted by
+// 0.1 m along x of the map and turned by 2 degrees more for each later
+// pose: relation errors measure exactly that, whatever the global offset.
+TEST(RelationsTest, ErrorsOfAKnownDistortion) {
+  const Trajectory reference = Square();
+  Trajectory estimate;
+  for (size_t k = 0; k < reference.size(); ++k) {
+    const Rigid3d bias = Rigid3d::FromRigid2(
+        Rigid2d(5.0, -3.0, 0.3));  // A global offset changes nothing.
+    const Rigid3d drift = Rigid3d::FromRigid2(
+        Rigid2d(0, 0, static_cast<double>(k) * 2 * std::numbers::pi / 180));
+    estimate.push_back(
+        {reference[k].t, bias * reference[k].frame_T_body * drift});
+  }
+  RelationGeneratorOptions options;
+  options.max_distance_m = 0.5;
+  auto relations = GenerateRelations(reference, options);
+  ASSERT_TRUE(relations.ok());
+  auto errors = ComputeRelationErrors(estimate, *relations);
+  ASSERT_TRUE(errors.ok()) << errors.status();
+  EXPECT_EQ(errors->used, 6);
+  EXPECT_EQ(errors->skipped, 0);
+  // Pairs (0,4), (1,5), (2,6), (3,7), (4,8): 4 steps; (0,8): 8 steps.
+  const double deg = std::numbers::pi / 180;
+  EXPECT_NEAR(errors->rotation_rad.max, 16 * deg, 1e-9);
+  EXPECT_NEAR(errors->rotation_rad.mean, (5 * 8 + 16) * deg / 6, 1e-9);
+  EXPECT_NEAR(errors->translation_m.max, 0.0, 1e-9);  // Same positions.
+  EXPECT_NEAR(errors->mean_squared_rotation_rad2,
+              (5 * 64 + 256) * deg * deg / 6,
+              1e-12);
+  // The reference itself has no error; a missing estimate time is counted.
+  auto none = ComputeRelationErrors(reference, *relations);
+  ASSERT_TRUE(none.ok());
+  EXPECT_LT(none->translation_m.max, 1e-12);
+  Trajectory sparse(estimate.begin(), estimate.begin() + 5);
+  auto partial = ComputeRelationErrors(sparse, *relations);
+  ASSERT_TRUE(partial.ok());
+  EXPECT_EQ(partial->used, 1);  // Only (0, 4) has both ends in poses 0..4.
+  EXPECT_EQ(partial->skipped, 5);
+  EXPECT_EQ(ComputeRelationErrors(Trajectory(), *relations).status().code(),
+            StatusCode::kInvalidArgument);
+}
+
+TEST(RelationsTest, FileRoundTripAndErrors) {
+  std::vector<Relation> relations = {
+      {Time::FromSeconds(1.5),
+       Time::FromSeconds(2.25),
+       Rigid3d(Eigen::Vector3d(0.5, -0.25, 0.0),
+               Eigen::Quaterniond(
+                   Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())))}};
+  const std::string text = FormatRelations(relations);
+  auto parsed = ParseRelations("# Kümmerle relations\n" + text);
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  ASSERT_EQ(parsed->size(), 1u);
+  EXPECT_EQ((*parsed)[0].t1, relations[0].t1);
+  EXPECT_EQ((*parsed)[0].t2, relations[0].t2);
+  EXPECT_NEAR(((*parsed)[0].first_T_second.translation() -
+               relations[0].first_T_second.translation())
+                  .norm(),
+              0,
+              1e-12);
+  EXPECT_NEAR((*parsed)[0].first_T_second.rotation().angularDistance(
+                  relations[0].first_T_second.rotation()),
+              0,
+              1e-12);
+  // Kümmerle's order: x y z roll pitch yaw.
+  auto yaw = ParseRelations("10 11 1 2 0 0 0 1.5");
+  ASSERT_TRUE(yaw.ok());
+  EXPECT_NEAR(Eigen::AngleAxisd((*yaw)[0].first_T_second.rotation()).angle(),
+              1.5,
+              1e-12);
+  auto short_line = ParseRelations("1 2 3\n", "intel.relations");
+  EXPECT_EQ(short_line.status().context(), "intel.relations:1");
+  auto bad = ParseRelations("1 2 0 0 0 0 nan 0\n", "r");
+  EXPECT_EQ(bad.status().context(), "r:1: pitch");
+}
+
+}  // namespace
+}  // namespace rfs::slam
