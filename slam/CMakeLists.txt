@@ -49,4 +49,4 @@ rfs_add_tests(dpslam_test
     relations_test.cc
   DEPS rfs::slam rfs_slam_testing)
 rfs_add_tests(dpslam_loop5_test SOURCES dpslam_loop5_test.cc DEPS rfs::slam rfs_slam_testing)
-rfs_add_tests(dpslam_sim_explore_test SOURCES dpslam_sim_explore_test.cc DEPS rfs::slam rfs_slam_sim_testing)
+rfs_add_tests(dpslam_sim_test SOURCES dpslam_sim_test.cc DEPS rfs::slam rfs_slam_sim_testing)
