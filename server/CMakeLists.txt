@@ -30,6 +30,7 @@ rfs_add_module(server
     http/params.cc
     jobs/ingest_job.cc
     jobs/job_runner.cc
+    runs/dpslam_variant.cc
     runs/export.cc
     runs/online_variants.cc
     runs/options.cc

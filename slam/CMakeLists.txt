@@ -87,3 +87,11 @@ rfs_add_tests(dpslam_test
   DEPS rfs::slam rfs_slam_testing)
 rfs_add_tests(dpslam_loop5_test SOURCES dpslam_loop5_test.cc DEPS rfs::slam rfs_slam_testing)
 rfs_add_tests(dpslam_sim_test SOURCES dpslam_sim_test.cc DEPS rfs::slam rfs_slam_sim_testing)
+rfs_add_tests(dpslam_mines_test SOURCES dpslam_mines_test.cc DEPS rfs::slam rfs_slam_testing)
+# Intel needs 100 particles over 910 scans (about 40 s of CPU): label long.
+if(RFS_BUILD_TESTS)
+  add_executable(dpslam_intel_test dpslam_intel_test.cc)
+  target_link_libraries(dpslam_intel_test PRIVATE rfs::slam rfs_slam_testing rfs_testing GTest::gtest
+                                                  GTest::gtest_main rfs_warnings)
+  gtest_discover_tests(dpslam_intel_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 300)
+endif()

@@ -1071,7 +1071,8 @@ StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
                               const Rigid2d& base_T_laser,
                               const DpSlamOptions& options,
                               const DpSlamMapOptions& map_options,
-                              const DpSlamProgressFn& progress) {
+                              const DpSlamProgressFn& progress,
+                              const std::function<bool()>& cancelled) {
   const auto start = std::chrono::steady_clock::now();
   RFS_ASSIGN_OR_RETURN(DpSlam slam, DpSlam::Create(options, base_T_laser));
   DpSlamRun run;
@@ -1083,6 +1084,9 @@ StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
   double ms_sum = 0, neff_sum = 0;
   summary.min_effective_particles = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < scans.size(); ++i) {
+    if (cancelled && cancelled()) {
+      return CancelledError("DP-SLAM cancelled at scan " + std::to_string(i));
+    }
     const std::optional<Rigid2d> odom = InterpolatePose(odometry, scans[i].t);
     if (!odom.has_value()) {
       ++summary.skipped_outside_odometry;

@@ -348,13 +348,15 @@ using DpSlamProgressFn =
 // (wheel dead reckoning, the online stage's `odometry+bearing`, or a log's
 // odometry), interpolated at each scan's time; scans outside its time span
 // are skipped and counted. Errors: as DpSlam::Create and AddScan;
-// InvalidArgument when no scan lies inside the odometry's time span.
+// InvalidArgument when no scan lies inside the odometry's time span;
+// Cancelled when `cancelled` (asked before every scan) returns true.
 StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
                               const std::vector<OdometryPose>& odometry,
                               const Rigid2d& base_T_laser,
                               const DpSlamOptions& options = {},
                               const DpSlamMapOptions& map_options = {},
-                              const DpSlamProgressFn& progress = {});
+                              const DpSlamProgressFn& progress = {},
+                              const std::function<bool()>& cancelled = {});
 
 }  // namespace rfs::slam
 

@@ -79,8 +79,9 @@ const Loop5* RunLoop5() {
 // The loop closes without any loop-closing step: the last scan, relocalised
 // in the map of the first 46 scans (tinySLAM's loop-closing search, 0.6 m
 // and 20 degrees around the run's pose), lies within 0.3 m and 3 degrees of
-// where the run put it (measured: 0.084 m, 0.25 degree). The motion model's
-// mean alone ends 4 m and 40 degrees off that reference.
+// where the run put it (measured: under a cell, 0.000 m and 0.00 degree,
+// at seed 1). The motion model's mean alone ends 2.3 m and 12.9 degrees
+// off that reference.
 TEST(DpSlamLoop5Test, LoopClosesWithoutLoopClosing) {
   RFS_REQUIRE_DATASET(dir, "laser2d-dpslam-loop5");
   const Loop5* r = RunLoop5();
@@ -104,6 +105,22 @@ TEST(DpSlamLoop5Test, LoopClosesWithoutLoopClosing) {
               RadToDeg(std::abs(odometry_error.theta())));
   EXPECT_LT(loop.translation_m, 0.3);
   EXPECT_LT(loop.rotation_deg, 3.0);
+  // The reference is a real fix, not the search's start kept for want of
+  // overlap: from the run's pose moved 0.25 m and 3 degrees, the search
+  // comes back to it.
+  std::vector<Rigid2d> moved = r->poses;
+  moved[static_cast<size_t>(last)] =
+      moved[static_cast<size_t>(last)] * Rigid2d(0.2, -0.15, DegToRad(3.0));
+  const testing::LoopDeviation again = testing::MeasureLoopDeviation(
+      r->log.scans, moved, r->base_T_laser, 0, kEarlyLast, last);
+  const Rigid2d back = loop.reference.inverse() * again.reference;
+  std::printf(
+      "  relocalised from a moved start: %.3f m %.2f deg from the "
+      "reference\n",
+      back.translation().norm(),
+      RadToDeg(std::abs(back.theta())));
+  EXPECT_LT(back.translation().norm(), 0.1);
+  EXPECT_LT(RadToDeg(std::abs(back.theta())), 1.5);
   EXPECT_GT(odometry_error.translation().norm(), 1.0);
   // Peak memory: the tree stays below twice the particles.
   EXPECT_LT(r->run.summary.peak_memory.ancestry_nodes, 100);

@@ -89,3 +89,9 @@ else()
   add_test(NAME bundle_fuzz_replay
            COMMAND bundle_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds 1000)
 endif()
+
+# Variant dpslam through the binary on a short simulated survey (issue 8).
+rfs_add_tests(dpslam_cli_test
+  SOURCES dpslam_cli_test.cc testing/run_command.cc
+  DEPS rfs::sim)
+add_dependencies(dpslam_cli_test rfsurvey)

@@ -16,6 +16,7 @@
 #include <iterator>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -402,6 +403,62 @@ int RunExportGroundTruth(const ExportArgs& a) {
   return kExitOk;
 }
 
+// A run's occupancy grid as a nav2 map_server map: the YAML at -o and the
+// PGM beside it (same stem), its `image:` field naming that PGM.
+int RunExportMap(const ExportArgs& a) {
+  char* end = nullptr;
+  const long long id = std::strtoll(a.what.c_str(), &end, 10);
+  if (a.what.empty() || *end != '\0' || id <= 0) {
+    return ReportError(InvalidArgumentError(
+        "'" + a.what + "' is not a run id (see rfsurvey runs)", "RUN"));
+  }
+  const std::filesystem::path yaml_path(a.output);
+  if (a.output.empty() || a.output == "-" || yaml_path.extension() != ".yaml") {
+    return ReportError(
+        InvalidArgumentError("give the YAML file to write (floor.yaml); the "
+                             "PGM goes next to it",
+                             "-o"));
+  }
+  auto dir = storage::DataDir::Open(a.data, /*create=*/false);
+  if (!dir.ok()) return ReportError(dir.status());
+  storage::RunStore store(dir->db());
+  auto run = store.Find(RunId(id));
+  if (!run.ok()) return ReportError(run.status());
+  if (!run->has_value()) {
+    return ReportError(NotFoundError("no run " + a.what + " in " + a.data));
+  }
+  auto pgm = store.FindArtifact(RunId(id), "occupancy.pgm");
+  if (!pgm.ok()) return ReportError(pgm.status());
+  auto yaml = store.FindArtifact(RunId(id), "occupancy.yaml");
+  if (!yaml.ok()) return ReportError(yaml.status());
+  if (!pgm->has_value() || !yaml->has_value()) {
+    return ReportError(
+        NotFoundError("run " + a.what + " (" + (*run)->variant + ", " +
+                      std::string(storage::JobStateName((*run)->state)) +
+                      ") has no occupancy grid (variants with a map: dpslam)"));
+  }
+  std::filesystem::path pgm_path = yaml_path;
+  pgm_path.replace_extension(".pgm");
+  std::string text;
+  std::istringstream lines((*yaml)->bytes);
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.rfind("image:", 0) == 0) {
+      line = "image: " + pgm_path.filename().string();
+    }
+    text += line + "\n";
+  }
+  if (Status s = WriteText(pgm_path.string(), (*pgm)->bytes); !s.ok()) {
+    return ReportError(s);
+  }
+  if (Status s = WriteText(yaml_path.string(), text); !s.ok()) {
+    return ReportError(s);
+  }
+  std::fprintf(
+      stderr, "wrote %s and %s\n", yaml_path.c_str(), pgm_path.c_str());
+  return kExitOk;
+}
+
 }  // namespace
 
 void RegisterRunCommands(CommandRegistry& registry) {
@@ -459,6 +516,17 @@ void RegisterRunCommands(CommandRegistry& registry) {
   c->add_option("--format", gt->format, "tum or csv")->capture_default_str();
   c->add_option("-o,--output", gt->output, "Output file ('-': stdout)")
       ->capture_default_str();
+  auto map = std::make_shared<ExportArgs>();
+  map->output.clear();
+  c = registry.Add(group,
+                   "map",
+                   "A run's occupancy grid as a nav2 map_server map (YAML + "
+                   "PGM next to it)",
+                   [map] { return RunExportMap(*map); });
+  c->add_option("RUN", map->what, "Run id")->required();
+  c->add_option("--data", map->data, "Data directory")->required();
+  c->add_option("-o,--output", map->output, "The YAML file (floor.yaml)")
+      ->required();
 }
 
 }  // namespace rfs::cli

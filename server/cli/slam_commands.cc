@@ -1,6 +1,7 @@
 // rfsurvey commands of the online stage (issue 6): drift calibration on a
 // bundle with ground truth, and trajectory evaluation (ATE, RPE) of TUM-format
 // files.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,7 @@
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
 #include "slam/evaluation.h"
+#include "slam/relations.h"
 #include "slam/wheel_odometry.h"
 #include "storage/data_dir.h"
 #include "storage/run_store.h"
@@ -75,14 +77,21 @@ struct EvalArgs {
 
 // The estimate and ground truth an evaluation compares: TUM files, or a
 // stored run and (unless --gt names a file) its survey's ground truth.
+// Without need_ground_truth (relations given as a file) the second trajectory
+// is left empty when there is none.
 StatusOr<std::pair<slam::Trajectory, slam::Trajectory>> EvalInputs(
-    const EvalArgs& args) {
+    const EvalArgs& args, bool need_ground_truth = true) {
   if ((args.run > 0) == !args.estimate.empty()) {
     return InvalidArgumentError(
         "give either --est FILE or --run RUN --data DIR", "--est");
   }
   if (args.run <= 0) {
     if (args.ground_truth.empty()) {
+      if (!need_ground_truth) {
+        RFS_ASSIGN_OR_RETURN(slam::Trajectory est,
+                             ReadTrajectory(args.estimate));
+        return std::make_pair(std::move(est), slam::Trajectory());
+      }
       return InvalidArgumentError("--gt is required with --est", "--gt");
     }
     RFS_ASSIGN_OR_RETURN(slam::Trajectory est, ReadTrajectory(args.estimate));
@@ -122,6 +131,9 @@ StatusOr<std::pair<slam::Trajectory, slam::Trajectory>> EvalInputs(
           g.insert(g.end(), batch.begin(), batch.end());
           return Status::Ok();
         }));
+    if (g.empty() && !need_ground_truth) {
+      return std::make_pair(std::move(est), slam::Trajectory());
+    }
     if (g.empty()) {
       return NotFoundError("survey '" + run->survey_id.value() +
                            "' has no ground truth; give --gt FILE");
@@ -238,10 +250,156 @@ int RunCalibrateDrift(const CalibrateArgs& args) {
   return kExitOk;
 }
 
+struct RelationArgs {
+  EvalArgs eval;
+  std::string relations;  // A relations file instead of generated pairs.
+  double max_distance_m = 1.0;
+  double min_separation_s = 0.0;
+  int max_per_pose = 0;
+  std::string output;  // make-relations: where to write.
+};
+
+// --est takes a run id as well as a file: digits that name no file are a run
+// of --data.
+void ResolveRunEstimate(EvalArgs& args) {
+  if (args.run > 0 || args.estimate.empty() || args.data.empty()) return;
+  if (args.estimate.find_first_not_of("0123456789") != std::string::npos) {
+    return;
+  }
+  std::error_code ec;
+  if (std::filesystem::exists(args.estimate, ec)) return;
+  args.run = std::stoll(args.estimate);
+  args.estimate.clear();
+}
+
+StatusOr<slam::RelationGeneratorOptions> GeneratorOptions(
+    const RelationArgs& args) {
+  slam::RelationGeneratorOptions o;
+  o.max_distance_m = args.max_distance_m;
+  o.min_separation = Duration::FromSeconds(args.min_separation_s);
+  o.max_relations_per_pose = args.max_per_pose;
+  RFS_RETURN_IF_ERROR(o.Validate());
+  return o;
+}
+
+// The reference at the estimate's times (interpolated between the reference
+// poses around each; estimate times outside the reference are dropped), so
+// that generated relations link poses the estimate has: Kümmerle et al.'s
+// relations are between the poses of the SLAM run's own scans.
+slam::Trajectory ReferenceAtEstimateTimes(const slam::Trajectory& reference,
+                                          const slam::Trajectory& estimate) {
+  slam::Trajectory out;
+  if (reference.size() < 2) return reference;
+  for (const slam::StampedPose& e : estimate) {
+    const auto it = std::lower_bound(
+        reference.begin(),
+        reference.end(),
+        e.t,
+        [](const slam::StampedPose& p, Time t) { return p.t < t; });
+    if (it == reference.end()) break;
+    if (it->t == e.t) {
+      out.push_back(*it);
+      continue;
+    }
+    if (it == reference.begin()) continue;
+    const slam::StampedPose& a = *(it - 1);
+    const double f = (e.t - a.t).seconds() / (it->t - a.t).seconds();
+    out.push_back({e.t, Interpolate(a.frame_T_body, it->frame_T_body, f)});
+  }
+  return out;
+}
+
+// Kümmerle et al.'s relative error: mean and std of the translational and
+// rotational errors over relations (generated from the reference, or a file).
+int RunRelations(RelationArgs args) {
+  ResolveRunEstimate(args.eval);
+  auto inputs = EvalInputs(args.eval, args.relations.empty());
+  if (!inputs.ok()) return ReportError(inputs.status());
+  std::vector<slam::Relation> relations;
+  if (!args.relations.empty()) {
+    auto text = ReadTextFile(args.relations);
+    if (!text.ok()) return ReportError(text.status());
+    auto parsed = slam::ParseRelations(*text, args.relations);
+    if (!parsed.ok()) return ReportError(parsed.status());
+    relations = std::move(*parsed);
+  } else {
+    auto options = GeneratorOptions(args);
+    if (!options.ok()) return ReportError(options.status());
+    auto generated = slam::GenerateRelations(
+        ReferenceAtEstimateTimes(inputs->second, inputs->first), *options);
+    if (!generated.ok()) return ReportError(generated.status());
+    relations = std::move(*generated);
+  }
+  if (!(args.eval.max_dt_s > 0)) {
+    return ReportError(InvalidArgumentError("must be positive", "--max-dt"));
+  }
+  slam::RelationErrorOptions options;
+  options.max_time_difference = Duration::FromSeconds(args.eval.max_dt_s);
+  auto errors = slam::ComputeRelationErrors(inputs->first, relations, options);
+  if (!errors.ok()) return ReportError(errors.status());
+  std::printf("relations %zu given\n", relations.size());
+  std::printf("compared_relations %lld used\n",
+              static_cast<long long>(errors->used));
+  std::printf("skipped_relations %lld skipped\n",
+              static_cast<long long>(errors->skipped));
+  PrintStats("translational_error", errors->translation_m, 1.0, "m");
+  PrintStats("rotational_error",
+             errors->rotation_rad,
+             180.0 / std::numbers::pi,
+             "deg");
+  std::printf("translational_error.mean_squared %f m^2\n",
+              errors->mean_squared_translation_m2);
+  std::printf("rotational_error.mean_squared %f deg^2\n",
+              errors->mean_squared_rotation_rad2 * (180.0 / std::numbers::pi) *
+                  (180.0 / std::numbers::pi));
+  return kExitOk;
+}
+
+// Writes the relations of a reference trajectory (every pair within
+// --max-distance) as a Kümmerle relations file.
+int RunMakeRelations(const RelationArgs& args) {
+  if (args.eval.ground_truth.empty()) {
+    return ReportError(
+        InvalidArgumentError("the reference trajectory is required", "--ref"));
+  }
+  if (args.output.empty()) {
+    return ReportError(InvalidArgumentError("is required", "-o"));
+  }
+  auto reference = ReadTrajectory(args.eval.ground_truth);
+  if (!reference.ok()) return ReportError(reference.status());
+  auto options = GeneratorOptions(args);
+  if (!options.ok()) return ReportError(options.status());
+  auto relations = slam::GenerateRelations(*reference, *options);
+  if (!relations.ok()) return ReportError(relations.status());
+  const std::string text = slam::FormatRelations(*relations);
+  const Status written =
+      WriteBytes(args.output, std::vector<uint8_t>(text.begin(), text.end()));
+  if (!written.ok()) return ReportError(written);
+  std::fprintf(stderr,
+               "wrote %zu relations to %s\n",
+               relations->size(),
+               args.output.c_str());
+  return kExitOk;
+}
+
+void AddGeneratorOptions(CLI::App* c, RelationArgs& args) {
+  c->add_option("--max-distance",
+                args.max_distance_m,
+                "Pairs of reference poses at most this far apart, metres "
+                "(default 1)");
+  c->add_option("--min-separation",
+                args.min_separation_s,
+                "Skip pairs closer in time than this, seconds (default 0)");
+  c->add_option("--max-per-pose",
+                args.max_per_pose,
+                "At most this many pairs per pose, nearest in time first "
+                "(default 0: no cap)");
+}
+
 void AddEvalOptions(CLI::App* command, EvalArgs& args) {
   command->add_option(
       "--est", args.estimate, "Estimated trajectory (TUM format)");
-  command->add_option("--gt",
+  command->add_option("--gt,--ref",
                       args.ground_truth,
                       "Ground-truth trajectory (TUM format; with --run, the "
                       "survey's own by default)");
@@ -311,6 +469,40 @@ void RegisterSlamCommands(CommandRegistry& registry) {
     c->add_option("--delta-unit",
                   args->delta_unit,
                   "Unit of --delta: s (default), m, rad or frames");
+  }
+  {
+    auto args = std::make_shared<RelationArgs>();
+    CLI::App* c = registry.Add(
+        eval,
+        "relations",
+        "Relative error over pose pairs (Kuemmerle et al. 2009): mean and "
+        "std of translational and rotational errors; --est takes a file or, "
+        "with --data, a run id",
+        [args] { return RunRelations(*args); });
+    AddEvalOptions(c, args->eval);
+    c->add_option("--relations",
+                  args->relations,
+                  "Relations file (t1 t2 x y z roll pitch yaw) instead of "
+                  "pairs generated from --ref");
+    AddGeneratorOptions(c, *args);
+    c->add_option("--max-dt",
+                  args->eval.max_dt_s,
+                  "Largest time difference between a relation's time and "
+                  "the estimate pose used, seconds (default 0.02)");
+  }
+  {
+    auto args = std::make_shared<RelationArgs>();
+    CLI::App* c = registry.Add(
+        eval,
+        "make-relations",
+        "Write the relations of a reference trajectory (TUM format) as a "
+        "relations file",
+        [args] { return RunMakeRelations(*args); });
+    c->add_option("--ref,--gt", args->eval.ground_truth, "Reference trajectory")
+        ->required();
+    c->add_option("-o,--output", args->output, "Relations file to write")
+        ->required();
+    AddGeneratorOptions(c, *args);
   }
 }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "server/runs/dpslam_variant.h"
 #include "server/runs/run_job.h"
 #include "slam/online_stage.h"
 #include "slam/pipeline.h"
@@ -401,7 +402,8 @@ VariantDefinition OdometryBearingVariant() {
 const VariantCatalog& BuiltInVariants() {
   static const VariantCatalog* catalog = [] {
     auto* c = new VariantCatalog;
-    for (VariantDefinition v : {OdometryVariant(), OdometryBearingVariant()}) {
+    for (VariantDefinition v :
+         {OdometryVariant(), OdometryBearingVariant(), DpSlamVariant()}) {
       // A failure is a programmer error: the names are fixed here.
       if (!c->Add(std::move(v)).ok()) std::abort();
     }
