@@ -41,11 +41,13 @@ struct DepthSurvey {
 
 StatusOr<DepthSurvey> SimulateDepthSurvey(const DepthSurveyOptions& options);
 
-// A stand-in for the online stage's `odometry+bearing` (being written
-// elsewhere): wheel translation between scans with the heading change that
-// tinySLAM finds on the horizon scans (the paper's bearing correction near
-// obstacles; in open space tinySLAM has no returns to match and keeps the
-// wheel prediction). Poses at the scan times, from the identity.
+// A light stand-in for the online stage's `odometry+bearing` (the real one,
+// slam/online_stage.h, needs RGB frames; tests/dpslam_cli_test.cc compares
+// variant dpslam against it through the job code): wheel translation between
+// scans with the heading change that tinySLAM finds on the horizon scans (the
+// paper's bearing correction near obstacles; in open space tinySLAM has no
+// returns to match and keeps the wheel prediction). Poses at the scan times,
+// from the identity.
 StatusOr<std::vector<OdometryPose>> WheelOdometryWithTinySlamBearing(
     const std::vector<Scan2d>& scans,
     const std::vector<OdometryPose>& wheel_odometry);
