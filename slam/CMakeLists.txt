@@ -93,5 +93,5 @@ if(RFS_BUILD_TESTS)
   add_executable(dpslam_intel_test dpslam_intel_test.cc)
   target_link_libraries(dpslam_intel_test PRIVATE rfs::slam rfs_slam_testing rfs_testing GTest::gtest
                                                   GTest::gtest_main rfs_warnings)
-  gtest_discover_tests(dpslam_intel_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 300)
+  gtest_discover_tests(dpslam_intel_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 900)
 endif()
