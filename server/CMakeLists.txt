@@ -35,6 +35,7 @@ rfs_add_module(server
     fingerprints/fingerprint_job.cc
     fingerprints/fingerprint_service.cc
     fingerprints/map_codec.cc
+    runs/dpslam_variant.cc
     runs/export.cc
     runs/geojson.cc
     runs/online_variants.cc

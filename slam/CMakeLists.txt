@@ -6,13 +6,16 @@ find_package(ZLIB REQUIRED)
 rfs_add_module(slam
   SOURCES
     camera_calibration.cc
+    dpslam.cc
     evaluation.cc
     georeference.cc
     horizon_scan.cc
     image_io.cc
+    internal/ancestry_map.cc
     internal/gaussian.cc
     internal/pcl_backend.cc
     occupancy.cc
+    occupancy_grid.cc
     online_stage.cc
     pipeline.cc
     point_cloud_map.cc
@@ -28,6 +31,7 @@ rfs_add_module(slam
     rgbd_frame.cc
     rgbd_odometry.cc
     rgbd_tracking.cc
+    relations.cc
     tinyslam.cc
     visual_rotation.cc
     wheel_odometry.cc
@@ -43,13 +47,14 @@ set_source_files_properties(internal/pcl_backend.cc PROPERTIES COMPILE_OPTIONS -
 # (testing/datasets.cc is the one place slam/ code touches ingest/; the library above never links
 # it), files (gzip included) and simulated surveys with QR sightings (testing/qr_survey.cc, on sim/).
 add_library(rfs_slam_testing STATIC
-  testing/datasets.cc testing/files.cc testing/qr_survey.cc testing/synthetic_scans.cc)
+  testing/datasets.cc testing/files.cc testing/map_checks.cc testing/qr_survey.cc
+  testing/synthetic_scans.cc)
 target_link_libraries(rfs_slam_testing PUBLIC rfs::slam rfs::core rfs::sim
                                        PRIVATE rfs::ingest ZLIB::ZLIB rfs_warnings)
 
 # Simulated surveys for the online stage's end-to-end tests and benchmark: sim/ writes the bundle,
 # ingest/ reads it back (rfs_sim is defined after slam/; CMake resolves the name at generate time).
-add_library(rfs_slam_sim_testing STATIC testing/simulated_survey.cc)
+add_library(rfs_slam_sim_testing STATIC testing/sim_survey.cc testing/simulated_survey.cc)
 target_link_libraries(rfs_slam_sim_testing PUBLIC rfs::slam rfs_sim PRIVATE rfs::ingest rfs_warnings)
 
 rfs_add_tests(slam_test
@@ -84,4 +89,24 @@ if(RFS_BUILD_TESTS)
   target_link_libraries(slam_office_test PRIVATE rfs::slam rfs_slam_sim_testing rfs_testing
                                                  GTest::gtest GTest::gtest_main rfs_warnings)
   gtest_discover_tests(slam_office_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 300)
+endif()
+
+# DP-SLAM's tests run whole real logs (loop5, Intel, the Mines runs) and a simulated survey: their
+# own executable, so that each binary stays within the unit-test time budget.
+rfs_add_tests(dpslam_test
+  SOURCES
+    dpslam_test.cc
+    internal/ancestry_map_test.cc
+    occupancy_grid_test.cc
+    relations_test.cc
+  DEPS rfs::slam rfs_slam_testing)
+rfs_add_tests(dpslam_loop5_test SOURCES dpslam_loop5_test.cc DEPS rfs::slam rfs_slam_testing)
+rfs_add_tests(dpslam_sim_test SOURCES dpslam_sim_test.cc DEPS rfs::slam rfs_slam_sim_testing)
+rfs_add_tests(dpslam_mines_test SOURCES dpslam_mines_test.cc DEPS rfs::slam rfs_slam_testing)
+# Intel needs 100 particles over 910 scans (about 40 s of CPU): label long.
+if(RFS_BUILD_TESTS)
+  add_executable(dpslam_intel_test dpslam_intel_test.cc)
+  target_link_libraries(dpslam_intel_test PRIVATE rfs::slam rfs_slam_testing rfs_testing GTest::gtest
+                                                  GTest::gtest_main rfs_warnings)
+  gtest_discover_tests(dpslam_intel_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 900)
 endif()

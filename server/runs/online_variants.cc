@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "server/runs/dpslam_variant.h"
 #include "server/runs/qr_variants.h"
 #include "server/runs/rgbd_variant.h"
 #include "server/runs/run_job.h"
@@ -451,13 +452,14 @@ const VariantCatalog& BuiltInVariants() {
     for (VariantDefinition v : {OdometryVariant(),
                                 OdometryBearingVariant(),
                                 GroundTruthVariant(),
-                                RgbdVariant()}) {
+                                RgbdVariant(),
+                                DpSlamVariant()}) {
       // A failure is a programmer error: the names are fixed here.
       if (!c->Add(std::move(v)).ok()) std::abort();
     }
-    // Every base variant named here also has its `+qr` variant (one line
-    // each: "rgbd", "dpslam" when those variants are added above).
-    for (const char* base : {"odometry", "odometry+bearing"}) {
+    // Every base variant named here also has its `+qr` variant.
+    for (const char* base :
+         {"odometry", "odometry+bearing", "rgbd", "dpslam"}) {
       const VariantDefinition* b = c->Find(base);
       if (b == nullptr || !c->Add(MakeQrVariant(*b)).ok()) std::abort();
     }
