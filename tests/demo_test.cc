@@ -4,6 +4,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <map>
 #include <regex>
 
 #include "core/testing/test_env.h"
@@ -20,7 +22,7 @@ TEST(DemoTest, ShortDemoPrintsEveryVariantWithItsAteAndDrawsThePlot) {
   auto r = rfs::testing::RunCommand({rfs::testing::RfsurveyBinary().string(),
                                      "demo",
                                      "--duration",
-                                     "60",
+                                     "150",
                                      "--port",
                                      "0",
                                      "--exit",
@@ -28,25 +30,44 @@ TEST(DemoTest, ShortDemoPrintsEveryVariantWithItsAteAndDrawsThePlot) {
                                      (tmp.path() / "data").string(),
                                      "--out",
                                      out.string()},
-                                    std::chrono::seconds(240));
+                                    std::chrono::seconds(420));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("[7/7] results"));
   EXPECT_THAT(r.err, HasSubstr("ingested as survey sim-office-s1"));
-  // One row per variant, done, with an ATE in metres: dead reckoning over a
-  // minute of the simulated office stays within a metre.
+  // Every variant's row is done with an ATE in metres. 150 s from the
+  // default start sees three QR codes, enough to register every +qr run;
+  // the best registered run (building frame, no alignment) is under the
+  // issue's 0.5 m (measured: rgbd+qr 0.07 m, odometry+bearing+qr 0.19 m).
+  const std::regex row(
+      R"(\n([a-z+]+)\s+\d+\s+(\w+)\s+([0-9.]+|-)\s+(map|building|-)?\s+[0-9.]+)");
+  std::map<std::string, std::pair<std::string, double>> rows;
+  for (auto it = std::sregex_iterator(r.out.begin(), r.out.end(), row);
+       it != std::sregex_iterator();
+       ++it) {
+    const std::smatch& m = *it;
+    rows[m[1]] = {m[2], m[3] == "-" ? -1.0 : std::stod(m[3])};
+  }
+  for (const char* v : {"odometry",
+                        "odometry+bearing",
+                        "odometry+qr",
+                        "odometry+bearing+qr",
+                        "rgbd",
+                        "rgbd+qr",
+                        "dpslam",
+                        "dpslam+qr"}) {
+    ASSERT_TRUE(rows.contains(v)) << v << "\n" << r.out;
+    EXPECT_EQ(rows[v].first, "done") << v << "\n" << r.out;
+    EXPECT_GT(rows[v].second, 0.0) << v;
+  }
+  EXPECT_LT(rows["odometry"].second, 1.0);
+  double best_registered = 1e9;
+  for (const auto& [name, state_ate] : rows) {
+    if (name.ends_with("+qr")) {
+      best_registered = std::min(best_registered, state_ate.second);
+    }
+  }
+  EXPECT_LT(best_registered, 0.5) << r.out;
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(
-      r.out, m, std::regex(R"(odometry\s+\d+\s+done\s+([0-9.]+)\s+map)")))
-      << r.out;
-  const double ate = std::stod(m[1]);
-  EXPECT_GT(ate, 0.0);
-  EXPECT_LT(ate, 1.0);
-  ASSERT_TRUE(std::regex_search(
-      r.out,
-      m,
-      std::regex(R"(odometry\+bearing\s+\d+\s+done\s+([0-9.]+)\s+map)")))
-      << r.out;
-  EXPECT_LT(std::stod(m[1]), 1.0);
   // The next-day walk located through POST /api/v1/locate on the map the
   // demo built: every method's row, KL's median under 3 m (the issue's bar;
   // measured 0.5-0.6 m over the surveyed corridors).

@@ -292,8 +292,21 @@ int RunDemo(const DemoArgs& a) {
   for (const std::string& name : names) {
     RunRow row;
     row.variant = name;
-    const nlohmann::json spec = {
+    nlohmann::json spec = {
         {"survey_id", uploaded.survey_id}, {"variant", name}, {"seed", a.seed}};
+    // A +qr variant registers the run of its base variant made above
+    // instead of computing the base again.
+    if (name.size() > 3 && name.ends_with("+qr")) {
+      const std::string base = name.substr(0, name.size() - 3);
+      for (const RunRow& r : rows) {
+        if (r.variant == base && r.state == "done") {
+          spec["options"] = {{"source_run", r.run_id}};
+        }
+      }
+    }
+    // The demo's RGB-D odometry uses ORB features: SIFT costs about 0.3 s
+    // a frame on this machine (docs/algorithms.md), too slow for a demo.
+    if (name == "rgbd") spec["options"] = {{"features", {{"type", "orb"}}}};
     auto res = c.Post("/api/v1/runs", spec.dump(), "application/json");
     if (!res || res->status != 201) {
       steps.Note(name + ": refused: " + (res ? res->body : "no answer"));
