@@ -17,6 +17,7 @@
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -289,56 +290,99 @@ int RunDemo(const DemoArgs& a) {
     gt.push_back({s.t, Rigid3d::FromRigid2(s.building_T_base)});
   }
   std::vector<RunRow> rows;
-  for (const std::string& name : names) {
+  // The base variants go to the server's two job workers at once; then the
+  // +qr variants, each registering its base's run instead of computing the
+  // base again. Each row's time is its job's own, from the first poll that
+  // saw it running to the one that saw it end.
+  struct Pending {
     RunRow row;
-    row.variant = name;
-    nlohmann::json spec = {
-        {"survey_id", uploaded.survey_id}, {"variant", name}, {"seed", a.seed}};
-    // A +qr variant registers the run of its base variant made above
-    // instead of computing the base again.
-    if (name.size() > 3 && name.ends_with("+qr")) {
-      const std::string base = name.substr(0, name.size() - 3);
-      for (const RunRow& r : rows) {
-        if (r.variant == base && r.state == "done") {
-          spec["options"] = {{"source_run", r.run_id}};
+    int64_t job = 0;
+    Clock::time_point posted;
+    std::optional<Clock::time_point> started;
+    std::string last_stage;
+    bool finished = false;
+  };
+  auto run_batch = [&](bool qr) -> Status {
+    std::vector<Pending> pending;
+    for (const std::string& name : names) {
+      if (name.ends_with("+qr") != qr) continue;
+      nlohmann::json spec = {{"survey_id", uploaded.survey_id},
+                             {"variant", name},
+                             {"seed", a.seed}};
+      if (qr) {
+        const std::string base = name.substr(0, name.size() - 3);
+        for (const RunRow& r : rows) {
+          if (r.variant == base && r.state == "done") {
+            spec["options"] = {{"source_run", r.run_id}};
+          }
         }
       }
-    }
-    // The demo's RGB-D odometry uses ORB features: SIFT costs about 0.3 s
-    // a frame on this machine (docs/algorithms.md), too slow for a demo.
-    if (name == "rgbd") spec["options"] = {{"features", {{"type", "orb"}}}};
-    auto res = c.Post("/api/v1/runs", spec.dump(), "application/json");
-    if (!res || res->status != 201) {
-      steps.Note(name + ": refused: " + (res ? res->body : "no answer"));
-      continue;
-    }
-    const auto posted = Clock::now();
-    const auto created = nlohmann::json::parse(res->body);
-    row.run_id = created["id"];
-    auto waited = WaitForJob(c, created["job_id"], name, steps);
-    if (!waited.ok()) return ReportError(waited.status());
-    const nlohmann::json& j = *waited;
-    row.state = j["state"];
-    auto run = GetJson(c, "/api/v1/runs/" + std::to_string(row.run_id));
-    if (!run.ok()) return ReportError(run.status());
-    const auto& m = (*run)["metrics"];
-    for (const char* key : {"ate_building", "ate_map"}) {
-      if (m.contains(key) && m[key].contains("rmse")) {
-        row.ate_m = m[key]["rmse"];
-        row.frame = std::string(key) == "ate_building" ? "building" : "map";
-        break;
+      // The demo's RGB-D odometry uses ORB features: SIFT costs about 0.3 s
+      // a frame on this machine (docs/algorithms.md), too slow for a demo.
+      if (name == "rgbd") spec["options"] = {{"features", {{"type", "orb"}}}};
+      auto res = c.Post("/api/v1/runs", spec.dump(), "application/json");
+      if (!res || res->status != 201) {
+        steps.Note(name + ": refused: " + (res ? res->body : "no answer"));
+        continue;
       }
+      const auto created = nlohmann::json::parse(res->body);
+      Pending p;
+      p.row.variant = name;
+      p.row.run_id = created["id"];
+      p.job = created["job_id"];
+      p.posted = Clock::now();
+      pending.push_back(std::move(p));
     }
-    // From the request to the end of the job, as an analyst waits for it.
-    row.seconds = std::chrono::duration<double>(Clock::now() - posted).count();
-    if (row.state == "done") {
-      auto pts = BuildingPoints(c, row.run_id, row, gt);
-      if (pts.ok()) row.building_points = std::move(*pts);
-    } else {
-      steps.Note(name + ": " + row.state + ": " + j["error"].dump());
+    size_t left = pending.size();
+    while (left > 0) {
+      for (Pending& p : pending) {
+        if (p.finished) continue;
+        RFS_ASSIGN_OR_RETURN(
+            nlohmann::json j,
+            GetJson(c, "/api/v1/jobs/" + std::to_string(p.job)));
+        const std::string state = j["state"];
+        const std::string stage = j.value("stage", "");
+        if (state == "running" && !p.started) p.started = Clock::now();
+        if (stage != p.last_stage && !stage.empty()) {
+          p.last_stage = stage;
+          steps.Note(p.row.variant + ": " + stage);
+        }
+        if (state == "queued" || state == "running") continue;
+        p.finished = true;
+        --left;
+        RunRow& row = p.row;
+        row.state = state;
+        row.seconds = std::chrono::duration<double>(
+                          Clock::now() - p.started.value_or(p.posted))
+                          .count();
+        RFS_ASSIGN_OR_RETURN(
+            nlohmann::json run,
+            GetJson(c, "/api/v1/runs/" + std::to_string(row.run_id)));
+        const auto& m = run["metrics"];
+        for (const char* key : {"ate_building", "ate_map"}) {
+          if (m.contains(key) && m[key].contains("rmse")) {
+            row.ate_m = m[key]["rmse"];
+            row.frame = std::string(key) == "ate_building" ? "building" : "map";
+            break;
+          }
+        }
+        if (row.state == "done") {
+          auto pts = BuildingPoints(c, row.run_id, row, gt);
+          if (pts.ok()) row.building_points = std::move(*pts);
+        } else {
+          steps.Note(row.variant + ": " + row.state + ": " + j["error"].dump());
+        }
+      }
+      if (left > 0) std::this_thread::sleep_for(std::chrono::milliseconds(200));
     }
-    rows.push_back(std::move(row));
-  }
+    for (Pending& p : pending) rows.push_back(std::move(p.row));
+    return Status::Ok();
+  };
+  if (Status s = run_batch(false); !s.ok()) return ReportError(s);
+  if (Status s = run_batch(true); !s.ok()) return ReportError(s);
+  std::sort(rows.begin(), rows.end(), [](const RunRow& x, const RunRow& y) {
+    return x.variant < y.variant;
+  });
 
   // 5. The fingerprint map from the best registered run, and the next-day
   // walk located through POST /api/v1/locate.
@@ -475,13 +519,18 @@ int RunDemo(const DemoArgs& a) {
   // 6. The plots.
   steps.Begin("drawing the plots into " + out.string());
   sim::PlotOptions po;
-  static constexpr std::array<std::array<uint8_t, 3>, 6> kColours = {
+  // One colour per variant (eight of them), distinct on the white plan.
+  static constexpr std::array<std::array<uint8_t, 3>, 10> kColours = {
       {{220, 30, 30},
        {30, 120, 220},
        {20, 160, 60},
        {230, 140, 0},
        {150, 40, 200},
-       {0, 170, 170}}};
+       {0, 170, 170},
+       {140, 90, 40},
+       {240, 80, 170},
+       {90, 90, 90},
+       {170, 170, 0}}};
   for (size_t i = 0; i < rows.size(); ++i) {
     if (rows[i].building_points.empty()) continue;
     po.tracks.push_back({rows[i].variant + " (" + rows[i].frame + ")",
