@@ -341,38 +341,54 @@ struct ExportArgs {
   std::string output = "-";
 };
 
+// A run id from the command line, or kInvalidArgument naming `what`.
+StatusOr<RunId> ParseRunId(const std::string& text, const char* what) {
+  char* end = nullptr;
+  const long long id = std::strtoll(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || id <= 0) {
+    return InvalidArgumentError(
+        "'" + text + "' is not a run id (see rfsurvey runs)", what);
+  }
+  return RunId(id);
+}
+
+StatusOr<storage::RunRecord> FindRun(storage::RunStore& store,
+                                     RunId id,
+                                     const std::string& data) {
+  RFS_ASSIGN_OR_RETURN(auto run, store.Find(id));
+  if (!run) {
+    return NotFoundError("no run " + std::to_string(id.value()) + " in " +
+                         data);
+  }
+  return *run;
+}
+
 int RunExportTrajectory(const ExportArgs& a) {
   auto format = server::runs::ParseTrajectoryFormat(a.format);
   if (!format.ok()) return ReportError(format.status().WithContext("--format"));
   auto frame = storage::ParsePoseFrame(a.frame);
   if (!frame.ok()) return ReportError(frame.status().WithContext("--frame"));
-  char* end = nullptr;
-  const long long id = std::strtoll(a.what.c_str(), &end, 10);
-  if (a.what.empty() || *end != '\0' || id <= 0) {
-    return ReportError(InvalidArgumentError(
-        "'" + a.what + "' is not a run id (see rfsurvey runs)", "RUN"));
-  }
+  auto parsed = ParseRunId(a.what, "RUN");
+  if (!parsed.ok()) return ReportError(parsed.status());
+  const int64_t id = parsed->value();
   auto dir = storage::DataDir::Open(a.data, /*create=*/false);
   if (!dir.ok()) return ReportError(dir.status());
   storage::RunStore store(dir->db());
-  auto run = store.Find(RunId(id));
+  auto run = FindRun(store, RunId(id), a.data);
   if (!run.ok()) return ReportError(run.status());
-  if (!run->has_value()) {
-    return ReportError(NotFoundError("no run " + a.what + " in " + a.data));
-  }
   auto poses = store.Poses(RunId(id), *frame);
   if (!poses.ok()) return ReportError(poses.status());
   if (poses->empty()) {
     return ReportError(
         NotFoundError("run " + a.what + " (" +
-                      std::string(storage::JobStateName((*run)->state)) +
+                      std::string(storage::JobStateName(run->state)) +
                       ") has no trajectory in the " + a.frame + " frame"));
   }
   const std::string text = server::runs::FormatTrajectory(
       *poses,
       *format,
-      {"rfsurvey run " + a.what + ", variant " + (*run)->variant + ", survey " +
-           (*run)->survey_id.value() + ", seed " + std::to_string((*run)->seed),
+      {"rfsurvey run " + a.what + ", variant " + run->variant + ", survey " +
+           run->survey_id.value() + ", seed " + std::to_string(run->seed),
        "frame: " + a.frame + " (" + a.frame + "_T_base)"});
   if (Status s = WriteText(a.output, text); !s.ok()) return ReportError(s);
   if (a.output != "-") {
@@ -528,28 +544,6 @@ int RunFingerprintList(const std::string& data) {
                 m.name.c_str());
   }
   return kExitOk;
-}
-
-// A run id from the command line, or kInvalidArgument naming `what`.
-StatusOr<RunId> ParseRunId(const std::string& text, const char* what) {
-  char* end = nullptr;
-  const long long id = std::strtoll(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || id <= 0) {
-    return InvalidArgumentError(
-        "'" + text + "' is not a run id (see rfsurvey runs)", what);
-  }
-  return RunId(id);
-}
-
-StatusOr<storage::RunRecord> FindRun(storage::RunStore& store,
-                                     RunId id,
-                                     const std::string& data) {
-  RFS_ASSIGN_OR_RETURN(auto run, store.Find(id));
-  if (!run) {
-    return NotFoundError("no run " + std::to_string(id.value()) + " in " +
-                         data);
-  }
-  return *run;
 }
 
 int RunExportGraph(const ExportArgs& a) {
@@ -738,27 +732,21 @@ int RunExportGeoJson(const GeoJsonArgs& a) {
 
 // The fused model of an rgbd run, as stored with it.
 int RunExportCloud(const ExportArgs& a) {
-  char* end = nullptr;
-  const long long id = std::strtoll(a.what.c_str(), &end, 10);
-  if (a.what.empty() || *end != '\0' || id <= 0) {
-    return ReportError(InvalidArgumentError(
-        "'" + a.what + "' is not a run id (see rfsurvey runs)", "RUN"));
-  }
+  auto parsed = ParseRunId(a.what, "RUN");
+  if (!parsed.ok()) return ReportError(parsed.status());
+  const int64_t id = parsed->value();
   auto dir = storage::DataDir::Open(a.data, /*create=*/false);
   if (!dir.ok()) return ReportError(dir.status());
   storage::RunStore store(dir->db());
-  auto run = store.Find(RunId(id));
+  auto run = FindRun(store, RunId(id), a.data);
   if (!run.ok()) return ReportError(run.status());
-  if (!run->has_value()) {
-    return ReportError(NotFoundError("no run " + a.what + " in " + a.data));
-  }
   const std::string name(server::runs::kRgbdModelArtifact);
   auto artifact = store.FindArtifact(RunId(id), name);
   if (!artifact.ok()) return ReportError(artifact.status());
   if (!artifact->has_value()) {
     return ReportError(
-        NotFoundError("run " + a.what + " (variant " + (*run)->variant + ", " +
-                      std::string(storage::JobStateName((*run)->state)) +
+        NotFoundError("run " + a.what + " (variant " + run->variant + ", " +
+                      std::string(storage::JobStateName(run->state)) +
                       ") has no " + name + "; the rgbd variant makes one"));
   }
   if (Status s = WriteText(a.output, (*artifact)->bytes); !s.ok()) {
@@ -776,12 +764,9 @@ int RunExportCloud(const ExportArgs& a) {
 // A run's occupancy grid as a nav2 map_server map: the YAML at -o and the
 // PGM beside it (same stem), its `image:` field naming that PGM.
 int RunExportMap(const ExportArgs& a) {
-  char* end = nullptr;
-  const long long id = std::strtoll(a.what.c_str(), &end, 10);
-  if (a.what.empty() || *end != '\0' || id <= 0) {
-    return ReportError(InvalidArgumentError(
-        "'" + a.what + "' is not a run id (see rfsurvey runs)", "RUN"));
-  }
+  auto parsed = ParseRunId(a.what, "RUN");
+  if (!parsed.ok()) return ReportError(parsed.status());
+  const int64_t id = parsed->value();
   const std::filesystem::path yaml_path(a.output);
   if (a.output.empty() || a.output == "-" || yaml_path.extension() != ".yaml") {
     return ReportError(
@@ -792,19 +777,16 @@ int RunExportMap(const ExportArgs& a) {
   auto dir = storage::DataDir::Open(a.data, /*create=*/false);
   if (!dir.ok()) return ReportError(dir.status());
   storage::RunStore store(dir->db());
-  auto run = store.Find(RunId(id));
+  auto run = FindRun(store, RunId(id), a.data);
   if (!run.ok()) return ReportError(run.status());
-  if (!run->has_value()) {
-    return ReportError(NotFoundError("no run " + a.what + " in " + a.data));
-  }
   auto pgm = store.FindArtifact(RunId(id), "occupancy.pgm");
   if (!pgm.ok()) return ReportError(pgm.status());
   auto yaml = store.FindArtifact(RunId(id), "occupancy.yaml");
   if (!yaml.ok()) return ReportError(yaml.status());
   if (!pgm->has_value() || !yaml->has_value()) {
     return ReportError(
-        NotFoundError("run " + a.what + " (" + (*run)->variant + ", " +
-                      std::string(storage::JobStateName((*run)->state)) +
+        NotFoundError("run " + a.what + " (" + run->variant + ", " +
+                      std::string(storage::JobStateName(run->state)) +
                       ") has no occupancy grid (variants with a map: dpslam)"));
   }
   std::filesystem::path pgm_path = yaml_path;
