@@ -13,6 +13,7 @@ rfs_add_module(core
     records.cc
     status.cc
     time.cc
+    text.cc
     ${RFS_VERSION_CC}
   PUBLIC_DEPS Eigen3::Eigen)
 add_dependencies(rfs_core rfs_version_info)
@@ -35,4 +36,5 @@ rfs_add_tests(core_test
     rigid_test.cc
     status_test.cc
     time_test.cc
+    text_test.cc
   DEPS rfs::core opencv_core opencv_calib3d)
