@@ -23,12 +23,17 @@ rfs_add_module(server
     api/viewer_api.cc
     auth/auth.cc
     db_pool.cc
+    http/connection.cc
     http/encoding.cc
     http/errors.cc
+    http/front.cc
     http/http_server.cc
     http/json_text.cc
     http/metrics.cc
     http/params.cc
+    http/ranges.cc
+    http/request_head.cc
+    http/transport.cc
     jobs/ingest_job.cc
     jobs/job_runner.cc
     fingerprints/fingerprint_api.cc
@@ -54,11 +59,16 @@ rfs_add_module(server
     upload/upload_client.cc
   PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::sim rfs::slam rfs::fingerprint
               httplib::httplib nlohmann_json::nlohmann_json spdlog::spdlog
-  PRIVATE_DEPS CLI11::CLI11 fmt::fmt OpenSSL::Crypto ZLIB::ZLIB simdjson::simdjson)
+  PRIVATE_DEPS CLI11::CLI11 fmt::fmt OpenSSL::SSL OpenSSL::Crypto ZLIB::ZLIB simdjson::simdjson)
 
 # Where `rfsurvey serve` finds the web viewer unless --web-dir says otherwise.
 set(RFS_WEB_DIR "${PROJECT_SOURCE_DIR}/web" CACHE PATH "The web viewer's folder (web/)")
 set_source_files_properties(server.cc PROPERTIES COMPILE_DEFINITIONS "RFS_WEB_DIR=\"${RFS_WEB_DIR}\"")
+
+# Raw HTTP for tests that send what no client would (slow, broken, hostile).
+add_library(rfs_http_testing STATIC http/testing/raw_http.cc)
+target_include_directories(rfs_http_testing PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(rfs_http_testing PRIVATE rfs_warnings)
 
 # Helpers for tests and benchmarks that need a realistic occupancy grid.
 add_library(rfs_tiles_testing STATIC tiles/testing/floor_plan.cc)
@@ -70,12 +80,15 @@ rfs_add_tests(server_test
     auth/auth_test.cc
     fingerprints/locate_query_test.cc
     http/encoding_test.cc
+    http/http_server_test.cc
     http/json_text_test.cc
     http/metrics_test.cc
+    http/ranges_test.cc
+    http/request_head_test.cc
     jobs/job_runner_test.cc
     tus/tus_metadata_test.cc
     tiles/tiles_test.cc
-  DEPS rfs::server)
+  DEPS rfs::server rfs_http_testing)
 
 add_executable(rfsurvey cli/main.cc)
 target_link_libraries(rfsurvey PRIVATE rfs::server rfs_warnings)

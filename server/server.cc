@@ -231,6 +231,14 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
       },
       impl->metrics,
       std::move(access));
+  // Answers never name the server's own folders.
+  for (const std::filesystem::path& folder : {root, options.web_dir}) {
+    if (folder.empty()) continue;
+    std::error_code ec;
+    http::RedactInAnswers(std::filesystem::absolute(folder, ec).string());
+    const auto canonical = std::filesystem::weakly_canonical(folder, ec);
+    if (!ec) http::RedactInAnswers(canonical.string());
+  }
   impl->tus->AddRoutes(*impl->http);
   impl->api->AddRoutes(*impl->http);
   impl->viewer->AddRoutes(*impl->http);
@@ -294,6 +302,10 @@ std::string Server::url() const {
 
 std::vector<http::RouteInfo> Server::Routes() const {
   return impl_->http->Routes();
+}
+
+std::string Server::ServeBuffered(std::string bytes) {
+  return impl_->http->ServeBuffered(std::move(bytes));
 }
 
 const std::string& Server::instance_id() const {

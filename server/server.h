@@ -81,6 +81,10 @@ class Server {
   std::vector<http::RouteInfo> Routes() const;
   const std::string& instance_id() const;
 
+  // Serves raw request bytes as one connection would be served, in this
+  // thread (http::HttpServer::ServeBuffered): the fuzz target's way in.
+  std::string ServeBuffered(std::string bytes);
+
   struct Impl;
 
  private:

@@ -54,6 +54,38 @@ StatusOr<std::pair<std::string, int>> ParseListen(const std::string& text) {
   return std::make_pair(host, std::stoi(port_text));
 }
 
+// The connection deadlines, as serve's flags.
+void ConnectionOptionsFlags(CLI::App* c, server::http::ConnectionOptions& o) {
+  c->add_option("--head-timeout",
+                o.head_timeout_s,
+                "Seconds a whole request head may take to arrive")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
+  c->add_option("--body-timeout",
+                o.body_timeout_s,
+                "Seconds a body may take, plus one per --min-body-rate bytes "
+                "received")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
+  c->add_option("--min-body-rate",
+                o.min_body_rate_bytes_per_s,
+                "Bytes/s below which a body (or, for answers, "
+                "--write-timeout's rule) times out")
+      ->check(CLI::Range(1.0, 1e9))
+      ->capture_default_str();
+  c->add_option("--write-timeout",
+                o.write_timeout_s,
+                "Seconds an answer may take to be read, plus one per "
+                "--min-body-rate bytes")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
+  c->add_option("--keep-alive-timeout",
+                o.keep_alive_timeout_s,
+                "Seconds an idle keep-alive connection stays open")
+      ->check(CLI::Range(1.0, 3600.0))
+      ->capture_default_str();
+}
+
 int RunServe(ServeArgs& a) {
   // Server logs go to stderr: stdout carries only the "listening on" line.
   spdlog::set_default_logger(spdlog::stderr_color_mt("rfsurvey"));
@@ -65,6 +97,8 @@ int RunServe(ServeArgs& a) {
   o.http.host = listen->first;
   o.http.port = listen->second;
   o.http.max_stream_bytes = a.max_chunk_bytes;
+  o.http.connection.min_write_rate_bytes_per_s =
+      o.http.connection.min_body_rate_bytes_per_s;
   o.http.max_body_bytes = a.max_body_bytes;
   o.access_log = a.access_log == "off" ? "" : a.access_log;
   o.tile_cache_bytes = a.tile_cache_mb << 20;
@@ -137,8 +171,19 @@ void RegisterServe(CommandRegistry& registry) {
       "--tls-key", o.http.tls_key_file, "PEM private key of --tls-cert");
   c->add_option("--workers",
                 o.http.workers,
-                "HTTP worker threads (each keep-alive connection holds one)")
+                "HTTP worker threads running handlers (idle connections and "
+                "requests still arriving hold none)")
       ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  c->add_option("--max-connections",
+                o.http.max_connections,
+                "Open connections at most (more get 503)")
+      ->check(CLI::Range(16, 1 << 20))
+      ->capture_default_str();
+  c->add_option("--max-connections-per-address",
+                o.http.max_connections_per_address,
+                "Open connections one client address may hold (more get 429)")
+      ->check(CLI::Range(1, 1 << 20))
       ->capture_default_str();
   c->add_option("--job-workers",
                 o.job_workers,
@@ -160,21 +205,7 @@ void RegisterServe(CommandRegistry& registry) {
        "--max-body-bytes", a->max_body_bytes, "Largest JSON request body")
       ->transform(CLI::AsSizeValue(false))
       ->capture_default_str();
-  c->add_option("--read-timeout",
-                o.http.read_timeout_s,
-                "Seconds a socket read may take (also inside a body)")
-      ->check(CLI::Range(0.1, 3600.0))
-      ->capture_default_str();
-  c->add_option("--write-timeout",
-                o.http.write_timeout_s,
-                "Seconds a socket write may take")
-      ->check(CLI::Range(0.1, 3600.0))
-      ->capture_default_str();
-  c->add_option("--keep-alive-timeout",
-                o.http.keep_alive_timeout_s,
-                "Seconds an idle keep-alive connection stays open")
-      ->check(CLI::Range(1.0, 3600.0))
-      ->capture_default_str();
+  ConnectionOptionsFlags(c, o.http.connection);
   c->add_option("--upload-lifetime",
                 o.upload_lifetime_s,
                 "Seconds an unfinished upload lives after its last chunk")

@@ -1,38 +1,40 @@
 #include "server/http/http_server.h"
 
-#include <sys/socket.h>
+#include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <exception>
-#include <random>
+#include <mutex>
 #include <regex>
 #include <set>
+#include <unordered_map>
 
+#include "core/text.h"
 #include "server/http/encoding.h"
 #include "server/http/json_text.h"
+#include "server/http/ranges.h"
 
 namespace rfs::server::http {
 namespace {
 
-// Per-request bookkeeping between httplib's pre-routing hook, the route and
-// the logger, which all run on the connection's thread, one request at a
-// time.
+// Per-request bookkeeping between the serve function, httplib's hooks, the
+// route and the logger, which all run on the worker's thread, one request at
+// a time. Reset before every request, so that nothing of one request is
+// attributed to the next.
 struct RequestState {
-  std::chrono::steady_clock::time_point start;
+  Clock::time_point start;
   std::string route = "unmatched";
   std::string token_name;
   std::string request_id;
+  std::string remote;
+  std::optional<std::string> range;
+  std::optional<std::string> if_range;
+  const RequestStream* stream = nullptr;
   bool active = false;
 };
 thread_local RequestState t_request;
-
-std::string NewRequestId() {
-  thread_local std::mt19937_64 rng{std::random_device{}()};
-  static constexpr char kHex[] = "0123456789abcdef";
-  uint64_t v = rng();
-  std::string id(16, '0');
-  for (int i = 15; i >= 0; --i, v >>= 4) id[i] = kHex[v & 15];
-  return id;
-}
 
 bool IsGoodRequestId(std::string_view id) {
   if (id.empty() || id.size() > 128) return false;
@@ -71,25 +73,110 @@ std::string LibraryMethod(const std::string& method) {
   return method == "HEAD" ? "GET" : method;
 }
 
-void SetTimeout(double seconds, const std::function<void(time_t, time_t)>& f) {
-  const auto total_us = static_cast<int64_t>(seconds * 1e6);
-  f(static_cast<time_t>(total_us / 1'000'000),
-    static_cast<time_t>(total_us % 1'000'000));
+bool IsJsonMediaType(std::string_view content_type) {
+  std::string type(content_type.substr(0, content_type.find(';')));
+  while (!type.empty() && (type.back() == ' ' || type.back() == '\t')) {
+    type.pop_back();
+  }
+  std::transform(type.begin(), type.end(), type.begin(), [](unsigned char c) {
+    return static_cast<char>(std::tolower(c));
+  });
+  return type == "application/json" || type.ends_with("+json");
 }
 
-// httplib listens with a backlog of 5 (a compile-time constant of the
-// library): a burst of connections beyond it waits for SYN retransmissions
-// (a second or more). Listening again on the bound socket raises it.
-template <typename Base>
-class DeepBacklog : public Base {
+bool Chunked(const httplib::Request& req) {
+  return req.get_header_value("Transfer-Encoding").find("chunked") !=
+         std::string::npos;
+}
+
+ApiError Error(int status,
+               std::string_view error_code,
+               std::string message,
+               nlohmann::json details = nlohmann::json::object()) {
+  return {status, std::string(error_code), std::move(message), details};
+}
+
+}  // namespace
+
+// httplib's request parsing, routing and response writing, driven over a
+// RequestStream instead of its own sockets.
+class HttpServer::Router : public httplib::Server {
  public:
-  using Base::Base;
-  void RaiseBacklog(int backlog) {
-    if (this->svr_sock_ != INVALID_SOCKET) ::listen(this->svr_sock_, backlog);
+  // The library writes content-provider bodies only while its listening
+  // socket is valid; the front owns the real one.
+  Router() { svr_sock_ = 0; }
+  bool Process(httplib::Stream& stream, bool last, bool& closed) {
+    return process_request(stream, last, closed, nullptr);
   }
 };
 
-}  // namespace
+// Failed bearer tokens per client address, as token buckets: an address may
+// fail `burst` times at once and `refill_per_s` times a second after that.
+// While its bucket is empty, a token it presents that has not authenticated
+// in the last hour is refused without a lookup. Thread-safe.
+class HttpServer::AuthThrottle {
+ public:
+  AuthThrottle(int burst, double refill_per_s)
+      : burst_(std::max(1, burst)), refill_per_s_(refill_per_s) {}
+
+  // Seconds the address must wait before `token` is looked up, or nullopt.
+  std::optional<int> Blocked(const std::string& ip, std::string_view token) {
+    std::lock_guard lock(mu_);
+    auto it = buckets_.find(ip);
+    if (it == buckets_.end()) return std::nullopt;
+    const double left = Refill(it->second);
+    if (left >= 1) return std::nullopt;
+    auto good = recent_.find(std::string(token));
+    if (good != recent_.end() && good->second > Clock::now()) {
+      return std::nullopt;
+    }
+    return static_cast<int>(
+        std::ceil((1 - left) / std::max(refill_per_s_, 1e-3)));
+  }
+
+  void Failed(const std::string& ip) {
+    std::lock_guard lock(mu_);
+    if (buckets_.size() > kMaxEntries) Prune();
+    auto [it, added] = buckets_.try_emplace(ip, Bucket{double(burst_), {}});
+    if (added) it->second.at = Clock::now();
+    Refill(it->second);
+    it->second.tokens = std::max(0.0, it->second.tokens - 1);
+  }
+
+  void Succeeded(std::string_view token) {
+    std::lock_guard lock(mu_);
+    if (recent_.size() > kMaxEntries) recent_.clear();
+    recent_[std::string(token)] = Clock::now() + std::chrono::hours(1);
+  }
+
+ private:
+  static constexpr size_t kMaxEntries = 10'000;
+  struct Bucket {
+    double tokens;
+    Clock::time_point at;
+  };
+  double Refill(Bucket& b) {
+    const Clock::time_point now = Clock::now();
+    b.tokens = std::min<double>(
+        burst_,
+        b.tokens +
+            refill_per_s_ * std::chrono::duration<double>(now - b.at).count());
+    b.at = now;
+    return b.tokens;
+  }
+  // Drops the addresses whose buckets are full again.
+  void Prune() {
+    for (auto it = buckets_.begin(); it != buckets_.end();) {
+      it = Refill(it->second) >= burst_ ? buckets_.erase(it) : std::next(it);
+    }
+  }
+
+  const int burst_;
+  const double refill_per_s_;
+  std::mutex mu_;
+  std::unordered_map<std::string, Bucket> buckets_;
+  std::unordered_map<std::string, Clock::time_point> recent_;
+};
 
 struct HttpServer::Entry {
   Route route;
@@ -109,7 +196,7 @@ std::optional<std::string> Exchange::Query(const std::string& name) const {
 std::optional<uint64_t> ContentLength(const httplib::Request& req) {
   if (!req.has_header("Content-Length")) return std::nullopt;
   const std::string v = req.get_header_value("Content-Length");
-  if (v.empty() || v.size() > 19) return std::nullopt;
+  if (v.empty() || v.size() > 18) return std::nullopt;
   uint64_t n = 0;
   for (char c : v) {
     if (c < '0' || c > '9') return std::nullopt;
@@ -123,9 +210,7 @@ void DiscardBody(const httplib::Request& req,
                  const httplib::ContentReader& content,
                  uint64_t max_bytes) {
   const std::optional<uint64_t> length = ContentLength(req);
-  const bool chunked =
-      req.get_header_value("Transfer-Encoding").find("chunked") !=
-      std::string::npos;
+  const bool chunked = Chunked(req);
   if (!chunked && (!length || *length == 0)) return;  // No body.
   if (chunked || *length <= max_bytes) {
     uint64_t seen = 0;
@@ -147,14 +232,19 @@ HttpServer::HttpServer(HttpOptions options,
     : options_(std::move(options)),
       authenticate_(std::move(authenticate)),
       metrics_(metrics),
-      access_log_(std::move(access_log)) {}
+      access_log_(std::move(access_log)),
+      router_(std::make_unique<Router>()),
+      throttle_(std::make_unique<AuthThrottle>(
+          options_.auth_failure_burst, options_.auth_failure_refill_per_s)) {}
 
 HttpServer::~HttpServer() {
-  if (thread_.joinable()) Stop(std::chrono::seconds(30));
+  if (started_) Stop(std::chrono::seconds(30));
   if (detached_) {
-    // Threads may still use the server: leak it rather than destroy it under
-    // them (the process is exiting).
-    (void)server_.release();
+    // Threads may still use these: leak them rather than destroy them under
+    // the threads (the process is exiting).
+    (void)front_.release();
+    (void)router_.release();
+    (void)tls_context_.release();
   }
 }
 
@@ -177,39 +267,13 @@ std::vector<RouteInfo> HttpServer::Routes() const {
   return out;
 }
 
-void HttpServer::Dispatch(const Entry& entry,
-                          const httplib::Request& req,
-                          httplib::Response& res,
-                          const httplib::ContentReader* content) {
-  t_request.route = entry.route.path;
-  metrics_.RequestStarted();
-  struct InFlight {
-    Metrics& m;
-    ~InFlight() { m.RequestFinished(); }
-  } in_flight{metrics_};
-  const std::string& request_id = t_request.request_id;
-  auto refuse = [&](const ApiError& error) {
-    if (content != nullptr) {
-      DiscardBody(req, res, *content, options_.max_stream_bytes);
-    }
-    WriteError(res, error, request_id);
-  };
+int HttpServer::open_connections() const {
+  return front_ ? front_->open_connections() : 0;
+}
 
-  if (entry.route.public_access) {
-    static const auth::Principal kAnonymous{0, "", auth::TokenScope::kLocate};
-    Exchange ex(req, res, request_id, kAnonymous);
-    try {
-      entry.route.handler(ex);
-    } catch (const std::exception& e) {
-      WriteError(res,
-                 {500,
-                  std::string(code::kInternal),
-                  std::string("unexpected exception: ") + e.what(),
-                  nlohmann::json::object()},
-                 request_id);
-    }
-    return;
-  }
+std::optional<auth::Principal> HttpServer::Authorize(
+    const Entry& entry, const httplib::Request& req, httplib::Response& res) {
+  const std::string& request_id = t_request.request_id;
   const std::string header = req.get_header_value("Authorization");
   std::string_view token;
   if (header.size() > 7 && (header.compare(0, 7, "Bearer ") == 0 ||
@@ -218,49 +282,78 @@ void HttpServer::Dispatch(const Entry& entry,
   }
   if (token.empty()) {
     res.set_header("WWW-Authenticate", "Bearer realm=\"rfsurvey\"");
-    refuse({401,
-            std::string(code::kUnauthorized),
-            header.empty() ? "this route needs an Authorization: Bearer token"
-                           : "the Authorization header is not a Bearer token",
-            nlohmann::json::object()});
-    return;
+    WriteError(res,
+               Error(401,
+                     code::kUnauthorized,
+                     header.empty()
+                         ? "this route needs an Authorization: Bearer token"
+                         : "the Authorization header is not a Bearer token"),
+               request_id);
+    return std::nullopt;
+  }
+  if (const std::optional<int> wait =
+          throttle_->Blocked(req.remote_addr, token)) {
+    WriteError(res,
+               Error(429,
+                     code::kTooManyRequests,
+                     "too many unknown tokens from " + req.remote_addr +
+                         "; try again in " + std::to_string(*wait) + " s",
+                     {{"retry_after_s", *wait}}),
+               request_id);
+    return std::nullopt;
   }
   StatusOr<std::optional<auth::Principal>> principal = authenticate_(token);
   if (!principal.ok()) {
-    refuse(ApiErrorFromStatus(principal.status()));
-    return;
+    WriteError(res, ApiErrorFromStatus(principal.status()), request_id);
+    return std::nullopt;
   }
   if (!principal->has_value()) {
+    throttle_->Failed(req.remote_addr);
     res.set_header("WWW-Authenticate",
                    "Bearer realm=\"rfsurvey\", error=\"invalid_token\"");
-    refuse({401,
-            std::string(code::kUnauthorized),
-            "the bearer token is unknown or revoked",
-            nlohmann::json::object()});
-    return;
+    WriteError(
+        res,
+        Error(
+            401, code::kUnauthorized, "the bearer token is unknown or revoked"),
+        request_id);
+    return std::nullopt;
   }
+  throttle_->Succeeded(token);
   const auth::Principal& who = **principal;
   t_request.token_name = who.name;
   if (!entry.route.scopes.Admits(who.scope)) {
-    refuse({403,
-            std::string(code::kForbidden),
-            "token '" + who.name + "' has scope '" +
-                std::string(storage::TokenScopeName(who.scope)) +
-                "', which may not " + entry.route.method + " " +
-                entry.route.path,
-            {{"scope", storage::TokenScopeName(who.scope)},
-             {"required", entry.route.scopes.Names()}}});
-    return;
+    WriteError(res,
+               Error(403,
+                     code::kForbidden,
+                     "token '" + who.name + "' has scope '" +
+                         std::string(storage::TokenScopeName(who.scope)) +
+                         "', which may not " + entry.route.method + " " +
+                         entry.route.path,
+                     {{"scope", storage::TokenScopeName(who.scope)},
+                      {"required", entry.route.scopes.Names()}}),
+               request_id);
+    return std::nullopt;
   }
-  Exchange ex(req, res, request_id, who);
-  if (!entry.route.streaming && content != nullptr) {
+  return who;
+}
+
+bool HttpServer::ReadBody(const Entry& entry,
+                          Exchange& ex,
+                          const httplib::ContentReader* content) {
+  if (content == nullptr) {
+    ex.body = ex.req.body;
+  } else {
     // Read into memory up to the limit; a larger body is drained (up to the
     // stream limit, so that the 413 reaches the client) and refused.
     const uint64_t limit = options_.max_body_bytes;
     bool too_large = false;
-    if (ContentLength(req).value_or(0) <= options_.max_stream_bytes ||
-        req.get_header_value("Transfer-Encoding").find("chunked") !=
-            std::string::npos) {
+    const bool timed_out = [&] {
+      if (ContentLength(ex.req).value_or(0) > options_.max_stream_bytes &&
+          !Chunked(ex.req)) {
+        ex.res.set_header("Connection", "close");
+        too_large = true;
+        return false;
+      }
       uint64_t seen = 0;
       const bool whole = (*content)([&](const char* data, size_t n) {
         seen += n;
@@ -273,36 +366,90 @@ void HttpServer::Dispatch(const Entry& entry,
         }
         return true;
       });
-      if (!whole) {
-        res.set_header("Connection", "close");
-        too_large = too_large || seen > limit;
-        if (!too_large) {
-          WriteError(res,
-                     {400,
-                      std::string(code::kInvalidArgument),
-                      "the request body ended early",
-                      nlohmann::json::object()},
-                     request_id);
-          return;
-        }
-      }
-    } else {
-      res.set_header("Connection", "close");
-      too_large = true;
+      if (whole) return false;
+      ex.res.set_header("Connection", "close");
+      too_large = too_large || seen > limit;
+      return t_request.stream != nullptr && t_request.stream->timed_out();
+    }();
+    if (timed_out) {
+      ex.Error(408,
+               code::kRequestTimeout,
+               "the request body arrived slower than " +
+                   std::to_string(static_cast<int64_t>(
+                       options_.connection.min_body_rate_bytes_per_s)) +
+                   " bytes/s");
+      return false;
     }
     if (too_large) {
-      WriteError(res,
-                 {413,
-                  std::string(code::kPayloadTooLarge),
-                  "the request body is larger than the " +
-                      std::to_string(limit) + " bytes accepted",
-                  {{"limit_bytes", limit}}},
-                 request_id);
+      ex.Error(413,
+               code::kPayloadTooLarge,
+               "the request body is larger than the " + std::to_string(limit) +
+                   " bytes accepted",
+               {{"limit_bytes", limit}});
+      return false;
+    }
+    if (ContentLength(ex.req).value_or(ex.body.size()) != ex.body.size()) {
+      ex.Error(400, code::kInvalidArgument, "the request body ended early");
+      return false;
+    }
+  }
+  if (!entry.route.json_body || ex.body.empty()) return true;
+  const std::string type = ex.req.get_header_value("Content-Type");
+  if (!IsJsonMediaType(type)) {
+    ex.Error(415,
+             code::kUnsupportedMediaType,
+             "the body must be application/json, not '" +
+                 EscapeBytes(type.empty() ? "(no Content-Type)" : type) + "'",
+             {{"header", "Content-Type"}});
+    return false;
+  }
+  if (const size_t bad = FindInvalidUtf8(ex.body); bad != std::string::npos) {
+    ex.Error(400,
+             code::kInvalidArgument,
+             "the JSON body is not UTF-8 at byte " + std::to_string(bad) +
+                 ": '" +
+                 EscapeBytes(std::string_view(ex.body).substr(
+                     bad >= 16 ? bad - 16 : 0, 32)) +
+                 "'",
+             {{"offset", bad}});
+    return false;
+  }
+  if (JsonNestingDepth(ex.body, options_.max_json_depth) >
+      options_.max_json_depth) {
+    ex.Error(400,
+             code::kInvalidArgument,
+             "the JSON body nests arrays and objects deeper than " +
+                 std::to_string(options_.max_json_depth) + " levels",
+             {{"max_depth", options_.max_json_depth}});
+    return false;
+  }
+  return true;
+}
+
+void HttpServer::Dispatch(const Entry& entry,
+                          const httplib::Request& req,
+                          httplib::Response& res,
+                          const httplib::ContentReader* content) {
+  t_request.route = entry.route.path;
+  metrics_.RequestStarted();
+  struct InFlight {
+    Metrics& m;
+    ~InFlight() { m.RequestFinished(); }
+  } in_flight{metrics_};
+  const std::string& request_id = t_request.request_id;
+  static const auth::Principal kAnonymous{0, "", auth::TokenScope::kLocate};
+  std::optional<auth::Principal> who;
+  if (entry.route.public_access) {
+    who = kAnonymous;
+  } else {
+    who = Authorize(entry, req, res);
+    if (!who) {
+      if (content != nullptr) DiscardBody(req, res, *content, 64 << 10);
       return;
     }
-  } else if (content == nullptr) {
-    ex.body = req.body;
   }
+  Exchange ex(req, res, request_id, *who);
+  if (!entry.route.streaming && !ReadBody(entry, ex, content)) return;
   try {
     if (entry.route.streaming) {
       entry.route.streaming(ex, *content);
@@ -312,10 +459,21 @@ void HttpServer::Dispatch(const Entry& entry,
   } catch (const std::exception& e) {
     res.headers.erase("Upload-Offset");
     WriteError(res,
-               {500,
-                std::string(code::kInternal),
-                std::string("unexpected exception: ") + e.what(),
-                nlohmann::json::object()},
+               Error(500,
+                     code::kInternal,
+                     std::string("unexpected exception: ") + e.what()),
+               request_id);
+  }
+  if (res.status == -1) res.status = 200;  // What the library would send.
+  if (req.method == "GET" &&
+      ApplyRanges(t_request.range, t_request.if_range, res)) {
+    WriteError(res,
+               Error(416,
+                     code::kRangeNotSatisfiable,
+                     "no range of '" + EscapeBytes(*t_request.range) +
+                         "' lies within the " +
+                         res.get_header_value("Content-Range").substr(8) +
+                         " bytes of " + req.path),
                request_id);
   }
 }
@@ -330,10 +488,10 @@ void HttpServer::FillLibraryError(const httplib::Request& req,
   }
   if (res.status == 413) {
     WriteError(res,
-               {413,
-                std::string(code::kPayloadTooLarge),
-                "the request body is larger than the server accepts",
-                {{"limit_bytes", options_.max_stream_bytes}}},
+               Error(413,
+                     code::kPayloadTooLarge,
+                     "the request body is larger than the server accepts",
+                     {{"limit_bytes", options_.max_stream_bytes}}),
                request_id);
     return;
   }
@@ -344,46 +502,71 @@ void HttpServer::FillLibraryError(const httplib::Request& req,
       if (e->route.method == "GET") allowed.insert("HEAD");
     }
   }
+  const std::string path = EscapeBytes(req.path);
   if (!allowed.empty() && !allowed.contains(req.method)) {
     std::string allow;
     for (const auto& m : allowed) allow += (allow.empty() ? "" : ", ") + m;
     res.set_header("Allow", allow);
     WriteError(res,
-               {405,
-                std::string(code::kMethodNotAllowed),
-                req.method + " is not allowed on " + req.path,
-                {{"allowed", allowed}}},
+               Error(405,
+                     code::kMethodNotAllowed,
+                     EscapeBytes(req.method) + " is not allowed on " + path,
+                     {{"allowed", allowed}}),
                request_id);
     return;
   }
   if (allowed.empty() && !req.path.empty() && !req.method.empty()) {
     WriteError(res,
-               {404,
-                std::string(code::kNotFound),
-                "no route " + req.method + " " + req.path,
-                nlohmann::json::object()},
+               Error(404,
+                     code::kNotFound,
+                     "no route " + EscapeBytes(req.method) + " " + path),
                request_id);
     return;
   }
   WriteError(res,
-             {400,
-              std::string(code::kInvalidArgument),
-              "malformed HTTP request",
-              nlohmann::json::object()},
+             Error(400, code::kInvalidArgument, "malformed HTTP request"),
              request_id);
 }
 
+void HttpServer::LogRequest(const std::string& remote,
+                            const std::string& method,
+                            const std::string& path,
+                            const std::string& route,
+                            int status,
+                            double seconds,
+                            uint64_t bytes_in,
+                            uint64_t bytes_out,
+                            const std::string& request_id,
+                            const std::string& token_name) {
+  metrics_.ObserveRequest(route, method, status, seconds);
+  if (!access_log_) return;
+  // One JSON object per line, written without a JSON document.
+  std::string line = "{\"ts\":";
+  line.reserve(320);
+  AppendJsonString(line, Rfc3339(Now()));
+  line += ",\"request_id\":";
+  AppendJsonString(line, request_id);
+  line += ",\"remote\":";
+  AppendJsonString(line, remote);
+  line += ",\"method\":";
+  AppendJsonString(line, method);
+  line += ",\"path\":";
+  AppendJsonString(line, path);
+  line += ",\"route\":";
+  AppendJsonString(line, route);
+  line += ",\"status\":" + std::to_string(status) + ",\"duration_ms\":";
+  AppendJsonNumber(line, std::round(seconds * 1e6) / 1e3);
+  line += ",\"bytes_in\":" + std::to_string(bytes_in) +
+          ",\"bytes_out\":" + std::to_string(bytes_out) + ",\"token\":";
+  AppendJsonString(line, token_name);
+  line += '}';
+  access_log_->info(line);
+}
+
 void HttpServer::Install() {
-  httplib::Server& svr = *server_;
-  const int workers = std::max(1, options_.workers);
-  svr.new_task_queue = [workers] { return new httplib::ThreadPool(workers); };
-  svr.set_tcp_nodelay(true);
-  SetTimeout(options_.read_timeout_s,
-             [&](time_t s, time_t us) { svr.set_read_timeout(s, us); });
-  SetTimeout(options_.write_timeout_s,
-             [&](time_t s, time_t us) { svr.set_write_timeout(s, us); });
-  svr.set_keep_alive_timeout(
-      std::max<time_t>(1, static_cast<time_t>(options_.keep_alive_timeout_s)));
+  httplib::Server& svr = *router_;
+  svr.set_keep_alive_timeout(std::max<time_t>(
+      1, static_cast<time_t>(options_.connection.keep_alive_timeout_s)));
   svr.set_keep_alive_max_count(
       static_cast<size_t>(std::max(1, options_.keep_alive_max_requests)));
   svr.set_payload_max_length(static_cast<size_t>(
@@ -391,9 +574,6 @@ void HttpServer::Install() {
 
   svr.set_pre_routing_handler(
       [](const httplib::Request& req, httplib::Response& res) {
-        t_request = RequestState{};
-        t_request.start = std::chrono::steady_clock::now();
-        t_request.active = true;
         const std::string given = req.get_header_value("X-Request-Id");
         t_request.request_id = IsGoodRequestId(given) ? given : NewRequestId();
         res.set_header("X-Request-Id", t_request.request_id);
@@ -403,51 +583,34 @@ void HttpServer::Install() {
       [this](const httplib::Request& req, httplib::Response& res) {
         FillLibraryError(req, res);
       });
-  svr.set_exception_handler(
-      [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
-        WriteError(res,
-                   {500,
-                    std::string(code::kInternal),
-                    "unexpected exception",
-                    nlohmann::json::object()},
-                   t_request.request_id);
-      });
+  svr.set_exception_handler([](const httplib::Request&,
+                               httplib::Response& res,
+                               std::exception_ptr ep) {
+    std::string what = "unknown exception";
+    try {
+      if (ep) std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      what = e.what();
+    } catch (...) {
+    }
+    WriteError(res,
+               Error(500, code::kInternal, "unexpected exception: " + what),
+               t_request.request_id);
+  });
   svr.set_logger([this](const httplib::Request& req,
                         const httplib::Response& res) {
     const double seconds =
-        t_request.active
-            ? std::chrono::duration<double>(std::chrono::steady_clock::now() -
-                                            t_request.start)
-                  .count()
-            : 0.0;
-    const std::string& route = t_request.route;
-    metrics_.ObserveRequest(route, req.method, res.status, seconds);
-    if (access_log_) {
-      // One JSON object per line, written without a JSON document.
-      const std::optional<uint64_t> length = ContentLength(req);
-      std::string line = "{\"ts\":";
-      line.reserve(320);
-      AppendJsonString(line, Rfc3339(Now()));
-      line += ",\"request_id\":";
-      AppendJsonString(line, res.get_header_value("X-Request-Id"));
-      line += ",\"remote\":";
-      AppendJsonString(line, req.remote_addr);
-      line += ",\"method\":";
-      AppendJsonString(line, req.method);
-      line += ",\"path\":";
-      AppendJsonString(line, req.path);
-      line += ",\"route\":";
-      AppendJsonString(line, route);
-      line += ",\"status\":" + std::to_string(res.status) + ",\"duration_ms\":";
-      AppendJsonNumber(line, std::round(seconds * 1e6) / 1e3);
-      line +=
-          ",\"bytes_in\":" + std::to_string(length.value_or(req.body.size())) +
-          ",\"bytes_out\":" + std::to_string(res.body.size()) + ",\"token\":";
-      AppendJsonString(line, t_request.token_name);
-      line += '}';
-      access_log_->info(line);
-    }
-    t_request.active = false;
+        std::chrono::duration<double>(Clock::now() - t_request.start).count();
+    LogRequest(t_request.remote,
+               req.method,
+               EscapeBytes(req.path),
+               t_request.route,
+               res.status,
+               seconds,
+               ContentLength(req).value_or(req.body.size()),
+               res.body.size(),
+               res.get_header_value("X-Request-Id"),
+               t_request.token_name);
   });
 
   // One httplib handler per (method table, pattern); HEAD and GET share one
@@ -476,12 +639,10 @@ void HttpServer::Install() {
       return nullptr;
     };
     auto not_allowed = [](const httplib::Request& req, httplib::Response& res) {
-      res.status = 405;
       WriteError(res,
-                 {405,
-                  std::string(code::kMethodNotAllowed),
-                  req.method + " is not allowed on " + req.path,
-                  nlohmann::json::object()},
+                 Error(405,
+                       code::kMethodNotAllowed,
+                       req.method + " is not allowed on " + req.path),
                  t_request.request_id);
     };
     if (lib_method == "POST" || lib_method == "PATCH" ||
@@ -512,78 +673,114 @@ void HttpServer::Install() {
   }
 }
 
+bool HttpServer::Serve(Connection& c, RequestHead& head, size_t head_bytes) {
+  ++c.served;
+  RequestStream stream(c, head, head_bytes, options_.connection);
+  t_request = RequestState{};
+  t_request.start = Clock::now();
+  t_request.remote = c.remote_ip;
+  t_request.range = head.range;
+  t_request.if_range = head.if_range;
+  t_request.stream = &stream;
+  t_request.active = true;
+  bool closed = head.close;
+  const bool last =
+      stopping_ || c.served >= std::max(1, options_.keep_alive_max_requests);
+  bool written = false;
+  try {
+    written = router_->Process(stream, last, closed);
+  } catch (const std::exception& e) {
+    // The library's own error path threw (a handler's exceptions are caught
+    // in Dispatch): answer 500 if nothing went out yet, and log the detail.
+    spdlog::error("request {}: the HTTP library threw: {}",
+                  t_request.request_id,
+                  EscapeBytes(e.what()));
+  } catch (...) {
+    spdlog::error("request {}: the HTTP library threw", t_request.request_id);
+  }
+  if (!written && !stream.wrote_anything()) {
+    const std::string id =
+        t_request.request_id.empty() ? NewRequestId() : t_request.request_id;
+    const std::string bytes = FormatErrorResponse(
+        Error(500, code::kInternal, "the request could not be served"), id);
+    stream.write(bytes.data(), bytes.size());
+    closed = true;
+  }
+  t_request.stream = nullptr;
+  t_request.active = false;
+  const bool reusable = stream.Finish();
+  return written && reusable && !closed && !last;
+}
+
 StatusOr<int> HttpServer::Bind() {
   const bool with_tls =
       !options_.tls_cert_file.empty() || !options_.tls_key_file.empty();
-  int port = -1;
   if (with_tls) {
     if (options_.tls_cert_file.empty() || options_.tls_key_file.empty()) {
       return InvalidArgumentError("TLS needs both a certificate and a key file",
                                   "--tls-cert/--tls-key");
     }
-    auto tls = std::make_unique<DeepBacklog<httplib::SSLServer>>(
-        options_.tls_cert_file.c_str(), options_.tls_key_file.c_str());
-    if (!tls->is_valid()) {
-      return InvalidArgumentError("cannot load the TLS certificate '" +
-                                      options_.tls_cert_file + "' or key '" +
-                                      options_.tls_key_file + "'",
-                                  "--tls-cert/--tls-key");
+    RFS_ASSIGN_OR_RETURN(
+        tls_context_,
+        TlsContext::Load(options_.tls_cert_file, options_.tls_key_file));
+  }
+  Install();
+  FrontOptions front;
+  front.connection = options_.connection;
+  front.connection.inline_body_bytes = std::min<size_t>(
+      front.connection.inline_body_bytes, options_.max_body_bytes);
+  front.connection.streams_body = [this](const RequestHead& head) {
+    const std::string path = PercentDecode(
+        std::string_view(head.target).substr(0, head.target.find('?')));
+    for (const auto& e : entries_) {
+      if (e->route.streaming && e->route.method == head.method &&
+          std::regex_match(path, e->regex)) {
+        return true;
+      }
     }
-    auto* raw = tls.get();
-    server_ = std::move(tls);
-    Install();
-    port = options_.port == 0 ? raw->bind_to_any_port(options_.host)
-                              : (raw->bind_to_port(options_.host, options_.port)
-                                     ? options_.port
-                                     : -1);
-    if (port > 0) raw->RaiseBacklog(1024);
-  } else {
-    auto plain = std::make_unique<DeepBacklog<httplib::Server>>();
-    auto* raw = plain.get();
-    server_ = std::move(plain);
-    Install();
-    port = options_.port == 0 ? raw->bind_to_any_port(options_.host)
-                              : (raw->bind_to_port(options_.host, options_.port)
-                                     ? options_.port
-                                     : -1);
-    if (port > 0) raw->RaiseBacklog(1024);
-  }
-  if (port <= 0) {
-    return FailedPreconditionError("cannot listen on " + options_.host + ":" +
-                                   std::to_string(options_.port) +
-                                   " (address in use or not local)");
-  }
-  return port;
+    return false;
+  };
+  front.workers = options_.workers;
+  front.max_connections = options_.max_connections;
+  front.max_connections_per_address = options_.max_connections_per_address;
+  front_ = std::make_unique<ConnectionFront>(
+      front,
+      tls_context_.get(),
+      [this](Connection& c, RequestHead& head, size_t head_bytes) {
+        return Serve(c, head, head_bytes);
+      },
+      [this](const Refusal& r) {
+        LogRequest(r.remote_ip,
+                   r.method,
+                   r.target,
+                   "unmatched",
+                   r.status,
+                   0,
+                   0,
+                   0,
+                   r.request_id,
+                   "");
+      });
+  return front_->Bind(options_.host, options_.port);
 }
 
 void HttpServer::Start() {
-  std::promise<void> finished;
-  done_ = finished.get_future();
-  thread_ = std::thread([this, finished = std::move(finished)]() mutable {
-    server_->listen_after_bind();
-    finished.set_value();
-  });
-  // httplib's stop() does nothing before the accept loop runs: wait for it,
-  // so that a Stop right after Start is not lost.
-  const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (!server_->is_running() &&
-         done_.wait_for(std::chrono::milliseconds(1)) !=
-             std::future_status::ready &&
-         std::chrono::steady_clock::now() < deadline) {
-  }
+  front_->Start();
+  started_ = true;
 }
 
 bool HttpServer::Stop(std::chrono::milliseconds grace) {
-  if (!thread_.joinable()) return true;
-  server_->stop();
-  if (done_.wait_for(grace) == std::future_status::ready) {
-    thread_.join();
-    return true;
-  }
-  thread_.detach();
+  if (!started_) return true;
+  started_ = false;
+  stopping_ = true;
+  if (front_->Stop(grace)) return true;
   detached_ = true;
   return false;
+}
+
+std::string HttpServer::ServeBuffered(std::string bytes,
+                                      const std::string& remote_ip) {
+  return front_->ServeBuffered(std::move(bytes), remote_ip);
 }
 
 }  // namespace rfs::server::http

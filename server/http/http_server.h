@@ -3,21 +3,22 @@
 
 #include <spdlog/logger.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <functional>
-#include <future>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
-#include <thread>
 #include <vector>
 
 #include "core/status.h"
 #include "server/auth/auth.h"
+#include "server/http/connection.h"
 #include "server/http/errors.h"
+#include "server/http/front.h"
 #include "server/http/httplib_include.h"
 #include "server/http/metrics.h"
 
@@ -29,18 +30,28 @@ struct HttpOptions {
   // Both or neither: with them the server speaks only HTTPS.
   std::string tls_cert_file;
   std::string tls_key_file;
-  // Threads serving connections. A keep-alive connection holds its thread
-  // while it is open, so this bounds the concurrent connections served; more
-  // wait in the accept queue.
+  // Threads that run handlers. A connection holds one only while one of its
+  // requests is served: idle connections, TLS handshakes and request heads
+  // still arriving are handled by the connection front's own thread.
   int workers = 64;
-  double read_timeout_s = 15;   // Per socket read, also inside a body.
-  double write_timeout_s = 15;  // Per socket write.
-  double keep_alive_timeout_s = 5;
+  int max_connections = 4096;
+  // More from one client address are answered 429 and closed.
+  int max_connections_per_address = 256;
+  // Deadlines (whole head, body and write rates, keep-alive) and head
+  // limits (size, header count, target length): connection.h.
+  ConnectionOptions connection;
   int keep_alive_max_requests = 1000;
   // Bodies read into memory (JSON requests); larger ones get 413.
   uint64_t max_body_bytes = 1 << 20;
   // Bodies of streaming routes (upload chunks), checked by their handlers.
   uint64_t max_stream_bytes = 64ull << 20;
+  // JSON bodies nested deeper are refused (400) before they are parsed.
+  int max_json_depth = 64;
+  // Unknown bearer tokens a client address may present at once, and how
+  // many more a second after that; past it such requests get 429 without a
+  // lookup, while tokens that authenticated recently still pass.
+  int auth_failure_burst = 20;
+  double auth_failure_refill_per_s = 0.5;
 };
 
 // One request as a handler sees it, once authenticated and authorised.
@@ -90,6 +101,10 @@ struct Route {
   auth::ScopeSet scopes;
   Handler handler;             // Exactly one of the two.
   StreamingHandler streaming;  // POST, PATCH or DELETE only.
+  // For `handler` routes: a non-empty body must be application/json (415
+  // otherwise), UTF-8 and nested at most HttpOptions::max_json_depth deep
+  // (400 otherwise), checked before the handler runs.
+  bool json_body = true;
   // Served without a token (the web viewer's own files, which hold no data):
   // `scopes` is ignored and the handler sees an anonymous principal.
   bool public_access = false;
@@ -109,12 +124,17 @@ struct RouteInfo {
 using Authenticator = std::function<StatusOr<std::optional<auth::Principal>>(
     std::string_view token)>;
 
-// The HTTP front of the server, over cpp-httplib: routes with path templates,
-// bearer-token auth and scopes on every route, request ids (X-Request-Id,
-// taken from the request when well-formed, generated otherwise), JSON error
-// bodies for everything that goes wrong (also httplib's own 404/405/413), an
-// access log line per request (JSON, through spdlog) and request metrics.
-// Add routes, then Bind, then Start; Stop from any thread.
+// The HTTP front of the server: a connection front of its own (an epoll
+// thread for every connection, whole-head and body-rate deadlines, limits
+// per client address, TLS; front.h) hands whole request heads to worker
+// threads, where cpp-httplib parses and routes them. On every route: path
+// templates, bearer-token auth and scopes (with failed tokens rate-limited
+// per address), request ids (X-Request-Id, taken from the request when
+// well-formed, generated otherwise), byte ranges (ranges.h), JSON error
+// bodies for everything that goes wrong (also the library's own 404/405/413
+// and the front's 4xx), an access log line per request (JSON, through
+// spdlog) and request metrics. Add routes, then Bind, then Start; Stop from
+// any thread.
 class HttpServer {
  public:
   // `metrics` must outlive the server; `access_log` may be null (no log).
@@ -133,41 +153,74 @@ class HttpServer {
   // Creates the socket and binds it; returns the port. kInvalidArgument when
   // the TLS files do not load, kFailedPrecondition when the address is taken.
   StatusOr<int> Bind();
-  // Serves on a thread of its own until Stop.
+  // Serves on threads of its own until Stop.
   void Start();
-  // Stops accepting connections and waits up to `grace` for the requests in
-  // flight (and idle keep-alive connections, which close within the
-  // keep-alive timeout). True when every connection was done in time; when
-  // false, threads still run and the server must not be destroyed (the
+  // Stops accepting connections, closes idle ones and waits up to `grace`
+  // for the requests in flight. True when every request was done in time;
+  // when false, threads still run and the server must not be destroyed (the
   // process exits instead).
   bool Stop(std::chrono::milliseconds grace);
 
+  // After Bind: serves `bytes` as one connection from `remote_ip` would be,
+  // in this thread and without a socket, and returns the bytes it would have
+  // been sent (ConnectionFront::ServeBuffered).
+  std::string ServeBuffered(std::string bytes,
+                            const std::string& remote_ip = "127.0.0.1");
+
   bool tls() const { return !options_.tls_cert_file.empty(); }
   const HttpOptions& options() const { return options_; }
+  int open_connections() const;
 
  private:
   struct Entry;
+  class Router;
+  class AuthThrottle;
   void Install();
+  bool Serve(Connection& c, RequestHead& head, size_t head_bytes);
   void Dispatch(const Entry& entry,
                 const httplib::Request& req,
                 httplib::Response& res,
                 const httplib::ContentReader* content);
+  // The principal of the request's bearer token, or nullopt after writing
+  // the refusal (401, 403, 429 or a storage error).
+  std::optional<auth::Principal> Authorize(const Entry& entry,
+                                           const httplib::Request& req,
+                                           httplib::Response& res);
+  // Reads a handler route's body into `ex.body` and checks it; false after
+  // writing the refusal.
+  bool ReadBody(const Entry& entry,
+                Exchange& ex,
+                const httplib::ContentReader* content);
   void FillLibraryError(const httplib::Request& req, httplib::Response& res);
+  void LogRequest(const std::string& remote,
+                  const std::string& method,
+                  const std::string& path,
+                  const std::string& route,
+                  int status,
+                  double seconds,
+                  uint64_t bytes_in,
+                  uint64_t bytes_out,
+                  const std::string& request_id,
+                  const std::string& token_name);
 
   const HttpOptions options_;
   Authenticator authenticate_;
   Metrics& metrics_;
   std::shared_ptr<spdlog::logger> access_log_;
   std::vector<std::unique_ptr<Entry>> entries_;
-  std::unique_ptr<httplib::Server> server_;
-  std::thread thread_;
-  std::future<void> done_;
+  std::unique_ptr<Router> router_;
+  std::unique_ptr<AuthThrottle> throttle_;
+  std::unique_ptr<TlsContext> tls_context_;
+  std::unique_ptr<ConnectionFront> front_;
+  std::atomic<bool> stopping_{false};
+  bool started_ = false;
   bool detached_ = false;
 };
 
 // Reads and drops a streaming body of up to `max_bytes` (so that a refused
 // request leaves the connection usable); larger bodies are left unread and
-// the connection is marked for closing.
+// the connection is marked for closing (the front then half-closes it and
+// drains a little, so that the answer still reaches the client).
 void DiscardBody(const httplib::Request& req,
                  httplib::Response& res,
                  const httplib::ContentReader& content,
