@@ -25,6 +25,7 @@ namespace rfs {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 namespace tiles = server::tiles;
 using testing::Body;
 using testing::ErrorCode;
@@ -571,6 +572,10 @@ TEST(ViewerFilesTest, TheViewerIsServedWithoutAToken) {
     auto r = c->Get(bad);
     ASSERT_TRUE(r) << bad;
     EXPECT_EQ(r->status, 404) << bad;
+    // The answer names the request, never the server's folders.
+    EXPECT_THAT(r->body, Not(HasSubstr(rfs::testing::SourceDir().string())))
+        << bad;
+    EXPECT_THAT(r->body, Not(HasSubstr("/web/app"))) << bad;
   }
   auto leaflet = c->Get("/web/vendor/leaflet/leaflet.js");
   ASSERT_TRUE(leaflet);
@@ -579,7 +584,7 @@ TEST(ViewerFilesTest, TheViewerIsServedWithoutAToken) {
     EXPECT_EQ(leaflet->status, 200);
   } else {
     EXPECT_EQ(leaflet->status, 404);
-    EXPECT_THAT(leaflet->body, HasSubstr("npm ci"));
+    EXPECT_THAT(leaflet->body, HasSubstr("not installed on this server"));
   }
   // The API still needs its token.
   EXPECT_EQ(c->Get("/api/v1/surveys")->status, 401);
@@ -588,7 +593,7 @@ TEST(ViewerFilesTest, TheViewerIsServedWithoutAToken) {
   auto r = no_viewer.Client("")->Get("/");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 404);
-  EXPECT_THAT(r->body, HasSubstr("--web-dir"));
+  EXPECT_THAT(r->body, HasSubstr("this server has no web viewer"));
 }
 
 }  // namespace

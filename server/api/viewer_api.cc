@@ -1,5 +1,6 @@
 #include "server/api/viewer_api.h"
 
+#include <spdlog/spdlog.h>
 #include <sys/stat.h>
 
 #include <charconv>
@@ -270,18 +271,20 @@ struct ViewerApi::Impl {
     struct stat st {};
     if (options.web_dir.empty() || ::stat(file.c_str(), &st) != 0 ||
         !S_ISREG(st.st_mode)) {
+      // Where the viewer lives is the operator's business, not the client's:
+      // the log says it.
       if (vendor) {
+        spdlog::warn("Leaflet is not installed: run `npm ci` in {}",
+                     options.web_dir.string());
         return NotFound(ex,
-                        "Leaflet is not installed: run `npm ci` in " +
-                            options.web_dir.string() + " (scripts/test does)",
+                        "the viewer's third-party files are not installed on "
+                        "this server",
                         {{"file", file.filename().string()}});
       }
       return NotFound(ex,
                       options.web_dir.empty()
-                          ? std::string("this server has no web viewer "
-                                        "(start it with --web-dir)")
-                          : "no file " + ex.req.path + " in the viewer (" +
-                                options.web_dir.string() + ")");
+                          ? std::string("this server has no web viewer")
+                          : "no file " + ex.req.path + " in the viewer");
     }
     if (st.st_size > kMaxStaticBytes) {
       return ex.StatusError(InternalError("static file too large"));

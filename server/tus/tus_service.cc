@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstring>
 
+#include "core/text.h"
 #include "server/api/render.h"
 #include "server/http/encoding.h"
 #include "server/http/params.h"
@@ -536,6 +537,17 @@ void TusService::HandleCreate(http::Exchange& ex) {
       return;
     }
   }
+  // Stored text is UTF-8 by construction: listings print it as JSON.
+  for (const auto& [key, value] : *metadata) {
+    if (!IsValidUtf8(value)) {
+      ex.Error(400,
+               http::code::kInvalidArgument,
+               "the Upload-Metadata value of '" + EscapeBytes(key) +
+                   "' is not UTF-8: '" + EscapeBytes(value) + "'",
+               {{"header", "Upload-Metadata"}, {"key", EscapeBytes(key)}});
+      return;
+    }
+  }
   const std::string sha256 = Lower(metadata->at("sha256"));
   if (!storage::IsSha256Hex(sha256)) {
     ex.Error(400,
@@ -560,7 +572,7 @@ void TusService::HandleCreate(http::Exchange& ex) {
   r.id = *id;
   r.length_bytes = *length;
   r.sha256 = sha256;
-  r.filename = metadata->at("filename").substr(0, 255);
+  r.filename = std::string(TruncateUtf8(metadata->at("filename"), 255));
   r.metadata = raw_metadata;
   r.owner_token = ex.principal.token_key;
   r.created_at = now;
@@ -995,11 +1007,14 @@ void TusService::AddRoutes(http::HttpServer& server) {
               auth::ScopeSet::Any(),
               [this](http::Exchange& ex) { HandleOptions(ex); },
               nullptr});
-  server.Add({"POST",
-              base,
-              writers,
-              [this](http::Exchange& ex) { HandleCreate(ex); },
-              nullptr});
+  // Creation carries no JSON: a body is refused by the handler itself.
+  http::Route create{"POST",
+                     base,
+                     writers,
+                     [this](http::Exchange& ex) { HandleCreate(ex); },
+                     nullptr};
+  create.json_body = false;
+  server.Add(std::move(create));
   server.Add({"GET",
               base,
               readers,
