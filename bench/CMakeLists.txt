@@ -58,8 +58,8 @@ target_compile_definitions(rfs_fingerprint_bench PRIVATE RFS_CONFIGURED_DATA_DIR
 # Localisation over HTTP (issue 10): /locate latency for 50 / 500 / 5,000
 # sites beside the library's, and requests/s under wrk with 50 connections.
 add_executable(rfs_locate_bench locate_bench.cc)
-target_link_libraries(rfs_locate_bench PRIVATE rfs_bench_util rfs::server rfs_fingerprint_testing
-                                               rfs_ingest_testing rfs_warnings)
+target_link_libraries(rfs_locate_bench PRIVATE rfs_bench_util rfs::server rfs_server_seed
+                                               rfs_warnings)
 
 # RGB-D odometry (issue 7): ATE, RPE and ms per frame (SIFT and ORB, one and two threads) on TUM
 # fr1_xyz and 7-Scenes, beside Open3D's RGB-D odometry (open3d_rgbd_odometry.py); docs/algorithms.md

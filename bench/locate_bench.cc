@@ -11,24 +11,15 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "bench/bench_util.h"
 #include "bench/wrk.h"
 #include "fingerprint/localizer.h"
-#include "fingerprint/testing/synthetic.h"
-#include "ingest/ingest.h"
-#include "ingest/testing/synthetic_bundle.h"
-#include "server/auth/auth.h"
-#include "server/fingerprints/map_codec.h"
-#include "server/http/encoding.h"
 #include "server/http/httplib_include.h"
 #include "server/server.h"
-#include "storage/data_dir.h"
-#include "storage/fingerprint_store.h"
+#include "server/testing/seeded_data_dir.h"
 
 namespace {
 
@@ -39,19 +30,6 @@ using rfs::bench::Emit;
 double Percentile(std::vector<double> v, double f) {
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<size_t>(f * v.size()))];
-}
-
-nlohmann::json Body(const std::string& map_id,
-                    const std::vector<rfs::WifiScan>& window) {
-  nlohmann::json readings = nlohmann::json::array();
-  for (const auto& s : window) {
-    for (const auto& r : s.readings) {
-      readings.push_back({{"bssid", r.bssid.ToString()},
-                          {"rssi_dbm", r.rssi_dbm},
-                          {"t", s.t.seconds()}});
-    }
-  }
-  return {{"map", map_id}, {"method", "kl"}, {"readings", readings}};
 }
 
 }  // namespace
@@ -65,63 +43,25 @@ int main(int argc, char** argv) {
   fs::remove_all(work);
   fs::create_directories(work);
   const fs::path data = work / "data";
-  fp::testing::SyntheticRadio radio = fp::testing::RandomRadio(100, 100, 60, 5);
-  radio.sensitivity_dbm = -150;  // Every AP heard: 100 per scan.
   std::vector<int> kSites = {50, 500, 5000};
   if (argc > 4) {
     kSites.clear();
     for (int i = 4; i < argc; ++i) kSites.push_back(std::atoi(argv[i]));
   }
-  std::vector<std::string> map_ids;
+  std::fprintf(stderr, "locate_bench: seeding the maps\n");
+  auto seeded = rfs::server::testing::SeedDataDir(data, kSites);
+  if (!seeded.ok()) {
+    std::fprintf(
+        stderr, "locate_bench: %s\n", seeded.status().ToString().c_str());
+    return 1;
+  }
+  const std::vector<std::string>& map_ids = seeded->map_ids;
+  const std::string& token = seeded->locate_token;
   std::vector<fp::Localizer> localizers;
-  std::string token;
-  {
-    auto dir = rfs::storage::DataDir::Open(data, true);
-    if (!dir.ok()) return 1;
-    auto t = rfs::server::auth::CreateToken(
-        dir->db(), "bench", rfs::storage::TokenScope::kLocate);
-    if (!t.ok()) return 1;
-    token = t->secret;
-    // The maps belong to a survey (a foreign key): a tiny synthetic one.
-    rfs::ingest::testing::SyntheticOptions o;
-    o.frames = 2;
-    o.survey_id = "locate-bench";
-    const fs::path bundle = work / "b.tar";
-    if (!rfs::ingest::testing::WriteSyntheticBundle(
-             rfs::ingest::testing::MakeSyntheticSurvey(o), bundle)
-             .ok()) {
-      return 1;
-    }
-    rfs::ingest::IngestOptions io;
-    io.spool_dir = dir->spool_dir();
-    io.now = rfs::server::http::Now();
-    rfs::ingest::ValidationReport report;
-    if (!rfs::ingest::IngestBundle(bundle, dir->db(), dir->frames(), io, report)
-             .ok()) {
-      return 1;
-    }
-    rfs::storage::FingerprintStore store(dir->db());
-    for (int sites : kSites) {
-      std::fprintf(stderr, "locate_bench: a map of %d sites\n", sites);
-      fp::FingerprintMap map =
-          fp::testing::GridMap(radio, sites, 100, 60, 20, 9);
-      rfs::storage::NewFingerprintMap m;
-      m.survey_id = rfs::SurveyId("locate-bench");
-      m.name = std::to_string(sites) + " sites";
-      auto id = store.Insert(m, rfs::server::http::Now());
-      rfs::storage::FingerprintMapContent c;
-      c.cbor = rfs::server::fingerprints::EncodeMapCbor(map);
-      c.site_count = sites;
-      c.ap_count = 100;
-      if (!id.ok() ||
-          !store.SaveContent(*id, c, rfs::server::http::Now()).ok()) {
-        return 1;
-      }
-      map_ids.push_back(std::to_string(*id));
-      auto localizer = fp::Localizer::Create(std::move(map));
-      if (!localizer.ok()) return 1;
-      localizers.push_back(std::move(*localizer));
-    }
+  for (fp::FingerprintMap& map : seeded->maps) {
+    auto localizer = fp::Localizer::Create(std::move(map));
+    if (!localizer.ok()) return 1;
+    localizers.push_back(std::move(*localizer));
   }
   rfs::server::ServerOptions o;
   o.data_dir = data;
@@ -133,18 +73,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   // 3-scan windows at random places (a phone's last 3 s).
-  std::mt19937_64 rng(17);
-  std::uniform_real_distribution<double> x(0, 100), y(0, 60);
-  std::vector<std::vector<rfs::WifiScan>> windows;
-  for (int q = 0; q < 300; ++q) {
-    const Eigen::Vector2d p(x(rng), y(rng));
-    std::vector<rfs::WifiScan> w;
-    for (int k = 0; k < 3; ++k) {
-      w.push_back(fp::testing::SyntheticScan(
-          radio, rfs::Time::FromSeconds(2e9 + q * 10 + k), p, rng));
-    }
-    windows.push_back(std::move(w));
-  }
+  const auto windows =
+      rfs::server::testing::QueryWindows(seeded->radio, 300, 17);
   httplib::Client client((*server)->url());
   client.set_bearer_token_auth(token);
   client.set_keep_alive(true);
@@ -154,7 +84,7 @@ int main(int argc, char** argv) {
   for (size_t m = 0; m < map_ids.size(); ++m) {
     std::vector<double> http_ms, lib_ms;
     for (const auto& w : windows) {
-      const std::string body = Body(map_ids[m], w).dump();
+      const std::string body = rfs::server::testing::LocateBody(map_ids[m], w);
       auto start = std::chrono::steady_clock::now();
       auto res = client.Post("/api/v1/locate", body, "application/json");
       http_ms.push_back(rfs::bench::SecondsSince(start) * 1e3);
@@ -198,7 +128,8 @@ int main(int argc, char** argv) {
       std::ofstream lua(script);
       lua << "wrk.method = \"POST\"\n"
           << "wrk.headers[\"Content-Type\"] = \"application/json\"\n"
-          << "wrk.body = [==[" << Body(map_ids[m], windows[0]).dump()
+          << "wrk.body = [==["
+          << rfs::server::testing::LocateBody(map_ids[m], windows[0])
           << "]==]\n";
     }
     std::fprintf(stderr,

@@ -48,6 +48,8 @@ inline constexpr double kMinNoiseDbm = -150.0;
 inline constexpr double kMaxRangeM = 100.0;
 inline constexpr int kMaxScanBeams = 16384;
 inline constexpr double kMaxAngleIncrementRad = 0.5;
+// manifest.json and landmarks.json may nest arrays and objects this deep.
+inline constexpr int kMaxJsonDepth = 64;
 
 // One entry of landmarks.json: the QR code's text (which encodes its pose) and
 // its printed size.

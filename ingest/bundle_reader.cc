@@ -15,6 +15,7 @@
 #include <unordered_set>
 
 #include "core/qr_landmark.h"
+#include "core/text.h"
 #include "ingest/internal/csv.h"
 #include "storage/sha256.h"
 
@@ -411,7 +412,14 @@ class WifiStream : public CsvStream<WifiRow> {
              WifiRow& row) override {
     bool ok = TimeField(line, f[0], row.t);
     ok = Field(line, 1, Bssid::Parse(f[1]), row.reading.bssid) && ok;
-    row.reading.ssid = std::string(f[2]);
+    // Stored and shown as text: an SSID that is not UTF-8 must be written
+    // escaped by the recorder.
+    if (IsValidUtf8(f[2])) {
+      row.reading.ssid = std::string(f[2]);
+    } else {
+      Error(line, "ssid", "is not UTF-8: '" + std::string(f[2]) + "'");
+      ok = false;
+    }
     int64_t freq = 0;
     if (Field(line, 3, ParseInt64Field(f[3]), freq)) {
       // 0 means unknown; otherwise the 2.4, 5 and 6 GHz bands.
@@ -698,6 +706,14 @@ class LandmarksMember : public MemberHandler {
   void Feed(std::string_view chunk) override { text_.append(chunk); }
   Status Finish() override {
     const std::string file(kLandmarksMember);
+    if (JsonNestingDepth(text_, kMaxJsonDepth) > kMaxJsonDepth) {
+      report_.AddError(file,
+                       0,
+                       "",
+                       "nests arrays and objects deeper than " +
+                           std::to_string(kMaxJsonDepth) + " levels");
+      return Status::Ok();
+    }
     auto j = nlohmann::json::parse(text_, nullptr, false);
     if (j.is_discarded() || !j.is_object() || !j.contains("landmarks") ||
         !j["landmarks"].is_array()) {

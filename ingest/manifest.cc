@@ -7,6 +7,8 @@
 #include <set>
 
 #include "core/angle.h"
+#include "core/text.h"
+#include "ingest/bundle_format.h"
 
 namespace rfs::ingest {
 namespace {
@@ -273,16 +275,29 @@ Status ValidateMemberPath(std::string_view path) {
 StatusOr<Manifest> ParseManifest(std::string_view text,
                                  ValidationReport& report) {
   const int64_t errors_before = report.error_count();
+  if (JsonNestingDepth(text, kMaxJsonDepth) > kMaxJsonDepth) {
+    report.AddError(kManifestFile,
+                    0,
+                    "",
+                    "nests arrays and objects deeper than " +
+                        std::to_string(kMaxJsonDepth) + " levels");
+    return report.ToStatus();
+  }
   json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) {
     // Re-parse with exceptions only to get nlohmann's byte position for the
-    // message.
+    // message (without the library's own "[json.exception...]" tag).
     std::string where = "not valid JSON";
     try {
       const json ignored = json::parse(text);
       (void)ignored;
     } catch (const json::parse_error& e) {
-      where = std::string("not valid JSON: ") + e.what();
+      std::string what = e.what();
+      if (const size_t tag = what.find("] ");
+          what.starts_with("[json.") && tag != std::string::npos) {
+        what.erase(0, tag + 2);
+      }
+      where = "not valid JSON: " + what;
     }
     report.AddError(kManifestFile, 0, "", where);
     return report.ToStatus();

@@ -1,5 +1,7 @@
 #include "ingest/validation.h"
 
+#include "core/text.h"
+
 namespace rfs::ingest {
 
 std::string ValidationIssue::ToString() const {
@@ -12,6 +14,11 @@ std::string ValidationIssue::ToString() const {
 }
 
 void ValidationReport::Add(ValidationIssue issue) {
+  // Messages quote the input; a report is shown and stored as text, so
+  // whatever bytes the input held are escaped here, once.
+  issue.file = EscapeBytes(issue.file);
+  issue.field = EscapeBytes(issue.field);
+  issue.message = EscapeBytes(issue.message);
   if (issue.severity == Severity::kError) {
     ++error_count_;
   } else {

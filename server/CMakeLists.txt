@@ -70,6 +70,13 @@ add_library(rfs_http_testing STATIC http/testing/raw_http.cc)
 target_include_directories(rfs_http_testing PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rfs_http_testing PRIVATE rfs_warnings)
 
+# A data directory with tokens, a survey and fingerprint maps, for the locate
+# benchmark, the HTTP fuzz target and the hostile-request tests.
+add_library(rfs_server_seed STATIC testing/seeded_data_dir.cc)
+target_link_libraries(rfs_server_seed
+  PUBLIC rfs::server rfs_fingerprint_testing
+  PRIVATE rfs_ingest_testing rfs_warnings)
+
 # Helpers for tests and benchmarks that need a realistic occupancy grid.
 add_library(rfs_tiles_testing STATIC tiles/testing/floor_plan.cc)
 target_link_libraries(rfs_tiles_testing PUBLIC rfs::server PRIVATE rfs_warnings)

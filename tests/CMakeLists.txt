@@ -72,6 +72,19 @@ rfs_add_tests(upload_test
   DEPS rfs_server_testing)
 add_dependencies(upload_test rfsurvey)
 
+# Hostile clients against a real `rfsurvey serve`, and a minute's soak of
+# /locate load mixed with them.
+rfs_add_tests(hostile_requests_test
+  SOURCES hostile_requests_test.cc
+  DEPS rfs_server_testing rfs_server_seed rfs_http_testing)
+add_dependencies(hostile_requests_test rfsurvey)
+
+rfs_add_tests(locate_soak_test
+  SOURCES locate_soak_test.cc
+  DEPS rfs_server_testing rfs_server_seed rfs_http_testing
+  LABEL long TIMEOUT 300)
+add_dependencies(locate_soak_test rfsurvey)
+
 rfs_add_tests(server_process_test
   SOURCES server_process_test.cc
   DEPS rfs_server_testing)
@@ -104,17 +117,25 @@ add_test(NAME check_includes_test
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_includes_test.py
                  ${PROJECT_SOURCE_DIR}/scripts/check-includes)
 
-# The bundle parsers' fuzz target. GCC builds replay it over the seeds plus deterministic
-# mutations in every test run; scripts/fuzz builds it with clang's libFuzzer (RFS_FUZZ=ON).
+# The fuzz targets: the bundle parsers, and the server's request handling from raw bytes. GCC
+# builds replay each over its seeds plus deterministic mutations in every test run; scripts/fuzz
+# builds them with clang's libFuzzer (RFS_FUZZ=ON).
 if(RFS_FUZZ)
   add_executable(bundle_fuzz fuzz/bundle_fuzz.cc)
   target_link_libraries(bundle_fuzz PRIVATE rfs::ingest rfs_ingest_testing)
   target_link_options(bundle_fuzz PRIVATE -fsanitize=fuzzer)
+  add_executable(http_fuzz fuzz/http_fuzz.cc)
+  target_link_libraries(http_fuzz PRIVATE rfs::server rfs_server_seed)
+  target_link_options(http_fuzz PRIVATE -fsanitize=fuzzer)
 else()
   add_executable(bundle_fuzz_replay fuzz/bundle_fuzz.cc fuzz/replay_main.cc)
   target_link_libraries(bundle_fuzz_replay PRIVATE rfs::ingest rfs_ingest_testing rfs_warnings)
   add_test(NAME bundle_fuzz_replay
            COMMAND bundle_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds 1000)
+  add_executable(http_fuzz_replay fuzz/http_fuzz.cc fuzz/replay_main.cc)
+  target_link_libraries(http_fuzz_replay PRIVATE rfs::server rfs_server_seed rfs_warnings)
+  add_test(NAME http_fuzz_replay
+           COMMAND http_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/http_seeds 200)
 endif()
 
 # Variant dpslam through the binary on a short simulated survey (issue 8).

@@ -180,6 +180,10 @@ void RegisterServe(CommandRegistry& registry) {
                 "Open connections at most (more get 503)")
       ->check(CLI::Range(16, 1 << 20))
       ->capture_default_str();
+  c->add_option("--trusted-proxy",
+                o.http.trusted_proxies,
+                "A load balancer's address whose X-Forwarded-For names the "
+                "client (repeatable)");
   c->add_option("--max-connections-per-address",
                 o.http.max_connections_per_address,
                 "Open connections one client address may hold (more get 429)")

@@ -4,6 +4,7 @@
 #include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <poll.h>
 #include <sys/epoll.h>
 #include <sys/eventfd.h>
 #include <sys/resource.h>
@@ -27,6 +28,10 @@ constexpr auto kLingerTime = std::chrono::seconds(2);
 constexpr auto kRefusalWriteTime = std::chrono::seconds(5);
 constexpr auto kExpireEvery = std::chrono::milliseconds(50);
 constexpr auto kAcceptPause = std::chrono::milliseconds(100);
+// How long a worker that answered a keep-alive request waits on the same
+// connection for the next one before handing it back to the event thread:
+// a client that asks again at once saves two thread hand-offs.
+constexpr auto kLinger = std::chrono::milliseconds(2);
 
 Clock::time_point After(Clock::time_point t, double seconds) {
   return t + std::chrono::duration_cast<Clock::duration>(
@@ -605,6 +610,9 @@ void ConnectionFront::WorkerLoop() {
     bool keep = false;
     try {
       keep = serve_(s->c, s->serving, s->serving_head_bytes);
+      while (keep && !stopping_ && NextRequestHere(*s)) {
+        keep = serve_(s->c, s->serving, s->serving_head_bytes);
+      }
     } catch (...) {
       keep = false;  // The serve function reports its own failures.
     }
@@ -615,6 +623,42 @@ void ConnectionFront::WorkerLoop() {
       returned_.emplace_back(fd, keep);
     }
     Wake();
+  }
+}
+
+bool ConnectionFront::NextRequestHere(Slot& s) {
+  const Clock::time_point until = Clock::now() + kLinger;
+  while (true) {
+    while (ReadAllowance(s.c, options_.connection) > 0) {
+      const size_t old = s.c.in.size();
+      const size_t chunk =
+          std::min(ReadAllowance(s.c, options_.connection), kReadChunk);
+      s.c.in.resize(old + chunk);
+      size_t got = 0;
+      const Transport::Io io =
+          s.c.transport->Read(s.c.in.data() + old, chunk, got);
+      s.c.in.resize(old + (io == Transport::Io::kOk ? got : 0));
+      if (io != Transport::Io::kOk) break;
+    }
+    if (s.c.in.find_first_not_of("\r\n") != std::string::npos) {
+      // Anything but a whole request (a refusal, a head still arriving)
+      // goes back to the front, which keeps the deadlines.
+      NextStep step = Examine(s.c, options_.connection);
+      if (step.kind != NextStep::Kind::kServe) return false;
+      s.serving = std::move(step.head);
+      s.serving_head_bytes = step.head_bytes;
+      return true;
+    }
+    {
+      std::lock_guard lock(mu_);
+      if (!work_.empty()) return false;  // Others wait for a worker.
+    }
+    const auto left = std::chrono::duration_cast<std::chrono::microseconds>(
+        until - Clock::now());
+    if (left.count() <= 0 || s.fd() < 0) return false;
+    pollfd p{s.fd(), POLLIN, 0};
+    const timespec wait{0, static_cast<long>(left.count()) * 1000};
+    if (::ppoll(&p, 1, &wait, nullptr) <= 0) return false;
   }
 }
 

@@ -94,6 +94,10 @@ class ConnectionFront {
   void Watch(Slot& s, uint32_t events);
   void Close(int fd);
   void WorkerLoop();
+  // On a worker, after a keep-alive answer: true when the connection's next
+  // request is whole (arrived already, or within a moment while no other
+  // request waits for a worker); it is then in `s.serving`.
+  bool NextRequestHere(Slot& s);
   void Wake();
 
   const FrontOptions options_;

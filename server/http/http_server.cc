@@ -1,5 +1,6 @@
 #include "server/http/http_server.h"
 
+#include <arpa/inet.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -291,12 +292,12 @@ std::optional<auth::Principal> HttpServer::Authorize(
                request_id);
     return std::nullopt;
   }
-  if (const std::optional<int> wait =
-          throttle_->Blocked(req.remote_addr, token)) {
+  const std::string& client = t_request.remote;
+  if (const std::optional<int> wait = throttle_->Blocked(client, token)) {
     WriteError(res,
                Error(429,
                      code::kTooManyRequests,
-                     "too many unknown tokens from " + req.remote_addr +
+                     "too many unknown tokens from " + client +
                          "; try again in " + std::to_string(*wait) + " s",
                      {{"retry_after_s", *wait}}),
                request_id);
@@ -308,7 +309,7 @@ std::optional<auth::Principal> HttpServer::Authorize(
     return std::nullopt;
   }
   if (!principal->has_value()) {
-    throttle_->Failed(req.remote_addr);
+    throttle_->Failed(client);
     res.set_header("WWW-Authenticate",
                    "Bearer realm=\"rfsurvey\", error=\"invalid_token\"");
     WriteError(
@@ -528,6 +529,27 @@ void HttpServer::FillLibraryError(const httplib::Request& req,
              request_id);
 }
 
+std::string HttpServer::ClientAddress(const httplib::Request& req) const {
+  const auto& trusted = options_.trusted_proxies;
+  if (std::find(trusted.begin(), trusted.end(), req.remote_addr) ==
+          trusted.end() ||
+      !req.has_header("X-Forwarded-For")) {
+    return req.remote_addr;
+  }
+  // The proxy appends the address it saw; what comes before is the client's
+  // word and is not believed.
+  const std::string forwarded = req.get_header_value("X-Forwarded-For");
+  std::string last = forwarded.substr(forwarded.rfind(',') + 1);
+  last.erase(0, last.find_first_not_of(' '));
+  last.erase(last.find_last_not_of(' ') + 1);
+  unsigned char scratch[sizeof(in6_addr)];
+  if (inet_pton(AF_INET, last.c_str(), scratch) == 1 ||
+      inet_pton(AF_INET6, last.c_str(), scratch) == 1) {
+    return last;
+  }
+  return req.remote_addr;
+}
+
 void HttpServer::LogRequest(const std::string& remote,
                             const std::string& method,
                             const std::string& path,
@@ -573,7 +595,8 @@ void HttpServer::Install() {
       std::max(options_.max_body_bytes, options_.max_stream_bytes)));
 
   svr.set_pre_routing_handler(
-      [](const httplib::Request& req, httplib::Response& res) {
+      [this](const httplib::Request& req, httplib::Response& res) {
+        t_request.remote = ClientAddress(req);
         const std::string given = req.get_header_value("X-Request-Id");
         t_request.request_id = IsGoodRequestId(given) ? given : NewRequestId();
         res.set_header("X-Request-Id", t_request.request_id);

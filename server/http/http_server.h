@@ -52,6 +52,10 @@ struct HttpOptions {
   // lookup, while tokens that authenticated recently still pass.
   int auth_failure_burst = 20;
   double auth_failure_refill_per_s = 0.5;
+  // Load balancers whose X-Forwarded-For is believed: for a request from
+  // one of these addresses, the client is the last address that header
+  // names (for the token rate limit and the access log).
+  std::vector<std::string> trusted_proxies;
 };
 
 // One request as a handler sees it, once authenticated and authorised.
@@ -192,6 +196,8 @@ class HttpServer {
                 Exchange& ex,
                 const httplib::ContentReader* content);
   void FillLibraryError(const httplib::Request& req, httplib::Response& res);
+  // The client's address: the peer's, or a trusted proxy's X-Forwarded-For.
+  std::string ClientAddress(const httplib::Request& req) const;
   void LogRequest(const std::string& remote,
                   const std::string& method,
                   const std::string& path,

@@ -358,6 +358,28 @@ TEST(HttpServerTest, UnknownTokensAreRateLimitedPerAddressNotValidOnes) {
   EXPECT_EQ(with("guess-later")->status, 401);
 }
 
+TEST(HttpServerTest, BehindATrustedProxyTheLimitIsPerForwardedClient) {
+  Fixture f([](HttpOptions& o) {
+    o.auth_failure_burst = 2;
+    o.auth_failure_refill_per_s = 0.01;
+    o.trusted_proxies = {"127.0.0.1"};
+  });
+  auto guess = [&](const std::string& forwarded) {
+    return testing::Exchange(f.port(),
+                             "GET /ping HTTP/1.1\r\n" + kHost +
+                                 "X-Forwarded-For: " + forwarded +
+                                 "\r\nAuthorization: Bearer guess\r\n\r\n")
+        ->status;
+  };
+  EXPECT_EQ(guess("10.1.1.1"), 401);
+  EXPECT_EQ(guess("10.1.1.1"), 401);
+  EXPECT_EQ(guess("10.1.1.1"), 429);
+  // Another client behind the same proxy is not held up; what a client
+  // writes before the proxy's own entry is not believed.
+  EXPECT_EQ(guess("10.1.1.1, 10.2.2.2"), 401);
+  EXPECT_EQ(guess("10.3.3.3,10.1.1.1"), 429);
+}
+
 TEST(HttpServerTest, TheLogOfAMalformedRequestNamesNoEarlierPrincipal) {
   Fixture f([](HttpOptions& o) { o.workers = 1; });
   auto c = RawConnection::Open(f.port());

@@ -4,10 +4,19 @@
 
 #include <cmath>
 
+#include "core/text.h"
+
 namespace rfs::server::http {
 
 void AppendJsonString(std::string& out, std::string_view text) {
   static constexpr char kHex[] = "0123456789abcdef";
+  // Text stored before it was checked at entry must not make the output
+  // invalid JSON: its bad bytes are written escaped instead.
+  std::string escaped;
+  if (!IsValidUtf8(text)) {
+    escaped = EscapeBytes(text);
+    text = escaped;
+  }
   out += '"';
   for (char c : text) {
     switch (c) {

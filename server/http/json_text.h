@@ -7,7 +7,8 @@
 namespace rfs::server::http {
 
 // Appends `text` as a JSON string literal (quotes, backslashes and control
-// characters escaped; other bytes as they are, so the text must be UTF-8).
+// characters escaped; text that is not UTF-8 is written as EscapeBytes gives
+// it, so the output is always valid JSON).
 // For hot paths (the access log, survey lists) that would otherwise build a
 // JSON document just to print it.
 void AppendJsonString(std::string& out, std::string_view text);

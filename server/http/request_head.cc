@@ -364,6 +364,14 @@ ParsedHead ParseRequestHead(std::string_view head, const HeadLimits& limits) {
   HeaderFacts facts;
   std::vector<bool> forward(lines.size(), true);
   for (size_t i = 1; i < lines.size(); ++i) {
+    if (lines[i].size() > limits.max_line_bytes) {
+      out.error =
+          Refuse(431,
+                 code::kHeadersTooLarge,
+                 "a header line is longer than the " +
+                     std::to_string(limits.max_line_bytes) + " bytes accepted");
+      return out;
+    }
     bool keep = true;
     if (auto e = ParseHeaderLine(lines[i], facts, keep)) {
       out.error = std::move(e);

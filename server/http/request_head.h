@@ -15,6 +15,7 @@ struct HeadLimits {
   // is answered 431 as soon as that many bytes arrived without its end.
   size_t max_head_bytes = 16 << 10;
   size_t max_headers = 100;           // More: 431.
+  size_t max_line_bytes = 8 << 10;    // A longer header line: 431.
   size_t max_target_bytes = 8 << 10;  // A longer request-target: 414.
 };
 

@@ -141,6 +141,9 @@ TEST(ParseRequestHeadTest, HeaderLineRules) {
   std::string many = "GET / HTTP/1.1\r\nHost: x\r\n";
   for (int i = 0; i < 100; ++i) many += "X-" + std::to_string(i) + ": v\r\n";
   EXPECT_EQ(StatusOf(many + "\r\n"), 431);
+  EXPECT_EQ(StatusOf("GET / HTTP/1.1\r\nHost: x\r\nX-Long: " +
+                     std::string(9000, 'a') + "\r\n\r\n"),
+            431);
 }
 
 TEST(ParseRequestHeadTest, Http10ClosesUnlessKeptAlive) {
