@@ -332,13 +332,31 @@ void JobRunner::RunOne(JobRecord job, const JobKind& kind) {
     if (!result.status().context().empty()) {
       details["context"] = result.status().context();
     }
-    error_json = nlohmann::json{
-        {"code",
-         shared->error_code.empty() ? DefaultErrorCode(result.status())
-                                    : shared->error_code},
-        {"message", result.status().message()},
-        {"details",
-         details}}.dump();
+    std::string message = result.status().message();
+    const StatusCode c = result.status().code();
+    if (c == StatusCode::kInternal || c == StatusCode::kIoError) {
+      // What failed inside (an exception's text, a file of the server's) is
+      // the operator's to read, in the log; the job says where to look.
+      spdlog::error("job {} ({}): {}",
+                    job.id.value(),
+                    job.kind,
+                    result.status().ToString());
+      message =
+          std::string(c == StatusCode::kIoError
+                          ? "the server could not read or write its storage"
+                          : "internal error") +
+          "; the server log has the details under job " +
+          std::to_string(job.id.value());
+      details = nlohmann::json::object();
+    }
+    error_json =
+        nlohmann::json{
+            {"code",
+             shared->error_code.empty() ? DefaultErrorCode(result.status())
+                                        : shared->error_code},
+            {"message", message},
+            {"details", details}}
+            .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   }
   const std::string& worker = options_.instance_id;
   std::optional<JobState> terminal;

@@ -138,7 +138,12 @@ TEST_F(JobRunnerTest, RetriesTransientFailuresAndFailsOthersAtOnce) {
   EXPECT_EQ(rf.state, JobState::kDone);
   EXPECT_EQ(rf.attempts, 2);
   EXPECT_EQ(rf.result_json, R"({"attempt":2})");
-  EXPECT_THAT(rf.error_json, ::testing::HasSubstr("disk hiccup"));
+  // The storage's own words go to the log; the job names where to look.
+  EXPECT_THAT(rf.error_json,
+              ::testing::HasSubstr("could not read or write its storage"));
+  EXPECT_THAT(rf.error_json, ::testing::Not(::testing::HasSubstr("hiccup")));
+  EXPECT_THAT(rf.error_json,
+              ::testing::HasSubstr("under job " + std::to_string(f.value())));
   const JobRecord rb = WaitFor(b, Ended);
   EXPECT_EQ(rb.state, JobState::kFailed);
   EXPECT_EQ(rb.attempts, 1);
