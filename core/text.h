@@ -2,6 +2,8 @@
 #define RFS_CORE_TEXT_H_
 
 #include <cstddef>
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -24,6 +26,10 @@ std::string EscapeBytes(std::string_view text);
 // The longest prefix of `text` of at most `max_bytes` that does not cut a
 // multi-byte character in two (for well-formed input).
 std::string_view TruncateUtf8(std::string_view text, size_t max_bytes);
+
+// A non-negative decimal integer: 1 to 18 digits, nothing else (no sign, no
+// blanks), so that it always fits an int64_t; nullopt for anything else.
+std::optional<int64_t> ParseNonNegative(std::string_view text);
 
 // The deepest nesting of arrays and objects in JSON text, counted without
 // parsing it (brackets inside strings do not count), stopping as soon as it

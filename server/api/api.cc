@@ -81,7 +81,7 @@ void SurveyNotFound(http::Exchange& ex, const std::string& id) {
 }
 
 std::optional<JobId> ParseJobId(http::Exchange& ex) {
-  const auto id = http::ParseNonNegative(ex.PathParam(1));
+  const auto id = ParseNonNegative(ex.PathParam(1));
   if (!id) {
     ex.Error(404, http::code::kNotFound, "no job '" + ex.PathParam(1) + "'");
     return std::nullopt;
@@ -454,7 +454,7 @@ void Api::CreateRun(http::Exchange& ex) {
 }
 
 void Api::GetRun(http::Exchange& ex) {
-  const auto id = http::ParseNonNegative(ex.PathParam(1));
+  const auto id = ParseNonNegative(ex.PathParam(1));
   if (!id) {
     return ex.Error(
         404, http::code::kNotFound, "no run '" + ex.PathParam(1) + "'");
@@ -499,7 +499,7 @@ void Api::CompareRuns(http::Exchange& ex) {
     while (pos <= ids_text->size()) {
       size_t end = ids_text->find(',', pos);
       if (end == std::string::npos) end = ids_text->size();
-      const auto id = http::ParseNonNegative(ids_text->substr(pos, end - pos));
+      const auto id = ParseNonNegative(ids_text->substr(pos, end - pos));
       if (!id) {
         ids.clear();
         break;
@@ -616,7 +616,7 @@ void WriteTrajectory(http::Exchange& ex,
 }  // namespace
 
 void Api::GetRunTrajectory(http::Exchange& ex) {
-  const auto id = http::ParseNonNegative(ex.PathParam(1));
+  const auto id = ParseNonNegative(ex.PathParam(1));
   if (!id) {
     return ex.Error(
         404, http::code::kNotFound, "no run '" + ex.PathParam(1) + "'");
@@ -664,7 +664,7 @@ void Api::GetRunTrajectory(http::Exchange& ex) {
 }
 
 void Api::GetRunArtifact(http::Exchange& ex) {
-  const auto id = http::ParseNonNegative(ex.PathParam(1));
+  const auto id = ParseNonNegative(ex.PathParam(1));
   if (!id) {
     return ex.Error(
         404, http::code::kNotFound, "no run '" + ex.PathParam(1) + "'");

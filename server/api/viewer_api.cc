@@ -354,7 +354,7 @@ struct ViewerApi::Impl {
   std::optional<RunVersion> FindRun(http::Exchange& ex,
                                     storage::Database& db,
                                     bool require_done) {
-    const auto id = http::ParseNonNegative(ex.PathParam(1));
+    const auto id = ParseNonNegative(ex.PathParam(1));
     if (!id) {
       NotFound(ex, "no run '" + ex.PathParam(1) + "'");
       return std::nullopt;
@@ -513,7 +513,7 @@ struct ViewerApi::Impl {
   std::unordered_map<int64_t, HotRun> hot;  // Guarded by hot_mu.
 
   void RunTile(http::Exchange& ex) {
-    const auto id = http::ParseNonNegative(ex.PathParam(1));
+    const auto id = ParseNonNegative(ex.PathParam(1));
     std::optional<HotRun> run;
     if (id) {
       std::lock_guard lock(hot_mu);
@@ -721,7 +721,7 @@ struct ViewerApi::Impl {
   }
 
   void FrameRgb(http::Exchange& ex) {
-    const auto index = http::ParseNonNegative(ex.PathParam(2));
+    const auto index = ParseNonNegative(ex.PathParam(2));
     const auto width = http::QueryInt(ex, "width", 0, 0, 4096);
     if (!width) return;
     if (*width != 0 && *width < 16) {

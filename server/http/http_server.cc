@@ -196,14 +196,10 @@ std::optional<std::string> Exchange::Query(const std::string& name) const {
 
 std::optional<uint64_t> ContentLength(const httplib::Request& req) {
   if (!req.has_header("Content-Length")) return std::nullopt;
-  const std::string v = req.get_header_value("Content-Length");
-  if (v.empty() || v.size() > 18) return std::nullopt;
-  uint64_t n = 0;
-  for (char c : v) {
-    if (c < '0' || c > '9') return std::nullopt;
-    n = n * 10 + static_cast<uint64_t>(c - '0');
-  }
-  return n;
+  const std::optional<int64_t> n =
+      ParseNonNegative(req.get_header_value("Content-Length"));
+  if (!n) return std::nullopt;
+  return static_cast<uint64_t>(*n);
 }
 
 void DiscardBody(const httplib::Request& req,
@@ -550,37 +546,28 @@ std::string HttpServer::ClientAddress(const httplib::Request& req) const {
   return req.remote_addr;
 }
 
-void HttpServer::LogRequest(const std::string& remote,
-                            const std::string& method,
-                            const std::string& path,
-                            const std::string& route,
-                            int status,
-                            double seconds,
-                            uint64_t bytes_in,
-                            uint64_t bytes_out,
-                            const std::string& request_id,
-                            const std::string& token_name) {
-  metrics_.ObserveRequest(route, method, status, seconds);
+void HttpServer::LogRequest(const LogLine& l) {
+  metrics_.ObserveRequest(l.route, l.method, l.status, l.seconds);
   if (!access_log_) return;
   // One JSON object per line, written without a JSON document.
   std::string line = "{\"ts\":";
   line.reserve(320);
   AppendJsonString(line, Rfc3339(Now()));
   line += ",\"request_id\":";
-  AppendJsonString(line, request_id);
+  AppendJsonString(line, l.request_id);
   line += ",\"remote\":";
-  AppendJsonString(line, remote);
+  AppendJsonString(line, l.remote);
   line += ",\"method\":";
-  AppendJsonString(line, method);
+  AppendJsonString(line, l.method);
   line += ",\"path\":";
-  AppendJsonString(line, path);
+  AppendJsonString(line, l.path);
   line += ",\"route\":";
-  AppendJsonString(line, route);
-  line += ",\"status\":" + std::to_string(status) + ",\"duration_ms\":";
-  AppendJsonNumber(line, std::round(seconds * 1e6) / 1e3);
-  line += ",\"bytes_in\":" + std::to_string(bytes_in) +
-          ",\"bytes_out\":" + std::to_string(bytes_out) + ",\"token\":";
-  AppendJsonString(line, token_name);
+  AppendJsonString(line, l.route);
+  line += ",\"status\":" + std::to_string(l.status) + ",\"duration_ms\":";
+  AppendJsonNumber(line, std::round(l.seconds * 1e6) / 1e3);
+  line += ",\"bytes_in\":" + std::to_string(l.bytes_in) +
+          ",\"bytes_out\":" + std::to_string(l.bytes_out) + ",\"token\":";
+  AppendJsonString(line, l.token_name);
   line += '}';
   access_log_->info(line);
 }
@@ -624,16 +611,16 @@ void HttpServer::Install() {
                         const httplib::Response& res) {
     const double seconds =
         std::chrono::duration<double>(Clock::now() - t_request.start).count();
-    LogRequest(t_request.remote,
-               req.method,
-               EscapeBytes(req.path),
-               t_request.route,
-               res.status,
-               seconds,
-               ContentLength(req).value_or(req.body.size()),
-               res.body.size(),
-               res.get_header_value("X-Request-Id"),
-               t_request.token_name);
+    LogRequest({t_request.remote,
+                req.method,
+                EscapeBytes(req.path),
+                t_request.route,
+                res.status,
+                seconds,
+                ContentLength(req).value_or(req.body.size()),
+                res.body.size(),
+                res.get_header_value("X-Request-Id"),
+                t_request.token_name});
   });
 
   // One httplib handler per (method table, pattern); HEAD and GET share one
@@ -773,16 +760,16 @@ StatusOr<int> HttpServer::Bind() {
         return Serve(c, head, head_bytes);
       },
       [this](const Refusal& r) {
-        LogRequest(r.remote_ip,
-                   r.method,
-                   r.target,
-                   "unmatched",
-                   r.status,
-                   0,
-                   0,
-                   0,
-                   r.request_id,
-                   "");
+        LogRequest({r.remote_ip,
+                    r.method,
+                    r.target,
+                    "unmatched",
+                    r.status,
+                    0,
+                    0,
+                    0,
+                    r.request_id,
+                    ""});
       });
   return front_->Bind(options_.host, options_.port);
 }

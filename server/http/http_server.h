@@ -198,16 +198,20 @@ class HttpServer {
   void FillLibraryError(const httplib::Request& req, httplib::Response& res);
   // The client's address: the peer's, or a trusted proxy's X-Forwarded-For.
   std::string ClientAddress(const httplib::Request& req) const;
-  void LogRequest(const std::string& remote,
-                  const std::string& method,
-                  const std::string& path,
-                  const std::string& route,
-                  int status,
-                  double seconds,
-                  uint64_t bytes_in,
-                  uint64_t bytes_out,
-                  const std::string& request_id,
-                  const std::string& token_name);
+  // One access log line and the request metrics.
+  struct LogLine {
+    std::string remote;
+    std::string method;
+    std::string path;  // Escaped (no bytes that are not UTF-8).
+    std::string route;
+    int status = 0;
+    double seconds = 0;
+    uint64_t bytes_in = 0;
+    uint64_t bytes_out = 0;
+    std::string request_id;
+    std::string token_name;
+  };
+  void LogRequest(const LogLine& l);
 
   const HttpOptions options_;
   Authenticator authenticate_;

@@ -2,16 +2,6 @@
 
 namespace rfs::server::http {
 
-std::optional<int64_t> ParseNonNegative(std::string_view text) {
-  if (text.empty() || text.size() > 18) return std::nullopt;
-  int64_t v = 0;
-  for (char c : text) {
-    if (c < '0' || c > '9') return std::nullopt;
-    v = v * 10 + (c - '0');
-  }
-  return v;
-}
-
 std::optional<int64_t> QueryInt(Exchange& ex,
                                 const std::string& name,
                                 int64_t fallback,

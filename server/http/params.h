@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include "core/text.h"
 #include "server/http/http_server.h"
 
 namespace rfs::server::http {
@@ -17,10 +18,6 @@ std::optional<int64_t> QueryInt(Exchange& ex,
                                 int64_t fallback,
                                 int64_t min,
                                 int64_t max);
-
-// Strict decimal parse of a non-negative integer (no sign, no blanks,
-// at most 18 digits).
-std::optional<int64_t> ParseNonNegative(std::string_view text);
 
 struct Paging {
   int limit = 50;

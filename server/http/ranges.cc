@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cctype>
 
+#include "core/text.h"
+
 namespace rfs::server::http {
 namespace {
 
@@ -16,13 +18,8 @@ std::string_view Trim(std::string_view s) {
 }
 
 std::optional<uint64_t> Digits(std::string_view s) {
-  if (s.empty() || s.size() > 18) return std::nullopt;
-  uint64_t n = 0;
-  for (char c : s) {
-    if (c < '0' || c > '9') return std::nullopt;
-    n = n * 10 + static_cast<uint64_t>(c - '0');
-  }
-  return n;
+  const std::optional<int64_t> n = ParseNonNegative(s);
+  return n ? std::optional<uint64_t>(static_cast<uint64_t>(*n)) : std::nullopt;
 }
 
 // One range-spec against `size`: the bytes it covers, nullopt when it is not

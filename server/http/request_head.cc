@@ -140,17 +140,6 @@ std::optional<HeadError> ParseRequestLine(std::string_view line,
   return CheckTarget(out.target, limits);
 }
 
-// Content-Length: 1*DIGIT, at most 18 digits (what fits an int64 with room).
-std::optional<uint64_t> ParseLength(std::string_view v) {
-  if (v.empty() || v.size() > 18) return std::nullopt;
-  uint64_t n = 0;
-  for (char c : v) {
-    if (c < '0' || c > '9') return std::nullopt;
-    n = n * 10 + static_cast<uint64_t>(c - '0');
-  }
-  return n;
-}
-
 // What the header lines say about framing and the connection.
 struct HeaderFacts {
   int hosts = 0;
@@ -212,7 +201,8 @@ std::optional<HeadError> ParseHeaderLine(std::string_view line,
   if (EqualsIgnoreCase(name, "Host")) {
     ++facts.hosts;
   } else if (EqualsIgnoreCase(name, "Content-Length")) {
-    const std::optional<uint64_t> n = ParseLength(value);
+    // 1*DIGIT, at most 18 digits: what fits an int64 with room.
+    const std::optional<int64_t> n = ParseNonNegative(value);
     if (!n) {
       return BadRequest("Content-Length '" + EscapeBytes(value) +
                         "' is not a length in bytes (1 to 18 digits)");

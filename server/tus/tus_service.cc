@@ -502,7 +502,7 @@ void TusService::HandleCreate(http::Exchange& ex) {
     return;
   }
   const auto length =
-      http::ParseNonNegative(ex.req.get_header_value("Upload-Length"));
+      ParseNonNegative(ex.req.get_header_value("Upload-Length"));
   if (!length || *length < 1) {
     ex.Error(400,
              http::code::kInvalidArgument,
@@ -650,7 +650,7 @@ void TusService::HandlePatch(http::Exchange& ex,
                     {{"header", "Content-Type"}});
   }
   const auto offset =
-      http::ParseNonNegative(ex.req.get_header_value("Upload-Offset"));
+      ParseNonNegative(ex.req.get_header_value("Upload-Offset"));
   if (!offset) {
     refuse_after();
     return ex.Error(400,

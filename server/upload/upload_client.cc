@@ -12,6 +12,7 @@
 #include <random>
 #include <thread>
 
+#include "core/text.h"
 #include "server/http/encoding.h"
 #include "server/http/httplib_include.h"
 #include "storage/sha256.h"
@@ -94,13 +95,9 @@ Status Refused(const httplib::Response& res, const std::string& what) {
 
 // A header holding a non-negative decimal integer.
 std::optional<uint64_t> ParseCount(const std::string& text) {
-  if (text.empty() || text.size() > 19) return std::nullopt;
-  uint64_t v = 0;
-  for (char c : text) {
-    if (c < '0' || c > '9') return std::nullopt;
-    v = v * 10 + static_cast<uint64_t>(c - '0');
-  }
-  return v;
+  const std::optional<int64_t> v = ParseNonNegative(text);
+  if (!v) return std::nullopt;
+  return static_cast<uint64_t>(*v);
 }
 
 // Transport failures that retrying cannot fix.
