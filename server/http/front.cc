@@ -113,6 +113,7 @@ struct ConnectionFront::Slot {
   std::string out;
   size_t out_pos = 0;
   size_t drained = 0;
+  bool peer_done = false;  // The client half-closed (or vanished).
   RequestHead serving;
   size_t serving_head_bytes = 0;
   int fd() const { return c.transport->fd(); }
@@ -164,6 +165,7 @@ StatusOr<int> ConnectionFront::Bind(const std::string& host, int port) {
   }
   ::freeaddrinfo(found);
   if (listen_fd_ < 0) return taken();
+  connection_budget_ = DescriptorBudget(options_.max_connections);
   sockaddr_storage bound{};
   socklen_t len = sizeof(bound);
   ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&bound), &len);
@@ -285,10 +287,9 @@ void ConnectionFront::Accept() {
       return;
     }
     auto [ip, port] = Describe(peer);
-    static const int budget = DescriptorBudget(options_.max_connections);
     const bool too_many_here =
         per_address_[ip] >= options_.max_connections_per_address;
-    if (too_many_here || open_ >= std::min(budget, options_.max_connections)) {
+    if (too_many_here || open_ >= connection_budget_) {
       if (per_address_[ip] == 0) per_address_.erase(ip);
       const std::string id = NewRequestId();
       const ApiError e =
@@ -392,9 +393,10 @@ void ConnectionFront::ReadAndAdvance(Slot& s) {
       want = EPOLLOUT;
       break;
     }
-    // The client went away before its request was whole: nothing to answer.
-    Close(s.fd());
-    return;
+    // The client is done sending: a whole request it sent before (a
+    // half-close after the last request is allowed) is still answered.
+    s.peer_done = true;
+    break;
   }
   s.want = want;
   Advance(s);
@@ -410,6 +412,10 @@ void ConnectionFront::Advance(Slot& s) {
   NextStep step = Examine(s.c, options_.connection);
   switch (step.kind) {
     case NextStep::Kind::kNeedMore:
+      if (s.peer_done) {  // What it sent is not a whole request.
+        Close(s.fd());
+        return;
+      }
       if (s.c.head) {
         if (s.phase != Slot::Phase::kBody) {
           s.phase = Slot::Phase::kBody;
@@ -549,7 +555,7 @@ void ConnectionFront::TakeReturned() {
     auto it = slots_.find(fd);
     if (it == slots_.end()) continue;
     Slot& s = *it->second;
-    if (stopping_) {
+    if (stopping_ || (s.peer_done && s.c.in.empty())) {
       Close(fd);
     } else if (!keep) {
       s.c.transport->ShutdownWrite();

@@ -107,6 +107,7 @@ class ConnectionFront {
   int listen_fd_ = -1;
   int epoll_fd_ = -1;
   int wake_fd_ = -1;
+  int connection_budget_ = 0;  // max_connections within the fd limit.
   bool accept_paused_ = false;
   Clock::time_point accept_resume_;
   std::unordered_map<int, std::unique_ptr<Slot>> slots_;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 #include <spdlog/sinks/ostream_sink.h>
+#include <sys/socket.h>
 
 #include <chrono>
 #include <sstream>
@@ -406,6 +407,20 @@ TEST(HttpServerTest, TheLogOfAMalformedRequestNamesNoEarlierPrincipal) {
     EXPECT_EQ(log[i]["route"], "unmatched") << log[i];
   }
   EXPECT_EQ(log[2]["path"], "/%ff");
+}
+
+TEST(HttpServerTest, AClientThatHalfClosesAfterItsRequestIsAnswered) {
+  Fixture f;
+  auto c = RawConnection::Open(f.port());
+  ASSERT_TRUE(c);
+  ASSERT_TRUE(c->Send(Get("/ping") + Get("/pub")));
+  ::shutdown(c->fd(), SHUT_WR);
+  auto first = c->Read(std::chrono::seconds(2));
+  auto second = c->Read(std::chrono::seconds(2));
+  ASSERT_TRUE(first && second);
+  EXPECT_EQ(first->status, 200);
+  EXPECT_EQ(second->body, "hello");
+  EXPECT_TRUE(c->WaitClosed(std::chrono::seconds(2)));
 }
 
 TEST(HttpServerTest, ServeBufferedAnswersPipelinedRequestsInOrder) {
