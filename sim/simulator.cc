@@ -242,7 +242,9 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
   RFS_ASSIGN_OR_RETURN(World world, MakeWorld(o.world));
   if (o.building_T_start || !o.poster_texts.empty()) {
     if (o.building_T_start) world.building_T_start = *o.building_T_start;
-    for (const auto& [id, text] : o.poster_texts) {
+    for (const auto& [poster_id, text] : o.poster_texts) {
+      // A copy: clang 14 cannot capture a structured binding.
+      const auto id = poster_id;
       auto it = std::find_if(
           world.posters.begin(), world.posters.end(), [&](const Poster& p) {
             return p.landmark.id.value() == id;
