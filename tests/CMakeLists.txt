@@ -135,7 +135,7 @@ else()
   add_executable(http_fuzz_replay fuzz/http_fuzz.cc fuzz/replay_main.cc)
   target_link_libraries(http_fuzz_replay PRIVATE rfs::server rfs_server_seed rfs_warnings)
   add_test(NAME http_fuzz_replay
-           COMMAND http_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/http_seeds 200)
+           COMMAND http_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/http_seeds 1000)
 endif()
 
 # Variant dpslam through the binary on a short simulated survey (issue 8).
