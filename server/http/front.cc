@@ -14,7 +14,6 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
-#include <future>
 
 #include "core/text.h"
 #include "server/http/errors.h"
@@ -28,10 +27,6 @@ constexpr auto kLingerTime = std::chrono::seconds(2);
 constexpr auto kRefusalWriteTime = std::chrono::seconds(5);
 constexpr auto kExpireEvery = std::chrono::milliseconds(50);
 constexpr auto kAcceptPause = std::chrono::milliseconds(100);
-// How long a worker that answered a keep-alive request waits on the same
-// connection for the next one before handing it back to the event thread:
-// a client that asks again at once saves two thread hand-offs.
-constexpr auto kLinger = std::chrono::milliseconds(2);
 
 Clock::time_point After(Clock::time_point t, double seconds) {
   return t + std::chrono::duration_cast<Clock::duration>(
@@ -100,7 +95,6 @@ struct ConnectionFront::Slot {
     kIdle,       // Waiting for the first byte of a request.
     kHead,       // Receiving a request head.
     kBody,       // Receiving an inline body.
-    kBusy,       // A worker serves a request.
     kWriting,    // Writing the front's own refusal.
     kDraining,   // Half-closed: reading what the client still sends.
   };
@@ -108,14 +102,13 @@ struct ConnectionFront::Slot {
   Phase phase = Phase::kIdle;
   Clock::time_point deadline;
   Clock::time_point body_start;
-  uint32_t watched = 0;  // epoll events, 0 when not registered.
+  bool owned = false;       // A thread handles it (guarded by mu_).
+  bool registered = false;  // In the epoll set (guarded by mu_).
+  bool peer_done = false;   // The client half-closed (or vanished).
   uint32_t want = EPOLLIN;
   std::string out;
   size_t out_pos = 0;
   size_t drained = 0;
-  bool peer_done = false;  // The client half-closed (or vanished).
-  RequestHead serving;
-  size_t serving_head_bytes = 0;
   int fd() const { return c.transport->fd(); }
 };
 
@@ -129,7 +122,7 @@ ConnectionFront::ConnectionFront(FrontOptions options,
       refused_(std::move(refused)) {}
 
 ConnectionFront::~ConnectionFront() {
-  if (loop_.joinable()) Stop(std::chrono::seconds(30));
+  if (!threads_.empty()) Stop(std::chrono::seconds(30));
   slots_.clear();
   if (listen_fd_ >= 0) ::close(listen_fd_);
   if (epoll_fd_ >= 0) ::close(epoll_fd_);
@@ -175,100 +168,123 @@ StatusOr<int> ConnectionFront::Bind(const std::string& host, int port) {
     return InternalError(std::string("epoll: ") + std::strerror(errno));
   }
   epoll_event ev{};
-  ev.events = EPOLLIN;
+  ev.events = EPOLLIN | EPOLLONESHOT;
   ev.data.fd = listen_fd_;
   ::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, listen_fd_, &ev);
+  // Level-triggered and never read: once written, every thread wakes.
+  ev.events = EPOLLIN;
   ev.data.fd = wake_fd_;
   ::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, wake_fd_, &ev);
   return Describe(bound).second;
 }
 
 void ConnectionFront::Start() {
-  for (int i = 0; i < std::max(1, options_.workers); ++i) {
-    workers_.emplace_back([this] { WorkerLoop(); });
+  const int n = std::max(1, options_.workers);
+  {
+    std::lock_guard lock(threads_mu_);
+    running_threads_ = n;
   }
-  loop_ = std::thread([this] { Loop(); });
-}
-
-void ConnectionFront::Wake() {
-  const uint64_t one = 1;
-  [[maybe_unused]] const ssize_t n = ::write(wake_fd_, &one, sizeof(one));
+  for (int i = 0; i < n; ++i) threads_.emplace_back([this] { ThreadLoop(); });
 }
 
 bool ConnectionFront::Stop(std::chrono::milliseconds grace) {
-  if (!loop_.joinable()) return true;
-  std::promise<void> exited;
-  std::future<void> done = exited.get_future();
-  std::thread joiner([this, exited = std::move(exited)]() mutable {
-    loop_.join();
-    exited.set_value();
-  });
+  if (threads_.empty()) return true;
   stopping_ = true;
-  Wake();
-  if (done.wait_for(grace) != std::future_status::ready) {
+  {
+    // No new connections from now on.
+    std::lock_guard lock(mu_);
+    if (listen_fd_ >= 0) {
+      ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, listen_fd_, nullptr);
+      ::close(listen_fd_);
+      listen_fd_ = -1;
+    }
+  }
+  const uint64_t one = 1;
+  [[maybe_unused]] const ssize_t w = ::write(wake_fd_, &one, sizeof(one));
+  std::unique_lock lock(threads_mu_);
+  if (!threads_cv_.wait_for(
+          lock, grace, [this] { return running_threads_ == 0; })) {
     // Requests are still being served: their threads are left running.
-    joiner.detach();
-    for (auto& w : workers_) w.detach();
+    for (auto& t : threads_) t.detach();
+    threads_.clear();
     return false;
   }
-  joiner.join();
-  {
-    std::lock_guard lock(mu_);
-    workers_stop_ = true;
+  lock.unlock();
+  for (auto& t : threads_) t.join();
+  threads_.clear();
+  std::lock_guard slots_lock(mu_);
+  for (auto& [fd, s] : slots_) {
+    if (s->registered) ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, fd, nullptr);
   }
-  work_cv_.notify_all();
-  for (auto& w : workers_) w.join();
-  workers_.clear();
+  slots_.clear();
+  per_address_.clear();
+  open_ = 0;
   return true;
 }
 
-void ConnectionFront::Loop() {
-  epoll_event events[128];
-  Clock::time_point last_expire = Clock::now();
-  while (true) {
-    const int n = ::epoll_wait(epoll_fd_, events, 128, 50);
-    for (int i = 0; i < n; ++i) {
-      const int fd = events[i].data.fd;
-      if (fd == listen_fd_) {
+void ConnectionFront::ThreadLoop() {
+  while (!stopping_) {
+    epoll_event ev{};
+    // One event a call, so that the ready connections spread over the
+    // threads instead of queueing behind one.
+    const int n = ::epoll_wait(epoll_fd_, &ev, 1, 50);
+    if (stopping_) break;
+    if (n == 1) {
+      if (ev.data.fd == listen_fd_) {
         Accept();
-      } else if (fd == wake_fd_) {
-        uint64_t v = 0;
-        [[maybe_unused]] const ssize_t r = ::read(wake_fd_, &v, sizeof(v));
-        TakeReturned();
-      } else if (auto it = slots_.find(fd); it != slots_.end()) {
-        OnEvent(*it->second, events[i].events);
+      } else if (Slot* s = Take(ev.data.fd)) {
+        Handle(*s);
       }
     }
     const Clock::time_point now = Clock::now();
-    if (accept_paused_ && now >= accept_resume_ && !stopping_) {
-      epoll_event ev{};
-      ev.events = EPOLLIN;
-      ev.data.fd = listen_fd_;
-      ::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, listen_fd_, &ev);
-      accept_paused_ = false;
-    }
-    if (now - last_expire >= kExpireEvery) {
-      last_expire = now;
+    const int64_t now_ns = now.time_since_epoch().count();
+    if (now_ns >= next_expire_ns_.load() && expire_mu_.try_lock()) {
+      next_expire_ns_ = now_ns + std::chrono::nanoseconds(kExpireEvery).count();
       Expire(now);
-    }
-    if (stopping_) {
-      if (listen_fd_ >= 0) {
-        ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, listen_fd_, nullptr);
-        ::close(listen_fd_);
-        listen_fd_ = -1;
-      }
-      std::vector<int> idle;
-      for (const auto& [fd, s] : slots_) {
-        if (s->phase != Slot::Phase::kBusy) idle.push_back(fd);
-      }
-      for (int fd : idle) Close(fd);
-      if (slots_.empty()) return;
+      expire_mu_.unlock();
     }
   }
+  std::lock_guard lock(threads_mu_);
+  if (--running_threads_ == 0) threads_cv_.notify_all();
+}
+
+ConnectionFront::Slot* ConnectionFront::Take(int fd) {
+  std::lock_guard lock(mu_);
+  auto it = slots_.find(fd);
+  // Owned: the owner arms it again when it is done, and the readiness that
+  // woke this thread will be seen then.
+  if (it == slots_.end() || it->second->owned) return nullptr;
+  it->second->owned = true;
+  return it->second.get();
+}
+
+void ConnectionFront::Arm(Slot& s, uint32_t events) {
+  std::lock_guard lock(mu_);
+  s.owned = false;
+  epoll_event ev{};
+  ev.events = events | EPOLLONESHOT;
+  ev.data.fd = s.fd();
+  // Under the lock, so that the descriptor cannot be closed and reused by
+  // another connection in between.
+  ::epoll_ctl(
+      epoll_fd_, s.registered ? EPOLL_CTL_MOD : EPOLL_CTL_ADD, s.fd(), &ev);
+  s.registered = true;
+}
+
+void ConnectionFront::Close(Slot& s) {
+  std::lock_guard lock(mu_);
+  const int fd = s.fd();
+  if (s.registered) ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, fd, nullptr);
+  auto count = per_address_.find(s.c.remote_ip);
+  if (count != per_address_.end() && --count->second <= 0) {
+    per_address_.erase(count);
+  }
+  --open_;
+  slots_.erase(fd);  // Closes the descriptor.
 }
 
 void ConnectionFront::Accept() {
-  while (true) {
+  while (!stopping_) {
     sockaddr_storage peer{};
     socklen_t len = sizeof(peer);
     const int fd = ::accept4(listen_fd_,
@@ -280,89 +296,107 @@ void ConnectionFront::Accept() {
       if (errno == EMFILE || errno == ENFILE || errno == ENOBUFS ||
           errno == ENOMEM) {
         // Out of descriptors: stop accepting for a moment rather than spin.
-        ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, listen_fd_, nullptr);
+        std::lock_guard lock(mu_);
         accept_paused_ = true;
         accept_resume_ = Clock::now() + kAcceptPause;
+        return;
       }
-      return;
+      break;
     }
     auto [ip, port] = Describe(peer);
-    const bool too_many_here =
-        per_address_[ip] >= options_.max_connections_per_address;
-    if (too_many_here || open_ >= connection_budget_) {
-      if (per_address_[ip] == 0) per_address_.erase(ip);
+    std::unique_ptr<Slot> slot;
+    ApiError refusal;
+    {
+      std::lock_guard lock(mu_);
+      const int here = per_address_.contains(ip) ? per_address_[ip] : 0;
+      if (here >= options_.max_connections_per_address) {
+        refusal = {429,
+                   std::string(code::kTooManyRequests),
+                   "too many connections from " + ip + " (at most " +
+                       std::to_string(options_.max_connections_per_address) +
+                       ")",
+                   nlohmann::json::object()};
+      } else if (open_ >= connection_budget_) {
+        refusal = {503,
+                   std::string(code::kUnavailable),
+                   "the server holds as many connections as it can",
+                   nlohmann::json::object()};
+      } else {
+        slot = std::make_unique<Slot>();
+        ++per_address_[ip];
+        ++open_;
+      }
+    }
+    if (!slot) {
       const std::string id = NewRequestId();
-      const ApiError e =
-          too_many_here
-              ? ApiError{429,
-                         std::string(code::kTooManyRequests),
-                         "too many connections from " + ip + " (at most " +
-                             std::to_string(
-                                 options_.max_connections_per_address) +
-                             ")",
-                         nlohmann::json::object()}
-              : ApiError{503,
-                         std::string(code::kUnavailable),
-                         "the server holds as many connections as it can",
-                         nlohmann::json::object()};
       if (tls_ == nullptr) {
-        const std::string bytes = FormatErrorResponse(e, id);
+        const std::string bytes = FormatErrorResponse(refusal, id);
         [[maybe_unused]] const ssize_t w =
             ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL);
       }
       ::close(fd);
-      refused_({ip, "", "", e.status, id});
+      refused_({ip, "", "", refusal.status, id});
       continue;
     }
     const int yes = 1;
     ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &yes, sizeof(yes));
-    auto slot = std::make_unique<Slot>();
     slot->c.transport = tls_ ? tls_->Wrap(fd) : MakeSocketTransport(fd);
-    if (!slot->c.transport) continue;
     sockaddr_storage local{};
     socklen_t local_len = sizeof(local);
     ::getsockname(fd, reinterpret_cast<sockaddr*>(&local), &local_len);
     std::tie(slot->c.local_ip, slot->c.local_port) = Describe(local);
     slot->c.remote_ip = ip;
     slot->c.remote_port = port;
-    ++per_address_[ip];
-    ++open_;
+    slot->owned = true;
     const Clock::time_point now = Clock::now();
-    Slot& s = *slot;
-    slots_[fd] = std::move(slot);
     if (tls_) {
-      s.phase = Slot::Phase::kHandshake;
-      s.deadline = After(now, options_.connection.tls_handshake_timeout_s);
-      OnEvent(s, EPOLLIN);
+      slot->phase = Slot::Phase::kHandshake;
+      slot->deadline = After(now, options_.connection.tls_handshake_timeout_s);
     } else {
-      s.phase = Slot::Phase::kIdle;
-      s.deadline = After(now, options_.connection.head_timeout_s);
-      Watch(s, EPOLLIN);
+      slot->phase = Slot::Phase::kIdle;
+      slot->deadline = After(now, options_.connection.head_timeout_s);
     }
+    Slot& s = *slot;
+    {
+      std::lock_guard lock(mu_);
+      slots_[fd] = std::move(slot);
+    }
+    if (tls_) {
+      Handle(s);
+    } else {
+      Arm(s, EPOLLIN);
+    }
+  }
+  std::lock_guard lock(mu_);
+  if (listen_fd_ >= 0 && !accept_paused_) {
+    epoll_event ev{};
+    ev.events = EPOLLIN | EPOLLONESHOT;
+    ev.data.fd = listen_fd_;
+    ::epoll_ctl(epoll_fd_, EPOLL_CTL_MOD, listen_fd_, &ev);
   }
 }
 
-void ConnectionFront::OnEvent(Slot& s, uint32_t) {
+void ConnectionFront::Handle(Slot& s) {
   switch (s.phase) {
     case Slot::Phase::kHandshake: {
       const Transport::Io io = s.c.transport->Handshake();
       if (io == Transport::Io::kOk) {
         s.phase = Slot::Phase::kIdle;
         s.deadline = After(Clock::now(), options_.connection.head_timeout_s);
-        ReadAndAdvance(s);
+        Process(s);
       } else if (io == Transport::Io::kWantRead) {
-        Watch(s, EPOLLIN);
+        Arm(s, EPOLLIN);
       } else if (io == Transport::Io::kWantWrite) {
-        Watch(s, EPOLLOUT);
+        Arm(s, EPOLLOUT);
       } else {
-        Close(s.fd());
+        Close(s);
       }
       return;
     }
     case Slot::Phase::kIdle:
     case Slot::Phase::kHead:
     case Slot::Phase::kBody:
-      ReadAndAdvance(s);
+      Process(s);
       return;
     case Slot::Phase::kWriting:
       FlushOut(s);
@@ -370,52 +404,41 @@ void ConnectionFront::OnEvent(Slot& s, uint32_t) {
     case Slot::Phase::kDraining:
       Drain(s);
       return;
-    case Slot::Phase::kBusy:
-      return;
   }
 }
 
-void ConnectionFront::ReadAndAdvance(Slot& s) {
-  uint32_t want = EPOLLIN;
+void ConnectionFront::Process(Slot& s) {
+  const ConnectionOptions& o = options_.connection;
   while (true) {
-    const size_t allowance = ReadAllowance(s.c, options_.connection);
-    if (allowance == 0) break;
-    const size_t chunk = std::min(allowance, kReadChunk);
-    const size_t old = s.c.in.size();
-    s.c.in.resize(old + chunk);
-    size_t got = 0;
-    const Transport::Io io =
-        s.c.transport->Read(s.c.in.data() + old, chunk, got);
-    s.c.in.resize(old + (io == Transport::Io::kOk ? got : 0));
-    if (io == Transport::Io::kOk) continue;
-    if (io == Transport::Io::kWantRead) break;
-    if (io == Transport::Io::kWantWrite) {
-      want = EPOLLOUT;
+    // Read what is there, within what the request being received may have.
+    s.want = EPOLLIN;
+    while (!s.peer_done && ReadAllowance(s.c, o) > 0) {
+      const size_t chunk = std::min(ReadAllowance(s.c, o), kReadChunk);
+      const size_t old = s.c.in.size();
+      s.c.in.resize(old + chunk);
+      size_t got = 0;
+      const Transport::Io io =
+          s.c.transport->Read(s.c.in.data() + old, chunk, got);
+      s.c.in.resize(old + (io == Transport::Io::kOk ? got : 0));
+      if (io == Transport::Io::kOk) continue;
+      if (io == Transport::Io::kWantWrite) s.want = EPOLLOUT;
+      // The client is done sending: a whole request it sent before (a
+      // half-close after the last request is allowed) is still answered.
+      if (io == Transport::Io::kClosed || io == Transport::Io::kError) {
+        s.peer_done = true;
+      }
       break;
     }
-    // The client is done sending: a whole request it sent before (a
-    // half-close after the last request is allowed) is still answered.
-    s.peer_done = true;
-    break;
-  }
-  s.want = want;
-  Advance(s);
-}
-
-void ConnectionFront::Advance(Slot& s) {
-  const Clock::time_point now = Clock::now();
-  if (s.phase == Slot::Phase::kIdle && !s.c.in.empty() &&
-      s.c.in.find_first_not_of("\r\n") != std::string::npos) {
-    s.phase = Slot::Phase::kHead;
-    s.deadline = After(now, options_.connection.head_timeout_s);
-  }
-  NextStep step = Examine(s.c, options_.connection);
-  switch (step.kind) {
-    case NextStep::Kind::kNeedMore:
-      if (s.peer_done) {  // What it sent is not a whole request.
-        Close(s.fd());
-        return;
-      }
+    const Clock::time_point now = Clock::now();
+    if (s.phase == Slot::Phase::kIdle &&
+        s.c.in.find_first_not_of("\r\n") != std::string::npos) {
+      s.phase = Slot::Phase::kHead;
+      s.deadline = After(now, o.head_timeout_s);
+    }
+    NextStep step = Examine(s.c, o);
+    if (step.kind == NextStep::Kind::kRefuse) return Refuse(s, step.error);
+    if (step.kind == NextStep::Kind::kNeedMore) {
+      if (s.peer_done) return Close(s);  // Not a whole request.
       if (s.c.head) {
         if (s.phase != Slot::Phase::kBody) {
           s.phase = Slot::Phase::kBody;
@@ -425,37 +448,32 @@ void ConnectionFront::Advance(Slot& s) {
             static_cast<double>(s.c.in.size() - s.c.head_bytes);
         s.deadline =
             After(s.body_start,
-                  options_.connection.body_timeout_s +
-                      received / options_.connection.min_body_rate_bytes_per_s);
+                  o.body_timeout_s + received / o.min_body_rate_bytes_per_s);
       }
-      Watch(s, s.want);
-      return;
-    case NextStep::Kind::kRefuse:
-      Refuse(s, step.error);
-      return;
-    case NextStep::Kind::kServe:
-      break;
-  }
-  s.serving = std::move(step.head);
-  s.serving_head_bytes = step.head_bytes;
-  {
-    std::lock_guard lock(mu_);
-    if (work_.size() >= options_.max_queued_requests) {
-      step.kind = NextStep::Kind::kRefuse;
-    } else {
-      s.phase = Slot::Phase::kBusy;
-      work_.push_back(&s);
+      return Arm(s, s.want);
     }
+    bool keep = false;
+    try {
+      keep = serve_(s.c, step.head, step.head_bytes);
+    } catch (...) {
+      keep = false;  // The serve function reports its own failures.
+    }
+    if (!keep || stopping_ || (s.peer_done && s.c.in.empty())) {
+      return EndConnection(s);
+    }
+    s.phase = Slot::Phase::kIdle;
+    s.deadline = After(Clock::now(), o.keep_alive_timeout_s);
   }
-  if (step.kind == NextStep::Kind::kRefuse) {
-    Refuse(s,
-           {503,
-            std::string(code::kUnavailable),
-            "the server is busy; try again"});
-    return;
-  }
-  Watch(s, 0);
-  work_cv_.notify_one();
+}
+
+void ConnectionFront::EndConnection(Slot& s) {
+  if (stopping_ || s.peer_done) return Close(s);
+  // Half-close, then read what the client still sends for a moment, so that
+  // the answer is not lost to a reset.
+  s.c.transport->ShutdownWrite();
+  s.phase = Slot::Phase::kDraining;
+  s.deadline = Clock::now() + kLingerTime;
+  Drain(s);
 }
 
 void ConnectionFront::Refuse(Slot& s, const HeadError& error) {
@@ -479,23 +497,15 @@ void ConnectionFront::FlushOut(Slot& s) {
     if (io == Transport::Io::kOk) {
       s.out_pos += put;
     } else if (io == Transport::Io::kWantWrite) {
-      Watch(s, EPOLLOUT);
-      return;
+      return Arm(s, EPOLLOUT);
     } else if (io == Transport::Io::kWantRead) {
-      Watch(s, EPOLLIN);
-      return;
+      return Arm(s, EPOLLIN);
     } else {
-      Close(s.fd());
-      return;
+      return Close(s);
     }
   }
   s.out.clear();
-  // Half-close, then read what the client still sends for a moment, so that
-  // the answer is not lost to a reset.
-  s.c.transport->ShutdownWrite();
-  s.phase = Slot::Phase::kDraining;
-  s.deadline = Clock::now() + kLingerTime;
-  Watch(s, EPOLLIN);
+  EndConnection(s);
 }
 
 void ConnectionFront::Drain(Slot& s) {
@@ -508,31 +518,40 @@ void ConnectionFront::Drain(Slot& s) {
       if (s.drained > kMaxDrainBytes) break;
       continue;
     }
-    if (io == Transport::Io::kWantRead) return;
+    if (io == Transport::Io::kWantRead) return Arm(s, EPOLLIN);
     break;
   }
-  Close(s.fd());
+  Close(s);
 }
 
 void ConnectionFront::Expire(Clock::time_point now) {
-  std::vector<std::pair<int, Slot::Phase>> late;
-  for (const auto& [fd, s] : slots_) {
-    if (s->phase != Slot::Phase::kBusy && s->deadline <= now) {
-      late.emplace_back(fd, s->phase);
+  std::vector<Slot*> late;
+  {
+    std::lock_guard lock(mu_);
+    if (accept_paused_ && now >= accept_resume_ && listen_fd_ >= 0) {
+      accept_paused_ = false;
+      epoll_event ev{};
+      ev.events = EPOLLIN | EPOLLONESHOT;
+      ev.data.fd = listen_fd_;
+      ::epoll_ctl(epoll_fd_, EPOLL_CTL_MOD, listen_fd_, &ev);
+    }
+    for (const auto& [fd, s] : slots_) {
+      if (!s->owned && s->deadline <= now) {
+        s->owned = true;
+        late.push_back(s.get());
+      }
     }
   }
   const ConnectionOptions& o = options_.connection;
-  for (const auto& [fd, phase] : late) {
-    auto it = slots_.find(fd);
-    if (it == slots_.end()) continue;
-    if (phase == Slot::Phase::kHead) {
-      Refuse(*it->second,
+  for (Slot* s : late) {
+    if (s->phase == Slot::Phase::kHead) {
+      Refuse(*s,
              {408,
               std::string(code::kRequestTimeout),
               "the request head did not arrive within " +
                   FormatSeconds(o.head_timeout_s)});
-    } else if (phase == Slot::Phase::kBody) {
-      Refuse(*it->second,
+    } else if (s->phase == Slot::Phase::kBody) {
+      Refuse(*s,
              {408,
               std::string(code::kRequestTimeout),
               "the request body arrived slower than " +
@@ -540,131 +559,8 @@ void ConnectionFront::Expire(Clock::time_point now) {
                       static_cast<int64_t>(o.min_body_rate_bytes_per_s)) +
                   " bytes/s"});
     } else {
-      Close(fd);
+      Close(*s);
     }
-  }
-}
-
-void ConnectionFront::TakeReturned() {
-  std::vector<std::pair<int, bool>> back;
-  {
-    std::lock_guard lock(mu_);
-    back.swap(returned_);
-  }
-  for (const auto& [fd, keep] : back) {
-    auto it = slots_.find(fd);
-    if (it == slots_.end()) continue;
-    Slot& s = *it->second;
-    if (stopping_ || (s.peer_done && s.c.in.empty())) {
-      Close(fd);
-    } else if (!keep) {
-      s.c.transport->ShutdownWrite();
-      s.phase = Slot::Phase::kDraining;
-      s.deadline = Clock::now() + kLingerTime;
-      Watch(s, EPOLLIN);
-    } else {
-      Resume(s);
-    }
-  }
-}
-
-void ConnectionFront::Resume(Slot& s) {
-  s.phase = Slot::Phase::kIdle;
-  s.deadline = After(Clock::now(), options_.connection.keep_alive_timeout_s);
-  ReadAndAdvance(s);
-}
-
-void ConnectionFront::Watch(Slot& s, uint32_t events) {
-  if (events == s.watched) return;
-  const int fd = s.fd();
-  epoll_event ev{};
-  ev.events = events;
-  ev.data.fd = fd;
-  if (events == 0) {
-    ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, fd, nullptr);
-  } else {
-    ::epoll_ctl(
-        epoll_fd_, s.watched == 0 ? EPOLL_CTL_ADD : EPOLL_CTL_MOD, fd, &ev);
-  }
-  s.watched = events;
-}
-
-void ConnectionFront::Close(int fd) {
-  auto it = slots_.find(fd);
-  if (it == slots_.end()) return;
-  Slot& s = *it->second;
-  if (s.watched != 0) ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, fd, nullptr);
-  auto count = per_address_.find(s.c.remote_ip);
-  if (count != per_address_.end() && --count->second <= 0) {
-    per_address_.erase(count);
-  }
-  --open_;
-  slots_.erase(it);
-}
-
-void ConnectionFront::WorkerLoop() {
-  while (true) {
-    Slot* s = nullptr;
-    {
-      std::unique_lock lock(mu_);
-      work_cv_.wait(lock, [this] { return workers_stop_ || !work_.empty(); });
-      if (work_.empty()) return;
-      s = work_.front();
-      work_.pop_front();
-      ++busy_;
-    }
-    bool keep = false;
-    try {
-      keep = serve_(s->c, s->serving, s->serving_head_bytes);
-      while (keep && !stopping_ && NextRequestHere(*s)) {
-        keep = serve_(s->c, s->serving, s->serving_head_bytes);
-      }
-    } catch (...) {
-      keep = false;  // The serve function reports its own failures.
-    }
-    const int fd = s->fd();
-    {
-      std::lock_guard lock(mu_);
-      --busy_;
-      returned_.emplace_back(fd, keep);
-    }
-    Wake();
-  }
-}
-
-bool ConnectionFront::NextRequestHere(Slot& s) {
-  const Clock::time_point until = Clock::now() + kLinger;
-  while (true) {
-    while (ReadAllowance(s.c, options_.connection) > 0) {
-      const size_t old = s.c.in.size();
-      const size_t chunk =
-          std::min(ReadAllowance(s.c, options_.connection), kReadChunk);
-      s.c.in.resize(old + chunk);
-      size_t got = 0;
-      const Transport::Io io =
-          s.c.transport->Read(s.c.in.data() + old, chunk, got);
-      s.c.in.resize(old + (io == Transport::Io::kOk ? got : 0));
-      if (io != Transport::Io::kOk) break;
-    }
-    if (s.c.in.find_first_not_of("\r\n") != std::string::npos) {
-      // Anything but a whole request (a refusal, a head still arriving)
-      // goes back to the front, which keeps the deadlines.
-      NextStep step = Examine(s.c, options_.connection);
-      if (step.kind != NextStep::Kind::kServe) return false;
-      s.serving = std::move(step.head);
-      s.serving_head_bytes = step.head_bytes;
-      return true;
-    }
-    {
-      std::lock_guard lock(mu_);
-      if (!work_.empty()) return false;  // Others wait for a worker.
-    }
-    const auto left = std::chrono::duration_cast<std::chrono::microseconds>(
-        until - Clock::now());
-    if (left.count() <= 0 || s.fd() < 0) return false;
-    pollfd p{s.fd(), POLLIN, 0};
-    const timespec wait{0, static_cast<long>(left.count()) * 1000};
-    if (::ppoll(&p, 1, &wait, nullptr) <= 0) return false;
   }
 }
 

@@ -4,7 +4,6 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
-#include <deque>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -22,11 +21,9 @@ namespace rfs::server::http {
 
 struct FrontOptions {
   ConnectionOptions connection;
-  int workers = 64;  // Threads that run handlers.
+  int workers = 64;  // Threads that wait for connections and serve them.
   int max_connections = 4096;
   int max_connections_per_address = 256;
-  // Requests waiting for a worker; more are answered 503.
-  size_t max_queued_requests = 4096;
 };
 
 // A request the front answered itself, for the access log and metrics.
@@ -38,16 +35,19 @@ struct Refusal {
   std::string request_id;
 };
 
-// The connections of an HTTP server, one epoll thread for all of them
-// (accepting, TLS handshakes, reading request heads and small bodies under
-// their deadlines) and a pool of worker threads that serve whole requests.
-// A connection holds a worker only while one of its requests is served, so
-// slow, idle or silent clients cannot starve the others; each client
-// address may hold at most max_connections_per_address connections.
+// The connections of an HTTP server, leader/follower style: every worker
+// thread waits on one epoll set in which each connection is armed one-shot,
+// so an event goes to one thread, which reads what the connection sent
+// (without blocking), and serves the request itself once its head (and a
+// small body) is whole, with no hand-off to another thread. A connection
+// holds a thread only while one of its requests is served; idle, slow or
+// silent clients, TLS handshakes and heads still arriving hold none, under
+// their deadlines. Each client address may hold at most
+// max_connections_per_address connections.
 class ConnectionFront {
  public:
-  // Serves a request whose head (and inline body) arrived, on a worker;
-  // returns whether the connection may carry another request.
+  // Serves a request whose head (and inline body) arrived; returns whether
+  // the connection may carry another request.
   using ServeFn = std::function<bool(Connection&, RequestHead&, size_t)>;
   using RefusedFn = std::function<void(const Refusal&)>;
 
@@ -63,11 +63,11 @@ class ConnectionFront {
   // Creates the listening socket; returns its port (`port` 0 picks one).
   // kFailedPrecondition when the address is taken or not local.
   StatusOr<int> Bind(const std::string& host, int port);
-  // Starts the event thread and the workers.
+  // Starts the threads.
   void Start();
-  // Stops accepting, closes idle connections and waits up to `grace` for
-  // requests being served. False when some were still running (their threads
-  // are left to the exiting process).
+  // Stops accepting and waits up to `grace` for the requests being served,
+  // then closes every connection. False when some were still running (their
+  // threads are left to the exiting process).
   bool Stop(std::chrono::milliseconds grace);
 
   // Serves `bytes` as the requests of one connection from `remote_ip`,
@@ -80,25 +80,22 @@ class ConnectionFront {
 
  private:
   struct Slot;
-  void Loop();
+  void ThreadLoop();
   void Accept();
-  void OnEvent(Slot& s, uint32_t events);
-  void ReadAndAdvance(Slot& s);
-  void Advance(Slot& s);
+  // Each takes a slot this thread owns and ends by arming it again or
+  // closing it.
+  void Handle(Slot& s);
+  void Process(Slot& s);
   void Refuse(Slot& s, const HeadError& error);
   void FlushOut(Slot& s);
   void Drain(Slot& s);
+  void EndConnection(Slot& s);
   void Expire(Clock::time_point now);
-  void TakeReturned();
-  void Resume(Slot& s);
-  void Watch(Slot& s, uint32_t events);
-  void Close(int fd);
-  void WorkerLoop();
-  // On a worker, after a keep-alive answer: true when the connection's next
-  // request is whole (arrived already, or within a moment while no other
-  // request waits for a worker); it is then in `s.serving`.
-  bool NextRequestHere(Slot& s);
-  void Wake();
+  // The slot of `fd` when no thread owns it; this thread then does.
+  Slot* Take(int fd);
+  // Gives the slot up and arms it for `events`, one-shot.
+  void Arm(Slot& s, uint32_t events);
+  void Close(Slot& s);
 
   const FrontOptions options_;
   const TlsContext* tls_;
@@ -108,21 +105,21 @@ class ConnectionFront {
   int epoll_fd_ = -1;
   int wake_fd_ = -1;
   int connection_budget_ = 0;  // max_connections within the fd limit.
-  bool accept_paused_ = false;
-  Clock::time_point accept_resume_;
+  std::atomic<bool> stopping_{false};
+  std::atomic<int> open_{0};
+  std::atomic<int64_t> next_expire_ns_{0};
+  std::mutex expire_mu_;  // One thread looks for late connections at a time.
+
+  std::mutex mu_;  // Guards the slots, their ownership and the counts below.
   std::unordered_map<int, std::unique_ptr<Slot>> slots_;
   std::unordered_map<std::string, int> per_address_;
-  std::atomic<int> open_{0};
-  std::atomic<bool> stopping_{false};
-  std::thread loop_;
+  bool accept_paused_ = false;
+  Clock::time_point accept_resume_;
 
-  std::mutex mu_;  // Guards the queues below.
-  std::condition_variable work_cv_;
-  std::deque<Slot*> work_;
-  std::vector<std::pair<int, bool>> returned_;  // (fd, keep alive)
-  int busy_ = 0;
-  bool workers_stop_ = false;
-  std::vector<std::thread> workers_;
+  std::mutex threads_mu_;
+  std::condition_variable threads_cv_;
+  int running_threads_ = 0;
+  std::vector<std::thread> threads_;
 };
 
 }  // namespace rfs::server::http

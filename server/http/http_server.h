@@ -30,9 +30,9 @@ struct HttpOptions {
   // Both or neither: with them the server speaks only HTTPS.
   std::string tls_cert_file;
   std::string tls_key_file;
-  // Threads that run handlers. A connection holds one only while one of its
-  // requests is served: idle connections, TLS handshakes and request heads
-  // still arriving are handled by the connection front's own thread.
+  // Threads that wait for connections and serve them. A connection holds
+  // one only while one of its requests is served: idle connections, TLS
+  // handshakes and request heads still arriving hold none.
   int workers = 64;
   int max_connections = 4096;
   // More from one client address are answered 429 and closed.
@@ -128,10 +128,10 @@ struct RouteInfo {
 using Authenticator = std::function<StatusOr<std::optional<auth::Principal>>(
     std::string_view token)>;
 
-// The HTTP front of the server: a connection front of its own (an epoll
-// thread for every connection, whole-head and body-rate deadlines, limits
-// per client address, TLS; front.h) hands whole request heads to worker
-// threads, where cpp-httplib parses and routes them. On every route: path
+// The HTTP front of the server: a connection front of its own (worker
+// threads sharing one epoll set, whole-head and body-rate deadlines, limits
+// per client address, TLS; front.h) serves each whole request head through
+// cpp-httplib's parser and router. On every route: path
 // templates, bearer-token auth and scopes (with failed tokens rate-limited
 // per address), request ids (X-Request-Id, taken from the request when
 // well-formed, generated otherwise), byte ranges (ranges.h), JSON error
