@@ -27,6 +27,39 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Health"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+  /healthz:
+    get:
+      summary: Liveness for load balancers and systemd; public, no token
+      description: 200 whenever the process answers HTTP. The body says nothing but the status.
+      x-scopes: [public]
+      security: []
+      responses:
+        "200":
+          description: The process answers
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Probe"}
+  /readyz:
+    get:
+      summary: Readiness (the database and the data directory answer); public, no token
+      description: |
+        200 when a pooled database connection answers at the schema version
+        this build knows and the data directory's frames/ and spool/ are
+        writable; 503 (with Retry-After) otherwise. The reason goes to the
+        server log, never into the answer.
+      x-scopes: [public]
+      security: []
+      responses:
+        "200":
+          description: Ready to serve
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Probe"}
+        "503":
+          description: Not ready (`{"status":"unavailable"}`)
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Probe"}
   /metrics:
     get:
       summary: Prometheus metrics (text exposition format 0.0.4)
@@ -986,6 +1019,10 @@ components:
             message: {type: string}
             details: {type: object}
             request_id: {type: string}
+    Probe:
+      type: object
+      properties:
+        status: {type: string, enum: [ok, ready, unavailable]}
     Health:
       type: object
       properties:

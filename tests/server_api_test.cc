@@ -157,6 +157,48 @@ TEST(ServerApiTest, HealthSaysWhatRuns) {
   EXPECT_FALSE(body["version"].get<std::string>().empty());
 }
 
+TEST(ServerApiTest, ProbesNeedNoTokenAndSayOnlyTheirStatus) {
+  TestServer s;
+  auto anonymous = s.Client("");
+  auto live = anonymous->Get("/healthz");
+  ASSERT_TRUE(live);
+  EXPECT_EQ(live->status, 200);
+  EXPECT_EQ(Body(live), nlohmann::json({{"status", "ok"}}));
+  auto ready = anonymous->Get("/readyz");
+  ASSERT_TRUE(ready);
+  EXPECT_EQ(ready->status, 200);
+  EXPECT_EQ(Body(ready), nlohmann::json({{"status", "ready"}}));
+  // A token is not needed, and a bad one does not make a probe fail.
+  EXPECT_EQ(s.Client("rfs_not-a-token")->Get("/healthz")->status, 200);
+
+  // The frame store gone (a file system unmounted under the server): not
+  // ready, and the answer does not say why; back again: ready.
+  const auto frames = s.data_dir() / "frames";
+  std::filesystem::rename(frames, s.data_dir() / "frames.away");
+  auto unready = anonymous->Get("/readyz");
+  std::filesystem::rename(s.data_dir() / "frames.away", frames);
+  ASSERT_TRUE(unready);
+  EXPECT_EQ(unready->status, 503);
+  EXPECT_EQ(Body(unready), nlohmann::json({{"status", "unavailable"}}));
+  EXPECT_EQ(unready->get_header_value("Retry-After"), "1");
+  EXPECT_EQ(anonymous->Get("/healthz")->status, 200);
+  EXPECT_EQ(anonymous->Get("/readyz")->status, 200);
+
+  // A database this build cannot serve (a newer binary migrated it).
+  {
+    auto dir = storage::DataDir::Open(s.data_dir(), false);
+    ASSERT_TRUE(dir.ok());
+    ASSERT_TRUE(dir->db()
+                    .Exec("PRAGMA user_version = " +
+                          std::to_string(storage::LatestSchemaVersion() + 1))
+                    .ok());
+  }
+  auto newer = anonymous->Get("/readyz");
+  ASSERT_TRUE(newer);
+  EXPECT_EQ(newer->status, 503);
+  EXPECT_EQ(newer->body.find("version"), std::string::npos) << newer->body;
+}
+
 TEST(ServerApiTest, SurveysPageGetWithStreamsAndDelete) {
   TestServer s;
   std::vector<std::string> ids = {"s-a", "s-b", "s-c"};

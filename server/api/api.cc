@@ -1,5 +1,10 @@
 #include "server/api/api.h"
 
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <map>
 #include <set>
 
@@ -149,6 +154,42 @@ void Api::Health(http::Exchange& ex) {
             std::chrono::duration<double>(std::chrono::steady_clock::now() -
                                           started_)
                 .count()}});
+}
+
+void Api::Healthz(http::Exchange& ex) { ex.Json(200, {{"status", "ok"}}); }
+
+Status Api::CheckReady() {
+  // The database: a connection from the pool answers a query that reads the
+  // schema (a missing, locked-out or corrupt file fails here).
+  RFS_ASSIGN_OR_RETURN(DbPool::Lease lease, pool_.Acquire());
+  RFS_ASSIGN_OR_RETURN(const int64_t version,
+                       lease.db().QueryInt64("PRAGMA user_version"));
+  if (version != storage::LatestSchemaVersion()) {
+    return FailedPreconditionError(
+        "the database is at schema version " + std::to_string(version) +
+        ", this build serves " +
+        std::to_string(storage::LatestSchemaVersion()));
+  }
+  // The data directory: the frame store and the spool must be writable (a
+  // file system remounted read-only, or gone, fails here).
+  for (const char* sub : {"frames", "spool"}) {
+    const auto dir = pool_.root() / sub;
+    if (::access(dir.c_str(), W_OK | X_OK) != 0) {
+      return IoError(std::string("not writable: ") + std::strerror(errno),
+                     dir.string());
+    }
+  }
+  return Status::Ok();
+}
+
+void Api::Readyz(http::Exchange& ex) {
+  if (Status s = CheckReady(); !s.ok()) {
+    // The reason is the operator's: the log has it, the answer does not.
+    spdlog::warn("/readyz: not ready: {}", s.ToString());
+    ex.res.set_header("Retry-After", "1");
+    return ex.Json(503, {{"status", "unavailable"}});
+  }
+  ex.Json(200, {{"status", "ready"}});
 }
 
 void Api::MetricsText(http::Exchange& ex) {
@@ -731,6 +772,12 @@ void Api::AddRoutes(http::HttpServer& server) {
     return [this, f](http::Exchange& ex) { (this->*f)(ex); };
   };
   server.Add({"GET", "/api/v1/health", any, h(&Api::Health), nullptr});
+  for (auto [path, probe] : {std::pair{"/healthz", &Api::Healthz},
+                             std::pair{"/readyz", &Api::Readyz}}) {
+    http::Route route{"GET", path, {}, h(probe), nullptr};
+    route.public_access = true;
+    server.Add(std::move(route));
+  }
   server.Add({"GET", "/metrics", analyst, h(&Api::MetricsText), nullptr});
   server.Add(
       {"GET", "/api/v1/surveys", analyst, h(&Api::ListSurveys), nullptr});

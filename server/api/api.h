@@ -31,6 +31,13 @@ class Api {
 
  private:
   void Health(http::Exchange& ex);
+  // The probes a load balancer or systemd asks without a token; their bodies
+  // say only {"status": ...}.
+  void Healthz(http::Exchange& ex);
+  void Readyz(http::Exchange& ex);
+  // Why the server cannot serve now (the database or the data directory does
+  // not answer), or ok.
+  Status CheckReady();
   void MetricsText(http::Exchange& ex);
   void ListSurveys(http::Exchange& ex);
   void GetSurvey(http::Exchange& ex);
