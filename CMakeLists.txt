@@ -39,6 +39,8 @@ endif()
 # Modules, lowest first: each may depend only on those above it (ARCHITECTURE.md section 3;
 # scripts/check-includes enforces the same table on #include lines).
 add_subdirectory(core)
+# The viewer's files in the build tree (build/web/), which the server serves unless installed.
+add_subdirectory(web)
 foreach(module storage ingest slam fingerprint sim server)
   if(EXISTS "${PROJECT_SOURCE_DIR}/${module}/CMakeLists.txt")
     add_subdirectory(${module})

@@ -5,7 +5,10 @@ rfs_add_module(server
   SOURCES
     cli/app.cc
     cli/calibrate_commands.cc
+    cli/backup_commands.cc
     cli/commands.cc
+    cli/config_commands.cc
+    cli/config_file.cc
     cli/core_commands.cc
     cli/demo_commands.cc
     cli/graph_commands.cc
@@ -16,12 +19,15 @@ rfs_add_module(server
     cli/sim_commands.cc
     cli/run_commands.cc
     cli/slam_commands.cc
+    cli/serve_options.cc
     cli/server_commands.cc
+    cli/service.cc
     api/api.cc
     api/render.cc
     api/run_variants.cc
     api/viewer_api.cc
     auth/auth.cc
+    backup/backup.cc
     db_pool.cc
     http/connection.cc
     http/encoding.cc
@@ -59,11 +65,17 @@ rfs_add_module(server
     upload/upload_client.cc
   PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::sim rfs::slam rfs::fingerprint
               httplib::httplib nlohmann_json::nlohmann_json spdlog::spdlog
-  PRIVATE_DEPS CLI11::CLI11 fmt::fmt OpenSSL::SSL OpenSSL::Crypto ZLIB::ZLIB simdjson::simdjson)
+  PRIVATE_DEPS CLI11::CLI11 fmt::fmt OpenSSL::SSL OpenSSL::Crypto ZLIB::ZLIB simdjson::simdjson
+               PkgConfig::SYSTEMD LibArchive::LibArchive)
+target_include_directories(rfs_server SYSTEM PRIVATE "${TOMLPLUSPLUS_INCLUDE_DIR}")
 
-# Where `rfsurvey serve` finds the web viewer unless --web-dir says otherwise.
-set(RFS_WEB_DIR "${PROJECT_SOURCE_DIR}/web" CACHE PATH "The web viewer's folder (web/)")
-set_source_files_properties(server.cc PROPERTIES COMPILE_DEFINITIONS "RFS_WEB_DIR=\"${RFS_WEB_DIR}\"")
+# Where `rfsurvey serve` finds the web viewer unless --web-dir says otherwise: beside an installed
+# binary (bin/../share/rfsurvey/web), else the build tree's build/web (web/CMakeLists.txt).
+include(GNUInstallDirs)
+file(RELATIVE_PATH web_from_bin "/prefix/${CMAKE_INSTALL_BINDIR}"
+     "/prefix/${CMAKE_INSTALL_DATADIR}/rfsurvey/web")
+set_source_files_properties(server.cc PROPERTIES COMPILE_DEFINITIONS
+  "RFS_WEB_DIR_FROM_BIN=\"${web_from_bin}\";RFS_BUILD_WEB_DIR=\"${PROJECT_BINARY_DIR}/web\"")
 
 # Raw HTTP for tests that send what no client would (slow, broken, hostile).
 add_library(rfs_http_testing STATIC http/testing/raw_http.cc)
@@ -99,5 +111,6 @@ rfs_add_tests(server_test
 
 add_executable(rfsurvey cli/main.cc)
 target_link_libraries(rfsurvey PRIVATE rfs::server rfs_warnings)
+add_dependencies(rfsurvey web_assets)
 # The binary sits at build/rfsurvey, where the README and scripts expect it.
 set_target_properties(rfsurvey PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")

@@ -12,6 +12,7 @@
 #include <future>
 #include <mutex>
 #include <unordered_map>
+#include <vector>
 
 #include "server/api/api.h"
 #include "server/auth/auth.h"
@@ -49,6 +50,10 @@ class TokenCache {
     if (entries_.size() >= 4096) entries_.clear();
     entries_[std::string(token)] = {who,
                                     std::chrono::steady_clock::now() + kTtl};
+  }
+  void Clear() {
+    std::lock_guard lock(mu_);
+    entries_.clear();
   }
 
  private:
@@ -248,11 +253,24 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
 }
 
 std::filesystem::path ServerOptions::DefaultWebDir() {
-#ifdef RFS_WEB_DIR
-  return RFS_WEB_DIR;
-#else
-  return {};
+  namespace fs = std::filesystem;
+  std::vector<fs::path> candidates;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+#ifdef RFS_WEB_DIR_FROM_BIN
+  if (!ec) {
+    candidates.push_back(
+        (exe.parent_path() / RFS_WEB_DIR_FROM_BIN).lexically_normal());
+  }
 #endif
+#ifdef RFS_BUILD_WEB_DIR
+  candidates.push_back(RFS_BUILD_WEB_DIR);
+#endif
+  for (const fs::path& dir : candidates) {
+    if (fs::is_regular_file(dir / "app" / "index.html", ec)) return dir;
+  }
+  // None is there: the installed place, which the warning at startup names.
+  return candidates.empty() ? fs::path() : candidates.front();
 }
 
 jobs::JobKindRegistry& Server::job_kinds() { return impl_->kinds; }
@@ -292,6 +310,8 @@ bool Server::Shutdown(std::chrono::milliseconds grace) {
   impl_->clean = http_done && runner_done;
   return impl_->clean;
 }
+
+void Server::ForgetCachedTokens() { impl_->tokens->Clear(); }
 
 int Server::port() const { return impl_->port; }
 

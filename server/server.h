@@ -33,8 +33,8 @@ struct ServerOptions {
   int db_busy_timeout_ms = 30'000;
   // Where access log lines go: a file path, "-" for stderr, "" for none.
   std::string access_log = "-";
-  // The web viewer's folder, served at / (the source tree's web/ by
-  // default, set at build time); empty serves no viewer.
+  // The web viewer's folder, served at / (DefaultWebDir()); empty serves no
+  // viewer.
   std::filesystem::path web_dir = DefaultWebDir();
   // PNG bytes of rendered tiles kept in memory; they are also kept on disk
   // under DATA/cache/tiles.
@@ -44,7 +44,8 @@ struct ServerOptions {
   std::shared_ptr<tiles::FingerprintTileSource> fingerprint_maps;
   std::shared_ptr<tiles::Locator> locator;
 
-  // RFS_WEB_DIR from the build (the source tree's web/).
+  // The viewer installed beside the binary (bin/../share/rfsurvey/web) when
+  // it is there, else the build tree's build/web, else the installed place.
   static std::filesystem::path DefaultWebDir();
 };
 
@@ -73,6 +74,10 @@ class Server {
   // everything stopped in time (false: threads are still running and the
   // process must exit without destroying the server).
   bool Shutdown(std::chrono::milliseconds grace);
+
+  // Forgets the tokens seen in the last second, so that a token revoked
+  // just now stops working at once (SIGHUP does this). Thread-safe.
+  void ForgetCachedTokens();
 
   int port() const;
   // "http://127.0.0.1:PORT" (https with TLS).

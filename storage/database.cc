@@ -366,8 +366,55 @@ StatusOr<Database> Database::Open(const std::filesystem::path& path,
     }
   }
   if (Status s = db.Exec("PRAGMA foreign_keys=ON"); !s.ok()) return context(s);
-  if (Status s = Migrate(db); !s.ok()) return context(s);
+  if (options.migrate) {
+    if (Status s = Migrate(db); !s.ok()) return context(s);
+  }
   return db;
+}
+
+Status Database::BackupTo(const std::filesystem::path& dest) {
+  std::error_code ec;
+  if (std::filesystem::exists(dest, ec)) {
+    return AlreadyExistsError("the backup's database file exists",
+                              dest.string());
+  }
+  sqlite3* out = nullptr;
+  int rc = sqlite3_open_v2(
+      dest.c_str(),
+      &out,
+      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+      nullptr);
+  // Closed on every path; a handle is handed out even when opening failed.
+  std::unique_ptr<sqlite3, int (*)(sqlite3*)> closer(out, sqlite3_close_v2);
+  if (rc != SQLITE_OK) return LastError(out, rc, "").WithContext(dest.string());
+  sqlite3_extended_result_codes(out, 1);
+  sqlite3_backup* backup = sqlite3_backup_init(out, "main", impl_->db, "main");
+  if (backup == nullptr) {
+    return LastError(out, sqlite3_errcode(out), "").WithContext(dest.string());
+  }
+  // All pages in one step: the source's read lock is held for the whole copy,
+  // so it is one snapshot (a step by step copy restarts when another
+  // connection writes). A busy source is retried for the busy timeout.
+  for (int waited_ms = 0;; waited_ms += 10) {
+    rc = sqlite3_backup_step(backup, -1);
+    if ((rc != SQLITE_BUSY && rc != SQLITE_LOCKED) || waited_ms >= 30'000) {
+      break;
+    }
+    sqlite3_sleep(10);
+  }
+  const int finished = sqlite3_backup_finish(backup);
+  if (rc != SQLITE_DONE) {
+    return LastError(out, rc == SQLITE_OK ? finished : rc, "backup")
+        .WithContext(dest.string());
+  }
+  // The copy carries the source's WAL mode in its header; a backup is one
+  // file. synchronous=FULL (the default here) syncs the switch.
+  char* errmsg = nullptr;
+  rc = sqlite3_exec(
+      out, "PRAGMA journal_mode=DELETE", nullptr, nullptr, &errmsg);
+  sqlite3_free(errmsg);
+  if (rc != SQLITE_OK) return LastError(out, rc, "").WithContext(dest.string());
+  return Status::Ok();
 }
 
 Status Database::Exec(std::string_view sql) {

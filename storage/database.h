@@ -142,6 +142,10 @@ struct OpenOptions {
   int busy_timeout_ms = 5000;
   // Create the file when it does not exist (never its parent directories).
   bool create_if_missing = true;
+  // Apply pending migrations when opened. Off for tools that must leave a
+  // database as they found it (a backup of an older data directory, taken
+  // before the upgrade); such a connection may see any schema version.
+  bool migrate = true;
 };
 
 // One SQLite connection to a database file in WAL mode with foreign keys on,
@@ -188,6 +192,14 @@ class Database {
   StatusOr<std::string> ReadBlob(std::string_view table,
                                  std::string_view column,
                                  int64_t rowid);
+
+  // Copies the database to a new file `dest` with SQLite's online backup
+  // API in one step: the copy is the database as one read transaction saw
+  // it, while writers on other connections (and processes) go on (WAL). The
+  // copy is in rollback-journal mode, one self-contained file, synced.
+  // kAlreadyExists when `dest` exists; kIoError when it cannot be written;
+  // kFailedPrecondition when the source stays locked past the busy timeout.
+  Status BackupTo(const std::filesystem::path& dest);
 
   // The rowid of the last successful INSERT on this connection.
   int64_t LastInsertRowId() const;

@@ -101,6 +101,7 @@ rfs_add_tests(tus_js_test
 rfs_add_tests(viewer_api_test
   SOURCES viewer_api_test.cc
   DEPS rfs_server_testing)
+add_dependencies(viewer_api_test web_assets)
 
 # The viewer in Debian's headless chromium through playwright-core
 # (tests/browser/package-lock.json; Leaflet from web/package-lock.json);

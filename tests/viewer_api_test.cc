@@ -577,15 +577,19 @@ TEST(ViewerFilesTest, TheViewerIsServedWithoutAToken) {
         << bad;
     EXPECT_THAT(r->body, Not(HasSubstr("/web/app"))) << bad;
   }
+  // The build fetched Leaflet into the build tree's viewer
+  // (web/CMakeLists.txt).
   auto leaflet = c->Get("/web/vendor/leaflet/leaflet.js");
   ASSERT_TRUE(leaflet);
-  if (std::filesystem::exists(rfs::testing::SourceDir() / "web" /
-                              "node_modules" / "leaflet")) {
-    EXPECT_EQ(leaflet->status, 200);
-  } else {
-    EXPECT_EQ(leaflet->status, 404);
-    EXPECT_THAT(leaflet->body, HasSubstr("not installed on this server"));
-  }
+  EXPECT_EQ(leaflet->status, 200);
+  EXPECT_THAT(leaflet->get_header_value("Content-Type"),
+              HasSubstr("javascript"));
+  EXPECT_EQ(c->Get("/web/vendor/leaflet/leaflet.css")->status, 200);
+  EXPECT_EQ(c->Get("/web/vendor/leaflet/images/marker-icon.png")->status, 200);
+  auto missing = c->Get("/web/vendor/leaflet/nope.js");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404);
+  EXPECT_THAT(missing->body, HasSubstr("not installed on this server"));
   // The API still needs its token.
   EXPECT_EQ(c->Get("/api/v1/surveys")->status, 401);
   auto no_viewer =

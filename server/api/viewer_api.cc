@@ -274,8 +274,11 @@ struct ViewerApi::Impl {
       // Where the viewer lives is the operator's business, not the client's:
       // the log says it.
       if (vendor) {
-        spdlog::warn("Leaflet is not installed: run `npm ci` in {}",
-                     options.web_dir.string());
+        spdlog::warn(
+            "the viewer's third-party files are missing under {}/vendor "
+            "(a build fetches them with npm; give --web-dir an installed "
+            "viewer)",
+            options.web_dir.string());
         return NotFound(ex,
                         "the viewer's third-party files are not installed on "
                         "this server",
@@ -322,12 +325,8 @@ struct ViewerApi::Impl {
     if (!IsSafeAssetPath(path)) {
       return NotFound(ex, "no file " + ex.req.path + " in the viewer");
     }
-    static constexpr std::string_view kLeaflet = "vendor/leaflet/";
-    if (path.starts_with(kLeaflet)) {
-      return ServeFile(ex,
-                       options.web_dir / "node_modules" / "leaflet" / "dist" /
-                           path.substr(kLeaflet.size()),
-                       true);
+    if (path.starts_with("vendor/")) {
+      return ServeFile(ex, options.web_dir / path, true);
     }
     ServeFile(ex, options.web_dir / "app" / path, false);
   }

@@ -16,9 +16,10 @@
 namespace rfs::server::api {
 
 struct ViewerOptions {
-  // The web viewer's folder (web/ of the source tree): app/ holds its
-  // files, node_modules/leaflet/dist Leaflet's (npm ci). Empty: the viewer
-  // routes answer 404 with a message saying so.
+  // The web viewer's folder (share/rfsurvey/web when installed, build/web
+  // in a build tree): app/ holds its own files, vendor/ the third-party ones
+  // (vendor/leaflet/: Leaflet's dist/). Empty: the viewer routes answer 404
+  // with a message saying so.
   std::filesystem::path web_dir;
   tiles::TileCacheOptions tile_cache;
   tiles::HeatmapOptions heatmap;

@@ -54,6 +54,8 @@ void RegisterSimCommands(CommandRegistry& registry);
 void RegisterSlamCommands(CommandRegistry& registry);
 void RegisterCalibrateCommands(CommandRegistry& registry);
 void RegisterServerCommands(CommandRegistry& registry);
+void RegisterConfigCommands(CommandRegistry& registry);
+void RegisterBackupCommands(CommandRegistry& registry);
 void RegisterRunCommands(CommandRegistry& registry);
 void RegisterDemoCommands(CommandRegistry& registry);
 // After the import and slam commands: it adds to their "import" and "eval".
@@ -67,6 +69,8 @@ inline void RegisterAllCommands(CommandRegistry& registry) {
   RegisterSlamCommands(registry);
   RegisterCalibrateCommands(registry);
   RegisterServerCommands(registry);
+  RegisterConfigCommands(registry);
+  RegisterBackupCommands(registry);
   RegisterRunCommands(registry);
   RegisterDemoCommands(registry);
   RegisterGraphCommands(registry);

@@ -1,7 +1,6 @@
 // rfsurvey serve, token, upload: the server, its tokens and the recorder's
 // upload client.
 #include <signal.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
@@ -10,11 +9,15 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <set>
 #include <string>
 
 #include "server/auth/auth.h"
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
+#include "server/cli/config_file.h"
+#include "server/cli/serve_options.h"
+#include "server/cli/service.h"
 #include "server/http/encoding.h"
 #include "server/server.h"
 #include "server/upload/upload_client.h"
@@ -24,84 +27,65 @@
 namespace rfs::cli {
 namespace {
 
-struct ServeArgs {
-  server::ServerOptions options;
-  std::string listen = "127.0.0.1:8080";
-  std::string access_log = "-";
-  std::string log_level = "info";
-  uint64_t max_chunk_bytes = 64ull << 20;
-  uint64_t max_body_bytes = 1ull << 20;
-  double shutdown_grace_s = 10;
-  uint64_t tile_cache_mb = 64;
-};
-
-StatusOr<std::pair<std::string, int>> ParseListen(const std::string& text) {
-  const size_t colon = text.rfind(':');
-  if (colon == std::string::npos || colon == 0) {
-    return InvalidArgumentError("'" + text + "' is not HOST:PORT", "--listen");
+// SIGHUP: the token cache is dropped and the log level reread from the
+// config file (unless --log-level was given); other changed keys are named,
+// and take effect at the next start. A file that no longer parses changes
+// nothing.
+void Reload(const CLI::App& running,
+            const ServeArgs& a,
+            const std::set<std::string>& given,
+            server::Server& srv,
+            std::string& log_level) {
+  NotifyService("RELOADING=1");
+  srv.ForgetCachedTokens();
+  if (!a.config.empty()) {
+    CLI::App scratch;
+    ServeArgs fresh;
+    AddServeOptions(&scratch, fresh);
+    auto applied =
+        ApplyConfigFile(scratch, a.config, given, ServeFileRefusedKeys());
+    if (!applied.ok()) {
+      spdlog::error("SIGHUP: keeping the settings in use: {}",
+                    applied.status().ToString());
+    } else {
+      if (given.count("log-level") == 0) log_level = fresh.log_level;
+      std::string changed;
+      for (const CLI::Option* opt : scratch.get_options()) {
+        if (opt->get_lnames().empty()) continue;
+        const std::string& name = opt->get_lnames().front();
+        if (name == "log-level" || given.count(name) != 0) continue;
+        const CLI::Option* now = running.get_option_no_throw("--" + name);
+        if (now != nullptr && now->results() != opt->results()) {
+          changed += (changed.empty() ? "" : ", ") + name;
+        }
+      }
+      if (!changed.empty()) {
+        spdlog::warn("SIGHUP: {} changed in {}; restart to apply",
+                     changed,
+                     a.config.string());
+      }
+    }
   }
-  std::string host = text.substr(0, colon);
-  if (host.size() > 2 && host.front() == '[' && host.back() == ']') {
-    host = host.substr(1, host.size() - 2);
-  }
-  const std::string port_text = text.substr(colon + 1);
-  if (port_text.empty() || port_text.size() > 5 ||
-      port_text.find_first_not_of("0123456789") != std::string::npos ||
-      std::stoi(port_text) > 65535) {
-    return InvalidArgumentError("'" + port_text + "' is not a port (0-65535)",
-                                "--listen");
-  }
-  return std::make_pair(host, std::stoi(port_text));
+  spdlog::default_logger()->set_level(spdlog::level::from_str(log_level));
+  spdlog::info("SIGHUP: token cache cleared; log level {}", log_level);
+  NotifyService("READY=1");
 }
 
-// The connection deadlines, as serve's flags.
-void ConnectionOptionsFlags(CLI::App* c, server::http::ConnectionOptions& o) {
-  c->add_option("--head-timeout",
-                o.head_timeout_s,
-                "Seconds a whole request head may take to arrive")
-      ->check(CLI::Range(0.1, 3600.0))
-      ->capture_default_str();
-  c->add_option("--body-timeout",
-                o.body_timeout_s,
-                "Seconds a body may take, plus one per --min-body-rate bytes "
-                "received")
-      ->check(CLI::Range(0.1, 3600.0))
-      ->capture_default_str();
-  c->add_option("--min-body-rate",
-                o.min_body_rate_bytes_per_s,
-                "Bytes/s below which a body (or, for answers, "
-                "--write-timeout's rule) times out")
-      ->check(CLI::Range(1.0, 1e9))
-      ->capture_default_str();
-  c->add_option("--write-timeout",
-                o.write_timeout_s,
-                "Seconds an answer may take to be read, plus one per "
-                "--min-body-rate bytes")
-      ->check(CLI::Range(0.1, 3600.0))
-      ->capture_default_str();
-  c->add_option("--keep-alive-timeout",
-                o.keep_alive_timeout_s,
-                "Seconds an idle keep-alive connection stays open")
-      ->check(CLI::Range(1.0, 3600.0))
-      ->capture_default_str();
-}
-
-int RunServe(ServeArgs& a) {
-  // Server logs go to stderr: stdout carries only the "listening on" line.
-  spdlog::set_default_logger(spdlog::stderr_color_mt("rfsurvey"));
-  spdlog::set_level(spdlog::level::from_str(a.log_level));
-  spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
-  auto listen = ParseListen(a.listen);
-  if (!listen.ok()) return ReportError(listen.status());
-  server::ServerOptions o = a.options;
-  o.http.host = listen->first;
-  o.http.port = listen->second;
-  o.http.max_stream_bytes = a.max_chunk_bytes;
-  o.http.connection.min_write_rate_bytes_per_s =
-      o.http.connection.min_body_rate_bytes_per_s;
-  o.http.max_body_bytes = a.max_body_bytes;
-  o.access_log = a.access_log == "off" ? "" : a.access_log;
-  o.tile_cache_bytes = a.tile_cache_mb << 20;
+int RunServe(CLI::App& command, ServeArgs& a) {
+  // The command line wins over the file, now and on every reload.
+  const std::set<std::string> given = GivenOptions(command);
+  if (!a.config.empty()) {
+    auto applied =
+        ApplyConfigFile(command, a.config, given, ServeFileRefusedKeys());
+    if (!applied.ok()) return ReportError(applied.status());
+  }
+  auto resolved = ResolveServeArgs(a);
+  if (!resolved.ok()) return ReportError(resolved.status());
+  const server::ServerOptions& o = *resolved;
+  std::string log_level = a.log_level;
+  // Server logs go to stderr (or the journal): stdout carries only the
+  // "listening on" line.
+  SetUpServerLog(a.log_format, log_level);
   if (!o.web_dir.empty() &&
       !std::filesystem::exists(o.web_dir / "app" / "index.html")) {
     spdlog::warn(
@@ -111,11 +95,12 @@ int RunServe(ServeArgs& a) {
 
   // Signals are taken by sigwait below; every thread started from here on
   // inherits the mask, so none of them is interrupted by them.
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   ::signal(SIGPIPE, SIG_IGN);
 
   auto srv = server::Server::Create(o);
@@ -128,9 +113,13 @@ int RunServe(ServeArgs& a) {
                o.job_workers);
   std::printf("listening on %s\n", (*srv)->url().c_str());
   std::fflush(stdout);
+  NotifyService("READY=1\nSTATUS=serving " + (*srv)->url());
 
   int signal_number = 0;
-  sigwait(&stop_signals, &signal_number);
+  while (sigwait(&signals, &signal_number) == 0 && signal_number == SIGHUP) {
+    Reload(command, a, given, **srv, log_level);
+  }
+  NotifyService("STOPPING=1");
   spdlog::info("{}: shutting down (grace {:.1f} s)",
                signal_number == SIGINT ? "SIGINT" : "SIGTERM",
                a.shutdown_grace_s);
@@ -152,108 +141,22 @@ int RunServe(ServeArgs& a) {
 
 void RegisterServe(CommandRegistry& registry) {
   auto a = std::make_shared<ServeArgs>();
-  CLI::App* c = registry.Add(
+  auto command = std::make_shared<CLI::App*>(nullptr);
+  *command = registry.Add(
       nullptr,
       "serve",
       "Run the HTTP API and job workers on a data directory (created on first "
-      "start); SIGINT or SIGTERM stop it gracefully",
-      [a] { return RunServe(*a); });
-  server::ServerOptions& o = a->options;
-  c->add_option("--data", o.data_dir, "The data directory")->required();
-  c->add_option("--listen",
-                a->listen,
-                "HOST:PORT to listen on; port 0 picks a free one (the line "
-                "'listening on URL' on stdout says which)")
-      ->capture_default_str();
-  c->add_option(
-      "--tls-cert", o.http.tls_cert_file, "PEM certificate: serve HTTPS");
-  c->add_option(
-      "--tls-key", o.http.tls_key_file, "PEM private key of --tls-cert");
-  c->add_option("--workers",
-                o.http.workers,
-                "HTTP worker threads running handlers (idle connections and "
-                "requests still arriving hold none)")
-      ->check(CLI::Range(1, 4096))
-      ->capture_default_str();
-  c->add_option("--max-connections",
-                o.http.max_connections,
-                "Open connections at most (more get 503)")
-      ->check(CLI::Range(16, 1 << 20))
-      ->capture_default_str();
-  c->add_option("--trusted-proxy",
-                o.http.trusted_proxies,
-                "A load balancer's address whose X-Forwarded-For names the "
-                "client (repeatable)");
-  c->add_option("--max-connections-per-address",
-                o.http.max_connections_per_address,
-                "Open connections one client address may hold (more get 429)")
-      ->check(CLI::Range(1, 1 << 20))
-      ->capture_default_str();
-  c->add_option("--job-workers",
-                o.job_workers,
-                "Job worker threads (0: queue jobs without running them)")
-      ->check(CLI::Range(0, 256))
-      ->capture_default_str();
-  c->add_option("--max-upload-bytes",
-                o.max_upload_bytes,
-                "Largest bundle accepted (Upload-Length), e.g. 64GiB")
-      ->transform(CLI::AsSizeValue(false))
-      ->capture_default_str();
-  c->add_option("--max-chunk-bytes",
-                a->max_chunk_bytes,
-                "Largest upload PATCH body, e.g. 64MiB")
-      ->transform(CLI::AsSizeValue(false))
-      ->check(CLI::Range(uint64_t{1} << 10, uint64_t{1} << 32))
-      ->capture_default_str();
-  c->add_option(
-       "--max-body-bytes", a->max_body_bytes, "Largest JSON request body")
-      ->transform(CLI::AsSizeValue(false))
-      ->capture_default_str();
-  ConnectionOptionsFlags(c, o.http.connection);
-  c->add_option("--upload-lifetime",
-                o.upload_lifetime_s,
-                "Seconds an unfinished upload lives after its last chunk")
-      ->check(CLI::Range(0.1, 1e8))
-      ->capture_default_str();
-  c->add_option("--upload-sweep",
-                o.upload_sweep_s,
-                "Seconds between looks for expired uploads")
-      ->check(CLI::Range(0.05, 86400.0))
-      ->capture_default_str();
-  c->add_option("--job-stale-after",
-                o.job_stale_after_s,
-                "Seconds without a heartbeat after which another worker's "
-                "running job is requeued")
-      ->check(CLI::Range(1.0, 1e7))
-      ->capture_default_str();
-  c->add_option("--job-retry-base",
-                o.job_retry_base_s,
-                "Seconds before a failed job's first retry (doubling after)")
-      ->check(CLI::Range(0.0, 86400.0))
-      ->capture_default_str();
-  c->add_option("--shutdown-grace",
-                a->shutdown_grace_s,
-                "Seconds requests and jobs get to finish on SIGINT/SIGTERM")
-      ->check(CLI::Range(0.0, 3600.0))
-      ->capture_default_str();
-  c->add_option("--access-log",
-                a->access_log,
-                "Access log (JSON lines): a file, - for stderr, off")
-      ->capture_default_str();
-  c->add_option("--log-level", a->log_level, "trace, debug, info, warn, error")
-      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
-      ->capture_default_str();
-  c->add_option("--web-dir",
-                o.web_dir,
-                "The web viewer's folder, served at / (app/ and "
-                "node_modules/leaflet from npm ci); '' serves none")
-      ->capture_default_str();
-  c->add_option("--tile-cache-mb",
-                a->tile_cache_mb,
-                "MiB of rendered tiles kept in memory (also cached on disk "
-                "under DATA/cache/tiles)")
-      ->check(CLI::Range(0, 65536))
-      ->capture_default_str();
+      "start); SIGINT or SIGTERM stop it gracefully, SIGHUP drops the token "
+      "cache and rereads the log level",
+      [a, command] { return RunServe(**command, *a); });
+  (*command)
+      ->add_option("--config",
+                   a->config,
+                   "A TOML file of these flags: each is a key of the same "
+                   "name (head-timeout = 10); flags given here override it. "
+                   "`rfsurvey config check FILE` checks one")
+      ->check(CLI::ExistingFile);
+  AddServeOptions(*command, *a);
 }
 
 void RegisterTokens(CommandRegistry& registry) {
