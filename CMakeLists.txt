@@ -52,3 +52,7 @@ endif()
 if(RFS_BUILD_BENCH AND EXISTS "${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt")
   add_subdirectory(bench)
 endif()
+
+# Install rules and the Debian package (scripts/package).
+include(Install)
+include(Package)
