@@ -90,6 +90,16 @@ rfs_add_tests(server_process_test
   DEPS rfs_server_testing)
 add_dependencies(server_process_test rfsurvey)
 
+# `cmake --install` into a temporary prefix and the Debian package (CPack) extracted with dpkg-deb,
+# each run from another directory.
+rfs_add_tests(install_test
+  SOURCES install_test.cc
+  DEPS rfs_server_testing)
+add_dependencies(install_test rfsurvey rfsurvey_example_config web_assets)
+target_compile_definitions(install_test PRIVATE
+  RFS_CMAKE_COMMAND="${CMAKE_COMMAND}" RFS_CPACK_COMMAND="${CMAKE_CPACK_COMMAND}"
+  RFS_BUILD_DIR="${PROJECT_BINARY_DIR}" RFS_VERSION="${PROJECT_VERSION}")
+
 # tus-js-client from npm (tests/tus-js/package-lock.json); scripts/test runs
 # `npm ci` there when node_modules is missing, and the test skips without it.
 rfs_add_tests(tus_js_test

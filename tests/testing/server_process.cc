@@ -24,6 +24,13 @@ std::unique_ptr<ServerProcess> ServerProcess::Start(
                                    "--listen",
                                    "127.0.0.1:" + std::to_string(port)};
   argv.insert(argv.end(), extra_args.begin(), extra_args.end());
+  return Launch(argv, log);
+}
+
+std::unique_ptr<ServerProcess> ServerProcess::Launch(
+    const std::vector<std::string>& argv,
+    const std::filesystem::path& log,
+    const std::vector<std::string>& env) {
   int out[2];
   if (pipe(out) != 0) return nullptr;
   const pid_t pid = fork();
@@ -34,6 +41,7 @@ std::unique_ptr<ServerProcess> ServerProcess::Start(
     const int devnull = open("/dev/null", O_RDONLY);
     if (devnull >= 0) dup2(devnull, STDIN_FILENO);
     close(out[0]);
+    for (const std::string& e : env) putenv(const_cast<char*>(e.c_str()));
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);

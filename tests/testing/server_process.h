@@ -24,6 +24,13 @@ class ServerProcess {
       int port,
       const std::vector<std::string>& extra_args,
       const std::filesystem::path& log);
+  // Runs `argv` (argv[0] a path: another rfsurvey binary, `serve --config
+  // FILE`), with the "NAME=VALUE" entries of `env` added to its environment,
+  // and waits for its "listening on URL" line as Start does.
+  static std::unique_ptr<ServerProcess> Launch(
+      const std::vector<std::string>& argv,
+      const std::filesystem::path& log,
+      const std::vector<std::string>& env = {});
   ~ServerProcess();  // SIGKILL when still running.
 
   int port() const { return port_; }
