@@ -100,6 +100,12 @@ target_compile_definitions(install_test PRIVATE
   RFS_CMAKE_COMMAND="${CMAKE_COMMAND}" RFS_CPACK_COMMAND="${CMAKE_CPACK_COMMAND}"
   RFS_BUILD_DIR="${PROJECT_BINARY_DIR}" RFS_VERSION="${PROJECT_VERSION}")
 
+# serve as systemd runs it: a config file, sd_notify, SIGHUP, SIGTERM; the example config.
+rfs_add_tests(service_test
+  SOURCES service_test.cc
+  DEPS rfs_server_testing)
+add_dependencies(service_test rfsurvey rfsurvey_example_config)
+
 # tus-js-client from npm (tests/tus-js/package-lock.json); scripts/test runs
 # `npm ci` there when node_modules is missing, and the test skips without it.
 rfs_add_tests(tus_js_test
