@@ -106,6 +106,12 @@ rfs_add_tests(service_test
   DEPS rfs_server_testing)
 add_dependencies(service_test rfsurvey rfsurvey_example_config)
 
+# rfsurvey backup / restore, taken while an ingest writes; schema upgrades and refusals.
+rfs_add_tests(backup_test
+  SOURCES backup_test.cc
+  DEPS rfs_server_testing)
+add_dependencies(backup_test rfsurvey)
+
 # tus-js-client from npm (tests/tus-js/package-lock.json); scripts/test runs
 # `npm ci` there when node_modules is missing, and the test skips without it.
 rfs_add_tests(tus_js_test
