@@ -126,12 +126,12 @@ rfs_add_tests(viewer_api_test
 add_dependencies(viewer_api_test web_assets)
 
 # The viewer in Debian's headless chromium through playwright-core
-# (tests/browser/package-lock.json; Leaflet from web/package-lock.json);
-# scripts/test runs `npm ci` in both, and the test skips without them.
+# (tests/browser/package-lock.json; scripts/test runs `npm ci` there, and the
+# test skips without it). Leaflet comes from the build (web/CMakeLists.txt).
 rfs_add_tests(browser_test
   SOURCES browser_test.cc
   DEPS rfs_server_testing rfs_tiles_testing)
-add_dependencies(browser_test rfsurvey)
+add_dependencies(browser_test rfsurvey web_assets)
 target_compile_definitions(browser_test PRIVATE
   RFS_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 

@@ -2,8 +2,10 @@
 // with `rfsurvey ingest`, two odometry runs computed with `rfsurvey run`, a
 // third run holding an occupancy grid (the simulated floor plan, stored
 // through RunStore::SaveResults as a SLAM variant would), `rfsurvey serve`
-// on an ephemeral port, and tests/browser/viewer_test.cjs driving Debian's
-// headless chromium through playwright-core. Screenshots land in
+// on an ephemeral port with the viewer the build put in place (as the demo
+// starts it), and tests/browser/viewer_test.cjs driving Debian's headless
+// chromium through playwright-core: every file of the viewer must answer
+// 200 and no page may show stray text. Screenshots land in
 // build/tests/browser-artifacts/; with RFS_UPDATE_DOCS=1 the comparison is
 // copied to docs/viewer.png.
 #include <gmock/gmock.h>
@@ -56,9 +58,6 @@ TEST(BrowserTest, ViewerSignsInComparesRunsStartsOneAndLocates) {
   if (!fs::exists(chromium)) GTEST_SKIP() << chromium << " is not installed";
   if (!fs::exists(source / "tests/browser/node_modules/playwright-core")) {
     GTEST_SKIP() << "run `npm ci` in tests/browser (scripts/test does)";
-  }
-  if (!fs::exists(source / "web/node_modules/leaflet")) {
-    GTEST_SKIP() << "run `npm ci` in web/ (scripts/test does)";
   }
   rfs::testing::TempDir tmp;
   const fs::path data = tmp.path() / "data";
@@ -154,11 +153,10 @@ TEST(BrowserTest, ViewerSignsInComparesRunsStartsOneAndLocates) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
 
   const fs::path log = tmp.path() / "serve.log";
-  auto server = testing::ServerProcess::Start(
-      data,
-      0,
-      {"--web-dir", (source / "web").string(), "--job-workers", "1"},
-      log);
+  // As the demo starts it: the viewer the build put in place (build/web,
+  // Leaflet fetched by the build), no --web-dir, no npm in the source tree.
+  auto server =
+      testing::ServerProcess::Start(data, 0, {"--job-workers", "1"}, log);
   ASSERT_NE(server, nullptr) << testing::ReadFile(log);
   if (const char* keep = std::getenv("RFS_BROWSER_KEEP")) {
     // For looking at the viewer by hand: a copy of the data directory.

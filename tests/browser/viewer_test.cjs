@@ -6,8 +6,10 @@
 // It signs in, lists the surveys, opens the survey and the comparison of
 // its runs (tiles must load, every trajectory must be drawn), starts a run
 // and watches it finish, uses the locate panel, checks a phone-width layout,
-// saves screenshots to OUT_DIR and fails on any console error. Prints one
-// JSON line with what it measured.
+// saves screenshots to OUT_DIR and fails on any console error, on any of the
+// viewer's own files (the page, its modules, Leaflet) answering other than
+// 200/304, and on a page whose visible text shows a stray null, undefined,
+// NaN or [object Object]. Prints one JSON line with what it measured.
 'use strict';
 const {chromium} = require('playwright-core');
 const fs = require('fs');
@@ -54,6 +56,22 @@ async function main() {
       if (r.failure() && /ERR_ABORTED/.test(r.failure().errorText)) return;  // Navigated away.
       problems.push(`[${phase}] request failed: ${r.url()} ${r.failure() && r.failure().errorText}`);
     });
+    // Every answer of the server, by phase: the viewer's files must all be
+    // 200 (or 304), the API only fails where a phase expects it.
+    const answers = [];
+    page.on('response', (r) => {
+      if (!r.url().startsWith(url)) return;
+      answers.push({phase, path: new URL(r.url()).pathname, status: r.status()});
+    });
+    // The visible text of #main, checked on every page the test visits.
+    const pagesRead = [];
+    const checkVisibleText = async (name) => {
+      const text = await page.innerText('#main');
+      const stray = /(^|[\s:(])(null|undefined|NaN|\[object Object\])($|[\s.,)])/m.exec(text);
+      check(!stray, `the ${name} page shows a stray '${stray && stray[2]}': ...${
+        stray && text.slice(Math.max(0, stray.index - 200), stray.index + 100)}...`);
+      pagesRead.push(name);
+    };
     const tiles = [];
     // (Chromium hands a fetch body read as a blob to the page without a
     // copy for the driver, so the size comes from Content-Length.)
@@ -86,6 +104,7 @@ async function main() {
     phase = 'surveys';
     const listed = await page.textContent('table.surveys');
     check(listed.includes(surveyId), 'the surveys list shows ' + surveyId);
+    await checkVisibleText('surveys');
     await page.screenshot({path: path.join(outDir, 'surveys.png')});
 
     // The survey page with its frame thumbnails.
@@ -97,6 +116,7 @@ async function main() {
     summary.thumbnails = await page.$$eval('#thumbs img', (imgs) =>
       imgs.filter((i) => i.naturalWidth > 0).length);
     check(summary.thumbnails > 0, 'frame thumbnails load');
+    await checkVisibleText('survey');
 
     // Runs compared on one map.
     phase = 'compare';
@@ -125,6 +145,7 @@ async function main() {
     const metrics = await page.textContent('#metrics');
     check(/ate_map\.rmse/.test(metrics), 'the metrics table shows ATE');
     check(/drift_rad_per_m/.test(await page.textContent('#options')), 'the options differences show');
+    await checkVisibleText('compare');
     await page.waitForTimeout(300);  // Tiles fade in.
     await page.screenshot({path: path.join(outDir, 'compare.png')});
     const compareHash = await page.evaluate(() => location.hash);
@@ -150,6 +171,7 @@ async function main() {
     check(jobState === 'done', 'the new run finished: ' + jobState);
     summary.job_progress = await page.$eval('#job-progress', (p) => p.value);
     check(summary.job_progress === 1, 'progress reached 1');
+    await checkVisibleText('job');
     await page.click('#job-compare');
     await page.waitForSelector('#compare-map[data-ready="true"]');
 
@@ -167,16 +189,27 @@ async function main() {
     await page.waitForFunction(() => document.querySelectorAll(
       '#fp-map .leaflet-overlay-pane path').length >= 5, null, {timeout: 15000});
     summary.heatmap_sites = await page.$$eval('#fp-map .leaflet-overlay-pane path', (ps) => ps.length);
+    await checkVisibleText('fingerprint map');
     await page.waitForTimeout(300);
     await page.screenshot({path: path.join(outDir, 'fingerprints.png')});
+    await page.goto(`${url}/#/fingerprints`);
+    await page.waitForSelector('a[href^="#/fingerprints/"]');
+    await checkVisibleText('fingerprint maps');
     await page.goto(`${url}/#/locate`);
     await page.waitForSelector('#locate-button:not([disabled])');
+    // The title, then the form: nothing in between.
+    const locateText = await page.innerText('#main');
+    check(/^Locate\s*\n\s*Fingerprint map/.test(locateText),
+          'the Locate page starts with its title and its form: ' +
+          JSON.stringify(locateText.slice(0, 80)));
+    await checkVisibleText('locate');
     await page.click('#locate-button');
     await page.waitForFunction(() => /Estimate|Could not/.test(
       document.querySelector('#locate-result').textContent));
     const located = await page.textContent('#locate-result');
     check(/Estimate \(kl, map /.test(located), 'the server locates the window: ' + located);
     check(/True position/.test(located), 'the true position is shown for a survey with ground truth: ' + located);
+    await checkVisibleText('located');
     const err = /error ([0-9.]+) m/.exec(located);
     summary.locate_error_m = err ? Number(err[1]) : null;
     check(err && Number(err[1]) < 5, 'the estimate is within 5 m of the truth: ' + located);
@@ -207,6 +240,21 @@ async function main() {
           'sign-out clears the token');
 
     check(problems.length === 0, 'no console errors:\n  ' + problems.join('\n  '));
+    // The viewer's own files: every one answered 200 (304 on revalidation),
+    // Leaflet's script, stylesheet and images among them.
+    const files = answers.filter((a) => a.path === '/' || a.path.startsWith('/web/'));
+    const badFiles = files.filter((a) => a.status !== 200 && a.status !== 304);
+    check(badFiles.length === 0, 'viewer files that failed: ' + JSON.stringify(badFiles));
+    for (const needed of ['/', '/web/app.js', '/web/style.css', '/web/vendor/leaflet/leaflet.js',
+                          '/web/vendor/leaflet/leaflet.css']) {
+      check(files.some((a) => a.path === needed && a.status === 200), needed + ' was loaded');
+    }
+    const expected = {'signin-bad': [401], 'run-form': [400]};
+    const badApi = answers.filter((a) => a.status >= 400 &&
+                                  !(expected[a.phase] || []).includes(a.status));
+    check(badApi.length === 0, 'unexpected error answers: ' + JSON.stringify(badApi));
+    summary.viewer_files = new Set(files.map((a) => a.path)).size;
+    summary.pages_read = pagesRead.length;
     summary.seconds = (Date.now() - started) / 1000;
     console.log(JSON.stringify(summary));
   } finally {

@@ -218,7 +218,8 @@ export async function comparePage(params, signal, onLeave) {
       const cmp = await getJson(`/api/v1/runs/compare?ids=${runs.map((r) => r.id).join(',')}`, {signal});
       parts.push(cmp.differences.length
         ? table(['option', ...runs.map((r) => `#${r.id}`)],
-                cmp.differences.map((d) => [d.path, ...d.values.map((v) => JSON.stringify(v))]))
+                // null: the run's spec has no such option.
+                cmp.differences.map((d) => [d.path, ...d.values.map((v) => v === null ? '–' : JSON.stringify(v))]))
         : h('p', {}, 'The runs have the same spec.'));
     } catch (e) {
       if (e.name !== 'AbortError') parts.push(errorBox(e, 'compare the specs'));

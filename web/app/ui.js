@@ -19,9 +19,12 @@ export function h(tag, attrs, ...children) {
   return el;
 }
 
+// Replaces #main's content; null, undefined and false children are left out
+// (replaceChildren would print them as text), as in h().
 export function mount(...children) {
   const main = document.getElementById('main');
-  main.replaceChildren(...children.flat());
+  main.replaceChildren(...children.flat(Infinity).filter(
+    (c) => c !== undefined && c !== null && c !== false));
   return main;
 }
 
