@@ -816,7 +816,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
   /web/{path}:
     parameters:
-      - {name: path, in: path, required: true, description: "a path under web/app/ (slashes allowed), or vendor/leaflet/... for Leaflet's dist/ files", schema: {type: string}}
+      - {name: path, in: path, required: true, description: "a path under the viewer's app/ (slashes allowed), or vendor/leaflet/... for Leaflet's dist/ files", schema: {type: string}}
     get:
       summary: The viewer's files (ES modules, CSS, Leaflet); public, no token
       x-scopes: [public]
