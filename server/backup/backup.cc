@@ -77,28 +77,32 @@ struct SnapshotContents {
   std::vector<std::string> upload_ids;
 };
 
+// The first column of every row of `sql`.
+StatusOr<std::vector<std::string>> TextColumn(storage::Database& db,
+                                              std::string_view sql) {
+  RFS_ASSIGN_OR_RETURN(storage::Statement stmt, db.Prepare(sql));
+  std::vector<std::string> out;
+  while (true) {
+    RFS_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) return out;
+    out.emplace_back(stmt.ColumnText(0));
+  }
+}
+
 StatusOr<SnapshotContents> ReadSnapshot(storage::Database& db) {
   SnapshotContents out;
   RFS_ASSIGN_OR_RETURN(out.schema_version, storage::SchemaVersion(db));
   RFS_ASSIGN_OR_RETURN(
-      storage::Statement frames,
-      db.Prepare("SELECT rgb_sha256 FROM frames UNION "
+      out.frame_keys,
+      TextColumn(db,
+                 "SELECT rgb_sha256 FROM frames UNION "
                  "SELECT depth_sha256 FROM frames ORDER BY 1"));
-  while (true) {
-    RFS_ASSIGN_OR_RETURN(const bool row, frames.Step());
-    if (!row) break;
-    out.frame_keys.emplace_back(frames.ColumnText(0));
-  }
   if (out.schema_version >= 2) {  // Uploads came with version 2.
     RFS_ASSIGN_OR_RETURN(
-        storage::Statement uploads,
-        db.Prepare("SELECT upload_id FROM uploads WHERE state IN "
+        out.upload_ids,
+        TextColumn(db,
+                   "SELECT upload_id FROM uploads WHERE state IN "
                    "('receiving', 'complete') ORDER BY upload_id"));
-    while (true) {
-      RFS_ASSIGN_OR_RETURN(const bool row, uploads.Step());
-      if (!row) break;
-      out.upload_ids.emplace_back(uploads.ColumnText(0));
-    }
   }
   return out;
 }

@@ -16,6 +16,17 @@ CLI::App* CommandRegistry::Add(CLI::App* parent,
   return command;
 }
 
+CLI::App* CommandRegistry::AddReading(CLI::App* parent,
+                                      const std::string& name,
+                                      const std::string& description,
+                                      std::function<int(CLI::App&)> run) {
+  CLI::App* command =
+      (parent != nullptr ? parent : &app_)->add_subcommand(name, description);
+  entries_.push_back(
+      {command, [command, run = std::move(run)] { return run(*command); }});
+  return command;
+}
+
 CLI::App* CommandRegistry::AddGroup(const std::string& name,
                                     const std::string& description) {
   CLI::App* group = app_.add_subcommand(name, description);

@@ -22,6 +22,12 @@ class CommandRegistry {
                 const std::string& name,
                 const std::string& description,
                 std::function<int()> run);
+  // As above, for a command whose run reads its own options (a config file
+  // applied to them, an example written from them): `run` gets the command.
+  CLI::App* AddReading(CLI::App* parent,
+                       const std::string& name,
+                       const std::string& description,
+                       std::function<int(CLI::App&)> run);
   // A command that only groups others ("bundle" in "bundle check").
   CLI::App* AddGroup(const std::string& name, const std::string& description);
   // The group `name` that another module's commands made (so that commands

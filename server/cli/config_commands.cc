@@ -49,15 +49,14 @@ void RegisterConfigCommands(CommandRegistry& registry) {
   c->add_option("file", check->file, "The config file")->required();
 
   auto example = std::make_shared<ServeArgs>();
-  auto command = std::make_shared<CLI::App*>(nullptr);
-  *command = registry.Add(
+  CLI::App* e = registry.AddReading(
       group,
       "example",
       "Print a config file that documents every key with its default; serve "
       "flags given here are written as settings (config example --data "
       "/var/lib/rfsurvey)",
-      [command]() -> int {
-        std::fputs(ExampleConfig(**command,
+      [](CLI::App& command) -> int {
+        std::fputs(ExampleConfig(command,
                                  "rfsurvey serve --config FILE. Every key "
                                  "is a flag of serve without its dashes. "
                                  "Check it with `rfsurvey config check "
@@ -67,7 +66,7 @@ void RegisterConfigCommands(CommandRegistry& registry) {
                    stdout);
         return kExitOk;
       });
-  AddServeOptions(*command, *example);
+  AddServeOptions(e, *example);
 }
 
 }  // namespace rfs::cli

@@ -141,22 +141,20 @@ int RunServe(CLI::App& command, ServeArgs& a) {
 
 void RegisterServe(CommandRegistry& registry) {
   auto a = std::make_shared<ServeArgs>();
-  auto command = std::make_shared<CLI::App*>(nullptr);
-  *command = registry.Add(
+  CLI::App* c = registry.AddReading(
       nullptr,
       "serve",
       "Run the HTTP API and job workers on a data directory (created on first "
       "start); SIGINT or SIGTERM stop it gracefully, SIGHUP drops the token "
       "cache and rereads the log level",
-      [a, command] { return RunServe(**command, *a); });
-  (*command)
-      ->add_option("--config",
-                   a->config,
-                   "A TOML file of these flags: each is a key of the same "
-                   "name (head-timeout = 10); flags given here override it. "
-                   "`rfsurvey config check FILE` checks one")
+      [a](CLI::App& command) { return RunServe(command, *a); });
+  c->add_option("--config",
+                a->config,
+                "A TOML file of these flags: each is a key of the same "
+                "name (head-timeout = 10); flags given here override it. "
+                "`rfsurvey config check FILE` checks one")
       ->check(CLI::ExistingFile);
-  AddServeOptions(*command, *a);
+  AddServeOptions(c, *a);
 }
 
 void RegisterTokens(CommandRegistry& registry) {
