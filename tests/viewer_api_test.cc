@@ -589,7 +589,17 @@ TEST(ViewerFilesTest, TheViewerIsServedWithoutAToken) {
   auto missing = c->Get("/web/vendor/leaflet/nope.js");
   ASSERT_TRUE(missing);
   EXPECT_EQ(missing->status, 404);
-  EXPECT_THAT(missing->body, HasSubstr("not installed on this server"));
+  EXPECT_THAT(missing->body, HasSubstr("no file /web/vendor/leaflet/nope.js"));
+  // A viewer without its vendor folder says what is missing.
+  const auto bare = s.tmp() / "bare-web";
+  std::filesystem::create_directories(bare / "app");
+  std::ofstream(bare / "app" / "index.html") << "<!doctype html>";
+  auto bare_server =
+      TestServer([&](server::ServerOptions& o) { o.web_dir = bare; });
+  auto leafless = bare_server.Client("")->Get("/web/vendor/leaflet/leaflet.js");
+  ASSERT_TRUE(leafless);
+  EXPECT_EQ(leafless->status, 404);
+  EXPECT_THAT(leafless->body, HasSubstr("not installed on this server"));
   // The API still needs its token.
   EXPECT_EQ(c->Get("/api/v1/surveys")->status, 401);
   auto no_viewer =

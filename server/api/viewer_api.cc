@@ -273,12 +273,16 @@ struct ViewerApi::Impl {
         !S_ISREG(st.st_mode)) {
       // Where the viewer lives is the operator's business, not the client's:
       // the log says it.
-      if (vendor) {
-        spdlog::warn(
-            "the viewer's third-party files are missing under {}/vendor "
-            "(a build fetches them with npm; give --web-dir an installed "
-            "viewer)",
-            options.web_dir.string());
+      if (vendor && !fs::is_directory(options.web_dir / "vendor" / "leaflet")) {
+        // Once: a client asking again and again must not fill the log.
+        static std::once_flag warned;
+        std::call_once(warned, [&] {
+          spdlog::warn(
+              "the viewer's third-party files are missing under {}/vendor "
+              "(a build fetches them with npm; give --web-dir an installed "
+              "viewer)",
+              options.web_dir.string());
+        });
         return NotFound(ex,
                         "the viewer's third-party files are not installed on "
                         "this server",
