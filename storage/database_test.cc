@@ -321,6 +321,38 @@ TEST_F(DatabaseTest, StatementMayOutliveItsDatabase) {
   EXPECT_EQ(survivor.sql(), "SELECT 1");
 }
 
+TEST_F(DatabaseTest,
+       BackupIsOneSnapshotInOneFileWhileAWriterHoldsItsTransaction) {
+  ASSERT_TRUE(db().Exec("INSERT INTO parent (name) VALUES ('a')").ok());
+  // Another connection writes and has not committed: the copy has only what
+  // was committed, and is taken without waiting for the writer.
+  auto writer = Database::Open(path(), testing::ScratchOpenOptions());
+  ASSERT_TRUE(writer.ok());
+  auto tx = Transaction::Begin(*writer);
+  ASSERT_TRUE(tx.ok());
+  ASSERT_TRUE(writer->Exec("INSERT INTO parent (name) VALUES ('b')").ok());
+  const auto copy = dir_.path() / "copy.db";
+  ASSERT_TRUE(db().BackupTo(copy).ok());
+  ASSERT_TRUE(tx->Commit().ok());
+  EXPECT_FALSE(std::filesystem::exists(dir_.path() / "copy.db-wal"));
+  // The copy is in rollback-journal mode until something opens it.
+  std::ifstream header(copy, std::ios::binary);
+  char bytes[20];
+  header.read(bytes, sizeof(bytes));
+  EXPECT_EQ(bytes[18], 1);  // File format 1: legacy (rollback) journal.
+  OpenOptions as_found = testing::ScratchOpenOptions();
+  as_found.create_if_missing = false;
+  as_found.migrate = false;
+  auto opened = Database::Open(copy, as_found);
+  ASSERT_TRUE(opened.ok()) << opened.status();
+  EXPECT_EQ(*opened->QueryInt64("SELECT COUNT(*) FROM parent"), 1);
+  EXPECT_EQ(*opened->QueryInt64("PRAGMA user_version"),
+            *db().QueryInt64("PRAGMA user_version"));
+  EXPECT_EQ(db().BackupTo(copy).code(), StatusCode::kAlreadyExists);
+  EXPECT_EQ(db().BackupTo(dir_.path() / "missing" / "copy.db").code(),
+            StatusCode::kIoError);
+}
+
 TEST(DatabaseErrorMappingTest, EveryResultCodeFamilyHasItsStatusCode) {
   using internal::StatusCodeForSqlite;
   EXPECT_EQ(StatusCodeForSqlite(SQLITE_OK), StatusCode::kOk);
