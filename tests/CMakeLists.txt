@@ -90,6 +90,28 @@ rfs_add_tests(server_process_test
   DEPS rfs_server_testing)
 add_dependencies(server_process_test rfsurvey)
 
+# `cmake --install` into a temporary prefix and the Debian package (CPack) extracted with dpkg-deb,
+# each run from another directory.
+rfs_add_tests(install_test
+  SOURCES install_test.cc
+  DEPS rfs_server_testing)
+add_dependencies(install_test rfsurvey rfsurvey_example_config web_assets)
+target_compile_definitions(install_test PRIVATE
+  RFS_CMAKE_COMMAND="${CMAKE_COMMAND}" RFS_CPACK_COMMAND="${CMAKE_CPACK_COMMAND}"
+  RFS_BUILD_DIR="${PROJECT_BINARY_DIR}" RFS_VERSION="${PROJECT_VERSION}")
+
+# serve as systemd runs it: a config file, sd_notify, SIGHUP, SIGTERM; the example config.
+rfs_add_tests(service_test
+  SOURCES service_test.cc
+  DEPS rfs_server_testing)
+add_dependencies(service_test rfsurvey rfsurvey_example_config)
+
+# rfsurvey backup / restore, taken while an ingest writes; schema upgrades and refusals.
+rfs_add_tests(backup_test
+  SOURCES backup_test.cc
+  DEPS rfs_server_testing)
+add_dependencies(backup_test rfsurvey)
+
 # tus-js-client from npm (tests/tus-js/package-lock.json); scripts/test runs
 # `npm ci` there when node_modules is missing, and the test skips without it.
 rfs_add_tests(tus_js_test
@@ -101,14 +123,15 @@ rfs_add_tests(tus_js_test
 rfs_add_tests(viewer_api_test
   SOURCES viewer_api_test.cc
   DEPS rfs_server_testing)
+add_dependencies(viewer_api_test web_assets)
 
 # The viewer in Debian's headless chromium through playwright-core
-# (tests/browser/package-lock.json; Leaflet from web/package-lock.json);
-# scripts/test runs `npm ci` in both, and the test skips without them.
+# (tests/browser/package-lock.json; scripts/test runs `npm ci` there, and the
+# test skips without it). Leaflet comes from the build (web/CMakeLists.txt).
 rfs_add_tests(browser_test
   SOURCES browser_test.cc
   DEPS rfs_server_testing rfs_tiles_testing)
-add_dependencies(browser_test rfsurvey)
+add_dependencies(browser_test rfsurvey web_assets)
 target_compile_definitions(browser_test PRIVATE
   RFS_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 

@@ -273,13 +273,15 @@ struct ViewerApi::Impl {
         !S_ISREG(st.st_mode)) {
       // Where the viewer lives is the operator's business, not the client's:
       // the log says it.
-      if (vendor && !fs::is_directory(options.web_dir / "node_modules" /
-                                      "leaflet" / "dist")) {
+      if (vendor && !fs::is_directory(options.web_dir / "vendor" / "leaflet")) {
         // Once: a client asking again and again must not fill the log.
         static std::once_flag warned;
         std::call_once(warned, [&] {
-          spdlog::warn("Leaflet is not installed: run `npm ci` in {}",
-                       options.web_dir.string());
+          spdlog::warn(
+              "the viewer's third-party files are missing under {}/vendor "
+              "(a build fetches them with npm; give --web-dir an installed "
+              "viewer)",
+              options.web_dir.string());
         });
         return NotFound(ex,
                         "the viewer's third-party files are not installed on "
@@ -327,12 +329,8 @@ struct ViewerApi::Impl {
     if (!IsSafeAssetPath(path)) {
       return NotFound(ex, "no file " + ex.req.path + " in the viewer");
     }
-    static constexpr std::string_view kLeaflet = "vendor/leaflet/";
-    if (path.starts_with(kLeaflet)) {
-      return ServeFile(ex,
-                       options.web_dir / "node_modules" / "leaflet" / "dist" /
-                           path.substr(kLeaflet.size()),
-                       true);
+    if (path.starts_with("vendor/")) {
+      return ServeFile(ex, options.web_dir / path, true);
     }
     ServeFile(ex, options.web_dir / "app" / path, false);
   }
