@@ -207,10 +207,11 @@ std::optional<HeadError> ParseHeaderLine(std::string_view line,
       return BadRequest("Content-Length '" + EscapeBytes(value) +
                         "' is not a length in bytes (1 to 18 digits)");
     }
-    if (facts.content_length && *facts.content_length != *n) {
+    const auto length = static_cast<uint64_t>(*n);
+    if (facts.content_length && *facts.content_length != length) {
       return BadRequest("two different Content-Length headers");
     }
-    facts.content_length = n;
+    facts.content_length = length;
   } else if (EqualsIgnoreCase(name, "Transfer-Encoding")) {
     if (facts.transfer_encoding) {
       return BadRequest("more than one Transfer-Encoding header");
