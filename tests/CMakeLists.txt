@@ -166,3 +166,10 @@ rfs_add_tests(dpslam_cli_test
   SOURCES dpslam_cli_test.cc testing/run_command.cc
   DEPS rfs::sim)
 add_dependencies(dpslam_cli_test rfsurvey)
+
+# Every variant's digests and metrics on one simulated survey (tests/golden/).
+rfs_add_tests(golden_test
+  SOURCES golden_test.cc testing/run_command.cc
+  DEPS rfs::storage
+  TIMEOUT 1200)
+add_dependencies(golden_test rfsurvey)

@@ -271,7 +271,49 @@ int RunRun(const RunArgs& a) {
 struct RunsArgs {
   std::string data;
   std::string survey;
+  bool json = false;
 };
+
+// One JSON object per line: everything stored of a run but its artifacts, for
+// scripts and for comparing runs across builds.
+nlohmann::json RunAsJson(const storage::RunRecord& r) {
+  auto parsed = [](const std::string& text) {
+    nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+    return j.is_discarded() ? nlohmann::json::object() : j;
+  };
+  nlohmann::json j = {{"run", r.id.value()},
+                      {"survey", r.survey_id.value()},
+                      {"variant", r.variant},
+                      {"state", std::string(storage::JobStateName(r.state))},
+                      {"seed", r.seed},
+                      {"spec", parsed(r.spec_json)},
+                      {"code_version", r.code_version},
+                      {"summary", parsed(r.summary_json)},
+                      {"metrics", parsed(r.metrics_json)}};
+  if (r.source_run) j["source_run"] = r.source_run->value();
+  return j;
+}
+
+void PrintRunRow(const storage::RunRecord& r) {
+  const nlohmann::json m =
+      nlohmann::json::parse(r.metrics_json, nullptr, false);
+  auto rmse = [&](const char* key) {
+    if (m.is_discarded() || !m.contains(key) || !m[key].contains("rmse")) {
+      return std::string("-");
+    }
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3f", m[key]["rmse"].get<double>());
+    return std::string(buf);
+  };
+  std::printf("%-6lld %-24s %-22s %-10s %6lld %12s %12s\n",
+              static_cast<long long>(r.id.value()),
+              r.survey_id.value().c_str(),
+              r.variant.c_str(),
+              std::string(storage::JobStateName(r.state)).c_str(),
+              static_cast<long long>(r.seed),
+              rmse("ate_map").c_str(),
+              rmse("ate_building").c_str());
+}
 
 int RunRuns(const RunsArgs& a) {
   auto dir = storage::DataDir::Open(a.data, /*create=*/false);
@@ -285,36 +327,25 @@ int RunRuns(const RunsArgs& a) {
     if (!all.ok()) return ReportError(all.status());
     for (const auto& s : *all) surveys.push_back(s.id);
   }
-  std::printf("%-6s %-24s %-22s %-10s %6s %12s %12s\n",
-              "run",
-              "survey",
-              "variant",
-              "state",
-              "seed",
-              "ate_map_m",
-              "ate_bldg_m");
+  if (!a.json) {
+    std::printf("%-6s %-24s %-22s %-10s %6s %12s %12s\n",
+                "run",
+                "survey",
+                "variant",
+                "state",
+                "seed",
+                "ate_map_m",
+                "ate_bldg_m");
+  }
   for (const SurveyId& id : surveys) {
     auto runs = store.ListBySurvey(id, 100000, 0);
     if (!runs.ok()) return ReportError(runs.status());
     for (const auto& r : *runs) {
-      const nlohmann::json m =
-          nlohmann::json::parse(r.metrics_json, nullptr, false);
-      auto rmse = [&](const char* key) {
-        if (m.is_discarded() || !m.contains(key) || !m[key].contains("rmse")) {
-          return std::string("-");
-        }
-        char buf[32];
-        std::snprintf(buf, sizeof buf, "%.3f", m[key]["rmse"].get<double>());
-        return std::string(buf);
-      };
-      std::printf("%-6lld %-24s %-22s %-10s %6lld %12s %12s\n",
-                  static_cast<long long>(r.id.value()),
-                  r.survey_id.value().c_str(),
-                  r.variant.c_str(),
-                  std::string(storage::JobStateName(r.state)).c_str(),
-                  static_cast<long long>(r.seed),
-                  rmse("ate_map").c_str(),
-                  rmse("ate_building").c_str());
+      if (a.json) {
+        std::printf("%s\n", RunAsJson(r).dump().c_str());
+      } else {
+        PrintRunRow(r);
+      }
     }
   }
   return kExitOk;
@@ -843,6 +874,9 @@ void RegisterRunCommands(CommandRegistry& registry) {
       });
   c->add_option("--data", runs->data, "Data directory")->required();
   c->add_option("--survey", runs->survey, "Only this survey's runs");
+  c->add_flag("--json",
+              runs->json,
+              "One JSON object per run and line (spec, summary, metrics)");
 
   CLI::App* group = registry.AddGroup(
       "export", "Write a run's or a survey's results to files");
