@@ -49,15 +49,25 @@ bad = make_tree({
 })
 r = run(bad)
 expect(r.returncode == 1, f"forbidden edges fail (rc={r.returncode})")
-expect("slam/x.cc:3: module 'slam' may not include 'storage/'" in r.stderr, "names file, line and edge")
-expect("fingerprint/f.cc:1: module 'fingerprint' may not include 'slam/'" in r.stderr, "second edge")
+expect("slam/x.cc:3: module of 'slam' may not include 'storage/'" in r.stderr, "names file, line and edge")
+expect("fingerprint/f.cc:1: module of 'fingerprint' may not include 'slam/'" in r.stderr, "second edge")
 expect("2 forbidden include edge(s)" in r.stderr, "counts the edges")
 
 tests_may = make_tree({
     "slam/tinyslam_test.cc": '#include "ingest/importers/tum.h"\n',
     "slam/testing/datasets.cc": '#include "ingest/bundle_reader.h"\n',
 })
-expect(run(tests_may).returncode == 0, "a module's tests and testing/ helpers may include other modules")
+expect(run(tests_may).returncode == 0, "a module's tests and testing/ helpers may use its test-only edges")
+tests_may_not = make_tree({
+    "slam/dpslam_test.cc": '#include "sim/simulator.h"\n#include "storage/db.h"\n',
+    "ingest/testing/bundles.cc": '#include "sim/simulator.h"\n',
+    "core/testing/env.cc": '#include "slam/x.h"\n',
+})
+r = run(tests_may_not)
+expect(r.returncode == 1 and "3 forbidden include edge(s)" in r.stderr,
+       f"tests outside the declared test-only edges fail ({r.stderr.strip()})")
+expect("slam/dpslam_test.cc:2: tests of 'slam' may not include 'storage/'" in r.stderr,
+       "a test's edge names file, line and edge")
 not_tests = make_tree({"slam/testing_utils.cc": '#include "ingest/bundle_reader.h"\n'})
 expect(run(not_tests).returncode == 1, "a library file whose name only mentions testing is checked")
 
