@@ -89,7 +89,8 @@ rfs_add_tests(slam_office_test SOURCES online_stage_office_test.cc
   DEPS rfs::slam rfs_slam_sim_testing LABEL long TIMEOUT 300)
 
 # DP-SLAM's tests run whole real logs (loop5, Intel, the Mines runs) and a simulated survey: their
-# own executable, so that each binary stays within the unit-test time budget.
+# own executables, so that each binary stays within the unit-test time budget; those over 30 s of
+# CPU are labelled long (scripts/test --quick leaves them out).
 rfs_add_tests(dpslam_test
   SOURCES
     dpslam_test.cc
@@ -97,9 +98,12 @@ rfs_add_tests(dpslam_test
     occupancy_grid_test.cc
     relations_test.cc
   DEPS rfs::slam rfs_slam_testing)
-rfs_add_tests(dpslam_loop5_test SOURCES dpslam_loop5_test.cc DEPS rfs::slam rfs_slam_testing)
-rfs_add_tests(dpslam_sim_test SOURCES dpslam_sim_test.cc DEPS rfs::slam rfs_slam_sim_testing)
-rfs_add_tests(dpslam_mines_test SOURCES dpslam_mines_test.cc DEPS rfs::slam rfs_slam_testing)
+rfs_add_tests(dpslam_loop5_test SOURCES dpslam_loop5_test.cc DEPS rfs::slam rfs_slam_testing
+  LABEL long TIMEOUT 600)
+rfs_add_tests(dpslam_sim_test SOURCES dpslam_sim_test.cc DEPS rfs::slam rfs_slam_sim_testing
+  LABEL long TIMEOUT 600)
+rfs_add_tests(dpslam_mines_test SOURCES dpslam_mines_test.cc DEPS rfs::slam rfs_slam_testing
+  LABEL long TIMEOUT 600)
 # Intel needs 100 particles over 910 scans (about 40 s of CPU): label long.
 rfs_add_tests(dpslam_intel_test SOURCES dpslam_intel_test.cc
   DEPS rfs::slam rfs_slam_testing LABEL long TIMEOUT 900)

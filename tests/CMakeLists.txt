@@ -24,6 +24,7 @@ if(RFS_BUILD_TESTS)
     rfs::storage rfs_testing GTest::gtest GTest::gmock GTest::gtest_main
     rfs_warnings)
   add_test(NAME qr_variants_test COMMAND qr_variants_test)
+  set_tests_properties(qr_variants_test PROPERTIES LABELS long)
   add_dependencies(qr_variants_test rfsurvey)
 endif()
 
@@ -35,7 +36,8 @@ add_dependencies(run_rgbd_test rfsurvey)
 
 rfs_add_tests(demo_test
   SOURCES demo_test.cc testing/run_command.cc
-  DEPS rfs::core)
+  DEPS rfs::core
+  LABEL long TIMEOUT 900)
 add_dependencies(demo_test rfsurvey)
 
 rfs_add_tests(ingest_crash_test
