@@ -40,9 +40,6 @@ class DpSlamOfficeTest : public ::testing::Test {
   static void SetUpTestSuite() {
     sim::SimulationOptions options;  // The office, seed 1, 5 Hz.
     options.duration_s = 270;
-    if (const char* d = std::getenv("RFS_DPSLAM_OFFICE_S")) {
-      options.duration_s = std::atof(d);
-    }
     options.rgbd.rgb = sim::ScaleCamera(options.rgbd.rgb, 320, 240);
     options.rgbd.depth = sim::ScaleCamera(options.rgbd.depth, 320, 240);
     dir_ = new rfs::testing::TempDir;
@@ -136,19 +133,6 @@ TEST_F(DpSlamOfficeTest, ThroughTheHallBeatsOdometryPlusBearing) {
   // Measured 0.235 m against 0.263 m (the behaviour before: 0.357 m).
   EXPECT_LT(r.slam_ate, r.motion_ate);
   EXPECT_LT(r.slam_ate, 0.25);
-
-  // The behaviour before the open-space fix, for the record (measured 0.357
-  // m against 0.263 m, worse than the motion input): every blind stretch
-  // widened, sparse scans never trusted. RFS_DPSLAM_OFFICE_BEFORE=1 runs it
-  // (here rather than as a test of its own, which would render the survey
-  // again even when skipped).
-  if (std::getenv("RFS_DPSLAM_OFFICE_BEFORE")) {
-    DpSlamOptions before = options;
-    before.sparse_min_returns_on_map = before.min_returns;
-    before.min_overlap_returns = 0;
-    std::printf("before the open-space fix:\n");
-    Run(before);
-  }
 }
 
 }  // namespace

@@ -65,11 +65,7 @@ Score Evaluate(const OnlineTrajectory& run,
 
 TEST(OnlineStageOfficeTest, BearingCorrectionBeatsDeadReckoning) {
   sim::SimulationOptions options;  // The office, 360 s, 5 Hz, seed 1.
-  int width = 320;
-  if (const char* w = std::getenv("RFS_ONLINE_SIM_WIDTH")) {
-    width = std::atoi(w);
-  }
-  ASSERT_GE(width, 160);
+  constexpr int width = 320;
   options.rgbd.rgb = sim::ScaleCamera(options.rgbd.rgb, width, width * 3 / 4);
   options.rgbd.depth =
       sim::ScaleCamera(options.rgbd.depth, width, width * 3 / 4);

@@ -134,7 +134,7 @@ StatusOr<OdometryFrame> Prepare(const RgbdFrame& frame,
 // rounding, and ICP alone, from the identity, within 1 mm and 0.1 deg.
 TEST(RgbdOdometryTest, KnownRigidTransformOnRealDepth) {
   const RgbdFrame& a = TumFrame(0);
-  if (a.depth_m.empty()) GTEST_SKIP() << "tum-fr1-xyz not found";
+  if (a.depth_m.empty()) GTEST_FAIL() << "tum-fr1-xyz not found";
   const Rigid3d a_T_b(
       Eigen::Vector3d(0.012, -0.009, 0.013),
       Eigen::Quaterniond(Eigen::AngleAxisd(
@@ -217,7 +217,7 @@ TEST(RgbdOdometryTest, UnrelatedFramesAndMissingDepthAreFailures) {
   const RgbdFrame& tum = TumFrame(0);
   const RgbdFrame& kitchen = SevenScenesFrame();
   if (tum.depth_m.empty() || kitchen.depth_m.empty())
-    GTEST_SKIP() << "tum-fr1-xyz or rgbd-7scenes-redkitchen not found";
+    GTEST_FAIL() << "tum-fr1-xyz or rgbd-7scenes-redkitchen not found";
   for (FeatureType type : {FeatureType::kSift, FeatureType::kOrb}) {
     FeatureOptions features;
     features.type = type;
@@ -260,7 +260,7 @@ TEST(RgbdOdometryTest, FirstAndLastTumFramesRightOrFailed) {
   const RgbdFrame& first = TumFrame(0);
   const RgbdFrame& last = TumFrame(31);
   if (first.depth_m.empty() || last.depth_m.empty())
-    GTEST_SKIP() << "tum-fr1-xyz not found";
+    GTEST_FAIL() << "tum-fr1-xyz not found";
   const Trajectory gt = Tum().sequence->GroundTruthTrajectory();
   auto nearest = [&](Time t) {
     const StampedPose* best = &gt.front();
@@ -308,7 +308,7 @@ TEST(RgbdOdometryTest, FirstAndLastTumFramesRightOrFailed) {
 // not inliers, and the same seed gives the same result.
 TEST(RgbdOdometryTest, RansacRejectsOutliersDeterministically) {
   const RgbdFrame& a = TumFrame(0);
-  if (a.depth_m.empty()) GTEST_SKIP() << "tum-fr1-xyz not found";
+  if (a.depth_m.empty()) GTEST_FAIL() << "tum-fr1-xyz not found";
   auto fa = Prepare(a);
   ASSERT_TRUE(fa.ok());
   const Rigid3d a_T_b(

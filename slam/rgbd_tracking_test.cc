@@ -45,28 +45,7 @@ Accuracy Evaluate(const Trajectory& estimate, const Trajectory& truth) {
 }
 
 StatusOr<RgbdTrackingResult> Track(const RgbdSequence& seq,
-                                   RgbdTrackingOptions options) {
-  if (const char* m = std::getenv("RFS_ICP")) {
-    options.motion.icp.method = *ParseIcpMethod(m);
-  }
-  if (std::getenv("RFS_NOFEAT")) {
-    options.motion.use_features = false;
-    options.motion.icp_only_min_overlap = 0.3;
-    options.motion.icp_only_max_translation_m = 0.3;
-    options.motion.icp_only_max_rotation_rad = 0.3;
-  }
-  if (const char* a = std::getenv("RFS_ALPHA"))
-    options.motion.icp.feature_weight = std::atof(a);
-  if (const char* a = std::getenv("RFS_KF"))
-    options.keyframes.max_translation_m = std::atof(a);
-  if (const char* a = std::getenv("RFS_OVL"))
-    options.keyframes.min_overlap = std::atof(a);
-  if (const char* a = std::getenv("RFS_VOX"))
-    options.motion.icp.voxel_size_m = std::atof(a);
-  if (const char* a = std::getenv("RFS_DMIN"))
-    options.motion.icp.min_correspondence_distance_m = std::atof(a);
-  if (const char* a = std::getenv("RFS_SRC"))
-    options.motion.icp.max_source_points = std::atoi(a);
+                                   const RgbdTrackingOptions& options) {
   return TrackRgbd(
       seq.frames.size(),
       seq.calibration,
@@ -82,31 +61,6 @@ void Print(const char* name, const RgbdTrackingResult& r, const Accuracy& a) {
               a.rpe_m * 1000,
               a.rpe_rad * 180 / M_PI,
               r.Summary().c_str());
-  if (const char* dump = std::getenv("RFS_RGBD_DUMP")) {
-    FILE* f =
-        std::fopen((std::string(dump) + "-" + name + ".txt").c_str(), "w");
-    if (f != nullptr) {
-      std::fputs(FormatTumTrajectory(r.trajectory).c_str(), f);
-      std::fclose(f);
-    }
-  }
-  if (std::getenv("RFS_RGBD_VERBOSE") != nullptr) {
-    for (const RgbdTrackingStep& s : r.steps) {
-      std::printf(
-          "  %3zu %-14s kf=%d ref=%3zu feat %.1f match %.1f ransac %.1f icp "
-          "%.1f motion %.1f | %s\n",
-          s.index,
-          std::string(PoseSourceName(s.source)).c_str(),
-          s.keyframe ? 1 : 0,
-          s.reference_index,
-          s.features_ms,
-          s.estimate ? s.estimate->match_ms : 0,
-          s.estimate ? s.estimate->ransac_ms : 0,
-          s.estimate ? s.estimate->icp_ms : 0,
-          s.motion_ms,
-          s.estimate ? s.estimate->Summary().c_str() : "");
-    }
-  }
 }
 
 TEST(RgbdTrackingTest, TumFr1Xyz) {
@@ -115,17 +69,6 @@ TEST(RgbdTrackingTest, TumFr1Xyz) {
   auto seq = testing::LoadTumSequence(dir, tmp.path());
   ASSERT_TRUE(seq.ok()) << seq.status();
   ASSERT_EQ(seq->frames.size(), 32u);
-  if (std::getenv("RFS_ROSCAM")) {
-    seq->calibration.rgb.fx = seq->calibration.rgb.fy = 525;
-    seq->calibration.rgb.cx = 319.5;
-    seq->calibration.rgb.cy = 239.5;
-    seq->calibration.rgb.distortion = {};
-    seq->calibration.depth = seq->calibration.rgb;
-  }
-  if (std::getenv("RFS_NODIST")) {
-    seq->calibration.rgb.distortion = {};
-    seq->calibration.depth = seq->calibration.rgb;
-  }
   for (FeatureType type : {FeatureType::kSift, FeatureType::kOrb}) {
     RgbdTrackingOptions options;
     options.features.type = type;
@@ -236,7 +179,7 @@ const RgbdSequence* Tum() {
 // progress callback counts up to 1 on the calling thread.
 TEST(RgbdTrackingTest, DeterministicWhateverTheThreads) {
   const RgbdSequence* seq = Tum();
-  if (seq == nullptr) GTEST_SKIP() << "tum-fr1-xyz not found";
+  if (seq == nullptr) GTEST_FAIL() << "tum-fr1-xyz not found";
   const size_t n = 12;
   std::vector<Trajectory> runs;
   for (int threads : {1, 2, 2}) {
@@ -281,7 +224,7 @@ TEST(RgbdTrackingTest, DeterministicWhateverTheThreads) {
 // the fallback's motion as kFallback; tracking resumes on the next frame.
 TEST(RgbdTrackingTest, FailedStepsAreMarked) {
   const RgbdSequence* seq = Tum();
-  if (seq == nullptr) GTEST_SKIP() << "tum-fr1-xyz not found";
+  if (seq == nullptr) GTEST_FAIL() << "tum-fr1-xyz not found";
   const size_t n = 8, blank = 4;
   RgbdTrackingOptions options;
   options.features.type = FeatureType::kOrb;
@@ -336,7 +279,7 @@ TEST(RgbdTrackingTest, FailedStepsAreMarked) {
 
 TEST(RgbdTrackingTest, LoaderAndInputErrorsStopTheRunWithTheFrame) {
   const RgbdSequence* seq = Tum();
-  if (seq == nullptr) GTEST_SKIP() << "tum-fr1-xyz not found";
+  if (seq == nullptr) GTEST_FAIL() << "tum-fr1-xyz not found";
   auto failing = [&](size_t i) -> StatusOr<RgbdTrackingInput> {
     if (i == 3) return DataLossError("checksum mismatch", "rgb/000003.png");
     return seq->Load(i);
@@ -372,7 +315,7 @@ TEST(RgbdTrackingTest, LoaderAndInputErrorsStopTheRunWithTheFrame) {
 // bound, in the map frame (the first camera: the desk lies 0.5-2 m ahead).
 TEST(RgbdTrackingTest, FusesKeyframesIntoTheModel) {
   const RgbdSequence* seq = Tum();
-  if (seq == nullptr) GTEST_SKIP() << "tum-fr1-xyz not found";
+  if (seq == nullptr) GTEST_FAIL() << "tum-fr1-xyz not found";
   RgbdTrackingOptions options;
   options.features.type = FeatureType::kOrb;
   options.build_cloud = true;
@@ -484,14 +427,6 @@ TEST(RgbdTrackingTest, SimulatedCorridorWithBlankWall) {
     const Rigid3d actual = truth[i - 1].inverse() * truth[i];
     const double error_m = (actual.inverse() * estimated).translation().norm();
     const double heading_deg = path[i].theta() / kDeg;
-    if (std::getenv("RFS_RGBD_VERBOSE") != nullptr) {
-      std::printf("  %2zu heading %5.1f %-14s error %.1f mm | %s\n",
-                  i,
-                  heading_deg,
-                  std::string(PoseSourceName(step.source)).c_str(),
-                  1000 * error_m,
-                  step.estimate ? step.estimate->Summary().c_str() : "");
-    }
     // Facing the blank wall (the whole view within x 5.5-7.5 m of plain
     // paint): a failure, and the pose follows the fallback exactly.
     if (heading_deg > 70) {

@@ -54,10 +54,10 @@ TEST(BrowserTest, ViewerSignsInComparesRunsStartsOneAndLocates) {
   const fs::path chromium = std::getenv("CHROMIUM")
                                 ? fs::path(std::getenv("CHROMIUM"))
                                 : fs::path("/usr/bin/chromium");
-  if (node.empty()) GTEST_SKIP() << "node is not installed";
-  if (!fs::exists(chromium)) GTEST_SKIP() << chromium << " is not installed";
+  if (node.empty()) GTEST_FAIL() << "node is not installed";
+  if (!fs::exists(chromium)) GTEST_FAIL() << chromium << " is not installed";
   if (!fs::exists(source / "tests/browser/node_modules/playwright-core")) {
-    GTEST_SKIP() << "run `npm ci` in tests/browser (scripts/test does)";
+    GTEST_FAIL() << "run `npm ci` in tests/browser (scripts/test does)";
   }
   rfs::testing::TempDir tmp;
   const fs::path data = tmp.path() / "data";

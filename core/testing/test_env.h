@@ -36,15 +36,14 @@ class TempDir {
 
 }  // namespace rfs::testing
 
-// Skips the current test, saying which dataset is missing and where it was
-// looked for. Tests on real data use this so that a checkout without
-// ../shared/data still runs everything else.
-#define RFS_REQUIRE_DATASET(var, name)                                 \
-  const std::filesystem::path var = ::rfs::testing::FindDataset(name); \
-  if (var.empty()) {                                                   \
-    GTEST_SKIP() << "dataset '" << (name) << "' not found under "      \
-                 << ::rfs::testing::DataDir()                          \
-                 << " (set RFS_DATA_DIR); skipped";                    \
+// Fails the current test, saying which dataset is missing and where it was
+// looked for: the shared datasets are part of the test environment, and a test
+// that cannot read its data has not passed.
+#define RFS_REQUIRE_DATASET(var, name)                                  \
+  const std::filesystem::path var = ::rfs::testing::FindDataset(name);  \
+  if (var.empty()) {                                                    \
+    GTEST_FAIL() << "dataset '" << (name) << "' not found under "       \
+                 << ::rfs::testing::DataDir() << " (set RFS_DATA_DIR)"; \
   }
 
 #endif  // RFS_CORE_TESTING_TEST_ENV_H_

@@ -27,7 +27,7 @@ class CarmenIntelTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto dir = rfs::testing::FindDataset("laser2d-carmen-corrected");
-    if (dir.empty()) GTEST_SKIP() << "dataset laser2d-carmen-corrected absent";
+    if (dir.empty()) GTEST_FAIL() << "dataset laser2d-carmen-corrected absent";
     log_ = dir / "intel-corrected.log.gz";
   }
   std::filesystem::path log_;
