@@ -11,10 +11,10 @@
 
 #include "bench/bench_util.h"
 #include "bench/wrk.h"
+#include "core/time.h"
 #include "ingest/ingest.h"
 #include "ingest/testing/synthetic_bundle.h"
 #include "server/auth/auth.h"
-#include "server/http/encoding.h"
 #include "server/server.h"
 #include "storage/data_dir.h"
 
@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
       }
       rfs::ingest::IngestOptions io;
       io.spool_dir = dir->spool_dir();
-      io.now = rfs::server::http::Now();
+      io.now = rfs::Now();
       rfs::ingest::ValidationReport report;
       if (!rfs::ingest::IngestBundle(
                bundle, dir->db(), dir->frames(), io, report)

@@ -8,6 +8,7 @@ add_custom_target(rfs_version_info
 rfs_add_module(core
   SOURCES
     camera.cc
+    encoding.cc
     ids.cc
     qr_landmark.cc
     records.cc
@@ -15,7 +16,8 @@ rfs_add_module(core
     time.cc
     text.cc
     ${RFS_VERSION_CC}
-  PUBLIC_DEPS Eigen3::Eigen)
+  PUBLIC_DEPS Eigen3::Eigen
+  PRIVATE_DEPS OpenSSL::Crypto)
 add_dependencies(rfs_core rfs_version_info)
 
 # Helpers shared by every module's tests (dataset location, temporary directories).
@@ -31,6 +33,7 @@ endif()
 rfs_add_tests(core_test
   SOURCES
     camera_test.cc
+    encoding_test.cc
     ids_test.cc
     qr_landmark_test.cc
     rigid_test.cc

@@ -1,8 +1,10 @@
 #include "core/time.h"
 
+#include <chrono>
 #include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 
 namespace rfs {
 
@@ -60,6 +62,44 @@ StatusOr<Time> ParseSeconds(std::string_view text) {
   for (size_t k = frac_digits; k < 9; ++k) frac_ns *= 10;
   int64_t ns = seconds * 1'000'000'000 + frac_ns + (round_up ? 1 : 0);
   return Time::FromNs(negative ? -ns : ns);
+}
+
+std::string HttpDate(Time t) {
+  const std::time_t secs = static_cast<std::time_t>(
+      t.ns() >= 0 ? t.ns() / 1'000'000'000 : (t.ns() + 1) / 1'000'000'000 - 1);
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char buf[64];
+  std::strftime(buf, sizeof(buf), "%a, %d %b %Y %H:%M:%S GMT", &tm);
+  return buf;
+}
+
+std::string Rfc3339(Time t) {
+  const int64_t ns = t.ns();
+  int64_t secs = ns / 1'000'000'000;
+  int64_t frac_ns = ns % 1'000'000'000;
+  if (frac_ns < 0) {
+    frac_ns += 1'000'000'000;
+    --secs;
+  }
+  const std::time_t tt = static_cast<std::time_t>(secs);
+  std::tm tm{};
+  gmtime_r(&tt, &tm);
+  char buf[64];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%S", &tm);
+  char out[80];
+  std::snprintf(out,
+                sizeof out,
+                "%s.%06lldZ",
+                buf,
+                static_cast<long long>(frac_ns / 1000));
+  return out;
+}
+
+Time Now() {
+  return Time::FromNs(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count());
 }
 
 }  // namespace rfs

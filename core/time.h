@@ -83,6 +83,14 @@ std::string FormatSeconds(Time t);
 // InvalidArgument for anything else (exponents, blanks, overflow).
 StatusOr<Time> ParseSeconds(std::string_view text);
 
+// The current wall-clock time.
+Time Now();
+
+// "Sun, 06 Nov 1994 08:49:37 GMT" (RFC 9110 IMF-fixdate), for HTTP headers.
+std::string HttpDate(Time t);
+// "2011-05-10T12:38:22.175304Z" (RFC 3339, UTC, microseconds), for JSON.
+std::string Rfc3339(Time t);
+
 }  // namespace rfs
 
 #endif  // RFS_CORE_TIME_H_

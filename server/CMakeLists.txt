@@ -30,7 +30,6 @@ rfs_add_module(server
     backup/backup.cc
     db_pool.cc
     http/connection.cc
-    http/encoding.cc
     http/errors.cc
     http/front.cc
     http/http_server.cc
@@ -98,7 +97,6 @@ rfs_add_tests(server_test
     api/api_test.cc
     auth/auth_test.cc
     fingerprints/locate_query_test.cc
-    http/encoding_test.cc
     http/http_server_test.cc
     http/json_text_test.cc
     http/metrics_test.cc

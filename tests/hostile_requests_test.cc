@@ -14,8 +14,8 @@
 #include <sstream>
 #include <thread>
 
+#include "core/encoding.h"
 #include "core/testing/test_env.h"
-#include "server/http/encoding.h"
 #include "server/http/httplib_include.h"
 #include "server/http/testing/raw_http.h"
 #include "server/testing/seeded_data_dir.h"
@@ -196,9 +196,8 @@ TEST_F(HostileRequestsTest, EveryRowOfTheTableGetsItsAnswer) {
 
   // 5. An upload whose filename is not UTF-8 is refused at entry, and the
   // listing still works for its owner, analysts and admins.
-  const std::string meta =
-      "filename " + server::http::Base64Encode("b\xff.tar") + ",sha256 " +
-      server::http::Base64Encode(std::string(64, 'a'));
+  const std::string meta = "filename " + Base64Encode("b\xff.tar") +
+                           ",sha256 " + Base64Encode(std::string(64, 'a'));
   EXPECT_EQ(StatusOf(port,
                      "POST /api/v1/uploads HTTP/1.1\r\n" + host +
                          "Authorization: Bearer " + data_.upload_token +

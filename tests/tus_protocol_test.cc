@@ -11,7 +11,7 @@
 
 #include <thread>
 
-#include "server/http/encoding.h"
+#include "core/encoding.h"
 #include "storage/sha256.h"
 #include "tests/testing/server_fixture.h"
 
@@ -31,8 +31,7 @@ std::string Sha1Header(std::string_view bytes) {
   unsigned char md[EVP_MAX_MD_SIZE];
   unsigned int n = 0;
   EVP_Digest(bytes.data(), bytes.size(), md, &n, EVP_sha1(), nullptr);
-  return "sha1 " + server::http::Base64Encode(
-                       std::string(reinterpret_cast<char*>(md), n));
+  return "sha1 " + Base64Encode(std::string(reinterpret_cast<char*>(md), n));
 }
 
 int64_t HeadOffset(httplib::Client& c, const std::string& path) {
@@ -227,7 +226,7 @@ TEST_F(TusProtocolTest, OversizedUploadsAndChunksAre413) {
   httplib::Headers h = kTus;
   h.emplace("Upload-Length", std::to_string((1 << 20) + 1));
   h.emplace("Upload-Metadata",
-            "filename YS50YXI=,sha256 " + server::http::Base64Encode(sha_));
+            "filename YS50YXI=,sha256 " + Base64Encode(sha_));
   auto create = c->Post("/api/v1/uploads", h, "", "text/plain");
   EXPECT_EQ(create->status, 413);
   EXPECT_EQ(ErrorCode(create), "payload_too_large");

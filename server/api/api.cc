@@ -8,9 +8,9 @@
 #include <map>
 #include <set>
 
+#include "core/time.h"
 #include "core/version.h"
 #include "server/api/render.h"
-#include "server/http/encoding.h"
 #include "server/http/params.h"
 #include "server/runs/export.h"
 #include "server/runs/run_job.h"
@@ -374,7 +374,7 @@ void Api::CancelJob(http::Exchange& ex) {
   auto lease = pool_.Acquire();
   if (!lease.ok()) return ex.StatusError(lease.status());
   storage::JobStore store(lease->db());
-  auto outcome = store.RequestCancel(*id, http::Now());
+  auto outcome = store.RequestCancel(*id, Now());
   if (!outcome.ok() && outcome.status().code() == StatusCode::kNotFound) {
     return ex.Error(
         404, http::code::kNotFound, "no job " + std::to_string(id->value()));
@@ -472,7 +472,7 @@ void Api::CreateRun(http::Exchange& ex) {
                                    *effective,
                                    seed,
                                    ex.principal.token_key,
-                                   http::Now());
+                                   Now());
   if (!enqueued.ok() && enqueued.status().code() == StatusCode::kNotFound) {
     return SurveyNotFound(ex, survey_id);
   }

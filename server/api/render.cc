@@ -1,13 +1,13 @@
 #include "server/api/render.h"
 
-#include "server/http/encoding.h"
+#include "core/time.h"
 #include "server/http/json_text.h"
 
 namespace rfs::server::api {
 namespace {
 
 nlohmann::json OptionalTime(const std::optional<Time>& t) {
-  return t ? nlohmann::json(http::Rfc3339(*t)) : nlohmann::json(nullptr);
+  return t ? nlohmann::json(Rfc3339(*t)) : nlohmann::json(nullptr);
 }
 
 }  // namespace
@@ -32,7 +32,7 @@ nlohmann::json JobJson(const storage::JobRecord& job,
           {"params", ParseStored(job.params_json)},
           {"result", ParseStored(job.result_json)},
           {"error", ParseStored(job.error_json)},
-          {"created_at", http::Rfc3339(job.created_at)},
+          {"created_at", Rfc3339(job.created_at)},
           {"started_at", OptionalTime(job.started_at)},
           {"finished_at", OptionalTime(job.finished_at)},
           {"heartbeat_at", OptionalTime(job.heartbeat_at)},
@@ -76,7 +76,7 @@ void AppendSurveyJson(std::string& out, const storage::SurveyRecord& s) {
   out += s.has_groundtruth ? "true" : "false";
   text("bundle_sha256", s.bundle_sha256);
   integer("bundle_bytes", s.bundle_bytes);
-  text("ingested_at", http::Rfc3339(s.ingested_at));
+  text("ingested_at", Rfc3339(s.ingested_at));
   text("url", "/api/v1/surveys/" + s.id.value());
   out += '}';
 }
@@ -103,23 +103,22 @@ nlohmann::json StreamsJson(const storage::StreamCounts& c) {
 }
 
 nlohmann::json RunJson(const storage::RunRecord& r) {
-  return {
-      {"id", r.id.value()},
-      {"survey_id", r.survey_id.value()},
-      {"variant", r.variant},
-      {"spec", ParseStored(r.spec_json)},
-      {"seed", r.seed},
-      {"state", storage::JobStateName(r.state)},
-      {"job_id", r.job ? nlohmann::json(r.job->value()) : nullptr},
-      {"created_at", http::Rfc3339(r.created_at)},
-      {"finished_at",
-       r.finished_at ? nlohmann::json(http::Rfc3339(*r.finished_at)) : nullptr},
-      {"source_run",
-       r.source_run ? nlohmann::json(r.source_run->value()) : nullptr},
-      {"code_version", r.code_version},
-      {"summary", ParseStored(r.summary_json)},
-      {"metrics", ParseStored(r.metrics_json)},
-      {"url", "/api/v1/runs/" + std::to_string(r.id.value())}};
+  return {{"id", r.id.value()},
+          {"survey_id", r.survey_id.value()},
+          {"variant", r.variant},
+          {"spec", ParseStored(r.spec_json)},
+          {"seed", r.seed},
+          {"state", storage::JobStateName(r.state)},
+          {"job_id", r.job ? nlohmann::json(r.job->value()) : nullptr},
+          {"created_at", Rfc3339(r.created_at)},
+          {"finished_at",
+           r.finished_at ? nlohmann::json(Rfc3339(*r.finished_at)) : nullptr},
+          {"source_run",
+           r.source_run ? nlohmann::json(r.source_run->value()) : nullptr},
+          {"code_version", r.code_version},
+          {"summary", ParseStored(r.summary_json)},
+          {"metrics", ParseStored(r.metrics_json)},
+          {"url", "/api/v1/runs/" + std::to_string(r.id.value())}};
 }
 
 nlohmann::json UploadJson(const storage::UploadRecord& u,
@@ -162,10 +161,10 @@ nlohmann::json UploadJson(const storage::UploadRecord& u,
           {"status", status},
           {"survey_id", survey_id},
           {"error", error},
-          {"created_at", http::Rfc3339(u.created_at)},
+          {"created_at", Rfc3339(u.created_at)},
           {"expires_at",
            u.state == storage::UploadState::kReceiving
-               ? nlohmann::json(http::Rfc3339(u.expires_at))
+               ? nlohmann::json(Rfc3339(u.expires_at))
                : nlohmann::json(nullptr)},
           {"completed_at", OptionalTime(u.completed_at)},
           {"job", job ? JobJson(*job, live) : nlohmann::json(nullptr)},

@@ -1,6 +1,7 @@
 #include "server/auth/auth.h"
 
-#include "server/http/encoding.h"
+#include "core/encoding.h"
+#include "core/time.h"
 #include "storage/sha256.h"
 
 namespace rfs::server::auth {
@@ -17,8 +18,8 @@ std::vector<std::string> ScopeSet::Names() const {
 }
 
 StatusOr<std::string> GenerateToken() {
-  RFS_ASSIGN_OR_RETURN(std::string bytes, http::RandomBytes(32));
-  return "rfs_" + http::Base64UrlEncode(bytes);
+  RFS_ASSIGN_OR_RETURN(std::string bytes, RandomBytes(32));
+  return "rfs_" + Base64UrlEncode(bytes);
 }
 
 std::string HashToken(std::string_view token) {
@@ -41,9 +42,8 @@ StatusOr<CreatedToken> CreateToken(storage::Database& db,
                                    TokenScope scope) {
   RFS_ASSIGN_OR_RETURN(std::string secret, GenerateToken());
   storage::TokenStore store(db);
-  RFS_ASSIGN_OR_RETURN(
-      const int64_t key,
-      store.Insert(name, scope, HashToken(secret), http::Now()));
+  RFS_ASSIGN_OR_RETURN(const int64_t key,
+                       store.Insert(name, scope, HashToken(secret), Now()));
   return CreatedToken{key, std::move(secret)};
 }
 

@@ -14,8 +14,8 @@
 #include <string_view>
 #include <vector>
 
+#include "core/time.h"
 #include "core/version.h"
-#include "server/http/encoding.h"
 #include "server/jobs/ingest_job.h"
 #include "storage/data_dir.h"
 #include "storage/database.h"
@@ -204,7 +204,7 @@ nlohmann::json Manifest(const BackupSummary& s) {
           {"rfsurvey_version", std::string(VersionString())},
           {"commit", std::string(GitCommit())},
           {"schema_version", s.schema_version},
-          {"created_at", http::Rfc3339(http::Now())},
+          {"created_at", Rfc3339(Now())},
           {"database_bytes", s.database_bytes},
           {"frames", s.frames},
           {"frame_bytes", s.frame_bytes},

@@ -12,12 +12,6 @@
 namespace rfs::cli {
 namespace {
 
-Time Now() {
-  return Time::FromNs(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                          std::chrono::system_clock::now().time_since_epoch())
-                          .count());
-}
-
 void PrintStats(const ingest::BundleStats& s) {
   std::printf("  duration        %.1f s\n", s.duration_s());
   std::printf("  frames          %lld\n", static_cast<long long>(s.frames));

@@ -20,6 +20,7 @@
 #include <string>
 #include <thread>
 
+#include "core/time.h"
 #include "fingerprint/map_builder.h"
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
@@ -27,7 +28,6 @@
 #include "server/fingerprints/fingerprint_job.h"
 #include "server/fingerprints/fingerprint_service.h"
 #include "server/fingerprints/map_codec.h"
-#include "server/http/encoding.h"
 #include "server/jobs/job_runner.h"
 #include "server/runs/export.h"
 #include "server/runs/geojson.h"
@@ -232,7 +232,7 @@ int RunRun(const RunArgs& a) {
                                       *effective,
                                       a.seed,
                                       std::nullopt,
-                                      server::http::Now());
+                                      Now());
   }
   if (!queued.ok()) return ReportError(queued.status());
   if (!a.quiet) {
@@ -505,12 +505,8 @@ int RunFingerprintBuild(const FingerprintBuildArgs& a) {
   {
     auto lease = pool.Acquire();
     if (!lease.ok()) return ReportError(lease.status());
-    queued = server::fingerprints::EnqueueFingerprintMap(lease->db(),
-                                                         RunId(a.run),
-                                                         a.name,
-                                                         options,
-                                                         std::nullopt,
-                                                         server::http::Now());
+    queued = server::fingerprints::EnqueueFingerprintMap(
+        lease->db(), RunId(a.run), a.name, options, std::nullopt, Now());
   }
   if (!queued.ok()) {
     const Status& s = queued.status();

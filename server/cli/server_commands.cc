@@ -12,13 +12,13 @@
 #include <set>
 #include <string>
 
+#include "core/time.h"
 #include "server/auth/auth.h"
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
 #include "server/cli/config_file.h"
 #include "server/cli/serve_options.h"
 #include "server/cli/service.h"
-#include "server/http/encoding.h"
 #include "server/server.h"
 #include "server/upload/upload_client.h"
 #include "storage/data_dir.h"
@@ -211,10 +211,8 @@ void RegisterTokens(CommandRegistry& registry) {
                       static_cast<long long>(t.key),
                       t.name.c_str(),
                       std::string(storage::TokenScopeName(t.scope)).c_str(),
-                      server::http::Rfc3339(t.created_at).c_str(),
-                      t.revoked_at
-                          ? server::http::Rfc3339(*t.revoked_at).c_str()
-                          : "-");
+                      Rfc3339(t.created_at).c_str(),
+                      t.revoked_at ? Rfc3339(*t.revoked_at).c_str() : "-");
         }
         return kExitOk;
       });
@@ -225,8 +223,7 @@ void RegisterTokens(CommandRegistry& registry) {
       group, "revoke", "Revoke the active token with this name", [a]() -> int {
         auto dir = storage::DataDir::Open(a->data_dir, /*create=*/false);
         if (!dir.ok()) return ReportError(dir.status());
-        const Status s =
-            storage::TokenStore(dir->db()).Revoke(a->name, server::http::Now());
+        const Status s = storage::TokenStore(dir->db()).Revoke(a->name, Now());
         if (!s.ok()) return ReportError(s);
         std::printf("revoked token '%s'\n", a->name.c_str());
         return kExitOk;

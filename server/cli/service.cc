@@ -14,7 +14,6 @@
 #include <mutex>
 
 #include "core/time.h"
-#include "server/http/encoding.h"
 #include "server/http/json_text.h"
 
 namespace rfs::cli {
@@ -27,8 +26,8 @@ class JsonLineSink final : public spdlog::sinks::base_sink<std::mutex> {
     const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                         msg.time.time_since_epoch())
                         .count();
-    std::string line = "{\"ts\":\"" + server::http::Rfc3339(Time::FromNs(ns)) +
-                       "\",\"level\":\"";
+    std::string line =
+        "{\"ts\":\"" + Rfc3339(Time::FromNs(ns)) + "\",\"level\":\"";
     const auto level = spdlog::level::to_string_view(msg.level);
     line.append(level.data(), level.size());
     line += "\",\"msg\":";

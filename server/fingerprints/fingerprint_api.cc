@@ -10,10 +10,10 @@
 #include <utility>
 #include <vector>
 
+#include "core/time.h"
 #include "fingerprint/map_change.h"
 #include "server/fingerprints/fingerprint_job.h"
 #include "server/fingerprints/map_codec.h"
-#include "server/http/encoding.h"
 #include "server/http/errors.h"
 #include "storage/fingerprint_store.h"
 
@@ -415,7 +415,7 @@ json MapRecordJson(const storage::FingerprintMapRecord& r) {
           {"site_count", r.site_count},
           {"ap_count", r.ap_count},
           {"version", std::to_string(r.version)},
-          {"created_at", http::Rfc3339(r.created_at)},
+          {"created_at", Rfc3339(r.created_at)},
           {"statistics", summary.is_discarded() ? json::object() : summary},
           {"url", "/api/v1/fingerprint-maps/" + id}};
 }
@@ -459,7 +459,7 @@ void FingerprintApi::CreateMap(http::Exchange& ex) {
                                         name,
                                         options,
                                         ex.principal.token_key,
-                                        http::Now());
+                                        Now());
   if (!enqueued.ok()) {
     const Status& s = enqueued.status();
     if (s.code() == StatusCode::kInvalidArgument) {
@@ -605,9 +605,9 @@ void FingerprintApi::Combine(http::Exchange& ex) {
   content.summary_json = summary.dump();
   auto tx = storage::Transaction::Begin(lease->db());
   if (!tx.ok()) return ex.StatusError(tx.status());
-  auto id = store.Insert(m, http::Now());
+  auto id = store.Insert(m, Now());
   if (!id.ok()) return Fail(ex, id.status());
-  if (Status s = store.SaveContent(*id, content, http::Now()); !s.ok()) {
+  if (Status s = store.SaveContent(*id, content, Now()); !s.ok()) {
     return ex.StatusError(s);
   }
   if (Status s = tx->Commit(); !s.ok()) return ex.StatusError(s);

@@ -4,8 +4,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/time.h"
 #include "server/fingerprints/map_codec.h"
-#include "server/http/encoding.h"
 #include "server/runs/survey_inputs.h"
 #include "storage/fingerprint_store.h"
 #include "storage/job_store.h"
@@ -93,7 +93,7 @@ StatusOr<nlohmann::json> BuildOne(DbPool& pool,
   ctx.SetProgress(0.97, "storing the map");
   {
     RFS_ASSIGN_OR_RETURN(auto tx, storage::Transaction::Begin(db));
-    RFS_RETURN_IF_ERROR(maps.SaveContent(map_id, content, http::Now()));
+    RFS_RETURN_IF_ERROR(maps.SaveContent(map_id, content, Now()));
     RFS_RETURN_IF_ERROR(tx.Commit());
   }
   RFS_RETURN_IF_ERROR(service.Refresh());

@@ -7,9 +7,9 @@
 #include <limits>
 #include <utility>
 
+#include "core/time.h"
 #include "ingest/manifest.h"
 #include "server/fingerprints/map_codec.h"
-#include "server/http/encoding.h"
 #include "storage/survey_store.h"
 
 namespace rfs::server::fingerprints {
@@ -43,7 +43,7 @@ void Describe(const fingerprint::FingerprintMap& map, LoadedMap& out) {
   if (r.run) info.run_id = r.run->value();
   info.site_count = static_cast<int64_t>(map.sites.size());
   info.version = std::to_string(r.version);
-  info.created_at = http::Rfc3339(r.created_at);
+  info.created_at = Rfc3339(r.created_at);
   info.frame = r.frame;
   info.summary_json = r.summary_json;
   if (!map.sites.empty() && map.sites.front().floor) {

@@ -13,7 +13,7 @@
 #include <unordered_map>
 
 #include "core/text.h"
-#include "server/http/encoding.h"
+#include "core/time.h"
 #include "server/http/json_text.h"
 #include "server/http/ranges.h"
 

@@ -3,8 +3,8 @@
 #include <atomic>
 #include <system_error>
 
+#include "core/time.h"
 #include "ingest/ingest.h"
-#include "server/http/encoding.h"
 #include "storage/data_dir.h"
 #include "storage/frame_store.h"
 #include "storage/upload_store.h"
@@ -124,7 +124,7 @@ StatusOr<nlohmann::json> RunIngest(JobContext& ctx,
   ingest::IngestOptions ingest_options;
   ingest_options.limits = options.limits;
   ingest_options.spool_dir = dir.spool_dir();
-  ingest_options.now = http::Now();
+  ingest_options.now = Now();
   ingest::ValidationReport report;
   auto result =
       ingest::IngestBundle(bundle, dir.db(), frames, ingest_options, report);

@@ -5,7 +5,8 @@
 
 #include <cmath>
 
-#include "server/http/encoding.h"
+#include "core/encoding.h"
+#include "core/time.h"
 #include "storage/data_dir.h"
 
 namespace rfs::server::jobs {
@@ -126,7 +127,7 @@ std::vector<std::string> JobKindRegistry::Names() const {
 std::string MakeInstanceId() {
   char host[256] = {};
   if (gethostname(host, sizeof(host) - 1) != 0) host[0] = '\0';
-  auto suffix = http::RandomHex(4);
+  auto suffix = RandomHex(4);
   return std::string(host[0] != '\0' ? host : "localhost") + ":" +
          std::to_string(getpid()) + ":" + (suffix.ok() ? *suffix : "0");
 }
@@ -149,7 +150,7 @@ StatusOr<storage::RequeueSummary> JobRunner::Start() {
   JobStore store(lease.db());
   RFS_ASSIGN_OR_RETURN(
       storage::RequeueSummary summary,
-      store.RequeueOrphans(std::nullopt, options_.instance_id, http::Now()));
+      store.RequeueOrphans(std::nullopt, options_.instance_id, Now()));
   std::lock_guard lock(mu_);
   started_ = true;
   const int workers = std::max(0, options_.workers);
@@ -173,8 +174,8 @@ StatusOr<storage::JobRecord> JobRunner::RunNow(JobId id) {
       return FailedPreconditionError("this build has no job kind '" +
                                      job->kind + "'");
     }
-    RFS_ASSIGN_OR_RETURN(
-        claimed, store.ClaimById(id, options_.instance_id, http::Now()));
+    RFS_ASSIGN_OR_RETURN(claimed,
+                         store.ClaimById(id, options_.instance_id, Now()));
     if (!claimed) {
       return FailedPreconditionError("job " + std::to_string(id.value()) +
                                      " is not queued");
@@ -250,9 +251,8 @@ StatusOr<std::optional<JobRecord>> JobRunner::ClaimNext(const JobKind** kind) {
   if (eligible.empty()) return std::optional<JobRecord>();
   RFS_ASSIGN_OR_RETURN(DbPool::Lease lease, pool_.Acquire());
   JobStore store(lease.db());
-  RFS_ASSIGN_OR_RETURN(
-      std::optional<JobRecord> job,
-      store.Claim(eligible, options_.instance_id, http::Now()));
+  RFS_ASSIGN_OR_RETURN(std::optional<JobRecord> job,
+                       store.Claim(eligible, options_.instance_id, Now()));
   if (job) {
     *kind = kinds_.Find(job->kind);
     std::lock_guard lock(mu_);
@@ -370,7 +370,7 @@ void JobRunner::RunOne(JobRecord job, const JobKind& kind) {
     terminal = JobState::kDone;
     const std::string out = result->dump();
     written = WriteWithRetry([&](JobStore& s) {
-      return s.Finish(job.id, worker, JobState::kDone, out, "", http::Now());
+      return s.Finish(job.id, worker, JobState::kDone, out, "", Now());
     });
   } else if (shared->shutdown && !shared->cancel) {
     written =
@@ -383,12 +383,12 @@ void JobRunner::RunOne(JobRecord job, const JobKind& kind) {
     terminal = JobState::kCancelled;
     written = WriteWithRetry([&](JobStore& s) {
       return s.Finish(
-          job.id, worker, JobState::kCancelled, "", error_json, http::Now());
+          job.id, worker, JobState::kCancelled, "", error_json, Now());
     });
   } else if (IsRetryable(result.status()) && job.attempts < job.max_attempts) {
     const double wait_s =
         options_.retry_base_s * std::pow(2.0, std::max(0, job.attempts - 1));
-    const Time not_before = http::Now() + Duration::FromSeconds(wait_s);
+    const Time not_before = Now() + Duration::FromSeconds(wait_s);
     written = WriteWithRetry([&](JobStore& s) {
       return s.Retry(job.id, worker, error_json, not_before);
     });
@@ -400,8 +400,7 @@ void JobRunner::RunOne(JobRecord job, const JobKind& kind) {
   } else {
     terminal = JobState::kFailed;
     written = WriteWithRetry([&](JobStore& s) {
-      return s.Finish(
-          job.id, worker, JobState::kFailed, "", error_json, http::Now());
+      return s.Finish(job.id, worker, JobState::kFailed, "", error_json, Now());
     });
   }
   if (!written.ok()) {
@@ -465,8 +464,8 @@ void JobRunner::HeartbeatLoop() {
         progress = s->progress;
         stage = s->stage;
       }
-      const Status beat = store.Heartbeat(
-          s->id, options_.instance_id, progress, stage, http::Now());
+      const Status beat =
+          store.Heartbeat(s->id, options_.instance_id, progress, stage, Now());
       if (!beat.ok() && beat.code() == StatusCode::kFailedPrecondition &&
           !IsBusy(beat)) {
         s->lost = true;
@@ -486,9 +485,9 @@ void JobRunner::HeartbeatLoop() {
         Ms(std::clamp(options_.stale_after_s / 4, 1.0, 60.0))) {
       last_reap = now;
       auto reaped = store.RequeueOrphans(
-          http::Now() - Duration::FromSeconds(options_.stale_after_s),
+          Now() - Duration::FromSeconds(options_.stale_after_s),
           options_.instance_id,
-          http::Now());
+          Now());
       if (reaped.ok() && !reaped->requeued.empty()) {
         spdlog::warn("requeued {} job(s) whose worker stopped heartbeating",
                      reaped->requeued.size());

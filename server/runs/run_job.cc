@@ -3,8 +3,8 @@
 #include <cmath>
 #include <utility>
 
+#include "core/time.h"
 #include "core/version.h"
-#include "server/http/encoding.h"
 #include "slam/evaluation.h"
 #include "storage/job_store.h"
 
@@ -285,7 +285,7 @@ StatusOr<nlohmann::json> RunOneRun(const VariantCatalog& catalog,
   ctx.SetProgress(0.98, "storing the results");
   {
     RFS_ASSIGN_OR_RETURN(auto tx, storage::Transaction::Begin(db));
-    RFS_RETURN_IF_ERROR(runs.SaveResults(run_id, results, http::Now()));
+    RFS_RETURN_IF_ERROR(runs.SaveResults(run_id, results, Now()));
     RFS_RETURN_IF_ERROR(tx.Commit());
   }
   return nlohmann::json{{"run_id", run_id.value()},

@@ -3,11 +3,11 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "core/time.h"
 #include "ingest/ingest.h"
 #include "ingest/testing/synthetic_bundle.h"
 #include "server/auth/auth.h"
 #include "server/fingerprints/map_codec.h"
-#include "server/http/encoding.h"
 #include "storage/data_dir.h"
 #include "storage/fingerprint_store.h"
 
@@ -47,7 +47,7 @@ StatusOr<SeededDataDir> SeedDataDir(const std::filesystem::path& dir,
       ingest::testing::MakeSyntheticSurvey(o), bundle));
   ingest::IngestOptions io;
   io.spool_dir = data.spool_dir();
-  io.now = http::Now();
+  io.now = Now();
   ingest::ValidationReport report;
   RFS_ASSIGN_OR_RETURN(
       ingest::IngestResult ingested,
@@ -61,12 +61,12 @@ StatusOr<SeededDataDir> SeedDataDir(const std::filesystem::path& dir,
     storage::NewFingerprintMap m;
     m.survey_id = out.survey;
     m.name = std::to_string(n) + " sites";
-    RFS_ASSIGN_OR_RETURN(const int64_t id, store.Insert(m, http::Now()));
+    RFS_ASSIGN_OR_RETURN(const int64_t id, store.Insert(m, Now()));
     storage::FingerprintMapContent c;
     c.cbor = fingerprints::EncodeMapCbor(map);
     c.site_count = n;
     c.ap_count = static_cast<int64_t>(out.radio.aps_m.size());
-    RFS_RETURN_IF_ERROR(store.SaveContent(id, c, http::Now()));
+    RFS_RETURN_IF_ERROR(store.SaveContent(id, c, Now()));
     out.map_ids.push_back(std::to_string(id));
     out.maps.push_back(std::move(map));
   }

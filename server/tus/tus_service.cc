@@ -8,9 +8,10 @@
 #include <cerrno>
 #include <cstring>
 
+#include "core/encoding.h"
 #include "core/text.h"
+#include "core/time.h"
 #include "server/api/render.h"
-#include "server/http/encoding.h"
 #include "server/http/params.h"
 #include "server/jobs/ingest_job.h"
 #include "storage/job_store.h"
@@ -118,8 +119,7 @@ std::optional<std::map<std::string, std::string>> ParseUploadMetadata(
     const std::string key(pair.substr(0, space));
     std::string value;
     if (space != std::string_view::npos) {
-      std::optional<std::string> decoded =
-          http::Base64Decode(pair.substr(space + 1));
+      std::optional<std::string> decoded = Base64Decode(pair.substr(space + 1));
       if (!decoded) return std::nullopt;
       value = std::move(*decoded);
     }
@@ -207,9 +207,8 @@ void TusService::PersistProgress(const UploadRecord& r) {
     if (!db.ok()) return;
     progress_db_.emplace(std::move(*db));
   }
-  const Status s =
-      UploadStore(*progress_db_)
-          .SaveProgress(r.id, r.offset_bytes, r.expires_at, http::Now());
+  const Status s = UploadStore(*progress_db_)
+                       .SaveProgress(r.id, r.offset_bytes, r.expires_at, Now());
   if (!s.ok()) {
     spdlog::debug(
         "upload {}: progress not persisted now: {}", r.id, s.ToString());
@@ -221,7 +220,7 @@ void TusService::SetUploadHeaders(httplib::Response& res,
   res.set_header("Upload-Offset", std::to_string(r.offset_bytes));
   res.set_header("Upload-Length", std::to_string(r.length_bytes));
   if (r.state == UploadState::kReceiving) {
-    res.set_header("Upload-Expires", http::HttpDate(r.expires_at));
+    res.set_header("Upload-Expires", HttpDate(r.expires_at));
   }
   if (r.job) res.set_header("Rfs-Job", std::to_string(r.job->value()));
 }
@@ -256,7 +255,7 @@ StatusOr<JobId> TusService::Finalize(Upload& u) {
   PersistProgress(r);
   std::string actual;
   if (u.whole && u.hashed_bytes == r.length_bytes) {
-    actual = http::HexEncode(u.whole->Final());
+    actual = HexEncode(u.whole->Final());
     u.whole.reset();
   } else {
     RFS_ASSIGN_OR_RETURN(actual, storage::Sha256OfFile(SpoolFile(r.id)));
@@ -272,8 +271,7 @@ StatusOr<JobId> TusService::Finalize(Upload& u) {
          {{"scope", "upload"},
           {"expected", r.sha256},
           {"actual", actual}}}}.dump();
-    RFS_RETURN_IF_ERROR(
-        UploadStore(lease.db()).MarkFailed(r.id, error, http::Now()));
+    RFS_RETURN_IF_ERROR(UploadStore(lease.db()).MarkFailed(r.id, error, Now()));
     u.Update([&](UploadRecord& rec) {
       rec.state = UploadState::kFailed;
       rec.error_json = error;
@@ -293,7 +291,7 @@ StatusOr<JobId> TusService::Finalize(Upload& u) {
        r.sha256}}.dump();
   job.max_attempts = options_.ingest_max_attempts;
   job.owner_token = r.owner_token;
-  const Time now = http::Now();
+  const Time now = Now();
   RFS_ASSIGN_OR_RETURN(storage::Transaction tx,
                        storage::Transaction::Begin(lease.db()));
   RFS_ASSIGN_OR_RETURN(const JobId id,
@@ -329,7 +327,7 @@ Status TusService::Recover() {
     receiving.insert(receiving.end(), page.begin(), page.end());
     if (page.size() < 1000) break;
   }
-  const Time now = http::Now();
+  const Time now = Now();
   for (UploadRecord& r : receiving) {
     const auto path = SpoolFile(r.id);
     std::error_code ec;
@@ -374,8 +372,7 @@ StatusOr<int> TusService::Sweep() {
   std::vector<UploadRecord> overdue;
   {
     RFS_ASSIGN_OR_RETURN(DbPool::Lease lease, pool_.Acquire());
-    RFS_ASSIGN_OR_RETURN(overdue,
-                         UploadStore(lease.db()).ListExpired(http::Now()));
+    RFS_ASSIGN_OR_RETURN(overdue, UploadStore(lease.db()).ListExpired(Now()));
   }
   int expired = 0;
   for (const UploadRecord& r : overdue) {
@@ -384,7 +381,7 @@ StatusOr<int> TusService::Sweep() {
     if (!u) continue;
     std::unique_lock write(u->write, std::try_to_lock);
     if (!write.owns_lock()) continue;  // A chunk is arriving.
-    if (ExpireIfOverdue(*u, http::Now())) {
+    if (ExpireIfOverdue(*u, Now())) {
       ++expired;
     } else if (u->Snapshot().state == UploadState::kReceiving) {
       PersistProgress(u->Snapshot());  // The database's expiry was behind.
@@ -445,8 +442,8 @@ bool AnswerGone(http::Exchange& ex, const UploadRecord& r) {
   if (r.state == UploadState::kExpired) {
     ex.Error(410,
              http::code::kUploadExpired,
-             "upload " + r.id + " expired on " + http::HttpDate(r.expires_at),
-             {{"expired_at", http::Rfc3339(r.expires_at)}});
+             "upload " + r.id + " expired on " + HttpDate(r.expires_at),
+             {{"expired_at", Rfc3339(r.expires_at)}});
     return true;
   }
   if (r.state == UploadState::kFailed) {
@@ -565,9 +562,9 @@ void TusService::HandleCreate(http::Exchange& ex) {
              {{"header", "Content-Length"}});
     return;
   }
-  auto id = http::RandomHex(16);
+  auto id = RandomHex(16);
   if (!id.ok()) return ex.StatusError(id.status());
-  const Time now = http::Now();
+  const Time now = Now();
   UploadRecord r;
   r.id = *id;
   r.length_bytes = *length;
@@ -613,7 +610,7 @@ void TusService::HandleHead(http::Exchange& ex) {
     std::unique_lock write(u->write, std::try_to_lock);
     if (write.owns_lock()) {
       if (u->deleted) return NotFound(ex, u->Snapshot().id);
-      ExpireIfOverdue(*u, http::Now());
+      ExpireIfOverdue(*u, Now());
       const UploadRecord r = u->Snapshot();
       if (r.state == UploadState::kReceiving &&
           r.offset_bytes == r.length_bytes) {
@@ -667,8 +664,7 @@ void TusService::HandlePatch(http::Exchange& ex,
     if (c.algorithm == "sha1") c.md = EVP_sha1();
     if (c.algorithm == "sha256") c.md = EVP_sha256();
     std::optional<std::string> digest;
-    if (space != std::string::npos)
-      digest = http::Base64Decode(h.substr(space + 1));
+    if (space != std::string::npos) digest = Base64Decode(h.substr(space + 1));
     if (c.md == nullptr || !digest ||
         digest->size() != static_cast<size_t>(EVP_MD_size(c.md))) {
       refuse_after();
@@ -706,7 +702,7 @@ void TusService::HandlePatch(http::Exchange& ex,
     refuse_after();
     return NotFound(ex, u->Snapshot().id);
   }
-  ExpireIfOverdue(*u, http::Now());
+  ExpireIfOverdue(*u, Now());
   UploadRecord r = u->Snapshot();
   if (AnswerGone(ex, r)) return refuse_after();
   if (r.state == UploadState::kComplete) {
@@ -837,7 +833,7 @@ void TusService::HandlePatch(http::Exchange& ex,
     return ex.StatusError(
         IoError(std::string("fdatasync failed: ") + std::strerror(errno)));
   }
-  const Time now = http::Now();
+  const Time now = Now();
   if (running) {
     u->whole = std::move(running);
     u->hashed_bytes = r.offset_bytes + static_cast<int64_t>(received);
@@ -923,7 +919,7 @@ void TusService::HandleGet(http::Exchange& ex) {
   {
     std::unique_lock write(u->write, std::try_to_lock);
     if (write.owns_lock() && !u->deleted) {
-      ExpireIfOverdue(*u, http::Now());
+      ExpireIfOverdue(*u, Now());
       const UploadRecord r = u->Snapshot();
       if (r.state == UploadState::kReceiving &&
           r.offset_bytes == r.length_bytes) {

@@ -12,8 +12,8 @@
 #include <random>
 #include <thread>
 
+#include "core/encoding.h"
 #include "core/text.h"
-#include "server/http/encoding.h"
 #include "server/http/httplib_include.h"
 #include "storage/sha256.h"
 
@@ -310,9 +310,8 @@ StatusOr<bool> Uploader::Locate() {
   httplib::Headers headers = Tus();
   headers.emplace("Upload-Length", std::to_string(size_));
   headers.emplace("Upload-Metadata",
-                  "filename " +
-                      http::Base64Encode(bundle_.filename().string()) +
-                      ",sha256 " + http::Base64Encode(sha256_));
+                  "filename " + Base64Encode(bundle_.filename().string()) +
+                      ",sha256 " + Base64Encode(sha256_));
   auto res = Client().Post(UploadsPath(), headers, "", "application/json");
   if (!res) {
     return Transport(res, "creating the upload") ? StatusOr<bool>(false)
@@ -397,7 +396,7 @@ StatusOr<bool> Uploader::SendChunk() {
   const std::string digest(reinterpret_cast<const char*>(md), md_len);
   httplib::Headers headers = Tus();
   headers.emplace("Upload-Offset", std::to_string(offset_));
-  headers.emplace("Upload-Checksum", "sha256 " + http::Base64Encode(digest));
+  headers.emplace("Upload-Checksum", "sha256 " + Base64Encode(digest));
   if (!first_byte_) {
     first_byte_ = Clock::now();
     session_start_offset_ = offset_;

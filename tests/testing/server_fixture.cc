@@ -6,10 +6,11 @@
 #include <sstream>
 #include <thread>
 
+#include "core/encoding.h"
+#include "core/time.h"
 #include "ingest/ingest.h"
 #include "ingest/testing/synthetic_bundle.h"
 #include "server/auth/auth.h"
-#include "server/http/encoding.h"
 #include "storage/data_dir.h"
 #include "storage/sha256.h"
 
@@ -108,7 +109,7 @@ StatusOr<SurveyId> DirectIngest(const std::filesystem::path& bundle,
                        storage::DataDir::Open(data_dir, /*create=*/true));
   ingest::IngestOptions options;
   options.spool_dir = dir.spool_dir();
-  options.now = server::http::Now();
+  options.now = Now();
   ingest::ValidationReport report;
   RFS_ASSIGN_OR_RETURN(
       ingest::IngestResult result,
@@ -153,12 +154,11 @@ std::string CreateUpload(httplib::Client& client,
                          uint64_t length,
                          const std::string& sha256_hex,
                          const std::string& filename) {
-  httplib::Headers h = {
-      {"Tus-Resumable", "1.0.0"},
-      {"Upload-Length", std::to_string(length)},
-      {"Upload-Metadata",
-       "filename " + server::http::Base64Encode(filename) + ",sha256 " +
-           server::http::Base64Encode(sha256_hex)}};
+  httplib::Headers h = {{"Tus-Resumable", "1.0.0"},
+                        {"Upload-Length", std::to_string(length)},
+                        {"Upload-Metadata",
+                         "filename " + Base64Encode(filename) + ",sha256 " +
+                             Base64Encode(sha256_hex)}};
   auto res = client.Post("/api/v1/uploads", h, "", "text/plain");
   EXPECT_TRUE(res) << "no response";
   if (!res) return "";
@@ -179,8 +179,7 @@ httplib::Result PatchChunk(httplib::Client& client,
     for (size_t i = 0; i < hex.size(); i += 2) {
       digest += static_cast<char>(std::stoi(hex.substr(i, 2), nullptr, 16));
     }
-    h.emplace("Upload-Checksum",
-              "sha256 " + server::http::Base64Encode(digest));
+    h.emplace("Upload-Checksum", "sha256 " + Base64Encode(digest));
   } else if (!checksum.empty()) {
     h.emplace("Upload-Checksum", checksum);
   }

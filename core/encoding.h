@@ -1,5 +1,5 @@
-#ifndef RFS_SERVER_HTTP_ENCODING_H_
-#define RFS_SERVER_HTTP_ENCODING_H_
+#ifndef RFS_CORE_ENCODING_H_
+#define RFS_CORE_ENCODING_H_
 
 #include <cstddef>
 #include <optional>
@@ -7,9 +7,8 @@
 #include <string_view>
 
 #include "core/status.h"
-#include "core/time.h"
 
-namespace rfs::server::http {
+namespace rfs {
 
 // Standard base64 with padding (RFC 4648 section 4), as tus uses for
 // Upload-Metadata values and Upload-Checksum digests.
@@ -25,15 +24,6 @@ StatusOr<std::string> RandomBytes(size_t n);
 StatusOr<std::string> RandomHex(size_t n);
 std::string HexEncode(std::string_view bytes);
 
-// "Sun, 06 Nov 1994 08:49:37 GMT" (RFC 7231 IMF-fixdate), for
-// Upload-Expires.
-std::string HttpDate(Time t);
-// "2011-05-10T12:38:22.175304Z" (RFC 3339, UTC, microseconds), for JSON.
-std::string Rfc3339(Time t);
+}  // namespace rfs
 
-// The current wall-clock time.
-Time Now();
-
-}  // namespace rfs::server::http
-
-#endif  // RFS_SERVER_HTTP_ENCODING_H_
+#endif  // RFS_CORE_ENCODING_H_

@@ -1,10 +1,12 @@
-#include "server/http/encoding.h"
+#include "core/encoding.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-namespace rfs::server::http {
+#include "core/time.h"
+
+namespace rfs {
 namespace {
 
 TEST(EncodingTest, Base64RoundTripsEveryLengthAndRefusesMalformedText) {
@@ -39,4 +41,4 @@ TEST(EncodingTest, DatesAndRandomIds) {
 }
 
 }  // namespace
-}  // namespace rfs::server::http
+}  // namespace rfs

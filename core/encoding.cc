@@ -1,12 +1,8 @@
-#include "server/http/encoding.h"
+#include "core/encoding.h"
 
-#include <fmt/format.h>
 #include <openssl/rand.h>
 
-#include <chrono>
-#include <ctime>
-
-namespace rfs::server::http {
+namespace rfs {
 namespace {
 
 constexpr char kAlphabet[] =
@@ -119,36 +115,4 @@ StatusOr<std::string> RandomHex(size_t n) {
   return HexEncode(bytes);
 }
 
-std::string HttpDate(Time t) {
-  const std::time_t secs = static_cast<std::time_t>(
-      t.ns() >= 0 ? t.ns() / 1'000'000'000 : (t.ns() + 1) / 1'000'000'000 - 1);
-  std::tm tm{};
-  gmtime_r(&secs, &tm);
-  char buf[64];
-  std::strftime(buf, sizeof(buf), "%a, %d %b %Y %H:%M:%S GMT", &tm);
-  return buf;
-}
-
-std::string Rfc3339(Time t) {
-  const int64_t ns = t.ns();
-  int64_t secs = ns / 1'000'000'000;
-  int64_t frac_ns = ns % 1'000'000'000;
-  if (frac_ns < 0) {
-    frac_ns += 1'000'000'000;
-    --secs;
-  }
-  const std::time_t tt = static_cast<std::time_t>(secs);
-  std::tm tm{};
-  gmtime_r(&tt, &tm);
-  char buf[64];
-  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%S", &tm);
-  return fmt::format("{}.{:06d}Z", buf, frac_ns / 1000);
-}
-
-Time Now() {
-  return Time::FromNs(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                          std::chrono::system_clock::now().time_since_epoch())
-                          .count());
-}
-
-}  // namespace rfs::server::http
+}  // namespace rfs
