@@ -52,7 +52,8 @@ TEST(BackupTest, TakenWhileAnIngestRunsRestoresConsistently) {
   auto survey_a = testing::LoadSurvey(data, SurveyId("survey-a"));
   ASSERT_TRUE(survey_a.ok());
 
-  // Backups one after the other while survey-b ingests in another process.
+  // Backups one after the other while survey-b ingests in another process;
+  // those started before the ingest ended count as taken during it.
   std::atomic<bool> ingesting = true;
   testing::CommandResult ingest;
   std::thread writer([&] {
@@ -63,9 +64,10 @@ TEST(BackupTest, TakenWhileAnIngestRunsRestoresConsistently) {
   while (ingesting && during.size() < 20) {
     const fs::path out =
         tmp.path() / ("during-" + std::to_string(during.size()) + ".tar");
+    const bool started_during = ingesting;
     r = Rfsurvey({"backup", "--data", data.string(), "-o", out.string()});
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    if (ingesting) during.push_back(out);
+    if (started_during) during.push_back(out);
   }
   writer.join();
   ASSERT_EQ(ingest.exit_code, 0) << ingest.err;
