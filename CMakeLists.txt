@@ -41,7 +41,7 @@ endif()
 add_subdirectory(core)
 # The viewer's files in the build tree (build/web/), which the server serves unless installed.
 add_subdirectory(web)
-foreach(module storage ingest slam fingerprint sim server)
+foreach(module storage ingest slam fingerprint sim server cli)
   if(EXISTS "${PROJECT_SOURCE_DIR}/${module}/CMakeLists.txt")
     add_subdirectory(${module})
   endif()

@@ -32,10 +32,10 @@ if(NOT TARGET httplib::httplib)
   target_link_libraries(httplib::httplib INTERFACE PkgConfig::HTTPLIB Threads::Threads)
 endif()
 
-# libsystemd: sd_notify readiness for Type=notify units and the journal sink (server/cli/service.cc).
+# libsystemd: sd_notify readiness for Type=notify units and the journal sink (cli/service.cc).
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 # toml++, used header-only (Debian also builds it as a library; the header alone needs no runtime
-# package): the config file of `rfsurvey serve` (server/cli/config_file.cc).
+# package): the config file of `rfsurvey serve` (cli/config_file.cc).
 find_path(TOMLPLUSPLUS_INCLUDE_DIR toml++/toml.h REQUIRED)
 
 # GeographicLib: Debian's find module lives off the default module path and sets only variables.

@@ -1,27 +1,8 @@
-# zlib: rfsurvey graph reads .gz pose graphs (w10000.graph.gz).
+# zlib: the tiles' PNG encoder.
 find_package(ZLIB REQUIRED)
 
 rfs_add_module(server
   SOURCES
-    cli/app.cc
-    cli/calibrate_commands.cc
-    cli/backup_commands.cc
-    cli/commands.cc
-    cli/config_commands.cc
-    cli/config_file.cc
-    cli/core_commands.cc
-    cli/demo_commands.cc
-    cli/graph_commands.cc
-    cli/fingerprint_commands.cc
-    cli/fingerprint_io.cc
-    cli/import_commands.cc
-    cli/ingest_commands.cc
-    cli/sim_commands.cc
-    cli/run_commands.cc
-    cli/slam_commands.cc
-    cli/serve_options.cc
-    cli/server_commands.cc
-    cli/service.cc
     api/api.cc
     api/render.cc
     api/run_variants.cc
@@ -62,11 +43,10 @@ rfs_add_module(server
     tiles/tile_grid.cc
     tus/tus_service.cc
     upload/upload_client.cc
-  PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::sim rfs::slam rfs::fingerprint
+  PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::slam rfs::fingerprint
               httplib::httplib nlohmann_json::nlohmann_json spdlog::spdlog
-  PRIVATE_DEPS CLI11::CLI11 fmt::fmt OpenSSL::SSL OpenSSL::Crypto ZLIB::ZLIB simdjson::simdjson
-               PkgConfig::SYSTEMD LibArchive::LibArchive)
-target_include_directories(rfs_server SYSTEM PRIVATE "${TOMLPLUSPLUS_INCLUDE_DIR}")
+  PRIVATE_DEPS fmt::fmt OpenSSL::SSL OpenSSL::Crypto ZLIB::ZLIB simdjson::simdjson
+               LibArchive::LibArchive)
 
 # Where `rfsurvey serve` finds the web viewer unless --web-dir says otherwise: beside an installed
 # binary (bin/../share/rfsurvey/web), else the build tree's build/web (web/CMakeLists.txt).
@@ -90,7 +70,7 @@ target_link_libraries(rfs_server_seed
 
 # Helpers for tests and benchmarks that need a realistic occupancy grid.
 add_library(rfs_tiles_testing STATIC tiles/testing/floor_plan.cc)
-target_link_libraries(rfs_tiles_testing PUBLIC rfs::server PRIVATE rfs_warnings)
+target_link_libraries(rfs_tiles_testing PUBLIC rfs::server rfs::sim PRIVATE rfs_warnings)
 
 rfs_add_tests(server_test
   SOURCES
@@ -107,8 +87,3 @@ rfs_add_tests(server_test
     tiles/tiles_test.cc
   DEPS rfs::server rfs_http_testing)
 
-add_executable(rfsurvey cli/main.cc)
-target_link_libraries(rfsurvey PRIVATE rfs::server rfs_warnings)
-add_dependencies(rfsurvey web_assets)
-# The binary sits at build/rfsurvey, where the README and scripts expect it.
-set_target_properties(rfsurvey PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")

@@ -17,16 +17,19 @@ cv::Mat WrapBytes(std::span<const uint8_t> bytes) {
                  const_cast<uint8_t*>(bytes.data()));
 }
 
-StatusOr<std::vector<uint8_t>> EncodeMat(const cv::Mat& mat) {
-  std::vector<uint8_t> png;
+StatusOr<std::vector<uint8_t>> EncodeMat(const cv::Mat& mat,
+                                         const char* ext = ".png",
+                                         const std::vector<int>& params = {}) {
+  std::vector<uint8_t> bytes;
   try {
-    if (!cv::imencode(".png", mat, png)) {
-      return InternalError("OpenCV could not encode the image as PNG");
+    if (!cv::imencode(ext, mat, bytes, params)) {
+      return InternalError(
+          std::string("OpenCV could not encode the image as ") + ext);
     }
   } catch (const cv::Exception& e) {
     return InternalError(std::string("OpenCV: ") + e.what());
   }
-  return png;
+  return bytes;
 }
 
 }  // namespace
@@ -96,6 +99,22 @@ StatusOr<std::vector<uint8_t>> EncodePng(const RgbImage& image) {
                     CV_8UC3,
                     const_cast<uint8_t*>(image.bgr.data()));
   return EncodeMat(mat);
+}
+
+StatusOr<std::vector<uint8_t>> EncodeJpeg(const RgbImage& image, int quality) {
+  if (image.width_px <= 0 || image.height_px <= 0 ||
+      image.bgr.size() != static_cast<size_t>(image.width_px) *
+                              static_cast<size_t>(image.height_px) * 3) {
+    return InvalidArgumentError("the colour buffer does not match the size");
+  }
+  if (quality < 1 || quality > 100) {
+    return InvalidArgumentError("JPEG quality must be within [1, 100]");
+  }
+  const cv::Mat mat(image.height_px,
+                    image.width_px,
+                    CV_8UC3,
+                    const_cast<uint8_t*>(image.bgr.data()));
+  return EncodeMat(mat, ".jpg", {cv::IMWRITE_JPEG_QUALITY, quality});
 }
 
 StatusOr<std::vector<uint8_t>> EncodePng(const DepthImage& image) {

@@ -30,6 +30,9 @@ StatusOr<DepthImage> DecodeDepth(std::span<const uint8_t> bytes,
 // buffer does not match its size; Internal when OpenCV fails.
 StatusOr<std::vector<uint8_t>> EncodePng(const RgbImage& image);
 StatusOr<std::vector<uint8_t>> EncodePng(const DepthImage& image);
+// A baseline JPEG at `quality` (1-100; raising it gives larger, sharper
+// files), for thumbnails. InvalidArgument for a bad buffer or quality.
+StatusOr<std::vector<uint8_t>> EncodeJpeg(const RgbImage& image, int quality);
 
 }  // namespace rfs::slam
 

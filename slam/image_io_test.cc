@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <opencv2/core.hpp>
@@ -40,6 +42,35 @@ TEST(ImageIoTest, RoundTripsColourAndDepth) {
   ASSERT_TRUE(dback.ok()) << dback.status();
   EXPECT_EQ(dback->units, depth.units);
   EXPECT_DOUBLE_EQ(dback->meters_at(0, 1), 1.0);
+}
+
+TEST(ImageIoTest, JpegKeepsASmoothImageWithinAFewLevels) {
+  RgbImage rgb;
+  rgb.width_px = 32;
+  rgb.height_px = 16;
+  for (int y = 0; y < 16; ++y) {
+    for (int x = 0; x < 32; ++x) {
+      for (int c = 0; c < 3; ++c)
+        rgb.bgr.push_back(static_cast<uint8_t>(3 * x + 4 * y + 20 * c));
+    }
+  }
+  auto jpg = EncodeJpeg(rgb, 90);
+  ASSERT_TRUE(jpg.ok()) << jpg.status();
+  ASSERT_GE(jpg->size(), 3u);
+  EXPECT_EQ((*jpg)[0], 0xff);
+  EXPECT_EQ((*jpg)[1], 0xd8);  // SOI
+  auto back = DecodeRgb(*jpg);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->bgr.size(), rgb.bgr.size());
+  int worst = 0;
+  for (size_t i = 0; i < rgb.bgr.size(); ++i) {
+    worst = std::max(worst, std::abs(back->bgr[i] - rgb.bgr[i]));
+  }
+  EXPECT_LE(worst, 3);  // Measured 2 at quality 90.
+  EXPECT_LT(EncodeJpeg(rgb, 10)->size(), jpg->size());
+  EXPECT_EQ(EncodeJpeg(rgb, 0).status().code(), StatusCode::kInvalidArgument);
+  rgb.bgr.pop_back();
+  EXPECT_EQ(EncodeJpeg(rgb, 90).status().code(), StatusCode::kInvalidArgument);
 }
 
 TEST(ImageIoTest, RefusesWhatIsNotAnImageOrNotDepth) {

@@ -124,7 +124,7 @@ rfs_add_tests(tus_js_test
 # and locate routes, the viewer's files.
 rfs_add_tests(viewer_api_test
   SOURCES viewer_api_test.cc
-  DEPS rfs_server_testing)
+  DEPS rfs_server_testing rfs::sim)
 add_dependencies(viewer_api_test web_assets)
 
 # The viewer in Debian's headless chromium through playwright-core

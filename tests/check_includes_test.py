@@ -71,7 +71,7 @@ expect("slam/dpslam_test.cc:2: tests of 'slam' may not include 'storage/'" in r.
 not_tests = make_tree({"slam/testing_utils.cc": '#include "ingest/bundle_reader.h"\n'})
 expect(run(not_tests).returncode == 1, "a library file whose name only mentions testing is checked")
 
-upward = make_tree({"core/a.cc": '#include "server/cli/app.h"\n'})
+upward = make_tree({"core/a.cc": '#include "cli/app.h"\n'})
 expect(run(upward).returncode == 1, "core including server fails")
 
 print(f"{failures} failed")

@@ -17,7 +17,6 @@
 #include "server/http/params.h"
 #include "server/runs/export.h"
 #include "server/runs/run_job.h"
-#include "sim/image.h"
 #include "slam/image_io.h"
 #include "storage/run_store.h"
 #include "storage/survey_store.h"
@@ -785,10 +784,10 @@ struct ViewerApi::Impl {
                         name.string()));
     }
     auto small = Downscale(*image, static_cast<int>(*width));
-    auto jpg = sim::EncodeJpeg(small, 80);
+    auto jpg = slam::EncodeJpeg(small, 80);
     if (!jpg.ok()) return ex.StatusError(jpg.status());
     ex.res.status = 200;
-    ex.res.set_content(std::move(*jpg), "image/jpeg");
+    ex.res.set_content(std::string(jpg->begin(), jpg->end()), "image/jpeg");
   }
 
   // Area average down to `width` (never up).

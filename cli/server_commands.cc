@@ -12,13 +12,13 @@
 #include <set>
 #include <string>
 
+#include "cli/app.h"
+#include "cli/commands.h"
+#include "cli/config_file.h"
+#include "cli/serve_options.h"
+#include "cli/service.h"
 #include "core/time.h"
 #include "server/auth/auth.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
-#include "server/cli/config_file.h"
-#include "server/cli/serve_options.h"
-#include "server/cli/service.h"
 #include "server/server.h"
 #include "server/upload/upload_client.h"
 #include "storage/data_dir.h"

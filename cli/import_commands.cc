@@ -5,6 +5,8 @@
 #include <optional>
 #include <string>
 
+#include "cli/app.h"
+#include "cli/commands.h"
 #include "core/time.h"
 #include "ingest/importers/carmen.h"
 #include "ingest/importers/dpslam_log.h"
@@ -12,8 +14,6 @@
 #include "ingest/importers/seven_scenes.h"
 #include "ingest/importers/tinyslam_log.h"
 #include "ingest/importers/tum.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
 
 namespace rfs::cli {
 namespace {

@@ -1,8 +1,8 @@
-#include "server/cli/commands.h"
+#include "cli/commands.h"
 
 #include <cstdio>
 
-#include "server/cli/app.h"
+#include "cli/app.h"
 
 namespace rfs::cli {
 

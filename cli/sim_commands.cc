@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
+#include "cli/app.h"
+#include "cli/commands.h"
 #include "sim/plot.h"
 #include "sim/simulator.h"
 

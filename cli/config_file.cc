@@ -1,4 +1,4 @@
-#include "server/cli/config_file.h"
+#include "cli/config_file.h"
 
 // toml++ reports errors as values, not exceptions; header-only.
 #define TOML_EXCEPTIONS 0

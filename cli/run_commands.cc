@@ -20,10 +20,10 @@
 #include <string>
 #include <thread>
 
+#include "cli/app.h"
+#include "cli/commands.h"
 #include "core/time.h"
 #include "fingerprint/map_builder.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
 #include "server/db_pool.h"
 #include "server/fingerprints/fingerprint_job.h"
 #include "server/fingerprints/fingerprint_service.h"

@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
+#include "cli/app.h"
+#include "cli/commands.h"
 #include "ingest/manifest.h"
 #include "ingest/validation.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
 #include "slam/camera_calibration.h"
 #include "slam/image_io.h"
 

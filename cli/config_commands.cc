@@ -5,10 +5,10 @@
 #include <memory>
 #include <string>
 
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
-#include "server/cli/config_file.h"
-#include "server/cli/serve_options.h"
+#include "cli/app.h"
+#include "cli/commands.h"
+#include "cli/config_file.h"
+#include "cli/serve_options.h"
 
 namespace rfs::cli {
 

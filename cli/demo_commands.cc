@@ -22,12 +22,12 @@
 #include <thread>
 #include <vector>
 
+#include "cli/app.h"
+#include "cli/commands.h"
+#include "cli/fingerprint_io.h"
 #include "fingerprint/evaluation.h"
 #include "ingest/bundle_reader.h"
 #include "server/auth/auth.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
-#include "server/cli/fingerprint_io.h"
 #include "server/http/httplib_include.h"
 #include "server/server.h"
 #include "server/upload/upload_client.h"

@@ -9,8 +9,8 @@
 #include <memory>
 #include <string>
 
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
+#include "cli/app.h"
+#include "cli/commands.h"
 #include "slam/pose_graph/graph_io.h"
 #include "slam/pose_graph/optimizer.h"
 

@@ -11,15 +11,15 @@
 #include <string>
 #include <vector>
 
+#include "cli/app.h"
+#include "cli/commands.h"
+#include "cli/fingerprint_io.h"
 #include "fingerprint/evaluation.h"
 #include "fingerprint/localizer.h"
 #include "fingerprint/map_builder.h"
 #include "ingest/bundle_reader.h"
 #include "ingest/importers/uji_lib.h"
 #include "ingest/importers/ujiindoorloc.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
-#include "server/cli/fingerprint_io.h"
 #include "server/fingerprints/map_codec.h"
 #include "server/runs/survey_inputs.h"
 #include "storage/data_dir.h"

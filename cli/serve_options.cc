@@ -1,4 +1,4 @@
-#include "server/cli/serve_options.h"
+#include "cli/serve_options.h"
 
 #include <string>
 #include <utility>

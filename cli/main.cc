@@ -1,4 +1,4 @@
-#include "server/cli/app.h"
+#include "cli/app.h"
 
 // The image pipelines (visual rotation, RGB-D odometry) want glibc to keep
 // freed memory mapped (mallopt M_MMAP_THRESHOLD / M_TRIM_THRESHOLD, see

@@ -51,7 +51,7 @@ class CommandRegistry {
 // code.
 int ReportError(const Status& status);
 
-// Each module's commands, in server/cli/<module>_commands.cc.
+// Each module's commands, in cli/<module>_commands.cc.
 void RegisterCoreCommands(CommandRegistry& registry);
 void RegisterGraphCommands(CommandRegistry& registry);
 void RegisterImportCommands(CommandRegistry& registry);

@@ -1,12 +1,12 @@
-#include "server/cli/app.h"
+#include "cli/app.h"
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
 #include <string>
 
+#include "cli/commands.h"
 #include "core/version.h"
-#include "server/cli/commands.h"
 
 namespace rfs::cli {
 

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "cli/app.h"
+#include "cli/commands.h"
 #include "core/angle.h"
 #include "core/qr_landmark.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
 #include "slam/image_io.h"
 #include "slam/qr_detection.h"
 

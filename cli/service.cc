@@ -1,4 +1,4 @@
-#include "server/cli/service.h"
+#include "cli/service.h"
 
 #include <spdlog/sinks/base_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>

@@ -5,9 +5,9 @@
 #include <memory>
 #include <string>
 
+#include "cli/app.h"
+#include "cli/commands.h"
 #include "server/backup/backup.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
 
 namespace rfs::cli {
 

@@ -1,4 +1,4 @@
-#include "server/cli/fingerprint_io.h"
+#include "cli/fingerprint_io.h"
 
 #include <algorithm>
 #include <cctype>

@@ -10,9 +10,9 @@
 #include <numbers>
 #include <string>
 
+#include "cli/app.h"
+#include "cli/commands.h"
 #include "ingest/bundle_reader.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
 #include "slam/evaluation.h"
 #include "slam/relations.h"
 #include "slam/wheel_odometry.h"

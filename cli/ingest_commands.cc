@@ -3,10 +3,10 @@
 #include <memory>
 #include <string>
 
+#include "cli/app.h"
+#include "cli/commands.h"
 #include "ingest/bundle_reader.h"
 #include "ingest/ingest.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
 #include "storage/data_dir.h"
 
 namespace rfs::cli {
