@@ -163,248 +163,288 @@ StatusOr<std::vector<Eigen::Vector2d>> BuildingPoints(
   return out;
 }
 
-int RunDemo(const DemoArgs& a) {
-  spdlog::set_default_logger(spdlog::stderr_color_mt("rfsurvey"));
-  spdlog::set_level(spdlog::level::warn);
-  Steps steps(7);
-  const auto t0 = Clock::now();
+// What the steps hand on to each other.
+struct Demo {
+  explicit Demo(const DemoArgs& args) : a(args) {}
+  const DemoArgs& a;
+  Steps steps{7};
+  const Clock::time_point t0 = Clock::now();
+  std::filesystem::path data, out;
+  sigset_t stop_signals{};
+  std::unique_ptr<server::Server> server;
+  std::map<std::string, std::string> tokens;
+  std::string url;
+  std::unique_ptr<httplib::Client> client;
+  sim::SimulationOptions survey_options;
+  std::optional<sim::SimulationResult> survey;
+  std::filesystem::path survey_path, walk_path;
+  std::string survey_id;
+  slam::Trajectory truth;
+  std::vector<RunRow> rows;
+  int64_t map_run = 0;
+  std::string map_source, map_id;
+  size_t all_windows = 0;
+  std::vector<fingerprint::LabelledQuery> windows;
+  std::vector<LocateRow> located;
+};
 
-  std::filesystem::path data = a.data;
+Status PrepareDirectories(Demo& d) {
+  d.data = d.a.data;
   std::error_code ec;
-  if (data.empty()) {
+  if (d.data.empty()) {
     char tmpl[] = "/tmp/rfsurvey-demo-XXXXXX";
     if (::mkdtemp(tmpl) == nullptr) {
-      return ReportError(IoError("cannot make a temporary directory"));
+      return IoError("cannot make a temporary directory");
     }
-    data = tmpl;
-  } else if (std::filesystem::exists(data, ec) &&
-             !std::filesystem::is_empty(data, ec)) {
-    return ReportError(
-        InvalidArgumentError("the demo wants a fresh data directory; " +
-                                 data.string() + " is not empty",
-                             "--data"));
+    d.data = tmpl;
+  } else if (std::filesystem::exists(d.data, ec) &&
+             !std::filesystem::is_empty(d.data, ec)) {
+    return InvalidArgumentError("the demo wants a fresh data directory; " +
+                                    d.data.string() + " is not empty",
+                                "--data");
   }
-  const std::filesystem::path out = a.out;
-  std::filesystem::create_directories(out, ec);
-  if (ec) return ReportError(IoError(ec.message(), out.string()));
+  d.out = d.a.out;
+  std::filesystem::create_directories(d.out, ec);
+  if (ec) return IoError(ec.message(), d.out.string());
+  return Status::Ok();
+}
 
-  // 1. The server.
-  steps.Begin("starting the server on " + a.listen_host + ":" +
-              std::to_string(a.port) + " with data in " + data.string());
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+// 1. The server, with a robot's and an analyst's token.
+Status StartServer(Demo& d) {
+  d.steps.Begin("starting the server on " + d.a.listen_host + ":" +
+                std::to_string(d.a.port) + " with data in " + d.data.string());
+  sigemptyset(&d.stop_signals);
+  sigaddset(&d.stop_signals, SIGINT);
+  sigaddset(&d.stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &d.stop_signals, nullptr);
   ::signal(SIGPIPE, SIG_IGN);
   server::ServerOptions so;
-  so.data_dir = data;
-  so.http.host = a.listen_host;
-  so.http.port = a.port;
+  so.data_dir = d.data;
+  so.http.host = d.a.listen_host;
+  so.http.port = d.a.port;
   so.access_log = "";
   so.fsync_chunks = false;
-  auto srv = server::Server::Create(so);
-  if (!srv.ok()) return ReportError(srv.status());
-  std::map<std::string, std::string> tokens;
+  RFS_ASSIGN_OR_RETURN(d.server, server::Server::Create(so));
   {
-    auto dir = storage::DataDir::Open(data, false);
-    if (!dir.ok()) return ReportError(dir.status());
+    RFS_ASSIGN_OR_RETURN(auto dir, storage::DataDir::Open(d.data, false));
     for (auto [name, scope] :
          {std::pair{"demo-robot", storage::TokenScope::kUpload},
           std::pair{"demo-analyst", storage::TokenScope::kAnalyst}}) {
-      auto t = server::auth::CreateToken(dir->db(), name, scope);
-      if (!t.ok()) return ReportError(t.status());
-      tokens[name] = t->secret;
+      RFS_ASSIGN_OR_RETURN(auto t,
+                           server::auth::CreateToken(dir.db(), name, scope));
+      d.tokens[name] = t.secret;
     }
   }
-  if (Status s = (*srv)->Start(); !s.ok()) return ReportError(s);
-  const std::string url = (*srv)->url();
-  steps.Note("listening on " + url);
+  RFS_RETURN_IF_ERROR(d.server->Start());
+  d.url = d.server->url();
+  d.steps.Note("listening on " + d.url);
+  d.client = std::make_unique<httplib::Client>(d.url);
+  d.client->set_bearer_token_auth(d.tokens["demo-analyst"]);
+  d.client->set_read_timeout(60, 0);
+  return Status::Ok();
+}
 
-  // 2. The survey and the next-day walk, in one radio environment.
-  steps.Begin("simulating the office survey (" +
-              std::to_string(static_cast<int>(a.duration_s)) +
-              " s) and a next-day walk");
-  sim::SimulationOptions survey_options;
-  survey_options.duration_s = a.duration_s;
-  survey_options.seed = a.seed;
-  survey_options.environment_seed = a.seed;
-  const auto survey_path = out / "survey.tar";
+// 2. The survey and the next-day walk, in one radio environment.
+Status SimulateSurveys(Demo& d) {
+  d.steps.Begin("simulating the office survey (" +
+                std::to_string(static_cast<int>(d.a.duration_s)) +
+                " s) and a next-day walk");
+  d.survey_options.duration_s = d.a.duration_s;
+  d.survey_options.seed = d.a.seed;
+  d.survey_options.environment_seed = d.a.seed;
+  d.survey_path = d.out / "survey.tar";
   int last = -1;
-  auto survey = sim::Simulate(survey_options, survey_path, [&](double f) {
-    const int pct = static_cast<int>(f * 100);
-    if (pct / 20 != last / 20) {
-      last = pct;
-      steps.Note("survey " + std::to_string(pct) + "%");
-    }
-  });
-  if (!survey.ok()) return ReportError(survey.status());
-  steps.Note(survey->summary.survey_id + ": " +
-             std::to_string(survey->summary.frames) + " frames, " +
-             std::to_string(static_cast<int>(survey->summary.distance_m)) +
-             " m, " + std::to_string(survey->summary.wifi_scans) +
-             " WiFi scans");
-  sim::SimulationOptions walk_options = survey_options;
+  RFS_ASSIGN_OR_RETURN(
+      d.survey, sim::Simulate(d.survey_options, d.survey_path, [&](double f) {
+        const int pct = static_cast<int>(f * 100);
+        if (pct / 20 != last / 20) {
+          last = pct;
+          d.steps.Note("survey " + std::to_string(pct) + "%");
+        }
+      }));
+  const auto& summary = d.survey->summary;
+  d.steps.Note(summary.survey_id + ": " + std::to_string(summary.frames) +
+               " frames, " +
+               std::to_string(static_cast<int>(summary.distance_m)) + " m, " +
+               std::to_string(summary.wifi_scans) + " WiFi scans");
+  for (const auto& s : d.survey->truth) {
+    d.truth.push_back({s.t, Rigid3d::FromRigid2(s.building_T_base)});
+  }
+  sim::SimulationOptions walk_options = d.survey_options;
   walk_options.kind = sim::SurveyKind::kNextDayWalk;
   // WiFi only, so cheap: long enough that the walker passes the corridors
   // the robot surveyed however short the survey.
-  walk_options.duration_s = std::max(600.0, a.duration_s);
-  walk_options.seed = a.seed + 1;
-  const auto walk_path = out / "walk.tar";
-  auto walk = sim::Simulate(walk_options, walk_path);
-  if (!walk.ok()) return ReportError(walk.status());
-  steps.Note(walk->summary.survey_id + ": " +
-             std::to_string(walk->summary.wifi_scans) + " WiFi scans");
+  walk_options.duration_s = std::max(600.0, d.a.duration_s);
+  walk_options.seed = d.a.seed + 1;
+  d.walk_path = d.out / "walk.tar";
+  RFS_ASSIGN_OR_RETURN(auto walk, sim::Simulate(walk_options, d.walk_path));
+  d.steps.Note(walk.summary.survey_id + ": " +
+               std::to_string(walk.summary.wifi_scans) + " WiFi scans");
+  return Status::Ok();
+}
 
-  // 3. The upload, as the robot does it.
-  steps.Begin("uploading the survey with the resumable upload client");
+// 3. The upload, as the robot does it.
+Status UploadSurvey(Demo& d) {
+  d.steps.Begin("uploading the survey with the resumable upload client");
   server::upload::UploadClientOptions uo;
-  uo.server_url = url;
-  uo.token = tokens["demo-robot"];
+  uo.server_url = d.url;
+  uo.token = d.tokens["demo-robot"];
   std::string last_phase;
   uo.on_progress = [&](const server::upload::UploadProgress& p) {
     const bool done = p.acknowledged_bytes == p.total_bytes;
     if (p.phase == last_phase && !(p.phase == "uploading" && done)) return;
     if (p.phase == "uploading" && !done && last_phase == "uploading") return;
     last_phase = p.phase;
-    steps.Note(p.phase + " " + std::to_string(p.acknowledged_bytes >> 20) +
-               "/" + std::to_string(p.total_bytes >> 20) + " MiB");
+    d.steps.Note(p.phase + " " + std::to_string(p.acknowledged_bytes >> 20) +
+                 "/" + std::to_string(p.total_bytes >> 20) + " MiB");
   };
-  const auto uploaded = server::upload::UploadBundle(survey_path, uo);
-  if (!uploaded.status.ok()) return ReportError(uploaded.status);
-  steps.Note("ingested as survey " + uploaded.survey_id);
+  const auto uploaded = server::upload::UploadBundle(d.survey_path, uo);
+  RFS_RETURN_IF_ERROR(uploaded.status);
+  d.survey_id = uploaded.survey_id;
+  d.steps.Note("ingested as survey " + d.survey_id);
+  return Status::Ok();
+}
 
-  // 4. Every variant as a job.
-  httplib::Client c(url);
-  c.set_bearer_token_auth(tokens["demo-analyst"]);
-  c.set_read_timeout(60, 0);
-  auto variants = GetJson(c, "/api/v1/variants");
-  if (!variants.ok()) return ReportError(variants.status());
+// A run posted as a job, until it ends. Its time is the job's own, from the
+// first poll that saw it running to the one that saw it end.
+struct Pending {
+  RunRow row;
+  int64_t job = 0;
+  Clock::time_point posted;
+  std::optional<Clock::time_point> started;
+  std::string last_stage;
+  bool finished = false;
+};
+
+// Posts every variant of `names` whose +qr-ness is `qr`; a +qr variant
+// registers its base's finished run instead of computing the base again.
+std::vector<Pending> PostRuns(Demo& d,
+                              const std::vector<std::string>& names,
+                              bool qr) {
+  std::vector<Pending> pending;
+  for (const std::string& name : names) {
+    if (name.ends_with("+qr") != qr) continue;
+    nlohmann::json spec = {
+        {"survey_id", d.survey_id}, {"variant", name}, {"seed", d.a.seed}};
+    if (qr) {
+      const std::string base = name.substr(0, name.size() - 3);
+      for (const RunRow& r : d.rows) {
+        if (r.variant == base && r.state == "done") {
+          spec["options"] = {{"source_run", r.run_id}};
+        }
+      }
+    }
+    // The demo's RGB-D odometry uses ORB features: SIFT costs about 0.3 s
+    // a frame on this machine (docs/algorithms.md), too slow for a demo.
+    if (name == "rgbd") spec["options"] = {{"features", {{"type", "orb"}}}};
+    auto res = d.client->Post("/api/v1/runs", spec.dump(), "application/json");
+    if (!res || res->status != 201) {
+      d.steps.Note(name + ": refused: " + (res ? res->body : "no answer"));
+      continue;
+    }
+    const auto created = nlohmann::json::parse(res->body);
+    Pending p;
+    p.row.variant = name;
+    p.row.run_id = created["id"];
+    p.job = created["job_id"];
+    p.posted = Clock::now();
+    pending.push_back(std::move(p));
+  }
+  return pending;
+}
+
+// A finished run's row: its ATE in the frame it has, and its path in the
+// building for the plot.
+Status FillRow(Demo& d, RunRow& row, const nlohmann::json& job) {
+  RFS_ASSIGN_OR_RETURN(
+      nlohmann::json run,
+      GetJson(*d.client, "/api/v1/runs/" + std::to_string(row.run_id)));
+  const auto& m = run["metrics"];
+  for (const char* key : {"ate_building", "ate_map"}) {
+    if (m.contains(key) && m[key].contains("rmse")) {
+      row.ate_m = m[key]["rmse"];
+      row.frame = std::string(key) == "ate_building" ? "building" : "map";
+      break;
+    }
+  }
+  if (row.frame == "map" && m.contains("ate_origin") &&
+      m["ate_origin"].contains("rmse")) {
+    row.from_start_m = m["ate_origin"]["rmse"];
+  }
+  if (row.state == "done") {
+    auto pts = BuildingPoints(*d.client, row.run_id, row, d.truth);
+    if (pts.ok()) row.building_points = std::move(*pts);
+  } else {
+    d.steps.Note(row.variant + ": " + row.state + ": " + job["error"].dump());
+  }
+  return Status::Ok();
+}
+
+Status AwaitRuns(Demo& d, std::vector<Pending>& pending) {
+  size_t left = pending.size();
+  while (left > 0) {
+    for (Pending& p : pending) {
+      if (p.finished) continue;
+      RFS_ASSIGN_OR_RETURN(
+          nlohmann::json j,
+          GetJson(*d.client, "/api/v1/jobs/" + std::to_string(p.job)));
+      const std::string state = j["state"];
+      const std::string stage = j.value("stage", "");
+      if (state == "running" && !p.started) p.started = Clock::now();
+      if (stage != p.last_stage && !stage.empty()) {
+        p.last_stage = stage;
+        d.steps.Note(p.row.variant + ": " + stage);
+      }
+      if (state == "queued" || state == "running") continue;
+      p.finished = true;
+      --left;
+      p.row.state = state;
+      p.row.seconds = std::chrono::duration<double>(
+                          Clock::now() - p.started.value_or(p.posted))
+                          .count();
+      RFS_RETURN_IF_ERROR(FillRow(d, p.row, j));
+    }
+    if (left > 0) std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  for (Pending& p : pending) d.rows.push_back(std::move(p.row));
+  return Status::Ok();
+}
+
+// 4. Every variant as a job: the base variants go to the server's two job
+// workers at once, then the +qr variants.
+Status RunVariants(Demo& d) {
+  RFS_ASSIGN_OR_RETURN(nlohmann::json variants,
+                       GetJson(*d.client, "/api/v1/variants"));
   std::vector<std::string> names;
-  for (const auto& v : (*variants)["variants"]) {
+  for (const auto& v : variants["variants"]) {
     // The ground truth "variant" is the reference, not a SLAM result: it
     // only stands in for a registered run below when there is none.
     if (v["name"] != "groundtruth") names.push_back(v["name"]);
   }
-  steps.Begin("running " + std::to_string(names.size()) +
-              " SLAM variants as jobs");
-  slam::Trajectory gt;
-  for (const auto& s : survey->truth) {
-    gt.push_back({s.t, Rigid3d::FromRigid2(s.building_T_base)});
+  d.steps.Begin("running " + std::to_string(names.size()) +
+                " SLAM variants as jobs");
+  for (bool qr : {false, true}) {
+    std::vector<Pending> pending = PostRuns(d, names, qr);
+    RFS_RETURN_IF_ERROR(AwaitRuns(d, pending));
   }
-  std::vector<RunRow> rows;
-  // The base variants go to the server's two job workers at once; then the
-  // +qr variants, each registering its base's run instead of computing the
-  // base again. Each row's time is its job's own, from the first poll that
-  // saw it running to the one that saw it end.
-  struct Pending {
-    RunRow row;
-    int64_t job = 0;
-    Clock::time_point posted;
-    std::optional<Clock::time_point> started;
-    std::string last_stage;
-    bool finished = false;
-  };
-  auto run_batch = [&](bool qr) -> Status {
-    std::vector<Pending> pending;
-    for (const std::string& name : names) {
-      if (name.ends_with("+qr") != qr) continue;
-      nlohmann::json spec = {{"survey_id", uploaded.survey_id},
-                             {"variant", name},
-                             {"seed", a.seed}};
-      if (qr) {
-        const std::string base = name.substr(0, name.size() - 3);
-        for (const RunRow& r : rows) {
-          if (r.variant == base && r.state == "done") {
-            spec["options"] = {{"source_run", r.run_id}};
-          }
-        }
-      }
-      // The demo's RGB-D odometry uses ORB features: SIFT costs about 0.3 s
-      // a frame on this machine (docs/algorithms.md), too slow for a demo.
-      if (name == "rgbd") spec["options"] = {{"features", {{"type", "orb"}}}};
-      auto res = c.Post("/api/v1/runs", spec.dump(), "application/json");
-      if (!res || res->status != 201) {
-        steps.Note(name + ": refused: " + (res ? res->body : "no answer"));
-        continue;
-      }
-      const auto created = nlohmann::json::parse(res->body);
-      Pending p;
-      p.row.variant = name;
-      p.row.run_id = created["id"];
-      p.job = created["job_id"];
-      p.posted = Clock::now();
-      pending.push_back(std::move(p));
-    }
-    size_t left = pending.size();
-    while (left > 0) {
-      for (Pending& p : pending) {
-        if (p.finished) continue;
-        RFS_ASSIGN_OR_RETURN(
-            nlohmann::json j,
-            GetJson(c, "/api/v1/jobs/" + std::to_string(p.job)));
-        const std::string state = j["state"];
-        const std::string stage = j.value("stage", "");
-        if (state == "running" && !p.started) p.started = Clock::now();
-        if (stage != p.last_stage && !stage.empty()) {
-          p.last_stage = stage;
-          steps.Note(p.row.variant + ": " + stage);
-        }
-        if (state == "queued" || state == "running") continue;
-        p.finished = true;
-        --left;
-        RunRow& row = p.row;
-        row.state = state;
-        row.seconds = std::chrono::duration<double>(
-                          Clock::now() - p.started.value_or(p.posted))
-                          .count();
-        RFS_ASSIGN_OR_RETURN(
-            nlohmann::json run,
-            GetJson(c, "/api/v1/runs/" + std::to_string(row.run_id)));
-        const auto& m = run["metrics"];
-        for (const char* key : {"ate_building", "ate_map"}) {
-          if (m.contains(key) && m[key].contains("rmse")) {
-            row.ate_m = m[key]["rmse"];
-            row.frame = std::string(key) == "ate_building" ? "building" : "map";
-            break;
-          }
-        }
-        if (row.frame == "map" && m.contains("ate_origin") &&
-            m["ate_origin"].contains("rmse")) {
-          row.from_start_m = m["ate_origin"]["rmse"];
-        }
-        if (row.state == "done") {
-          auto pts = BuildingPoints(c, row.run_id, row, gt);
-          if (pts.ok()) row.building_points = std::move(*pts);
-        } else {
-          steps.Note(row.variant + ": " + row.state + ": " + j["error"].dump());
-        }
-      }
-      if (left > 0) std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    }
-    for (Pending& p : pending) rows.push_back(std::move(p.row));
-    return Status::Ok();
-  };
-  if (Status s = run_batch(false); !s.ok()) return ReportError(s);
-  if (Status s = run_batch(true); !s.ok()) return ReportError(s);
-  std::sort(rows.begin(), rows.end(), [](const RunRow& x, const RunRow& y) {
+  std::sort(d.rows.begin(), d.rows.end(), [](const RunRow& x, const RunRow& y) {
     return x.variant < y.variant;
   });
+  return Status::Ok();
+}
 
-  // 5. The fingerprint map from the best registered run, and the next-day
-  // walk located through POST /api/v1/locate.
-  steps.Begin("building a fingerprint map and locating the next-day walk");
+// The run the fingerprint map is built from: the best one registered to the
+// building, else the survey's ground truth (and the table says so).
+Status ChooseMapRun(Demo& d) {
   const RunRow* best = nullptr;
-  for (const RunRow& r : rows) {
+  for (const RunRow& r : d.rows) {
     if (r.state == "done" && r.frame == "building" && r.ate_m >= 0 &&
         (best == nullptr || r.ate_m < best->ate_m)) {
       best = &r;
     }
   }
-  int64_t map_run = 0;
-  std::string map_source;
   if (best != nullptr) {
-    map_run = best->run_id;
+    d.map_run = best->run_id;
     char text[160];
     std::snprintf(text,
                   sizeof text,
@@ -412,121 +452,147 @@ int RunDemo(const DemoArgs& a) {
                   best->variant.c_str(),
                   static_cast<long long>(best->run_id),
                   best->ate_m);
-    map_source = text;
-  } else {
-    // No variant registers the trajectory to the building yet: the survey's
-    // ground truth places the sites, and the table says so.
-    auto res = c.Post("/api/v1/runs",
-                      nlohmann::json{{"survey_id", uploaded.survey_id},
-                                     {"variant", "groundtruth"}}
-                          .dump(),
-                      "application/json");
-    if (!res || res->status != 201) {
-      return ReportError(InternalError("the groundtruth run was refused: " +
-                                       (res ? res->body : "")));
-    }
-    const auto created = nlohmann::json::parse(res->body);
-    auto waited = WaitForJob(c, created["job_id"], "groundtruth", steps);
-    if (!waited.ok()) return ReportError(waited.status());
-    map_run = created["id"];
-    map_source =
-        "the survey's ground truth (no run is registered to the "
-        "building)";
+    d.map_source = text;
+    return Status::Ok();
   }
-  steps.Note("map from " + map_source);
-  auto map_res = c.Post("/api/v1/fingerprint-maps",
-                        nlohmann::json{{"run_id", map_run}}.dump(),
-                        "application/json");
-  if (!map_res || map_res->status != 202) {
-    return ReportError(InternalError("the fingerprint map was refused: " +
-                                     (map_res ? map_res->body : "")));
+  auto res = d.client->Post(
+      "/api/v1/runs",
+      nlohmann::json{{"survey_id", d.survey_id}, {"variant", "groundtruth"}}
+          .dump(),
+      "application/json");
+  if (!res || res->status != 201) {
+    return InternalError("the groundtruth run was refused: " +
+                         (res ? res->body : ""));
   }
-  const auto map_created = nlohmann::json::parse(map_res->body);
-  const std::string map_id = map_created["fingerprint_map"]["id"];
-  auto map_job =
-      WaitForJob(c, map_created["job"]["id"], "fingerprint map", steps);
-  if (!map_job.ok()) return ReportError(map_job.status());
-  if ((*map_job)["state"] != "done") {
-    return ReportError(
-        InternalError("the fingerprint map failed: " + map_job->dump()));
+  const auto created = nlohmann::json::parse(res->body);
+  RFS_ASSIGN_OR_RETURN(
+      nlohmann::json job,
+      WaitForJob(*d.client, created["job_id"], "groundtruth", d.steps));
+  if (job["state"] != "done") {
+    return InternalError("the groundtruth run failed: " + job.dump());
   }
-  ingest::MemorySink walk_sink;
-  ingest::ValidationReport walk_report;
-  auto walk_read = ingest::ReadBundle(
-      walk_path, ingest::BundleReaderOptions{}, walk_sink, walk_report);
-  if (!walk_read.ok()) return ReportError(walk_read.status());
+  d.map_run = created["id"];
+  d.map_source =
+      "the survey's ground truth (no run is registered to the building)";
+  return Status::Ok();
+}
+
+// 5a. The fingerprint map, as a job.
+Status BuildMap(Demo& d) {
+  d.steps.Begin("building a fingerprint map and locating the next-day walk");
+  RFS_RETURN_IF_ERROR(ChooseMapRun(d));
+  d.steps.Note("map from " + d.map_source);
+  auto res = d.client->Post("/api/v1/fingerprint-maps",
+                            nlohmann::json{{"run_id", d.map_run}}.dump(),
+                            "application/json");
+  if (!res || res->status != 202) {
+    return InternalError("the fingerprint map was refused: " +
+                         (res ? res->body : ""));
+  }
+  const auto created = nlohmann::json::parse(res->body);
+  d.map_id = created["fingerprint_map"]["id"];
+  RFS_ASSIGN_OR_RETURN(
+      nlohmann::json job,
+      WaitForJob(*d.client, created["job"]["id"], "fingerprint map", d.steps));
+  if (job["state"] != "done") {
+    return InternalError("the fingerprint map failed: " + job.dump());
+  }
+  return Status::Ok();
+}
+
+// The walk's windows of 3 s within 2 m of the surveyed path: the walk roams
+// the whole office, the robot surveyed part of it, and a map says nothing of
+// places it never saw (as in the paper's corridor figures).
+Status WalkWindows(Demo& d) {
+  ingest::MemorySink sink;
+  ingest::ValidationReport report;
+  RFS_RETURN_IF_ERROR(ingest::ReadBundle(
+      d.walk_path, ingest::BundleReaderOptions{}, sink, report));
   std::vector<fingerprint::StampedPose2d> walk_truth;
-  for (const GroundTruthPose& p : walk_sink.groundtruth) {
+  for (const GroundTruthPose& p : sink.groundtruth) {
     if (!walk_truth.empty() && p.t <= walk_truth.back().t) continue;
     walk_truth.push_back({p.t, p.reference_T_body.ToRigid2()});
   }
-  const auto all_windows = fingerprint::QueriesAlongTrajectory(
-      walk_sink.wifi_scans, walk_truth, 3.0, 2.0);
-  // The walk roams the whole office; the robot surveyed part of it. Only
-  // windows within 2 m of the surveyed path are asked (a map says nothing
-  // of places it never saw), as in the paper's corridor figures.
-  std::vector<const fingerprint::LabelledQuery*> windows;
-  for (const auto& q : all_windows) {
+  const auto all = fingerprint::QueriesAlongTrajectory(
+      sink.wifi_scans, walk_truth, 3.0, 2.0);
+  d.all_windows = all.size();
+  for (const auto& q : all) {
     double nearest = std::numeric_limits<double>::infinity();
-    for (const auto& t : survey->truth) {
+    for (const auto& t : d.survey->truth) {
       nearest = std::min(
           nearest, (t.building_T_base.translation() - q.position_m).norm());
     }
-    if (nearest < 2.0) windows.push_back(&q);
+    if (nearest < 2.0) d.windows.push_back(q);
   }
-  std::vector<LocateRow> located;
-  for (const char* method : {"kl", "knn", "horus"}) {
-    LocateRow row;
-    row.method = method;
-    for (const fingerprint::LabelledQuery* q : windows) {
-      nlohmann::json readings = nlohmann::json::array();
-      for (const WifiScan& scan : q->scans) {
-        for (const WifiReading& r : scan.readings) {
-          nlohmann::json reading = {{"bssid", r.bssid.ToString()},
-                                    {"rssi_dbm", r.rssi_dbm},
-                                    {"t", scan.t.seconds()}};
-          if (r.noise_dbm) reading["noise_dbm"] = *r.noise_dbm;
-          readings.push_back(std::move(reading));
-        }
+  return Status::Ok();
+}
+
+// One method's answers to every window through POST /api/v1/locate.
+LocateRow LocateWindows(Demo& d, const char* method) {
+  LocateRow row;
+  row.method = method;
+  for (const fingerprint::LabelledQuery& q : d.windows) {
+    nlohmann::json readings = nlohmann::json::array();
+    for (const WifiScan& scan : q.scans) {
+      for (const WifiReading& r : scan.readings) {
+        nlohmann::json reading = {{"bssid", r.bssid.ToString()},
+                                  {"rssi_dbm", r.rssi_dbm},
+                                  {"t", scan.t.seconds()}};
+        if (r.noise_dbm) reading["noise_dbm"] = *r.noise_dbm;
+        readings.push_back(std::move(reading));
       }
-      auto res = c.Post(
-          "/api/v1/locate",
-          nlohmann::json{
-              {"map", map_id}, {"method", method}, {"readings", readings}}
-              .dump(),
-          "application/json");
-      if (!res || res->status != 200) {
-        ++row.failed;
-        continue;
-      }
-      const auto got = nlohmann::json::parse(res->body);
-      row.errors_m.push_back(
-          (Eigen::Vector2d(got["position"]["x_m"], got["position"]["y_m"]) -
-           q->position_m)
-              .norm());
     }
-    steps.Note(std::string(method) + ": " +
+    auto res = d.client->Post(
+        "/api/v1/locate",
+        nlohmann::json{
+            {"map", d.map_id}, {"method", method}, {"readings", readings}}
+            .dump(),
+        "application/json");
+    if (!res || res->status != 200) {
+      ++row.failed;
+      continue;
+    }
+    const auto got = nlohmann::json::parse(res->body);
+    row.errors_m.push_back(
+        (Eigen::Vector2d(got["position"]["x_m"], got["position"]["y_m"]) -
+         q.position_m)
+            .norm());
+  }
+  d.steps.Note(std::string(method) + ": " +
                std::to_string(row.errors_m.size()) + " windows located");
-    located.push_back(std::move(row));
+  return row;
+}
+
+Status WriteFile(const std::filesystem::path& path,
+                 const std::vector<uint8_t>& bytes) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f.write(reinterpret_cast<const char*>(bytes.data()),
+          static_cast<std::streamsize>(bytes.size()));
+  if (!f) return IoError("cannot write", path.string());
+  return Status::Ok();
+}
+
+// 5b. The next-day walk located with each method, and its error CDF.
+Status LocateWalk(Demo& d) {
+  RFS_RETURN_IF_ERROR(WalkWindows(d));
+  for (const char* method : {"kl", "knn", "horus"}) {
+    d.located.push_back(LocateWindows(d, method));
   }
   std::vector<std::pair<std::string, std::vector<double>>> curves;
-  for (const LocateRow& r : located) curves.push_back({r.method, r.errors_m});
-  const auto cdf_path = out / "localisation_cdf.png";
-  auto cdf = PlotErrorCdfPng(
-      curves,
-      "next-day walk, " + std::to_string(windows.size()) + " windows of 3 s");
-  if (!cdf.ok()) return ReportError(cdf.status());
-  {
-    std::ofstream f(cdf_path, std::ios::binary | std::ios::trunc);
-    f.write(reinterpret_cast<const char*>(cdf->data()),
-            static_cast<std::streamsize>(cdf->size()));
-    if (!f) return ReportError(IoError("cannot write", cdf_path.string()));
-  }
+  for (const LocateRow& r : d.located) curves.push_back({r.method, r.errors_m});
+  RFS_ASSIGN_OR_RETURN(
+      auto cdf,
+      PlotErrorCdfPng(curves,
+                      "next-day walk, " + std::to_string(d.windows.size()) +
+                          " windows of 3 s"));
+  return WriteFile(d.out / "localisation_cdf.png", cdf);
+}
 
-  // 6. The plots.
-  steps.Begin("drawing the plots into " + out.string());
+// 6. Every run's path over the floor plan.
+Status DrawPlots(Demo& d) {
+  d.steps.Begin("drawing the plots into " + d.out.string());
   sim::PlotOptions po;
-  // One colour per variant (eight of them), distinct on the white plan.
+  // One colour per variant, distinct on the white plan.
   static constexpr std::array<std::array<uint8_t, 3>, 10> kColours = {
       {{220, 30, 30},
        {30, 120, 220},
@@ -538,29 +604,25 @@ int RunDemo(const DemoArgs& a) {
        {240, 80, 170},
        {90, 90, 90},
        {170, 170, 0}}};
-  for (size_t i = 0; i < rows.size(); ++i) {
-    if (rows[i].building_points.empty()) continue;
-    po.tracks.push_back({rows[i].variant + " (" + rows[i].frame + ")",
+  for (size_t i = 0; i < d.rows.size(); ++i) {
+    if (d.rows[i].building_points.empty()) continue;
+    po.tracks.push_back({d.rows[i].variant + " (" + d.rows[i].frame + ")",
                          kColours[i % kColours.size()],
-                         rows[i].building_points});
+                         d.rows[i].building_points});
   }
-  auto world = sim::MakeWorld(survey_options.world);
-  if (!world.ok()) return ReportError(world.status());
-  const auto plan = out / "trajectories.png";
-  if (Status s = sim::WritePlanPng(
-          *world, survey->access_points, survey->truth, po, plan);
-      !s.ok()) {
-    return ReportError(s);
-  }
-  steps.Note("wrote " + plan.string());
+  RFS_ASSIGN_OR_RETURN(auto world, sim::MakeWorld(d.survey_options.world));
+  const auto plan = d.out / "trajectories.png";
+  RFS_RETURN_IF_ERROR(sim::WritePlanPng(
+      world, d.survey->access_points, d.survey->truth, po, plan));
+  d.steps.Note("wrote " + plan.string());
+  d.steps.Note("wrote " + (d.out / "localisation_cdf.png").string());
+  return Status::Ok();
+}
 
-  steps.Note("wrote " + cdf_path.string());
-
-  // 7. The table.
-  steps.Begin("results");
-  // ATE: building-frame runs as they are, map-frame runs after their best
-  // SE(2) fit to the truth; "from start": a map-frame run placed by its
-  // start alone, what it can say in the building without the codes.
+// ATE: building-frame runs as they are, map-frame runs after their best SE(2)
+// fit to the truth; "from start": a map-frame run placed by its start alone,
+// what it can say in the building without the codes.
+void PrintRuns(const std::vector<RunRow>& rows) {
   std::printf("\n%-28s %6s %10s %10s %10s %10s %15s\n",
               "variant",
               "run",
@@ -585,20 +647,26 @@ int RunDemo(const DemoArgs& a) {
                 r.seconds,
                 from_start);
   }
+}
+
+// 7. The tables.
+void PrintResults(Demo& d) {
+  d.steps.Begin("results");
+  PrintRuns(d.rows);
   std::printf(
       "\nlocalisation of the next-day walk: %zu of %zu windows of 3 s "
       "within 2 m of the surveyed path; map %s from %s\n",
-      windows.size(),
-      all_windows.size(),
-      map_id.c_str(),
-      map_source.c_str());
+      d.windows.size(),
+      d.all_windows,
+      d.map_id.c_str(),
+      d.map_source.c_str());
   std::printf("%-28s %10s %10s %10s %8s\n",
               "method",
               "median (m)",
               "P90 (m)",
               "mean (m)",
               "failed");
-  for (const LocateRow& r : located) {
+  for (const LocateRow& r : d.located) {
     const auto st = fingerprint::ComputeErrorStats(r.errors_m, {}, {});
     std::printf("%-28s %10.2f %10.2f %10.2f %8d\n",
                 r.method.c_str(),
@@ -607,19 +675,40 @@ int RunDemo(const DemoArgs& a) {
                 st.mean_m,
                 r.failed);
   }
-  const double total = std::chrono::duration<double>(Clock::now() - t0).count();
-  std::printf("\ndemo took %.1f s; plots in %s\n", total, out.string().c_str());
+  const double total =
+      std::chrono::duration<double>(Clock::now() - d.t0).count();
+  std::printf(
+      "\ndemo took %.1f s; plots in %s\n", total, d.out.string().c_str());
   std::printf("viewer: %s/   analyst token: %s\n",
-              url.c_str(),
-              tokens["demo-analyst"].c_str());
+              d.url.c_str(),
+              d.tokens["demo-analyst"].c_str());
   std::fflush(stdout);
+}
 
+Status RunDemoSteps(Demo& d) {
+  RFS_RETURN_IF_ERROR(PrepareDirectories(d));
+  RFS_RETURN_IF_ERROR(StartServer(d));
+  RFS_RETURN_IF_ERROR(SimulateSurveys(d));
+  RFS_RETURN_IF_ERROR(UploadSurvey(d));
+  RFS_RETURN_IF_ERROR(RunVariants(d));
+  RFS_RETURN_IF_ERROR(BuildMap(d));
+  RFS_RETURN_IF_ERROR(LocateWalk(d));
+  RFS_RETURN_IF_ERROR(DrawPlots(d));
+  PrintResults(d);
+  return Status::Ok();
+}
+
+int RunDemo(const DemoArgs& a) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("rfsurvey"));
+  spdlog::set_level(spdlog::level::warn);
+  Demo d(a);
+  if (Status s = RunDemoSteps(d); !s.ok()) return ReportError(s);
   if (!a.exit_at_end) {
     std::fprintf(stderr, "the server keeps running; Ctrl-C stops it\n");
     int sig = 0;
-    sigwait(&stop_signals, &sig);
+    sigwait(&d.stop_signals, &sig);
   }
-  (*srv)->Shutdown(std::chrono::seconds(10));
+  d.server->Shutdown(std::chrono::seconds(10));
   return kExitOk;
 }
 
