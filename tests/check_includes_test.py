@@ -74,5 +74,29 @@ expect(run(not_tests).returncode == 1, "a library file whose name only mentions 
 upward = make_tree({"core/a.cc": '#include "cli/app.h"\n'})
 expect(run(upward).returncode == 1, "core including server fails")
 
+# The README's module table says what the checker enforces.
+import importlib.machinery
+import importlib.util
+import re
+
+loader = importlib.machinery.SourceFileLoader("check_includes", checker)
+spec = importlib.util.spec_from_loader("check_includes", loader)
+module = importlib.util.module_from_spec(spec)
+loader.exec_module(module)
+readme = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(checker))), "README.md")
+rows = {}
+with open(readme) as f:
+    for line in f:
+        m = re.match(r"^\| `([a-z]+)/` \| ([^|]*) \| ([^|]*) \|$", line.strip())
+        if m and m.group(1) in module.ALLOWED:
+            names = lambda text: set() if text.strip() == "-" else {n.strip() for n in text.split(",")}
+            rows[m.group(1)] = (names(m.group(2)), names(m.group(3)))
+expect(set(rows) == set(module.ALLOWED), f"the README lists every module ({sorted(rows)})")
+for name, allowed in module.ALLOWED.items():
+    readme_allowed, readme_tests = rows.get(name, (None, None))
+    expect(readme_allowed == allowed, f"README: {name} may include {sorted(allowed)}")
+    expect(readme_tests == module.TEST_ONLY.get(name, set()),
+           f"README: {name}'s tests may also include {sorted(module.TEST_ONLY.get(name, set()))}")
+
 print(f"{failures} failed")
 sys.exit(1 if failures else 0)
