@@ -41,6 +41,8 @@ rfs_add_module(server
     tiles/png.cc
     tiles/tile_cache.cc
     tiles/tile_grid.cc
+    tus/internal/tus_internal.cc
+    tus/tus_routes.cc
     tus/tus_service.cc
     upload/upload_client.cc
   PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::slam rfs::fingerprint

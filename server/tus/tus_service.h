@@ -83,6 +83,31 @@ class TusService {
   void HandleCreate(http::Exchange& ex);
   void HandleHead(http::Exchange& ex);
   void HandlePatch(http::Exchange& ex, const httplib::ContentReader& content);
+  // The steps of a PATCH. Each answers the request itself when it returns
+  // false; `refuse_after` reads the body away before an early answer.
+  struct PatchRequest;
+  struct ChunkWrite;
+  bool ParsePatch(http::Exchange& ex,
+                  const std::function<void()>& refuse_after,
+                  PatchRequest& p);
+  // With `write` held: the upload is there, receiving and at p's offset.
+  bool AdmitPatch(http::Exchange& ex,
+                  Upload& u,
+                  const PatchRequest& p,
+                  const std::function<void()>& refuse_after,
+                  storage::UploadRecord& r);
+  void ReceiveChunk(int fd,
+                    Upload& u,
+                    const storage::UploadRecord& r,
+                    const PatchRequest& p,
+                    const httplib::ContentReader& content,
+                    ChunkWrite& w);
+  bool CheckChunk(http::Exchange& ex,
+                  int fd,
+                  const storage::UploadRecord& r,
+                  const PatchRequest& p,
+                  ChunkWrite& w);
+  void CommitChunk(http::Exchange& ex, Upload& u, ChunkWrite& w);
   void HandleDelete(http::Exchange& ex);
   void HandleGet(http::Exchange& ex);
   void HandleList(http::Exchange& ex);
