@@ -232,9 +232,10 @@ void UjiFigures() {
   for (const auto& q : fp::testing::WindowsOf(*sets, "*")) {
     bool seen = false;
     for (const auto& p : base.reference_points)
-      seen = seen || (p.floor == q.floor &&
+      seen = seen || (p.floor == q.floor && p.building == q.building &&
                       (p.position_m - q.position_m).norm() < 1e-6);
-    if (!seen) base.reference_points.push_back({q.position_m, q.floor});
+    if (!seen)
+      base.reference_points.push_back({q.position_m, q.building, q.floor});
   }
   const Protocol protocols[] = {
       {"a", "trn0*,trn10*", "trn1[1-5]*", false, false},

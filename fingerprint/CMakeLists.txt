@@ -2,6 +2,7 @@
 # 2011). Pure functions on core types: no SQLite, HTTP or file I/O.
 rfs_add_module(fingerprint
   SOURCES
+    device_calibration.cc
     evaluation.cc
     fingerprint_map.cc
     histogram.cc
@@ -20,6 +21,8 @@ target_link_libraries(rfs_fingerprint_testing PUBLIC rfs::fingerprint rfs::core 
 
 rfs_add_tests(fingerprint_test
   SOURCES
+    campus_test.cc
+    device_calibration_test.cc
     evaluation_test.cc
     histogram_test.cc
     localizer_test.cc
@@ -37,4 +40,6 @@ if(RFS_FINGERPRINT_EXPLORE)
   target_link_libraries(fp_explore PRIVATE rfs_fingerprint_testing rfs_testing GTest::gtest)
   add_executable(fp_explore_sim testing/explore_sim.cc)
   target_link_libraries(fp_explore_sim PRIVATE rfs_fingerprint_testing rfs_testing GTest::gtest)
+  add_executable(fp_explore_campus testing/explore_campus.cc)
+  target_link_libraries(fp_explore_campus PRIVATE rfs_fingerprint_testing rfs_testing GTest::gtest)
 endif()

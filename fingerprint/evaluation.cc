@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 
 namespace rfs::fingerprint {
 
@@ -19,13 +20,15 @@ double Percentile(std::vector<double> values, double fraction) {
 ErrorStats ComputeErrorStats(const std::vector<double>& errors_m,
                              const std::vector<int>& floor_correct,
                              const std::vector<int>& exact_flags,
-                             int64_t failed) {
+                             int64_t failed,
+                             const std::vector<int>& building_correct) {
   ErrorStats s;
   s.failed = failed;
   s.queries = static_cast<int64_t>(errors_m.size());
   if (errors_m.empty()) return s;
   double sum = 0;
   int64_t exact = 0, floors_known = 0, floors_right = 0;
+  int64_t buildings_known = 0, buildings_right = 0;
   for (size_t i = 0; i < errors_m.size(); ++i) {
     sum += errors_m[i];
     s.max_m = std::max(s.max_m, errors_m[i]);
@@ -33,6 +36,11 @@ ErrorStats ComputeErrorStats(const std::vector<double>& errors_m,
     if (fc >= 0) {
       ++floors_known;
       floors_right += fc;
+    }
+    const int bc = i < building_correct.size() ? building_correct[i] : -1;
+    if (bc >= 0) {
+      ++buildings_known;
+      buildings_right += bc;
     }
     if (i < exact_flags.size() && exact_flags[i] == 1) ++exact;
   }
@@ -43,6 +51,10 @@ ErrorStats ComputeErrorStats(const std::vector<double>& errors_m,
   s.exact_point_rate = static_cast<double>(exact) / errors_m.size();
   if (floors_known > 0)
     s.floor_accuracy = static_cast<double>(floors_right) / floors_known;
+  if (buildings_known > 0) {
+    s.building_accuracy =
+        static_cast<double>(buildings_right) / buildings_known;
+  }
   return s;
 }
 
@@ -65,28 +77,33 @@ Status EvaluationOptions::Validate() const {
     return InvalidArgumentError("must be 0 or positive", "exact_radius_m");
   if (!(leave_out_radius_m >= 0) || !std::isfinite(leave_out_radius_m))
     return InvalidArgumentError("must be 0 or positive", "leave_out_radius_m");
-  return Status::Ok();
+  return calibration.Validate().WithContext("calibration");
 }
 
 std::string Evaluation::ToString() const {
   std::string out =
-      "method      mean_m  median_m     p75_m     p90_m   exact  floor   "
-      "failed\n";
+      "method      mean_m  median_m     p75_m     p90_m   exact building  "
+      "floor   failed\n";
   for (const MethodResult& m : methods) {
     char line[256];
     const ErrorStats& s = m.stats;
     char floor[16] = "     -";
+    char building[16] = "       -";
     if (s.floor_accuracy)
       std::snprintf(floor, sizeof(floor), "%6.3f", *s.floor_accuracy);
+    if (s.building_accuracy) {
+      std::snprintf(building, sizeof(building), "%8.3f", *s.building_accuracy);
+    }
     std::snprintf(line,
                   sizeof(line),
-                  "%-8s %9.3f %9.3f %9.3f %9.3f %7.3f %s %8lld\n",
+                  "%-8s %9.3f %9.3f %9.3f %9.3f %7.3f %s %s %8lld\n",
                   std::string(MethodName(m.method)).c_str(),
                   s.mean_m,
                   s.median_m,
                   s.p75_m,
                   s.p90_m,
                   s.exact_point_rate,
+                  building,
                   floor,
                   static_cast<long long>(s.failed));
     out += line;
@@ -101,7 +118,13 @@ StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
   const auto start = std::chrono::steady_clock::now();
   RFS_RETURN_IF_ERROR(options.Validate());
   if (queries.empty()) return InvalidArgumentError("no queries", "queries");
-  const std::vector<Site>& sites = localizer.map().sites;
+  const FingerprintMap& map = localizer.map();
+  const std::vector<Site>& sites = map.sites;
+  // A site's or an answer's building by name, as the queries give it.
+  auto building_name = [&](const std::optional<int>& b) {
+    return b ? std::optional<std::string>(map.buildings[*b])
+             : std::optional<std::string>();
+  };
   Evaluation eval;
   for (Method m : options.methods) {
     MethodResult r;
@@ -110,15 +133,38 @@ StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
   }
   std::vector<int64_t> failed(options.methods.size(), 0);
   const double r2 = options.leave_out_radius_m * options.leave_out_radius_m;
+  using DeviceLevels = EvaluationOptions::DeviceLevels;
+  std::map<std::string, DeviceCalibrator> calibrators;
   for (size_t qi = 0; qi < queries.size(); ++qi) {
     const LabelledQuery& query = queries[qi];
     LocateOptions locate;
+    locate.align_offset = options.device_levels == DeviceLevels::kAlignEach;
+    DeviceCalibrator* calibrator = nullptr;
+    if (options.device_levels == DeviceLevels::kCalibrate) {
+      auto it = calibrators.find(query.device);
+      if (it == calibrators.end()) {
+        RFS_ASSIGN_OR_RETURN(DeviceCalibrator created,
+                             DeviceCalibrator::Create(options.calibration));
+        it = calibrators.emplace(query.device, std::move(created)).first;
+      }
+      calibrator = &it->second;
+      locate.correction = calibrator->state().correction;
+      locate.align_offset = !calibrator->state().calibrated;
+    }
     if (options.leave_one_out) {
       for (size_t s = 0; s < sites.size(); ++s) {
         if (sites[s].floor == query.floor &&
+            (!query.building ||
+             building_name(sites[s].building) == query.building) &&
             (sites[s].position_m - query.position_m).squaredNorm() <= r2)
           locate.excluded_sites.push_back(static_cast<int>(s));
       }
+    }
+    // Building and floor once for every method.
+    if (options.methods.size() > 1) {
+      StatusOr<LevelChoice> levels =
+          localizer.ChooseLevels(query.scans, locate);
+      if (levels.ok() && levels->decided) locate.levels = *levels;
     }
     for (size_t mi = 0; mi < options.methods.size(); ++mi) {
       MethodResult& r = eval.methods[mi];
@@ -127,6 +173,7 @@ StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
         if (loc.status().code() == StatusCode::kFailedPrecondition) {
           ++failed[mi];
           r.locations.push_back(std::nullopt);
+          r.query_errors_m.push_back(std::nan(""));
           continue;
         }
         return loc.status().WithContext(
@@ -135,17 +182,22 @@ StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
       }
       const double error = (loc->position_m - query.position_m).norm();
       r.errors_m.push_back(error);
+      r.query_errors_m.push_back(error);
+      // Queries without a building (one-building data) are not asked one.
+      const bool building_ok =
+          !query.building || building_name(loc->building) == query.building;
       const int floor_ok =
-          query.floor ? (loc->floor == query.floor ? 1 : 0) : -1;
+          query.floor ? (building_ok && loc->floor == query.floor ? 1 : 0) : -1;
       r.floor_correct.push_back(floor_ok);
-      bool exact = floor_ok != 0;
+      r.building_correct.push_back(query.building ? (building_ok ? 1 : 0) : -1);
+      bool exact = floor_ok != 0 && building_ok;
       if (options.reference_points.empty()) {
         exact = exact && error <= options.exact_radius_m;
       } else {
         // The truth must be the nearest reference point to the estimate.
         for (const auto& p : options.reference_points) {
           if (!exact) break;
-          if (p.floor != query.floor) continue;
+          if (p.floor != query.floor || p.building != query.building) continue;
           if ((p.position_m - query.position_m).norm() < 1e-6) continue;
           if ((p.position_m - loc->position_m).norm() < error) exact = false;
         }
@@ -153,13 +205,23 @@ StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
       r.exact.push_back(exact ? 1 : 0);
       r.locations.push_back(std::move(*loc));
     }
+    // The device learns from the query once it was answered, as the
+    // server's calibration does.
+    if (calibrator != nullptr) {
+      RFS_RETURN_IF_ERROR(
+          calibrator->Observe(localizer, query.scans)
+              .status()
+              .WithContext(query.label.empty()
+                               ? "queries[" + std::to_string(qi) + "]"
+                               : query.label));
+    }
     if (progress && (qi % 32 == 0 || qi + 1 == queries.size()))
       progress(static_cast<double>(qi + 1) / queries.size(), "queries");
   }
   for (size_t mi = 0; mi < eval.methods.size(); ++mi) {
     MethodResult& r = eval.methods[mi];
-    r.stats =
-        ComputeErrorStats(r.errors_m, r.floor_correct, r.exact, failed[mi]);
+    r.stats = ComputeErrorStats(
+        r.errors_m, r.floor_correct, r.exact, failed[mi], r.building_correct);
   }
   eval.elapsed_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
@@ -172,7 +234,9 @@ std::vector<LabelledQuery> QueriesAlongTrajectory(
     const std::vector<StampedPose2d>& trajectory,
     double window_s,
     double step_s,
-    std::optional<int> floor) {
+    std::optional<int> floor,
+    std::optional<std::string> building,
+    const std::vector<std::optional<PoseLevel>>& levels) {
   std::vector<LabelledQuery> out;
   if (scans.empty() || trajectory.size() < 2 || !(window_s > 0) ||
       !(step_s > 0)) {
@@ -201,6 +265,13 @@ std::vector<LabelledQuery> QueriesAlongTrajectory(
     if (hi == trajectory.end()) break;
     q.position_m = hi->map_T_base.translation();
     q.floor = floor;
+    q.building = building;
+    if (!levels.empty()) {
+      const auto& level = levels[static_cast<size_t>(hi - trajectory.begin())];
+      if (!level) continue;
+      q.floor = level->floor;
+      q.building = level->building;
+    }
     q.label = "t=" + std::to_string((mid - first).seconds());
     out.push_back(std::move(q));
   }

@@ -9,32 +9,48 @@
 
 #include "core/records.h"
 #include "core/status.h"
+#include "fingerprint/device_calibration.h"
 #include "fingerprint/fingerprint_map.h"
 #include "fingerprint/localizer.h"
 #include "fingerprint/map_builder.h"
 
 namespace rfs::fingerprint {
 
-// A query window with its true position (map frame) and floor.
+// A query window with its true position (map frame), building (its name, as
+// the map's buildings name it) and floor.
 struct LabelledQuery {
   std::vector<WifiScan> scans;
   Eigen::Vector2d position_m = Eigen::Vector2d::Zero();
+  std::optional<std::string> building;
   std::optional<int> floor;
   std::string label;  // Where it came from ("trn11-m01 window 7").
+  // The device that sent it (a phone model, a user's phone): calibration is
+  // per device.
+  std::string device;
+};
+
+// A pose's building (its name) and floor.
+struct PoseLevel {
+  std::string building;
+  int floor = 0;
 };
 
 // Query windows along a walk with a known trajectory (a next-day walk with
 // ground truth, a held-out survey): every `step_s`, the scans of the last
 // `window_s`, labelled with the true position at the window's middle (the
 // pose at or after it). Windows without scans, or whose middle is past the
-// trajectory's end, are skipped. `floor` is copied into every query. Scans
-// and trajectory in time order.
+// trajectory's end, are skipped. `floor` and `building` are copied into every
+// query; or, with `levels` (one per pose: a walk over several floors and
+// buildings), each query takes its pose's, and windows whose pose has none
+// (outdoors, on stairs) are skipped. Scans and trajectory in time order.
 std::vector<LabelledQuery> QueriesAlongTrajectory(
     const std::vector<WifiScan>& scans,
     const std::vector<StampedPose2d>& trajectory,
     double window_s,
     double step_s,
-    std::optional<int> floor = std::nullopt);
+    std::optional<int> floor = std::nullopt,
+    std::optional<std::string> building = std::nullopt,
+    const std::vector<std::optional<PoseLevel>>& levels = {});
 
 // Localisation error statistics. Percentiles interpolate linearly between
 // order statistics (numpy's default), so the median of an even count is the
@@ -50,19 +66,24 @@ struct ErrorStats {
   // Share of answered queries that found the reference point itself (on the
   // right floor when floors are known): see EvaluationOptions.
   double exact_point_rate = 0;
-  // Share with the right floor, when the queries have floors.
+  // Share with the right floor (and building), when the queries have
+  // floors.
   std::optional<double> floor_accuracy;
+  // Share with the right building, when the queries name buildings.
+  std::optional<double> building_accuracy;
 };
 
 // Percentile of `values` at `fraction` in [0, 1]; 0 for no values.
 double Percentile(std::vector<double> values, double fraction);
 
-// `floor_correct` per error: 1 right, 0 wrong, -1 unknown (no floors);
-// `exact` per error: 1 when the query counts as an exact point.
+// `floor_correct` and `building_correct` per error: 1 right, 0 wrong, -1
+// unknown (no floors, no buildings); `exact` per error: 1 when the query
+// counts as an exact point.
 ErrorStats ComputeErrorStats(const std::vector<double>& errors_m,
                              const std::vector<int>& floor_correct,
                              const std::vector<int>& exact,
-                             int64_t failed = 0);
+                             int64_t failed = 0,
+                             const std::vector<int>& building_correct = {});
 
 // The empirical CDF: errors sorted, with the share of queries at or below
 // each.
@@ -81,16 +102,26 @@ struct EvaluationOptions {
   // queries anywhere), when the estimate lies within exact_radius_m.
   struct ReferencePoint {
     Eigen::Vector2d position_m = Eigen::Vector2d::Zero();
+    std::optional<std::string> building;
     std::optional<int> floor;
   };
   std::vector<ReferencePoint> reference_points;
   // 0.5 m is a quarter of the 2 m site spacing.
   double exact_radius_m = 0.5;
   // Leave one point out: each query is answered without the sites on its
-  // floor within leave_out_radius_m of its true position (regression
-  // between fingerprints, as real queries fall between sites).
+  // building and floor within leave_out_radius_m of its true position
+  // (regression between fingerprints, as real queries fall between sites).
   bool leave_one_out = false;
   double leave_out_radius_m = 0.01;
+  // Devices nobody calibrated: queries as they are (kAsIs); each with its
+  // own offset removed (kAlignEach, LocateOptions::align_offset); or per
+  // device (LabelledQuery::device) its queries, in order, teaching a
+  // DeviceCalibrator whose correction the later ones get (kCalibrate; each
+  // aligned on its own until the device is calibrated), as the server's
+  // /locate does for a query that names its device.
+  enum class DeviceLevels { kAsIs, kAlignEach, kCalibrate };
+  DeviceLevels device_levels = DeviceLevels::kAsIs;
+  CalibrationOptions calibration;
 
   Status Validate() const;
 };
@@ -100,15 +131,19 @@ struct MethodResult {
   ErrorStats stats;
   std::vector<double> errors_m;  // Per answered query, in query order.
   std::vector<int> floor_correct;
+  std::vector<int> building_correct;
   std::vector<int> exact;
   // The estimates, one per query (nullopt when refused).
   std::vector<std::optional<Location>> locations;
+  // Per query, its error (NaN when refused).
+  std::vector<double> query_errors_m;
 };
 
 struct Evaluation {
   std::vector<MethodResult> methods;
   double elapsed_s = 0;
-  // One row per method: "method mean median p75 p90 exact floor".
+  // One row per method: "method mean median p75 p90 exact building floor
+  // failed" (building and floor: hit rates).
   std::string ToString() const;
 };
 

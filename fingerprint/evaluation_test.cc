@@ -83,10 +83,12 @@ class EvaluateTest : public ::testing::Test {
 TEST_F(EvaluateTest, EveryMethodAtTheReferencePoint) {
   auto localizer = Localizer::Create(map_);
   EvaluationOptions options;
-  options.reference_points = {{{1, 1}, 1}, {{3, 1}, 1}, {{5, 1}, 1}};
+  options.reference_points = {{{1, 1}, std::nullopt, 1},
+                              {{3, 1}, std::nullopt, 1},
+                              {{5, 1}, std::nullopt, 1}};
   auto eval = EvaluateQueries(*localizer, queries_, options);
   ASSERT_TRUE(eval.ok()) << eval.status();
-  ASSERT_EQ(eval->methods.size(), 4u);
+  ASSERT_EQ(eval->methods.size(), 5u);
   for (const MethodResult& m : eval->methods) {
     EXPECT_EQ(m.stats.queries, 10);
     EXPECT_EQ(m.errors_m.size(), 10u);

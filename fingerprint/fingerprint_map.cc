@@ -23,8 +23,22 @@ int FingerprintMap::FindAccessPoint(const Bssid& bssid) const {
   return static_cast<int>(it - access_points.begin());
 }
 
+int FingerprintMap::FindBuilding(std::string_view name) const {
+  for (size_t i = 0; i < buildings.size(); ++i) {
+    if (buildings[i] == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
 Status FingerprintMap::Validate() const {
   RFS_RETURN_IF_ERROR(histogram.Validate());
+  for (size_t i = 0; i < buildings.size(); ++i) {
+    if (buildings[i].empty() ||
+        FindBuilding(buildings[i]) != static_cast<int>(i)) {
+      return InvalidArgumentError("building names must be non-empty, unique",
+                                  "buildings[" + std::to_string(i) + "]");
+    }
+  }
   for (size_t i = 1; i < access_points.size(); ++i) {
     if (!(access_points[i - 1].bssid < access_points[i].bssid)) {
       return InvalidArgumentError("BSSIDs must be sorted and unique",
@@ -36,6 +50,10 @@ Status FingerprintMap::Validate() const {
     const Site& site = sites[s];
     if (!site.position_m.allFinite())
       return InvalidArgumentError("position is not finite", At(s));
+    if (site.building && (*site.building < 0 ||
+                          *site.building >= static_cast<int>(buildings.size())))
+      return InvalidArgumentError("building index out of range",
+                                  At(s) + ".building");
     if (!(site.scans > 0) || !std::isfinite(site.scans))
       return InvalidArgumentError("scans must be positive", At(s));
     for (size_t a = 0; a < site.aps.size(); ++a) {
@@ -66,7 +84,56 @@ Status FingerprintMap::Validate() const {
         return InvalidArgumentError("statistics are not finite", At(s, a));
     }
   }
+  for (size_t i = 0; i < scans.size(); ++i) {
+    const ScanFingerprint& f = scans[i];
+    const std::string at = "scans[" + std::to_string(i) + "]";
+    if (!f.position_m.allFinite())
+      return InvalidArgumentError("position is not finite", at);
+    if (f.building &&
+        (*f.building < 0 || *f.building >= static_cast<int>(buildings.size())))
+      return InvalidArgumentError("building index out of range",
+                                  at + ".building");
+    if (f.site < -1 || f.site >= static_cast<int>(sites.size()))
+      return InvalidArgumentError("site index out of range", at + ".site");
+    for (size_t r = 0; r < f.readings.size(); ++r) {
+      const ScanFingerprint::Reading& x = f.readings[r];
+      const std::string where = at + ".readings[" + std::to_string(r) + "]";
+      if (x.ap >= access_points.size())
+        return InvalidArgumentError("AP index out of range", where);
+      if (r > 0 && !(f.readings[r - 1].ap < x.ap))
+        return InvalidArgumentError("APs must be sorted and unique", where);
+      if (!std::isfinite(x.rssi_dbm) || x.rssi_dbm < -150 || x.rssi_dbm > 0)
+        return InvalidArgumentError("rssi_dbm must be within [-150, 0]", where);
+    }
+  }
   return Status::Ok();
+}
+
+ScanFingerprint FingerprintOfScan(const WifiScan& scan,
+                                  const std::vector<int>& ap_of_reading) {
+  ScanFingerprint f;
+  f.t = scan.t;
+  for (size_t i = 0; i < scan.readings.size(); ++i) {
+    if (ap_of_reading[i] < 0) continue;
+    f.readings.push_back({static_cast<uint32_t>(ap_of_reading[i]),
+                          static_cast<float>(scan.readings[i].rssi_dbm)});
+  }
+  // Sorted by AP; a BSSID twice keeps its stronger reading (as
+  // SiteAccumulator does).
+  std::sort(
+      f.readings.begin(),
+      f.readings.end(),
+      [](const ScanFingerprint::Reading& a, const ScanFingerprint::Reading& b) {
+        return a.ap != b.ap ? a.ap < b.ap : a.rssi_dbm > b.rssi_dbm;
+      });
+  f.readings.erase(std::unique(f.readings.begin(),
+                               f.readings.end(),
+                               [](const ScanFingerprint::Reading& a,
+                                  const ScanFingerprint::Reading& b) {
+                                 return a.ap == b.ap;
+                               }),
+                   f.readings.end());
+  return f;
 }
 
 Status ValidateScans(const std::vector<WifiScan>& scans,

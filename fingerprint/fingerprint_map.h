@@ -48,6 +48,9 @@ struct ApFingerprint {
 // around the robot's passage there, and their per-AP statistics.
 struct Site {
   Eigen::Vector2d position_m = Eigen::Vector2d::Zero();
+  // Index into FingerprintMap::buildings; unset in a map of one unnamed
+  // building.
+  std::optional<int> building;
   std::optional<int> floor;
   Time t;  // The middle of the window (the passage time; a survey time for
            // reference points).
@@ -58,18 +61,48 @@ struct Site {
   int source = 0;
 };
 
+// One training scan kept as its own fingerprint: where it was taken and what
+// it read. The nearest-neighbour baselines of the literature compare a query
+// with these rather than with sites (Sorensen kNN), and their votes decide
+// building and floor.
+struct ScanFingerprint {
+  struct Reading {
+    uint32_t ap = 0;  // Index into FingerprintMap::access_points.
+    float rssi_dbm = 0;
+  };
+  Eigen::Vector2d position_m = Eigen::Vector2d::Zero();
+  std::optional<int> building;  // As Site's.
+  std::optional<int> floor;
+  Time t;
+  // The site the scan fed (the nearest in time of those whose window holds
+  // it; -1 unknown): leaving a site out leaves its scans out too.
+  int site = -1;
+  std::vector<Reading> readings;  // Sorted by ap, one per AP.
+};
+
 // A fingerprint map: its access points, its sites and the binning both share.
 // A plain value, copyable; the Localizer compiles it for queries.
 struct FingerprintMap {
   HistogramOptions histogram;
   std::vector<AccessPointInfo> access_points;  // Sorted by BSSID, unique.
+  // The buildings the sites name (Site::building), as their surveys name
+  // them ("B0", or a dataset's building number "2"); unique. A campus map
+  // holds several, each site keeping its building and floor.
+  std::vector<std::string> buildings;
   std::vector<Site> sites;
+  // The scans the sites were made from, each its own fingerprint (empty in
+  // maps stored before they were kept).
+  std::vector<ScanFingerprint> scans;
 
   // Index of a BSSID in access_points, or -1.
   int FindAccessPoint(const Bssid& bssid) const;
+  // Index of a building name in buildings, or -1.
+  int FindBuilding(std::string_view name) const;
   // Checks the invariants above (sorted unique BSSIDs, AP indices in range and
-  // sorted per site, histogram sizes, finite non-negative counts, heard <=
-  // scans); InvalidArgument naming the element ("sites[3].aps[2]").
+  // sorted per site and scan, unique building names, buildings and sites in
+  // range, readings within [-150, 0] dBm,
+  // histogram sizes, finite non-negative counts, heard <= scans);
+  // InvalidArgument naming the element ("sites[3].aps[2]").
   Status Validate() const;
 };
 
@@ -83,6 +116,12 @@ struct RssiMoments {
 RssiMoments RssiWithNotHeard(const ApFingerprint* fp,
                              double scans,
                              double not_heard_rssi_dbm);
+
+// A scan as a ScanFingerprint (readings of APs the map knows, by index;
+// `ap_of_reading` gives each reading's index, -1: skip); the caller sets
+// position, building, floor and site.
+ScanFingerprint FingerprintOfScan(const WifiScan& scan,
+                                  const std::vector<int>& ap_of_reading);
 
 // Checks every reading of `scans`: RSSI (and noise, when given) finite and
 // within [-150, 0] dBm. InvalidArgument naming the reading

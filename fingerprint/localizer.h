@@ -29,9 +29,17 @@ enum class Method {
   // Horus (Youssef and Agrawala, MobiSys 2005): per-AP Gaussian likelihood of
   // the readings, the most likely place (centre of mass of the best k).
   kHorus,
+  // Torres-Sospedra et al., "Comprehensive analysis of distance and
+  // similarity measures for Wi-Fi fingerprinting indoor positioning
+  // systems" (Expert Systems with Applications 42(23), 2015): the "powed"
+  // representation of RSSI ((rssi - min)^e, not heard 0) compared by the
+  // Sorensen (Bray-Curtis) distance sum |p - q| / sum (p + q); the k nearest
+  // fingerprints (sites, ties at the k-th included), their building and
+  // floor by majority, the centroid of those on it.
+  kSorensen,
 };
 
-// "kl", "knn", "wknn", "horus".
+// "kl", "knn", "wknn", "horus", "sorensen".
 std::string_view MethodName(Method method);
 // InvalidArgument naming the choices for anything else.
 StatusOr<Method> ParseMethod(std::string_view text);
@@ -111,6 +119,20 @@ struct KlOptions {
   // maps that never had those APs, for 0.8 % more error with every AP
   // present (docs/algorithms.md).
   double site_only_cap = 3.0;
+  // The smoothing of a query of one scan (a phone's), in place of
+  // `smoothing` (which windows of several scans and every site keep). One
+  // scan's histogram is a spike per AP: a wider kernel (3 dB) lets it meet
+  // a site's peak a few dB off, and weaker priors (0.1) let its one draw
+  // say "heard" or "not heard" more firmly than a window's rule would
+  // (0.75 not heard for an AP one scan missed, against 0.92 here). Chosen
+  // on the development splits (UJI's at the reference points, the office's
+  // and the campus's walks; docs/algorithms.md): dev mean 0.973 -> 0.916
+  // m, 0.603 -> 0.599 m, 0.540 -> 0.543 m. Unset: as a window.
+  std::optional<SmoothingOptions> single_scan_smoothing =
+      SmoothingOptions{.not_heard_prior = 0.1,
+                       .heard_prior = 0.1,
+                       .kde_bandwidth_db = 3.0,
+                       .floor_fraction = 0.01};
 };
 
 struct KnnOptions {
@@ -145,10 +167,84 @@ struct HorusOptions {
   int k = 1;  // Centre of mass of the k most likely places.
 };
 
+struct SorensenOptions {
+  // Neighbours (fingerprints). 5 on the development splits: best on UJI's
+  // leave-one-out split and the office walk, within 3 % of the best on the
+  // campus walk (7) and 7 % on UJI's split at the reference points (1)
+  // (docs/algorithms.md).
+  int k = 5;
+  // The powed representation's zero, dBm: (rssi - min_rssi_dbm)^exponent,
+  // a reading at or below it counting as not heard. Unset: the map's lowest
+  // mean RSSI minus 1 dB, as the paper takes the database's minimum.
+  std::optional<double> min_rssi_dbm;
+  // The paper's beta = e: raising it weighs strong readings more.
+  double exponent = 2.718281828459045;
+};
+
+// How building and floor are chosen in a map of several.
+enum class LevelSelection {
+  // The method scores every site; its k best places choose the building
+  // (most weight), then the floor within it, and the position is
+  // regressed over the places on that floor only.
+  kFlat,
+  // Building, then floor, each decided by its own evidence before the
+  // method compares the query with any site: a vote of the vote_sites best
+  // sites under the level evidence (below) for the building, then of that
+  // building's vote_sites best for the floor; the method then scores only
+  // the sites of that floor (the rest are pruned), and regresses there.
+  kHierarchical,
+};
+
+// The evidence that decides building and floor in kHierarchical.
+enum class LevelEvidence {
+  // The Sorensen distance of powed RSSI (SorensenOptions): cheap (one pass
+  // over the site entries the query shares) and the strongest classifier
+  // of the simple methods.
+  kSorensen,
+  // The method's own scores over every site (for comparison; KL then
+  // costs as much as kFlat).
+  kMethod,
+};
+
+struct LevelOptions {
+  LevelSelection selection = LevelSelection::kHierarchical;
+  LevelEvidence evidence = LevelEvidence::kSorensen;
+  // Sites that vote for building and floor (each one vote). Raising it
+  // steadies the decision near a floor's or building's edge, lowering it
+  // follows the nearest fingerprints.
+  int vote_sites = 5;
+  // kSorensen: the voters are the map's scan fingerprints (when it keeps
+  // them) rather than its sites.
+  bool vote_scans = true;
+};
+
+// The level-independent comparison behind EstimateOffset: a phone that
+// reads every AP some dB lower (or higher) than the survey's scanner
+// matches a site by the differences of its readings, not their levels.
+struct OffsetOptions {
+  // Bound on the offset, dB (phones differ by up to about 10 dB).
+  double max_offset_db = 20;
+  // The cost of an AP only one side heard, as if it were this far off, dB.
+  // Raising it trusts which APs are heard more than their levels.
+  double miss_penalty_db = 10;
+  // A site needs this many APs in common with the query.
+  int min_common_aps = 3;
+  // A site's AP the query did not hear counts as missed only when the site
+  // hears it at least this fraction of its scans and, after the offset,
+  // this far above the query's weakest reading (a phone's detection
+  // threshold hides weaker ones), dB.
+  double min_heard_fraction = 0.5;
+  double threshold_margin_db = 5;
+};
+
 struct LocalizerOptions {
   KlOptions kl;
   KnnOptions knn;
   HorusOptions horus;
+  SorensenOptions sorensen;
+  OffsetOptions offset;
+  // Only matters for maps of more than one building or floor.
+  LevelOptions levels;
   // Sites listed in Location::top_matches.
   int top_matches = 5;
 
@@ -160,6 +256,7 @@ struct LocalizerOptions {
 struct Match {
   int site = 0;  // Index into the map's sites.
   Eigen::Vector2d position_m = Eigen::Vector2d::Zero();
+  std::optional<int> building;  // Index into the map's buildings.
   std::optional<int> floor;
   // The method's dissimilarity: KL divergence (nats), signal distance (dB),
   // or negative log-likelihood (nats, up to a constant). Lower is better.
@@ -173,9 +270,16 @@ struct Match {
 // and k counts places.
 struct Location {
   Method method = Method::kKl;
-  // In the map's frame.
+  // In the map's frame, on `floor` of `building` (the position is never a
+  // mean over places of different floors or buildings).
   Eigen::Vector2d position_m = Eigen::Vector2d::Zero();
+  std::optional<int> building;  // Index into the map's buildings.
   std::optional<int> floor;
+  // Share of the evidence for the building and the floor (within the
+  // building) given: the vote share (kHierarchical) or the weight share of
+  // the best places (kFlat); 1 when the map has only one.
+  double building_confidence = 1;
+  double floor_confidence = 1;
   // Weighted spread of the places behind the estimate: sqrt(sum w |x_i -
   // x|^2 / sum w), metres; 0 when one place takes all the weight.
   double uncertainty_m = 0;
@@ -186,20 +290,87 @@ struct Location {
 };
 
 // Per-call variations.
+// How a device's readings map to the survey scanner's: it reads rssi' =
+// -60 + gain * (rssi + 60) + offset_db for what the scanner reads as rssi
+// (dBm), so rssi = (rssi' + 60 - offset_db) / gain - 60.
+struct LevelCorrection {
+  double offset_db = 0;
+  double gain = 1;
+  // The weakest level the device hears, in the scanner's levels (its
+  // detection threshold, corrected): KL then takes a site's AP heard below
+  // it, which the device could not have heard, as no evidence against the
+  // site. Unset: every AP counts.
+  std::optional<double> floor_dbm;
+  // The readings of `window` as the survey's scanner would report them.
+  std::vector<WifiScan> Apply(const std::vector<WifiScan>& window) const;
+};
+
+// Building and floor as kHierarchical decides them for a query
+// (Localizer::ChooseLevels).
+struct LevelChoice {
+  // False when there was nothing to decide (a map of one building and
+  // floor, kFlat, or LevelEvidence::kMethod, where each method decides).
+  bool decided = false;
+  std::optional<int> building;  // Index into the map's buildings.
+  std::optional<int> floor;
+  double building_confidence = 1;  // Vote shares.
+  double floor_confidence = 1;
+};
+
 struct LocateOptions {
   // Sites to leave out (indices, any order): leave-one-out evaluation.
   std::vector<int> excluded_sites;
+  // The device's correction (a DeviceCalibrator's), applied to the readings
+  // first.
+  std::optional<LevelCorrection> correction;
+  // Then removes the query's own offset (EstimateOffset) from its readings:
+  // a level-independent alignment for a device nobody calibrated. A query
+  // no site shares enough APs with is left as it is.
+  bool align_offset = false;
+  // The level choice ChooseLevels made for this query with these options,
+  // to use instead of deciding again (several methods on one query).
+  std::optional<LevelChoice> levels;
 };
 
 // Scores of every site for one query. log_weight is the method's log kernel
 // weight, up to a constant: KL -D / sigma, Horus the log-likelihood, kNN
-// -d^2 / (2 (4 dB)^2) (for the tracker; kNN's own estimate uses ranks).
+// -d^2 / (2 (4 dB)^2), Sorensen -D / 0.05 (for the tracker; the
+// nearest-neighbour methods' own estimates use ranks).
 struct SiteScores {
-  std::vector<double> score;       // As Match::score; +inf when excluded.
-  std::vector<double> log_weight;  // -inf when excluded.
+  // As Match::score; +inf when excluded or pruned (another building or
+  // floor than kHierarchical chose).
+  std::vector<double> score;
+  std::vector<double> log_weight;  // -inf when excluded or pruned.
   int scans = 0;
   int aps_heard = 0;
   int aps_unknown = 0;
+  // kHierarchical in a map of several buildings or floors: the choice and
+  // its vote shares.
+  bool levels_chosen = false;
+  std::optional<int> building;
+  std::optional<int> floor;
+  double building_confidence = 1;
+  double floor_confidence = 1;
+  // Sorensen in a map that keeps scan fingerprints: the distance of each
+  // (+inf when excluded or pruned); its estimate uses these, the rest of
+  // SiteScores the sites.
+  std::vector<double> fingerprint_score;
+};
+
+// A query's level offset against the map (Localizer::EstimateOffset).
+struct OffsetEstimate {
+  // The query's readings minus the map's, dB (within +-max_offset_db).
+  double offset_db = 0;
+  int site = -1;  // The site that gave it.
+  int common_aps = 0;
+  double cost_db2 = 0;  // Its mean squared residual, penalties included.
+  // Per AP both heard there: the site's mean RSSI and the query's, dBm (a
+  // calibration fits these).
+  std::vector<std::pair<double, double>> pairs;
+  // The least cost over the sites with the offset held at each whole dB
+  // from -max_offset_db to +max_offset_db: a device's queries add these up
+  // to find the offset they share (DeviceCalibrator).
+  std::vector<double> cost_by_offset_db;
 };
 
 // Answers localisation queries on one fingerprint map. Create compiles the
@@ -217,7 +388,9 @@ class Localizer {
 
   // Locates a query: the readings of a window of scans (one or more, any
   // order; a BSSID twice in one scan counts once, the stronger reading).
-  // Readings of BSSIDs the map lacks are counted and ignored. Errors:
+  // Readings of BSSIDs the map lacks are counted and ignored, and so are
+  // readings weaker than any the map holds (a device more sensitive than
+  // the survey's scanner hears APs the map cannot place). Errors:
   // InvalidArgument for an empty window, a window without readings, a
   // reading out of range ("scans[2].readings[0].rssi_dbm"), an excluded site
   // out of range; FailedPrecondition when the map knows none of the query's
@@ -231,14 +404,30 @@ class Localizer {
                              Method method,
                              const LocateOptions& locate = {}) const;
 
+  // The building and floor kHierarchical chooses for a query (errors as
+  // Locate); `decided` false when there is nothing to choose.
+  StatusOr<LevelChoice> ChooseLevels(const std::vector<WifiScan>& window,
+                                     const LocateOptions& locate = {}) const;
+
   // The estimate from per-site log weights (the tracker reweights them):
   // places weighted by the sum of exp(log_weight - max) over their sites
   // (kKnn: the k nearest places, equal weights; kWeightedKnn: 1 / distance,
-  // from `score`), the best k places, the floor with the most weight, the
-  // weighted mean and spread on that floor.
-  Location Estimate(const std::vector<double>& log_weight,
-                    const std::vector<double>& score,
-                    Method method) const;
+  // from `score`; kSorensen: the k nearest sites), the best k places, the
+  // building with the most weight and the floor with the most weight in
+  // it, the weighted mean and spread on that floor. The level choice and
+  // confidences of `scores` (kHierarchical) are kept.
+  Location Estimate(const SiteScores& scores, Method method) const;
+
+  // The query's level offset by the comparison of OffsetOptions: for each
+  // site, delta = the mean difference of the query's and the site's mean
+  // RSSI over the APs both heard, and as cost the mean square of the
+  // differences about it, an AP heard by one side only counting as
+  // miss_penalty_db off; the site of least cost gives the estimate. It
+  // does not depend on the query's absolute levels: a phone's offset shifts
+  // delta, not the cost. Errors as Score; FailedPrecondition when no site
+  // shares min_common_aps APs with the query.
+  StatusOr<OffsetEstimate> EstimateOffset(
+      const std::vector<WifiScan>& window) const;
 
   const FingerprintMap& map() const;
   const LocalizerOptions& options() const;

@@ -16,15 +16,19 @@ namespace {
 
 const Time kT0 = Time::FromSeconds(1'336'989'600);
 
-// A 46 m corridor surveyed at 0.23 m/s, and a second pass the next day.
+// A 46 m corridor surveyed at 0.23 m/s (a site every 2 m from 20 s
+// windows, the paper's), and a second pass the next day.
 class LocalizerTest : public ::testing::Test {
  protected:
   void SetUp() override {
     radio_ = testing::RandomRadio(15, 46, 6, 11);
     radio_.sensitivity_dbm = -80;  // APs fade out along the corridor.
     const auto path = testing::StraightPath({0, 1.2}, {46, 1.2}, 0.23, kT0, 10);
-    auto built =
-        BuildFingerprintMap(path, testing::ScansAlong(radio_, path, 1, 1));
+    MapBuilderOptions options;
+    options.site_spacing_m = 2;
+    options.window_s = 20;
+    auto built = BuildFingerprintMap(
+        path, testing::ScansAlong(radio_, path, 1, 1), options);
     ASSERT_TRUE(built.ok()) << built.status();
     map_ = built->map;
     auto localizer = Localizer::Create(map_);
@@ -201,14 +205,9 @@ TEST_F(LocalizerTest, ApsThatVanishedCostTheRightSiteAtMostTheCap) {
         EXPECT_LE(a->score[s], b->score[s] + 1e-9);
       const Eigen::Vector2d truth(x, 1.2);
       error_bounded +=
-          (localizer_->Estimate(a->log_weight, a->score, Method::kKl)
-               .position_m -
-           truth)
-              .norm();
+          (localizer_->Estimate(*a, Method::kKl).position_m - truth).norm();
       error_plain +=
-          (plain->Estimate(b->log_weight, b->score, Method::kKl).position_m -
-           truth)
-              .norm();
+          (plain->Estimate(*b, Method::kKl).position_m - truth).norm();
     }
     std::printf(
         "%d strongest APs gone: KL mean error %.3f m bounded, %.3f m "

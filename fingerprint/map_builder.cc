@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <map>
 #include <numeric>
+#include <set>
 #include <tuple>
 
 namespace rfs::fingerprint {
@@ -52,6 +53,8 @@ Status MapBuilderOptions::Validate() const {
   RFS_RETURN_IF_ERROR(histogram.Validate());
   if (!(site_spacing_m >= 0.1 && site_spacing_m <= 100))
     return Bad("site_spacing_m", "must be within [0.1, 100] m");
+  if (building && building->empty())
+    return Bad("building", "must be a non-empty name");
   if (!(window_s > 0 && window_s <= 3600))
     return Bad("window_s", "must be within (0, 3600] s");
   if (!(max_pose_gap_s > 0 && max_pose_gap_s <= 3600))
@@ -152,6 +155,7 @@ StatusOr<MapBuildResult> BuildFingerprintMap(
   FingerprintMap& map = result.map;
   map.histogram = options.histogram;
   map.access_points = CollectAccessPoints(used);
+  if (options.building) map.buildings = {*options.building};
   summary.access_points = static_cast<int64_t>(map.access_points.size());
 
   // Cumulative path length at each pose.
@@ -198,6 +202,7 @@ StatusOr<MapBuildResult> BuildFingerprintMap(
     } else {
       Site site;
       site.position_m = pose.translation();
+      if (options.building) site.building = 0;
       site.floor = options.floor;
       site.t = t;
       site.scans = acc.scans();
@@ -209,6 +214,28 @@ StatusOr<MapBuildResult> BuildFingerprintMap(
       progress(static_cast<double>(k + 1) / site_count, "fingerprint sites");
   }
   summary.sites = static_cast<int64_t>(map.sites.size());
+  // Every used scan as its own fingerprint, at its place on the path, tied
+  // to the site nearest in time whose window holds it.
+  for (size_t i = 0; i < used.size(); ++i) {
+    ScanFingerprint f = FingerprintOfScan(*used[i], ApIndices(map, *used[i]));
+    f.position_m = result.scan_positions[i].position_m;
+    if (options.building) f.building = 0;
+    f.floor = options.floor;
+    auto next = std::lower_bound(
+        map.sites.begin(), map.sites.end(), f.t, [](const Site& site, Time t) {
+          return site.t < t;
+        });
+    for (auto it : {next, next == map.sites.begin() ? next : next - 1}) {
+      if (it == map.sites.end() ||
+          std::abs((it->t - f.t).seconds()) > 0.5 * options.window_s)
+        continue;
+      const int site = static_cast<int>(it - map.sites.begin());
+      if (f.site < 0 || std::abs((it->t - f.t).seconds()) <
+                            std::abs((map.sites[f.site].t - f.t).seconds()))
+        f.site = site;
+    }
+    map.scans.push_back(std::move(f));
+  }
   if (map.sites.empty()) {
     return FailedPreconditionError(
         "no site has " + std::to_string(options.min_scans_per_site) +
@@ -252,10 +279,23 @@ StatusOr<MapBuildResult> BuildReferenceMap(
   map.histogram = options.histogram;
   map.access_points = CollectAccessPoints(all);
   summary.access_points = static_cast<int64_t>(map.access_points.size());
+  {
+    std::set<std::string> names;
+    for (const ReferenceScan& s : scans) {
+      if (s.building) names.insert(*s.building);
+    }
+    map.buildings.assign(names.begin(), names.end());
+  }
+  std::vector<int> building_of(scans.size(), -1);
+  for (size_t i = 0; i < scans.size(); ++i) {
+    if (scans[i].building)
+      building_of[i] = map.FindBuilding(*scans[i].building);
+  }
 
   // Group scans into reference points, in order of first appearance.
   struct Group {
     Eigen::Vector2d position_m;
+    int building = -1;
     std::optional<int> floor;
     int passage = 0;
     std::vector<size_t> scans;
@@ -264,7 +304,7 @@ StatusOr<MapBuildResult> BuildReferenceMap(
   // A hash grid of cells merge_radius_m wide finds the group of a scan
   // among those of the 3 x 3 cells around it.
   const double cell = std::max(options.merge_radius_m, 1e-3);
-  using Key = std::tuple<std::optional<int>, int, int64_t, int64_t>;
+  using Key = std::tuple<int, std::optional<int>, int, int64_t, int64_t>;
   std::map<Key, std::vector<size_t>> grid;
   const double r2 = options.merge_radius_m * options.merge_radius_m;
   for (size_t i = 0; i < scans.size(); ++i) {
@@ -276,7 +316,8 @@ StatusOr<MapBuildResult> BuildReferenceMap(
     size_t g = groups.size();
     for (int64_t dx = -1; dx <= 1 && g == groups.size(); ++dx) {
       for (int64_t dy = -1; dy <= 1 && g == groups.size(); ++dy) {
-        auto it = grid.find({s.floor, s.passage, cx + dx, cy + dy});
+        auto it =
+            grid.find({building_of[i], s.floor, s.passage, cx + dx, cy + dy});
         if (it == grid.end()) continue;
         for (size_t k : it->second) {
           if ((groups[k].position_m - s.position_m).squaredNorm() <= r2) {
@@ -287,8 +328,8 @@ StatusOr<MapBuildResult> BuildReferenceMap(
       }
     }
     if (g == groups.size()) {
-      groups.push_back({s.position_m, s.floor, s.passage, {}});
-      grid[{s.floor, s.passage, cx, cy}].push_back(g);
+      groups.push_back({s.position_m, building_of[i], s.floor, s.passage, {}});
+      grid[{building_of[i], s.floor, s.passage, cx, cy}].push_back(g);
     }
     groups[g].scans.push_back(i);
   }
@@ -303,12 +344,22 @@ StatusOr<MapBuildResult> BuildReferenceMap(
     }
     Site site;
     site.position_m = g.position_m;
+    if (g.building >= 0) site.building = g.building;
     site.floor = g.floor;
     site.t = scans[g.scans[0]].scan.t +
              Duration::FromNs(static_cast<int64_t>(t_sum / g.scans.size()));
     site.scans = acc.scans();
     site.aps = acc.Finish();
     scans_in_sites += site.scans;
+    for (size_t i : g.scans) {
+      ScanFingerprint f =
+          FingerprintOfScan(scans[i].scan, ApIndices(map, scans[i].scan));
+      f.position_m = scans[i].position_m;
+      f.building = site.building;
+      f.floor = site.floor;
+      f.site = static_cast<int>(map.sites.size());
+      map.scans.push_back(std::move(f));
+    }
     map.sites.push_back(std::move(site));
   }
   summary.sites = static_cast<int64_t>(map.sites.size());

@@ -25,20 +25,26 @@ struct StampedPose2d {
 
 struct MapBuilderOptions {
   HistogramOptions histogram;
-  // Distance between successive sites along the path (paper: 2 m). Lowering
-  // it gives more, more overlapping sites (more work per query).
-  double site_spacing_m = 2.0;
+  // Distance between successive sites along the path (the paper: 2 m).
+  // Lowering it gives more, more overlapping sites (more work per query).
+  // 1 m, with the 10 s window below, was best on the development walks of
+  // the office and the campus (KL mean 0.607 -> 0.504 m and 0.629 -> 0.558
+  // m against the paper's 2 m and 20 s; docs/algorithms.md).
+  double site_spacing_m = 1.0;
   // Each site uses the scans of this window centred on the robot's passage
-  // (paper: 20 s; at 0.23 m/s about 4.6 m of path and about 20 scans at
-  // 1 Hz). Raising it gives fuller but blurrier fingerprints.
-  double window_s = 20.0;
+  // (the paper: 20 s, at 0.23 m/s about 4.6 m of path and 20 scans at 1
+  // Hz). Raising it gives fuller but blurrier fingerprints: 10 s (2.3 m,
+  // 10 scans) beat 6, 14 and 20 s on the development walks.
+  double window_s = 10.0;
   // A scan whose bracketing poses are further apart than this falls in a
   // hole of the trajectory and is dropped (its position would be a guess).
   double max_pose_gap_s = 2.0;
   // Sites with fewer scans in their window are dropped (a hole in the WiFi
   // log, or a path end).
   int min_scans_per_site = 3;
-  // The floor of the survey, copied into every site.
+  // The building and floor of the survey (its manifest's), copied into
+  // every site; the building becomes the map's one name.
+  std::optional<std::string> building;
   std::optional<int> floor;
 
   // InvalidArgument naming the field.
@@ -80,10 +86,12 @@ struct MapBuildResult {
 // from the first pose, each at the pose where the path reaches it, and each
 // accumulates the scans within window_s / 2 of that passage time into per-AP
 // SNR histograms (HistogramOptions), heard counts, and RSSI / SNR mean and
-// spread. A place passed twice gets a site per passage. Scans need not be
-// sorted. Errors: InvalidArgument for bad options (naming the field), fewer
-// than 2 poses, poses not strictly increasing in time or not finite, an RSSI
-// that is not finite; FailedPrecondition when no site keeps enough scans.
+// spread. A place passed twice gets a site per passage. Every used scan is
+// also kept as its own fingerprint (FingerprintMap::scans) at its
+// interpolated position. Scans need not be sorted. Errors: InvalidArgument for
+// bad options (naming the field), fewer than 2 poses, poses not strictly
+// increasing in time or not finite, an RSSI that is not finite;
+// FailedPrecondition when no site keeps enough scans.
 StatusOr<MapBuildResult> BuildFingerprintMap(
     const std::vector<StampedPose2d>& trajectory,
     const std::vector<WifiScan>& scans,
@@ -94,6 +102,7 @@ StatusOr<MapBuildResult> BuildFingerprintMap(
 struct ReferenceScan {
   WifiScan scan;
   Eigen::Vector2d position_m = Eigen::Vector2d::Zero();
+  std::optional<std::string> building;  // As the dataset names it ("2").
   std::optional<int> floor;
   // Scans of one point from different passages form separate sites at the
   // same place: walking a route out and back, the surveyor's body shadows
@@ -105,15 +114,18 @@ struct ReferenceScan {
 
 struct ReferenceMapOptions {
   HistogramOptions histogram;
-  // Scans whose positions (on one floor) are closer than this form one site.
+  // Scans whose positions (in one building and floor) are closer than this
+  // form one site.
   double merge_radius_m = 0.01;
 
   Status Validate() const;
 };
 
-// Builds one site per reference point and passage from all its scans (any
-// number of sets), in order of first appearance; the site time is the mean
-// scan time. Errors as BuildFingerprintMap; FailedPrecondition without
+// Builds one site per reference point (building, floor, position) and
+// passage from all its scans (any number of sets), in order of first
+// appearance; the site time is the mean scan time; every scan is also kept as
+// its own fingerprint. The map's buildings are the scans' building names,
+// sorted. Errors as BuildFingerprintMap; FailedPrecondition without
 // scans.
 StatusOr<MapBuildResult> BuildReferenceMap(
     const std::vector<ReferenceScan>& scans,

@@ -28,8 +28,12 @@ class MapBuilderTest : public ::testing::Test {
 };
 
 TEST_F(MapBuilderTest, SitesEveryTwoMetresFromTwentySecondWindows) {
+  // The paper's settings.
   MapBuilderOptions options;
+  options.site_spacing_m = 2;
+  options.window_s = 20;
   options.floor = 3;
+  options.building = "B";
   auto result = BuildFingerprintMap(path_, scans_, options);
   ASSERT_TRUE(result.ok()) << result.status();
   const FingerprintMap& map = result->map;
@@ -42,6 +46,7 @@ TEST_F(MapBuilderTest, SitesEveryTwoMetresFromTwentySecondWindows) {
     EXPECT_NEAR(s.position_m.x(), 2.0 * k, 1e-6);
     EXPECT_NEAR(s.position_m.y(), 1.2, 1e-9);
     EXPECT_EQ(s.floor, 3);
+    EXPECT_EQ(s.building, 0);
     EXPECT_NEAR((s.t - kT0).seconds(), 2.0 * k / 0.23, 1e-6);
     // The scans within 10 s of the passage (1 Hz, from 0 to 200 s): 21,
     // fewer near the path's ends.
@@ -63,6 +68,32 @@ TEST_F(MapBuilderTest, SitesEveryTwoMetresFromTwentySecondWindows) {
   }
   EXPECT_EQ(result->summary.scans_used, static_cast<int64_t>(scans_.size()));
   EXPECT_EQ(result->scan_positions.size(), scans_.size());
+  EXPECT_EQ(map.buildings, std::vector<std::string>{"B"});
+  // Every scan is also its own fingerprint, where it was taken, tied to the
+  // site nearest in time.
+  ASSERT_EQ(map.scans.size(), scans_.size());
+  for (size_t i = 0; i < map.scans.size(); ++i) {
+    const ScanFingerprint& f = map.scans[i];
+    EXPECT_NEAR(f.position_m.x(), 0.23 * i, 1e-6);
+    EXPECT_EQ(f.floor, 3);
+    EXPECT_EQ(f.building, 0);
+    EXPECT_EQ(f.readings.size(), scans_[i].readings.size());
+    ASSERT_GE(f.site, 0);
+    for (const Site& other : map.sites) {
+      EXPECT_LE(std::abs((map.sites[f.site].t - f.t).seconds()),
+                std::abs((other.t - f.t).seconds()) + 1e-9);
+    }
+  }
+}
+
+TEST_F(MapBuilderTest, DefaultsAreASiteAMetreFromTenSecondWindows) {
+  // Chosen on the development walks (docs/algorithms.md): 47 sites over 46
+  // m, the scans within 5 s of each passage (10 or 11 at 1 Hz).
+  auto result = BuildFingerprintMap(path_, scans_);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_EQ(result->map.sites.size(), 47u);
+  EXPECT_EQ(result->map.sites[20].scans, 10);  // At 86.96 s: 82 .. 91 s.
+  EXPECT_NEAR(result->map.sites[20].position_m.x(), 20, 1e-6);
 }
 
 TEST_F(MapBuilderTest, ScansArePlacedByInterpolationAndOutsideOnesCounted) {

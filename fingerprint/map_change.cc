@@ -19,9 +19,16 @@ struct PooledAp {
   double rssi = 0, rssi2 = 0, snr = 0, snr2 = 0;  // Weighted sums.
 };
 
+std::optional<std::string> BuildingName(const FingerprintMap& map,
+                                        const Site& site) {
+  if (!site.building) return std::nullopt;
+  return map.buildings[static_cast<size_t>(*site.building)];
+}
+
 struct PooledSite {
   Eigen::Vector2d position_sum = Eigen::Vector2d::Zero();
   double position_weight = 0;
+  std::optional<std::string> building;  // By name: maps number theirs.
   std::optional<int> floor;
   double t_sum_s = 0;  // Weighted, relative to t_origin.
   double scans = 0;
@@ -39,6 +46,7 @@ void AddSite(PooledSite& out,
              int bins) {
   out.position_sum += w * site.position_m;
   out.position_weight += w;
+  out.building = BuildingName(map, site);
   out.floor = site.floor;
   out.t_sum_s += w * (site.t - t_origin).seconds();
   out.scans += w * site.scans;
@@ -126,10 +134,14 @@ StatusOr<CombinedMap> CombineMaps(const std::vector<FingerprintMap>& maps,
   std::vector<PooledSite> pooled;
   // Which input maps already feed each pooled site (one site per map each).
   std::vector<std::vector<char>> fed;
+  // Per input map and site, the pooled site it went to (-1: dropped).
+  std::vector<std::vector<int>> pooled_of(maps.size());
   for (size_t m = 0; m < maps.size(); ++m) {
     const FingerprintMap& map = maps[m];
     double weight_sum = 0;
-    for (const Site& site : map.sites) {
+    pooled_of[m].assign(map.sites.size(), -1);
+    for (size_t si = 0; si < map.sites.size(); ++si) {
+      const Site& site = map.sites[si];
       ++summary.input_sites;
       double w = 1;
       if (options.weighting == CombineWeighting::kChosen) {
@@ -147,7 +159,9 @@ StatusOr<CombinedMap> CombineMaps(const std::vector<FingerprintMap>& maps,
       size_t target = pooled.size();
       double best = std::numeric_limits<double>::infinity();
       for (size_t k = 0; k < pooled.size(); ++k) {
-        if (pooled[k].floor != site.floor || fed[k][m]) continue;
+        if (pooled[k].floor != site.floor || fed[k][m] ||
+            pooled[k].building != BuildingName(map, site))
+          continue;
         const double d = (pooled[k].position() - site.position_m).norm();
         if (d <= options.merge_radius_m && d < best) {
           best = d;
@@ -161,6 +175,7 @@ StatusOr<CombinedMap> CombineMaps(const std::vector<FingerprintMap>& maps,
       }
       AddSite(pooled[target], site, map, w, reference, m, bins);
       fed[target][m] = 1;
+      pooled_of[m][si] = static_cast<int>(target);
     }
     if (!map.sites.empty())
       summary.mean_site_weight[m] = weight_sum / map.sites.size();
@@ -178,12 +193,29 @@ StatusOr<CombinedMap> CombineMaps(const std::vector<FingerprintMap>& maps,
       if (info.freq_mhz == 0) info.freq_mhz = ap.info.freq_mhz;
     }
   }
+  // And those only scan fingerprints heard (a scan outside every kept
+  // site's window).
+  for (const FingerprintMap& in : maps) {
+    for (const ScanFingerprint& f : in.scans) {
+      for (const ScanFingerprint::Reading& r : f.readings) {
+        const AccessPointInfo& ap = in.access_points[r.ap];
+        if (!aps.contains(ap.bssid)) aps[ap.bssid] = ap;
+      }
+    }
+  }
   FingerprintMap& map = out.map;
   map.histogram = h;
   for (auto& [bssid, info] : aps) map.access_points.push_back(info);
+  // Every input's buildings, in order of first appearance.
+  for (const FingerprintMap& in : maps) {
+    for (const std::string& name : in.buildings) {
+      if (map.FindBuilding(name) < 0) map.buildings.push_back(name);
+    }
+  }
   for (const PooledSite& p : pooled) {
     Site site;
     site.position_m = p.position();
+    if (p.building) site.building = map.FindBuilding(*p.building);
     site.floor = p.floor;
     site.t = reference + Duration::FromSeconds(p.t_sum_s / p.position_weight);
     site.scans = p.scans;
@@ -224,6 +256,31 @@ StatusOr<CombinedMap> CombineMaps(const std::vector<FingerprintMap>& maps,
     map.sites.push_back(std::move(site));
   }
   summary.output_sites = static_cast<int>(map.sites.size());
+  // The scan fingerprints of every site kept (and those tied to none, of
+  // maps that keep any weight), with their APs and buildings renumbered.
+  for (size_t m = 0; m < maps.size(); ++m) {
+    const FingerprintMap& in = maps[m];
+    const bool map_kept = options.weighting != CombineWeighting::kChosen ||
+                          options.weights[m] > 0;
+    for (const ScanFingerprint& f : in.scans) {
+      ScanFingerprint g = f;
+      g.site = f.site >= 0 ? pooled_of[m][static_cast<size_t>(f.site)] : -1;
+      if (f.site >= 0 ? g.site < 0 : !map_kept) continue;
+      if (f.building) {
+        g.building =
+            map.FindBuilding(in.buildings[static_cast<size_t>(*f.building)]);
+      }
+      for (ScanFingerprint::Reading& r : g.readings) {
+        r.ap = static_cast<uint32_t>(
+            map.FindAccessPoint(in.access_points[r.ap].bssid));
+      }
+      std::sort(g.readings.begin(),
+                g.readings.end(),
+                [](const ScanFingerprint::Reading& a,
+                   const ScanFingerprint::Reading& b) { return a.ap < b.ap; });
+      map.scans.push_back(std::move(g));
+    }
+  }
   RFS_RETURN_IF_ERROR(map.Validate());
   return out;
 }
@@ -299,7 +356,10 @@ StatusOr<MapChangeReport> CompareMaps(const FingerprintMap& before,
     double best = options.match_radius_m;
     size_t match = before.sites.size();
     for (size_t b = 0; b < before.sites.size(); ++b) {
-      if (before.sites[b].floor != after.sites[a].floor) continue;
+      if (before.sites[b].floor != after.sites[a].floor ||
+          BuildingName(before, before.sites[b]) !=
+              BuildingName(after, after.sites[a]))
+        continue;
       const double d =
           (before.sites[b].position_m - after.sites[a].position_m).norm();
       if (d <= best) {

@@ -29,7 +29,8 @@ struct CombineOptions {
   std::optional<Time> reference_time;
   // Raising it keeps old surveys relevant for longer.
   double half_life_days = 30;
-  // Sites of different maps on one floor nearer than this are pooled into
+  // Sites of different maps on one floor (of one building, by name) nearer
+  // than this are pooled into
   // one site (counts added with their weights, position the weighted mean);
   // the rest are kept as they are, their counts scaled by their weight. A
   // scaled-down site is smoothed more (its evidence counts for less).
@@ -51,7 +52,10 @@ struct CombinedMap {
   CombineSummary summary;
 };
 
-// Combines maps built with the same HistogramOptions. Errors:
+// Combines maps built with the same HistogramOptions: several surveys of one
+// floor, or the surveys of every floor of a campus (each site keeps its
+// building and floor; the output's buildings are the inputs', by name, in
+// order of first appearance). Errors:
 // InvalidArgument for bad options, no maps, a map that fails Validate(),
 // maps with different histograms, kChosen without one weight per map;
 // FailedPrecondition when every weight is 0.

@@ -16,7 +16,12 @@ FingerprintMap Survey(const testing::SyntheticRadio& radio,
                       uint64_t seed) {
   const auto path = testing::StraightPath(
       {0, 1.2}, {40, 1.2}, 0.23, kT0 + Duration::FromSeconds(day * kDay), 10);
-  return BuildFingerprintMap(path, testing::ScansAlong(radio, path, 1, seed))
+  // A site every 2 m from 20 s windows: 20 sites along the 40 m.
+  MapBuilderOptions options;
+  options.site_spacing_m = 2;
+  options.window_s = 20;
+  return BuildFingerprintMap(
+             path, testing::ScansAlong(radio, path, 1, seed), options)
       ->map;
 }
 

@@ -86,14 +86,14 @@ const ErrorStats& StatsOf(const Evaluation& e, Method m) {
 TEST(SimulatedSurveyTest, MapFromTheRobotsSurvey) {
   const World& w = Shared();
   ASSERT_FALSE(w.map.sites.empty());
-  // 600 s at 0.23 m/s, minus the turns: 132 m of path, a site every 2 m,
-  // about 20 scans (1 Hz, 20 s window) each; the office has 22 APs.
+  // 600 s at 0.23 m/s, minus the turns: 132 m of path, a site every metre,
+  // about 10 scans (1 Hz, 10 s window) each; the office has 22 APs.
   EXPECT_NEAR(w.survey.summary.distance_m, 132.4, 1.0);
-  EXPECT_EQ(w.map.sites.size(), 67u);
+  EXPECT_EQ(w.map.sites.size(), 133u);
   EXPECT_EQ(w.map.access_points.size(), 22u);
   double scans = 0;
   for (const Site& s : w.map.sites) scans += s.scans;
-  EXPECT_NEAR(scans / w.map.sites.size(), 19.7, 0.5);
+  EXPECT_NEAR(scans / w.map.sites.size(), 9.95, 0.25);
 }
 
 TEST(SimulatedSurveyTest, NextDayWalkMedianUnderTwoMetresInTheCorridors) {
@@ -109,10 +109,10 @@ TEST(SimulatedSurveyTest, NextDayWalkMedianUnderTwoMetresInTheCorridors) {
               eval->ToString().c_str());
   const ErrorStats& kl = StatsOf(*eval, Method::kKl);
   EXPECT_LT(kl.median_m, 2.0);
-  // Measured: median 0.46 m, P90 0.96 m (the paper: 1 m and 2 m along
+  // Measured: median 0.40 m, P90 0.90 m (the paper: 1 m and 2 m along
   // office corridors); every baseline is worse.
-  EXPECT_NEAR(kl.median_m, 0.457, 0.1);
-  EXPECT_NEAR(kl.p90_m, 0.964, 0.15);
+  EXPECT_NEAR(kl.median_m, 0.399, 0.05 * 0.399 + 0.02);
+  EXPECT_NEAR(kl.p90_m, 0.897, 0.05 * 0.897 + 0.02);
   for (const MethodResult& r : eval->methods) {
     if (r.method != Method::kKl) {
       EXPECT_LT(kl.mean_m, r.stats.mean_m) << MethodName(r.method);
@@ -122,8 +122,8 @@ TEST(SimulatedSurveyTest, NextDayWalkMedianUnderTwoMetresInTheCorridors) {
 
 TEST(SimulatedSurveyTest, RemovingAThirdOfTheApsFromTheQueries) {
   // Each third of the APs in turn (BSSID modulo 3), as if switched off since
-  // the survey: KL's mean error moves from 0.534 m to 0.595 / 0.550 /
-  // 0.535 m, within the 50 %.
+  // the survey: KL's mean error moves from 0.463 m to 0.503 / 0.486 /
+  // 0.457 m, within 50 %.
   const World& w = Shared();
   auto localizer = Localizer::Create(w.map);
   ASSERT_TRUE(localizer.ok());
@@ -132,8 +132,8 @@ TEST(SimulatedSurveyTest, RemovingAThirdOfTheApsFromTheQueries) {
   auto full = EvaluateQueries(*localizer, w.corridor_queries, options);
   ASSERT_TRUE(full.ok());
   const double before = full->methods[0].stats.mean_m;
-  EXPECT_NEAR(before, 0.534, 0.05 * 0.534 + 0.02);
-  const double expected[] = {0.595, 0.550, 0.535};
+  EXPECT_NEAR(before, 0.463, 0.05 * 0.463 + 0.02);
+  const double expected[] = {0.503, 0.486, 0.457};
   for (uint64_t phase = 0; phase < 3; ++phase) {
     std::vector<LabelledQuery> reduced = w.corridor_queries;
     for (LabelledQuery& q : reduced) {

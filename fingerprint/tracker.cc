@@ -70,7 +70,9 @@ StatusOr<Location> Tracker::Update(const std::vector<WifiScan>& window) {
     for (size_t j = 0; j < n; ++j) {
       double p = 0;
       for (size_t i : support) {
-        if (sites[i].floor != sites[j].floor) continue;
+        if (sites[i].floor != sites[j].floor ||
+            sites[i].building != sites[j].building)
+          continue;
         const double d2 =
             (sites[i].position_m - sites[j].position_m).squaredNorm();
         p += std::exp(log_belief_[i] - d2 * inv_2s2);
@@ -95,7 +97,10 @@ StatusOr<Location> Tracker::Update(const std::vector<WifiScan>& window) {
   for (double& v : log_post) v -= top;
   log_belief_ = log_post;
   last_t_ = t;
-  Location loc = localizer_.Estimate(log_post, scores.score, options_.method);
+  SiteScores posterior = scores;
+  posterior.log_weight = log_post;
+  posterior.fingerprint_score.clear();  // The posterior is over sites.
+  Location loc = localizer_.Estimate(posterior, options_.method);
   loc.scans = scores.scans;
   loc.aps_heard = scores.aps_heard;
   loc.aps_unknown = scores.aps_unknown;

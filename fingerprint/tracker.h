@@ -15,7 +15,9 @@ namespace rfs::fingerprint {
 // the paper's "smoothing over time and trajectories". A forward filter over
 // the map's sites (a hidden Markov model whose states are the sites): the
 // belief after the previous window is carried through a Gaussian motion
-// kernel over the distance between sites, then multiplied by the method's
+// kernel over the distance between sites of one building and floor (a
+// change of floor or building is left to the reset share below), then
+// multiplied by the method's
 // kernel weights for the new window (KL: exp(-D / sigma); Horus: the
 // likelihood). The answer is Localizer::Estimate on the posterior.
 struct TrackerOptions {

@@ -6,6 +6,7 @@
 // regression fails; docs/algorithms.md has the table.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -43,9 +44,9 @@ const Uji* LoadOnce(const std::filesystem::path& dir) {
       for (const auto& q : testing::WindowsOf(uji->sets, "*")) {
         bool seen = false;
         for (const auto& p : uji->points)
-          seen = seen || (p.floor == q.floor &&
+          seen = seen || (p.floor == q.floor && p.building == q.building &&
                           (p.position_m - q.position_m).norm() < 1e-6);
-        if (!seen) uji->points.push_back({q.position_m, q.floor});
+        if (!seen) uji->points.push_back({q.position_m, q.building, q.floor});
       }
     } else {
       ADD_FAILURE() << sets.status();
@@ -256,12 +257,103 @@ TEST(UjiLibTest, SingleScanQueries) {
   ASSERT_EQ(queries.size(), 2880u);
   auto eval = RunProtocol(*uji, kTrain, queries, false);
   ASSERT_TRUE(eval.ok()) << eval.status();
+  // KL smooths a single scan by KlOptions::single_scan_smoothing (chosen on
+  // the development splits): 0.836 m with a window's rule.
   ExpectFigures(*eval,
-                {{Method::kKl, 0.836, 0.112, 2.771, 0.769},
-                 {Method::kHorus, 0.745, 0.000, 3.576, 0.789}},
+                {{Method::kKl, 0.605, 0.057, 1.780, 0.835},
+                 {Method::kHorus, 0.746, 0.000, 3.576, 0.788},
+                 {Method::kSorensen, 1.456, 0.948, 3.584, 0.637}},
                 "protocol (a), single scans");
+  // At or below the best baseline.
   const double best = BestBaseline(*eval, &ErrorStats::mean_m, true);
-  EXPECT_LE(StatsOf(*eval, Method::kKl).mean_m, 1.2 * best);
+  EXPECT_LE(StatsOf(*eval, Method::kKl).mean_m, best);
+}
+
+TEST(UjiLibTest, PhonesCalibratedOnlineFromTheirQueries) {
+  // Month 01 was recorded with one phone (a Galaxy S3), so the other phone
+  // models are emulated on its real scans: protocol (a)'s queries read
+  // through each simulated phone's transfer (sim::PhoneCatalogue: offset,
+  // gain about -60 dBm, detection threshold), in the order the five test
+  // sets were taken. KL's mean error after a device's first 20 queries, as
+  // they are and with the device learning its levels from its own queries,
+  // against a calibrated phone that hears what it hears (the S3 with the
+  // phone's threshold in the S3's levels: what a phone cannot hear, no
+  // calibration brings back).
+  RFS_LOAD_UJI(uji);
+  auto localizer = LocalizerOf(*uji, kTrain, {}, MapEdit::kNone, 0);
+  ASSERT_TRUE(localizer.ok());
+  const auto queries = testing::WindowsOf(uji->sets, kTest);
+  EvaluationOptions eo;
+  eo.reference_points = uji->points;
+  eo.methods = {Method::kKl};
+  auto mean_after = [&](const std::vector<LabelledQuery>& read,
+                        EvaluationOptions::DeviceLevels levels) {
+    EvaluationOptions o = eo;
+    o.device_levels = levels;
+    auto e = EvaluateQueries(*localizer, read, o);
+    EXPECT_TRUE(e.ok()) << e.status();
+    double sum = 0;
+    int n = 0;
+    const auto& errors = e->methods[0].query_errors_m;
+    for (size_t i = 20; i < errors.size(); ++i) {
+      if (std::isnan(errors[i])) continue;  // No AP the map knows.
+      sum += errors[i];
+      ++n;
+    }
+    return sum / n;
+  };
+  // The queries as a phone reads them; a scan it heard nothing in is not
+  // sent, nor a window of none.
+  auto through = [&](double offset, double gain, double threshold) {
+    std::vector<LabelledQuery> read = queries;
+    for (LabelledQuery& q : read) {
+      for (WifiScan& scan : q.scans) {
+        std::erase_if(scan.readings, [&](WifiReading& r) {
+          r.rssi_dbm = std::round(-60 + gain * (r.rssi_dbm + 60) + offset);
+          return r.rssi_dbm < threshold;
+        });
+      }
+      std::erase_if(q.scans,
+                    [](const WifiScan& s) { return s.readings.empty(); });
+    }
+    std::erase_if(read, [](const LabelledQuery& q) { return q.scans.empty(); });
+    return read;
+  };
+  using Levels = EvaluationOptions::DeviceLevels;
+  struct Phone {
+    const char* name;
+    double offset, gain, threshold;
+    double reference, as_is, calibrated;  // Measured.
+  };
+  const Phone phones[] = {{"phone-b", -8, 1.0, -90, 2.124, 3.739, 2.039},
+                          {"phone-c", 6, 1.05, -94, 0.255, 1.449, 0.384},
+                          {"phone-d", -3, 1.2, -88, 2.561, 3.325, 2.349},
+                          {"phone-e", -10, 0.9, -85, 3.256, 4.413, 3.679}};
+  std::printf(
+      "S3: KL mean after 20 queries %.3f m as it is, %.3f m "
+      "calibrated online\n",
+      mean_after(queries, Levels::kAsIs),
+      mean_after(queries, Levels::kCalibrate));
+  for (const Phone& p : phones) {
+    // What the phone hears, in the S3's levels.
+    const double s3_threshold = (p.threshold + 60 - p.offset) / p.gain - 60;
+    const double reference =
+        mean_after(through(0, 1, s3_threshold), Levels::kAsIs);
+    const auto read = through(p.offset, p.gain, p.threshold);
+    const double a = mean_after(read, Levels::kAsIs);
+    const double c = mean_after(read, Levels::kCalibrate);
+    std::printf(
+        "%s: calibrated %.3f m; as it is %.3f m, calibrated online "
+        "%.3f m (%.2f x)\n",
+        p.name,
+        reference,
+        a,
+        c,
+        c / reference);
+    EXPECT_NEAR(reference, p.reference, 0.05 * p.reference + 0.02) << p.name;
+    EXPECT_NEAR(a, p.as_is, 0.05 * p.as_is + 0.02) << p.name;
+    EXPECT_NEAR(c, p.calibrated, 0.05 * p.calibrated + 0.02) << p.name;
+  }
 }
 
 // Drops the readings of a third of the APs (InTheThird) from the queries, as
@@ -377,6 +469,13 @@ TEST(UjiLibTest, SitesPerVisitDirectionMatter) {
   ASSERT_TRUE(per_visit.ok() && pooled.ok());
   std::printf("visits pooled\n%s", pooled->ToString().c_str());
   for (Method m : AllMethods()) {
+    if (m == Method::kSorensen) {
+      // It compares the query with the scans themselves, which pooling
+      // leaves as they are.
+      EXPECT_DOUBLE_EQ(StatsOf(*per_visit, m).mean_m,
+                       StatsOf(*pooled, m).mean_m);
+      continue;
+    }
     EXPECT_LT(StatsOf(*per_visit, m).mean_m, StatsOf(*pooled, m).mean_m)
         << MethodName(m);
   }

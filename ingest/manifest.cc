@@ -435,6 +435,38 @@ StatusOr<Manifest> ParseManifest(std::string_view text,
     m.groundtruth = g;
   }
 
+  if (const json* levels = r.Object("levels", false)) {
+    ObjectReader c(*levels, "levels", report);
+    CampusLevels l;
+    l.floor_height_m =
+        c.Number("floor_height_m", true, 1, 20).value_or(l.floor_height_m);
+    if (const json* buildings = c.Array("buildings", true)) {
+      for (size_t i = 0; i < buildings->size(); ++i) {
+        const std::string path = "levels.buildings[" + std::to_string(i) + "]";
+        if (!(*buildings)[i].is_object()) {
+          report.AddError(kManifestFile, 0, path, "must be an object");
+          continue;
+        }
+        ObjectReader b((*buildings)[i], path, report);
+        CampusLevels::Building x;
+        x.name = b.String("name", true).value_or("");
+        x.min_x_m = b.Number("min_x_m", true, -1e5, 1e5).value_or(0);
+        x.min_y_m = b.Number("min_y_m", true, -1e5, 1e5).value_or(0);
+        x.max_x_m = b.Number("max_x_m", true, -1e5, 1e5).value_or(0);
+        x.max_y_m = b.Number("max_y_m", true, -1e5, 1e5).value_or(0);
+        x.floors =
+            static_cast<int>(b.Integer("floors", true, 1, 200).value_or(1));
+        if (x.name.empty()) b.Fail("name", "must not be empty");
+        if (!(x.min_x_m < x.max_x_m) || !(x.min_y_m < x.max_y_m))
+          b.Fail("max_x_m", "the footprint needs min < max on both axes");
+        b.Finish();
+        l.buildings.push_back(std::move(x));
+      }
+    }
+    c.Finish();
+    m.levels = l;
+  }
+
   if (const json* files = r.Array("files", true)) {
     std::set<std::string> seen;
     m.files.reserve(files->size());
@@ -553,6 +585,19 @@ std::string ManifestToJson(const Manifest& m) {
     if (!m.groundtruth->source.empty()) gt["source"] = m.groundtruth->source;
     j["groundtruth"] = gt;
   }
+  if (m.levels) {
+    ordered_json buildings = ordered_json::array();
+    for (const auto& b : m.levels->buildings) {
+      buildings.push_back({{"name", b.name},
+                           {"min_x_m", b.min_x_m},
+                           {"min_y_m", b.min_y_m},
+                           {"max_x_m", b.max_x_m},
+                           {"max_y_m", b.max_y_m},
+                           {"floors", b.floors}});
+    }
+    j["levels"] = {{"floor_height_m", m.levels->floor_height_m},
+                   {"buildings", std::move(buildings)}};
+  }
   // Built in place: nlohmann's initializer lists copy every value, which for a
   // 5,000-frame manifest was the largest allocation of an ingest.
   ordered_json& files = j["files"] = ordered_json::array();
@@ -563,6 +608,24 @@ std::string ManifestToJson(const Manifest& m) {
     entry["sha256"] = f.sha256;
   }
   return j.dump(2) + "\n";
+}
+
+std::optional<Level> LevelAt(const CampusLevels& levels,
+                             double x_m,
+                             double y_m,
+                             double z_m) {
+  for (const CampusLevels::Building& b : levels.buildings) {
+    if (x_m < b.min_x_m || x_m > b.max_x_m || y_m < b.min_y_m ||
+        y_m > b.max_y_m)
+      continue;
+    const double f = z_m / levels.floor_height_m;
+    const int floor = static_cast<int>(std::lround(f));
+    if (std::abs(z_m - floor * levels.floor_height_m) > 0.5 || floor < 0 ||
+        floor >= b.floors)
+      return std::nullopt;
+    return Level{b.name, floor};
+  }
+  return std::nullopt;
 }
 
 }  // namespace rfs::ingest

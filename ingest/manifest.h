@@ -85,6 +85,33 @@ struct StartPose {
   double heading_std_deg = 1.0;
 };
 
+// The buildings and floors of a campus the survey's frame spans, so that a
+// ground-truth pose names its building and floor (a walk that changes
+// floors and buildings): a pose is in the building whose footprint (an
+// axis-aligned box of the frame) holds it, on floor round(z /
+// floor_height_m) when z lies within 0.5 m of that floor's height (the
+// body's z is its height above the campus ground floor), and in none
+// outdoors or on a staircase between floors.
+struct CampusLevels {
+  struct Building {
+    std::string name;  // As the surveys' `building` names it.
+    double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;
+    int floors = 1;  // Floors 0 .. floors - 1.
+  };
+  double floor_height_m = 3.5;
+  std::vector<Building> buildings;
+};
+
+// Where a ground-truth position is, by CampusLevels.
+struct Level {
+  std::string building;
+  int floor = 0;
+};
+std::optional<Level> LevelAt(const CampusLevels& levels,
+                             double x_m,
+                             double y_m,
+                             double z_m);
+
 // What groundtruth.csv holds: the pose of `body` ("base" or "camera") in
 // `frame` ("building" for simulations registered to the building, "world" for
 // motion capture or reference SLAM poses).
@@ -115,6 +142,7 @@ struct Manifest {
   std::optional<Georeference> georeference;
   std::optional<StartPose> start_pose;
   std::optional<GroundTruthInfo> groundtruth;
+  std::optional<CampusLevels> levels;
   std::vector<ManifestFile> files;
 
   // The entry of `files` with this path, or null. O(log n) after a first call

@@ -61,6 +61,43 @@ TEST(ManifestTest, JsonRoundTripIsLossless) {
   EXPECT_EQ(back->files.size(), 1u);
 }
 
+TEST(ManifestTest, CampusLevelsRoundTripAndPlaceAPose) {
+  Manifest m = Sample();
+  CampusLevels levels;
+  levels.floor_height_m = 3.5;
+  levels.buildings = {{"A", 0, 0, 60, 20, 4}, {"C", 85, 0, 125, 40, 4}};
+  m.levels = levels;
+  const std::string json = ManifestToJson(m);
+  ValidationReport report;
+  auto back = ParseManifest(json, report);
+  ASSERT_TRUE(back.ok()) << report.ToString();
+  EXPECT_EQ(ManifestToJson(*back), json);
+  ASSERT_TRUE(back->levels);
+  ASSERT_EQ(back->levels->buildings.size(), 2u);
+  EXPECT_EQ(back->levels->buildings[1].name, "C");
+  EXPECT_EQ(back->levels->buildings[1].max_x_m, 125);
+  // A pose on floor 2 of C, one on the stairs between floors, one outdoors.
+  const auto on_floor = LevelAt(*back->levels, 100, 10, 7.0);
+  ASSERT_TRUE(on_floor);
+  EXPECT_EQ(on_floor->building, "C");
+  EXPECT_EQ(on_floor->floor, 2);
+  EXPECT_FALSE(LevelAt(*back->levels, 100, 10, 5.25));
+  EXPECT_FALSE(LevelAt(*back->levels, 70, 10, 0));
+  EXPECT_FALSE(LevelAt(*back->levels, 10, 10, 4 * 3.5));  // No floor 4.
+
+  ValidationReport bad;
+  (void)ParseManifest(R"({"format": "rfsurvey-bundle", "format_version": 1,
+    "survey_id": "s", "start_time_ns": 0, "files": [],
+    "levels": {"floor_height_m": 3.5,
+               "buildings": [{"name": "", "min_x_m": 5, "min_y_m": 0,
+                              "max_x_m": 1, "max_y_m": 2, "floors": 2}]}})",
+                      bad);
+  const std::string text = bad.ToString();
+  EXPECT_NE(text.find("levels.buildings[0].name"), std::string::npos) << text;
+  EXPECT_NE(text.find("levels.buildings[0].max_x_m"), std::string::npos)
+      << text;
+}
+
 TEST(ManifestTest, ReportsEveryProblemWithItsFieldPath) {
   const std::string json = R"({
     "format": "rfsurvey-bundle", "format_version": 2, "survey_id": "bad id",

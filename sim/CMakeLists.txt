@@ -1,7 +1,9 @@
 rfs_add_module(sim
   SOURCES
+    campus.cc
     encoder.cc
     image.cc
+    internal/gaussian_field.cc
     internal/texture.cc
     plot.cc
     radio.cc
@@ -15,6 +17,7 @@ rfs_add_module(sim
 
 rfs_add_tests(sim_test
   SOURCES
+    campus_test.cc
     encoder_test.cc
     plot_test.cc
     radio_test.cc

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <numbers>
 
+#include "sim/internal/gaussian_field.h"
 #include "sim/internal/random.h"
 
 namespace rfs::sim {
@@ -16,51 +18,6 @@ constexpr double kSpeedOfLightMps = 299'792'458.0;
 // The shadowing grid reaches this far beyond the walls (APs and receivers
 // outside the floor).
 constexpr double kFieldMarginM = 12.0;
-
-// A unit-variance Gaussian random field: white noise convolved with a Gaussian
-// kernel of std sigma_cells (separably), normalised by the kernel's L2 norm.
-// Its correlation at distance d is exp(-d^2 / (4 sigma^2)).
-std::vector<float> GaussianField(int nx,
-                                 int ny,
-                                 double sigma_cells,
-                                 uint64_t seed) {
-  const int radius = std::max(1, static_cast<int>(std::ceil(3 * sigma_cells)));
-  std::vector<double> kernel(static_cast<size_t>(2 * radius + 1));
-  double norm2 = 0;
-  for (int i = -radius; i <= radius; ++i) {
-    const double w = std::exp(-0.5 * i * i / (sigma_cells * sigma_cells));
-    kernel[static_cast<size_t>(i + radius)] = w;
-    norm2 += w * w;
-  }
-  for (double& w : kernel) w /= std::sqrt(norm2);
-  const int px = nx + 2 * radius;
-  const int py = ny + 2 * radius;
-  internal::Rng rng(seed);
-  std::vector<double> white(static_cast<size_t>(px) * py);
-  for (double& v : white) v = rng.Normal();
-  // Along x (keeping the padded rows), then along y.
-  std::vector<double> rows(static_cast<size_t>(nx) * py, 0.0);
-  for (int y = 0; y < py; ++y) {
-    for (int x = 0; x < nx; ++x) {
-      double acc = 0;
-      for (int k = 0; k <= 2 * radius; ++k)
-        acc += kernel[static_cast<size_t>(k)] *
-               white[static_cast<size_t>(y) * px + x + k];
-      rows[static_cast<size_t>(y) * nx + x] = acc;
-    }
-  }
-  std::vector<float> out(static_cast<size_t>(nx) * ny);
-  for (int y = 0; y < ny; ++y) {
-    for (int x = 0; x < nx; ++x) {
-      double acc = 0;
-      for (int k = 0; k <= 2 * radius; ++k)
-        acc += kernel[static_cast<size_t>(k)] *
-               rows[static_cast<size_t>(y + k) * nx + x];
-      out[static_cast<size_t>(y) * nx + x] = static_cast<float>(acc);
-    }
-  }
-  return out;
-}
 
 double Cross(const Vector2d& a, const Vector2d& b) {
   return a.x() * b.y() - a.y() * b.x();
@@ -131,11 +88,11 @@ StatusOr<RadioModel> RadioModel::Create(const World& world,
     f.origin_m = lo;
     f.nx = nx;
     f.ny = ny;
-    f.values_db =
-        GaussianField(nx,
-                      ny,
-                      sigma_cells,
-                      internal::StreamSeed(environment_seed, "shadowing", key));
+    f.values_db = internal::GaussianField(
+        nx,
+        ny,
+        sigma_cells,
+        internal::StreamSeed(environment_seed, "shadowing", key));
     for (float& v : f.values_db)
       v = static_cast<float>(v * options.shadowing_std_db);
     m.fields_.push_back(std::move(f));
@@ -193,31 +150,101 @@ double RadioModel::MeanRssiDbm(size_t ap, const Vector3d& receiver_m) const {
 
 WifiScan RadioModel::Scan(Time t,
                           const Vector3d& receiver_m,
-                          uint64_t noise_seed) const {
+                          uint64_t noise_seed,
+                          const PhoneModel* phone) const {
+  std::vector<double> mean(aps_.size());
+  for (size_t i = 0; i < aps_.size(); ++i) mean[i] = MeanRssiDbm(i, receiver_m);
+  return ScanFromMeans(t, aps_, mean, options_, noise_seed, phone);
+}
+
+Status PhoneModel::Validate() const {
+  if (name.empty()) return InvalidArgumentError("needs a name", "phone.name");
+  if (!(std::abs(offset_db) <= 40))
+    return InvalidArgumentError("must be within [-40, 40] dB",
+                                "phone.offset_db");
+  if (!(gain >= 0.5 && gain <= 2))
+    return InvalidArgumentError("must be within [0.5, 2]", "phone.gain");
+  if (!(detection_threshold_dbm >= -119 && detection_threshold_dbm <= -30))
+    return InvalidArgumentError("must be within [-119, -30] dBm",
+                                "phone.detection_threshold_dbm");
+  return Status::Ok();
+}
+
+std::vector<PhoneModel> PhoneCatalogue() {
+  return {{"phone-a", 0, 1.0, -92},
+          {"phone-b", -8, 1.0, -90},
+          {"phone-c", 6, 1.05, -94},
+          {"phone-d", -3, 1.2, -88},
+          {"phone-e", -10, 0.9, -85}};
+}
+
+StatusOr<PhoneModel> ParsePhoneModel(std::string_view spec) {
+  for (const PhoneModel& p : PhoneCatalogue()) {
+    if (p.name == spec) return p;
+  }
+  std::vector<std::string> parts;
+  size_t start = 0;
+  while (true) {
+    const size_t colon = spec.find(':', start);
+    parts.emplace_back(spec.substr(start, colon - start));
+    if (colon == std::string_view::npos) break;
+    start = colon + 1;
+  }
+  std::string names;
+  for (const PhoneModel& p : PhoneCatalogue())
+    names += (names.empty() ? "" : ", ") + p.name;
+  const auto bad = [&] {
+    return InvalidArgumentError("'" + std::string(spec) +
+                                    "' is neither a known phone (" + names +
+                                    ") nor NAME:OFFSET_DB:GAIN:THRESHOLD_DBM",
+                                "phones");
+  };
+  if (parts.size() != 4) return bad();
+  PhoneModel p;
+  p.name = parts[0];
+  double* fields[] = {&p.offset_db, &p.gain, &p.detection_threshold_dbm};
+  for (int i = 0; i < 3; ++i) {
+    char* end = nullptr;
+    *fields[i] = std::strtod(parts[i + 1].c_str(), &end);
+    if (parts[i + 1].empty() || *end != '\0') return bad();
+  }
+  RFS_RETURN_IF_ERROR(p.Validate());
+  return p;
+}
+
+WifiScan ScanFromMeans(Time t,
+                       const std::vector<AccessPoint>& aps,
+                       const std::vector<double>& mean_dbm,
+                       const RadioOptions& options,
+                       uint64_t noise_seed,
+                       const PhoneModel* phone) {
   internal::Rng rng(noise_seed);
-  auto quantise = [this](double v) {
-    return options_.integer_dbm ? std::round(v) : v;
+  auto quantise = [&](double v) {
+    return options.integer_dbm ? std::round(v) : v;
   };
   const double noise =
-      std::clamp(quantise(options_.noise_floor_dbm +
-                          options_.noise_floor_std_db * rng.Normal()),
+      std::clamp(quantise(options.noise_floor_dbm +
+                          options.noise_floor_std_db * rng.Normal()),
                  -149.0,
                  -1.0);
+  const double threshold =
+      phone ? phone->detection_threshold_dbm : options.sensitivity_dbm;
   WifiScan scan{t, {}};
-  for (size_t i = 0; i < aps_.size(); ++i) {
+  for (size_t i = 0; i < aps.size(); ++i) {
     // Every AP draws its numbers whether heard or not, so one AP's fate never
     // shifts another's noise.
     const double n = rng.Normal();
-    const bool lost = rng.Bernoulli(options_.miss_probability);
-    const double rssi = quantise(MeanRssiDbm(i, receiver_m) +
-                                 options_.temporal_noise_std_db * n);
-    if (lost || rssi < options_.sensitivity_dbm) continue;
+    const bool lost = rng.Bernoulli(options.miss_probability);
+    double rssi = mean_dbm[i] + options.temporal_noise_std_db * n;
+    if (phone) rssi = -60 + phone->gain * (rssi + 60) + phone->offset_db;
+    rssi = quantise(rssi);
+    if (lost || rssi < threshold) continue;
     WifiReading r;
-    r.bssid = aps_[i].bssid;
-    r.ssid = aps_[i].ssid;
-    r.freq_mhz = aps_[i].freq_mhz;
+    r.bssid = aps[i].bssid;
+    r.ssid = aps[i].ssid;
+    r.freq_mhz = aps[i].freq_mhz;
     r.rssi_dbm = std::min(rssi, -1.0);
-    r.noise_dbm = noise;
+    if (options.report_noise && !phone) r.noise_dbm = noise;
     scan.readings.push_back(std::move(r));
   }
   return scan;

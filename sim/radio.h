@@ -3,6 +3,8 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/records.h"
@@ -51,9 +53,51 @@ struct RadioOptions {
   double miss_probability = 0.03;
   // Round RSSI and noise to whole dBm, as NetStumbler reports them.
   bool integer_dbm = true;
+  // Whether scans report noise_dbm (NetStumbler does; phones and most
+  // scanners of today report RSSI only).
+  bool report_noise = true;
 
   Status Validate() const;
 };
+
+// A phone's WiFi receiver as a localiser sees it: it reports
+//   rssi' = -60 + gain * (rssi + 60) + offset_db
+// for a true rssi (dBm), rounded, and hears only readings at or above its
+// detection threshold; it reports no noise level. Phones of different makes
+// differ by several dB in all three (antennas, front ends, firmware
+// calibration), which is why a fingerprint map surveyed with one scanner
+// must be calibrated to another.
+struct PhoneModel {
+  std::string name;
+  double offset_db = 0;
+  double gain = 1;  // About -60 dBm.
+  double detection_threshold_dbm = -92;
+
+  // InvalidArgument naming the field ("phone.gain").
+  Status Validate() const;
+};
+
+// The phones `rfsurvey simulate --phones` knows by name (docs/simulator.md):
+// phone-a (the survey scanner's levels), phone-b (-8 dB), phone-c (+6 dB,
+// gain 1.05), phone-d (-3 dB, gain 1.2, a -88 dBm threshold) and phone-e
+// (-10 dB, gain 0.9, -85 dBm).
+std::vector<PhoneModel> PhoneCatalogue();
+// A catalogue name, or NAME:OFFSET_DB:GAIN:THRESHOLD_DBM for another phone.
+// InvalidArgument naming the choices otherwise.
+StatusOr<PhoneModel> ParsePhoneModel(std::string_view spec);
+
+// One scan at time t from the expected received power of every AP
+// (`mean_dbm[i]` for aps[i]): each AP heard draws N(0,
+// temporal_noise_std_db^2) and is lost with miss_probability; readings below
+// sensitivity_dbm (or, with a phone, below its threshold after its transfer)
+// are not heard. The noise comes from `noise_seed` only; every AP draws its
+// numbers whether heard or not, so one AP's fate never shifts another's.
+WifiScan ScanFromMeans(Time t,
+                       const std::vector<AccessPoint>& aps,
+                       const std::vector<double>& mean_dbm,
+                       const RadioOptions& options,
+                       uint64_t noise_seed,
+                       const PhoneModel* phone = nullptr);
 
 // Free-space path loss at 1 m for a carrier frequency, dB (40.2 at 2437 MHz).
 double FreeSpaceLossAt1mDb(int freq_mhz);
@@ -79,11 +123,12 @@ class RadioModel {
   double WallLossDb(size_t ap, const Eigen::Vector2d& receiver_m) const;
   double ShadowingDb(size_t ap, const Eigen::Vector2d& point_m) const;
 
-  // One scan at time t: every AP heard, in access_points() order. The noise
-  // comes from `noise_seed` only.
+  // One scan at time t: every AP heard, in access_points() order, by the
+  // survey's scanner or by `phone` (ScanFromMeans).
   WifiScan Scan(Time t,
                 const Eigen::Vector3d& receiver_m,
-                uint64_t noise_seed) const;
+                uint64_t noise_seed,
+                const PhoneModel* phone = nullptr) const;
 
  private:
   struct Field {

@@ -371,4 +371,17 @@ Rigid2d InterpolatePose(const std::vector<TruthSample>& truth, Time t) {
   return Interpolate(a.building_T_base, b.building_T_base, f);
 }
 
+double InterpolateHeight(const std::vector<TruthSample>& truth, Time t) {
+  if (t <= truth.front().t) return truth.front().z_m;
+  if (t >= truth.back().t) return truth.back().z_m;
+  const auto it = std::lower_bound(
+      truth.begin(), truth.end(), t, [](const TruthSample& s, Time x) {
+        return s.t < x;
+      });
+  const TruthSample& b = *it;
+  const TruthSample& a = *(it - 1);
+  const double f = (t - a.t).seconds() / std::max(1e-12, (b.t - a.t).seconds());
+  return a.z_m + f * (b.z_m - a.z_m);
+}
+
 }  // namespace rfs::sim

@@ -99,6 +99,9 @@ struct TruthSample {
   Time t;
   Rigid2d building_T_base;
   double distance_m = 0;
+  // Height of the base above the ground floor (campus worlds: its floor's
+  // height, or between two on stairs); 0 on one floor.
+  double z_m = 0;
 };
 
 struct DriveResult {
@@ -125,6 +128,8 @@ StatusOr<DriveResult> SimulateDrive(const World& world,
 // The true pose at t, interpolated between samples (clamped at the ends).
 // `truth` must be non-empty and sorted by time.
 Rigid2d InterpolatePose(const std::vector<TruthSample>& truth, Time t);
+// The same for the height z_m.
+double InterpolateHeight(const std::vector<TruthSample>& truth, Time t);
 
 }  // namespace rfs::sim
 

@@ -126,6 +126,100 @@ std::string FormatXy(const Eigen::Vector3d& p) {
   return buf;
 }
 
+// The floor plan a campus survey drives on (the robot's building and floor;
+// a walk's ground floor of the first building, for the summary), and the
+// building's index (-1 for a walk).
+StatusOr<World> CampusFloor(const Campus& campus,
+                            const SimulationOptions& o,
+                            bool robot,
+                            int& building) {
+  building = -1;
+  if (!robot) return campus.buildings.front().floor_plans.front();
+  building = FindCampusBuilding(campus, o.campus_building);
+  if (building < 0) {
+    std::string names;
+    for (const CampusBuilding& b : campus.buildings)
+      names += (names.empty() ? "" : ", ") + b.name;
+    return InvalidArgumentError("'" + o.campus_building +
+                                    "' is not a building of " + campus.name +
+                                    " (" + names + ")",
+                                "campus_building");
+  }
+  const CampusBuilding& b = campus.buildings[building];
+  if (o.campus_floor >= b.floors) {
+    return InvalidArgumentError("building " + b.name + " has floors 0 to " +
+                                    std::to_string(b.floors - 1),
+                                "campus_floor");
+  }
+  return b.floor_plans[o.campus_floor];
+}
+
+std::string DefaultSurveyId(const SimulationOptions& o) {
+  const bool robot = o.kind == SurveyKind::kRobot;
+  std::string id = "sim-" + o.world;
+  if (IsCampus(o.world) && robot) {
+    id += "-" + o.campus_building + "-f" + std::to_string(o.campus_floor);
+  }
+  id += (robot ? "" : "-walk") + std::string("-s") + std::to_string(o.seed);
+  if (o.phone) id += "-" + o.phone->name;
+  return id;
+}
+
+// What scans a survey: a floor's radio model or a campus's.
+struct ScanSource {
+  RadioEnvironment env;
+  std::optional<RadioModel> floor;
+  std::optional<CampusRadioModel> campus;
+
+  WifiScan Scan(Time t,
+                const Eigen::Vector3d& receiver_m,
+                uint64_t noise_seed,
+                const PhoneModel* phone) const {
+    return campus ? campus->Scan(t, receiver_m, noise_seed, phone)
+                  : floor->Scan(t, receiver_m, noise_seed, phone);
+  }
+};
+
+StatusOr<ScanSource> MakeScanSource(const World& world,
+                                    const Campus* campus,
+                                    const SimulationOptions& o) {
+  ScanSource source;
+  const uint64_t env_seed = o.environment_seed.value_or(o.seed);
+  if (campus == nullptr) {
+    source.env = MakeRadioEnvironment(world, o);
+    RFS_ASSIGN_OR_RETURN(
+        source.floor,
+        RadioModel::Create(world, source.env.access_points, o.radio, env_seed));
+    return source;
+  }
+  // The AP change as on a floor, over the campus's access points (their
+  // positions with absolute heights), carried back to them by BSSID.
+  World all;
+  all.min_m = campus->min_m;
+  all.max_m = campus->max_m;
+  for (const CampusAccessPoint& ap : campus->access_points)
+    all.access_points.push_back(ap.ap);
+  source.env = MakeRadioEnvironment(all, o);
+  std::vector<CampusAccessPoint> aps;
+  for (const AccessPoint& changed : source.env.access_points) {
+    for (const CampusAccessPoint& ap : campus->access_points) {
+      if (ap.ap.bssid != changed.bssid) continue;
+      aps.push_back(ap);
+      aps.back().ap = changed;
+    }
+  }
+  CampusRadioOptions radio = o.campus_radio;
+  radio.radio = o.radio;
+  radio.radio.shadowing_cell_m = std::max(radio.radio.shadowing_cell_m, 1.0);
+  radio.radio.shadowing_correlation_m = std::max(
+      radio.radio.shadowing_correlation_m, radio.radio.shadowing_cell_m);
+  radio.radio.report_noise = false;
+  RFS_ASSIGN_OR_RETURN(
+      source.campus,
+      CampusRadioModel::Create(*campus, std::move(aps), radio, env_seed));
+  return source;
+}
+
 }  // namespace
 
 std::string_view SurveyKindName(SurveyKind kind) {
@@ -192,6 +286,10 @@ Status SimulationOptions::Validate() const {
   RFS_RETURN_IF_ERROR(drive.Validate());
   RFS_RETURN_IF_ERROR(radio.Validate());
   RFS_RETURN_IF_ERROR(walk.Validate());
+  RFS_RETURN_IF_ERROR(campus_radio.Validate());
+  if (phone) RFS_RETURN_IF_ERROR(phone->Validate());
+  if (!(campus_floor >= 0 && campus_floor <= 200))
+    return bad("campus_floor", "must be within [0, 200]");
   return Status::Ok();
 }
 
@@ -239,7 +337,17 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
                                     const ProgressFn& progress) {
   const auto wall_start = std::chrono::steady_clock::now();
   RFS_RETURN_IF_ERROR(o.Validate());
-  RFS_ASSIGN_OR_RETURN(World world, MakeWorld(o.world));
+  const bool robot = o.kind == SurveyKind::kRobot;
+  std::optional<Campus> campus;
+  int campus_building = -1;
+  World world;
+  if (IsCampus(o.world)) {
+    RFS_ASSIGN_OR_RETURN(campus, MakeCampus(o.world));
+    RFS_ASSIGN_OR_RETURN(world,
+                         CampusFloor(*campus, o, robot, campus_building));
+  } else {
+    RFS_ASSIGN_OR_RETURN(world, MakeWorld(o.world));
+  }
   if (o.building_T_start || !o.poster_texts.empty()) {
     if (o.building_T_start) world.building_T_start = *o.building_T_start;
     for (const auto& [id, text] : o.poster_texts) {
@@ -259,20 +367,16 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
   auto report = [&](double f) {
     if (progress) progress(std::clamp(f, 0.0, 1.0));
   };
-  const bool robot = o.kind == SurveyKind::kRobot;
   const uint64_t env_seed = o.environment_seed.value_or(o.seed);
   const Time t0 =
       robot ? o.start_time : o.start_time + Duration::FromNs(kDayNs);
 
   SimulationResult result;
   SimulationSummary& s = result.summary;
-  s.world = world.name;
+  s.world = campus && !robot ? campus->name : world.name;
   s.kind = o.kind;
   s.duration_s = o.duration_s;
-  s.survey_id = !o.survey_id.empty()
-                    ? o.survey_id
-                    : "sim-" + world.name + (robot ? "" : "-walk") + "-s" +
-                          std::to_string(o.seed);
+  s.survey_id = !o.survey_id.empty() ? o.survey_id : DefaultSurveyId(o);
 
   // Motion: the robot's drive or the person's walk.
   std::unique_ptr<RgbdRenderer> renderer;
@@ -290,24 +394,33 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
     s.collisions = drive.collisions;
     s.corner_turns = drive.corner_turns;
     s.avoidance_turns = drive.avoidance_turns;
+  } else if (campus) {
+    RFS_ASSIGN_OR_RETURN(
+        result.truth,
+        SimulateRouteWalk(
+            campus->walk_route_m, o.walk, o.duration_s, t0, o.seed));
+    s.distance_m = result.truth.back().distance_m;
   } else {
     RFS_ASSIGN_OR_RETURN(result.truth,
                          SimulateWalk(world, o.walk, o.duration_s, t0, o.seed));
     s.distance_m = result.truth.back().distance_m;
   }
+  if (campus && robot) {
+    for (TruthSample& t : result.truth)
+      t.z_m = o.campus_floor * campus->floor_height_m;
+  }
   report(robot ? 0.06 : 0.3);
 
   // Radio.
-  RadioEnvironment env = MakeRadioEnvironment(world, o);
-  s.changed_bssid = env.changed_bssid;
-  s.change_description = env.change_description;
-  RFS_ASSIGN_OR_RETURN(
-      const RadioModel radio,
-      RadioModel::Create(world, env.access_points, o.radio, env_seed));
-  result.access_points = env.access_points;
-  s.access_points = static_cast<int>(env.access_points.size());
+  RFS_ASSIGN_OR_RETURN(const ScanSource radio,
+                       MakeScanSource(world, campus ? &*campus : nullptr, o));
+  s.changed_bssid = radio.env.changed_bssid;
+  s.change_description = radio.env.change_description;
+  result.access_points = radio.env.access_points;
+  s.access_points = static_cast<int>(radio.env.access_points.size());
   const double antenna_m =
       robot ? o.robot_antenna_height_m : o.walk.laptop_height_m;
+  const PhoneModel* phone = o.phone ? &*o.phone : nullptr;
   std::vector<WifiScan> scans;
   {
     internal::Rng timing(
@@ -319,12 +432,14 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
       if (ts > o.duration_s) break;
       const Time t = t0 + Duration::FromSeconds(ts);
       const Rigid2d pose = InterpolatePose(result.truth, t);
-      const Eigen::Vector3d rx(pose.x(), pose.y(), antenna_m);
+      const Eigen::Vector3d rx(
+          pose.x(), pose.y(), InterpolateHeight(result.truth, t) + antenna_m);
       WifiScan scan = radio.Scan(
           t,
           rx,
           StreamSeed(
-              o.seed, robot ? "wifi" : "walk-wifi", static_cast<uint64_t>(k)));
+              o.seed, robot ? "wifi" : "walk-wifi", static_cast<uint64_t>(k)),
+          phone);
       for (const WifiReading& r : scan.readings) heard.insert(r.bssid);
       s.wifi_readings += static_cast<int64_t>(scan.readings.size());
       scans.push_back(std::move(scan));
@@ -338,17 +453,29 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
     const double period = 1.0 / o.groundtruth_rate_hz;
     for (int64_t k = 0; k * period <= o.duration_s + 1e-9; ++k) {
       const Time t = t0 + Duration::FromSeconds(k * period);
-      groundtruth.push_back(
-          {t, Rigid3d::FromRigid2(InterpolatePose(result.truth, t))});
+      Rigid3d pose = Rigid3d::FromRigid2(InterpolatePose(result.truth, t));
+      const double z = InterpolateHeight(result.truth, t);
+      if (z != 0) {
+        pose = Rigid3d(
+            Eigen::Vector3d(pose.translation().x(), pose.translation().y(), z),
+            pose.rotation());
+      }
+      groundtruth.push_back({t, pose});
     }
   }
 
   // The manifest.
   ingest::Manifest m;
   m.survey_id = SurveyId(s.survey_id);
-  m.robot_id = robot ? "sim-wheelchair" : "sim-laptop";
+  m.robot_id = robot ? "sim-wheelchair"
+                     : (o.phone ? "sim-" + o.phone->name : "sim-laptop");
   m.building = "sim-" + world.name;
   m.floor = "3";
+  if (campus) {
+    m.levels = LevelsOf(*campus);
+    m.building = robot ? campus->buildings[campus_building].name : "";
+    m.floor = robot ? std::to_string(o.campus_floor) : "";
+  }
   m.start_time = t0;
   m.created_by = "rfsurvey simulate " + std::string(VersionString()) +
                  " (world " + world.name + ", " +
@@ -358,7 +485,7 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
                  (o.ap_change == ApChange::kNone
                       ? std::string()
                       : ", AP " + std::string(ApChangeName(o.ap_change))) +
-                 ")";
+                 (o.phone ? ", phone " + o.phone->name : std::string()) + ")";
   if (robot) {
     ingest::RgbdSensor rgbd;
     rgbd.rgb = o.rgbd.rgb;

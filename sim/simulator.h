@@ -14,6 +14,7 @@
 #include "core/status.h"
 #include "core/time.h"
 #include "ingest/manifest.h"
+#include "sim/campus.h"
 #include "sim/radio.h"
 #include "sim/rgbd_renderer.h"
 #include "sim/robot.h"
@@ -46,7 +47,19 @@ StatusOr<ApChange> ParseApChange(std::string_view text);
 // Everything a simulated survey depends on. The same options give a
 // byte-identical bundle.
 struct SimulationOptions {
-  std::string world = "office";  // A name MakeWorld knows.
+  // A name MakeWorld knows, or a campus's (MakeCampus).
+  std::string world = "office";
+  // On a campus: the building (its name) and floor the robot surveys; a
+  // next-day walk crosses every building and floor.
+  std::string campus_building;
+  int campus_floor = 0;
+  // On a campus: the losses of floors and outer walls (its `radio` is
+  // `radio` below, with 1 m shadowing cells at least and, as phones and
+  // today's scanners do, no noise level reported).
+  CampusRadioOptions campus_radio;
+  // The phone that scans a next-day walk (its offset, gain and detection
+  // threshold); unset, the survey's own scanner.
+  std::optional<PhoneModel> phone;
   SurveyKind kind = SurveyKind::kRobot;
   double duration_s = 360;
   // Seeds every random stream of the run (sensor noise, motion, scan timing).
@@ -82,7 +95,9 @@ struct SimulationOptions {
   // The robot survey's start (a next-day walk starts 24 h later).
   Time start_time =
       Time::FromNs(1'336'989'600'000'000'000);  // 2012-05-14 10:00Z
-  // Empty: "sim-<world>-s<seed>" or "sim-<world>-walk-s<seed>".
+  // Empty: "sim-<world>-s<seed>" or "sim-<world>-walk-s<seed>" (on a
+  // campus "sim-campus-<building>-f<floor>-s<seed>"; a phone's walk ends in
+  // "-<phone>").
   std::string survey_id;
   // The robot's start instead of the world's (e.g. facing a QR code, the
   // procedure that registers a survey from its first seconds).
@@ -136,8 +151,12 @@ struct SimulationResult {
 using ProgressFn = std::function<void(double fraction)>;
 
 // Simulates a survey and writes it as a bundle (rfs::ingest::BundleWriter) to
-// `output`. Errors: InvalidArgument for bad options (naming the field),
-// NotFound for an unknown world, IoError when the bundle cannot be written.
+// `output`. On a campus the manifest names the survey's building and floor
+// (a robot's) and describes the campus (`levels`), and the ground truth's z
+// is the base's height above the ground floor. Errors: InvalidArgument for
+// bad options (naming the field, "campus_building" for a building the
+// campus lacks), NotFound for an unknown world, IoError when the bundle
+// cannot be written.
 StatusOr<SimulationResult> Simulate(const SimulationOptions& options,
                                     const std::filesystem::path& output,
                                     const ProgressFn& progress = {});

@@ -32,13 +32,26 @@ StatusOr<std::vector<TruthSample>> SimulateWalk(const World& world,
                                                 double duration_s,
                                                 Time start,
                                                 uint64_t seed) {
-  RFS_RETURN_IF_ERROR(options.Validate());
-  if (!(duration_s > 0 && duration_s <= 24 * 3600))
-    return InvalidArgumentError("must be within (0, 86400] s", "duration_s");
-  const auto& route = world.walk_route_m;
+  std::vector<Eigen::Vector3d> route;
+  for (const Eigen::Vector2d& p : world.walk_route_m)
+    route.emplace_back(p.x(), p.y(), 0.0);
   if (route.size() < 2)
     return InvalidArgumentError("the world has no walk route",
                                 "world.walk_route_m");
+  return SimulateRouteWalk(route, options, duration_s, start, seed);
+}
+
+StatusOr<std::vector<TruthSample>> SimulateRouteWalk(
+    const std::vector<Eigen::Vector3d>& route,
+    const WalkOptions& options,
+    double duration_s,
+    Time start,
+    uint64_t seed) {
+  RFS_RETURN_IF_ERROR(options.Validate());
+  if (!(duration_s > 0 && duration_s <= 24 * 3600))
+    return InvalidArgumentError("must be within (0, 86400] s", "duration_s");
+  if (route.size() < 2)
+    return InvalidArgumentError("needs at least 2 waypoints", "walk route");
   internal::Rng rng(internal::StreamSeed(seed, "walk"));
   const double dt = options.sample_period_s;
   const int64_t samples =
@@ -55,16 +68,21 @@ StatusOr<std::vector<TruthSample>> SimulateWalk(const World& world,
   double speed = leg_speed();
   double pause_left = 0;
   double walked = 0;
+  double heading = 0;
   std::vector<TruthSample> out;
   out.reserve(static_cast<size_t>(samples) + 1);
   for (int64_t k = 0; k <= samples; ++k) {
-    const Eigen::Vector2d a = route[from];
-    const Eigen::Vector2d b = route[to];
+    const Eigen::Vector3d a = route[from];
+    const Eigen::Vector3d b = route[to];
     const double len = (b - a).norm();
-    const Eigen::Vector2d dir = (b - a) / len;
+    const Eigen::Vector3d dir = (b - a) / len;
+    if (dir.head<2>().squaredNorm() > 1e-12)
+      heading = std::atan2(dir.y(), dir.x());
+    const Eigen::Vector3d p = a + along * dir;
     out.push_back({start + Duration::FromNs(std::llround(k * dt * 1e9)),
-                   Rigid2d(a + along * dir, std::atan2(dir.y(), dir.x())),
-                   walked});
+                   Rigid2d(p.head<2>(), heading),
+                   walked,
+                   p.z()});
     double step = dt;
     if (pause_left > 0) {
       const double used = std::min(pause_left, step);

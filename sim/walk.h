@@ -1,6 +1,7 @@
 #ifndef RFS_SIM_WALK_H_
 #define RFS_SIM_WALK_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
 
@@ -38,6 +39,17 @@ StatusOr<std::vector<TruthSample>> SimulateWalk(const World& world,
                                                 double duration_s,
                                                 Time start,
                                                 uint64_t seed);
+
+// The same along a route in three dimensions (a campus's: z the height of
+// the floor walked, changing on stairs); the truth's z_m follows it and the
+// heading the leg's horizontal direction (the last one on a vertical leg).
+// InvalidArgument for bad options or fewer than 2 waypoints.
+StatusOr<std::vector<TruthSample>> SimulateRouteWalk(
+    const std::vector<Eigen::Vector3d>& route,
+    const WalkOptions& options,
+    double duration_s,
+    Time start,
+    uint64_t seed);
 
 }  // namespace rfs::sim
 

@@ -30,6 +30,9 @@ struct Wall {
   WallLook look = WallLook::kFeatureRich;
   // Radio loss of one crossing, dB (drywall 3-4, brick or concrete 6-12).
   double attenuation_db = 3.5;
+  // A building's outer wall (campus worlds): its loss depends on the
+  // frequency (CampusRadioModel) and attenuation_db is its 2.4 GHz value.
+  bool exterior = false;
 };
 
 // A QR landmark poster on a wall face. Its text is FormatQrLandmark(landmark):

@@ -27,13 +27,15 @@ StatusOr<std::vector<DatasetSetData>> LoadUjiLib(
       ReferenceScan r;
       r.scan = s.scan;
       r.position_m = Eigen::Vector2d(s.x_m, s.y_m);
-      r.floor = s.building * 1000 + s.floor;
+      r.building = std::to_string(s.building);
+      r.floor = s.floor;
       r.passage = s.visit;
       auto [it, inserted] =
           window_index.insert({s.window, data.windows.size()});
       if (inserted) {
         LabelledQuery q;
         q.position_m = r.position_m;
+        q.building = r.building;
         q.floor = r.floor;
         q.label = set.name + " window " + std::to_string(s.window);
         data.windows.push_back(std::move(q));

@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   o.horus.model = (HorusModel)(int)Env("HM", 0);
   o.horus.unheard_density_per_db = Env("HEPS", o.horus.unheard_density_per_db);
   o.horus.k = (int)Env("HK", o.horus.k);
+  o.sorensen.k = (int)Env("SK", o.sorensen.k);
   ReferenceMapOptions ro;
   ro.histogram.bin_width_db = Env("BIN", 2.0);
   std::string which = argc > 1 ? argv[1] : "ab";
@@ -62,7 +63,8 @@ int main(int argc, char** argv) {
     for (const auto& p : eo.reference_points)
       seen = seen || (p.floor == q.floor &&
                       (p.position_m - q.position_m).norm() < 1e-6);
-    if (!seen) eo.reference_points.push_back({q.position_m, q.floor});
+    if (!seen)
+      eo.reference_points.push_back({q.position_m, q.building, q.floor});
   }
   if (const char* m = std::getenv("METHODS")) {
     eo.methods.clear();

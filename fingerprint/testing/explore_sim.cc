@@ -32,7 +32,7 @@ int main() {
   }
   rfs::sim::SimulationOptions wo = so;
   wo.kind = rfs::sim::SurveyKind::kNextDayWalk;
-  wo.seed = 2;
+  wo.seed = static_cast<uint64_t>(Env("WALK", 2));
   wo.duration_s = 600;
   auto walk = rfs::fingerprint::testing::SimulateSurvey(wo, tmp.path());
   std::printf(
@@ -44,14 +44,22 @@ int main() {
       walk->scans.size());
   MapBuilderOptions mo;
   mo.floor = 3;
-  mo.window_s = Env("WIN", 20);
-  mo.site_spacing_m = Env("SPACING", 2);
+  mo.window_s = Env("WIN", mo.window_s);
+  mo.site_spacing_m = Env("SPACING", mo.site_spacing_m);
   auto map = BuildFingerprintMap(survey->truth, survey->scans, mo);
   std::printf("%s\n", map->summary.ToString().c_str());
   LocalizerOptions o;
   o.kl.k = (int)Env("K", o.kl.k);
   o.kl.kernel_sigma = Env("SIGMA", o.kl.kernel_sigma);
   o.kl.site_only_cap = Env("SOCAP", o.kl.site_only_cap);
+  o.sorensen.k = (int)Env("SK", o.sorensen.k);
+  if (Env("QBW", -1) >= 0) {
+    SmoothingOptions q = o.kl.smoothing;
+    q.kde_bandwidth_db = Env("QBW", q.kde_bandwidth_db);
+    q.not_heard_prior = Env("QNHP", q.not_heard_prior);
+    q.heard_prior = Env("QHP", q.heard_prior);
+    o.kl.single_scan_smoothing = q;
+  }
   auto loc = Localizer::Create(map->map, o);
   auto world = rfs::sim::MakeWorld("office");
   auto all = rfs::fingerprint::testing::WalkQueries(

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <limits>
 
+#include "fingerprint/map_change.h"
 #include "ingest/bundle_reader.h"
+#include "sim/campus.h"
 
 namespace rfs::fingerprint::testing {
 
@@ -13,7 +15,8 @@ StatusOr<SimulatedSurvey> SimulateSurvey(
   options.frame_rate_hz = 0.02;
   const std::filesystem::path bundle =
       work_dir / (std::string(sim::SurveyKindName(options.kind)) + "-" +
-                  std::to_string(options.seed) + ".tar");
+                  std::to_string(options.seed) +
+                  (options.phone ? "-" + options.phone->name : "") + ".tar");
   RFS_ASSIGN_OR_RETURN(sim::SimulationResult result,
                        sim::Simulate(options, bundle));
   ingest::MemorySink sink;
@@ -26,9 +29,60 @@ StatusOr<SimulatedSurvey> SimulateSurvey(
   SimulatedSurvey out;
   out.summary = result.summary;
   out.scans = std::move(sink.wifi_scans);
-  for (const GroundTruthPose& p : sink.groundtruth)
+  out.manifest = sink.manifest;
+  for (const GroundTruthPose& p : sink.groundtruth) {
     out.truth.push_back({p.t, p.reference_T_body.ToRigid2()});
+    out.truth_z.push_back(p.reference_T_body.translation().z());
+  }
   return out;
+}
+
+std::vector<std::optional<PoseLevel>> PoseLevels(const SimulatedSurvey& walk) {
+  std::vector<std::optional<PoseLevel>> out(walk.truth.size());
+  if (!walk.manifest.levels) return out;
+  for (size_t i = 0; i < walk.truth.size(); ++i) {
+    const Eigen::Vector2d p = walk.truth[i].map_T_base.translation();
+    const auto level =
+        ingest::LevelAt(*walk.manifest.levels, p.x(), p.y(), walk.truth_z[i]);
+    if (level) out[i] = PoseLevel{level->building, level->floor};
+  }
+  return out;
+}
+
+StatusOr<FingerprintMap> SimulateCampusMap(
+    uint64_t environment_seed,
+    uint64_t seed,
+    double survey_s,
+    const std::filesystem::path& work_dir,
+    const MapBuilderOptions& map_options) {
+  RFS_ASSIGN_OR_RETURN(const sim::Campus campus, sim::MakeCampus("campus"));
+  std::vector<FingerprintMap> maps;
+  for (const sim::CampusBuilding& b : campus.buildings) {
+    for (int f = 0; f < b.floors; ++f) {
+      sim::SimulationOptions o;
+      o.world = "campus";
+      o.campus_building = b.name;
+      o.campus_floor = f;
+      o.duration_s = survey_s;
+      o.seed = seed + maps.size();
+      o.environment_seed = environment_seed;
+      o.drive.mode = sim::NavigationMode::kScripted;
+      RFS_ASSIGN_OR_RETURN(SimulatedSurvey survey, SimulateSurvey(o, work_dir));
+      MapBuilderOptions mo = map_options;
+      mo.building = b.name;
+      mo.floor = f;
+      RFS_ASSIGN_OR_RETURN(MapBuildResult built,
+                           BuildFingerprintMap(survey.truth, survey.scans, mo));
+      maps.push_back(std::move(built.map));
+    }
+  }
+  // The surveys are of different floors: nothing pools, each site keeps
+  // its building and floor.
+  CombineOptions combine;
+  combine.weighting = CombineWeighting::kChosen;
+  combine.weights.assign(maps.size(), 1.0);
+  RFS_ASSIGN_OR_RETURN(CombinedMap combined, CombineMaps(maps, combine));
+  return std::move(combined.map);
 }
 
 std::vector<LabelledQuery> WalkQueries(const SimulatedSurvey& walk,

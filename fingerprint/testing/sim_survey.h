@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,8 +20,10 @@ namespace rfs::fingerprint::testing {
 // of the base (building frame) and the WiFi scans.
 struct SimulatedSurvey {
   std::vector<StampedPose2d> truth;
+  std::vector<double> truth_z;  // Each pose's height (campus worlds).
   std::vector<WifiScan> scans;
   sim::SimulationSummary summary;
+  ingest::Manifest manifest;
 };
 
 // Simulates a survey into a bundle under `work_dir` (RGB-D frames at a token
@@ -34,6 +37,23 @@ StatusOr<SimulatedSurvey> SimulateSurvey(sim::SimulationOptions options,
 std::vector<LabelledQuery> WalkQueries(const SimulatedSurvey& walk,
                                        double window_s,
                                        double step_s);
+
+// Each pose's building and floor by the manifest's campus levels (none
+// outdoors, on stairs, or without levels).
+std::vector<std::optional<PoseLevel>> PoseLevels(const SimulatedSurvey& walk);
+
+// The simulated campus's map: the robot's survey of every floor of every
+// building (scripted along its corridors, `survey_s` each, seeds from
+// `seed` on, all in radio environment `environment_seed`), a map from each
+// survey's ground truth (`map_options`, with the survey's building and
+// floor) carrying its building and floor, combined into one (CombineMaps,
+// as the server serves a campus).
+StatusOr<FingerprintMap> SimulateCampusMap(
+    uint64_t environment_seed,
+    uint64_t seed,
+    double survey_s,
+    const std::filesystem::path& work_dir,
+    const MapBuilderOptions& map_options = {});
 
 // Distance from a point to the nearest pose of a trajectory.
 double DistanceToPath(const std::vector<StampedPose2d>& path,

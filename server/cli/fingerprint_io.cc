@@ -185,22 +185,24 @@ StatusOr<LocateDataset> LoadLocateDataset(const std::filesystem::path& dir,
   }
   RFS_ASSIGN_OR_RETURN(ingest::FingerprintDataset dataset,
                        ingest::ReadFingerprintDataset(dir, wanted));
-  std::map<std::tuple<int, double, double>, bool> seen;
+  std::map<std::tuple<int, int, double, double>, bool> seen;
   for (const ingest::DatasetSet& set : dataset.sets) {
     const bool train = ingest::SetNameMatches(options.train_patterns, set.name);
     const bool query = ingest::SetNameMatches(options.query_patterns, set.name);
     std::map<int64_t, size_t> window_index;
     for (const ingest::DatasetScan& s : set.scans) {
-      const int floor = s.building * 1000 + s.floor;
+      const int floor = s.floor;
+      const std::string building = std::to_string(s.building);
       const Eigen::Vector2d p(s.x_m, s.y_m);
-      if (!seen[{floor, s.x_m, s.y_m}]) {
-        seen[{floor, s.x_m, s.y_m}] = true;
-        out.points.push_back({p, floor});
+      if (!seen[{s.building, floor, s.x_m, s.y_m}]) {
+        seen[{s.building, floor, s.x_m, s.y_m}] = true;
+        out.points.push_back({p, building, floor});
       }
       if (train) {
         fp::ReferenceScan r;
         r.scan = s.scan;
         r.position_m = p;
+        r.building = building;
         r.floor = floor;
         r.passage = options.pool_visits ? 0 : s.visit;
         out.reference.push_back(std::move(r));
@@ -210,6 +212,7 @@ StatusOr<LocateDataset> LoadLocateDataset(const std::filesystem::path& dir,
         fp::LabelledQuery q;
         q.scans = {s.scan};
         q.position_m = p;
+        q.building = building;
         q.floor = floor;
         q.label = set.name + " window " + std::to_string(s.window);
         out.queries.push_back(std::move(q));
@@ -219,6 +222,7 @@ StatusOr<LocateDataset> LoadLocateDataset(const std::filesystem::path& dir,
       if (inserted) {
         fp::LabelledQuery q;
         q.position_m = p;
+        q.building = building;
         q.floor = floor;
         q.label = set.name + " window " + std::to_string(s.window);
         out.queries.push_back(std::move(q));

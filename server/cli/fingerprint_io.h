@@ -16,8 +16,8 @@ namespace rfs::cli {
 // A fingerprint dataset directory (ingest/importers/fingerprint_dataset.h)
 // split for `eval locate`: the scans of the training sets (one reference
 // scan each) and the windows of the query sets (one labelled query each).
-// Floors are building * 1000 + floor, so that UJIIndoorLoc's three
-// buildings keep their floors apart.
+// Each scan keeps its building (the dataset's number as a name, "2") and
+// floor, so that UJIIndoorLoc's three buildings keep their floors apart.
 struct LocateDataset {
   std::vector<std::string> train_sets;
   std::vector<std::string> query_sets;

@@ -1,5 +1,6 @@
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <numbers>
 #include <string>
@@ -25,7 +26,7 @@ struct SimulateArgs {
   double rate_hz = 5;
   int width_px = 640;
   int height_px = 480;
-  std::string navigation = "autonomous";
+  std::string navigation = "auto";
   double depth_noise_px = sim::DepthNoiseOptions{}.disparity_noise_px;
   double rgb_noise = sim::RgbdOptions{}.rgb_noise_std;
   double encoder_noise = sim::EncoderOptions{}.noise_m_per_sqrt_m;
@@ -40,6 +41,9 @@ struct SimulateArgs {
   std::string plot;
   std::vector<double> start;         // x_m, y_m, theta_deg.
   std::vector<double> georeference;  // lat_deg, lon_deg, height_m, heading.
+  std::string building;              // Campus robot surveys.
+  int floor = 0;
+  std::vector<std::string> phones;  // Next-day walks, one bundle each.
 };
 
 StatusOr<sim::SimulationOptions> ToOptions(const SimulateArgs& a) {
@@ -55,6 +59,8 @@ StatusOr<sim::SimulationOptions> ToOptions(const SimulateArgs& a) {
   RFS_ASSIGN_OR_RETURN(o.ap_change, sim::ParseApChange(a.ap_change));
   if (a.radio_seed >= 0)
     o.environment_seed = static_cast<uint64_t>(a.radio_seed);
+  o.campus_building = a.building;
+  o.campus_floor = a.floor;
   o.frame_rate_hz = a.rate_hz;
   if (a.width_px < 8 || a.height_px < 8 || a.width_px > 4096 ||
       a.height_px > 4096)
@@ -62,11 +68,16 @@ StatusOr<sim::SimulationOptions> ToOptions(const SimulateArgs& a) {
                                 "--width/--height");
   o.rgbd.rgb = sim::ScaleCamera(o.rgbd.rgb, a.width_px, a.height_px);
   o.rgbd.depth = sim::ScaleCamera(o.rgbd.depth, a.width_px, a.height_px);
-  if (a.navigation == "scripted") {
+  // A campus floor is surveyed along its corridors' route by default.
+  const std::string navigation = a.navigation != "auto"   ? a.navigation
+                                 : sim::IsCampus(a.world) ? "scripted"
+                                                          : "autonomous";
+  if (navigation == "scripted") {
     o.drive.mode = sim::NavigationMode::kScripted;
-  } else if (a.navigation != "autonomous") {
+  } else if (navigation != "autonomous") {
     return InvalidArgumentError(
-        "'" + a.navigation + "' is not autonomous or scripted", "--navigation");
+        "'" + a.navigation + "' is not auto, autonomous or scripted",
+        "--navigation");
   }
   o.rgbd.depth_noise.disparity_noise_px = a.depth_noise_px;
   o.rgbd.rgb_noise_std = a.rgb_noise;
@@ -92,9 +103,72 @@ StatusOr<sim::SimulationOptions> ToOptions(const SimulateArgs& a) {
   return o;
 }
 
+// The bundle of one phone's walk: OUTPUT with -PHONE before its extension
+// when several phones walk.
+std::string PhoneOutput(const std::string& output,
+                        const std::string& phone,
+                        size_t phones) {
+  if (phones < 2) return output;
+  const std::filesystem::path p(output);
+  std::string stem = p.filename().string();
+  std::string ext;
+  for (const char* e : {".tar.zst", ".tar"}) {
+    const std::string suffix(e);
+    if (stem.size() > suffix.size() &&
+        stem.compare(stem.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      ext = suffix;
+      stem.resize(stem.size() - suffix.size());
+      break;
+    }
+  }
+  return (p.parent_path() / (stem + "-" + phone + ext)).string();
+}
+
+int RunSimulateOne(const SimulateArgs& a, const sim::SimulationOptions& o);
+
+// The plan with the APs and the true path: the world's, or on a campus the
+// plans of the survey's floor (a walk: the ground floor of every building,
+// with the APs of that floor).
+Status WritePlot(const SimulateArgs& a,
+                 const sim::SimulationOptions& o,
+                 const sim::SimulationResult& result) {
+  if (sim::IsCampus(a.world)) {
+    RFS_ASSIGN_OR_RETURN(const sim::Campus campus, sim::MakeCampus(a.world));
+    const int floor = o.kind == sim::SurveyKind::kRobot ? o.campus_floor : 0;
+    const sim::World plan = sim::LevelPlan(campus, floor);
+    return sim::WritePlanPng(
+        plan, plan.access_points, result.truth, sim::PlotOptions{}, a.plot);
+  }
+  RFS_ASSIGN_OR_RETURN(const sim::World world, sim::MakeWorld(a.world));
+  return sim::WritePlanPng(
+      world, result.access_points, result.truth, sim::PlotOptions{}, a.plot);
+}
+
 int RunSimulate(const SimulateArgs& a) {
   auto options = ToOptions(a);
   if (!options.ok()) return ReportError(options.status());
+  if (a.phones.empty()) return RunSimulateOne(a, *options);
+  if (options->kind != sim::SurveyKind::kNextDayWalk) {
+    return ReportError(InvalidArgumentError(
+        "phones scan next-day walks (--walk next-day)", "--phones"));
+  }
+  // The same walk (seed) scanned by each phone, one bundle each.
+  for (const std::string& spec : a.phones) {
+    auto phone = sim::ParsePhoneModel(spec);
+    if (!phone.ok()) return ReportError(phone.status().WithContext("--phones"));
+    sim::SimulationOptions o = *options;
+    o.phone = *phone;
+    SimulateArgs one = a;
+    one.output = PhoneOutput(a.output, phone->name, a.phones.size());
+    if (!a.survey_id.empty() && a.phones.size() > 1)
+      o.survey_id = a.survey_id + "-" + phone->name;
+    const int code = RunSimulateOne(one, o);
+    if (code != kExitOk) return code;
+  }
+  return kExitOk;
+}
+
+int RunSimulateOne(const SimulateArgs& a, const sim::SimulationOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   int last_percent = -5;
   auto progress = [&](double fraction) {
@@ -106,17 +180,11 @@ int RunSimulate(const SimulateArgs& a) {
             .count();
     std::fprintf(stderr, "simulate: %3d%% %7.1f s\n", percent, elapsed);
   };
-  auto result = sim::Simulate(*options, a.output, progress);
+  auto result = sim::Simulate(o, a.output, progress);
   if (!result.ok()) return ReportError(result.status());
   const sim::SimulationSummary& s = result->summary;
   if (!a.plot.empty()) {
-    auto world = sim::MakeWorld(a.world);
-    if (!world.ok()) return ReportError(world.status());
-    const Status st = sim::WritePlanPng(*world,
-                                        result->access_points,
-                                        result->truth,
-                                        sim::PlotOptions{},
-                                        a.plot);
+    const Status st = WritePlot(a, o, *result);
     if (!st.ok()) return ReportError(st);
   }
   std::printf("survey_id: %s\n", s.survey_id.c_str());
@@ -125,6 +193,15 @@ int RunSimulate(const SimulateArgs& a) {
       s.world.c_str(),
       s.kind == sim::SurveyKind::kRobot ? "robot survey" : "next-day walk",
       static_cast<unsigned long long>(a.seed));
+  if (sim::IsCampus(a.world) && s.kind == sim::SurveyKind::kRobot)
+    std::printf("building: %s, floor %d\n", a.building.c_str(), a.floor);
+  if (o.phone) {
+    std::printf("phone: %s (offset %+.1f dB, gain %.2f, threshold %.0f dBm)\n",
+                o.phone->name.c_str(),
+                o.phone->offset_db,
+                o.phone->gain,
+                o.phone->detection_threshold_dbm);
+  }
   std::printf("duration_s: %.1f\n", s.duration_s);
   std::printf("frames: %lld\n", static_cast<long long>(s.frames));
   if (s.kind == sim::SurveyKind::kRobot) {
@@ -168,8 +245,22 @@ void RegisterSimCommands(CommandRegistry& registry) {
                                [a] { return RunSimulate(*a); });
   cmd->add_option("-o,--output", a->output, "The bundle to write (.tar)")
       ->required();
-  cmd->add_option("--world", a->world, "World: office, loop or corridor")
+  cmd->add_option("--world",
+                  a->world,
+                  "World: office, loop, corridor or campus (three buildings "
+                  "of 3-4 floors)")
       ->capture_default_str();
+  cmd->add_option("--building",
+                  a->building,
+                  "Campus robot surveys: the building surveyed (A, B, C)");
+  cmd->add_option("--floor", a->floor, "Campus robot surveys: its floor")
+      ->capture_default_str();
+  cmd->add_option("--phones",
+                  a->phones,
+                  "Next-day walks: scan the walk with these phones "
+                  "(phone-a .. phone-e, or NAME:OFFSET_DB:GAIN:THRESHOLD_DBM), "
+                  "one bundle each (OUTPUT-NAME.tar when several)")
+      ->delimiter(',');
   cmd->add_option("--duration", a->duration_s, "Survey length, seconds")
       ->capture_default_str();
   cmd->add_option("--seed", a->seed, "Seed of every random stream")
@@ -196,7 +287,8 @@ void RegisterSimCommands(CommandRegistry& registry) {
   cmd->add_option("--navigation",
                   a->navigation,
                   "autonomous (the paper's reactive navigation) or scripted "
-                  "(the world's route)")
+                  "(the world's route); auto: scripted on a campus floor, "
+                  "else autonomous")
       ->capture_default_str();
   cmd->add_option(
          "--depth-noise-px",

@@ -39,10 +39,11 @@ json ToJson(const fingerprint::FingerprintMap& map) {
                  {"scans", s.scans},
                  {"source", s.source},
                  {"aps", std::move(fps)}};
+    if (s.building) site["building"] = *s.building;
     if (s.floor) site["floor"] = *s.floor;
     sites.push_back(std::move(site));
   }
-  return {
+  json out = {
       {"format", kFormat},
       {"version", kVersion},
       {"histogram",
@@ -51,6 +52,30 @@ json ToJson(const fingerprint::FingerprintMap& map) {
         {"default_noise_floor_dbm", map.histogram.default_noise_floor_dbm}}},
       {"access_points", std::move(aps)},
       {"sites", std::move(sites)}};
+  // Optional: maps of unnamed buildings (and earlier builds) have none.
+  if (!map.buildings.empty()) out["buildings"] = map.buildings;
+  if (!map.scans.empty()) {
+    json scans = json::array();
+    for (const auto& f : map.scans) {
+      std::vector<uint32_t> ap;
+      std::vector<float> rssi;
+      for (const auto& r : f.readings) {
+        ap.push_back(r.ap);
+        rssi.push_back(r.rssi_dbm);
+      }
+      json scan = {{"x_m", f.position_m.x()},
+                   {"y_m", f.position_m.y()},
+                   {"t_ns", f.t.ns()},
+                   {"site", f.site},
+                   {"ap", std::move(ap)},
+                   {"rssi_dbm", std::move(rssi)}};
+      if (f.building) scan["building"] = *f.building;
+      if (f.floor) scan["floor"] = *f.floor;
+      scans.push_back(std::move(scan));
+    }
+    out["scans"] = std::move(scans);
+  }
+  return out;
 }
 
 // Reads j[key] as T, or fails naming `where.key`.
@@ -118,6 +143,9 @@ StatusOr<fingerprint::FingerprintMap> FromJson(const json& j) {
     RFS_RETURN_IF_ERROR(Read(a, "freq_mhz", where, ap.freq_mhz));
     map.access_points.push_back(std::move(ap));
   }
+  if (j.contains("buildings")) {
+    RFS_RETURN_IF_ERROR(Read(j, "buildings", "", map.buildings));
+  }
   if (!j.contains("sites") || !j["sites"].is_array()) {
     return InvalidArgumentError("must be an array", "sites");
   }
@@ -135,6 +163,11 @@ StatusOr<fingerprint::FingerprintMap> FromJson(const json& j) {
     RFS_RETURN_IF_ERROR(Read(s, "source", where, site.source));
     site.position_m = {x, y};
     site.t = Time::FromNs(t_ns);
+    if (s.contains("building")) {
+      int building = 0;
+      RFS_RETURN_IF_ERROR(Read(s, "building", where, building));
+      site.building = building;
+    }
     if (s.contains("floor")) {
       int floor = 0;
       RFS_RETURN_IF_ERROR(Read(s, "floor", where, floor));
@@ -158,6 +191,42 @@ StatusOr<fingerprint::FingerprintMap> FromJson(const json& j) {
       site.aps.push_back(std::move(fp));
     }
     map.sites.push_back(std::move(site));
+  }
+  if (j.contains("scans")) {
+    if (!j["scans"].is_array()) {
+      return InvalidArgumentError("must be an array", "scans");
+    }
+    for (size_t i = 0; i < j["scans"].size(); ++i) {
+      const json& s = j["scans"][i];
+      const std::string where = "scans[" + std::to_string(i) + "]";
+      if (!s.is_object()) return InvalidArgumentError("not an object", where);
+      fingerprint::ScanFingerprint f;
+      double x = 0, y = 0;
+      int64_t t_ns = 0;
+      std::vector<uint32_t> ap;
+      std::vector<float> rssi;
+      RFS_RETURN_IF_ERROR(Read(s, "x_m", where, x));
+      RFS_RETURN_IF_ERROR(Read(s, "y_m", where, y));
+      RFS_RETURN_IF_ERROR(Read(s, "t_ns", where, t_ns));
+      RFS_RETURN_IF_ERROR(Read(s, "site", where, f.site));
+      RFS_RETURN_IF_ERROR(Read(s, "ap", where, ap));
+      RFS_RETURN_IF_ERROR(Read(s, "rssi_dbm", where, rssi));
+      if (ap.size() != rssi.size()) {
+        return InvalidArgumentError("must have as many entries as ap",
+                                    where + ".rssi_dbm");
+      }
+      for (const char* key : {"building", "floor"}) {
+        if (!s.contains(key)) continue;
+        int value = 0;
+        RFS_RETURN_IF_ERROR(Read(s, key, where, value));
+        (std::string_view(key) == "floor" ? f.floor : f.building) = value;
+      }
+      f.position_m = {x, y};
+      f.t = Time::FromNs(t_ns);
+      for (size_t r = 0; r < ap.size(); ++r)
+        f.readings.push_back({ap[r], rssi[r]});
+      map.scans.push_back(std::move(f));
+    }
   }
   RFS_RETURN_IF_ERROR(map.Validate());
   return map;

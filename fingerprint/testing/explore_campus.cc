@@ -1,0 +1,286 @@
+// Development tool (not built by default): the development splits of the
+// campus work (UJI X, Y and single scans; the simulated campus's
+// development walks) with options from the environment.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "core/testing/test_env.h"
+#include "fingerprint/device_calibration.h"
+#include "fingerprint/evaluation.h"
+#include "fingerprint/localizer.h"
+#include "fingerprint/map_builder.h"
+#include "fingerprint/testing/datasets.h"
+#include "fingerprint/testing/sim_survey.h"
+#include "sim/radio.h"
+
+using namespace rfs::fingerprint;
+namespace ft = rfs::fingerprint::testing;
+
+double Env(const char* name, double def) {
+  const char* v = std::getenv(name);
+  return v ? std::atof(v) : def;
+}
+
+LocalizerOptions OptionsFromEnv() {
+  LocalizerOptions o;
+  o.sorensen.k = (int)Env("SK", o.sorensen.k);
+  o.sorensen.exponent = Env("SEXP", o.sorensen.exponent);
+  o.levels.vote_sites = (int)Env("VOTE", o.levels.vote_sites);
+  o.levels.vote_scans = Env("VOTESCANS", 1) != 0;
+  o.levels.selection = (LevelSelection)(int)Env("LEVELS", 1);
+  o.levels.evidence = (LevelEvidence)(int)Env("EVID", 0);
+  o.kl.kernel_sigma = Env("SIGMA", o.kl.kernel_sigma);
+  o.kl.k = (int)Env("K", o.kl.k);
+  if (Env("QBW", -1) >= 0) {
+    SmoothingOptions q = o.kl.smoothing;
+    q.kde_bandwidth_db = Env("QBW", q.kde_bandwidth_db);
+    q.not_heard_prior = Env("QNHP", q.not_heard_prior);
+    q.heard_prior = Env("QHP", q.heard_prior);
+    q.floor_fraction = Env("QFF", q.floor_fraction);
+    o.kl.single_scan_smoothing = q;
+  }
+  return o;
+}
+
+void Run(const char* name,
+         const std::vector<ReferenceScan>& train,
+         const std::vector<LabelledQuery>& queries,
+         EvaluationOptions eo,
+         bool per_scan) {
+  auto scans = train;
+  if (per_scan) {
+    for (size_t i = 0; i < scans.size(); ++i)
+      scans[i].passage = static_cast<int>(i);
+  }
+  auto map = BuildReferenceMap(scans);
+  auto loc = Localizer::Create(map->map, OptionsFromEnv());
+  if (!loc.ok()) {
+    std::printf("%s\n", loc.status().ToString().c_str());
+    std::exit(1);
+  }
+  eo.device_levels = (EvaluationOptions::DeviceLevels)(int)Env("DEVLEVELS", 0);
+  auto eval = EvaluateQueries(*loc, queries, eo);
+  std::printf("%s (%zu queries, %zu sites)\n%s",
+              name,
+              queries.size(),
+              map->map.sites.size(),
+              eval->ToString().c_str());
+}
+
+// The campus: the map from every floor's survey, and walks (seeds from
+// WALK, development 101..) by every phone, in windows of WINDOW_S s every 2 s
+// (0: single scans).
+int Campus() {
+  rfs::testing::TempDir tmp;
+  MapBuilderOptions mo;
+  mo.window_s = Env("WIN", mo.window_s);
+  mo.site_spacing_m = Env("SPACING", mo.site_spacing_m);
+  auto map = ft::SimulateCampusMap(7, 1, Env("SURVEY_S", 520), tmp.path(), mo);
+  if (!map.ok()) {
+    std::printf("%s\n", map.status().ToString().c_str());
+    return 1;
+  }
+  std::printf("campus map: %zu sites, %zu scans, %zu APs\n",
+              map->sites.size(),
+              map->scans.size(),
+              map->access_points.size());
+  auto loc = Localizer::Create(*map, OptionsFromEnv());
+  if (!loc.ok()) return 1;
+  const double window = Env("WINDOW_S", 3);
+  const auto phones = rfs::sim::PhoneCatalogue();
+  for (size_t pi = 0; pi < phones.size() && pi < Env("PHONES", 5); ++pi) {
+    const auto& phone = phones[pi];
+    rfs::sim::SimulationOptions o;
+    o.world = "campus";
+    o.kind = rfs::sim::SurveyKind::kNextDayWalk;
+    o.duration_s = Env("WALK_S", 900);
+    o.seed = static_cast<uint64_t>(Env("WALK", 101));
+    o.environment_seed = 7;
+    o.phone = phone;
+    auto walk = ft::SimulateSurvey(o, tmp.path());
+    if (!walk.ok()) return 1;
+    auto queries = QueriesAlongTrajectory(walk->scans,
+                                          walk->truth,
+                                          window > 0 ? window : 1,
+                                          2,
+                                          std::nullopt,
+                                          std::nullopt,
+                                          ft::PoseLevels(*walk));
+    if (window == 0) {
+      for (auto& q : queries) q.scans.resize(1);
+    }
+    for (auto& q : queries) q.device = phone.name;
+    if (Env("NEAR", 0) > 0) {
+      const double r2 = Env("NEAR", 0) * Env("NEAR", 0);
+      std::erase_if(queries, [&](const LabelledQuery& q) {
+        for (const Site& s : map->sites) {
+          if (s.floor == q.floor &&
+              map->buildings[*s.building] == *q.building &&
+              (s.position_m - q.position_m).squaredNorm() <= r2)
+            return false;
+        }
+        return true;
+      });
+    }
+    if (Env("CALSTATE", 0) > 0) {
+      auto cal = DeviceCalibrator::Create();
+      for (size_t i = 0; i < queries.size(); ++i) {
+        (void)cal->Observe(*loc, queries[i].scans);
+        if (i == 19 || i == 49 || i + 1 == queries.size())
+          std::printf(
+              "%s after %zu: offset %.2f gain %.3f (fitted %d, %d pairs)\n",
+              phone.name.c_str(),
+              i + 1,
+              cal->state().correction.offset_db,
+              cal->state().correction.gain,
+              cal->state().gain_fitted,
+              cal->state().pairs);
+      }
+      continue;
+    }
+    if (Env("OFFSETS", 0) > 0) {
+      double sum = 0, sum2 = 0;
+      int n = 0;
+      for (const auto& q : queries) {
+        auto est = loc->EstimateOffset(q.scans);
+        if (!est.ok()) continue;
+        sum += est->offset_db;
+        sum2 += est->offset_db * est->offset_db;
+        ++n;
+      }
+      const double mean = sum / n;
+      std::printf("%s offsets: mean %.2f dB, std %.2f dB over %d\n",
+                  phone.name.c_str(),
+                  mean,
+                  std::sqrt(sum2 / n - mean * mean),
+                  n);
+      continue;
+    }
+    EvaluationOptions eo;
+    eo.device_levels =
+        (EvaluationOptions::DeviceLevels)(int)Env("DEVLEVELS", 0);
+    eo.calibration.fit_gain = Env("GAIN", 1) != 0;
+    eo.calibration.history_queries = (int)Env("HISTORY", 20);
+    auto eval = EvaluateQueries(*loc, queries, eo);
+    if (!eval.ok()) {
+      std::printf("%s\n", eval.status().ToString().c_str());
+      return 1;
+    }
+    {
+      // After the first 20 queries of the device.
+      for (const MethodResult& r : eval->methods) {
+        std::vector<double> later;
+        for (size_t i = 20; i < r.query_errors_m.size(); ++i)
+          if (!std::isnan(r.query_errors_m[i]))
+            later.push_back(r.query_errors_m[i]);
+        double m = 0;
+        for (double e : later) m += e;
+        std::printf("  %s after 20: mean %.3f median %.3f p90 %.3f\n",
+                    std::string(MethodName(r.method)).c_str(),
+                    m / later.size(),
+                    Percentile(later, 0.5),
+                    Percentile(later, 0.9));
+      }
+    }
+    if (Env("SHOWFAIL", 0) > 0) {
+      const MethodResult& r = eval->methods[0];
+      for (size_t i = 0; i < queries.size(); ++i) {
+        if (r.floor_correct[i] == 1 || !r.locations[i]) continue;
+        const Location& l = *r.locations[i];
+        std::printf(
+            "  miss %s at (%.1f, %.1f) %s/%d -> %s/%d conf %.2f/%.2f err "
+            "%.1f\n",
+            queries[i].label.c_str(),
+            queries[i].position_m.x(),
+            queries[i].position_m.y(),
+            queries[i].building->c_str(),
+            *queries[i].floor,
+            map->buildings[*l.building].c_str(),
+            *l.floor,
+            l.building_confidence,
+            l.floor_confidence,
+            r.errors_m[i]);
+      }
+    }
+    std::printf("%s: %zu windows\n%s",
+                phone.name.c_str(),
+                queries.size(),
+                eval->ToString().c_str());
+  }
+  return 0;
+}
+
+int main(int argc, char** argv) {
+  std::string which = argc > 1 ? argv[1] : "uji";
+  if (which == "campus") return Campus();
+  rfs::testing::TempDir tmp;
+  const auto dir = rfs::testing::FindDataset("wifi-uji-lib");
+  auto sets = ft::LoadUjiLib(dir, tmp.path());
+  if (!sets.ok()) return 1;
+  EvaluationOptions eo;
+  for (const auto& q : ft::WindowsOf(*sets, "*")) {
+    bool seen = false;
+    for (const auto& p : eo.reference_points)
+      seen = seen || (p.floor == q.floor &&
+                      (p.position_m - q.position_m).norm() < 1e-6);
+    if (!seen)
+      eo.reference_points.push_back({q.position_m, q.building, q.floor});
+  }
+  if (which == "ujiphone") {
+    auto map = BuildReferenceMap(ft::ScansOf(*sets, "trn0[1-5]*"));
+    auto loc = Localizer::Create(map->map, OptionsFromEnv());
+    auto queries = ft::WindowsOf(*sets, "trn0[6-9]*,trn10*");
+    const double off = Env("OFF", -8), gain = Env("G", 1),
+                 thr = Env("THR", -90);
+    for (auto& q : queries)
+      for (auto& scan : q.scans)
+        std::erase_if(scan.readings, [&](rfs::WifiReading& r) {
+          r.rssi_dbm = std::round(-60 + gain * (r.rssi_dbm + 60) + off);
+          return r.rssi_dbm < thr;
+        });
+    CalibrationOptions copt;
+    copt.fit_gain = Env("GAIN", 1) != 0;
+    auto cal = DeviceCalibrator::Create(copt);
+    for (size_t i = 0; i < queries.size(); ++i) {
+      auto est = loc->EstimateOffset(queries[i].scans);
+      (void)cal->Observe(*loc, queries[i].scans);
+      if (i < 5 || i % 100 == 0)
+        std::printf(
+            "q%zu: est %.2f cost %.1f common %d | cal offset %.2f gain %.3f "
+            "floor %.1f\n",
+            i,
+            est.ok() ? est->offset_db : 0.0,
+            est.ok() ? est->cost_db2 : 0.0,
+            est.ok() ? est->common_aps : 0,
+            cal->state().correction.offset_db,
+            cal->state().correction.gain,
+            cal->state().correction.floor_dbm.value_or(0));
+    }
+    EvaluationOptions e2 = eo;
+    e2.calibration = copt;
+    e2.device_levels =
+        (EvaluationOptions::DeviceLevels)(int)Env("DEVLEVELS", 2);
+    auto ev = EvaluateQueries(*loc, queries, e2);
+    std::printf("%s", ev->ToString().c_str());
+    return 0;
+  }
+  const bool per_scan = Env("PERSCAN", 0) != 0;
+  const auto x_train = ft::ScansOf(*sets, "trn0[1-5]*");
+  const auto x_q = ft::WindowsOf(*sets, "trn0[6-9]*,trn10*");
+  if (which.find('x') != std::string::npos)
+    Run("X", x_train, x_q, eo, per_scan);
+  if (which.find('s') != std::string::npos)
+    Run("X single scans", x_train, ft::SingleScans(x_q), eo, per_scan);
+  if (which.find('y') != std::string::npos) {
+    EvaluationOptions ey = eo;
+    ey.leave_one_out = true;
+    Run("Y",
+        ft::ScansOf(*sets, "trn0*,trn10*"),
+        ft::WindowsOf(*sets, "trn0*,trn10*"),
+        ey,
+        per_scan);
+  }
+  return 0;
+}
