@@ -46,16 +46,21 @@ StatusOr<bool> DeviceCalibrator::Observe(const Localizer& localizer,
       return false;
     return estimate.status();
   }
-  if (!(estimate->cost_db2 <= options_.max_match_cost_db2)) return false;
+  return Learn(std::move(*estimate), window);
+}
+
+bool DeviceCalibrator::Learn(OffsetEstimate estimate,
+                             const std::vector<WifiScan>& window) {
+  if (!(estimate.cost_db2 <= options_.max_match_cost_db2)) return false;
   double weakest = 0;
   for (const WifiScan& scan : window) {
     for (const WifiReading& r : scan.readings)
       weakest = std::min(weakest, r.rssi_dbm);
   }
-  history_.push_back({estimate->offset_db,
+  history_.push_back({estimate.offset_db,
                       weakest,
-                      std::move(estimate->pairs),
-                      std::move(estimate->cost_by_offset_db)});
+                      std::move(estimate.pairs),
+                      std::move(estimate.cost_by_offset_db)});
   while (static_cast<int>(history_.size()) > options_.history_queries)
     history_.pop_front();
   Fit();

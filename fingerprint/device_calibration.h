@@ -74,6 +74,9 @@ class DeviceCalibrator {
   // ignored (returns false); errors as EstimateOffset for a malformed one.
   StatusOr<bool> Observe(const Localizer& localizer,
                          const std::vector<WifiScan>& window);
+  // The same from the query's EstimateOffset made elsewhere (a server
+  // estimates outside the lock that guards the calibrator).
+  bool Learn(OffsetEstimate estimate, const std::vector<WifiScan>& window);
 
   const CalibrationState& state() const { return state_; }
   // Forgets everything learned.

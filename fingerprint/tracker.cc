@@ -36,7 +36,8 @@ void Tracker::Reset() {
   last_t_.reset();
 }
 
-StatusOr<Location> Tracker::Update(const std::vector<WifiScan>& window) {
+StatusOr<Location> Tracker::Update(const std::vector<WifiScan>& window,
+                                   const LocateOptions& locate) {
   if (window.empty()) return InvalidArgumentError("no scans", "scans");
   Time t = window.front().t;
   for (const WifiScan& s : window) t = std::max(t, s.t);
@@ -47,7 +48,7 @@ StatusOr<Location> Tracker::Update(const std::vector<WifiScan>& window) {
                                 "scans");
   }
   RFS_ASSIGN_OR_RETURN(SiteScores scores,
-                       localizer_.Score(window, options_.method));
+                       localizer_.Score(window, options_.method, locate));
   const std::vector<Site>& sites = localizer_.map().sites;
   const size_t n = sites.size();
   std::vector<double> log_post(n, -kInf);

@@ -50,10 +50,12 @@ class Tracker {
   static StatusOr<Tracker> Create(Localizer localizer,
                                   const TrackerOptions& options = {});
 
-  // Adds the next window (its time is its latest scan's) and returns the
-  // smoothed estimate. Errors as Localizer::Locate, and InvalidArgument for
+  // Adds the next window (its time is its latest scan's; `locate` as for
+  // Localizer::Score, a device's correction) and returns the smoothed
+  // estimate. Errors as Localizer::Locate, and InvalidArgument for
   // a window older than the previous one; the belief is kept on error.
-  StatusOr<Location> Update(const std::vector<WifiScan>& window);
+  StatusOr<Location> Update(const std::vector<WifiScan>& window,
+                            const LocateOptions& locate = {});
 
   // Forgets the track (the next window starts afresh).
   void Reset();

@@ -37,6 +37,7 @@ StatusOr<std::vector<DatasetSetData>> LoadUjiLib(
         q.position_m = r.position_m;
         q.building = r.building;
         q.floor = r.floor;
+        q.device = s.device;
         q.label = set.name + " window " + std::to_string(s.window);
         data.windows.push_back(std::move(q));
       }

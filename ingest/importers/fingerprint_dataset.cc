@@ -23,11 +23,24 @@ using internal::FieldError;
 using internal::LineReader;
 using internal::TextPlace;
 
-constexpr const char* kScansHeader =
+// Version 2 added the device column (version 1's files are read too).
+constexpr const char* kScansHeaderV1 =
     "scan,window,visit,t_ns,x_m,y_m,floor,building";
+constexpr const char* kScansHeader =
+    "scan,window,visit,t_ns,x_m,y_m,floor,building,device";
 constexpr const char* kReadingsHeader = "scan,bssid,rssi_dbm,noise_dbm";
 constexpr const char* kSetsHeader = "set,scans,windows,points";
 constexpr double kMinRssiDbm = -150;
+
+// A device name: letters, digits, '.', '_', '-' (or none).
+bool ValidDeviceName(std::string_view d) {
+  for (char c : d) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '_' &&
+        c != '-')
+      return false;
+  }
+  return true;
+}
 constexpr double kMaxRssiDbm = 0;
 
 Status ValidateSetName(std::string_view name) {
@@ -135,11 +148,15 @@ Status WriteSet(const DatasetSet& set, const fs::path& dir) {
       return InvalidArgumentError("position is not finite",
                                   set.name + ": scan " + std::to_string(i));
     }
+    if (!ValidDeviceName(s.device)) {
+      return InvalidArgumentError("device must be [A-Za-z0-9._-]*",
+                                  set.name + ": scan " + std::to_string(i));
+    }
     scans.Line(std::to_string(i) + "," + std::to_string(s.window) + "," +
                std::to_string(s.visit) + "," + std::to_string(s.scan.t.ns()) +
                "," + internal::FormatDouble(s.x_m) + "," +
                internal::FormatDouble(s.y_m) + "," + std::to_string(s.floor) +
-               "," + std::to_string(s.building));
+               "," + std::to_string(s.building) + "," + s.device);
     for (const WifiReading& r : s.scan.readings) {
       if (!std::isfinite(r.rssi_dbm) || r.rssi_dbm < kMinRssiDbm ||
           r.rssi_dbm > kMaxRssiDbm) {
@@ -234,13 +251,15 @@ StatusOr<int> ParseSmallInt(const TextPlace& at,
   return static_cast<int>(v);
 }
 
-StatusOr<DatasetSet> ReadSet(const fs::path& dir, const std::string& name) {
+StatusOr<DatasetSet> ReadSet(const fs::path& dir,
+                             const std::string& name,
+                             int version) {
   DatasetSet set;
   set.name = name;
   RFS_RETURN_IF_ERROR(ForEachRow(
       dir / name / "scans.csv",
       name + "/scans.csv",
-      kScansHeader,
+      version == 1 ? kScansHeaderV1 : kScansHeader,
       [&](const TextPlace& at,
           const std::vector<std::string_view>& f) -> Status {
         RFS_ASSIGN_OR_RETURN(int64_t scan,
@@ -264,6 +283,11 @@ StatusOr<DatasetSet> ReadSet(const fs::path& dir, const std::string& name) {
         RFS_ASSIGN_OR_RETURN(s.y_m, internal::ParseDoubleAt(at, "y_m", f[5]));
         RFS_ASSIGN_OR_RETURN(s.floor, ParseSmallInt(at, "floor", f[6]));
         RFS_ASSIGN_OR_RETURN(s.building, ParseSmallInt(at, "building", f[7]));
+        if (version > 1) {
+          if (!ValidDeviceName(f[8]))
+            return FieldError(at, "device", "must be [A-Za-z0-9._-]*");
+          s.device = std::string(f[8]);
+        }
         set.scans.push_back(std::move(s));
         return Status::Ok();
       }));
@@ -413,10 +437,14 @@ StatusOr<std::vector<std::string>> ListFingerprintDatasetSets(
         "not a fingerprint dataset (format '" + meta["format"] + "')",
         (dir / "dataset.csv").string());
   }
-  if (meta["version"] != std::to_string(kFingerprintDatasetVersion)) {
+  int version = 0;
+  for (int v = 1; v <= kFingerprintDatasetVersion; ++v) {
+    if (meta["version"] == std::to_string(v)) version = v;
+  }
+  if (version == 0) {
     return FailedPreconditionError(
-        "unsupported version '" + meta["version"] + "' (this build reads " +
-            std::to_string(kFingerprintDatasetVersion) + ")",
+        "unsupported version '" + meta["version"] + "' (this build reads 1 "
+            "to " + std::to_string(kFingerprintDatasetVersion) + ")",
         (dir / "dataset.csv").string());
   }
   std::vector<std::string> names;
@@ -440,18 +468,20 @@ StatusOr<FingerprintDataset> ReadFingerprintDataset(
                        ListFingerprintDatasetSets(dir));
   FingerprintDataset dataset;
   dataset.source = dir.string();
+  int version = kFingerprintDatasetVersion;  // The listing checked it.
   RFS_RETURN_IF_ERROR(ForEachRow(
       dir / "dataset.csv",
       "dataset.csv",
       "key,value",
       [&](const TextPlace&, const std::vector<std::string_view>& f) -> Status {
         if (f[0] == "kind") dataset.kind = std::string(f[1]);
+        if (f[0] == "version") version = f[1] == "1" ? 1 : 2;
         return Status::Ok();
       }));
   const std::set<std::string> wanted(keep.begin(), keep.end());
   for (const std::string& name : names) {
     if (!wanted.empty() && !wanted.contains(name)) continue;
-    RFS_ASSIGN_OR_RETURN(DatasetSet set, ReadSet(dir, name));
+    RFS_ASSIGN_OR_RETURN(DatasetSet set, ReadSet(dir, name, version));
     dataset.sets.push_back(std::move(set));
   }
   return dataset;

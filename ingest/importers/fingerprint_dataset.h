@@ -23,13 +23,14 @@ namespace rfs::ingest {
 // "Fingerprint datasets") is a directory:
 //   dataset.csv         key,value: format, version, kind, source
 //   sets.csv            set,scans,windows,points
-//   <set>/scans.csv     scan,window,visit,t_ns,x_m,y_m,floor,building
+//   <set>/scans.csv     scan,window,visit,t_ns,x_m,y_m,floor,building,device
+//                       (version 1 had no device column; it is read too)
 //   <set>/readings.csv  scan,bssid,rssi_dbm,noise_dbm (noise empty: unknown)
 // Only ingest/ reads and writes it; the fingerprint library gets the typed
 // scans from the caller.
 inline constexpr std::string_view kFingerprintDatasetFormat =
     "rfsurvey-fingerprint-dataset";
-inline constexpr int kFingerprintDatasetVersion = 1;
+inline constexpr int kFingerprintDatasetVersion = 2;
 
 // One scan with the position it was taken at (the dataset's local frame,
 // metres) and its floor and building numbers as the dataset writes them.
@@ -45,6 +46,9 @@ struct DatasetScan {
   double y_m = 0;
   int floor = 0;
   int building = 0;
+  // The device that took it ("S3", "phone13"), [A-Za-z0-9._-]*; empty when
+  // the dataset does not say.
+  std::string device;
 };
 
 struct DatasetSet {

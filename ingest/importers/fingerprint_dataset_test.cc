@@ -26,6 +26,7 @@ FingerprintDataset Small() {
       s.y_m = -2.25;
       s.floor = 3;
       s.building = 1;
+      s.device = i % 2 ? "phone13" : "GalaxyS3";
       s.scan.t = Time::FromNs(1'000'000'000 + i * 3'500'000'000LL);
       WifiReading r;
       r.bssid = SyntheticBssid(i);
@@ -63,6 +64,7 @@ TEST(FingerprintDatasetTest, RoundTripsEveryField) {
       EXPECT_EQ(a.y_m, b.y_m);
       EXPECT_EQ(a.floor, b.floor);
       EXPECT_EQ(a.building, b.building);
+      EXPECT_EQ(a.device, b.device);
     }
   }
   // Only the sets asked for; rewriting replaces the directory.
@@ -75,6 +77,36 @@ TEST(FingerprintDatasetTest, RoundTripsEveryField) {
   ASSERT_TRUE(WriteFingerprintDataset(shorter, dir).ok());
   EXPECT_EQ(ListFingerprintDatasetSets(dir)->size(), 1u);
   EXPECT_FALSE(std::filesystem::exists(dir / "tst01"));
+}
+
+TEST(FingerprintDatasetTest, VersionOneHasNoDevices) {
+  // Written before the device column: read as it was, without devices.
+  rfs::testing::TempDir tmp;
+  const auto dir = tmp.path() / "ds";
+  ASSERT_TRUE(WriteFingerprintDataset(Small(), dir).ok());
+  WriteFile(dir / "dataset.csv",
+            "key,value\nformat,rfsurvey-fingerprint-dataset\nversion,1\n"
+            "kind,test\nsource,x\n");
+  for (const char* set : {"trn01", "tst01"}) {
+    std::string scans = FileBytes(dir / set / "scans.csv");
+    std::string v1;
+    for (size_t start = 0; start < scans.size();) {
+      const size_t end = scans.find('\n', start);
+      const std::string line = scans.substr(start, end - start);
+      v1 += line.substr(0, line.rfind(',')) + "\n";
+      start = end + 1;
+    }
+    WriteFile(dir / set / "scans.csv", v1);
+  }
+  auto back = ReadFingerprintDataset(dir);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->sets[0].scans[1].device, "");
+  EXPECT_EQ(back->sets[0].scans[1].floor, 3);
+  // A device name outside [A-Za-z0-9._-] is refused where it is.
+  FingerprintDataset bad = Small();
+  bad.sets[0].scans[0].device = "a phone";
+  EXPECT_EQ(WriteFingerprintDataset(bad, tmp.path() / "bad").context(),
+            "trn01: scan 0");
 }
 
 TEST(FingerprintDatasetTest, RefusesBadSetsAndForeignDirectories) {

@@ -36,6 +36,9 @@ struct RawRow {
 struct RawSet {
   std::string name;   // "trn14-m01".
   std::string month;  // "01".
+  // The phone, by the dataset's Readme: a Samsung Galaxy A5 (2017) took
+  // month 25's training set 2 and test sets 6-10, a Galaxy S3 the rest.
+  std::string device;
   std::vector<RawRow> rows;
   int columns = 0;
 };
@@ -123,6 +126,10 @@ StatusOr<RawSet> ReadSet(const fs::path& folder,
   RawSet set;
   set.month = month;
   set.name = stem + "-m" + month;
+  const bool a5 = month == "25" && (stem == "trn02" || stem == "tst06" ||
+                                    stem == "tst07" || stem == "tst08" ||
+                                    stem == "tst09" || stem == "tst10");
+  set.device = a5 ? "GalaxyA5" : "GalaxyS3";
   std::optional<fs::path> files[4];
   const char* kinds[4] = {"rss", "crd", "tms", "ids"};
   for (int i = 0; i < 4; ++i) {
@@ -444,6 +451,7 @@ StatusOr<FingerprintImportSummary> ImportUjiLib(
         s.x_m = x;
         s.y_m = y;
         s.floor = floor;
+        s.device = set.device;
         s.scan.readings.reserve(r.readings.size());
         for (const auto& [column, rss] : r.readings) {
           WifiReading reading;

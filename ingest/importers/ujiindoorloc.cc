@@ -161,6 +161,7 @@ StatusOr<DatasetSet> ReadCsv(const fs::path& path,
       return FieldError(at, "TIMESTAMP", "out of range");
     s.floor = static_cast<int>(floor);
     s.building = static_cast<int>(building);
+    s.device = "phone" + std::to_string(phone);
     s.scan.t = Time::FromNs(seconds * 1'000'000'000);
     const RowKey key{s.x_m, s.y_m, s.floor, s.building, user, phone};
     const bool joins =

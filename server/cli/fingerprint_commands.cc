@@ -2,6 +2,8 @@
 // WiFi fingerprint datasets, and the localisation evaluation of every method
 // side by side.
 #include <algorithm>
+#include <cmath>
+#include <map>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -62,12 +64,73 @@ struct LocateArgs {
   bool leave_one_out = false;
   bool single_scans = false;
   bool pool_visits = false;
-  std::string methods = "kl,knn,wknn,horus";
+  std::string methods = "kl,knn,wknn,horus,sorensen";
   std::string plot;
   double kl_sigma = fp::KlOptions().kernel_sigma;
   int kl_k = fp::KlOptions().k;
   int knn_k = fp::KnnOptions().k;
+  int sorensen_k = fp::SorensenOptions().k;
+  std::string levels = "hierarchical";
+  // Devices nobody calibrated: learn each one's levels from its own queries
+  // (--calibrate), or align each query on its own (--align).
+  bool calibrate = false;
+  bool align = false;
+  // Also the figures over each device's queries after its first N.
+  int after = 0;
 };
+
+StatusOr<fp::LocalizerOptions> LocalizerOptionsOf(const LocateArgs& args) {
+  fp::LocalizerOptions options;
+  options.kl.kernel_sigma = args.kl_sigma;
+  options.kl.k = args.kl_k;
+  options.knn.k = args.knn_k;
+  options.sorensen.k = args.sorensen_k;
+  if (args.levels == "flat") {
+    options.levels.selection = fp::LevelSelection::kFlat;
+  } else if (args.levels != "hierarchical") {
+    return InvalidArgumentError(
+        "'" + args.levels + "' is not hierarchical or flat", "--levels");
+  }
+  return options;
+}
+
+StatusOr<fp::EvaluationOptions> EvaluationOptionsOf(
+    const LocateArgs& args, const std::vector<fp::Method>& methods) {
+  fp::EvaluationOptions o;
+  o.methods = methods;
+  if (args.calibrate && args.align) {
+    return InvalidArgumentError("give --calibrate or --align, not both",
+                                "--calibrate");
+  }
+  if (args.calibrate)
+    o.device_levels = fp::EvaluationOptions::DeviceLevels::kCalibrate;
+  if (args.align)
+    o.device_levels = fp::EvaluationOptions::DeviceLevels::kAlignEach;
+  return o;
+}
+
+// The figures over each device's queries after its first `after` (how well
+// a device does once it calibrated), one row per method.
+void PrintAfter(const fp::Evaluation& eval,
+                const std::vector<fp::LabelledQuery>& queries,
+                int after) {
+  if (after <= 0) return;
+  std::printf("after each device's first %d queries:\n", after);
+  fp::Evaluation later;
+  for (const fp::MethodResult& r : eval.methods) {
+    std::map<std::string, int> seen;
+    std::vector<double> errors;
+    for (size_t i = 0; i < queries.size(); ++i) {
+      if (seen[queries[i].device]++ < after) continue;
+      if (!std::isnan(r.query_errors_m[i])) errors.push_back(r.query_errors_m[i]);
+    }
+    fp::MethodResult m;
+    m.method = r.method;
+    m.stats = fp::ComputeErrorStats(errors, {}, {});
+    later.methods.push_back(std::move(m));
+  }
+  std::printf("%s", later.ToString().c_str());
+}
 
 StatusOr<std::vector<fp::Method>> ParseMethods(const std::string& text) {
   std::vector<fp::Method> out;
@@ -125,57 +188,86 @@ StatusOr<fp::FingerprintMap> LoadMap(const LocateArgs& args) {
   return server::fingerprints::DecodeMap(*cbor);
 }
 
-// The WiFi scans and ground truth of `--queries`: a bundle file, or a
+// A walk with ground truth: its scans, its path, each pose's building and
+// floor when the manifest describes the campus, and the device that walked
+// it (the manifest's robot_id: a phone for simulated walks).
+struct Walk {
+  std::vector<WifiScan> scans;
+  std::vector<fp::StampedPose2d> path;
+  std::vector<std::optional<fp::PoseLevel>> levels;
+  std::string device;
+};
+
+// The WiFi scans and ground truth of one of `--queries`: a bundle file, or a
 // survey id of the --data directory.
-StatusOr<std::pair<std::vector<WifiScan>, std::vector<fp::StampedPose2d>>>
-LoadWalk(const LocateArgs& args) {
+StatusOr<Walk> LoadWalk(const LocateArgs& args, const std::string& source) {
   std::vector<WifiScan> scans;
   std::vector<GroundTruthPose> truth;
-  std::string frame = "building";
-  if (std::filesystem::is_regular_file(args.queries)) {
+  ingest::Manifest manifest;
+  if (std::filesystem::is_regular_file(source)) {
     ingest::MemorySink sink;
     ingest::ValidationReport report;
-    auto read = ingest::ReadBundle(
-        args.queries, ingest::BundleReaderOptions{}, sink, report);
+    auto read =
+        ingest::ReadBundle(source, ingest::BundleReaderOptions{}, sink, report);
     if (!read.ok()) return read.status();
-    if (!report.ok()) return report.ToStatus().WithContext(args.queries);
+    if (!report.ok()) return report.ToStatus().WithContext(source);
     scans = std::move(sink.wifi_scans);
     truth = std::move(sink.groundtruth);
-    if (sink.manifest.groundtruth) frame = sink.manifest.groundtruth->frame;
+    manifest = std::move(sink.manifest);
   } else {
     if (args.data.empty()) {
       return NotFoundError(
-          "no such bundle (give --data to name a stored survey)", args.queries);
+          "no such bundle (give --data to name a stored survey)", source);
     }
     RFS_ASSIGN_OR_RETURN(auto dir, storage::DataDir::Open(args.data, false));
     RFS_ASSIGN_OR_RETURN(
-        auto inputs,
-        server::runs::LoadSurveyInputs(dir.db(), SurveyId(args.queries)));
+        auto inputs, server::runs::LoadSurveyInputs(dir.db(), SurveyId(source)));
     scans = std::move(inputs.wifi);
     truth = std::move(inputs.ground_truth);
-    if (inputs.manifest.groundtruth) frame = inputs.manifest.groundtruth->frame;
+    manifest = std::move(inputs.manifest);
   }
   if (truth.size() < 2) {
     return FailedPreconditionError(
-        "has no ground truth: the queries' true positions are unknown",
-        args.queries);
+        "has no ground truth: the queries' true positions are unknown", source);
   }
+  const std::string frame =
+      manifest.groundtruth ? manifest.groundtruth->frame : "building";
   if (frame != "building") {
     std::fprintf(stderr,
                  "rfsurvey: warning: %s's ground truth is in the '%s' frame, "
                  "not the building frame the map is in\n",
-                 args.queries.c_str(),
+                 source.c_str(),
                  frame.c_str());
   }
   std::sort(scans.begin(),
             scans.end(),
             [](const WifiScan& a, const WifiScan& b) { return a.t < b.t; });
-  std::vector<fp::StampedPose2d> path;
+  Walk walk;
+  walk.scans = std::move(scans);
+  walk.device = manifest.robot_id;
   for (const GroundTruthPose& p : truth) {
-    if (!path.empty() && p.t <= path.back().t) continue;
-    path.push_back({p.t, p.reference_T_body.ToRigid2()});
+    if (!walk.path.empty() && p.t <= walk.path.back().t) continue;
+    walk.path.push_back({p.t, p.reference_T_body.ToRigid2()});
+    if (!manifest.levels) continue;
+    const Eigen::Vector3d x = p.reference_T_body.translation();
+    const auto level = ingest::LevelAt(*manifest.levels, x.x(), x.y(), x.z());
+    walk.levels.push_back(level ? std::optional<fp::PoseLevel>(
+                                      fp::PoseLevel{level->building, level->floor})
+                                : std::nullopt);
   }
-  return std::make_pair(std::move(scans), std::move(path));
+  return walk;
+}
+
+std::vector<std::string> SplitList(const std::string& text) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= text.size()) {
+    size_t comma = text.find(',', start);
+    if (comma == std::string::npos) comma = text.size();
+    if (comma > start) out.push_back(text.substr(start, comma - start));
+    start = comma + 1;
+  }
+  return out;
 }
 
 Status WritePlot(const fp::Evaluation& eval,
@@ -198,23 +290,49 @@ int RunLocateOnMap(const LocateArgs& args,
                    const std::vector<fp::Method>& methods) {
   auto map = LoadMap(args);
   if (!map.ok()) return ReportError(map.status());
-  auto walk = LoadWalk(args);
-  if (!walk.ok()) return ReportError(walk.status());
-  std::vector<fp::LabelledQuery> queries = fp::QueriesAlongTrajectory(
-      walk->first, walk->second, args.window_s, args.step_s);
+  // Every walk of --queries, each its device's queries in order.
+  std::vector<fp::LabelledQuery> queries;
+  size_t windows = 0, off_level = 0;
+  for (const std::string& source : SplitList(args.queries)) {
+    auto walk = LoadWalk(args, source);
+    if (!walk.ok()) return ReportError(walk.status());
+    std::vector<fp::LabelledQuery> all = fp::QueriesAlongTrajectory(
+        walk->scans, walk->path, args.window_s, args.step_s);
+    std::vector<fp::LabelledQuery> q =
+        walk->levels.empty()
+            ? all
+            : fp::QueriesAlongTrajectory(walk->scans,
+                                         walk->path,
+                                         args.window_s,
+                                         args.step_s,
+                                         std::nullopt,
+                                         std::nullopt,
+                                         walk->levels);
+    windows += all.size();
+    off_level += all.size() - q.size();
+    for (fp::LabelledQuery& x : q) {
+      x.device = walk->device;
+      queries.push_back(std::move(x));
+    }
+  }
   if (queries.empty()) {
     return ReportError(FailedPreconditionError(
-        "no query window: no WiFi scans within the ground truth's span",
+        "no query window: no WiFi scans within the ground truth's span (or "
+        "every window outdoors or on stairs)",
         args.queries));
   }
-  const size_t windows = queries.size();
+  const size_t on_levels = queries.size();
   if (args.near_sites_m > 0) {
     const double r2 = args.near_sites_m * args.near_sites_m;
     std::erase_if(queries, [&](const fp::LabelledQuery& q) {
       for (const fp::Site& site : map->sites) {
         const bool same_floor =
             !site.floor || !q.floor || *site.floor == *q.floor;
-        if (same_floor && (site.position_m - q.position_m).squaredNorm() <= r2)
+        const bool same_building =
+            !site.building || !q.building ||
+            map->buildings[static_cast<size_t>(*site.building)] == *q.building;
+        if (same_floor && same_building &&
+            (site.position_m - q.position_m).squaredNorm() <= r2)
           return false;
       }
       return true;
@@ -227,31 +345,35 @@ int RunLocateOnMap(const LocateArgs& args,
           args.queries));
     }
   }
-  fp::LocalizerOptions options;
-  options.kl.kernel_sigma = args.kl_sigma;
-  options.kl.k = args.kl_k;
-  options.knn.k = args.knn_k;
-  auto localizer = fp::Localizer::Create(std::move(*map), options);
+  auto options = LocalizerOptionsOf(args);
+  if (!options.ok()) return ReportError(options.status());
+  auto localizer = fp::Localizer::Create(std::move(*map), *options);
   if (!localizer.ok()) return ReportError(localizer.status());
-  fp::EvaluationOptions eval_options;
-  eval_options.methods = methods;
-  auto eval = fp::EvaluateQueries(*localizer, queries, eval_options);
+  auto eval_options = EvaluationOptionsOf(args, methods);
+  if (!eval_options.ok()) return ReportError(eval_options.status());
+  auto eval = fp::EvaluateQueries(*localizer, queries, *eval_options);
   if (!eval.ok()) return ReportError(eval.status());
-  std::printf("map %s: %zu sites, %zu access points\n",
+  std::printf("map %s: %zu sites, %zu access points, %zu buildings\n",
               args.map.c_str(),
               localizer->map().sites.size(),
-              localizer->map().access_points.size());
+              localizer->map().access_points.size(),
+              localizer->map().buildings.size());
   std::printf("queries %s: %zu windows of %.1f s every %.1f s",
               args.queries.c_str(),
               windows,
               args.window_s,
               args.step_s);
+  if (off_level > 0)
+    std::printf(", %zu outdoors or on stairs left out", off_level);
   if (args.near_sites_m > 0) {
-    std::printf(
-        ", %zu within %.1f m of a site", queries.size(), args.near_sites_m);
+    std::printf(", %zu of %zu within %.1f m of a site",
+                queries.size(),
+                on_levels,
+                args.near_sites_m);
   }
   std::printf("\n");
   std::printf("%s", eval->ToString().c_str());
+  PrintAfter(*eval, queries, args.after);
   if (!args.plot.empty()) {
     if (Status s = WritePlot(*eval, queries.size(), args.plot); !s.ok()) {
       return ReportError(s);
@@ -289,17 +411,15 @@ int RunLocate(const LocateArgs& args) {
   }
   auto map = fp::BuildReferenceMap(data->reference);
   if (!map.ok()) return ReportError(map.status());
-  fp::LocalizerOptions options;
-  options.kl.kernel_sigma = args.kl_sigma;
-  options.kl.k = args.kl_k;
-  options.knn.k = args.knn_k;
-  auto localizer = fp::Localizer::Create(std::move(map->map), options);
+  auto options = LocalizerOptionsOf(args);
+  if (!options.ok()) return ReportError(options.status());
+  auto localizer = fp::Localizer::Create(std::move(map->map), *options);
   if (!localizer.ok()) return ReportError(localizer.status());
-  fp::EvaluationOptions eval_options;
-  eval_options.methods = *methods;
-  eval_options.reference_points = data->points;
-  eval_options.leave_one_out = args.leave_one_out;
-  auto eval = fp::EvaluateQueries(*localizer, data->queries, eval_options);
+  auto eval_options = EvaluationOptionsOf(args, *methods);
+  if (!eval_options.ok()) return ReportError(eval_options.status());
+  eval_options->reference_points = data->points;
+  eval_options->leave_one_out = args.leave_one_out;
+  auto eval = fp::EvaluateQueries(*localizer, data->queries, *eval_options);
   if (!eval.ok()) return ReportError(eval.status());
   std::string train, query;
   for (const auto& s : data->train_sets)
@@ -317,6 +437,7 @@ int RunLocate(const LocateArgs& args) {
               args.single_scans ? "single scans" : "windows",
               args.leave_one_out ? ", each without its own point's sites" : "");
   std::printf("%s", eval->ToString().c_str());
+  PrintAfter(*eval, data->queries, args.after);
   if (!args.plot.empty()) {
     if (Status s = WritePlot(*eval, data->queries.size(), args.plot); !s.ok()) {
       return ReportError(s);
@@ -404,8 +525,9 @@ void RegisterFingerprintCommands(CommandRegistry& registry) {
         eval,
         "locate",
         "Localisation error of every method (KL divergence, kNN, weighted "
-        "kNN, Horus) on a fingerprint dataset: fingerprints from the "
-        "training sets, queries from the others",
+        "kNN, Horus, Sorensen kNN), with building and floor hit rates, on a "
+        "fingerprint dataset (fingerprints from the training sets, queries "
+        "from the others) or on walks with ground truth against a map",
         [args] { return RunLocate(*args); });
     c->add_option("--dataset",
                   args->dataset,
@@ -435,8 +557,10 @@ void RegisterFingerprintCommands(CommandRegistry& registry) {
     c->add_option("--queries",
                   args->queries,
                   "With --dataset: sets whose windows are the queries "
-                  "(default 'tst*'); with --map: a bundle, or a survey id "
-                  "with --data, whose ground truth labels the windows");
+                  "(default 'tst*'); with --map: bundles or survey ids "
+                  "(with --data), comma-separated, whose ground truth labels "
+                  "the windows (its building and floor too when the manifest "
+                  "describes a campus)");
     c->add_flag("--leave-one-out",
                 args->leave_one_out,
                 "Answer each query without the sites of its own point");
@@ -448,12 +572,34 @@ void RegisterFingerprintCommands(CommandRegistry& registry) {
                 "One site per point instead of one per point and visit");
     c->add_option("--methods",
                   args->methods,
-                  "Comma-separated: kl, knn, wknn, horus (default all)");
+                  "Comma-separated: kl, knn, wknn, horus, sorensen (default "
+                  "all)");
     c->add_option(
         "--kl-sigma", args->kl_sigma, "KL kernel width, nats (default 3)");
     c->add_option(
         "--kl-k", args->kl_k, "Places in KL's regression (default 3)");
     c->add_option("--knn-k", args->knn_k, "Neighbours of kNN (default 3)");
+    c->add_option("--sorensen-k",
+                  args->sorensen_k,
+                  "Neighbours (fingerprints) of the Sorensen kNN (default 5)");
+    c->add_option("--levels",
+                  args->levels,
+                  "hierarchical (building, then floor, then position) or "
+                  "flat (default hierarchical)");
+    c->add_flag("--calibrate",
+                args->calibrate,
+                "Learn each device's levels online from its queries, in "
+                "order (the walk's phone; a dataset scan's device), as "
+                "/locate does for a query naming its device");
+    c->add_flag("--align",
+                args->align,
+                "Remove each query's own offset (a level-independent "
+                "alignment)");
+    c->add_option("--after",
+                  args->after,
+                  "Also print the figures over each device's queries after "
+                  "its first N")
+        ->check(CLI::Range(0, 1000000));
     c->add_option("--plot", args->plot, "Write the error CDFs to this PNG");
   }
 }

@@ -214,6 +214,7 @@ StatusOr<LocateDataset> LoadLocateDataset(const std::filesystem::path& dir,
         q.position_m = p;
         q.building = building;
         q.floor = floor;
+        q.device = s.device;
         q.label = set.name + " window " + std::to_string(s.window);
         out.queries.push_back(std::move(q));
         continue;
@@ -224,6 +225,7 @@ StatusOr<LocateDataset> LoadLocateDataset(const std::filesystem::path& dir,
         q.position_m = p;
         q.building = building;
         q.floor = floor;
+        q.device = s.device;
         q.label = set.name + " window " + std::to_string(s.window);
         out.queries.push_back(std::move(q));
       }

@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "fingerprint/map_builder.h"
+#include "fingerprint/map_change.h"
 #include "server/cli/app.h"
 #include "server/cli/commands.h"
 #include "server/db_pool.h"
@@ -443,6 +444,60 @@ struct FingerprintBuildArgs {
   std::string options_json;
   bool quiet = false;
 };
+
+struct FingerprintCombineArgs {
+  std::vector<int64_t> maps;
+  std::string data;
+  std::string name;
+  std::string weighting = "chosen";
+};
+
+// rfsurvey fingerprint combine: the server's combination, here.
+int RunFingerprintCombine(const FingerprintCombineArgs& a) {
+  if (a.maps.size() < 2) {
+    return ReportError(InvalidArgumentError("give 2 or more map ids", "MAPS"));
+  }
+  fingerprint::CombineOptions o;
+  if (a.weighting == "chosen") {
+    o.weighting = fingerprint::CombineWeighting::kChosen;
+    o.weights.assign(a.maps.size(), 1.0);
+  } else if (a.weighting == "age") {
+    o.weighting = fingerprint::CombineWeighting::kAge;
+  } else {
+    return ReportError(
+        InvalidArgumentError("must be chosen or age", "--weighting"));
+  }
+  const std::filesystem::path root(a.data);
+  ServeLock lock;
+  if (Status s = lock.Take(root); !s.ok()) return ReportError(s);
+  auto dir = storage::DataDir::Open(root, /*create=*/false);
+  if (!dir.ok()) return ReportError(dir.status());
+  storage::FingerprintStore store(dir->db());
+  std::vector<server::fingerprints::StoredMap> inputs;
+  for (size_t i = 0; i < a.maps.size(); ++i) {
+    const std::string at = "MAPS[" + std::to_string(i) + "]";
+    auto record = store.Find(a.maps[i]);
+    if (!record.ok()) return ReportError(record.status());
+    auto cbor = store.LoadCbor(a.maps[i]);
+    if (!cbor.ok()) return ReportError(cbor.status());
+    if (!*record || !*cbor) {
+      return ReportError(NotFoundError(
+          "no built fingerprint map " + std::to_string(a.maps[i]), at));
+    }
+    auto map = server::fingerprints::DecodeMap(**cbor);
+    if (!map.ok()) return ReportError(map.status().WithContext(at));
+    inputs.push_back({**record, std::move(*map)});
+  }
+  auto id = server::fingerprints::CombineStoredMaps(
+      dir->db(),
+      inputs,
+      o,
+      a.name.empty() ? std::nullopt : std::optional<std::string>(a.name),
+      server::http::Now());
+  if (!id.ok()) return ReportError(id.status());
+  std::printf("%lld\n", static_cast<long long>(*id));
+  return kExitOk;
+}
 
 // rfsurvey fingerprint build: the server's fingerprint-map job, here.
 int RunFingerprintBuild(const FingerprintBuildArgs& a) {
@@ -897,6 +952,21 @@ void RegisterRunCommands(CommandRegistry& registry) {
                 "Build options as JSON (docs/api.md: site_spacing_m, "
                 "window_s, ...)");
   c->add_flag("--quiet", build->quiet, "No progress lines");
+  auto combine = std::make_shared<FingerprintCombineArgs>();
+  c = registry.Add(fp,
+                   "combine",
+                   "Combine built maps into one (the surveys of one floor, "
+                   "or every floor's of a campus: each site keeps its "
+                   "building and floor); prints the new map's id",
+                   [combine] { return RunFingerprintCombine(*combine); });
+  c->add_option("MAPS", combine->maps, "Map ids (2 or more)")->required();
+  c->add_option("--data", combine->data, "Data directory")->required();
+  c->add_option("--name", combine->name, "Map name");
+  c->add_option("--weighting",
+                combine->weighting,
+                "chosen (every map weighs 1) or age (newer surveys weigh "
+                "more)")
+      ->capture_default_str();
   auto list = std::make_shared<std::string>();
   c = registry.Add(fp, "list", "List the fingerprint maps", [list] {
     return RunFingerprintList(*list);

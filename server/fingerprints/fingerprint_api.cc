@@ -29,6 +29,16 @@ Status Bad(std::string message, std::string field) {
   return InvalidArgumentError(std::move(message), std::move(field));
 }
 
+// A device name: 1 to 128 printable ASCII characters (it names a URL path
+// segment too, so no '/').
+bool ValidDevice(std::string_view d) {
+  if (d.empty() || d.size() > 128) return false;
+  for (char c : d) {
+    if (c < 0x21 || c > 0x7e || c == '/') return false;
+  }
+  return true;
+}
+
 // `where` names the reading in errors; it is called only on an error, so
 // that a valid query of thousands of readings builds no field paths.
 template <typename Where>
@@ -95,11 +105,26 @@ StatusOr<tiles::LocateQuery> ParseLocateQuery(const json& body,
   tiles::LocateQuery q;
   for (const auto& [k, v] : body.items()) {
     if (k != "map" && k != "map_id" && k != "method" && k != "readings" &&
-        k != "scans") {
+        k != "scans" && k != "device" && k != "align_offset") {
       return Bad("unknown field '" + k +
-                     "'; a query has map, method and readings (or scans)",
+                     "'; a query has map, method, readings (or scans), "
+                     "device, align_offset",
                  prefix + k);
     }
+  }
+  if (body.contains("device")) {
+    const json& d = body["device"];
+    if (!d.is_string() || !ValidDevice(d.get<std::string>())) {
+      return Bad("must be a device name of 1 to 128 printable characters",
+                 prefix + "device");
+    }
+    q.device = d.get<std::string>();
+  }
+  if (body.contains("align_offset")) {
+    if (!body["align_offset"].is_boolean()) {
+      return Bad("must be true or false", prefix + "align_offset");
+    }
+    q.align_offset = body["align_offset"].get<bool>();
   }
   for (const char* key : {"map", "map_id"}) {
     if (!body.contains(key)) continue;
@@ -270,6 +295,13 @@ bool ParseCommonLocateBody(std::string_view body, tiles::LocateQuery& q) {
         return false;
       }
       q.method = std::string(text);
+    } else if (field.key == "device") {
+      std::string_view text;
+      if (q.device || field.value.get_string().get(text) != simdjson::SUCCESS ||
+          !ValidDevice(text)) {
+        return false;
+      }
+      q.device = std::string(text);
     } else if (field.key == "readings") {
       if (have_readings) return false;
       have_readings = true;
@@ -358,6 +390,7 @@ json LocateResultJson(const tiles::LocateResult& r) {
   for (const auto& m : r.top_matches) {
     matches.push_back({{"x_m", m.x_m},
                        {"y_m", m.y_m},
+                       {"building", m.building ? json(*m.building) : json()},
                        {"floor", m.floor ? json(*m.floor) : json()},
                        {"score", m.score},
                        {"weight", m.weight}});
@@ -366,7 +399,10 @@ json LocateResultJson(const tiles::LocateResult& r) {
       {"map_id", r.map_id},
       {"method", r.method},
       {"position", {{"x_m", r.x_m}, {"y_m", r.y_m}, {"frame", r.frame}}},
+      {"building", r.building ? json(*r.building) : json()},
+      {"building_confidence", r.building_confidence},
       {"floor", r.floor ? json(*r.floor) : json()},
+      {"floor_confidence", r.floor_confidence},
       {"uncertainty_m", r.uncertainty_m},
       {"top_matches", std::move(matches)},
       {"scans", r.scans},
@@ -377,7 +413,16 @@ json LocateResultJson(const tiles::LocateResult& r) {
     out["latitude_deg"] = *r.latitude_deg;
     out["longitude_deg"] = *r.longitude_deg;
   }
+  if (r.calibration) out["calibration"] = CalibrationJson(*r.calibration);
   return out;
+}
+
+json CalibrationJson(const tiles::LocateResult::Calibration& c) {
+  return {{"device", c.device},
+          {"offset_db", c.offset_db},
+          {"gain", c.gain},
+          {"calibrated", c.calibrated},
+          {"queries", c.queries}};
 }
 
 FingerprintApi::FingerprintApi(DbPool& pool,
@@ -514,7 +559,6 @@ void FingerprintApi::Combine(http::Exchange& ex) {
     return BadRequest(ex, "must list 2 to 32 map ids", "maps");
   }
   std::vector<std::shared_ptr<const LoadedMap>> inputs;
-  std::vector<fingerprint::FingerprintMap> maps;
   for (size_t i = 0; i < body["maps"].size(); ++i) {
     const json& m = body["maps"][i];
     const std::string at = "maps[" + std::to_string(i) + "]";
@@ -524,14 +568,6 @@ void FingerprintApi::Combine(http::Exchange& ex) {
                                : std::string();
     auto loaded = id.empty() ? nullptr : service_->Find(id);
     if (!loaded) return BadRequest(ex, "no fingerprint map '" + id + "'", at);
-    if (!inputs.empty() && loaded->record.frame != inputs[0]->record.frame) {
-      return BadRequest(ex,
-                        "map " + id + " is in the " + loaded->record.frame +
-                            " frame, map " + inputs[0]->info.id + " in the " +
-                            inputs[0]->record.frame + " frame",
-                        at);
-    }
-    maps.push_back(loaded->localizer.map());
     inputs.push_back(std::move(loaded));
   }
   fingerprint::CombineOptions o;
@@ -563,56 +599,21 @@ void FingerprintApi::Combine(http::Exchange& ex) {
     if (!body[key].is_number()) return BadRequest(ex, "must be a number", key);
     *target = body[key].get<double>();
   }
-  auto combined = fingerprint::CombineMaps(maps, o);
-  if (!combined.ok()) return Fail(ex, combined.status());
-  const auto& newest = *std::max_element(
-      inputs.begin(), inputs.end(), [](const auto& a, const auto& b) {
-        return a->record.id < b->record.id;
-      });
-  std::string name = "combined";
-  for (const auto& in : inputs) name += " " + in->info.id;
+  std::optional<std::string> name;
   if (body.contains("name")) {
     if (!body["name"].is_string())
       return BadRequest(ex, "must be a string", "name");
     name = body["name"].get<std::string>();
   }
-  json summary = {{"combined_from", json::array()},
-                  {"input_sites", combined->summary.input_sites},
-                  {"output_sites", combined->summary.output_sites},
-                  {"pooled_sites", combined->summary.pooled_sites},
-                  {"dropped_sites", combined->summary.dropped_sites},
-                  {"mean_site_weight", combined->summary.mean_site_weight}};
-  for (const auto& in : inputs) summary["combined_from"].push_back(in->info.id);
+  std::vector<StoredMap> stored;
+  for (const auto& in : inputs)
+    stored.push_back({in->record, in->localizer.map()});
   auto lease = pool_.Acquire();
   if (!lease.ok()) return ex.StatusError(lease.status());
-  storage::FingerprintStore store(lease->db());
-  storage::NewFingerprintMap m;
-  m.survey_id = newest->record.survey_id;
-  m.name = name;
-  m.frame = newest->record.frame;
-  m.options_json =
-      json{{"weighting",
-            o.weighting == fingerprint::CombineWeighting::kAge ? "age"
-                                                               : "chosen"},
-           {"weights", o.weights},
-           {"half_life_days", o.half_life_days},
-           {"merge_radius_m", o.merge_radius_m}}
-          .dump();
-  storage::FingerprintMapContent content;
-  content.cbor = EncodeMapCbor(combined->map);
-  content.site_count = static_cast<int64_t>(combined->map.sites.size());
-  content.ap_count = static_cast<int64_t>(combined->map.access_points.size());
-  content.summary_json = summary.dump();
-  auto tx = storage::Transaction::Begin(lease->db());
-  if (!tx.ok()) return ex.StatusError(tx.status());
-  auto id = store.Insert(m, http::Now());
+  auto id = CombineStoredMaps(lease->db(), stored, o, name, http::Now());
   if (!id.ok()) return Fail(ex, id.status());
-  if (Status s = store.SaveContent(*id, content, http::Now()); !s.ok()) {
-    return ex.StatusError(s);
-  }
-  if (Status s = tx->Commit(); !s.ok()) return ex.StatusError(s);
   if (Status s = service_->Refresh(); !s.ok()) return ex.StatusError(s);
-  auto record = store.Find(*id);
+  auto record = storage::FingerprintStore(lease->db()).Find(*id);
   if (!record.ok() || !record->has_value()) {
     return ex.StatusError(record.ok() ? InternalError("the map vanished")
                                       : record.status());
@@ -679,10 +680,12 @@ void FingerprintApi::Track(http::Exchange& ex) {
                       "");
   }
   for (const auto& [k, v] : body.items()) {
-    if (k != "map" && k != "method" && k != "windows" && k != "speed_mps") {
+    if (k != "map" && k != "method" && k != "windows" && k != "speed_mps" &&
+        k != "device" && k != "align_offset") {
       return BadRequest(ex,
                         "unknown field '" + k +
-                            "'; a track has map, method, windows, speed_mps",
+                            "'; a track has map, method, windows, "
+                            "speed_mps, device, align_offset",
                         k);
     }
   }
@@ -695,8 +698,9 @@ void FingerprintApi::Track(http::Exchange& ex) {
   }
   LocateRequest request;
   json head = json::object();
-  if (body.contains("map")) head["map"] = body["map"];
-  if (body.contains("method")) head["method"] = body["method"];
+  for (const char* key : {"map", "method", "device", "align_offset"}) {
+    if (body.contains(key)) head[key] = body[key];
+  }
   for (size_t i = 0; i < body["windows"].size(); ++i) {
     const std::string prefix = "windows[" + std::to_string(i) + "].";
     json w = body["windows"][i];
@@ -709,6 +713,8 @@ void FingerprintApi::Track(http::Exchange& ex) {
     if (i == 0) {
       request.map_id = q->map_id;
       request.method = *fingerprint::ParseMethod(q->method);
+      request.device = q->device;
+      request.align_offset = q->align_offset;
     }
     request.windows.push_back(std::move(*scans));
   }
@@ -732,6 +738,31 @@ void FingerprintApi::Track(http::Exchange& ex) {
     estimates.push_back(LocateResultJson(ToLocateResult(a)));
   }
   ex.Json(200, {{"estimates", std::move(estimates)}});
+}
+
+void FingerprintApi::DeviceCalibration(http::Exchange& ex) {
+  const std::string device = ex.PathParam(1);
+  if (!ValidDevice(device)) {
+    return BadRequest(
+        ex, "must be a device name of 1 to 128 printable characters", "device");
+  }
+  if (ex.req.method == "DELETE") {
+    service_->ResetCalibration(device);
+    ex.res.status = 204;
+    return;
+  }
+  const DeviceCalibrationInfo info = service_->Calibration(device);
+  const auto& c = info.state;
+  json out = CalibrationJson({device,
+                              c.correction.offset_db,
+                              c.correction.gain,
+                              c.calibrated,
+                              c.queries});
+  out["pairs"] = c.pairs;
+  out["gain_fitted"] = c.gain_fitted;
+  out["floor_dbm"] =
+      c.correction.floor_dbm ? json(*c.correction.floor_dbm) : json();
+  ex.Json(200, {{"calibration", std::move(out)}});
 }
 
 void FingerprintApi::AddRoutes(http::HttpServer& server) {
@@ -758,6 +789,14 @@ void FingerprintApi::AddRoutes(http::HttpServer& server) {
       analyst,
       &FingerprintApi::Changes);
   add("POST", "/api/v1/track", locate, &FingerprintApi::Track);
+  add("GET",
+      "/api/v1/devices/{device}/calibration",
+      locate,
+      &FingerprintApi::DeviceCalibration);
+  add("DELETE",
+      "/api/v1/devices/{device}/calibration",
+      locate,
+      &FingerprintApi::DeviceCalibration);
 }
 
 }  // namespace rfs::server::fingerprints

@@ -31,12 +31,14 @@ StatusOr<tiles::LocateQuery> ParseLocateQueryText(std::string_view body);
 
 // The JSON answer of /locate (and of each /track window).
 nlohmann::json LocateResultJson(const tiles::LocateResult& result);
+nlohmann::json CalibrationJson(const tiles::LocateResult::Calibration& c);
 
 // The fingerprint routes that build and change maps and track devices (the
 // viewer's ViewerApi serves listing, sites, tiles and /locate over the same
 // service): POST /api/v1/fingerprint-maps (a build job from a run), POST
 // /api/v1/fingerprint-maps/combine, GET
-// /api/v1/fingerprint-maps/{id}/changes?before=ID, POST /api/v1/track.
+// /api/v1/fingerprint-maps/{id}/changes?before=ID, POST /api/v1/track, and a
+// device's calibration (GET, DELETE /api/v1/devices/{device}/calibration).
 // Thread-safe.
 class FingerprintApi {
  public:
@@ -50,6 +52,8 @@ class FingerprintApi {
   void Combine(http::Exchange& ex);
   void Changes(http::Exchange& ex);
   void Track(http::Exchange& ex);
+  // GET or DELETE /api/v1/devices/{device}/calibration.
+  void DeviceCalibration(http::Exchange& ex);
 
   DbPool& pool_;
   jobs::JobRunner& runner_;

@@ -1,6 +1,10 @@
 #include "server/fingerprints/fingerprint_job.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <optional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -20,6 +24,16 @@ using Type = OptionSpec::Type;
 double Yaw(const Rigid3d& p) {
   const Eigen::Vector3d x = p.rotation() * Eigen::Vector3d::UnitX();
   return std::atan2(x.y(), x.x());
+}
+
+// A manifest's floor as a number ("3", "-1"); nullopt for none or a name
+// ("ground").
+std::optional<int> FloorNumber(const std::string& floor) {
+  if (floor.empty() || floor.size() > 6) return std::nullopt;
+  char* end = nullptr;
+  const long v = std::strtol(floor.c_str(), &end, 10);
+  if (*end != '\0') return std::nullopt;
+  return static_cast<int>(v);
 }
 
 StatusOr<nlohmann::json> BuildOne(DbPool& pool,
@@ -54,6 +68,12 @@ StatusOr<nlohmann::json> BuildOne(DbPool& pool,
                        storage::RunStore(db).Poses(*record->run, frame));
   RFS_ASSIGN_OR_RETURN(auto inputs,
                        runs::LoadSurveyInputs(db, record->survey_id));
+  // The survey's building and floor, as its manifest names them, go into
+  // every site (a campus map combines the maps of several).
+  if (!inputs.manifest.building.empty())
+    builder.building = inputs.manifest.building;
+  if (const std::optional<int> floor = FloorNumber(inputs.manifest.floor))
+    builder.floor = *floor;
   std::vector<fingerprint::StampedPose2d> trajectory;
   trajectory.reserve(poses.size());
   for (const auto& p : poses) {
@@ -225,6 +245,69 @@ StatusOr<EnqueuedMap> EnqueueFingerprintMap(storage::Database& db,
   RFS_RETURN_IF_ERROR(maps.SetJob(map_id, job_id));
   RFS_RETURN_IF_ERROR(tx.Commit());
   return EnqueuedMap{map_id, job_id};
+}
+
+StatusOr<int64_t> CombineStoredMaps(storage::Database& db,
+                                    const std::vector<StoredMap>& inputs,
+                                    const fingerprint::CombineOptions& o,
+                                    const std::optional<std::string>& name,
+                                    Time now) {
+  if (inputs.empty()) return InvalidArgumentError("no maps", "maps");
+  std::vector<fingerprint::FingerprintMap> maps;
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    if (inputs[i].record.frame != inputs[0].record.frame) {
+      return InvalidArgumentError(
+          "map " + std::to_string(inputs[i].record.id) + " is in the " +
+              inputs[i].record.frame + " frame, map " +
+              std::to_string(inputs[0].record.id) + " in the " +
+              inputs[0].record.frame + " frame",
+          "maps[" + std::to_string(i) + "]");
+    }
+    maps.push_back(inputs[i].map);
+  }
+  RFS_ASSIGN_OR_RETURN(const fingerprint::CombinedMap combined,
+                       fingerprint::CombineMaps(maps, o));
+  const StoredMap& newest = *std::max_element(
+      inputs.begin(), inputs.end(), [](const auto& a, const auto& b) {
+        return a.record.id < b.record.id;
+      });
+  nlohmann::json summary = {
+      {"combined_from", nlohmann::json::array()},
+      {"input_sites", combined.summary.input_sites},
+      {"output_sites", combined.summary.output_sites},
+      {"pooled_sites", combined.summary.pooled_sites},
+      {"dropped_sites", combined.summary.dropped_sites},
+      {"mean_site_weight", combined.summary.mean_site_weight},
+      {"buildings", combined.map.buildings}};
+  std::string default_name = "combined";
+  for (const auto& in : inputs) {
+    summary["combined_from"].push_back(std::to_string(in.record.id));
+    default_name += " " + std::to_string(in.record.id);
+  }
+  storage::NewFingerprintMap m;
+  m.survey_id = newest.record.survey_id;
+  m.name = name.value_or(default_name);
+  m.frame = newest.record.frame;
+  m.options_json =
+      nlohmann::json{
+          {"weighting",
+           o.weighting == fingerprint::CombineWeighting::kAge ? "age"
+                                                              : "chosen"},
+          {"weights", o.weights},
+          {"half_life_days", o.half_life_days},
+          {"merge_radius_m", o.merge_radius_m}}
+          .dump();
+  storage::FingerprintMapContent content;
+  content.cbor = EncodeMapCbor(combined.map);
+  content.site_count = static_cast<int64_t>(combined.map.sites.size());
+  content.ap_count = static_cast<int64_t>(combined.map.access_points.size());
+  content.summary_json = summary.dump();
+  storage::FingerprintStore store(db);
+  RFS_ASSIGN_OR_RETURN(auto tx, storage::Transaction::Begin(db));
+  RFS_ASSIGN_OR_RETURN(const int64_t id, store.Insert(m, now));
+  RFS_RETURN_IF_ERROR(store.SaveContent(id, content, now));
+  RFS_RETURN_IF_ERROR(tx.Commit());
+  return id;
 }
 
 Status RegisterFingerprintJobKind(DbPool& pool,

@@ -6,11 +6,13 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/ids.h"
 #include "core/status.h"
 #include "core/time.h"
 #include "fingerprint/map_builder.h"
+#include "fingerprint/map_change.h"
 #include "server/db_pool.h"
 #include "server/fingerprints/fingerprint_service.h"
 #include "server/jobs/job_runner.h"
@@ -46,6 +48,24 @@ StatusOr<EnqueuedMap> EnqueueFingerprintMap(storage::Database& db,
                                             const nlohmann::json& options,
                                             std::optional<int64_t> owner_token,
                                             Time now);
+
+// A stored map and its content.
+struct StoredMap {
+  storage::FingerprintMapRecord record;
+  fingerprint::FingerprintMap map;
+};
+
+// Combines stored maps (CombineMaps: several surveys of one floor, or the
+// per-floor maps of a campus, each site keeping its building and floor) into
+// a new stored map of the newest input's survey and frame, named `name`
+// (default "combined ID ID ..."); returns its id. InvalidArgument for maps
+// in different frames (naming "maps[i]") and CombineMaps' errors. The
+// caller refreshes the service.
+StatusOr<int64_t> CombineStoredMaps(storage::Database& db,
+                                    const std::vector<StoredMap>& inputs,
+                                    const fingerprint::CombineOptions& options,
+                                    const std::optional<std::string>& name,
+                                    Time now);
 
 // Registers the job kind; a finished build refreshes `service` so the map
 // serves at once.

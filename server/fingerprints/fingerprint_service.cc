@@ -49,6 +49,8 @@ void Describe(const fingerprint::FingerprintMap& map, LoadedMap& out) {
   if (!map.sites.empty() && map.sites.front().floor) {
     info.floor = std::to_string(*map.sites.front().floor);
   }
+  for (const std::string& b : map.buildings)
+    info.building += (info.building.empty() ? "" : ",") + b;
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<tiles::FingerprintApInfo> aps(map.access_points.size());
   for (size_t i = 0; i < aps.size(); ++i) {
@@ -91,13 +93,29 @@ tiles::LocateResult ToLocateResult(const LocateAnswer& a) {
   r.uncertainty_m = a.location.uncertainty_m;
   r.method = std::string(fingerprint::MethodName(a.location.method));
   r.frame = a.frame;
+  r.building = a.building;
   r.floor = a.location.floor;
+  r.building_confidence = a.location.building_confidence;
+  r.floor_confidence = a.location.floor_confidence;
   r.scans = a.location.scans;
   r.aps_heard = a.location.aps_heard;
   r.aps_unknown = a.location.aps_unknown;
-  for (const auto& m : a.location.top_matches) {
-    r.top_matches.push_back(
-        {m.position_m.x(), m.position_m.y(), m.floor, m.score, m.weight});
+  for (size_t i = 0; i < a.location.top_matches.size(); ++i) {
+    const auto& m = a.location.top_matches[i];
+    r.top_matches.push_back({m.position_m.x(),
+                             m.position_m.y(),
+                             a.match_buildings[i],
+                             m.floor,
+                             m.score,
+                             m.weight});
+  }
+  if (a.calibration) {
+    const auto& c = a.calibration->state;
+    r.calibration = tiles::LocateResult::Calibration{a.calibration->device,
+                                                     c.correction.offset_db,
+                                                     c.correction.gain,
+                                                     c.calibrated,
+                                                     c.queries};
   }
   if (a.wgs84) {
     r.latitude_deg = a.wgs84->latitude_deg;
@@ -203,6 +221,14 @@ LocateAnswer Answer(const LoadedMap& map, fingerprint::Location location) {
   LocateAnswer a;
   a.map_id = map.info.id;
   a.frame = map.record.frame;
+  const auto& buildings = map.localizer.map().buildings;
+  auto name = [&](const std::optional<int>& b) {
+    return b ? std::optional<std::string>(buildings[static_cast<size_t>(*b)])
+             : std::optional<std::string>();
+  };
+  a.building = name(location.building);
+  for (const auto& m : location.top_matches)
+    a.match_buildings.push_back(name(m.building));
   if (map.georeferencer && map.record.frame == "building") {
     a.wgs84 = map.georeferencer->ToWgs84(
         {location.position_m.x(), location.position_m.y(), 0.0});
@@ -213,21 +239,80 @@ LocateAnswer Answer(const LoadedMap& map, fingerprint::Location location) {
 
 }  // namespace
 
+fingerprint::LocateOptions FingerprintService::LocateOptionsFor(
+    const LocateRequest& request) {
+  fingerprint::LocateOptions o;
+  o.align_offset = request.align_offset;
+  if (!request.device) return o;
+  std::lock_guard lock(devices_mu_);
+  const auto it = devices_.find(*request.device);
+  if (it == devices_.end() || !it->second.calibrator.state().calibrated) {
+    // Not calibrated yet: each window is aligned on its own.
+    o.align_offset = true;
+    return o;
+  }
+  o.correction = it->second.calibrator.state().correction;
+  return o;
+}
+
+std::optional<DeviceCalibrationInfo> FingerprintService::Learn(
+    const LocateRequest& request,
+    const fingerprint::Localizer& localizer,
+    const std::vector<WifiScan>& window) {
+  if (!request.device) return std::nullopt;
+  auto estimate = localizer.EstimateOffset(window);
+  std::lock_guard lock(devices_mu_);
+  auto it = devices_.find(*request.device);
+  if (it == devices_.end()) {
+    if (devices_.size() >= kMaxDevices) {
+      auto oldest = devices_.begin();
+      for (auto d = devices_.begin(); d != devices_.end(); ++d) {
+        if (d->second.last_used < oldest->second.last_used) oldest = d;
+      }
+      devices_.erase(oldest);
+    }
+    it = devices_
+             .emplace(*request.device,
+                      Device{*fingerprint::DeviceCalibrator::Create(), 0})
+             .first;
+  }
+  it->second.last_used = ++device_clock_;
+  if (estimate.ok()) it->second.calibrator.Learn(std::move(*estimate), window);
+  return DeviceCalibrationInfo{*request.device,
+                               it->second.calibrator.state()};
+}
+
+DeviceCalibrationInfo FingerprintService::Calibration(
+    const std::string& device) const {
+  std::lock_guard lock(devices_mu_);
+  const auto it = devices_.find(device);
+  if (it == devices_.end()) return {device, {}};
+  return {device, it->second.calibrator.state()};
+}
+
+bool FingerprintService::ResetCalibration(const std::string& device) {
+  std::lock_guard lock(devices_mu_);
+  return devices_.erase(device) > 0;
+}
+
 StatusOr<LocateAnswer> FingerprintService::Locate(
-    const LocateRequest& request) const {
+    const LocateRequest& request) {
   RFS_ASSIGN_OR_RETURN(auto map, Pick(*this, request.map_id));
   if (request.windows.size() != 1) {
     return InvalidArgumentError("a locate request has one window", "scans");
   }
-  RFS_ASSIGN_OR_RETURN(
-      auto location,
-      map->localizer.Locate(request.windows.front(), request.method));
-  return Answer(*map, std::move(location));
+  const auto& window = request.windows.front();
+  RFS_ASSIGN_OR_RETURN(auto location,
+                       map->localizer.Locate(
+                           window, request.method, LocateOptionsFor(request)));
+  LocateAnswer answer = Answer(*map, std::move(location));
+  answer.calibration = Learn(request, map->localizer, window);
+  return answer;
 }
 
 StatusOr<std::vector<LocateAnswer>> FingerprintService::Track(
     const LocateRequest& request,
-    const fingerprint::TrackerOptions& options) const {
+    const fingerprint::TrackerOptions& options) {
   RFS_ASSIGN_OR_RETURN(auto map, Pick(*this, request.map_id));
   fingerprint::TrackerOptions o = options;
   o.method = request.method;
@@ -235,13 +320,15 @@ StatusOr<std::vector<LocateAnswer>> FingerprintService::Track(
                        fingerprint::Tracker::Create(map->localizer, o));
   std::vector<LocateAnswer> out;
   for (size_t i = 0; i < request.windows.size(); ++i) {
-    auto location = tracker.Update(request.windows[i]);
+    const auto& window = request.windows[i];
+    auto location = tracker.Update(window, LocateOptionsFor(request));
     if (!location.ok()) {
       return Status(location.status().code(),
                     std::string(location.status().message()),
                     "windows[" + std::to_string(i) + "]");
     }
     out.push_back(Answer(*map, std::move(*location)));
+    out.back().calibration = Learn(request, map->localizer, window);
   }
   return out;
 }
@@ -278,6 +365,8 @@ StatusOr<tiles::LocateResult> FingerprintService::Locate(
   LocateRequest request;
   request.map_id = query.map_id;
   RFS_ASSIGN_OR_RETURN(request.method, fingerprint::ParseMethod(query.method));
+  request.device = query.device;
+  request.align_offset = query.align_offset;
   RFS_ASSIGN_OR_RETURN(auto window, ScansFromReadings(query.scans));
   request.windows.push_back(std::move(window));
   RFS_ASSIGN_OR_RETURN(const LocateAnswer answer, Locate(request));

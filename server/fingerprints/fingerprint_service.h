@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <shared_mutex>
 #include <string>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "core/status.h"
+#include "fingerprint/device_calibration.h"
 #include "fingerprint/localizer.h"
 #include "fingerprint/tracker.h"
 #include "server/db_pool.h"
@@ -34,13 +36,28 @@ struct LocateRequest {
   std::optional<std::string> map_id;  // Otherwise the newest map.
   fingerprint::Method method = fingerprint::Method::kKl;
   std::vector<std::vector<WifiScan>> windows;  // One for /locate.
+  // The device that sent the windows: its calibration corrects them, and
+  // learns from them.
+  std::optional<std::string> device;
+  // Remove each window's own offset (LocateOptions::align_offset).
+  bool align_offset = false;
+};
+
+// A device's calibration as the server holds it.
+struct DeviceCalibrationInfo {
+  std::string device;
+  fingerprint::CalibrationState state;
 };
 
 struct LocateAnswer {
   std::string map_id;
   std::string frame;  // The map's: "building" once registered.
   fingerprint::Location location;
+  std::optional<std::string> building;  // The location's, by name.
+  std::vector<std::optional<std::string>> match_buildings;  // Per match.
   std::optional<slam::Wgs84Point> wgs84;
+  // With a device: its calibration after this window.
+  std::optional<DeviceCalibrationInfo> calibration;
 };
 
 // The fingerprint maps of a data directory, loaded once into memory with a
@@ -62,13 +79,22 @@ class FingerprintService : public tiles::FingerprintTileSource,
   std::shared_ptr<const LoadedMap> Newest() const;
 
   // Errors: kNotFound for an unknown map (field "map"), kFailedPrecondition
-  // without any map, the localiser's errors for the windows.
-  StatusOr<LocateAnswer> Locate(const LocateRequest& request) const;
+  // without any map, the localiser's errors for the windows. With a device,
+  // the window gets the device's correction (or, until it is calibrated,
+  // is aligned on its own), and then teaches its calibration.
+  StatusOr<LocateAnswer> Locate(const LocateRequest& request);
   // Smooths the windows in order with the tracker (tracking mode); one answer
-  // per window.
+  // per window. A device's calibration applies and learns as in Locate.
   StatusOr<std::vector<LocateAnswer>> Track(
       const LocateRequest& request,
-      const fingerprint::TrackerOptions& options = {}) const;
+      const fingerprint::TrackerOptions& options = {});
+
+  // A device's calibration (identity for a device never seen), and its
+  // reset (forgets what it learned; false when there was none). At most
+  // kMaxDevices are kept, the least recently used forgotten first.
+  DeviceCalibrationInfo Calibration(const std::string& device) const;
+  bool ResetCalibration(const std::string& device);
+  static constexpr size_t kMaxDevices = 10000;
 
   // tiles::FingerprintTileSource
   StatusOr<std::vector<tiles::FingerprintMapInfo>> ListMaps() override;
@@ -84,8 +110,24 @@ class FingerprintService : public tiles::FingerprintTileSource,
   using Snapshot = std::map<std::string, std::shared_ptr<const LoadedMap>>;
   std::shared_ptr<const Snapshot> snapshot() const;
 
+  // The correction a device's next window gets.
+  fingerprint::LocateOptions LocateOptionsFor(const LocateRequest& request);
+  // Learns from a window the device sent (its EstimateOffset computed
+  // outside the lock) and returns the calibration after it.
+  std::optional<DeviceCalibrationInfo> Learn(
+      const LocateRequest& request,
+      const fingerprint::Localizer& localizer,
+      const std::vector<WifiScan>& window);
+
   DbPool& pool_;
   const fingerprint::LocalizerOptions options_;
+  struct Device {
+    fingerprint::DeviceCalibrator calibrator;
+    uint64_t last_used = 0;
+  };
+  mutable std::mutex devices_mu_;
+  std::map<std::string, Device> devices_;
+  uint64_t device_clock_ = 0;
   mutable std::shared_mutex mu_;
   std::shared_ptr<const Snapshot> maps_;
   std::mutex refresh_mu_;

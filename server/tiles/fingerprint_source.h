@@ -86,13 +86,20 @@ struct LocateScan {
 struct LocateQuery {
   std::optional<std::string> map_id;
   std::vector<LocateScan> scans;
-  std::string method = "kl";  // "kl", "knn", "wknn", "horus".
+  std::string method = "kl";  // "kl", "knn", "wknn", "horus", "sorensen".
+  // The device that sent it: the server learns its levels from its queries
+  // and corrects the next ones (per-device online calibration).
+  std::optional<std::string> device;
+  // Remove the query's own offset first (a level-independent alignment for
+  // a device nobody calibrated).
+  bool align_offset = false;
 };
 
 // A candidate place of an answer.
 struct LocateMatch {
   double x_m = 0;
   double y_m = 0;
+  std::optional<std::string> building;
   std::optional<int> floor;
   double score = 0;   // The method's dissimilarity; lower is better.
   double weight = 0;  // Share of the estimate.
@@ -104,7 +111,12 @@ struct LocateResult {
   double uncertainty_m = 0;  // Radius of the circle the viewer draws.
   std::string method;        // "kl", "knn", "horus", ...
   std::string frame = "building";
+  // The building (as the map names it) and floor, each with the share of the
+  // evidence for it (1 when the map has one).
+  std::optional<std::string> building;
   std::optional<int> floor;
+  double building_confidence = 1;
+  double floor_confidence = 1;
   std::vector<LocateMatch> top_matches;  // Best first.
   int scans = 0;
   int aps_heard = 0;    // Query APs the map knows.
@@ -112,6 +124,16 @@ struct LocateResult {
   // When the map's survey is georeferenced.
   std::optional<double> latitude_deg;
   std::optional<double> longitude_deg;
+  // With a device: its calibration after this query (the correction this
+  // query got was the one before it).
+  struct Calibration {
+    std::string device;
+    double offset_db = 0;
+    double gain = 1;
+    bool calibrated = false;
+    int queries = 0;
+  };
+  std::optional<Calibration> calibration;
 };
 
 // POST /api/v1/locate's back end. Thread-safe. kNotFound for an unknown
