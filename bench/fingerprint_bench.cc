@@ -8,7 +8,10 @@
 //    method in both protocols of the issue, with the target "KL no worse
 //    than the best baseline on mean error and exact-point rate", and KL's
 //    mean error with each third of the APs removed from the queries (target
-//    under +50 %) beside protocol (a)'s information floor.
+//    under +50 %) beside protocol (a)'s information floor;
+//  - the simulated campus (CampusFigures): building and floor hit rates,
+//    every method's errors with five phones calibrated online, and each
+//    phone's KL error after its first 20 queries.
 // Usage: rfs_fingerprint_bench [QUERIES [--latency-only]]   (default 400;
 // data from $RFS_DATA_DIR or the configured RFS_DATA_DIR)
 #include <chrono>
@@ -16,6 +19,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <random>
 #include <string>
 #include <vector>
@@ -26,7 +30,9 @@
 #include "fingerprint/localizer.h"
 #include "fingerprint/map_builder.h"
 #include "fingerprint/testing/datasets.h"
+#include "fingerprint/testing/sim_survey.h"
 #include "fingerprint/testing/synthetic.h"
+#include "sim/radio.h"
 
 namespace {
 
@@ -278,14 +284,13 @@ void UjiFigures() {
                             std::string(fp::MethodName(r.method)) + "_";
       const bool kl = r.method == fp::Method::kKl;
       const bool single = p.single_scans;
-      // Single scans: KL's mean within 20 % of the best baseline's.
-      const double mean_bound = single ? 1.2 * best_mean : best_mean;
+      // KL's mean at or below the best baseline's, single scans too.
       Emit({"fingerprint",
             m + "mean",
             r.stats.mean_m,
             "m",
-            kl ? (single ? "<= 1.2 x " : "<= ") + best_mean_name : "",
-            kl ? (r.stats.mean_m <= mean_bound ? 1 : 0) : -1,
+            kl ? "<= " + best_mean_name : "",
+            kl ? (r.stats.mean_m <= best_mean ? 1 : 0) : -1,
             kl ? best_mean_name + " " + std::to_string(best_mean) : ""});
       Emit({"fingerprint", m + "median", r.stats.median_m, "m", "", -1, ""});
       Emit({"fingerprint", m + "p90", r.stats.p90_m, "m", "", -1, ""});
@@ -302,6 +307,142 @@ void UjiFigures() {
   }
 }
 
+// Mean error of each device's queries after its first `skip`.
+double MeanAfter(const fp::MethodResult& r,
+                 const std::vector<fp::LabelledQuery>& queries,
+                 int skip) {
+  std::map<std::string, int> seen;
+  double sum = 0;
+  int n = 0;
+  for (size_t i = 0; i < queries.size(); ++i) {
+    if (seen[queries[i].device]++ < skip || std::isnan(r.query_errors_m[i]))
+      continue;
+    sum += r.query_errors_m[i];
+    ++n;
+  }
+  return sum / n;
+}
+
+// The simulated campus (sim "campus"): the map from every floor's robot
+// survey, queried by the test walk (seed 21) of each of the five phone
+// models, 3 s windows every 2 s within 2 m of a site of their floor, each
+// phone calibrated online from its own queries. Targets: building hit 100
+// %, floor hit 99 %, KL's mean and P90 at or below every baseline's and its
+// median under 2 m; each phone's KL mean after 20 queries within 10 % of
+// the calibrated phone's (phone-a, whose levels are the survey scanner's).
+void CampusFigures() {
+  rfs::testing::TempDir tmp;
+  auto map = fp::testing::SimulateCampusMap(7, 1, 520, tmp.path());
+  if (!map.ok()) {
+    std::fprintf(stderr, "%s\n", map.status().ToString().c_str());
+    std::exit(1);
+  }
+  auto localizer = fp::Localizer::Create(*map);
+  std::vector<fp::LabelledQuery> all;
+  std::vector<std::vector<fp::LabelledQuery>> walks;
+  for (const rfs::sim::PhoneModel& phone : rfs::sim::PhoneCatalogue()) {
+    auto q = fp::testing::CampusWalkQueries(
+        *map, phone, 21, 7, 900, 3, 2, 2, tmp.path());
+    if (!q.ok()) std::exit(1);
+    all.insert(all.end(), q->begin(), q->end());
+    walks.push_back(std::move(*q));
+  }
+  fp::EvaluationOptions calibrated;
+  calibrated.device_levels = fp::EvaluationOptions::DeviceLevels::kCalibrate;
+  auto eval = fp::EvaluateQueries(*localizer, all, calibrated);
+  if (!eval.ok()) std::exit(1);
+  std::fprintf(stderr,
+               "campus, five phones calibrated online, %zu windows\n%s",
+               all.size(),
+               eval->ToString().c_str());
+  double best_mean = 1e9, best_p90 = 1e9;
+  std::string mean_name, p90_name;
+  for (const fp::MethodResult& r : eval->methods) {
+    if (r.method == fp::Method::kKl) continue;
+    if (r.stats.mean_m < best_mean) {
+      best_mean = r.stats.mean_m;
+      mean_name = std::string(fp::MethodName(r.method));
+    }
+    if (r.stats.p90_m < best_p90) {
+      best_p90 = r.stats.p90_m;
+      p90_name = std::string(fp::MethodName(r.method));
+    }
+  }
+  for (const fp::MethodResult& r : eval->methods) {
+    const std::string m =
+        "campus_" + std::string(fp::MethodName(r.method)) + "_";
+    const bool kl = r.method == fp::Method::kKl;
+    Emit({"fingerprint",
+          m + "building_hit",
+          *r.stats.building_accuracy,
+          "",
+          kl ? "= 1" : "",
+          kl ? (*r.stats.building_accuracy == 1 ? 1 : 0) : -1,
+          ""});
+    Emit({"fingerprint",
+          m + "floor_hit",
+          *r.stats.floor_accuracy,
+          "",
+          kl ? ">= 0.99" : "",
+          kl ? (*r.stats.floor_accuracy >= 0.99 ? 1 : 0) : -1,
+          ""});
+    Emit({"fingerprint",
+          m + "mean",
+          r.stats.mean_m,
+          "m",
+          kl ? "<= " + mean_name : "",
+          kl ? (r.stats.mean_m <= best_mean ? 1 : 0) : -1,
+          kl ? mean_name + " " + std::to_string(best_mean) : ""});
+    Emit({"fingerprint",
+          m + "median",
+          r.stats.median_m,
+          "m",
+          kl ? "< 2" : "",
+          kl ? (r.stats.median_m < 2 ? 1 : 0) : -1,
+          ""});
+    Emit({"fingerprint",
+          m + "p90",
+          r.stats.p90_m,
+          "m",
+          kl ? "<= " + p90_name : "",
+          kl ? (r.stats.p90_m <= best_p90 ? 1 : 0) : -1,
+          kl ? p90_name + " " + std::to_string(best_p90) : ""});
+  }
+  // Per phone, KL only: as it is and calibrated online, after 20 queries.
+  fp::EvaluationOptions kl_only;
+  kl_only.methods = {fp::Method::kKl};
+  auto reference = fp::EvaluateQueries(*localizer, walks[0], kl_only);
+  const double base = MeanAfter(reference->methods[0], walks[0], 20);
+  kl_only.device_levels = fp::EvaluationOptions::DeviceLevels::kCalibrate;
+  for (const auto& walk : walks) {
+    auto e = fp::EvaluateQueries(*localizer, walk, kl_only);
+    const double after = MeanAfter(e->methods[0], walk, 20);
+    char target[48];
+    std::snprintf(target, sizeof target, "< 1.1 x %.3f", base);
+    Emit({"fingerprint",
+          "campus_" + walk[0].device + "_kl_mean_after_20",
+          after,
+          "m",
+          target,
+          after < 1.1 * base ? 1 : 0,
+          Change(base, after) + " against phone-a as it is"});
+  }
+  // The Sorensen kNN flat (its neighbours' majority) and hierarchical.
+  fp::LocalizerOptions flat;
+  flat.levels.selection = fp::LevelSelection::kFlat;
+  auto flat_localizer = fp::Localizer::Create(*map, flat);
+  fp::EvaluationOptions sorensen = calibrated;
+  sorensen.methods = {fp::Method::kSorensen};
+  auto f = fp::EvaluateQueries(*flat_localizer, all, sorensen);
+  Emit({"fingerprint",
+        "campus_sorensen_flat_mean",
+        f->methods[0].stats.mean_m,
+        "m",
+        "",
+        -1,
+        "floor hit " + std::to_string(*f->methods[0].stats.floor_accuracy)});
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -313,5 +454,6 @@ int main(int argc, char** argv) {
   for (int sites : {50, 500, 5000}) Latency(sites, queries);
   if (argc > 2 && std::string(argv[2]) == "--latency-only") return 0;
   UjiFigures();
+  CampusFigures();
   return 0;
 }

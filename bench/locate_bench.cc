@@ -7,11 +7,13 @@
 //   rfs_locate_bench [WORK_DIR] [SECONDS] [CONNECTIONS] [SITES...]
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -52,6 +54,82 @@ nlohmann::json Body(const std::string& map_id,
     }
   }
   return {{"map", map_id}, {"method", "kl"}, {"readings", readings}};
+}
+
+// /locate on the campus map, one client: 3-scan windows at random places of
+// random floors and buildings. Target p99 under 5 ms: the building and floor
+// are voted on first (the nearest scan fingerprints), and the KL compares
+// the query with that floor's sites only.
+bool CampusLatency(httplib::Client& client,
+                   const std::string& map_id,
+                   const fp::Localizer& localizer,
+                   const fp::testing::SyntheticCampus& campus) {
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> x(2, 58), y(1, 19);
+  std::uniform_int_distribution<int> building(0, campus.buildings - 1),
+      floor(0, campus.floors - 1);
+  std::vector<double> http_ms, lib_ms;
+  double scored = 0;
+  int right_floor = 0;
+  const int queries = 300;
+  for (int q = 0; q < queries; ++q) {
+    const int b = building(rng), f = floor(rng);
+    const Eigen::Vector3d p(80.0 * b + x(rng), y(rng), f * 3.5 + 1.0);
+    std::vector<rfs::WifiScan> w;
+    for (int k = 0; k < 3; ++k) {
+      w.push_back(fp::testing::CampusScan(
+          campus, rfs::Time::FromSeconds(2e9 + q * 10 + k), p, b, rng));
+    }
+    const std::string body = Body(map_id, w).dump();
+    auto start = std::chrono::steady_clock::now();
+    auto res = client.Post("/api/v1/locate", body, "application/json");
+    http_ms.push_back(rfs::bench::SecondsSince(start) * 1e3);
+    if (!res || res->status != 200) {
+      std::fprintf(
+          stderr, "locate_bench: %s\n", res ? res->body.c_str() : "no answer");
+      return false;
+    }
+    start = std::chrono::steady_clock::now();
+    auto loc = localizer.Locate(w, fp::Method::kKl);
+    lib_ms.push_back(rfs::bench::SecondsSince(start) * 1e3);
+    if (!loc.ok()) return false;
+    right_floor += loc->building && *loc->building == b && loc->floor == f;
+    auto scores = localizer.Score(w, fp::Method::kKl);
+    if (!scores.ok()) return false;
+    for (double v : scores->score) scored += std::isfinite(v) ? 1 : 0;
+  }
+  const size_t sites = localizer.map().sites.size();
+  const std::string prefix = "kl_campus_" + std::to_string(sites) + "_sites_";
+  char peer[96];
+  std::snprintf(peer,
+                sizeof peer,
+                "library: p50 %.3f, p99 %.3f ms; 3 buildings, 12 floors",
+                Percentile(lib_ms, 0.5),
+                Percentile(lib_ms, 0.99));
+  const double p99 = Percentile(http_ms, 0.99);
+  Emit({"locate",
+        prefix + "http_p50",
+        Percentile(http_ms, 0.5),
+        "ms",
+        "",
+        -1,
+        peer});
+  Emit({"locate", prefix + "http_p99", p99, "ms", "< 5", p99 < 5 ? 1 : 0, ""});
+  Emit({"locate",
+        prefix + "scored_share",
+        scored / (static_cast<double>(queries) * sites),
+        "",
+        "",
+        -1,
+        "sites the KL compared a query with, of all (the rest pruned)"});
+  Emit({"locate",
+        prefix + "floor_hit",
+        static_cast<double>(right_floor) / queries,
+        "",
+        "",
+        -1,
+        "building and floor both right"});
+  return true;
 }
 
 }  // namespace
@@ -123,6 +201,33 @@ int main(int argc, char** argv) {
       localizers.push_back(std::move(*localizer));
     }
   }
+  // A campus: 3 buildings of 4 floors, 10 APs a floor, about 5,000 sites
+  // from corridors surveyed a site a metre, with their scan fingerprints.
+  const fp::testing::SyntheticCampus campus =
+      fp::testing::RandomCampus(3, 4, 10, 8);
+  std::string campus_id;
+  std::optional<fp::Localizer> campus_localizer;
+  {
+    std::fprintf(stderr, "locate_bench: a campus map\n");
+    fp::FingerprintMap map = fp::testing::CampusMap(campus, 5000, 3);
+    auto dir = rfs::storage::DataDir::Open(data, false);
+    if (!dir.ok()) return 1;
+    rfs::storage::FingerprintStore store(dir->db());
+    rfs::storage::NewFingerprintMap m;
+    m.survey_id = rfs::SurveyId("locate-bench");
+    m.name = "campus";
+    auto id = store.Insert(m, rfs::server::http::Now());
+    rfs::storage::FingerprintMapContent c;
+    c.cbor = rfs::server::fingerprints::EncodeMapCbor(map);
+    c.site_count = static_cast<int64_t>(map.sites.size());
+    c.ap_count = static_cast<int64_t>(map.access_points.size());
+    if (!id.ok() || !store.SaveContent(*id, c, rfs::server::http::Now()).ok())
+      return 1;
+    campus_id = std::to_string(*id);
+    auto localizer = fp::Localizer::Create(std::move(map));
+    if (!localizer.ok()) return 1;
+    campus_localizer = std::move(*localizer);
+  }
   rfs::server::ServerOptions o;
   o.data_dir = data;
   o.http.port = 0;
@@ -191,6 +296,7 @@ int main(int argc, char** argv) {
           -1,
           ""});
   }
+  if (!CampusLatency(client, campus_id, *campus_localizer, campus)) return 1;
   // wrk posts one fixed window to each map in turn.
   for (size_t m = 0; m < map_ids.size(); ++m) {
     const fs::path script = work / ("locate-" + map_ids[m] + ".lua");

@@ -571,7 +571,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
   /api/v1/locate:
     post:
-      summary: Where the readings were taken (KL-divergence kernel regression by default; kNN and Horus baselines)
+      summary: Where the readings were taken, in which building and on which floor (KL-divergence kernel regression by default; kNN, Horus and Sorensen kNN baselines)
       x-scopes: [locate, analyst]
       requestBody:
         required: true
@@ -584,7 +584,9 @@ paths:
               properties:
                 map: {type: string}
                 map_id: {type: string}
-                method: {type: string, enum: [kl, knn, wknn, horus], default: kl}
+                method: {type: string, enum: [kl, knn, wknn, horus, sorensen], default: kl}
+                device: {type: string, minLength: 1, maxLength: 128, pattern: "^[!-.0-~]+$", description: "the phone that sends the query: the server learns its levels online and corrects its next queries"}
+                align_offset: {type: boolean, default: false, description: "remove the query's own level offset first"}
                 readings:
                   type: array
                   minItems: 1
@@ -639,8 +641,10 @@ paths:
               required: [windows]
               properties:
                 map: {type: string}
-                method: {type: string, enum: [kl, knn, wknn, horus], default: kl}
+                method: {type: string, enum: [kl, knn, wknn, horus, sorensen], default: kl}
                 speed_mps: {type: number, minimum: 0, maximum: 50, default: 1.5}
+                device: {type: string, minLength: 1, maxLength: 128}
+                align_offset: {type: boolean, default: false}
                 windows:
                   type: array
                   minItems: 1
@@ -660,6 +664,30 @@ paths:
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "409": {$ref: "#/components/responses/Conflict"}
+  /api/v1/devices/{device}/calibration:
+    parameters:
+      - {name: device, in: path, required: true, schema: {type: string, minLength: 1, maxLength: 128}}
+    get:
+      summary: A device's calibration as its queries taught it (the identity for a device never seen)
+      x-scopes: [locate, analyst]
+      responses:
+        "200":
+          description: The calibration
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  calibration: {$ref: "#/components/schemas/Calibration"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+    delete:
+      summary: Forget what a device's queries taught
+      x-scopes: [locate, analyst]
+      responses:
+        "204": {description: Forgotten}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
 
   /api/v1/tiles:
     get:
@@ -916,7 +944,10 @@ components:
             x_m: {type: number}
             y_m: {type: number}
             frame: {type: string, enum: [building, map]}
+        building: {type: [string, "null"], description: "the map's name of the building"}
+        building_confidence: {type: number, description: "share of the evidence for the building (1 in a map of one)"}
         floor: {type: [integer, "null"]}
+        floor_confidence: {type: number, description: "share of the evidence for the floor within the building"}
         uncertainty_m: {type: number, description: weighted spread of the places behind the estimate}
         latitude_deg: {type: number, description: when the survey is georeferenced}
         longitude_deg: {type: number}
@@ -927,12 +958,26 @@ components:
             properties:
               x_m: {type: number}
               y_m: {type: number}
+              building: {type: [string, "null"]}
               floor: {type: [integer, "null"]}
               score: {type: number}
               weight: {type: number}
         scans: {type: integer}
         aps_heard: {type: integer}
         aps_unknown: {type: integer}
+        calibration: {$ref: "#/components/schemas/Calibration"}
+    Calibration:
+      type: object
+      description: "a device's level correction: it reads -60 + gain (rssi + 60) + offset_db for the survey scanner's rssi"
+      properties:
+        device: {type: string}
+        offset_db: {type: number}
+        gain: {type: number}
+        calibrated: {type: boolean}
+        queries: {type: integer}
+        pairs: {type: integer}
+        gain_fitted: {type: boolean}
+        floor_dbm: {type: [number, "null"]}
     FeatureCollection:
       type: object
       description: "GeoJSON (RFC 7946) whose coordinates are building-frame metres [x, y], not WGS84; `frame: building` says so"

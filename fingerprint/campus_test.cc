@@ -42,35 +42,19 @@ const CampusData& Shared() {
   d->map = std::move(*map);
   d->phones = sim::PhoneCatalogue();
   for (const sim::PhoneModel& phone : d->phones) {
-    sim::SimulationOptions o;
-    o.world = "campus";
-    o.kind = sim::SurveyKind::kNextDayWalk;
-    o.duration_s = 900;
-    o.seed = kTestWalk;
-    o.environment_seed = kEnvironment;
-    o.phone = phone;
-    auto walk = testing::SimulateSurvey(o, d->tmp.path());
-    EXPECT_TRUE(walk.ok()) << walk.status();
-    if (!walk.ok()) return *d;
-    auto queries = QueriesAlongTrajectory(walk->scans,
-                                          walk->truth,
-                                          3,
-                                          2,
-                                          std::nullopt,
-                                          std::nullopt,
-                                          testing::PoseLevels(*walk));
-    d->all_windows = queries.size();
-    std::erase_if(queries, [&](const LabelledQuery& q) {
-      for (const Site& s : d->map.sites) {
-        if (s.floor == q.floor &&
-            d->map.buildings[*s.building] == *q.building &&
-            (s.position_m - q.position_m).norm() <= 2)
-          return false;
-      }
-      return true;
-    });
-    for (LabelledQuery& q : queries) q.device = phone.name;
-    d->walks.push_back(std::move(queries));
+    auto queries = testing::CampusWalkQueries(d->map,
+                                              phone,
+                                              kTestWalk,
+                                              kEnvironment,
+                                              900,
+                                              3,
+                                              2,
+                                              2,
+                                              d->tmp.path(),
+                                              &d->all_windows);
+    EXPECT_TRUE(queries.ok()) << queries.status();
+    if (!queries.ok()) return *d;
+    d->walks.push_back(std::move(*queries));
   }
   return *d;
 }
@@ -96,7 +80,10 @@ double MeanAfter(const MethodResult& r, size_t skip) {
   return sum / n;
 }
 
-TEST(CampusTest, OneMapOfElevenFloorsInThreeBuildings) {
+// One map of eleven floors in three buildings, and the test walks of the
+// five phones, each calibrated online (one test: the campus takes 10 s to
+// simulate, and every test of the binary runs in its own process).
+TEST(CampusTest, NextDayWalksWithFivePhonesCalibratedOnline) {
   const CampusData& d = Shared();
   ASSERT_FALSE(d.map.sites.empty());
   EXPECT_EQ(d.map.buildings, (std::vector<std::string>{"A", "B", "C"}));
@@ -119,10 +106,7 @@ TEST(CampusTest, OneMapOfElevenFloorsInThreeBuildings) {
               d.map.sites.size(),
               d.map.scans.size(),
               d.map.access_points.size());
-}
 
-TEST(CampusTest, NextDayWalksWithFivePhonesCalibratedOnline) {
-  const CampusData& d = Shared();
   ASSERT_EQ(d.walks.size(), 5u);
   auto localizer = Localizer::Create(d.map);
   ASSERT_TRUE(localizer.ok());
@@ -149,6 +133,14 @@ TEST(CampusTest, NextDayWalksWithFivePhonesCalibratedOnline) {
   EXPECT_EQ(*kl.building_accuracy, 1.0);
   EXPECT_GE(*kl.floor_accuracy, 0.99);
   EXPECT_LT(kl.median_m, 2.0);
+  // Measured: mean 0.589 m, median 0.549 m, P90 1.049 m (Horus 0.659 /
+  // 1.184 m, Sorensen 0.670 / 1.254 m); phone-a as it is 0.577 m.
+  EXPECT_NEAR(kl.mean_m, 0.589, 0.05 * 0.589 + 0.02);
+  EXPECT_NEAR(kl.median_m, 0.549, 0.05 * 0.549 + 0.02);
+  EXPECT_NEAR(kl.p90_m, 1.049, 0.05 * 1.049 + 0.02);
+  EXPECT_NEAR(ResultOf(*reference, Method::kKl).stats.mean_m,
+              0.577,
+              0.05 * 0.577 + 0.02);
   for (const MethodResult& r : eval->methods) {
     EXPECT_EQ(*r.stats.building_accuracy, 1.0) << MethodName(r.method);
     if (r.method == Method::kKl) continue;
@@ -168,6 +160,8 @@ TEST(CampusTest, TwentyQueriesCalibrateEachPhone) {
   ASSERT_TRUE(reference.ok());
   const double calibrated_phone = MeanAfter(reference->methods[0], 20);
   kl_only.device_levels = EvaluationOptions::DeviceLevels::kCalibrate;
+  // Measured, calibrated online: 0.573, 0.544, 0.569, 0.582, 0.579 m.
+  const double measured[] = {0.573, 0.544, 0.569, 0.582, 0.579};
   for (size_t p = 0; p < d.phones.size(); ++p) {
     EvaluationOptions raw = kl_only;
     raw.device_levels = EvaluationOptions::DeviceLevels::kAsIs;
@@ -184,6 +178,9 @@ TEST(CampusTest, TwentyQueriesCalibrateEachPhone) {
         a,
         a / calibrated_phone);
     EXPECT_LT(a, 1.1 * calibrated_phone) << d.phones[p].name;
+    EXPECT_NEAR(a, measured[p], 0.05 * measured[p] + 0.02) << d.phones[p].name;
+    // Uncalibrated, every phone but the reference is far off.
+    if (p > 0) EXPECT_GT(b, 1.5 * calibrated_phone) << d.phones[p].name;
   }
 }
 

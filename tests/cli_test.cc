@@ -242,16 +242,17 @@ TEST(CliTest, ImportUjiLibAndEvaluateLocalisation) {
                           "--plot",
                           plot});
   ASSERT_EQ(eval.exit_code, 0) << eval.err;
-  // One row per method: mean, median, p75, p90, exact-point rate, floor.
+  // One row per method: mean, median, p75, p90, exact-point rate, building,
+  // floor.
   EXPECT_NE(eval.out.find("queries trn11-m01,trn12-m01,trn13-m01,trn14-m01,"
                           "trn15-m01: 480 windows"),
             std::string::npos)
       << eval.out;
   EXPECT_NE(eval.out.find("kl           0.252     0.010     0.100     0.659 "
-                          "  0.938  1.000        0"),
+                          "  0.938    1.000  1.000        0"),
             std::string::npos)
       << eval.out;
-  for (const char* m : {"\nknn ", "\nwknn ", "\nhorus "})
+  for (const char* m : {"\nknn ", "\nwknn ", "\nhorus ", "\nsorensen "})
     EXPECT_NE(eval.out.find(m), std::string::npos) << m;
   std::ifstream png(plot, std::ios::binary);
   std::string magic(8, '\0');
@@ -311,12 +312,12 @@ TEST(CliTest, ImportUjiIndoorLocAndEvaluate) {
   ASSERT_EQ(eval.exit_code, 0) << eval.err;
   // Both validation scans are found at their reference points (floors
   // included); kNN's three neighbours are the whole map.
-  EXPECT_NE(eval.out.find("kl           0.002     0.002     0.003     0.003 "
-                          "  1.000  1.000        0"),
+  EXPECT_NE(eval.out.find("kl           0.001     0.001     0.002     0.002 "
+                          "  1.000    1.000  1.000        0"),
             std::string::npos)
       << eval.out;
   EXPECT_NE(eval.out.find("horus        0.000     0.000     0.000     0.000 "
-                          "  1.000  1.000        0"),
+                          "  1.000    1.000  1.000        0"),
             std::string::npos)
       << eval.out;
   auto missing = RunCommand({RfsurveyBinary().string(),

@@ -16,6 +16,7 @@
 #include "fingerprint/localizer.h"
 #include "fingerprint/testing/sim_survey.h"
 #include "server/fingerprints/map_codec.h"
+#include "sim/radio.h"
 #include "sim/world.h"
 #include "storage/data_dir.h"
 #include "storage/fingerprint_store.h"
@@ -359,6 +360,118 @@ TEST_F(FingerprintApiTest, CombinesMapsAndReportsWhatChanged) {
                      "application/json");
   EXPECT_EQ(bad->status, 400);
   EXPECT_EQ(Body(bad)["error"]["details"]["field"], "maps[1]");
+}
+
+TEST_F(FingerprintApiTest, ACampusMapNamesBuildingAndFloorAndLearnsAPhone) {
+  // Two floors of the campus's building A, each surveyed and built into a
+  // map that takes its building and floor from the survey's manifest, then
+  // combined into one map that serves them both.
+  std::vector<std::string> floor_maps;
+  for (int floor : {0, 1}) {
+    sim::SimulationOptions o;
+    o.world = "campus";
+    o.campus_building = "A";
+    o.campus_floor = floor;
+    o.duration_s = 260;  // Once along the corridor.
+    o.seed = 10 + floor;
+    o.environment_seed = kEnvironment;
+    o.drive.mode = sim::NavigationMode::kScripted;
+    auto survey = fingerprint::testing::SimulateSurvey(o, server_->tmp());
+    ASSERT_TRUE(survey.ok()) << survey.status();
+    const std::string bundle = "robot-" + std::to_string(10 + floor) + ".tar";
+    auto id =
+        testing::DirectIngest(server_->tmp() / bundle, server_->data_dir());
+    ASSERT_TRUE(id.ok()) << id.status();
+    floor_maps.push_back(BuildMap(Run(id->value(), "groundtruth")));
+  }
+  auto a = Analyst();
+  auto combined = a->Post("/api/v1/fingerprint-maps/combine",
+                          json{{"maps", floor_maps},
+                               {"weighting", "chosen"},
+                               {"weights", {1, 1}},
+                               {"name", "campus A"}}
+                              .dump(),
+                          "application/json");
+  ASSERT_EQ(combined->status, 201) << combined->body;
+  const json map = Body(combined)["fingerprint_map"];
+  EXPECT_EQ(map["statistics"]["buildings"], json::array({"A"}));
+  const std::string id = map["id"];
+
+  // A phone reading 8 dB low walks in along A's ground floor and up to the
+  // first: every answer names building and floor, and after a few queries
+  // the phone is calibrated.
+  sim::SimulationOptions w;
+  w.world = "campus";
+  w.kind = sim::SurveyKind::kNextDayWalk;
+  w.duration_s = 150;
+  w.seed = 21;
+  w.environment_seed = kEnvironment;
+  w.phone = *sim::ParsePhoneModel("phone-b");
+  auto walk = fingerprint::testing::SimulateSurvey(w, server_->tmp());
+  ASSERT_TRUE(walk.ok()) << walk.status();
+  const auto queries =
+      QueriesAlongTrajectory(walk->scans,
+                             walk->truth,
+                             3,
+                             2,
+                             std::nullopt,
+                             std::nullopt,
+                             fingerprint::testing::PoseLevels(*walk));
+  auto c = server_->Client(server_->tokens().locate);
+  int answered = 0, right_floor = 0, in_a = 0;  // In A's corridors.
+  json last;
+  for (const auto& q : queries) {
+    // On the two floors the map has, off the stairwells.
+    if (*q.building != "A" || *q.floor > 1 ||
+        std::abs(q.position_m.y() - 10) > 1.2)
+      continue;
+    ++in_a;
+    auto res = c->Post("/api/v1/locate",
+                       json{{"map", id},
+                            {"device", "visitor-7"},
+                            {"readings", ReadingsOf(q.scans)}}
+                           .dump(),
+                       "application/json");
+    ASSERT_EQ(res->status, 200) << res->body;
+    last = Body(res);
+    EXPECT_EQ(last["building"], "A");
+    EXPECT_GE(last["floor_confidence"].get<double>(), 0.5);
+    EXPECT_EQ(last["top_matches"][0]["building"], "A");
+    // The first four queries are not counted: at A's east end a window 8 dB
+    // low also fits the floor above, 18 dB stronger, with an offset of +10
+    // dB, and the three aligned on their own before the device is
+    // calibrated, and the fourth corrected by their fit, are put on floor 1
+    // (measured); from the fifth the calibration has it.
+    if (++answered > 4) right_floor += last["floor"] == *q.floor;
+  }
+  std::printf("building A: %d windows, floor right in %d; calibration %s\n",
+              answered,
+              right_floor,
+              last["calibration"].dump().c_str());
+  ASSERT_GT(answered, 25);
+  EXPECT_EQ(right_floor, answered - 4);
+  EXPECT_EQ(last["calibration"]["device"], "visitor-7");
+  EXPECT_TRUE(last["calibration"]["calibrated"].get<bool>());
+  EXPECT_NEAR(last["calibration"]["offset_db"].get<double>(), -8, 1.5);
+  EXPECT_EQ(last["calibration"]["queries"], 20);
+
+  // Read, reset, and a name that cannot be one.
+  auto got = c->Get("/api/v1/devices/visitor-7/calibration");
+  ASSERT_EQ(got->status, 200) << got->body;
+  EXPECT_EQ(Body(got)["calibration"]["offset_db"],
+            last["calibration"]["offset_db"]);
+  EXPECT_EQ(c->Delete("/api/v1/devices/visitor-7/calibration")->status, 204);
+  got = c->Get("/api/v1/devices/visitor-7/calibration");
+  EXPECT_EQ(Body(got)["calibration"]["queries"], 0);
+  EXPECT_FALSE(Body(got)["calibration"]["calibrated"].get<bool>());
+  auto bad = c->Post("/api/v1/locate",
+                     json{{"map", id},
+                          {"device", ""},
+                          {"readings", ReadingsOf(queries[0].scans)}}
+                         .dump(),
+                     "application/json");
+  EXPECT_EQ(bad->status, 400);
+  EXPECT_EQ(Body(bad)["error"]["details"]["field"], "device");
 }
 
 }  // namespace

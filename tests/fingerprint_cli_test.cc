@@ -106,7 +106,7 @@ TEST(FingerprintCliTest, BuildsExportsAndEvaluatesAMapFromARun) {
   r = RunCommand({bin, "fingerprint", "build", "--data", data, "--run", "1"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string map_id = r.out.substr(0, r.out.size() - 1);
-  // 300 s at 0.23 m/s, about 67 m: a site every 2 m, all 300 scans placed.
+  // 300 s at 0.23 m/s, about 67 m: a site every metre, all 300 scans placed.
   EXPECT_THAT(r.err, HasSubstr("from 300 of 300 scans"));
 
   r = RunCommand({bin, "fingerprint", "list", "--data", data});
@@ -134,8 +134,8 @@ TEST(FingerprintCliTest, BuildsExportsAndEvaluatesAMapFromARun) {
   r = locate_walk({"--plot", plot});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   // The walk covers the whole office, the survey 67 m of it: the medians
-  // are of every window, inside the surveyed part or not. Measured: KL and
-  // Horus 2.88 m, kNN 4.65 m.
+  // are of every window, inside the surveyed part or not. Measured: KL 2.41
+  // m, Horus 2.35 m, Sorensen 2.17 m, kNN 4.04 m.
   EXPECT_GT(Median(r.out, "kl"), 0);
   EXPECT_LT(Median(r.out, "kl"), 4.0) << r.out;
   EXPECT_LT(Median(r.out, "horus"), 4.0) << r.out;
@@ -154,15 +154,16 @@ TEST(FingerprintCliTest, BuildsExportsAndEvaluatesAMapFromARun) {
   ASSERT_EQ(by_id.exit_code, 0) << by_id.err;
   EXPECT_EQ(Median(by_id.out, "kl"), Median(r.out, "kl"));
   // Only the windows near the map's sites, as the demo asks: KL's median
-  // under the issue's 2 m (measured: 73 of 149 windows, KL 0.55 m, Horus
-  // 0.63 m, kNN 1.04 m).
+  // under the issue's 2 m (measured: 73 of 149 windows, KL 0.43 m, Horus
+  // 0.51 m, Sorensen 0.39 m, kNN 0.76 m).
   auto near = locate_walk({"--near-sites", "2"});
   ASSERT_EQ(near.exit_code, 0) << near.err;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(
       near.out,
       m,
-      std::regex(R"((\d+) windows of 3.0 s every 2.0 s, (\d+) within 2.0 m)")))
+      std::regex(
+          R"((\d+) windows of 3.0 s every 2.0 s, (\d+) of \d+ within 2.0 m)")))
       << near.out;
   EXPECT_LT(std::stoi(m[2]), std::stoi(m[1]));
   EXPECT_GT(std::stoi(m[2]), 0);

@@ -92,37 +92,19 @@ int Campus() {
   const auto phones = rfs::sim::PhoneCatalogue();
   for (size_t pi = 0; pi < phones.size() && pi < Env("PHONES", 5); ++pi) {
     const auto& phone = phones[pi];
-    rfs::sim::SimulationOptions o;
-    o.world = "campus";
-    o.kind = rfs::sim::SurveyKind::kNextDayWalk;
-    o.duration_s = Env("WALK_S", 900);
-    o.seed = static_cast<uint64_t>(Env("WALK", 101));
-    o.environment_seed = 7;
-    o.phone = phone;
-    auto walk = ft::SimulateSurvey(o, tmp.path());
-    if (!walk.ok()) return 1;
-    auto queries = QueriesAlongTrajectory(walk->scans,
-                                          walk->truth,
-                                          window > 0 ? window : 1,
-                                          2,
-                                          std::nullopt,
-                                          std::nullopt,
-                                          ft::PoseLevels(*walk));
+    auto got = ft::CampusWalkQueries(*map,
+                                     phone,
+                                     static_cast<uint64_t>(Env("WALK", 101)),
+                                     7,
+                                     Env("WALK_S", 900),
+                                     window > 0 ? window : 1,
+                                     2,
+                                     Env("NEAR", 0),
+                                     tmp.path());
+    if (!got.ok()) return 1;
+    auto queries = std::move(*got);
     if (window == 0) {
       for (auto& q : queries) q.scans.resize(1);
-    }
-    for (auto& q : queries) q.device = phone.name;
-    if (Env("NEAR", 0) > 0) {
-      const double r2 = Env("NEAR", 0) * Env("NEAR", 0);
-      std::erase_if(queries, [&](const LabelledQuery& q) {
-        for (const Site& s : map->sites) {
-          if (s.floor == q.floor &&
-              map->buildings[*s.building] == *q.building &&
-              (s.position_m - q.position_m).squaredNorm() <= r2)
-            return false;
-        }
-        return true;
-      });
     }
     if (Env("CALSTATE", 0) > 0) {
       auto cal = DeviceCalibrator::Create();

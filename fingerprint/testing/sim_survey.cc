@@ -92,6 +92,49 @@ std::vector<LabelledQuery> WalkQueries(const SimulatedSurvey& walk,
   return QueriesAlongTrajectory(walk.scans, walk.truth, window_s, step_s, 3);
 }
 
+StatusOr<std::vector<LabelledQuery>> CampusWalkQueries(
+    const FingerprintMap& map,
+    const sim::PhoneModel& phone,
+    uint64_t seed,
+    uint64_t environment_seed,
+    double walk_s,
+    double window_s,
+    double step_s,
+    double near_sites_m,
+    const std::filesystem::path& work_dir,
+    size_t* on_floors) {
+  sim::SimulationOptions o;
+  o.world = "campus";
+  o.kind = sim::SurveyKind::kNextDayWalk;
+  o.duration_s = walk_s;
+  o.seed = seed;
+  o.environment_seed = environment_seed;
+  o.phone = phone;
+  RFS_ASSIGN_OR_RETURN(const SimulatedSurvey walk, SimulateSurvey(o, work_dir));
+  std::vector<LabelledQuery> queries = QueriesAlongTrajectory(walk.scans,
+                                                              walk.truth,
+                                                              window_s,
+                                                              step_s,
+                                                              std::nullopt,
+                                                              std::nullopt,
+                                                              PoseLevels(walk));
+  if (on_floors != nullptr) *on_floors = queries.size();
+  if (near_sites_m > 0) {
+    const double r2 = near_sites_m * near_sites_m;
+    std::erase_if(queries, [&](const LabelledQuery& q) {
+      for (const Site& s : map.sites) {
+        if (s.floor == q.floor && s.building &&
+            map.buildings[static_cast<size_t>(*s.building)] == *q.building &&
+            (s.position_m - q.position_m).squaredNorm() <= r2)
+          return false;
+      }
+      return true;
+    });
+  }
+  for (LabelledQuery& q : queries) q.device = phone.name;
+  return queries;
+}
+
 double DistanceToPath(const std::vector<StampedPose2d>& path,
                       const Eigen::Vector2d& point_m) {
   double best = std::numeric_limits<double>::infinity();

@@ -55,6 +55,24 @@ StatusOr<FingerprintMap> SimulateCampusMap(
     const std::filesystem::path& work_dir,
     const MapBuilderOptions& map_options = {});
 
+// The campus's next-day walk (`seed`, `walk_s`) in radio environment
+// `environment_seed`, scanned by `phone`: windows of `window_s` every
+// `step_s` on a floor (outdoors and stairs left out), labelled with building
+// and floor, named by the phone (LabelledQuery::device), and within
+// `near_sites_m` of a site of their floor of `map` (0: all). `on_floors`
+// gets the count before that last filter.
+StatusOr<std::vector<LabelledQuery>> CampusWalkQueries(
+    const FingerprintMap& map,
+    const sim::PhoneModel& phone,
+    uint64_t seed,
+    uint64_t environment_seed,
+    double walk_s,
+    double window_s,
+    double step_s,
+    double near_sites_m,
+    const std::filesystem::path& work_dir,
+    size_t* on_floors = nullptr);
+
 // Distance from a point to the nearest pose of a trajectory.
 double DistanceToPath(const std::vector<StampedPose2d>& path,
                       const Eigen::Vector2d& point_m);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "fingerprint/map_change.h"
+
 namespace rfs::fingerprint::testing {
 
 Bssid SyntheticApBssid(size_t index) {
@@ -107,7 +109,101 @@ FingerprintMap GridMap(const SyntheticRadio& radio,
   }
   ReferenceMapOptions options;
   options.merge_radius_m = 0;
-  return BuildReferenceMap(scans, options)->map;
+  FingerprintMap map = BuildReferenceMap(scans, options)->map;
+  map.scans.clear();
+  return map;
+}
+
+SyntheticCampus RandomCampus(int buildings,
+                             int floors,
+                             int aps_per_floor,
+                             uint64_t seed) {
+  SyntheticCampus c;
+  c.buildings = buildings;
+  c.floors = floors;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> x(0, 60), y(0, 20);
+  for (int b = 0; b < buildings; ++b) {
+    for (int f = 0; f < floors; ++f) {
+      for (int k = 0; k < aps_per_floor; ++k) {
+        c.aps_m.emplace_back(
+            80.0 * b + x(rng), y(rng), f * c.floor_height_m + 2.6);
+        c.ap_building.push_back(b);
+      }
+    }
+  }
+  return c;
+}
+
+WifiScan CampusScan(const SyntheticCampus& campus,
+                    Time t,
+                    const Eigen::Vector3d& position_m,
+                    int building,
+                    std::mt19937_64& rng) {
+  const SyntheticRadio& r = campus.radio;
+  std::normal_distribution<double> noise(0, r.noise_std_db);
+  WifiScan scan;
+  scan.t = t;
+  const int floor =
+      static_cast<int>(std::floor(position_m.z() / campus.floor_height_m));
+  for (size_t i = 0; i < campus.aps_m.size(); ++i) {
+    const Eigen::Vector3d& a = campus.aps_m[i];
+    const int ap_floor =
+        static_cast<int>(std::floor(a.z() / campus.floor_height_m));
+    const double d = std::max(1.0, (a - position_m).norm());
+    const double rssi = std::round(
+        r.rssi_at_1m_dbm - 10 * r.path_loss_exponent * std::log10(d) -
+        campus.floor_loss_db * std::abs(ap_floor - floor) -
+        (campus.ap_building[i] != building ? campus.building_loss_db : 0) +
+        noise(rng));
+    if (rssi < r.sensitivity_dbm) continue;
+    WifiReading reading;
+    reading.bssid = SyntheticApBssid(i);
+    reading.rssi_dbm = std::clamp(rssi, -150.0, 0.0);
+    scan.readings.push_back(reading);
+  }
+  return scan;
+}
+
+FingerprintMap CampusMap(const SyntheticCampus& campus,
+                         int sites,
+                         uint64_t seed) {
+  // About a site a metre of corridor: corridors of 58 m, as many a floor
+  // as make `sites` in all.
+  const int levels = campus.buildings * campus.floors;
+  const int corridors =
+      std::max(1, static_cast<int>(std::lround(sites / (levels * 59.0))));
+  std::vector<FingerprintMap> maps;
+  std::mt19937_64 rng(seed);
+  for (int b = 0; b < campus.buildings; ++b) {
+    for (int f = 0; f < campus.floors; ++f) {
+      for (int k = 0; k < corridors; ++k) {
+        // One survey a corridor, a scan a second.
+        const double y = 20.0 * (k + 0.5) / corridors;
+        const auto path = StraightPath({80.0 * b + 1, y},
+                                       {80.0 * b + 59, y},
+                                       0.23,
+                                       Time::FromSeconds(1e9),
+                                       10);
+        std::vector<WifiScan> scans;
+        for (const StampedPose2d& p : path) {
+          if ((p.t - path.front().t).ns() % 1'000'000'000 != 0) continue;
+          const Eigen::Vector3d x(p.map_T_base.x(),
+                                  p.map_T_base.y(),
+                                  f * campus.floor_height_m + 1.0);
+          scans.push_back(CampusScan(campus, p.t, x, b, rng));
+        }
+        MapBuilderOptions o;
+        o.building = std::to_string(b);
+        o.floor = f;
+        maps.push_back(BuildFingerprintMap(path, scans, o)->map);
+      }
+    }
+  }
+  CombineOptions combine;
+  combine.weighting = CombineWeighting::kChosen;
+  combine.weights.assign(maps.size(), 1.0);
+  return CombineMaps(maps, combine)->map;
 }
 
 }  // namespace rfs::fingerprint::testing
