@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -42,6 +43,22 @@ ChildRun RunChild(const std::vector<std::string>& argv,
 
 // The rfsurvey binary beside the bench programs (build/rfsurvey).
 std::filesystem::path RfsurveyBinary(const char* argv0);
+
+// CPU time of the calling thread, seconds (what a query costs, whatever
+// else the shared machine runs).
+inline double ThreadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// CPU time of the whole process (every thread, user and system), seconds:
+// with one client, what a request costs the client and the server.
+inline double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 inline double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)

@@ -169,10 +169,10 @@ FingerprintMap CampusMap(const SyntheticCampus& campus,
                          int sites,
                          uint64_t seed) {
   // About a site a metre of corridor: corridors of 58 m, as many a floor
-  // as make `sites` in all.
+  // as make at least `sites` in all.
   const int levels = campus.buildings * campus.floors;
   const int corridors =
-      std::max(1, static_cast<int>(std::lround(sites / (levels * 59.0))));
+      std::max(1, static_cast<int>(std::ceil(sites / (levels * 58.0))));
   std::vector<FingerprintMap> maps;
   std::mt19937_64 rng(seed);
   for (int b = 0; b < campus.buildings; ++b) {

@@ -89,7 +89,7 @@ WifiScan CampusScan(const SyntheticCampus& campus,
 // A campus map as the robot would survey it: on every floor of every
 // building, corridors along x 2 m apart driven at 0.23 m/s with a scan a
 // second (BuildFingerprintMap's defaults: a site every metre), enough of
-// them for about `sites` sites in all, the floors' maps combined.
+// them for at least `sites` sites in all, the floors' maps combined.
 FingerprintMap CampusMap(const SyntheticCampus& campus,
                          int sites,
                          uint64_t seed);
