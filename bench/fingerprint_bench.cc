@@ -220,6 +220,45 @@ void RemovalFigures(const std::vector<fp::testing::DatasetSetData>& sets,
   }
 }
 
+// The best baseline (every method but KL) by a statistic.
+struct Best {
+  double value = 0;
+  std::string name;
+};
+Best BestBaseline(const fp::Evaluation& eval,
+                  double fp::ErrorStats::*field,
+                  bool lower_is_better) {
+  Best best{lower_is_better ? 1e9 : -1e9, ""};
+  for (const fp::MethodResult& r : eval.methods) {
+    if (r.method == fp::Method::kKl) continue;
+    const double v = r.stats.*field;
+    if (lower_is_better ? v < best.value : v > best.value)
+      best = {v, std::string(fp::MethodName(r.method))};
+  }
+  return best;
+}
+
+// A method's row of a statistic; KL's with the target "at least as good as
+// the best baseline" (when `with_target`).
+void EmitAgainstBest(const std::string& metric,
+                     const fp::MethodResult& r,
+                     double fp::ErrorStats::*field,
+                     const char* unit,
+                     const Best& best,
+                     bool lower_is_better,
+                     bool with_target = true) {
+  const double v = r.stats.*field;
+  const bool target = with_target && r.method == fp::Method::kKl;
+  const bool met = lower_is_better ? v <= best.value : v >= best.value;
+  Emit({"fingerprint",
+        metric,
+        v,
+        unit,
+        target ? (lower_is_better ? "<= " : ">= ") + best.name : "",
+        target ? (met ? 1 : 0) : -1,
+        target ? best.name + " " + std::to_string(best.value) : ""});
+}
+
 void UjiFigures() {
   const fs::path dir = DataDir() / "wifi-uji-lib";
   if (!fs::is_directory(dir)) {
@@ -266,43 +305,23 @@ void UjiFigures() {
                  p.name,
                  queries.size(),
                  eval->ToString().c_str());
-    double best_mean = 1e9, best_exact = -1;
-    std::string best_mean_name, best_exact_name;
-    for (const fp::MethodResult& r : eval->methods) {
-      if (r.method == fp::Method::kKl) continue;
-      if (r.stats.mean_m < best_mean) {
-        best_mean = r.stats.mean_m;
-        best_mean_name = std::string(fp::MethodName(r.method));
-      }
-      if (r.stats.exact_point_rate > best_exact) {
-        best_exact = r.stats.exact_point_rate;
-        best_exact_name = std::string(fp::MethodName(r.method));
-      }
-    }
+    const Best mean = BestBaseline(*eval, &fp::ErrorStats::mean_m, true);
+    const Best exact =
+        BestBaseline(*eval, &fp::ErrorStats::exact_point_rate, false);
     for (const fp::MethodResult& r : eval->methods) {
       const std::string m = std::string("uji_") + p.name + "_" +
                             std::string(fp::MethodName(r.method)) + "_";
-      const bool kl = r.method == fp::Method::kKl;
-      const bool single = p.single_scans;
       // KL's mean at or below the best baseline's, single scans too.
-      Emit({"fingerprint",
-            m + "mean",
-            r.stats.mean_m,
-            "m",
-            kl ? "<= " + best_mean_name : "",
-            kl ? (r.stats.mean_m <= best_mean ? 1 : 0) : -1,
-            kl ? best_mean_name + " " + std::to_string(best_mean) : ""});
+      EmitAgainstBest(m + "mean", r, &fp::ErrorStats::mean_m, "m", mean, true);
       Emit({"fingerprint", m + "median", r.stats.median_m, "m", "", -1, ""});
       Emit({"fingerprint", m + "p90", r.stats.p90_m, "m", "", -1, ""});
-      Emit({"fingerprint",
-            m + "exact_point_rate",
-            r.stats.exact_point_rate,
-            "",
-            kl && !single ? ">= " + best_exact_name : "",
-            kl && !single ? (r.stats.exact_point_rate >= best_exact ? 1 : 0)
-                          : -1,
-            kl && !single ? best_exact_name + " " + std::to_string(best_exact)
-                          : ""});
+      EmitAgainstBest(m + "exact_point_rate",
+                      r,
+                      &fp::ErrorStats::exact_point_rate,
+                      "",
+                      exact,
+                      false,
+                      !p.single_scans);
     }
   }
 }
@@ -355,19 +374,8 @@ void CampusFigures() {
                "campus, five phones calibrated online, %zu windows\n%s",
                all.size(),
                eval->ToString().c_str());
-  double best_mean = 1e9, best_p90 = 1e9;
-  std::string mean_name, p90_name;
-  for (const fp::MethodResult& r : eval->methods) {
-    if (r.method == fp::Method::kKl) continue;
-    if (r.stats.mean_m < best_mean) {
-      best_mean = r.stats.mean_m;
-      mean_name = std::string(fp::MethodName(r.method));
-    }
-    if (r.stats.p90_m < best_p90) {
-      best_p90 = r.stats.p90_m;
-      p90_name = std::string(fp::MethodName(r.method));
-    }
-  }
+  const Best mean = BestBaseline(*eval, &fp::ErrorStats::mean_m, true);
+  const Best p90 = BestBaseline(*eval, &fp::ErrorStats::p90_m, true);
   for (const fp::MethodResult& r : eval->methods) {
     const std::string m =
         "campus_" + std::string(fp::MethodName(r.method)) + "_";
@@ -386,13 +394,7 @@ void CampusFigures() {
           kl ? ">= 0.99" : "",
           kl ? (*r.stats.floor_accuracy >= 0.99 ? 1 : 0) : -1,
           ""});
-    Emit({"fingerprint",
-          m + "mean",
-          r.stats.mean_m,
-          "m",
-          kl ? "<= " + mean_name : "",
-          kl ? (r.stats.mean_m <= best_mean ? 1 : 0) : -1,
-          kl ? mean_name + " " + std::to_string(best_mean) : ""});
+    EmitAgainstBest(m + "mean", r, &fp::ErrorStats::mean_m, "m", mean, true);
     Emit({"fingerprint",
           m + "median",
           r.stats.median_m,
@@ -400,13 +402,7 @@ void CampusFigures() {
           kl ? "< 2" : "",
           kl ? (r.stats.median_m < 2 ? 1 : 0) : -1,
           ""});
-    Emit({"fingerprint",
-          m + "p90",
-          r.stats.p90_m,
-          "m",
-          kl ? "<= " + p90_name : "",
-          kl ? (r.stats.p90_m <= best_p90 ? 1 : 0) : -1,
-          kl ? p90_name + " " + std::to_string(best_p90) : ""});
+    EmitAgainstBest(m + "p90", r, &fp::ErrorStats::p90_m, "m", p90, true);
   }
   // Per phone, KL only: as it is and calibrated online, after 20 queries.
   fp::EvaluationOptions kl_only;

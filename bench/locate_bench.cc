@@ -58,6 +58,36 @@ nlohmann::json Body(const std::string& map_id,
   return {{"map", map_id}, {"method", "kl"}, {"readings", readings}};
 }
 
+// The rows of one client's request times, p50 (with the library's p50 and
+// p99 beside it) and p99.
+void EmitHttpLatency(const std::string& prefix,
+                     const std::vector<double>& http_ms,
+                     const std::vector<double>& lib_ms,
+                     const std::string& lib_label,
+                     const std::string& p99_note) {
+  char peer[128];
+  std::snprintf(peer,
+                sizeof peer,
+                "%s: p50 %.3f, p99 %.3f ms",
+                lib_label.c_str(),
+                Percentile(lib_ms, 0.5),
+                Percentile(lib_ms, 0.99));
+  Emit({"locate",
+        prefix + "http_p50",
+        Percentile(http_ms, 0.5),
+        "ms",
+        "",
+        -1,
+        peer});
+  Emit({"locate",
+        prefix + "http_p99",
+        Percentile(http_ms, 0.99),
+        "ms",
+        "",
+        -1,
+        p99_note});
+}
+
 // /locate on the campus map, one client: 3-scan windows at random places of
 // random floors and buildings. Target p99 under 5 ms: the building and floor
 // are voted on first (the nearest scan fingerprints), and the KL compares
@@ -105,29 +135,14 @@ bool CampusLatency(httplib::Client& client,
   }
   const size_t sites = localizer.map().sites.size();
   const std::string prefix = "kl_campus_" + std::to_string(sites) + "_sites_";
-  char peer[96];
-  std::snprintf(peer,
-                sizeof peer,
-                "library CPU: p50 %.3f, p99 %.3f ms; 3 buildings, 12 floors",
-                Percentile(lib_ms, 0.5),
-                Percentile(lib_ms, 0.99));
+  EmitHttpLatency(prefix,
+                  http_ms,
+                  lib_ms,
+                  "library CPU; 3 buildings, 12 floors",
+                  "wall clock");
   // The target on CPU time (client and server, the one request in flight):
   // the wall-clock figures move with whatever else shares the 2 cores.
   const double p99 = Percentile(http_cpu_ms, 0.99);
-  Emit({"locate",
-        prefix + "http_p50",
-        Percentile(http_ms, 0.5),
-        "ms",
-        "",
-        -1,
-        peer});
-  Emit({"locate",
-        prefix + "http_p99",
-        Percentile(http_ms, 0.99),
-        "ms",
-        "",
-        -1,
-        "wall clock"});
   Emit({"locate",
         prefix + "http_cpu_p99",
         p99,
@@ -302,27 +317,11 @@ int main(int argc, char** argv) {
       lib_ms.push_back(rfs::bench::SecondsSince(start) * 1e3);
       if (!loc.ok()) return 1;
     }
-    const std::string prefix = "kl_" + std::to_string(kSites[m]) + "_sites_";
-    char peer[96];
-    std::snprintf(peer,
-                  sizeof peer,
-                  "library: p50 %.3f, p99 %.3f ms",
-                  Percentile(lib_ms, 0.5),
-                  Percentile(lib_ms, 0.99));
-    Emit({"locate",
-          prefix + "http_p50",
-          Percentile(http_ms, 0.5),
-          "ms",
-          "",
-          -1,
-          peer});
-    Emit({"locate",
-          prefix + "http_p99",
-          Percentile(http_ms, 0.99),
-          "ms",
-          "",
-          -1,
-          ""});
+    EmitHttpLatency("kl_" + std::to_string(kSites[m]) + "_sites_",
+                    http_ms,
+                    lib_ms,
+                    "library",
+                    "");
   }
   if (!CampusLatency(client, campus_id, *campus_localizer, campus)) return 1;
   // wrk posts one fixed window to each map in turn.

@@ -5,7 +5,6 @@
 #include <limits>
 
 #include "core/angle.h"
-#include "sim/internal/gaussian_field.h"
 #include "sim/internal/random.h"
 
 namespace rfs::sim {
@@ -625,30 +624,20 @@ StatusOr<CampusRadioModel> CampusRadioModel::Create(
     m.aps_.push_back(ap);
     m.ap_building_.push_back(a.building);
   }
-  m.field_origin_m_ = campus.min_m - Vector2d::Constant(kFieldMarginM);
+  const Vector2d lo = campus.min_m - Vector2d::Constant(kFieldMarginM);
   const Vector2d hi = campus.max_m + Vector2d::Constant(kFieldMarginM);
-  const double cell = options.radio.shadowing_cell_m;
-  const int nx =
-      static_cast<int>(std::ceil((hi.x() - m.field_origin_m_.x()) / cell)) + 1;
-  const int ny =
-      static_cast<int>(std::ceil((hi.y() - m.field_origin_m_.y()) / cell)) + 1;
-  const double sigma_cells = options.radio.shadowing_correlation_m / (2 * cell);
   for (size_t k = 0; k < m.aps_.size(); ++k) {
     for (int level = 0; level < m.levels_; ++level) {
-      Field f;
-      f.nx = nx;
-      f.ny = ny;
-      f.values_db = internal::GaussianField(
-          nx,
-          ny,
-          sigma_cells,
+      m.fields_.push_back(internal::MakeShadowingField(
+          lo,
+          hi,
+          options.radio.shadowing_cell_m,
+          options.radio.shadowing_correlation_m,
+          options.radio.shadowing_std_db,
           internal::StreamSeed(environment_seed,
                                "campus-shadowing",
                                internal::Mix64(m.aps_[k].bssid.bits()) +
-                                   static_cast<uint64_t>(level)));
-      for (float& v : f.values_db)
-        v = static_cast<float>(v * options.radio.shadowing_std_db);
-      m.fields_.push_back(std::move(f));
+                                   static_cast<uint64_t>(level))));
     }
   }
   return m;
@@ -686,20 +675,7 @@ void CampusRadioModel::WallLosses(int level,
 double CampusRadioModel::Shadowing(size_t ap,
                                    int level,
                                    const Vector2d& p) const {
-  const Field& f = fields_[ap * static_cast<size_t>(levels_) + level];
-  const double cell = options_.radio.shadowing_cell_m;
-  const double gx =
-      std::clamp((p.x() - field_origin_m_.x()) / cell, 0.0, f.nx - 1.0);
-  const double gy =
-      std::clamp((p.y() - field_origin_m_.y()) / cell, 0.0, f.ny - 1.0);
-  const int x0 = std::min(static_cast<int>(gx), f.nx - 2);
-  const int y0 = std::min(static_cast<int>(gy), f.ny - 2);
-  const double ax = gx - x0, ay = gy - y0;
-  auto at = [&](int x, int y) {
-    return static_cast<double>(f.values_db[static_cast<size_t>(y) * f.nx + x]);
-  };
-  return (1 - ax) * (1 - ay) * at(x0, y0) + ax * (1 - ay) * at(x0 + 1, y0) +
-         (1 - ax) * ay * at(x0, y0 + 1) + ax * ay * at(x0 + 1, y0 + 1);
+  return fields_[ap * static_cast<size_t>(levels_) + level].At(p);
 }
 
 double CampusRadioModel::MeanRssiDbm(size_t k, const Vector3d& rx) const {

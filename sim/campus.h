@@ -145,10 +145,6 @@ class CampusRadioModel {
                 const PhoneModel* phone = nullptr) const;
 
  private:
-  struct Field {
-    int nx = 0, ny = 0;
-    std::vector<float> values_db;
-  };
   CampusRadioModel() = default;
   // Summed losses of the walls of `level` the segment a -> b crosses:
   // interior and exterior apart.
@@ -167,9 +163,8 @@ class CampusRadioModel {
   std::vector<std::vector<Wall>> level_walls_;
   std::vector<AccessPoint> aps_;  // Positions with absolute z.
   std::vector<int> ap_building_;
-  Eigen::Vector2d field_origin_m_ = Eigen::Vector2d::Zero();
   int levels_ = 1;
-  std::vector<Field> fields_;  // [ap * levels_ + level].
+  std::vector<internal::ShadowingField> fields_;  // [ap * levels_ + level].
 };
 
 }  // namespace rfs::sim

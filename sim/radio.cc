@@ -72,10 +72,6 @@ StatusOr<RadioModel> RadioModel::Create(const World& world,
   m.options_ = options;
   const Vector2d lo = world.min_m - Vector2d::Constant(kFieldMarginM);
   const Vector2d hi = world.max_m + Vector2d::Constant(kFieldMarginM);
-  const double cell = options.shadowing_cell_m;
-  const int nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / cell)) + 1;
-  const int ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / cell)) + 1;
-  const double sigma_cells = options.shadowing_correlation_m / (2 * cell);
   for (const AccessPoint& ap : m.aps_) {
     // The field belongs to the AP where it stands: moving it draws a new one.
     const uint64_t key =
@@ -84,18 +80,13 @@ StatusOr<RadioModel> RadioModel::Create(const World& world,
             static_cast<uint64_t>(std::llround(ap.position_m.x() * 1000)) * 3 +
             static_cast<uint64_t>(std::llround(ap.position_m.y() * 1000)) * 7 +
             static_cast<uint64_t>(std::llround(ap.position_m.z() * 1000)));
-    Field f;
-    f.origin_m = lo;
-    f.nx = nx;
-    f.ny = ny;
-    f.values_db = internal::GaussianField(
-        nx,
-        ny,
-        sigma_cells,
-        internal::StreamSeed(environment_seed, "shadowing", key));
-    for (float& v : f.values_db)
-      v = static_cast<float>(v * options.shadowing_std_db);
-    m.fields_.push_back(std::move(f));
+    m.fields_.push_back(internal::MakeShadowingField(
+        lo,
+        hi,
+        options.shadowing_cell_m,
+        options.shadowing_correlation_m,
+        options.shadowing_std_db,
+        internal::StreamSeed(environment_seed, "shadowing", key)));
   }
   return m;
 }
@@ -125,21 +116,7 @@ double RadioModel::WallLossDb(size_t ap, const Vector2d& receiver_m) const {
 }
 
 double RadioModel::ShadowingDb(size_t ap, const Vector2d& p) const {
-  const Field& f = fields_[ap];
-  const double cell = options_.shadowing_cell_m;
-  const double gx =
-      std::clamp((p.x() - f.origin_m.x()) / cell, 0.0, f.nx - 1.0);
-  const double gy =
-      std::clamp((p.y() - f.origin_m.y()) / cell, 0.0, f.ny - 1.0);
-  const int x0 = std::min(static_cast<int>(gx), f.nx - 2);
-  const int y0 = std::min(static_cast<int>(gy), f.ny - 2);
-  const double ax = gx - x0;
-  const double ay = gy - y0;
-  auto at = [&](int x, int y) {
-    return static_cast<double>(f.values_db[static_cast<size_t>(y) * f.nx + x]);
-  };
-  return (1 - ax) * (1 - ay) * at(x0, y0) + ax * (1 - ay) * at(x0 + 1, y0) +
-         (1 - ax) * ay * at(x0, y0 + 1) + ax * ay * at(x0 + 1, y0 + 1);
+  return fields_[ap].At(p);
 }
 
 double RadioModel::MeanRssiDbm(size_t ap, const Vector3d& receiver_m) const {

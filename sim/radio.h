@@ -10,6 +10,7 @@
 #include "core/records.h"
 #include "core/status.h"
 #include "core/time.h"
+#include "sim/internal/gaussian_field.h"
 #include "sim/world.h"
 
 namespace rfs::sim {
@@ -131,18 +132,12 @@ class RadioModel {
                 const PhoneModel* phone = nullptr) const;
 
  private:
-  struct Field {
-    Eigen::Vector2d origin_m = Eigen::Vector2d::Zero();
-    int nx = 0;
-    int ny = 0;
-    std::vector<float> values_db;  // Row-major, ny rows of nx.
-  };
   RadioModel() = default;
 
   std::vector<Wall> walls_;
   std::vector<AccessPoint> aps_;
   RadioOptions options_;
-  std::vector<Field> fields_;
+  std::vector<internal::ShadowingField> fields_;
 };
 
 }  // namespace rfs::sim

@@ -5,6 +5,7 @@
 #include <deque>
 #include <limits>
 #include <string>
+#include <tuple>
 
 #include "core/angle.h"
 #include "sim/internal/random.h"
@@ -358,30 +359,34 @@ StatusOr<DriveResult> SimulateDrive(const World& world,
   return result;
 }
 
-Rigid2d InterpolatePose(const std::vector<TruthSample>& truth, Time t) {
-  if (t <= truth.front().t) return truth.front().building_T_base;
-  if (t >= truth.back().t) return truth.back().building_T_base;
+namespace {
+
+// The samples around t and how far between them t lies (clamped at the
+// ends: the same sample twice).
+std::tuple<const TruthSample*, const TruthSample*, double> Bracket(
+    const std::vector<TruthSample>& truth, Time t) {
+  if (t <= truth.front().t) return {&truth.front(), &truth.front(), 0.0};
+  if (t >= truth.back().t) return {&truth.back(), &truth.back(), 0.0};
   const auto it = std::lower_bound(
       truth.begin(), truth.end(), t, [](const TruthSample& s, Time x) {
         return s.t < x;
       });
   const TruthSample& b = *it;
   const TruthSample& a = *(it - 1);
-  const double f = (t - a.t).seconds() / std::max(1e-12, (b.t - a.t).seconds());
-  return Interpolate(a.building_T_base, b.building_T_base, f);
+  return {&a, &b, (t - a.t).seconds() / std::max(1e-12, (b.t - a.t).seconds())};
+}
+
+}  // namespace
+
+Rigid2d InterpolatePose(const std::vector<TruthSample>& truth, Time t) {
+  const auto [a, b, f] = Bracket(truth, t);
+  if (a == b) return a->building_T_base;
+  return Interpolate(a->building_T_base, b->building_T_base, f);
 }
 
 double InterpolateHeight(const std::vector<TruthSample>& truth, Time t) {
-  if (t <= truth.front().t) return truth.front().z_m;
-  if (t >= truth.back().t) return truth.back().z_m;
-  const auto it = std::lower_bound(
-      truth.begin(), truth.end(), t, [](const TruthSample& s, Time x) {
-        return s.t < x;
-      });
-  const TruthSample& b = *it;
-  const TruthSample& a = *(it - 1);
-  const double f = (t - a.t).seconds() / std::max(1e-12, (b.t - a.t).seconds());
-  return a.z_m + f * (b.z_m - a.z_m);
+  const auto [a, b, f] = Bracket(truth, t);
+  return a->z_m + f * (b->z_m - a->z_m);
 }
 
 }  // namespace rfs::sim

@@ -49,4 +49,34 @@ std::vector<float> GaussianField(int nx,
   return out;
 }
 
+double ShadowingField::At(const Eigen::Vector2d& p) const {
+  const double gx = std::clamp((p.x() - origin_m.x()) / cell_m, 0.0, nx - 1.0);
+  const double gy = std::clamp((p.y() - origin_m.y()) / cell_m, 0.0, ny - 1.0);
+  const int x0 = std::min(static_cast<int>(gx), nx - 2);
+  const int y0 = std::min(static_cast<int>(gy), ny - 2);
+  const double ax = gx - x0;
+  const double ay = gy - y0;
+  auto at = [&](int x, int y) {
+    return static_cast<double>(values_db[static_cast<size_t>(y) * nx + x]);
+  };
+  return (1 - ax) * (1 - ay) * at(x0, y0) + ax * (1 - ay) * at(x0 + 1, y0) +
+         (1 - ax) * ay * at(x0, y0 + 1) + ax * ay * at(x0 + 1, y0 + 1);
+}
+
+ShadowingField MakeShadowingField(const Eigen::Vector2d& lo,
+                                  const Eigen::Vector2d& hi,
+                                  double cell,
+                                  double correlation_m,
+                                  double std_db,
+                                  uint64_t seed) {
+  ShadowingField f;
+  f.origin_m = lo;
+  f.cell_m = cell;
+  f.nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / cell)) + 1;
+  f.ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / cell)) + 1;
+  f.values_db = GaussianField(f.nx, f.ny, correlation_m / (2 * cell), seed);
+  for (float& v : f.values_db) v = static_cast<float>(v * std_db);
+  return f;
+}
+
 }  // namespace rfs::sim::internal

@@ -1,6 +1,7 @@
 #ifndef RFS_SIM_INTERNAL_GAUSSIAN_FIELD_H_
 #define RFS_SIM_INTERNAL_GAUSSIAN_FIELD_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
 
@@ -14,6 +15,27 @@ std::vector<float> GaussianField(int nx,
                                  int ny,
                                  double sigma_cells,
                                  uint64_t seed);
+
+// A shadowing field: a Gaussian field scaled to std_db over a grid of
+// cell_m cells from origin_m, read by bilinear interpolation (clamped at the
+// edges).
+struct ShadowingField {
+  Eigen::Vector2d origin_m = Eigen::Vector2d::Zero();
+  double cell_m = 1;
+  int nx = 0, ny = 0;
+  std::vector<float> values_db;  // Row-major, ny rows of nx.
+
+  double At(const Eigen::Vector2d& p_m) const;
+};
+
+// A field covering lo_m .. hi_m whose correlation falls to 1/e at
+// correlation_m.
+ShadowingField MakeShadowingField(const Eigen::Vector2d& lo_m,
+                                  const Eigen::Vector2d& hi_m,
+                                  double cell_m,
+                                  double correlation_m,
+                                  double std_db,
+                                  uint64_t seed);
 
 }  // namespace rfs::sim::internal
 
