@@ -6,6 +6,7 @@
 
 #include "core/angle.h"
 #include "sim/internal/random.h"
+#include "sim/internal/segments.h"
 
 namespace rfs::sim {
 namespace {
@@ -31,10 +32,6 @@ constexpr double kCorridorHalfWidthM = 1.2;
 constexpr double kCeilingApM = 2.6;
 constexpr double kFieldMarginM = 12.0;
 
-double Cross(const Vector2d& a, const Vector2d& b) {
-  return a.x() * b.y() - a.y() * b.x();
-}
-
 // Adds walls to one floor plan, its front face looking at a given point (the
 // corridor), as the office's builder does.
 class FloorBuilder {
@@ -48,7 +45,7 @@ class FloorBuilder {
             bool exterior = false,
             WallLook look = WallLook::kFeatureRich) {
     if ((b - a).norm() < 0.05) return;
-    if (Cross(b - a, facing - a) < 0) std::swap(a, b);
+    if (internal::Cross(b - a, facing - a) < 0) std::swap(a, b);
     rfs::sim::Wall w{a, b, look, attenuation_db};
     w.exterior = exterior;
     world_.walls.push_back(w);
@@ -654,15 +651,8 @@ void CampusRadioModel::WallLosses(int level,
                                   int freq_mhz,
                                   double& interior_db,
                                   double& exterior_db) const {
-  const Vector2d d = b - a;
   for (const Wall& w : level_walls_[level]) {
-    const Vector2d e = w.b_m - w.a_m;
-    const double denom = Cross(d, e);
-    if (std::abs(denom) < 1e-12) continue;
-    const Vector2d ao = w.a_m - a;
-    const double s = Cross(ao, e) / denom;
-    const double t = Cross(ao, d) / denom;
-    if (!(s > 0 && s < 1 && t >= 0 && t <= 1)) continue;
+    if (!internal::CrossesWall(a, b, w.a_m, w.b_m)) continue;
     if (w.exterior) {
       exterior_db +=
           ExteriorWallLossDb(freq_mhz, options_.exterior_glass_share);

@@ -7,6 +7,7 @@
 
 #include "sim/internal/gaussian_field.h"
 #include "sim/internal/random.h"
+#include "sim/internal/segments.h"
 
 namespace rfs::sim {
 namespace {
@@ -18,10 +19,6 @@ constexpr double kSpeedOfLightMps = 299'792'458.0;
 // The shadowing grid reaches this far beyond the walls (APs and receivers
 // outside the floor).
 constexpr double kFieldMarginM = 12.0;
-
-double Cross(const Vector2d& a, const Vector2d& b) {
-  return a.x() * b.y() - a.y() * b.x();
-}
 
 }  // namespace
 
@@ -101,16 +98,11 @@ double RadioModel::DistanceLossDb(size_t ap, const Vector3d& receiver_m) const {
 
 double RadioModel::WallLossDb(size_t ap, const Vector2d& receiver_m) const {
   const Vector2d a = aps_[ap].position_m.head<2>();
-  const Vector2d d = receiver_m - a;
   double loss = 0;
   for (const Wall& w : walls_) {
-    const Vector2d e = w.b_m - w.a_m;
-    const double denom = Cross(d, e);
-    if (std::abs(denom) < 1e-12) continue;
-    const Vector2d ao = w.a_m - a;
-    const double s = Cross(ao, e) / denom;
-    const double t = Cross(ao, d) / denom;
-    if (s > 0 && s < 1 && t >= 0 && t <= 1) loss += w.attenuation_db;
+    if (internal::CrossesWall(a, receiver_m, w.a_m, w.b_m)) {
+      loss += w.attenuation_db;
+    }
   }
   return std::min(loss, options_.max_wall_loss_db);
 }

@@ -443,8 +443,10 @@ StatusOr<std::vector<std::string>> ListFingerprintDatasetSets(
   }
   if (version == 0) {
     return FailedPreconditionError(
-        "unsupported version '" + meta["version"] + "' (this build reads 1 "
-            "to " + std::to_string(kFingerprintDatasetVersion) + ")",
+        "unsupported version '" + meta["version"] +
+            "' (this build reads 1 "
+            "to " +
+            std::to_string(kFingerprintDatasetVersion) + ")",
         (dir / "dataset.csv").string());
   }
   std::vector<std::string> names;

@@ -126,9 +126,9 @@ StatusOr<RawSet> ReadSet(const fs::path& folder,
   RawSet set;
   set.month = month;
   set.name = stem + "-m" + month;
-  const bool a5 = month == "25" && (stem == "trn02" || stem == "tst06" ||
-                                    stem == "tst07" || stem == "tst08" ||
-                                    stem == "tst09" || stem == "tst10");
+  const bool a5 =
+      month == "25" && (stem == "trn02" || stem == "tst06" || stem == "tst07" ||
+                        stem == "tst08" || stem == "tst09" || stem == "tst10");
   set.device = a5 ? "GalaxyA5" : "GalaxyS3";
   std::optional<fs::path> files[4];
   const char* kinds[4] = {"rss", "crd", "tms", "ids"};

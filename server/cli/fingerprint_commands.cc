@@ -3,12 +3,12 @@
 // side by side.
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -122,7 +122,8 @@ void PrintAfter(const fp::Evaluation& eval,
     std::vector<double> errors;
     for (size_t i = 0; i < queries.size(); ++i) {
       if (seen[queries[i].device]++ < after) continue;
-      if (!std::isnan(r.query_errors_m[i])) errors.push_back(r.query_errors_m[i]);
+      if (!std::isnan(r.query_errors_m[i]))
+        errors.push_back(r.query_errors_m[i]);
     }
     fp::MethodResult m;
     m.method = r.method;
@@ -221,7 +222,8 @@ StatusOr<Walk> LoadWalk(const LocateArgs& args, const std::string& source) {
     }
     RFS_ASSIGN_OR_RETURN(auto dir, storage::DataDir::Open(args.data, false));
     RFS_ASSIGN_OR_RETURN(
-        auto inputs, server::runs::LoadSurveyInputs(dir.db(), SurveyId(source)));
+        auto inputs,
+        server::runs::LoadSurveyInputs(dir.db(), SurveyId(source)));
     scans = std::move(inputs.wifi);
     truth = std::move(inputs.ground_truth);
     manifest = std::move(inputs.manifest);
@@ -251,8 +253,8 @@ StatusOr<Walk> LoadWalk(const LocateArgs& args, const std::string& source) {
     if (!manifest.levels) continue;
     const Eigen::Vector3d x = p.reference_T_body.translation();
     const auto level = ingest::LevelAt(*manifest.levels, x.x(), x.y(), x.z());
-    walk.levels.push_back(level ? std::optional<fp::PoseLevel>(
-                                      fp::PoseLevel{level->building, level->floor})
+    walk.levels.push_back(level ? std::optional<fp::PoseLevel>(fp::PoseLevel{
+                                      level->building, level->floor})
                                 : std::nullopt);
   }
   return walk;
@@ -299,15 +301,14 @@ int RunLocateOnMap(const LocateArgs& args,
     std::vector<fp::LabelledQuery> all = fp::QueriesAlongTrajectory(
         walk->scans, walk->path, args.window_s, args.step_s);
     std::vector<fp::LabelledQuery> q =
-        walk->levels.empty()
-            ? all
-            : fp::QueriesAlongTrajectory(walk->scans,
-                                         walk->path,
-                                         args.window_s,
-                                         args.step_s,
-                                         std::nullopt,
-                                         std::nullopt,
-                                         walk->levels);
+        walk->levels.empty() ? all
+                             : fp::QueriesAlongTrajectory(walk->scans,
+                                                          walk->path,
+                                                          args.window_s,
+                                                          args.step_s,
+                                                          std::nullopt,
+                                                          std::nullopt,
+                                                          walk->levels);
     windows += all.size();
     off_level += all.size() - q.size();
     for (fp::LabelledQuery& x : q) {

@@ -288,15 +288,14 @@ StatusOr<int64_t> CombineStoredMaps(storage::Database& db,
   m.survey_id = newest.record.survey_id;
   m.name = name.value_or(default_name);
   m.frame = newest.record.frame;
-  m.options_json =
-      nlohmann::json{
-          {"weighting",
-           o.weighting == fingerprint::CombineWeighting::kAge ? "age"
-                                                              : "chosen"},
-          {"weights", o.weights},
-          {"half_life_days", o.half_life_days},
-          {"merge_radius_m", o.merge_radius_m}}
-          .dump();
+  m
+      .options_json = nlohmann::json{
+      {"weighting",
+       o.weighting == fingerprint::CombineWeighting::kAge ? "age" : "chosen"},
+      {"weights", o.weights},
+      {"half_life_days", o.half_life_days},
+      {"merge_radius_m",
+       o.merge_radius_m}}.dump();
   storage::FingerprintMapContent content;
   content.cbor = EncodeMapCbor(combined.map);
   content.site_count = static_cast<int64_t>(combined.map.sites.size());

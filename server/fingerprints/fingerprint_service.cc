@@ -278,8 +278,7 @@ std::optional<DeviceCalibrationInfo> FingerprintService::Learn(
   }
   it->second.last_used = ++device_clock_;
   if (estimate.ok()) it->second.calibrator.Learn(std::move(*estimate), window);
-  return DeviceCalibrationInfo{*request.device,
-                               it->second.calibrator.state()};
+  return DeviceCalibrationInfo{*request.device, it->second.calibrator.state()};
 }
 
 DeviceCalibrationInfo FingerprintService::Calibration(
@@ -302,17 +301,16 @@ StatusOr<LocateAnswer> FingerprintService::Locate(
     return InvalidArgumentError("a locate request has one window", "scans");
   }
   const auto& window = request.windows.front();
-  RFS_ASSIGN_OR_RETURN(auto location,
-                       map->localizer.Locate(
-                           window, request.method, LocateOptionsFor(request)));
+  RFS_ASSIGN_OR_RETURN(
+      auto location,
+      map->localizer.Locate(window, request.method, LocateOptionsFor(request)));
   LocateAnswer answer = Answer(*map, std::move(location));
   answer.calibration = Learn(request, map->localizer, window);
   return answer;
 }
 
 StatusOr<std::vector<LocateAnswer>> FingerprintService::Track(
-    const LocateRequest& request,
-    const fingerprint::TrackerOptions& options) {
+    const LocateRequest& request, const fingerprint::TrackerOptions& options) {
   RFS_ASSIGN_OR_RETURN(auto map, Pick(*this, request.map_id));
   fingerprint::TrackerOptions o = options;
   o.method = request.method;
