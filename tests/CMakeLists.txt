@@ -72,10 +72,45 @@ rfs_add_tests(upload_test
   DEPS rfs_server_testing)
 add_dependencies(upload_test rfsurvey)
 
+# Hostile clients against a real `rfsurvey serve`, and a minute's soak of
+# /locate load mixed with them.
+rfs_add_tests(hostile_requests_test
+  SOURCES hostile_requests_test.cc
+  DEPS rfs_server_testing rfs_server_seed rfs_http_testing)
+add_dependencies(hostile_requests_test rfsurvey)
+
+rfs_add_tests(locate_soak_test
+  SOURCES locate_soak_test.cc
+  DEPS rfs_server_testing rfs_server_seed rfs_http_testing
+  LABEL long TIMEOUT 300)
+add_dependencies(locate_soak_test rfsurvey)
+
 rfs_add_tests(server_process_test
   SOURCES server_process_test.cc
   DEPS rfs_server_testing)
 add_dependencies(server_process_test rfsurvey)
+
+# `cmake --install` into a temporary prefix and the Debian package (CPack) extracted with dpkg-deb,
+# each run from another directory.
+rfs_add_tests(install_test
+  SOURCES install_test.cc
+  DEPS rfs_server_testing)
+add_dependencies(install_test rfsurvey rfsurvey_example_config web_assets)
+target_compile_definitions(install_test PRIVATE
+  RFS_CMAKE_COMMAND="${CMAKE_COMMAND}" RFS_CPACK_COMMAND="${CMAKE_CPACK_COMMAND}"
+  RFS_BUILD_DIR="${PROJECT_BINARY_DIR}" RFS_VERSION="${PROJECT_VERSION}")
+
+# serve as systemd runs it: a config file, sd_notify, SIGHUP, SIGTERM; the example config.
+rfs_add_tests(service_test
+  SOURCES service_test.cc
+  DEPS rfs_server_testing)
+add_dependencies(service_test rfsurvey rfsurvey_example_config)
+
+# rfsurvey backup / restore, taken while an ingest writes; schema upgrades and refusals.
+rfs_add_tests(backup_test
+  SOURCES backup_test.cc
+  DEPS rfs_server_testing)
+add_dependencies(backup_test rfsurvey)
 
 # tus-js-client from npm (tests/tus-js/package-lock.json); scripts/test runs
 # `npm ci` there when node_modules is missing, and the test skips without it.
@@ -88,14 +123,15 @@ rfs_add_tests(tus_js_test
 rfs_add_tests(viewer_api_test
   SOURCES viewer_api_test.cc
   DEPS rfs_server_testing)
+add_dependencies(viewer_api_test web_assets)
 
 # The viewer in Debian's headless chromium through playwright-core
-# (tests/browser/package-lock.json; Leaflet from web/package-lock.json);
-# scripts/test runs `npm ci` in both, and the test skips without them.
+# (tests/browser/package-lock.json; scripts/test runs `npm ci` there, and the
+# test skips without it). Leaflet comes from the build (web/CMakeLists.txt).
 rfs_add_tests(browser_test
   SOURCES browser_test.cc
   DEPS rfs_server_testing rfs_tiles_testing)
-add_dependencies(browser_test rfsurvey)
+add_dependencies(browser_test rfsurvey web_assets)
 target_compile_definitions(browser_test PRIVATE
   RFS_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 
@@ -104,17 +140,25 @@ add_test(NAME check_includes_test
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_includes_test.py
                  ${PROJECT_SOURCE_DIR}/scripts/check-includes)
 
-# The bundle parsers' fuzz target. GCC builds replay it over the seeds plus deterministic
-# mutations in every test run; scripts/fuzz builds it with clang's libFuzzer (RFS_FUZZ=ON).
+# The fuzz targets: the bundle parsers, and the server's request handling from raw bytes. GCC
+# builds replay each over its seeds plus deterministic mutations in every test run; scripts/fuzz
+# builds them with clang's libFuzzer (RFS_FUZZ=ON).
 if(RFS_FUZZ)
   add_executable(bundle_fuzz fuzz/bundle_fuzz.cc)
   target_link_libraries(bundle_fuzz PRIVATE rfs::ingest rfs_ingest_testing)
   target_link_options(bundle_fuzz PRIVATE -fsanitize=fuzzer)
+  add_executable(http_fuzz fuzz/http_fuzz.cc)
+  target_link_libraries(http_fuzz PRIVATE rfs::server rfs_server_seed)
+  target_link_options(http_fuzz PRIVATE -fsanitize=fuzzer)
 else()
   add_executable(bundle_fuzz_replay fuzz/bundle_fuzz.cc fuzz/replay_main.cc)
   target_link_libraries(bundle_fuzz_replay PRIVATE rfs::ingest rfs_ingest_testing rfs_warnings)
   add_test(NAME bundle_fuzz_replay
            COMMAND bundle_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds 1000)
+  add_executable(http_fuzz_replay fuzz/http_fuzz.cc fuzz/replay_main.cc)
+  target_link_libraries(http_fuzz_replay PRIVATE rfs::server rfs_server_seed rfs_warnings)
+  add_test(NAME http_fuzz_replay
+           COMMAND http_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/http_seeds 1000)
 endif()
 
 # Variant dpslam through the binary on a short simulated survey (issue 8).

@@ -25,6 +25,7 @@ namespace rfs {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 namespace tiles = server::tiles;
 using testing::Body;
 using testing::ErrorCode;
@@ -571,16 +572,34 @@ TEST(ViewerFilesTest, TheViewerIsServedWithoutAToken) {
     auto r = c->Get(bad);
     ASSERT_TRUE(r) << bad;
     EXPECT_EQ(r->status, 404) << bad;
+    // The answer names the request, never the server's folders.
+    EXPECT_THAT(r->body, Not(HasSubstr(rfs::testing::SourceDir().string())))
+        << bad;
+    EXPECT_THAT(r->body, Not(HasSubstr("/web/app"))) << bad;
   }
+  // The build fetched Leaflet into the build tree's viewer
+  // (web/CMakeLists.txt).
   auto leaflet = c->Get("/web/vendor/leaflet/leaflet.js");
   ASSERT_TRUE(leaflet);
-  if (std::filesystem::exists(rfs::testing::SourceDir() / "web" /
-                              "node_modules" / "leaflet")) {
-    EXPECT_EQ(leaflet->status, 200);
-  } else {
-    EXPECT_EQ(leaflet->status, 404);
-    EXPECT_THAT(leaflet->body, HasSubstr("npm ci"));
-  }
+  EXPECT_EQ(leaflet->status, 200);
+  EXPECT_THAT(leaflet->get_header_value("Content-Type"),
+              HasSubstr("javascript"));
+  EXPECT_EQ(c->Get("/web/vendor/leaflet/leaflet.css")->status, 200);
+  EXPECT_EQ(c->Get("/web/vendor/leaflet/images/marker-icon.png")->status, 200);
+  auto missing = c->Get("/web/vendor/leaflet/nope.js");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404);
+  EXPECT_THAT(missing->body, HasSubstr("no file /web/vendor/leaflet/nope.js"));
+  // A viewer without its vendor folder says what is missing.
+  const auto bare = s.tmp() / "bare-web";
+  std::filesystem::create_directories(bare / "app");
+  std::ofstream(bare / "app" / "index.html") << "<!doctype html>";
+  auto bare_server =
+      TestServer([&](server::ServerOptions& o) { o.web_dir = bare; });
+  auto leafless = bare_server.Client("")->Get("/web/vendor/leaflet/leaflet.js");
+  ASSERT_TRUE(leafless);
+  EXPECT_EQ(leafless->status, 404);
+  EXPECT_THAT(leafless->body, HasSubstr("not installed on this server"));
   // The API still needs its token.
   EXPECT_EQ(c->Get("/api/v1/surveys")->status, 401);
   auto no_viewer =
@@ -588,7 +607,7 @@ TEST(ViewerFilesTest, TheViewerIsServedWithoutAToken) {
   auto r = no_viewer.Client("")->Get("/");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 404);
-  EXPECT_THAT(r->body, HasSubstr("--web-dir"));
+  EXPECT_THAT(r->body, HasSubstr("this server has no web viewer"));
 }
 
 }  // namespace
