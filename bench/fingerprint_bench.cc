@@ -274,14 +274,8 @@ void UjiFigures() {
     std::exit(1);
   }
   fp::EvaluationOptions base;
-  for (const auto& q : fp::testing::WindowsOf(*sets, "*")) {
-    bool seen = false;
-    for (const auto& p : base.reference_points)
-      seen = seen || (p.floor == q.floor && p.building == q.building &&
-                      (p.position_m - q.position_m).norm() < 1e-6);
-    if (!seen)
-      base.reference_points.push_back({q.position_m, q.building, q.floor});
-  }
+  base.reference_points =
+      fp::testing::ReferencePointsOf(fp::testing::WindowsOf(*sets, "*"));
   const Protocol protocols[] = {
       {"a", "trn0*,trn10*", "trn1[1-5]*", false, false},
       {"b", "*", "*", true, false},

@@ -69,6 +69,20 @@ std::vector<LabelledQuery> WindowsOf(const std::vector<DatasetSetData>& sets,
   return out;
 }
 
+std::vector<EvaluationOptions::ReferencePoint> ReferencePointsOf(
+    const std::vector<LabelledQuery>& queries) {
+  std::vector<EvaluationOptions::ReferencePoint> out;
+  for (const LabelledQuery& q : queries) {
+    bool seen = false;
+    for (const auto& p : out) {
+      seen = seen || (p.floor == q.floor && p.building == q.building &&
+                      (p.position_m - q.position_m).norm() < 1e-6);
+    }
+    if (!seen) out.push_back({q.position_m, q.building, q.floor});
+  }
+  return out;
+}
+
 std::vector<LabelledQuery> SingleScans(
     const std::vector<LabelledQuery>& queries) {
   std::vector<LabelledQuery> out;

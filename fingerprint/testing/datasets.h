@@ -34,6 +34,11 @@ std::vector<ReferenceScan> ScansOf(const std::vector<DatasetSetData>& sets,
 std::vector<LabelledQuery> WindowsOf(const std::vector<DatasetSetData>& sets,
                                      const std::string& patterns);
 
+// The distinct places (building, floor, position) of `queries`: the
+// reference points of EvaluationOptions.
+std::vector<EvaluationOptions::ReferencePoint> ReferencePointsOf(
+    const std::vector<LabelledQuery>& queries);
+
 // Every scan of `queries` as its own single-scan query (a phone that sends
 // one scan).
 std::vector<LabelledQuery> SingleScans(

@@ -202,14 +202,7 @@ int main(int argc, char** argv) {
   auto sets = ft::LoadUjiLib(dir, tmp.path());
   if (!sets.ok()) return 1;
   EvaluationOptions eo;
-  for (const auto& q : ft::WindowsOf(*sets, "*")) {
-    bool seen = false;
-    for (const auto& p : eo.reference_points)
-      seen = seen || (p.floor == q.floor &&
-                      (p.position_m - q.position_m).norm() < 1e-6);
-    if (!seen)
-      eo.reference_points.push_back({q.position_m, q.building, q.floor});
-  }
+  eo.reference_points = ft::ReferencePointsOf(ft::WindowsOf(*sets, "*"));
   if (which == "ujiphone") {
     auto map = BuildReferenceMap(ft::ScansOf(*sets, "trn0[1-5]*"));
     auto loc = Localizer::Create(map->map, OptionsFromEnv());

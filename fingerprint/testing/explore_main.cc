@@ -58,14 +58,7 @@ int main(int argc, char** argv) {
   ro.histogram.bin_width_db = Env("BIN", 2.0);
   std::string which = argc > 1 ? argv[1] : "ab";
   EvaluationOptions eo;
-  for (const auto& q : ft::WindowsOf(*sets, "*")) {
-    bool seen = false;
-    for (const auto& p : eo.reference_points)
-      seen = seen || (p.floor == q.floor &&
-                      (p.position_m - q.position_m).norm() < 1e-6);
-    if (!seen)
-      eo.reference_points.push_back({q.position_m, q.building, q.floor});
-  }
+  eo.reference_points = ft::ReferencePointsOf(ft::WindowsOf(*sets, "*"));
   if (const char* m = std::getenv("METHODS")) {
     eo.methods.clear();
     std::string s = m;
