@@ -180,7 +180,9 @@ TEST(CampusTest, TwentyQueriesCalibrateEachPhone) {
     EXPECT_LT(a, 1.1 * calibrated_phone) << d.phones[p].name;
     EXPECT_NEAR(a, measured[p], 0.05 * measured[p] + 0.02) << d.phones[p].name;
     // Uncalibrated, every phone but the reference is far off.
-    if (p > 0) EXPECT_GT(b, 1.5 * calibrated_phone) << d.phones[p].name;
+    if (p > 0) {
+      EXPECT_GT(b, 1.5 * calibrated_phone) << d.phones[p].name;
+    }
   }
 }
 

@@ -57,8 +57,9 @@ class DeviceCalibrationTest : public ::testing::Test {
         sum += (loc->position_m - truth_[i]).norm();
         ++n;
       }
-      if (calibrator)
+      if (calibrator) {
         EXPECT_TRUE(calibrator->Observe(*localizer_, {phone}).ok());
+      }
     }
     return sum / n;
   }

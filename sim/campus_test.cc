@@ -168,7 +168,9 @@ TEST_F(CampusTest, PhonesShiftScaleAndDropReadings) {
     const double v = -60 + 1.1 * (r.rssi_dbm + 60) - 10;
     if (v >= -80 + 1) ++expected;
     for (const WifiReading& p : with_phone.readings) {
-      if (p.bssid == r.bssid) EXPECT_NEAR(p.rssi_dbm, v, 1.1);
+      if (p.bssid == r.bssid) {
+        EXPECT_NEAR(p.rssi_dbm, v, 1.1);
+      }
     }
   }
   EXPECT_GE(with_phone.readings.size(), expected);
