@@ -11,7 +11,9 @@
 //    under +50 %) beside protocol (a)'s information floor;
 //  - the simulated campus (CampusFigures): building and floor hit rates,
 //    every method's errors with five phones calibrated online, and each
-//    phone's KL error after its first 20 queries.
+//    phone's KL error after its first 20 queries;
+//  - single-scan queries (one scan each) on UJI, the campus and the office,
+//    with the target "KL's mean at or below the best baseline's".
 // Usage: rfs_fingerprint_bench [QUERIES [--latency-only]]   (default 400;
 // data from $RFS_DATA_DIR or the configured RFS_DATA_DIR)
 #include <chrono>
@@ -33,6 +35,8 @@
 #include "fingerprint/testing/sim_survey.h"
 #include "fingerprint/testing/synthetic.h"
 #include "sim/radio.h"
+#include "sim/simulator.h"
+#include "sim/world.h"
 
 namespace {
 
@@ -320,6 +324,38 @@ void UjiFigures() {
   }
 }
 
+// Every method's mean, median and P90 on single-scan queries (each query
+// one scan), KL's mean with the target "at or below the best baseline's".
+void SingleScanRows(const std::string& prefix,
+                    const fp::Localizer& localizer,
+                    const std::vector<fp::LabelledQuery>& queries,
+                    const fp::EvaluationOptions& options) {
+  for (const fp::LabelledQuery& q : queries) {
+    if (q.scans.size() != 1) {
+      std::fprintf(
+          stderr, "%s: a query of %zu scans\n", prefix.c_str(), q.scans.size());
+      std::exit(1);
+    }
+  }
+  auto eval = fp::EvaluateQueries(localizer, queries, options);
+  if (!eval.ok()) {
+    std::fprintf(stderr, "%s\n", eval.status().ToString().c_str());
+    std::exit(1);
+  }
+  std::fprintf(stderr,
+               "%s, %zu queries\n%s",
+               prefix.c_str(),
+               queries.size(),
+               eval->ToString().c_str());
+  const Best mean = BestBaseline(*eval, &fp::ErrorStats::mean_m, true);
+  for (const fp::MethodResult& r : eval->methods) {
+    const std::string m = prefix + "_" + std::string(fp::MethodName(r.method));
+    EmitAgainstBest(m + "_mean", r, &fp::ErrorStats::mean_m, "m", mean, true);
+    Emit({"fingerprint", m + "_median", r.stats.median_m, "m", "", -1, ""});
+    Emit({"fingerprint", m + "_p90", r.stats.p90_m, "m", "", -1, ""});
+  }
+}
+
 // Mean error of each device's queries after its first `skip`.
 double MeanAfter(const fp::MethodResult& r,
                  const std::vector<fp::LabelledQuery>& queries,
@@ -431,6 +467,51 @@ void CampusFigures() {
         "",
         -1,
         "floor hit " + std::to_string(*f->methods[0].stats.floor_accuracy)});
+  // Single scans: the same walks in 1 s windows, each scan once, every
+  // phone calibrated online.
+  std::vector<fp::LabelledQuery> singles;
+  for (const rfs::sim::PhoneModel& phone : rfs::sim::PhoneCatalogue()) {
+    auto q = fp::testing::CampusWalkQueries(
+        *map, phone, 21, 7, 900, 1, 1, 2, tmp.path());
+    if (!q.ok()) std::exit(1);
+    const auto one = fp::testing::OneScanEach(*q);
+    singles.insert(singles.end(), one.begin(), one.end());
+  }
+  SingleScanRows("campus_single_scan", *localizer, singles, calibrated);
+}
+
+// The office (sim "office"): the map from the robot's 600 s survey (seed
+// 1), queried by single scans of the next-day walk (seed 2, 1 s windows)
+// in the corridors the robot surveyed (within 1.5 m of its path, outside
+// the hall), as SimulatedSurveyTest asks its 3 s windows.
+void OfficeSingleScans() {
+  rfs::testing::TempDir tmp;
+  rfs::sim::SimulationOptions o;
+  o.world = "office";
+  o.duration_s = 600;
+  o.seed = 1;
+  o.environment_seed = 7;
+  auto survey = fp::testing::SimulateSurvey(o, tmp.path());
+  o.seed = 2;
+  o.kind = rfs::sim::SurveyKind::kNextDayWalk;
+  auto walk = fp::testing::SimulateSurvey(o, tmp.path());
+  if (!survey.ok() || !walk.ok()) std::exit(1);
+  fp::MapBuilderOptions mo;
+  mo.floor = 3;
+  auto map = fp::BuildFingerprintMap(survey->truth, survey->scans, mo);
+  auto localizer = map.ok() ? fp::Localizer::Create(map->map) : map.status();
+  if (!localizer.ok()) std::exit(1);
+  const auto world = rfs::sim::MakeWorld("office");
+  std::vector<fp::LabelledQuery> queries;
+  for (const fp::LabelledQuery& q :
+       fp::testing::OneScanEach(fp::testing::WalkQueries(*walk, 1, 1))) {
+    bool open = false;
+    for (const rfs::sim::Region& r : world->open_spaces)
+      open = open || r.Contains(q.position_m);
+    if (!open && fp::testing::DistanceToPath(survey->truth, q.position_m) < 1.5)
+      queries.push_back(q);
+  }
+  SingleScanRows("office_single_scan", *localizer, queries, {});
 }
 
 }  // namespace
@@ -445,5 +526,6 @@ int main(int argc, char** argv) {
   if (argc > 2 && std::string(argv[2]) == "--latency-only") return 0;
   UjiFigures();
   CampusFigures();
+  OfficeSingleScans();
   return 0;
 }

@@ -12,6 +12,7 @@
 #include "core/testing/test_env.h"
 #include "fingerprint/evaluation.h"
 #include "fingerprint/localizer.h"
+#include "fingerprint/testing/datasets.h"
 #include "fingerprint/testing/sim_survey.h"
 #include "sim/radio.h"
 
@@ -182,6 +183,45 @@ TEST(CampusTest, TwentyQueriesCalibrateEachPhone) {
     // Uncalibrated, every phone but the reference is far off.
     if (p > 0) {
       EXPECT_GT(b, 1.5 * calibrated_phone) << d.phones[p].name;
+    }
+  }
+}
+
+TEST(CampusTest, SingleScansOfTheWalks) {
+  // The test walks again in 1 s windows cut to one scan each (a phone that
+  // sends one scan), every phone calibrated online: KL's mean at or below
+  // every baseline's (its single-scan smoothing was chosen on the
+  // development walk, 101).
+  const CampusData& d = Shared();
+  ASSERT_FALSE(d.map.sites.empty());
+  std::vector<LabelledQuery> singles;
+  for (const sim::PhoneModel& phone : d.phones) {
+    auto windows = testing::CampusWalkQueries(
+        d.map, phone, kTestWalk, kEnvironment, 900, 1, 1, 2, d.tmp.path());
+    ASSERT_TRUE(windows.ok()) << windows.status();
+    for (LabelledQuery& q : testing::OneScanEach(*windows))
+      singles.push_back(std::move(q));
+  }
+  auto localizer = Localizer::Create(d.map);
+  ASSERT_TRUE(localizer.ok());
+  EvaluationOptions calibrated;
+  calibrated.device_levels = EvaluationOptions::DeviceLevels::kCalibrate;
+  auto eval = EvaluateQueries(*localizer, singles, calibrated);
+  ASSERT_TRUE(eval.ok()) << eval.status();
+  std::printf("single scans of five phones calibrated online, %zu\n%s",
+              singles.size(),
+              eval->ToString().c_str());
+  // Measured: 2,745 scans; KL mean 0.679 m, median 0.595 m, floor hit
+  // 0.998 (Horus 0.728 m, Sorensen 0.761 m).
+  EXPECT_NEAR(singles.size(), 2745u, 30u);
+  const ErrorStats& kl = ResultOf(*eval, Method::kKl).stats;
+  EXPECT_NEAR(kl.mean_m, 0.679, 0.05 * 0.679 + 0.02);
+  EXPECT_NEAR(kl.median_m, 0.595, 0.05 * 0.595 + 0.02);
+  EXPECT_EQ(*kl.building_accuracy, 1.0);
+  EXPECT_GE(*kl.floor_accuracy, 0.99);
+  for (const MethodResult& r : eval->methods) {
+    if (r.method != Method::kKl) {
+      EXPECT_LE(kl.mean_m, r.stats.mean_m) << MethodName(r.method);
     }
   }
 }

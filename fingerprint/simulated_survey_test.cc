@@ -11,6 +11,7 @@
 #include "fingerprint/localizer.h"
 #include "fingerprint/map_builder.h"
 #include "fingerprint/map_change.h"
+#include "fingerprint/testing/datasets.h"
 #include "fingerprint/testing/sim_survey.h"
 #include "fingerprint/tracker.h"
 #include "sim/world.h"
@@ -116,6 +117,41 @@ TEST(SimulatedSurveyTest, NextDayWalkMedianUnderTwoMetresInTheCorridors) {
   for (const MethodResult& r : eval->methods) {
     if (r.method != Method::kKl) {
       EXPECT_LT(kl.mean_m, r.stats.mean_m) << MethodName(r.method);
+    }
+  }
+}
+
+TEST(SimulatedSurveyTest, SingleScansInTheCorridors) {
+  // The walk in 1 s windows cut to one scan each, in the same corridors:
+  // KL's mean at or below every baseline's (its single-scan smoothing was
+  // chosen on the development walks).
+  const World& w = Shared();
+  const auto world = sim::MakeWorld("office");
+  std::vector<LabelledQuery> singles;
+  for (const LabelledQuery& q :
+       testing::OneScanEach(testing::WalkQueries(w.walk, 1, 1))) {
+    bool open = false;
+    for (const sim::Region& r : world->open_spaces)
+      open = open || r.Contains(q.position_m);
+    if (!open && testing::DistanceToPath(w.survey.truth, q.position_m) < 1.5)
+      singles.push_back(q);
+  }
+  auto localizer = Localizer::Create(w.map);
+  ASSERT_TRUE(localizer.ok());
+  auto eval = EvaluateQueries(*localizer, singles);
+  ASSERT_TRUE(eval.ok()) << eval.status();
+  std::printf("%zu single scans in surveyed corridors\n%s",
+              singles.size(),
+              eval->ToString().c_str());
+  // Measured: 147 scans, KL mean 0.591 m, median 0.555 m (Horus 0.618 m,
+  // Sorensen 0.669 m).
+  EXPECT_EQ(singles.size(), 147u);
+  const ErrorStats& kl = StatsOf(*eval, Method::kKl);
+  EXPECT_NEAR(kl.mean_m, 0.591, 0.05 * 0.591 + 0.02);
+  EXPECT_NEAR(kl.median_m, 0.555, 0.05 * 0.555 + 0.02);
+  for (const MethodResult& r : eval->methods) {
+    if (r.method != Method::kKl) {
+      EXPECT_LE(kl.mean_m, r.stats.mean_m) << MethodName(r.method);
     }
   }
 }

@@ -83,6 +83,19 @@ std::vector<EvaluationOptions::ReferencePoint> ReferencePointsOf(
   return out;
 }
 
+std::vector<LabelledQuery> OneScanEach(
+    const std::vector<LabelledQuery>& windows) {
+  std::vector<LabelledQuery> out;
+  for (const LabelledQuery& q : windows) {
+    if (q.scans.empty()) continue;
+    if (!out.empty() && out.back().scans[0].t == q.scans[0].t) continue;
+    LabelledQuery one = q;
+    one.scans.resize(1);
+    out.push_back(std::move(one));
+  }
+  return out;
+}
+
 std::vector<LabelledQuery> SingleScans(
     const std::vector<LabelledQuery>& queries) {
   std::vector<LabelledQuery> out;

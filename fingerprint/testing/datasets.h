@@ -39,6 +39,12 @@ std::vector<LabelledQuery> WindowsOf(const std::vector<DatasetSetData>& sets,
 std::vector<EvaluationOptions::ReferencePoint> ReferencePointsOf(
     const std::vector<LabelledQuery>& queries);
 
+// Windows along a walk (QueriesAlongTrajectory) cut to their first scan,
+// each scan once: a window of 1 s at 1 Hz holds one or two, and the next
+// window's first may be this one's second.
+std::vector<LabelledQuery> OneScanEach(
+    const std::vector<LabelledQuery>& windows);
+
 // Every scan of `queries` as its own single-scan query (a phone that sends
 // one scan).
 std::vector<LabelledQuery> SingleScans(
