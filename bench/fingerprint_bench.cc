@@ -12,6 +12,8 @@
 //  - the simulated campus (CampusFigures): building and floor hit rates,
 //    every method's errors with five phones calibrated online, and each
 //    phone's KL error after its first 20 queries;
+//  - UJI's queries through the simulator's phone models, each calibrated
+//    online (UjiPhoneFigures);
 //  - single-scan queries (one scan each) on UJI, the campus and the office,
 //    with the target "KL's mean at or below the best baseline's".
 // Usage: rfs_fingerprint_bench [QUERIES [--latency-only]]   (default 400;
@@ -372,6 +374,73 @@ double MeanAfter(const fp::MethodResult& r,
   return sum / n;
 }
 
+// UJI's library with other phones: month 01 is one phone's (a Galaxy S3),
+// so the simulator's phone models are emulated on its scans (protocol
+// (a)'s queries through each phone's transfer and threshold, in the order
+// the sets were taken). KL's mean after a phone's first 20 queries,
+// calibrated online, against a calibrated phone that hears what it hears
+// (the S3 with the phone's threshold in the S3's levels); target within 10
+// %.
+void UjiPhoneFigures() {
+  const fs::path dir = DataDir() / "wifi-uji-lib";
+  if (!fs::is_directory(dir)) return;
+  rfs::testing::TempDir tmp;
+  auto sets = fp::testing::LoadUjiLib(dir, tmp.path());
+  if (!sets.ok()) std::exit(1);
+  const fp::Localizer localizer =
+      LocalizerOf(fp::testing::ScansOf(*sets, "trn0*,trn10*"));
+  const auto queries = fp::testing::WindowsOf(*sets, "trn1[1-5]*");
+  fp::EvaluationOptions as_is;
+  as_is.reference_points =
+      fp::testing::ReferencePointsOf(fp::testing::WindowsOf(*sets, "*"));
+  as_is.methods = {fp::Method::kKl};
+  fp::EvaluationOptions calibrated = as_is;
+  calibrated.device_levels = fp::EvaluationOptions::DeviceLevels::kCalibrate;
+  auto kl_after_20 = [&](const std::vector<fp::LabelledQuery>& read,
+                         const fp::EvaluationOptions& options) {
+    auto e = fp::EvaluateQueries(localizer, read, options);
+    if (!e.ok()) std::exit(1);
+    return MeanAfter(e->methods[0], read, 20);
+  };
+  Emit({"fingerprint",
+        "uji_s3_kl_mean_after_20_calibrated_online",
+        kl_after_20(queries, calibrated),
+        "m",
+        "",
+        -1,
+        "the survey's own phone; as it is " +
+            std::to_string(kl_after_20(queries, as_is))});
+  for (const rfs::sim::PhoneModel& phone : rfs::sim::PhoneCatalogue()) {
+    if (phone.offset_db == 0 && phone.gain == 1) continue;  // The S3's.
+    // What the phone hears, in the S3's levels.
+    const rfs::sim::PhoneModel hears{
+        "",
+        0,
+        1,
+        (phone.detection_threshold_dbm + 60 - phone.offset_db) / phone.gain -
+            60};
+    const double base =
+        kl_after_20(fp::testing::ThroughPhone(queries, hears), as_is);
+    const auto read = fp::testing::ThroughPhone(queries, phone);
+    const double raw = kl_after_20(read, as_is);
+    const double after = kl_after_20(read, calibrated);
+    char target[48], peer[96];
+    std::snprintf(target, sizeof target, "< 1.1 x %.3f", base);
+    std::snprintf(peer,
+                  sizeof peer,
+                  "%s; as it is %.3f m",
+                  Change(base, after).c_str(),
+                  raw);
+    Emit({"fingerprint",
+          "uji_" + phone.name + "_kl_mean_after_20",
+          after,
+          "m",
+          target,
+          after < 1.1 * base ? 1 : 0,
+          peer});
+  }
+}
+
 // The simulated campus (sim "campus"): the map from every floor's robot
 // survey, queried by the test walk (seed 21) of each of the five phone
 // models, 3 s windows every 2 s within 2 m of a site of their floor, each
@@ -525,6 +594,7 @@ int main(int argc, char** argv) {
   for (int sites : {50, 500, 5000}) Latency(sites, queries);
   if (argc > 2 && std::string(argv[2]) == "--latency-only") return 0;
   UjiFigures();
+  UjiPhoneFigures();
   CampusFigures();
   OfficeSingleScans();
   return 0;

@@ -40,14 +40,8 @@ const Uji* LoadOnce(const std::filesystem::path& dir) {
     if (sets.ok()) {
       uji = std::make_unique<Uji>();
       uji->sets = std::move(*sets);
-      std::string summary;
-      for (const auto& q : testing::WindowsOf(uji->sets, "*")) {
-        bool seen = false;
-        for (const auto& p : uji->points)
-          seen = seen || (p.floor == q.floor && p.building == q.building &&
-                          (p.position_m - q.position_m).norm() < 1e-6);
-        if (!seen) uji->points.push_back({q.position_m, q.building, q.floor});
-      }
+      uji->points =
+          testing::ReferencePointsOf(testing::WindowsOf(uji->sets, "*"));
     } else {
       ADD_FAILURE() << sets.status();
     }
@@ -302,22 +296,9 @@ TEST(UjiLibTest, PhonesCalibratedOnlineFromTheirQueries) {
     }
     return sum / n;
   };
-  // The queries as a phone reads them; a scan it heard nothing in is not
-  // sent, nor a window of none.
+  // The queries as a phone reads them.
   auto through = [&](double offset, double gain, double threshold) {
-    std::vector<LabelledQuery> read = queries;
-    for (LabelledQuery& q : read) {
-      for (WifiScan& scan : q.scans) {
-        std::erase_if(scan.readings, [&](WifiReading& r) {
-          r.rssi_dbm = std::round(-60 + gain * (r.rssi_dbm + 60) + offset);
-          return r.rssi_dbm < threshold;
-        });
-      }
-      std::erase_if(q.scans,
-                    [](const WifiScan& s) { return s.readings.empty(); });
-    }
-    std::erase_if(read, [](const LabelledQuery& q) { return q.scans.empty(); });
-    return read;
+    return testing::ThroughPhone(queries, {"", offset, gain, threshold});
   };
   using Levels = EvaluationOptions::DeviceLevels;
   struct Phone {

@@ -1,5 +1,6 @@
 #include "fingerprint/testing/datasets.h"
 
+#include <cmath>
 #include <map>
 
 #include "ingest/importers/fingerprint_dataset.h"
@@ -81,6 +82,24 @@ std::vector<EvaluationOptions::ReferencePoint> ReferencePointsOf(
     if (!seen) out.push_back({q.position_m, q.building, q.floor});
   }
   return out;
+}
+
+std::vector<LabelledQuery> ThroughPhone(std::vector<LabelledQuery> queries,
+                                        const sim::PhoneModel& phone) {
+  for (LabelledQuery& q : queries) {
+    for (WifiScan& scan : q.scans) {
+      std::erase_if(scan.readings, [&](WifiReading& r) {
+        r.rssi_dbm =
+            std::round(-60 + phone.gain * (r.rssi_dbm + 60) + phone.offset_db);
+        return r.rssi_dbm < phone.detection_threshold_dbm;
+      });
+    }
+    std::erase_if(q.scans,
+                  [](const WifiScan& s) { return s.readings.empty(); });
+  }
+  std::erase_if(queries,
+                [](const LabelledQuery& q) { return q.scans.empty(); });
+  return queries;
 }
 
 std::vector<LabelledQuery> OneScanEach(

@@ -8,6 +8,7 @@
 #include "core/status.h"
 #include "fingerprint/evaluation.h"
 #include "fingerprint/map_builder.h"
+#include "sim/radio.h"
 
 namespace rfs::fingerprint::testing {
 
@@ -38,6 +39,13 @@ std::vector<LabelledQuery> WindowsOf(const std::vector<DatasetSetData>& sets,
 // reference points of EvaluationOptions.
 std::vector<EvaluationOptions::ReferencePoint> ReferencePointsOf(
     const std::vector<LabelledQuery>& queries);
+
+// `queries` as `phone` reads them (a phone model emulated on a real
+// dataset's scans): each reading through its transfer, -60 + gain (rssi +
+// 60) + offset rounded to whole dB, and dropped below its detection
+// threshold; a scan it heard nothing in is not sent, nor a window of none.
+std::vector<LabelledQuery> ThroughPhone(std::vector<LabelledQuery> queries,
+                                        const sim::PhoneModel& phone);
 
 // Windows along a walk (QueriesAlongTrajectory) cut to their first scan,
 // each scan once: a window of 1 s at 1 Hz holds one or two, and the next

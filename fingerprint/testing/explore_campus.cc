@@ -204,19 +204,19 @@ int main(int argc, char** argv) {
   EvaluationOptions eo;
   eo.reference_points = ft::ReferencePointsOf(ft::WindowsOf(*sets, "*"));
   if (which == "ujiphone") {
-    auto map = BuildReferenceMap(ft::ScansOf(*sets, "trn0[1-5]*"));
+    // The development split X unless TRAIN and QUERIES name others.
+    const char* train = std::getenv("TRAIN");
+    const char* test = std::getenv("QUERIES");
+    auto map =
+        BuildReferenceMap(ft::ScansOf(*sets, train ? train : "trn0[1-5]*"));
     auto loc = Localizer::Create(map->map, OptionsFromEnv());
-    auto queries = ft::WindowsOf(*sets, "trn0[6-9]*,trn10*");
+    auto queries = ft::WindowsOf(*sets, test ? test : "trn0[6-9]*,trn10*");
     const double off = Env("OFF", -8), gain = Env("G", 1),
                  thr = Env("THR", -90);
-    for (auto& q : queries)
-      for (auto& scan : q.scans)
-        std::erase_if(scan.readings, [&](rfs::WifiReading& r) {
-          r.rssi_dbm = std::round(-60 + gain * (r.rssi_dbm + 60) + off);
-          return r.rssi_dbm < thr;
-        });
+    queries = ft::ThroughPhone(queries, {"", off, gain, thr});
     CalibrationOptions copt;
     copt.fit_gain = Env("GAIN", 1) != 0;
+    copt.history_queries = (int)Env("HISTORY", copt.history_queries);
     auto cal = DeviceCalibrator::Create(copt);
     for (size_t i = 0; i < queries.size(); ++i) {
       auto est = loc->EstimateOffset(queries[i].scans);
@@ -238,6 +238,10 @@ int main(int argc, char** argv) {
     e2.device_levels =
         (EvaluationOptions::DeviceLevels)(int)Env("DEVLEVELS", 2);
     auto ev = EvaluateQueries(*loc, queries, e2);
+    if (!ev.ok()) {
+      std::printf("%s\n", ev.status().ToString().c_str());
+      return 1;
+    }
     std::printf("%s", ev->ToString().c_str());
     return 0;
   }
