@@ -5,7 +5,8 @@
 // for the same queries; then wrk with 50 connections on the 500-site map
 // for requests/s. Targets: at least 5,000 requests/s on this 2-core machine.
 // And a campus map of about 5,000 sites over 3 buildings of 4 floors
-// (CampusLatency): one client's /locate p99 under 5 ms.
+// (CampusLatency): one client's /locate p99 under 5 ms, also for queries that
+// name their device (calibrated online).
 //   rfs_locate_bench [WORK_DIR] [SECONDS] [CONNECTIONS] [SITES...]
 #include <algorithm>
 #include <chrono>
@@ -75,6 +76,22 @@ void EmitHttpLatency(const std::string& prefix,
 // random floors and buildings. Target p99 under 5 ms: the building and floor
 // are voted on first (the nearest scan fingerprints), and the KL compares
 // the query with that floor's sites only.
+// POSTs one /locate body; the process CPU time it took (client and server)
+// in `cpu_ms`. False, with the answer printed, unless it was 200.
+bool PostLocate(httplib::Client& client,
+                const std::string& body,
+                double* cpu_ms) {
+  const double process_cpu = rfs::bench::ProcessCpuSeconds();
+  auto res = client.Post("/api/v1/locate", body, "application/json");
+  *cpu_ms = (rfs::bench::ProcessCpuSeconds() - process_cpu) * 1e3;
+  if (!res || res->status != 200) {
+    std::fprintf(
+        stderr, "locate_bench: %s\n", res ? res->body.c_str() : "no answer");
+    return false;
+  }
+  return true;
+}
+
 bool CampusLatency(httplib::Client& client,
                    const std::string& map_id,
                    const fp::Localizer& localizer,
@@ -83,7 +100,7 @@ bool CampusLatency(httplib::Client& client,
   std::uniform_real_distribution<double> x(2, 58), y(1, 19);
   std::uniform_int_distribution<int> building(0, campus.buildings - 1),
       floor(0, campus.floors - 1);
-  std::vector<double> http_ms, http_cpu_ms, lib_ms;
+  std::vector<double> http_ms, http_cpu_ms, device_cpu_ms, lib_ms;
   double scored = 0;
   int right_floor = 0;
   const int queries = 300;
@@ -97,16 +114,18 @@ bool CampusLatency(httplib::Client& client,
     }
     const std::string body = rfs::server::testing::LocateBody(map_id, w);
     auto start = std::chrono::steady_clock::now();
-    const double process_cpu = rfs::bench::ProcessCpuSeconds();
-    auto res = client.Post("/api/v1/locate", body, "application/json");
-    http_cpu_ms.push_back((rfs::bench::ProcessCpuSeconds() - process_cpu) *
-                          1e3);
+    double cpu_ms = 0;
+    if (!PostLocate(client, body, &cpu_ms)) return false;
+    http_cpu_ms.push_back(cpu_ms);
     http_ms.push_back(rfs::bench::SecondsSince(start) * 1e3);
-    if (!res || res->status != 200) {
-      std::fprintf(
-          stderr, "locate_bench: %s\n", res ? res->body.c_str() : "no answer");
+    // The same query from a phone that names itself: the server estimates
+    // its offset over the whole map and keeps its calibration.
+    if (!PostLocate(
+            client,
+            rfs::server::testing::LocateBody(map_id, w, "kl", "bench-phone"),
+            &cpu_ms))
       return false;
-    }
+    device_cpu_ms.push_back(cpu_ms);
     const double cpu = rfs::bench::ThreadCpuSeconds();
     auto loc = localizer.Locate(w, fp::Method::kKl);
     lib_ms.push_back((rfs::bench::ThreadCpuSeconds() - cpu) * 1e3);
@@ -134,6 +153,15 @@ bool CampusLatency(httplib::Client& client,
         p99 < 5 ? 1 : 0,
         "process CPU time a request, p50 " +
             std::to_string(Percentile(http_cpu_ms, 0.5))});
+  const double device_p99 = Percentile(device_cpu_ms, 0.99);
+  Emit({"locate",
+        prefix + "http_cpu_p99_with_device",
+        device_p99,
+        "ms",
+        "< 5",
+        device_p99 < 5 ? 1 : 0,
+        "a query naming its device (calibrated online), p50 " +
+            std::to_string(Percentile(device_cpu_ms, 0.5))});
   Emit({"locate",
         prefix + "library_cpu_p99",
         Percentile(lib_ms, 0.99),

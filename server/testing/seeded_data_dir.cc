@@ -92,7 +92,8 @@ std::vector<std::vector<WifiScan>> QueryWindows(
 
 std::string LocateBody(const std::string& map_id,
                        const std::vector<WifiScan>& window,
-                       const std::string& method) {
+                       const std::string& method,
+                       const std::string& device) {
   nlohmann::json readings = nlohmann::json::array();
   for (const auto& s : window) {
     for (const auto& r : s.readings) {
@@ -101,9 +102,10 @@ std::string LocateBody(const std::string& map_id,
                           {"t", s.t.seconds()}});
     }
   }
-  return nlohmann::json{
-      {"map", map_id}, {"method", method}, {"readings", readings}}
-      .dump();
+  nlohmann::json body{
+      {"map", map_id}, {"method", method}, {"readings", readings}};
+  if (!device.empty()) body["device"] = device;
+  return body.dump();
 }
 
 }  // namespace rfs::server::testing

@@ -43,10 +43,12 @@ std::vector<std::vector<WifiScan>> QueryWindows(
     int count,
     uint64_t seed);
 
-// The body of POST /api/v1/locate for a window.
+// The body of POST /api/v1/locate for a window; with `device` non-empty, the
+// query names its device (the server calibrates it online).
 std::string LocateBody(const std::string& map_id,
                        const std::vector<WifiScan>& window,
-                       const std::string& method = "kl");
+                       const std::string& method = "kl",
+                       const std::string& device = "");
 
 }  // namespace rfs::server::testing
 
