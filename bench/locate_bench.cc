@@ -144,24 +144,22 @@ bool CampusLatency(httplib::Client& client,
                   "wall clock");
   // The target on CPU time (client and server, the one request in flight):
   // the wall-clock figures move with whatever else shares the 2 cores.
-  const double p99 = Percentile(http_cpu_ms, 0.99);
-  Emit({"locate",
-        prefix + "http_cpu_p99",
-        p99,
-        "ms",
-        "< 5",
-        p99 < 5 ? 1 : 0,
-        "process CPU time a request, p50 " +
-            std::to_string(Percentile(http_cpu_ms, 0.5))});
-  const double device_p99 = Percentile(device_cpu_ms, 0.99);
-  Emit({"locate",
-        prefix + "http_cpu_p99_with_device",
-        device_p99,
-        "ms",
-        "< 5",
-        device_p99 < 5 ? 1 : 0,
-        "a query naming its device (calibrated online), p50 " +
-            std::to_string(Percentile(device_cpu_ms, 0.5))});
+  auto cpu_row = [&](const std::string& metric,
+                     const std::vector<double>& ms,
+                     const std::string& what) {
+    const double p99 = Percentile(ms, 0.99);
+    Emit({"locate",
+          prefix + metric,
+          p99,
+          "ms",
+          "< 5",
+          p99 < 5 ? 1 : 0,
+          what + ", p50 " + std::to_string(Percentile(ms, 0.5))});
+  };
+  cpu_row("http_cpu_p99", http_cpu_ms, "process CPU time a request");
+  cpu_row("http_cpu_p99_with_device",
+          device_cpu_ms,
+          "a query naming its device (calibrated online)");
   Emit({"locate",
         prefix + "library_cpu_p99",
         Percentile(lib_ms, 0.99),
