@@ -21,10 +21,10 @@
 
 #include "bench/bench_util.h"
 #include "bench/wrk.h"
+#include "core/time.h"
 #include "fingerprint/localizer.h"
 #include "fingerprint/testing/synthetic.h"
 #include "server/fingerprints/map_codec.h"
-#include "server/http/encoding.h"
 #include "server/http/httplib_include.h"
 #include "server/server.h"
 #include "server/testing/seeded_data_dir.h"
@@ -196,13 +196,12 @@ std::string StoreCampusMap(const rfs::server::testing::SeededDataDir& seeded,
   rfs::storage::NewFingerprintMap m;
   m.survey_id = seeded.survey;
   m.name = "campus";
-  auto id = store.Insert(m, rfs::server::http::Now());
+  auto id = store.Insert(m, rfs::Now());
   rfs::storage::FingerprintMapContent c;
   c.cbor = rfs::server::fingerprints::EncodeMapCbor(map);
   c.site_count = static_cast<int64_t>(map.sites.size());
   c.ap_count = static_cast<int64_t>(map.access_points.size());
-  if (!id.ok() || !store.SaveContent(*id, c, rfs::server::http::Now()).ok())
-    return "";
+  if (!id.ok() || !store.SaveContent(*id, c, rfs::Now()).ok()) return "";
   return std::to_string(*id);
 }
 

@@ -20,6 +20,7 @@
 #include <string>
 #include <thread>
 
+#include "core/time.h"
 #include "fingerprint/map_builder.h"
 #include "fingerprint/map_change.h"
 #include "server/cli/app.h"
@@ -28,7 +29,6 @@
 #include "server/fingerprints/fingerprint_job.h"
 #include "server/fingerprints/fingerprint_service.h"
 #include "server/fingerprints/map_codec.h"
-#include "server/http/encoding.h"
 #include "server/jobs/job_runner.h"
 #include "server/runs/export.h"
 #include "server/runs/geojson.h"
@@ -233,7 +233,7 @@ int RunRun(const RunArgs& a) {
                                       *effective,
                                       a.seed,
                                       std::nullopt,
-                                      server::http::Now());
+                                      Now());
   }
   if (!queued.ok()) return ReportError(queued.status());
   if (!a.quiet) {
@@ -272,7 +272,49 @@ int RunRun(const RunArgs& a) {
 struct RunsArgs {
   std::string data;
   std::string survey;
+  bool json = false;
 };
+
+// One JSON object per line: everything stored of a run but its artifacts, for
+// scripts and for comparing runs across builds.
+nlohmann::json RunAsJson(const storage::RunRecord& r) {
+  auto parsed = [](const std::string& text) {
+    nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+    return j.is_discarded() ? nlohmann::json::object() : j;
+  };
+  nlohmann::json j = {{"run", r.id.value()},
+                      {"survey", r.survey_id.value()},
+                      {"variant", r.variant},
+                      {"state", std::string(storage::JobStateName(r.state))},
+                      {"seed", r.seed},
+                      {"spec", parsed(r.spec_json)},
+                      {"code_version", r.code_version},
+                      {"summary", parsed(r.summary_json)},
+                      {"metrics", parsed(r.metrics_json)}};
+  if (r.source_run) j["source_run"] = r.source_run->value();
+  return j;
+}
+
+void PrintRunRow(const storage::RunRecord& r) {
+  const nlohmann::json m =
+      nlohmann::json::parse(r.metrics_json, nullptr, false);
+  auto rmse = [&](const char* key) {
+    if (m.is_discarded() || !m.contains(key) || !m[key].contains("rmse")) {
+      return std::string("-");
+    }
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3f", m[key]["rmse"].get<double>());
+    return std::string(buf);
+  };
+  std::printf("%-6lld %-24s %-22s %-10s %6lld %12s %12s\n",
+              static_cast<long long>(r.id.value()),
+              r.survey_id.value().c_str(),
+              r.variant.c_str(),
+              std::string(storage::JobStateName(r.state)).c_str(),
+              static_cast<long long>(r.seed),
+              rmse("ate_map").c_str(),
+              rmse("ate_building").c_str());
+}
 
 int RunRuns(const RunsArgs& a) {
   auto dir = storage::DataDir::Open(a.data, /*create=*/false);
@@ -286,36 +328,25 @@ int RunRuns(const RunsArgs& a) {
     if (!all.ok()) return ReportError(all.status());
     for (const auto& s : *all) surveys.push_back(s.id);
   }
-  std::printf("%-6s %-24s %-22s %-10s %6s %12s %12s\n",
-              "run",
-              "survey",
-              "variant",
-              "state",
-              "seed",
-              "ate_map_m",
-              "ate_bldg_m");
+  if (!a.json) {
+    std::printf("%-6s %-24s %-22s %-10s %6s %12s %12s\n",
+                "run",
+                "survey",
+                "variant",
+                "state",
+                "seed",
+                "ate_map_m",
+                "ate_bldg_m");
+  }
   for (const SurveyId& id : surveys) {
     auto runs = store.ListBySurvey(id, 100000, 0);
     if (!runs.ok()) return ReportError(runs.status());
     for (const auto& r : *runs) {
-      const nlohmann::json m =
-          nlohmann::json::parse(r.metrics_json, nullptr, false);
-      auto rmse = [&](const char* key) {
-        if (m.is_discarded() || !m.contains(key) || !m[key].contains("rmse")) {
-          return std::string("-");
-        }
-        char buf[32];
-        std::snprintf(buf, sizeof buf, "%.3f", m[key]["rmse"].get<double>());
-        return std::string(buf);
-      };
-      std::printf("%-6lld %-24s %-22s %-10s %6lld %12s %12s\n",
-                  static_cast<long long>(r.id.value()),
-                  r.survey_id.value().c_str(),
-                  r.variant.c_str(),
-                  std::string(storage::JobStateName(r.state)).c_str(),
-                  static_cast<long long>(r.seed),
-                  rmse("ate_map").c_str(),
-                  rmse("ate_building").c_str());
+      if (a.json) {
+        std::printf("%s\n", RunAsJson(r).dump().c_str());
+      } else {
+        PrintRunRow(r);
+      }
     }
   }
   return kExitOk;
@@ -493,7 +524,7 @@ int RunFingerprintCombine(const FingerprintCombineArgs& a) {
       inputs,
       o,
       a.name.empty() ? std::nullopt : std::optional<std::string>(a.name),
-      server::http::Now());
+      Now());
   if (!id.ok()) return ReportError(id.status());
   std::printf("%lld\n", static_cast<long long>(*id));
   return kExitOk;
@@ -529,12 +560,8 @@ int RunFingerprintBuild(const FingerprintBuildArgs& a) {
   {
     auto lease = pool.Acquire();
     if (!lease.ok()) return ReportError(lease.status());
-    queued = server::fingerprints::EnqueueFingerprintMap(lease->db(),
-                                                         RunId(a.run),
-                                                         a.name,
-                                                         options,
-                                                         std::nullopt,
-                                                         server::http::Now());
+    queued = server::fingerprints::EnqueueFingerprintMap(
+        lease->db(), RunId(a.run), a.name, options, std::nullopt, Now());
   }
   if (!queued.ok()) {
     const Status& s = queued.status();
@@ -898,6 +925,9 @@ void RegisterRunCommands(CommandRegistry& registry) {
       });
   c->add_option("--data", runs->data, "Data directory")->required();
   c->add_option("--survey", runs->survey, "Only this survey's runs");
+  c->add_flag("--json",
+              runs->json,
+              "One JSON object per run and line (spec, summary, metrics)");
 
   CLI::App* group = registry.AddGroup(
       "export", "Write a run's or a survey's results to files");

@@ -10,10 +10,10 @@
 #include <utility>
 #include <vector>
 
+#include "core/time.h"
 #include "fingerprint/map_change.h"
 #include "server/fingerprints/fingerprint_job.h"
 #include "server/fingerprints/map_codec.h"
-#include "server/http/encoding.h"
 #include "server/http/errors.h"
 #include "storage/fingerprint_store.h"
 
@@ -460,7 +460,7 @@ json MapRecordJson(const storage::FingerprintMapRecord& r) {
           {"site_count", r.site_count},
           {"ap_count", r.ap_count},
           {"version", std::to_string(r.version)},
-          {"created_at", http::Rfc3339(r.created_at)},
+          {"created_at", Rfc3339(r.created_at)},
           {"statistics", summary.is_discarded() ? json::object() : summary},
           {"url", "/api/v1/fingerprint-maps/" + id}};
 }
@@ -504,7 +504,7 @@ void FingerprintApi::CreateMap(http::Exchange& ex) {
                                         name,
                                         options,
                                         ex.principal.token_key,
-                                        http::Now());
+                                        Now());
   if (!enqueued.ok()) {
     const Status& s = enqueued.status();
     if (s.code() == StatusCode::kInvalidArgument) {
@@ -610,7 +610,7 @@ void FingerprintApi::Combine(http::Exchange& ex) {
     stored.push_back({in->record, in->localizer.map()});
   auto lease = pool_.Acquire();
   if (!lease.ok()) return ex.StatusError(lease.status());
-  auto id = CombineStoredMaps(lease->db(), stored, o, name, http::Now());
+  auto id = CombineStoredMaps(lease->db(), stored, o, name, Now());
   if (!id.ok()) return Fail(ex, id.status());
   if (Status s = service_->Refresh(); !s.ok()) return ex.StatusError(s);
   auto record = storage::FingerprintStore(lease->db()).Find(*id);
