@@ -15,7 +15,9 @@ namespace rfs::fingerprint {
 // the paper's "smoothing over time and trajectories". A forward filter over
 // the map's sites (a hidden Markov model whose states are the sites): the
 // belief after the previous window is carried through a Gaussian motion
-// kernel over the distance between sites, then multiplied by the method's
+// kernel over the distance between sites of one building and floor (a
+// change of floor or building is left to the reset share below), then
+// multiplied by the method's
 // kernel weights for the new window (KL: exp(-D / sigma); Horus: the
 // likelihood). The answer is Localizer::Estimate on the posterior.
 struct TrackerOptions {
@@ -48,10 +50,12 @@ class Tracker {
   static StatusOr<Tracker> Create(Localizer localizer,
                                   const TrackerOptions& options = {});
 
-  // Adds the next window (its time is its latest scan's) and returns the
-  // smoothed estimate. Errors as Localizer::Locate, and InvalidArgument for
+  // Adds the next window (its time is its latest scan's; `locate` as for
+  // Localizer::Score, a device's correction) and returns the smoothed
+  // estimate. Errors as Localizer::Locate, and InvalidArgument for
   // a window older than the previous one; the belief is kept on error.
-  StatusOr<Location> Update(const std::vector<WifiScan>& window);
+  StatusOr<Location> Update(const std::vector<WifiScan>& window,
+                            const LocateOptions& locate = {});
 
   // Forgets the track (the next window starts afresh).
   void Reset();

@@ -1,5 +1,6 @@
 #include "fingerprint/testing/datasets.h"
 
+#include <cmath>
 #include <map>
 
 #include "ingest/importers/fingerprint_dataset.h"
@@ -27,14 +28,17 @@ StatusOr<std::vector<DatasetSetData>> LoadUjiLib(
       ReferenceScan r;
       r.scan = s.scan;
       r.position_m = Eigen::Vector2d(s.x_m, s.y_m);
-      r.floor = s.building * 1000 + s.floor;
+      r.building = std::to_string(s.building);
+      r.floor = s.floor;
       r.passage = s.visit;
       auto [it, inserted] =
           window_index.insert({s.window, data.windows.size()});
       if (inserted) {
         LabelledQuery q;
         q.position_m = r.position_m;
+        q.building = r.building;
         q.floor = r.floor;
+        q.device = s.device;
         q.label = set.name + " window " + std::to_string(s.window);
         data.windows.push_back(std::move(q));
       }
@@ -62,6 +66,51 @@ std::vector<LabelledQuery> WindowsOf(const std::vector<DatasetSetData>& sets,
   for (const DatasetSetData& s : sets) {
     if (!ingest::SetNameMatches(patterns, s.name)) continue;
     out.insert(out.end(), s.windows.begin(), s.windows.end());
+  }
+  return out;
+}
+
+std::vector<EvaluationOptions::ReferencePoint> ReferencePointsOf(
+    const std::vector<LabelledQuery>& queries) {
+  std::vector<EvaluationOptions::ReferencePoint> out;
+  for (const LabelledQuery& q : queries) {
+    bool seen = false;
+    for (const auto& p : out) {
+      seen = seen || (p.floor == q.floor && p.building == q.building &&
+                      (p.position_m - q.position_m).norm() < 1e-6);
+    }
+    if (!seen) out.push_back({q.position_m, q.building, q.floor});
+  }
+  return out;
+}
+
+std::vector<LabelledQuery> ThroughPhone(std::vector<LabelledQuery> queries,
+                                        const sim::PhoneModel& phone) {
+  for (LabelledQuery& q : queries) {
+    for (WifiScan& scan : q.scans) {
+      std::erase_if(scan.readings, [&](WifiReading& r) {
+        r.rssi_dbm =
+            std::round(-60 + phone.gain * (r.rssi_dbm + 60) + phone.offset_db);
+        return r.rssi_dbm < phone.detection_threshold_dbm;
+      });
+    }
+    std::erase_if(q.scans,
+                  [](const WifiScan& s) { return s.readings.empty(); });
+  }
+  std::erase_if(queries,
+                [](const LabelledQuery& q) { return q.scans.empty(); });
+  return queries;
+}
+
+std::vector<LabelledQuery> OneScanEach(
+    const std::vector<LabelledQuery>& windows) {
+  std::vector<LabelledQuery> out;
+  for (const LabelledQuery& q : windows) {
+    if (q.scans.empty()) continue;
+    if (!out.empty() && out.back().scans[0].t == q.scans[0].t) continue;
+    LabelledQuery one = q;
+    one.scans.resize(1);
+    out.push_back(std::move(one));
   }
   return out;
 }

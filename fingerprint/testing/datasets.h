@@ -8,6 +8,7 @@
 #include "core/status.h"
 #include "fingerprint/evaluation.h"
 #include "fingerprint/map_builder.h"
+#include "sim/radio.h"
 
 namespace rfs::fingerprint::testing {
 
@@ -33,6 +34,24 @@ std::vector<ReferenceScan> ScansOf(const std::vector<DatasetSetData>& sets,
                                    const std::string& patterns);
 std::vector<LabelledQuery> WindowsOf(const std::vector<DatasetSetData>& sets,
                                      const std::string& patterns);
+
+// The distinct places (building, floor, position) of `queries`: the
+// reference points of EvaluationOptions.
+std::vector<EvaluationOptions::ReferencePoint> ReferencePointsOf(
+    const std::vector<LabelledQuery>& queries);
+
+// `queries` as `phone` reads them (a phone model emulated on a real
+// dataset's scans): each reading through its transfer, -60 + gain (rssi +
+// 60) + offset rounded to whole dB, and dropped below its detection
+// threshold; a scan it heard nothing in is not sent, nor a window of none.
+std::vector<LabelledQuery> ThroughPhone(std::vector<LabelledQuery> queries,
+                                        const sim::PhoneModel& phone);
+
+// Windows along a walk (QueriesAlongTrajectory) cut to their first scan,
+// each scan once: a window of 1 s at 1 Hz holds one or two, and the next
+// window's first may be this one's second.
+std::vector<LabelledQuery> OneScanEach(
+    const std::vector<LabelledQuery>& windows);
 
 // Every scan of `queries` as its own single-scan query (a phone that sends
 // one scan).

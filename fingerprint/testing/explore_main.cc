@@ -53,17 +53,12 @@ int main(int argc, char** argv) {
   o.horus.model = (HorusModel)(int)Env("HM", 0);
   o.horus.unheard_density_per_db = Env("HEPS", o.horus.unheard_density_per_db);
   o.horus.k = (int)Env("HK", o.horus.k);
+  o.sorensen.k = (int)Env("SK", o.sorensen.k);
   ReferenceMapOptions ro;
   ro.histogram.bin_width_db = Env("BIN", 2.0);
   std::string which = argc > 1 ? argv[1] : "ab";
   EvaluationOptions eo;
-  for (const auto& q : ft::WindowsOf(*sets, "*")) {
-    bool seen = false;
-    for (const auto& p : eo.reference_points)
-      seen = seen || (p.floor == q.floor &&
-                      (p.position_m - q.position_m).norm() < 1e-6);
-    if (!seen) eo.reference_points.push_back({q.position_m, q.floor});
-  }
+  eo.reference_points = ft::ReferencePointsOf(ft::WindowsOf(*sets, "*"));
   if (const char* m = std::getenv("METHODS")) {
     eo.methods.clear();
     std::string s = m;
