@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <sstream>
 
 #include "core/testing/test_env.h"
 #include "ingest/importers/testing/read_back.h"
@@ -260,6 +261,276 @@ TEST(CarmenSyntheticTest, LogWithoutScansIsAnError) {
   auto summary = ImportCarmen(tmp.path() / "empty.log", tmp.path() / "out.tar");
   ASSERT_FALSE(summary.ok());
   EXPECT_EQ(summary.status().code(), StatusCode::kInvalidArgument);
+}
+
+// Freiburg 079: 4791 FLASER scans of 360 beams, its laser 0.04 m behind the
+// base (PARAM robot_frontlaser_offset -0.04), the ipc clock orders them.
+TEST(CarmenFreiburgTest, ImportsWithItsMountingAndClock) {
+  const auto dir = rfs::testing::FindDataset("laser2d-carmen-corrected");
+  if (dir.empty()) GTEST_SKIP() << "dataset laser2d-carmen-corrected absent";
+  rfs::testing::TempDir tmp;
+  CarmenImportOptions options;
+  options.reference_poses = true;
+  auto summary = ImportCarmen(
+      dir / "freiburg-079-corrected.log.gz", tmp.path() / "fr079.tar", options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->scans, 4791);
+  EXPECT_EQ(summary->odometry_poses, 4791);
+  EXPECT_EQ(summary->adjusted_count(), 0);
+  EXPECT_EQ(summary->manifest.laser->base_T_laser.x(), -0.04);
+  auto back = ReadBackBundle(tmp.path() / "fr079.tar");
+  ASSERT_TRUE(back.report.ok()) << back.report.ToString();
+  const Scan2d& s = back.sink.scans[0];
+  EXPECT_EQ(s.ranges_m.size(), 360u);
+  EXPECT_EQ(s.angle_increment_rad, std::numbers::pi / 360);
+  EXPECT_EQ(s.t.ns(), 227'623'000);
+  EXPECT_EQ(back.sink.scans.back().t.ns(), 1'061'500'000'000);
+}
+
+// Real lines of the Intel log (its FLASER messages from line 175 on), for
+// rewriting into the other forms CARMEN logs take.
+struct RealFlaser {
+  std::vector<std::string> ranges;  // As written.
+  std::string pose;                 // "x y theta".
+  std::string odom;                 // "odom_x odom_y odom_theta".
+  std::string ipc;
+};
+
+std::vector<RealFlaser> IntelFlasers(const std::filesystem::path& log,
+                                     size_t count) {
+  std::vector<RealFlaser> out;
+  gzFile f = gzopen(log.c_str(), "rb");
+  if (f == nullptr) return out;
+  char buffer[1 << 16];
+  while (out.size() < count && gzgets(f, buffer, sizeof(buffer)) != nullptr) {
+    std::istringstream in(buffer);
+    std::string type;
+    in >> type;
+    if (type != "FLASER") continue;
+    int n = 0;
+    in >> n;
+    RealFlaser m;
+    m.ranges.resize(static_cast<size_t>(n));
+    for (auto& r : m.ranges) in >> r;
+    std::string v[6];
+    for (auto& x : v) in >> x;
+    m.pose = v[0] + " " + v[1] + " " + v[2];
+    m.odom = v[3] + " " + v[4] + " " + v[5];
+    in >> m.ipc;
+    out.push_back(m);
+  }
+  gzclose(f);
+  return out;
+}
+
+std::string Join(const std::vector<std::string>& v) {
+  std::string out;
+  for (const std::string& x : v) out += (out.empty() ? "" : " ") + x;
+  return out;
+}
+
+class CarmenFormsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto dir = rfs::testing::FindDataset("laser2d-carmen-corrected");
+    if (dir.empty()) GTEST_SKIP() << "dataset laser2d-carmen-corrected absent";
+    lines_ = IntelFlasers(dir / "intel-corrected.log.gz", 4);
+    ASSERT_EQ(lines_.size(), 4u);
+    ASSERT_EQ(lines_[0].ranges.size(), 180u);
+    ASSERT_EQ(lines_[0].ipc, "32.9068");
+  }
+  StatusOr<ImportSummary> Import(const std::string& text,
+                                 const CarmenImportOptions& options = {}) {
+    WriteFile(tmp_.path() / "forms.log", text);
+    return ImportCarmen(
+        tmp_.path() / "forms.log", tmp_.path() / "forms.tar", options);
+  }
+  testing::ReadBack Back() { return ReadBackBundle(tmp_.path() / "forms.tar"); }
+  std::string Flaser(size_t k, const std::string& tail) const {
+    const RealFlaser& m = lines_[k];
+    return "FLASER 180 " + Join(m.ranges) + " " + m.pose + " " + m.odom + " " +
+           tail + "\n";
+  }
+
+  std::vector<RealFlaser> lines_;
+  rfs::testing::TempDir tmp_;
+};
+
+// CARMEN logs written with %g carry times like 1.13486e+09: six digits,
+// the same stamp for hours of messages. They are read exactly, and the scans
+// take the order of the file at rate_hz, with a note naming their lines.
+TEST_F(CarmenFormsTest, ExponentTimesThatRepeatTakeTheFileOrder) {
+  std::string text;
+  for (size_t k = 0; k < 4; ++k) {
+    text += Flaser(k, "1.13486e+09 nohost 1.13486e+09");
+  }
+  CarmenImportOptions options;
+  options.rate_hz = 4.0;
+  auto summary = Import(text, options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  ASSERT_EQ(summary->adjusted.size(), 1u);
+  EXPECT_EQ(summary->adjusted[0].count, 4);
+  EXPECT_NE(summary->adjusted[0].reason.find("order of the file at 4"),
+            std::string::npos)
+      << summary->adjusted[0].reason;
+  EXPECT_NE(summary->adjusted[0].reason.find("repeats or goes back at 3 of 4"),
+            std::string::npos);
+  EXPECT_EQ(summary->adjusted[0].examples[0], "forms.log:1");
+  auto back = Back();
+  ASSERT_TRUE(back.report.ok()) << back.report.ToString();
+  ASSERT_EQ(back.sink.scans.size(), 4u);
+  EXPECT_EQ(back.sink.scans[0].t.ns(), 1'134'860'000'000'000'000);
+  EXPECT_EQ(back.sink.scans[3].t.ns(), 1'134'860'000'750'000'000);
+  EXPECT_EQ(back.sink.odometry_poses[3].t.ns(), 1'134'860'000'750'000'000);
+  EXPECT_EQ(back.sink.scans[1].ranges_m[0], std::stof(lines_[1].ranges[0]));
+}
+
+// A finer exponent form orders the scans by itself; zeros everywhere do not,
+// and a clock asked for that does not order the scans is refused.
+TEST_F(CarmenFormsTest, ExponentTimesThatOrderAreUsedAndZerosAreNot) {
+  std::string text;
+  for (size_t k = 0; k < 3; ++k) {
+    text += Flaser(k, "1.1348600" + std::to_string(k) + "e+09 h 0");
+  }
+  auto summary = Import(text);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->adjusted_count(), 0);
+  EXPECT_EQ(Back().sink.scans[2].t.ns(), 1'134'860'020'000'000'000);
+
+  std::string zeros;
+  for (size_t k = 0; k < 3; ++k) zeros += Flaser(k, "0 h 0");
+  summary = Import(zeros);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->adjusted_count(), 3);
+  EXPECT_EQ(Back().sink.scans[2].t.ns(), 400'000'000);  // 5 Hz from 0.
+
+  CarmenImportOptions ipc;
+  ipc.clock = CarmenClock::kIpc;
+  summary = Import(zeros, ipc);
+  ASSERT_FALSE(summary.ok());
+  EXPECT_EQ(summary.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(summary.status().message().find("ipc_timestamp repeats"),
+            std::string::npos);
+}
+
+// Old logs end their lines with "ipc_timestamp host" or "ipc_timestamp".
+TEST_F(CarmenFormsTest, OldTailsAreAccepted) {
+  auto summary =
+      Import(Flaser(0, lines_[0].ipc + " pippo") + Flaser(1, lines_[1].ipc));
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  auto back = Back();
+  ASSERT_EQ(back.sink.scans.size(), 2u);
+  EXPECT_EQ(back.sink.scans[0].t.ns(), 32'906'800'000);
+  // A line with a fourth trailing field fits no form: refused at the line.
+  summary = Import(Flaser(0, lines_[0].ipc + " h 1 2"));
+  ASSERT_FALSE(summary.ok());
+  EXPECT_EQ(summary.status().context(), "forms.log:1");
+}
+
+// ROBOTLASER1 carries its own geometry and both poses.
+TEST_F(CarmenFormsTest, RobotLaserMessagesCarryTheirGeometry) {
+  std::string text;
+  for (size_t k = 0; k < 3; ++k) {
+    const RealFlaser& m = lines_[k];
+    text += "ROBOTLASER1 0 -1.5708 3.12414 0.0174533 81.9 0.01 0 180 " +
+            Join(m.ranges) + " 0 " + m.pose + " " + m.odom +
+            " 0 0 0.55 0.055 0.25 " + m.ipc + " pippo " + m.ipc + "\n";
+    text += Flaser(k, m.ipc + " pippo " + m.ipc);  // The same scan again.
+  }
+  CarmenImportOptions options;
+  options.reference_poses = true;
+  auto summary = Import(text, options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->scans, 3);
+  EXPECT_EQ(summary->skipped_count(), 3);  // The FLASER copies.
+  auto back = Back();
+  ASSERT_TRUE(back.report.ok()) << back.report.ToString();
+  const Scan2d& s = back.sink.scans[0];
+  EXPECT_EQ(s.angle_min_rad, -1.5708);
+  EXPECT_EQ(s.angle_increment_rad, 0.0174533);
+  EXPECT_EQ(s.max_range_m, 80.0);  // The option's cap below 81.9.
+  EXPECT_EQ(back.sink.odometry_poses[0].odom_T_base.x(), 0.600266);
+  EXPECT_NEAR(back.sink.groundtruth[0].reference_T_body.ToRigid2().theta(),
+              -0.354665,
+              1e-12);
+  // Asked for the FLASER copies instead, they are imported.
+  options.laser = "FLASER";
+  summary = Import(text, options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(Back().sink.scans[0].angle_increment_rad, std::numbers::pi / 180);
+}
+
+// RAWLASER1 has no pose: the odometry is the ODOM messages', by their clock,
+// or spread between the scans when the times do not order them.
+TEST_F(CarmenFormsTest, RawLaserTakesTheOdomMessages) {
+  const auto raw = [&](size_t k, const std::string& t) {
+    return "RAWLASER1 0 -1.5708 3.14159 0.0174533 81.9 0.01 0 180 " +
+           Join(lines_[k].ranges) + " 0 " + t + " pippo " + t + "\n";
+  };
+  const std::string text = "ODOM 0 0 0 0 0 0 1.0 h 1.0\n" + raw(0, "1.0") +
+                           "ODOM 0.5 0 0 0 0 0 1.5 h 1.5\n" + raw(1, "2.0") +
+                           "ODOM 1.5 0 0 0 0 0 2.5 h 2.5\n" + raw(2, "3.0");
+  auto summary = Import(text);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->scans, 3);
+  EXPECT_EQ(summary->odometry_poses, 3);
+  auto back = Back();
+  ASSERT_TRUE(back.report.ok()) << back.report.ToString();
+  EXPECT_EQ(back.sink.odometry_poses[1].t.ns(), 1'500'000'000);
+  EXPECT_EQ(back.sink.odometry_poses[1].odom_T_base.x(), 0.5);
+
+  // All at 0: scans at 0, 0.2, 0.4 s; the ODOM before the first scan has no
+  // time, the others sit halfway between their scans.
+  const std::string zeros = "ODOM 0 0 0 0 0 0 0 h 0\n" + raw(0, "0") +
+                            "ODOM 0.5 0 0 0 0 0 0 h 0\n" + raw(1, "0") +
+                            "ODOM 1.5 0 0 0 0 0 0 h 0\n" + raw(2, "0");
+  summary = Import(zeros);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->odometry_poses, 2);
+  back = Back();
+  ASSERT_TRUE(back.report.ok()) << back.report.ToString();
+  EXPECT_EQ(back.sink.odometry_poses[0].t.ns(), 100'000'000);
+  EXPECT_EQ(back.sink.odometry_poses[1].t.ns(), 300'000'000);
+  // Reference poses need messages that have them.
+  CarmenImportOptions reference;
+  reference.reference_poses = true;
+  summary = Import(text, reference);
+  ASSERT_FALSE(summary.ok());
+  EXPECT_EQ(summary.status().code(), StatusCode::kFailedPrecondition);
+}
+
+// A malformed message of the kind imported is refused at its line and
+// field; one of a kind not imported only skipped.
+TEST_F(CarmenFormsTest, MalformedMessagesAreRefusedOnlyWhenImported) {
+  const std::string bad_robot =
+      "ROBOTLASER1 0 -1.5708 3.14 0.0175 81.9 0.01 0 180 " +
+      Join(lines_[0].ranges) + " 0 " + lines_[0].pose + " x 0 0 0 0 0 0 0 0 " +
+      lines_[0].ipc + " h " + lines_[0].ipc + "\n";
+  auto summary = Import(bad_robot + Flaser(1, lines_[1].ipc + " h 0"));
+  ASSERT_FALSE(summary.ok());
+  EXPECT_EQ(summary.status().context(), "forms.log:1: robot_pose_x");
+  CarmenImportOptions flaser;
+  flaser.laser = "FLASER";
+  summary = Import(bad_robot + Flaser(1, lines_[1].ipc + " h 0"), flaser);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->scans, 1);
+}
+
+// RLASER is the rear laser: it faces backwards from its offset.
+TEST_F(CarmenFormsTest, RearLaserFacesBack) {
+  std::string text = "PARAM robot_rearlaser_offset 0.2 h 0\n";
+  for (size_t k = 0; k < 2; ++k) {
+    text += "RLASER 180 " + Join(lines_[k].ranges) + " " + lines_[k].pose +
+            " " + lines_[k].odom + " " + lines_[k].ipc + " h 0\n";
+  }
+  CarmenImportOptions options;
+  options.laser = "RLASER";
+  auto summary = Import(text, options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->manifest.laser->base_T_laser.x(), -0.2);
+  EXPECT_NEAR(std::abs(summary->manifest.laser->base_T_laser.theta()),
+              std::numbers::pi,
+              1e-12);
 }
 
 TEST(CarmenAngleTest, FollowsCarmensGuess) {

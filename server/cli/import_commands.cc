@@ -124,29 +124,52 @@ void RegisterImportCommands(CommandRegistry& registry) {
     auto args = std::make_shared<CommonArgs>();
     auto reference = std::make_shared<bool>(false);
     auto seed = std::make_shared<std::optional<uint64_t>>();
+    auto laser = std::make_shared<std::string>();
+    auto clock = std::make_shared<std::string>("auto");
+    auto rate_hz =
+        std::make_shared<double>(ingest::CarmenImportOptions().rate_hz);
     CLI::App* c = registry.Add(
         group,
         "carmen",
-        "Import a CARMEN laser log (FLASER scans and odometry; .gz accepted)",
-        [args, reference, seed] {
+        "Import a CARMEN laser log (FLASER, RLASER, ROBOTLASER, RAWLASER or "
+        "LASER scans with their odometry; .gz accepted)",
+        [args, reference, seed, laser, clock, rate_hz] {
           ingest::CarmenImportOptions options;
           options.survey_id = args->survey_id;
           options.reference_poses = *reference;
           options.perturb_odometry_seed = *seed;
+          options.laser = *laser;
+          auto parsed = ingest::ParseCarmenClock(*clock);
+          if (!parsed.ok()) return ReportError(parsed.status());
+          options.clock = *parsed;
+          options.rate_hz = *rate_hz;
           options.bundle = args->bundle();
           return Report(
               ingest::ImportCarmen(args->input, args->output, options));
         });
     AddCommonArgs(c, *args, "The log file");
-    c->add_flag(
-        "--reference-poses",
-        *reference,
-        "Also write the FLASER poses as ground truth ('log reference')");
+    c->add_flag("--reference-poses",
+                *reference,
+                "Also write the laser messages' poses as ground truth ('log "
+                "reference')");
     c->add_option_function<uint64_t>(
         "--perturb-odometry",
         [seed](const uint64_t& value) { *seed = value; },
         "Replace the odometry by the reference poses plus seeded noise "
         "(docs/importers.md); implies --reference-poses");
+    c->add_option("--laser",
+                  *laser,
+                  "The laser messages to import (FLASER, RLASER, ROBOTLASER1, "
+                  "RAWLASER2, ...; default: the front laser the log carries)");
+    c->add_option("--clock",
+                  *clock,
+                  "The time stamps that order the scans: auto (default: "
+                  "ipc_timestamp, else logger_timestamp, else the file's "
+                  "order), ipc, logger or file-order");
+    c->add_option("--rate",
+                  *rate_hz,
+                  "Scans per second when the file's order times them "
+                  "(default 5)");
   }
   {
     auto args = std::make_shared<CommonArgs>();

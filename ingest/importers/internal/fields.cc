@@ -75,6 +75,49 @@ StatusOr<Time> ParseSecondsAt(const TextPlace& at,
   return t;
 }
 
+StatusOr<Time> ParseLogSecondsAt(const TextPlace& at,
+                                 std::string_view field,
+                                 std::string_view text) {
+  const size_t e = text.find_first_of("eE");
+  if (e == std::string_view::npos) return ParseSecondsAt(at, field, text);
+  StatusOr<int64_t> exponent = ParseInt64Field(text.substr(e + 1));
+  if (!exponent.ok() || *exponent < -30 || *exponent > 30) {
+    return FieldError(at,
+                      field,
+                      "time '" + std::string(text) +
+                          "' has an exponent that is not an integer within "
+                          "[-30, 30]");
+  }
+  std::string_view mantissa = text.substr(0, e);
+  std::string sign;
+  if (!mantissa.empty() && (mantissa[0] == '-' || mantissa[0] == '+')) {
+    if (mantissa[0] == '-') sign = "-";
+    mantissa.remove_prefix(1);
+  }
+  const size_t dot = mantissa.find('.');
+  std::string digits(mantissa.substr(0, dot));
+  const int64_t int_digits = static_cast<int64_t>(digits.size());
+  if (dot != std::string_view::npos) digits += mantissa.substr(dot + 1);
+  if (digits.empty() ||
+      digits.find_first_not_of("0123456789") != std::string::npos) {
+    return FieldError(
+        at, field, "time '" + std::string(text) + "' is not a number");
+  }
+  // The decimal point moves from after int_digits by the exponent.
+  int64_t point = int_digits + *exponent;
+  if (point <= 0) {
+    digits.insert(0, static_cast<size_t>(1 - point), '0');
+    point = 1;
+  } else if (point > static_cast<int64_t>(digits.size())) {
+    digits.append(static_cast<size_t>(point) - digits.size(), '0');
+  }
+  std::string plain = sign + digits.substr(0, static_cast<size_t>(point));
+  if (static_cast<size_t>(point) < digits.size()) {
+    plain += "." + digits.substr(static_cast<size_t>(point));
+  }
+  return ParseSecondsAt(at, field, plain);
+}
+
 StatusOr<SurveyId> ChooseSurveyId(const std::string& requested,
                                   const std::filesystem::path& input,
                                   bool input_is_file) {

@@ -54,6 +54,13 @@ StatusOr<int64_t> ParseIntAt(const TextPlace& at,
 StatusOr<Time> ParseSecondsAt(const TextPlace& at,
                               std::string_view field,
                               std::string_view text);
+// The same, also in exponent notation ("1.13486e+09", as C's %g writes
+// times), read exactly: the decimal point is moved by the exponent before
+// the exact decimal parse, so 1.13486e+09 is 1134860000 s to the
+// nanosecond. Exponents beyond +-30 are refused.
+StatusOr<Time> ParseLogSecondsAt(const TextPlace& at,
+                                 std::string_view field,
+                                 std::string_view text);
 
 // The survey id an import writes: `requested` when not empty (checked by the
 // survey id rule), otherwise one derived from the input's name: the folder
