@@ -51,6 +51,17 @@ int64_t Nearest(const Trajectory& trajectory, Time t, Duration max_difference) {
   return best;
 }
 
+// The distance travelled from the first pose to each pose.
+std::vector<double> CumulativePath(const Trajectory& trajectory) {
+  std::vector<double> path(trajectory.size(), 0.0);
+  for (size_t i = 1; i < trajectory.size(); ++i) {
+    path[i] = path[i - 1] + (trajectory[i].frame_T_body.translation() -
+                             trajectory[i - 1].frame_T_body.translation())
+                                .norm();
+  }
+  return path;
+}
+
 }  // namespace
 
 StatusOr<std::vector<Relation>> ParseRelations(std::string_view text,
@@ -152,6 +163,7 @@ StatusOr<std::vector<Relation>> GenerateRelations(
     }
   }
   const double r2 = options.max_distance_m * options.max_distance_m;
+  const std::vector<double> path = CumulativePath(reference);
   std::vector<Relation> relations;
   for (size_t i = 0; i < reference.size(); ++i) {
     int added = 0;
@@ -166,7 +178,8 @@ StatusOr<std::vector<Relation>> GenerateRelations(
       if (d.squaredNorm() > r2) continue;
       relations.push_back({reference[i].t,
                            reference[j].t,
-                           inverse * reference[j].frame_T_body});
+                           inverse * reference[j].frame_T_body,
+                           path[j] - path[i]});
       if (options.max_relations_per_pose > 0 &&
           ++added >= options.max_relations_per_pose) {
         break;
@@ -194,13 +207,37 @@ std::string RelationErrorResult::Summary() const {
                 rotation_rad.mean * kDeg,
                 rotation_rad.std * kDeg,
                 rotation_rad.max * kDeg);
-  return buffer;
+  std::string out = buffer;
+  std::snprintf(buffer,
+                sizeof(buffer),
+                "; %lld loop revisits: translation mean %.4f m (std %.4f, max "
+                "%.4f), rotation mean %.3f deg (max %.3f)",
+                static_cast<long long>(revisits),
+                revisit_translation_m.mean,
+                revisit_translation_m.std,
+                revisit_translation_m.max,
+                revisit_rotation_rad.mean * kDeg,
+                revisit_rotation_rad.max * kDeg);
+  return out + buffer;
+}
+
+Status RelationErrorOptions::Validate() const {
+  if (max_time_difference.ns() < 0) {
+    return InvalidArgumentError("must not be negative",
+                                "RelationErrorOptions.max_time_difference");
+  }
+  if (!(revisit_min_path_m >= 0) || !std::isfinite(revisit_min_path_m)) {
+    return InvalidArgumentError("must be non-negative and finite",
+                                "RelationErrorOptions.revisit_min_path_m");
+  }
+  return Status::Ok();
 }
 
 StatusOr<RelationErrorResult> ComputeRelationErrors(
     const Trajectory& estimate,
     const std::vector<Relation>& relations,
     const RelationErrorOptions& options) {
+  RFS_RETURN_IF_ERROR(options.Validate());
   for (size_t i = 1; i < estimate.size(); ++i) {
     if (!(estimate[i].t > estimate[i - 1].t)) {
       return InvalidArgumentError("estimate pose " + std::to_string(i) +
@@ -208,7 +245,8 @@ StatusOr<RelationErrorResult> ComputeRelationErrors(
     }
   }
   RelationErrorResult result;
-  std::vector<double> translation, rotation;
+  const std::vector<double> estimate_path = CumulativePath(estimate);
+  std::vector<double> translation, rotation, revisit_t, revisit_r;
   double sq_t = 0, sq_r = 0;
   for (const Relation& r : relations) {
     const int64_t a = Nearest(estimate, r.t1, options.max_time_difference);
@@ -225,6 +263,14 @@ StatusOr<RelationErrorResult> ComputeRelationErrors(
     const double er = RotationAngle(error.rotation());
     translation.push_back(et);
     rotation.push_back(er);
+    const double path_m = r.reference_path_m >= 0
+                              ? r.reference_path_m
+                              : std::abs(estimate_path[static_cast<size_t>(b)] -
+                                         estimate_path[static_cast<size_t>(a)]);
+    if (path_m >= options.revisit_min_path_m) {
+      revisit_t.push_back(et);
+      revisit_r.push_back(er);
+    }
     sq_t += et * et;
     sq_r += er * er;
   }
@@ -238,6 +284,11 @@ StatusOr<RelationErrorResult> ComputeRelationErrors(
   result.mean_squared_rotation_rad2 = sq_r / result.used;
   result.translation_m = ComputeErrorStats(std::move(translation));
   result.rotation_rad = ComputeErrorStats(std::move(rotation));
+  result.revisits = static_cast<int64_t>(revisit_t.size());
+  if (result.revisits > 0) {
+    result.revisit_translation_m = ComputeErrorStats(std::move(revisit_t));
+    result.revisit_rotation_rad = ComputeErrorStats(std::move(revisit_r));
+  }
   return result;
 }
 

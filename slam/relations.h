@@ -31,6 +31,11 @@ struct Relation {
   Time t1;
   Time t2;
   Rigid3d first_T_second;
+  // How far the reference travelled from t1 to t2 (metres, the sum of its
+  // steps), when the relation was generated from a reference; -1 when not
+  // known (a relations file). ComputeRelationErrors uses it to tell loop
+  // revisits from neighbours in time.
+  double reference_path_m = -1;
 };
 
 // Parses a relations file: one relation per line, eight blank-separated
@@ -67,6 +72,14 @@ struct RelationErrorOptions {
   // it (the nearest in time); relations with an end further from every
   // estimate pose are skipped and counted.
   Duration max_time_difference = Duration::FromMilliseconds(20);
+  // A relation is a loop revisit when the robot travelled at least this far
+  // between its two poses (the reference's path when the relation has one,
+  // otherwise the estimate's): the two scans overlap only because the robot
+  // came back, so their error is what closing the loop left. Such pairs are
+  // also reported apart. Raising it keeps only the longer loops.
+  double revisit_min_path_m = 10.0;
+
+  Status Validate() const;
 };
 
 struct RelationErrorResult {
@@ -77,14 +90,20 @@ struct RelationErrorResult {
   double mean_squared_rotation_rad2 = 0;
   int64_t used = 0;
   int64_t skipped = 0;  // No estimate pose near one of the times.
+  // The same over the loop revisits alone (RelationErrorOptions::
+  // revisit_min_path_m); count 0 when the trajectory has none.
+  ErrorStats revisit_translation_m;
+  ErrorStats revisit_rotation_rad;
+  int64_t revisits = 0;
 
   // "relations: 1234 used (0 skipped): translation mean 0.031 m (std 0.026,
-  // rmse ..., max ...), rotation mean 0.45 deg (std ...)".
+  // rmse ..., max ...), rotation mean 0.45 deg (std ...); 56 loop revisits:
+  // translation mean ...".
   std::string Summary() const;
 };
 
-// Errors: InvalidArgument when the estimate is out of time order, or no
-// relation could be evaluated.
+// Errors: InvalidArgument for bad options, an estimate out of time order, or
+// when no relation could be evaluated.
 StatusOr<RelationErrorResult> ComputeRelationErrors(
     const Trajectory& estimate,
     const std::vector<Relation>& relations,

@@ -89,6 +89,46 @@ TEST(RelationsTest, ErrorsOfAKnownDistortion) {
             StatusCode::kInvalidArgument);
 }
 
+// Loop revisits: in the square walked twice (a pose at each corner, 4 m
+// apart), every pair within 0.5 m lies one or two laps apart (16 or 32 m of
+// path): all six are revisits at 10 m, only (0, 8) at 20 m. From a file (no
+// reference path) the estimate's own path decides the same.
+TEST(RelationsTest, LoopRevisitsAreReportedApart) {
+  const Trajectory reference = Square();
+  Trajectory estimate;
+  for (size_t k = 0; k < reference.size(); ++k) {
+    estimate.push_back({reference[k].t,
+                        reference[k].frame_T_body *
+                            Rigid3d::FromRigid2(Rigid2d(0.01 * k, 0, 0))});
+  }
+  RelationGeneratorOptions generate;
+  generate.max_distance_m = 0.5;
+  auto relations = GenerateRelations(reference, generate);
+  ASSERT_TRUE(relations.ok());
+  EXPECT_DOUBLE_EQ((*relations)[0].reference_path_m, 16.0);
+  RelationErrorOptions options;
+  auto errors = ComputeRelationErrors(estimate, *relations, options);
+  ASSERT_TRUE(errors.ok()) << errors.status();
+  EXPECT_EQ(errors->revisits, 6);
+  EXPECT_DOUBLE_EQ(errors->revisit_translation_m.mean,
+                   errors->translation_m.mean);
+  options.revisit_min_path_m = 20.0;
+  errors = ComputeRelationErrors(estimate, *relations, options);
+  ASSERT_TRUE(errors.ok());
+  ASSERT_EQ(errors->revisits, 1);
+  // Pose 8 carries 0.08 m along its heading, pose 0 none.
+  EXPECT_NEAR(errors->revisit_translation_m.mean, 0.08, 1e-9);
+  std::vector<Relation> from_file = *relations;
+  for (Relation& r : from_file) r.reference_path_m = -1;
+  errors = ComputeRelationErrors(estimate, from_file, options);
+  ASSERT_TRUE(errors.ok());
+  EXPECT_EQ(errors->revisits, 1);
+  options.revisit_min_path_m = -1;
+  EXPECT_EQ(
+      ComputeRelationErrors(estimate, from_file, options).status().context(),
+      "RelationErrorOptions.revisit_min_path_m");
+}
+
 TEST(RelationsTest, FileRoundTripAndErrors) {
   std::vector<Relation> relations = {
       {Time::FromSeconds(1.5),

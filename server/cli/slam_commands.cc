@@ -256,6 +256,7 @@ struct RelationArgs {
   double max_distance_m = 1.0;
   double min_separation_s = 0.0;
   int max_per_pose = 0;
+  double revisit_min_path_m = 10.0;
   std::string output;  // make-relations: where to write.
 };
 
@@ -335,6 +336,7 @@ int RunRelations(RelationArgs args) {
   }
   slam::RelationErrorOptions options;
   options.max_time_difference = Duration::FromSeconds(args.eval.max_dt_s);
+  options.revisit_min_path_m = args.revisit_min_path_m;
   auto errors = slam::ComputeRelationErrors(inputs->first, relations, options);
   if (!errors.ok()) return ReportError(errors.status());
   std::printf("relations %zu given\n", relations.size());
@@ -352,6 +354,16 @@ int RunRelations(RelationArgs args) {
   std::printf("rotational_error.mean_squared %f deg^2\n",
               errors->mean_squared_rotation_rad2 * (180.0 / std::numbers::pi) *
                   (180.0 / std::numbers::pi));
+  std::printf("revisit_relations %lld used\n",
+              static_cast<long long>(errors->revisits));
+  if (errors->revisits > 0) {
+    PrintStats(
+        "revisit_translational_error", errors->revisit_translation_m, 1.0, "m");
+    PrintStats("revisit_rotational_error",
+               errors->revisit_rotation_rad,
+               180.0 / std::numbers::pi,
+               "deg");
+  }
   return kExitOk;
 }
 
@@ -491,6 +503,10 @@ void RegisterSlamCommands(CommandRegistry& registry) {
                   args->eval.max_dt_s,
                   "Largest time difference between a relation's time and "
                   "the estimate pose used, seconds (default 0.02)");
+    c->add_option("--revisit-min-path",
+                  args->revisit_min_path_m,
+                  "Pairs the robot travelled at least this far between are "
+                  "loop revisits, reported apart, metres (default 10)");
   }
   {
     auto args = std::make_shared<RelationArgs>();
