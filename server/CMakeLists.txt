@@ -73,6 +73,7 @@ rfs_add_tests(server_test
     http/json_text_test.cc
     http/metrics_test.cc
     jobs/job_runner_test.cc
+    runs/run_metrics_test.cc
     tus/tus_metadata_test.cc
     tiles/tiles_test.cc
   DEPS rfs::server)

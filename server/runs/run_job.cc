@@ -86,6 +86,25 @@ nlohmann::json AteJson(const slam::Trajectory& est,
   return out;
 }
 
+// A ground truth is planar when it stays within 5 cm of its first height
+// and tilts at most 5 degrees: a robot on a floor. A hand-held camera's
+// (7-Scenes, TUM) is not, and an SE(2) fit of it would charge the camera's
+// height and tilt to the run.
+bool IsPlanar(const slam::Trajectory& gt) {
+  constexpr double kMaxHeightChangeM = 0.05;
+  const double cos_max_tilt = std::cos(5.0 * M_PI / 180.0);
+  for (const slam::StampedPose& p : gt) {
+    const double dz = p.frame_T_body.translation().z() -
+                      gt.front().frame_T_body.translation().z();
+    const Eigen::Vector3d up =
+        p.frame_T_body.rotation() * Eigen::Vector3d::UnitZ();
+    if (std::abs(dz) > kMaxHeightChangeM || up.z() < cos_max_tilt) {
+      return false;
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 Status VariantCatalog::Add(VariantDefinition variant) {
@@ -128,8 +147,12 @@ nlohmann::json ComputeRunMetrics(const SurveyInputs& inputs,
   const slam::Trajectory map = ToTrajectory(results.map_poses);
   const bool building =
       !results.building_poses.empty() && gt_frame == "building";
+  // Planar robots align in SE(2); a ground truth that leaves the plane
+  // (a hand-held camera) in SE(3), as `eval ate` would.
+  const slam::Alignment map_alignment =
+      IsPlanar(gt) ? slam::Alignment::kSe2 : slam::Alignment::kSe3;
   out["ate_map"] =
-      AteJson(map, gt, slam::Alignment::kSe2, building ? nullptr : plot_png);
+      AteJson(map, gt, map_alignment, building ? nullptr : plot_png);
   // Where the run ends up from its known start alone: what a run without
   // building registration (QR codes) can claim in the building frame.
   out["ate_origin"] = AteJson(map, gt, slam::Alignment::kOrigin);

@@ -91,8 +91,10 @@ StatusOr<EnqueuedRun> EnqueueRun(storage::Database& db,
 
 // Metrics of a run's trajectories against the survey's ground truth (empty
 // object without ground truth): ATE of the map-frame trajectory after SE(2)
-// alignment, of the building-frame one without alignment (when both exist in
-// the building frame), and the RPE over 1 m of travel. With `plot_png`, a
+// alignment (SE(3) when the ground truth leaves the plane: more than 5 cm of
+// height change or 5 degrees of tilt, a hand-held camera), of the
+// building-frame one without alignment (when both exist in the building
+// frame), and the RPE over 1 m of travel. With `plot_png`, a
 // top view of the (aligned) trajectory over the ground truth goes there.
 nlohmann::json ComputeRunMetrics(const SurveyInputs& inputs,
                                  const storage::RunResults& results,
