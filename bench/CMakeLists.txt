@@ -74,3 +74,10 @@ target_compile_definitions(rfs_rgbd_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS
 add_executable(rfs_dpslam_bench dpslam_bench.cc)
 target_link_libraries(rfs_dpslam_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs_warnings)
 target_compile_definitions(rfs_dpslam_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
+
+# 2D SLAM on the laser logs: every variant on Intel and Freiburg 079, one table beside the published
+# figures (docs/algorithms.md, "2D SLAM on laser logs"); `scripts/bench slam2d`.
+add_executable(rfs_slam2d_bench slam2d_bench.cc)
+target_link_libraries(rfs_slam2d_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs_warnings)
+target_compile_definitions(rfs_slam2d_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
+

@@ -38,7 +38,9 @@ rfs_add_module(server
     runs/dpslam_variant.cc
     runs/export.cc
     runs/geojson.cc
+    runs/graph_variant.cc
     runs/online_variants.cc
+    runs/scan_inputs.cc
     runs/options.cc
     runs/qr_variants.cc
     runs/rgbd_variant.cc

@@ -9,11 +9,15 @@ rfs_add_module(slam
     dpslam.cc
     evaluation.cc
     georeference.cc
+    graph_slam.cc
     horizon_scan.cc
     image_io.cc
     internal/ancestry_map.cc
+    internal/ceres_scan_matcher.cc
+    internal/correlative_matcher.cc
     internal/gaussian.cc
     internal/pcl_backend.cc
+    internal/probability_grid.cc
     internal/text_fields.cc
     occupancy.cc
     occupancy_grid.cc
@@ -97,6 +101,8 @@ rfs_add_tests(dpslam_test
     occupancy_grid_test.cc
     relations_test.cc
   DEPS rfs::slam rfs_slam_testing)
+# The submap graph SLAM and its matchers on synthetic scans.
+rfs_add_tests(graph_slam_test SOURCES graph_slam_test.cc DEPS rfs::slam rfs_slam_testing Ceres::ceres)
 rfs_add_tests(dpslam_loop5_test SOURCES dpslam_loop5_test.cc DEPS rfs::slam rfs_slam_testing)
 rfs_add_tests(dpslam_sim_test SOURCES dpslam_sim_test.cc DEPS rfs::slam rfs_slam_sim_testing)
 rfs_add_tests(dpslam_mines_test SOURCES dpslam_mines_test.cc DEPS rfs::slam rfs_slam_testing)

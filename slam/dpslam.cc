@@ -172,6 +172,57 @@ std::string_view DpSlamStepKindName(DpSlamStepKind kind) {
   return "?";
 }
 
+std::string_view DpSlamProposalName(DpSlamProposal proposal) {
+  return proposal == DpSlamProposal::kScanMatch ? "scan-match" : "odometry";
+}
+
+StatusOr<DpSlamProposal> ParseDpSlamProposal(std::string_view text) {
+  if (text == "odometry") return DpSlamProposal::kOdometry;
+  if (text == "scan-match") return DpSlamProposal::kScanMatch;
+  return InvalidArgumentError(
+      "'" + std::string(text) + "' is not odometry or scan-match", "proposal");
+}
+
+std::string_view DpSlamResamplingName(DpSlamResampling resampling) {
+  return resampling == DpSlamResampling::kAdaptive ? "adaptive" : "every-step";
+}
+
+StatusOr<DpSlamResampling> ParseDpSlamResampling(std::string_view text) {
+  if (text == "every-step") return DpSlamResampling::kEveryStep;
+  if (text == "adaptive") return DpSlamResampling::kAdaptive;
+  return InvalidArgumentError(
+      "'" + std::string(text) + "' is not every-step or adaptive",
+      "resampling");
+}
+
+Status DpSlamScanMatchOptions::Validate() const {
+  RFS_RETURN_IF_ERROR(
+      Positive(start_step_m, "DpSlamScanMatchOptions.start_step_m"));
+  RFS_RETURN_IF_ERROR(
+      Positive(start_step_rad, "DpSlamScanMatchOptions.start_step_rad"));
+  if (refinements < 0 || refinements > 20) {
+    return InvalidArgumentError("must be within [0, 20]",
+                                "DpSlamScanMatchOptions.refinements");
+  }
+  if (max_evaluations < 1 || max_evaluations > 100000) {
+    return InvalidArgumentError("must be within [1, 100000]",
+                                "DpSlamScanMatchOptions.max_evaluations");
+  }
+  RFS_RETURN_IF_ERROR(
+      Positive(max_correction_m, "DpSlamScanMatchOptions.max_correction_m"));
+  RFS_RETURN_IF_ERROR(Positive(max_correction_rad,
+                               "DpSlamScanMatchOptions.max_correction_rad"));
+  RFS_RETURN_IF_ERROR(
+      Positive(kernel_xy_m, "DpSlamScanMatchOptions.kernel_xy_m"));
+  RFS_RETURN_IF_ERROR(
+      Positive(kernel_theta_rad, "DpSlamScanMatchOptions.kernel_theta_rad"));
+  RFS_RETURN_IF_ERROR(
+      NonNegative(min_std_m, "DpSlamScanMatchOptions.min_std_m"));
+  RFS_RETURN_IF_ERROR(
+      NonNegative(min_std_rad, "DpSlamScanMatchOptions.min_std_rad"));
+  return Status::Ok();
+}
+
 DpSlamMotionOptions AtrvJrMotion() {
   DpSlamMotionOptions m;
   m.kind = DpSlamMotionModelKind::kLearnedCdt;
@@ -246,6 +297,10 @@ Status DpSlamOptions::Validate() const {
     return InvalidArgumentError("must be at least 1",
                                 "DpSlamOptions.beam_stride");
   }
+  if (!(min_beam_spacing_rad >= 0) || !(min_beam_spacing_rad < 1)) {
+    return InvalidArgumentError("must be within [0, 1) rad",
+                                "DpSlamOptions.min_beam_spacing_rad");
+  }
   RFS_RETURN_IF_ERROR(Positive(range_std_m, "DpSlamOptions.range_std_m"));
   if (!(min_beam_likelihood > 0) || !(min_beam_likelihood < 1)) {
     return InvalidArgumentError("must be within (0, 1)",
@@ -293,6 +348,11 @@ Status DpSlamOptions::Validate() const {
                                 "DpSlamOptions.min_overlap_returns");
   }
   RFS_RETURN_IF_ERROR(motion.Validate());
+  RFS_RETURN_IF_ERROR(scan_match.Validate());
+  if (!(resample_threshold > 0) || !(resample_threshold <= 1)) {
+    return InvalidArgumentError("must be within (0, 1]",
+                                "DpSlamOptions.resample_threshold");
+  }
   RFS_RETURN_IF_ERROR(
       NonNegative(window_margin_m, "DpSlamOptions.window_margin_m"));
   if ((max_range_m + trace_past_range_m + window_margin_m) / cell_size_m >
@@ -333,7 +393,19 @@ struct DpSlam::Impl {
     double lx = 0, ly = 0;  // Laser origin, grid units.
     double cos_l = 1, sin_l = 0;
     double log_w = 0;
+    // kAdaptive: log of the parent's weight share; log_w starts here.
+    double log_prior = 0;
     bool alive = true;
+    // Its weight is final (an improved-proposal sample): not scored.
+    bool weighted = false;
+  };
+  // The improved proposal of one particle: the Gaussian to draw from and
+  // the samples' log weight.
+  struct Proposal {
+    bool ok = false;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();  // x, y, theta.
+    Eigen::Matrix3d chol = Eigen::Matrix3d::Zero();  // Lower Cholesky.
+    double log_eta = 0;
   };
   // What AddScan saw, for the trajectory.
   struct Record {
@@ -371,7 +443,41 @@ struct DpSlam::Impl {
                        double scale,
                        double floor_scale,
                        Random& random) const;
-  double QuickLog(const Sample& s, const Beam& b);
+  // log p(to | from, u) of the motion model SampleMotion draws from;
+  // nullopt when a std is 0 (the proposal is then the odometry itself).
+  std::optional<double> MotionLogDensity(const Rigid2d& from,
+                                         const Rigid2d& u,
+                                         const Rigid2d& to,
+                                         double scale,
+                                         double floor_scale) const;
+  // The sum over beams of QuickLog / FullLog of a pose in the map of the
+  // particle with this ordinal.
+  Sample At(const Rigid2d& map_T_base, int ordinal) const;
+  double QuickScore(const Rigid2d& map_T_base,
+                    int ordinal,
+                    const std::vector<Beam>& beams,
+                    double widen = 1.0);
+  double FullScore(const Rigid2d& map_T_base,
+                   int ordinal,
+                   const std::vector<Beam>& beams);
+  // GMapping's matching score (ScanMatcher::score): each return's end
+  // point scores exp(-d^2 / (2 range_std^2)), d its distance to the nearest
+  // cell within kernel_cells that has stopped rays and has free space on
+  // the beam's side (so that a wall is matched from the side it was seen
+  // from); 0 when there is none.
+  double EndpointScore(const Rigid2d& map_T_base,
+                       int ordinal,
+                       const std::vector<Beam>& beams,
+                       int kernel_cells);
+  Proposal ProposeByMatching(const Rigid2d& from,
+                             int ordinal,
+                             const Rigid2d& odom_step,
+                             double scale,
+                             double floor_scale,
+                             const std::vector<Beam>& beams);
+  // `widen` scales the stretch and the range std (the scan matcher's
+  // coarse levels: a wider basin).
+  double QuickLog(const Sample& s, const Beam& b, double widen = 1.0);
   template <typename Lookup>
   double FullLog(const Sample& s, const Beam& b, Lookup&& density);
   Status DrawIntoMap(int node,
@@ -418,11 +524,16 @@ std::vector<Beam> DpSlam::Impl::PrepareBeams(
   beams.reserve(static_cast<size_t>(n / options.beam_stride + 1));
   const bool sweep = options.sweep_time_s_per_rad > 0;
   const Rigid2d laser_T_base = base_T_laser.inverse();
+  double last_bearing = -std::numeric_limits<double>::infinity();
   for (int i = options.margin_beams; i < n - options.margin_beams;
        i += options.beam_stride) {
+    double bearing = scan.angle_min_rad + i * scan.angle_increment_rad;
+    // A small tolerance, so that 0.5-degree beams at 1-degree spacing keep
+    // every second one despite rounding.
+    if (bearing - last_bearing < options.min_beam_spacing_rad - 1e-9) continue;
     double r = scan.ranges_m[static_cast<size_t>(i)];
     if (!std::isfinite(r) || r <= 0 || r < options.min_range_m) continue;
-    double bearing = scan.angle_min_rad + i * scan.angle_increment_rad;
+    last_bearing = bearing;
     Beam b;
     b.hit = r < max_range;
     if (!b.hit) r = max_range;
@@ -494,17 +605,251 @@ Rigid2d DpSlam::Impl::SampleMotion(const Rigid2d& from,
       from.x() + d * cm - c * sm, from.y() + d * sm + c * cm, from.theta() + t);
 }
 
+std::optional<double> DpSlam::Impl::MotionLogDensity(const Rigid2d& from,
+                                                     const Rigid2d& u,
+                                                     const Rigid2d& to,
+                                                     double scale,
+                                                     double floor_scale) const {
+  const DpSlamMotionOptions& m = options.motion;
+  const auto log_normal = [](double x, double sd) {
+    return -0.5 * x * x / (sd * sd) - std::log(sd) - 0.9189385332046727;
+  };
+  const double dtheta = u.theta();
+  const double dist = u.translation().norm();
+  if (m.kind == DpSlamMotionModelKind::kOdometryNoise) {
+    const double sigma_rot =
+        scale * std::max(m.alpha1_rad_per_rad * std::abs(dtheta) +
+                             m.alpha2_rad_per_m * dist,
+                         floor_scale * m.min_rotation_std_rad);
+    const double sigma_trans =
+        scale * std::max(m.alpha3_m_per_m * dist +
+                             m.alpha4_m_per_rad * std::abs(dtheta),
+                         floor_scale * m.min_translation_std_m);
+    if (!(sigma_rot > 0) || !(sigma_trans > 0)) return std::nullopt;
+    const Rigid2d noisy = from.inverse() * to;
+    return log_normal(noisy.x() - u.x(), sigma_trans) +
+           log_normal(noisy.y() - u.y(), sigma_trans) +
+           log_normal(NormalizeAngle(noisy.theta() - dtheta), sigma_rot);
+  }
+  // The learned model's C, D, T of the motion from `from` to `to`.
+  const double d_o = u.x() >= 0 ? dist : -dist;
+  const double t = NormalizeAngle(to.theta() - from.theta());
+  const double mid = from.theta() + 0.5 * t;
+  const double dx = to.x() - from.x(), dy = to.y() - from.y();
+  const double d = dx * std::cos(mid) + dy * std::sin(mid);
+  const double c = -dx * std::sin(mid) + dy * std::cos(mid);
+  double total = 0;
+  for (const auto& [value, a] :
+       {std::pair{c, m.c}, std::pair{d, m.d}, std::pair{t, m.t}}) {
+    const double mean = a.mean_per_m * d_o + a.mean_per_rad * dtheta;
+    const double sd = scale * std::max(a.std_per_m * std::abs(d_o) +
+                                           a.std_per_rad * std::abs(dtheta),
+                                       floor_scale * a.min_std);
+    if (!(sd > 0)) return std::nullopt;
+    total += log_normal(value - mean, sd);
+  }
+  return total;
+}
+
+DpSlam::Impl::Sample DpSlam::Impl::At(const Rigid2d& map_T_base,
+                                      int ordinal) const {
+  Sample s;
+  s.map_T_base = map_T_base;
+  s.ordinal = ordinal;
+  const Rigid2d laser = map_T_base * base_T_laser;
+  s.lx = laser.x() * cells_per_m;
+  s.ly = laser.y() * cells_per_m;
+  s.cos_l = std::cos(laser.theta());
+  s.sin_l = std::sin(laser.theta());
+  return s;
+}
+
+double DpSlam::Impl::QuickScore(const Rigid2d& map_T_base,
+                                int ordinal,
+                                const std::vector<Beam>& beams,
+                                double widen) {
+  const Sample s = At(map_T_base, ordinal);
+  double total = 0;
+  for (const Beam& b : beams) total += QuickLog(s, b, widen);
+  return total;
+}
+
+double DpSlam::Impl::FullScore(const Rigid2d& map_T_base,
+                               int ordinal,
+                               const std::vector<Beam>& beams) {
+  const Sample s = At(map_T_base, ordinal);
+  double total = 0;
+  for (const Beam& b : beams) {
+    total += FullLog(
+        s, b, [&](int ix, int iy) { return map.Density(ix, iy, ordinal); });
+  }
+  return total;
+}
+
+// A cell "has stopped rays" above this density per cell of traversed
+// length: one stop over the first observation's prior_distance_m (4 cells)
+// gives about 0.2; the prior is 0.0036, free space 0.
+constexpr float kWallDensityPerCell = 0.1f;
+
+double DpSlam::Impl::EndpointScore(const Rigid2d& map_T_base,
+                                   int ordinal,
+                                   const std::vector<Beam>& beams,
+                                   int kernel_cells) {
+  const Sample s = At(map_T_base, ordinal);
+  const double sigma = options.range_std_m * cells_per_m;
+  const double inv_two_var = 0.5 / (sigma * sigma);
+  double total = 0;
+  for (const Beam& b : beams) {
+    if (!b.hit) continue;
+    const double c = s.cos_l * b.cos_b - s.sin_l * b.sin_b;
+    const double sn = s.sin_l * b.cos_b + s.cos_l * b.sin_b;
+    const double ex = s.lx + b.range * c, ey = s.ly + b.range * sn;
+    const int ix = static_cast<int>(std::floor(ex));
+    const int iy = static_cast<int>(std::floor(ey));
+    const int fx = static_cast<int>(std::floor(ex - c));
+    const int fy = static_cast<int>(std::floor(ey - sn));
+    double best = std::numeric_limits<double>::infinity();
+    for (int dy = -kernel_cells; dy <= kernel_cells; ++dy) {
+      for (int dx = -kernel_cells; dx <= kernel_cells; ++dx) {
+        if (map.Density(ix + dx, iy + dy, ordinal) < kWallDensityPerCell ||
+            map.Density(fx + dx, fy + dy, ordinal) >= kWallDensityPerCell) {
+          continue;
+        }
+        const double ddx = ix + dx + 0.5 - ex, ddy = iy + dy + 0.5 - ey;
+        best = std::min(best, ddx * ddx + ddy * ddy);
+      }
+    }
+    if (std::isfinite(best)) total += ExpNonPositive(-best * inv_two_var);
+  }
+  return total;
+}
+
+// Grisetti et al. 2007, section IV: match, kernel, Gaussian, weight.
+DpSlam::Impl::Proposal DpSlam::Impl::ProposeByMatching(
+    const Rigid2d& from,
+    int ordinal,
+    const Rigid2d& odom_step,
+    double scale,
+    double floor_scale,
+    const std::vector<Beam>& beams) {
+  const DpSlamScanMatchOptions& o = options.scan_match;
+  Proposal out;
+  const Rigid2d predicted = from * odom_step;
+  // Hill climbing on GMapping's score, coarse to fine: the first levels
+  // search the walls in a wider kernel (3, 2 cells) for a basin that reaches
+  // them from a poor prediction.
+  Rigid2d best = predicted;
+  double best_score = 0;
+  int evaluations = 0;
+  double step_m = o.start_step_m, step_rad = o.start_step_rad;
+  for (int level = 0; level <= o.refinements; ++level) {
+    const int kernel = std::max(1, 3 - level);
+    best_score = EndpointScore(best, ordinal, beams, kernel);
+    ++evaluations;
+    bool improved = true;
+    while (improved && evaluations < o.max_evaluations) {
+      improved = false;
+      const Rigid2d center = best;
+      for (int move = 0; move < 6 && evaluations < o.max_evaluations; ++move) {
+        const double sign = move % 2 == 0 ? 1.0 : -1.0;
+        const int axis = move / 2;
+        // Moves along the robot's own axes, as GMapping's.
+        const Rigid2d delta(axis == 0 ? sign * step_m : 0.0,
+                            axis == 1 ? sign * step_m : 0.0,
+                            axis == 2 ? sign * step_rad : 0.0);
+        const Rigid2d candidate = center * delta;
+        const double score = EndpointScore(candidate, ordinal, beams, kernel);
+        ++evaluations;
+        if (score > best_score) {
+          best_score = score;
+          best = candidate;
+          improved = true;
+        }
+      }
+    }
+    step_m *= 0.5;
+    step_rad *= 0.5;
+  }
+  const Rigid2d correction = predicted.inverse() * best;
+  if (correction.translation().norm() > o.max_correction_m ||
+      std::abs(correction.theta()) > o.max_correction_rad) {
+    return out;
+  }
+  // The kernel around the match: the full trace's likelihood at the match,
+  // the QuickScore's shape around it, the motion model's density.
+  const double full_at_best = FullScore(best, ordinal, beams);
+  const double quick_at_best = QuickScore(best, ordinal, beams);
+  struct KernelPoint {
+    Eigen::Vector3d x;
+    double log_w;
+  };
+  std::vector<KernelPoint> kernel;
+  kernel.reserve(27);
+  double max_log = -std::numeric_limits<double>::infinity();
+  for (int i = -1; i <= 1; ++i) {
+    for (int j = -1; j <= 1; ++j) {
+      for (int k = -1; k <= 1; ++k) {
+        const Rigid2d x(best.x() + i * o.kernel_xy_m,
+                        best.y() + j * o.kernel_xy_m,
+                        best.theta() + k * o.kernel_theta_rad);
+        const double quick = i == 0 && j == 0 && k == 0
+                                 ? quick_at_best
+                                 : QuickScore(x, ordinal, beams);
+        const std::optional<double> motion =
+            MotionLogDensity(from, odom_step, x, scale, floor_scale);
+        if (!motion) return out;
+        const double lw = full_at_best + (quick - quick_at_best) + *motion;
+        kernel.push_back(
+            {Eigen::Vector3d(x.x(),
+                             best.y() + j * o.kernel_xy_m,
+                             best.theta() + k * o.kernel_theta_rad),
+             lw});
+        max_log = std::max(max_log, lw);
+      }
+    }
+  }
+  double eta = 0;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const KernelPoint& p : kernel) {
+    const double w = std::exp(p.log_w - max_log);
+    eta += w;
+    mean += w * p.x;
+  }
+  mean /= eta;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const KernelPoint& p : kernel) {
+    const double w = std::exp(p.log_w - max_log) / eta;
+    const Eigen::Vector3d d = p.x - mean;
+    cov += w * d * d.transpose();
+  }
+  cov(0, 0) += o.min_std_m * o.min_std_m;
+  cov(1, 1) += o.min_std_m * o.min_std_m;
+  cov(2, 2) += o.min_std_rad * o.min_std_rad;
+  const Eigen::LLT<Eigen::Matrix3d> llt(cov);
+  if (llt.info() != Eigen::Success) return out;
+  out.ok = true;
+  out.mean = mean;
+  out.chol = llt.matrixL();
+  // eta times the kernel's cell volume: the Riemann sum of the integral of
+  // p(z | x) p(x | x_{t-1}, u), comparable with a motion-model sample's
+  // likelihood (its one-sample estimate).
+  out.log_eta = max_log + std::log(eta) +
+                std::log(o.kernel_xy_m * o.kernel_xy_m * o.kernel_theta_rad);
+  return out;
+}
+
 // QuickScore: the beam's likelihood from just before to just past its
 // measured range, as if the ray reached the start of that stretch.
-double DpSlam::Impl::QuickLog(const Sample& s, const Beam& b) {
+double DpSlam::Impl::QuickLog(const Sample& s, const Beam& b, double widen) {
   if (!b.hit) return 0.0;
   const double c = s.cos_l * b.cos_b - s.sin_l * b.sin_b;
   const double sn = s.sin_l * b.cos_b + s.cos_l * b.sin_b;
-  const double before = options.quick_before_m * cells_per_m;
-  const double after = options.quick_after_m * cells_per_m;
+  const double before = widen * options.quick_before_m * cells_per_m;
+  const double after = widen * options.quick_after_m * cells_per_m;
   const double s0 = std::max(0.0, b.range - before);
-  const double inv_two_var = 0.5 / (options.range_std_m * options.range_std_m *
-                                    cells_per_m * cells_per_m);
+  const double inv_two_var =
+      0.5 / (widen * widen * options.range_std_m * options.range_std_m *
+             cells_per_m * cells_per_m);
   double remaining = 1.0, eval = 0.0;
   Traverse(s.lx,
            s.ly,
@@ -597,11 +942,6 @@ Status DpSlam::Impl::DrawIntoMap(int node,
   return map.EndParticleUpdate();
 }
 
-// A cell "has stopped rays" above this density per cell of traversed
-// length: one stop over the first observation's prior_distance_m (4 cells)
-// gives about 0.2; the prior is 0.0036, free space 0.
-constexpr float kWallDensityPerCell = 0.1f;
-
 int DpSlam::Impl::ReturnsOnMap(const std::vector<Beam>& beams,
                                const Rigid2d& map_T_base,
                                int leaf) const {
@@ -638,7 +978,9 @@ Status DpSlam::Impl::Initialize(const std::vector<Beam>& beams,
   p.map_T_base = options.initial_map_T_base;
   p.node = root;
   p.weight = 1.0;
-  p.children = options.particles * options.samples_per_particle;
+  p.children = options.resampling == DpSlamResampling::kAdaptive
+                   ? options.particles
+                   : options.particles * options.samples_per_particle;
   particles = {p};
   best = 0;
   const Rigid2d laser = p.map_T_base * base_T_laser;
@@ -699,21 +1041,48 @@ Status DpSlam::Impl::Integrate(const std::vector<Beam>& beams,
   step.floor_scale = floor_scale;
   blind_scans = 0;
 
-  // Proposal: each particle spawns its share of samples through the motion
-  // model.
+  // Proposal: each particle spawns its share of samples, through the motion
+  // model or (kScanMatch) from its improved proposal.
+  const bool adaptive = options.resampling == DpSlamResampling::kAdaptive;
+  const bool match = options.proposal == DpSlamProposal::kScanMatch &&
+                     !as_odometry && scale > 0;
   samples.clear();
   for (size_t i = 0; i < particles.size(); ++i) {
-    for (int k = 0; k < particles[i].children; ++k) {
+    const Particle& particle = particles[i];
+    if (particle.children <= 0) continue;
+    Proposal proposal;
+    if (match) {
+      proposal = ProposeByMatching(particle.map_T_base,
+                                   ordinals[i],
+                                   odom_step,
+                                   scale,
+                                   floor_scale,
+                                   beams);
+      ++(proposal.ok ? step.matched : step.match_failures);
+    }
+    const double log_prior =
+        adaptive ? std::log(particle.weight / particle.children) : 0.0;
+    for (int k = 0; k < particle.children; ++k) {
       Sample s;
-      // Taken as odometry: the stretch's motion applied as it is, then one
-      // ordinary step's floors of noise around it.
-      s.map_T_base =
-          SampleMotion(as_odometry ? particles[i].map_T_base * odom_step
-                                   : particles[i].map_T_base,
-                       as_odometry ? Rigid2d() : odom_step,
-                       scale,
-                       floor_scale,
-                       random);
+      if (proposal.ok) {
+        const Eigen::Vector3d z(
+            random.Gaussian(), random.Gaussian(), random.Gaussian());
+        const Eigen::Vector3d x = proposal.mean + proposal.chol * z;
+        s.map_T_base = Rigid2d(x.x(), x.y(), x.z());
+        s.weighted = true;
+        s.log_w = log_prior + proposal.log_eta;
+      } else {
+        // Taken as odometry: the stretch's motion applied as it is, then
+        // one ordinary step's floors of noise around it.
+        s.map_T_base = SampleMotion(
+            as_odometry ? particle.map_T_base * odom_step : particle.map_T_base,
+            as_odometry ? Rigid2d() : odom_step,
+            scale,
+            floor_scale,
+            random);
+        s.log_w = log_prior;
+      }
+      s.log_prior = log_prior;
       s.parent = static_cast<int>(i);
       s.ordinal = ordinals[i];
       const Rigid2d laser = s.map_T_base * base_T_laser;
@@ -736,7 +1105,7 @@ Status DpSlam::Impl::Integrate(const std::vector<Beam>& beams,
     for (int p = 0; p < passes; ++p) {
       double best_log = -std::numeric_limits<double>::infinity();
       for (Sample& s : samples) {
-        if (!s.alive) continue;
+        if (!s.alive || s.weighted) continue;
         for (int k = p; k < nbeams; k += passes) {
           s.log_w += quick ? QuickLog(s, beams[static_cast<size_t>(k)])
                            : FullLog(s,
@@ -748,7 +1117,8 @@ Status DpSlam::Impl::Integrate(const std::vector<Beam>& beams,
         best_log = std::max(best_log, s.log_w);
       }
       for (Sample& s : samples) {
-        if (s.alive && s.log_w < best_log - options.culling_log_threshold) {
+        if (s.alive && !s.weighted &&
+            s.log_w < best_log - options.culling_log_threshold) {
           s.alive = false;
         }
       }
@@ -757,7 +1127,7 @@ Status DpSlam::Impl::Integrate(const std::vector<Beam>& beams,
   run_passes(true);
   int alive = 0;
   for (Sample& s : samples) {
-    s.log_w = 0;
+    if (!s.weighted) s.log_w = s.log_prior;
     alive += s.alive ? 1 : 0;
   }
   step.quick_survivors = alive;
@@ -784,11 +1154,7 @@ Status DpSlam::Impl::Integrate(const std::vector<Beam>& beams,
   step.effective_particles = total_sq > 0 ? 1.0 / total_sq : 0.0;
   step.scoring_ms = MsSince(start);
 
-  // Resampling (Localize): draw the next step's samples from the weights;
-  // each distinct sample drawn becomes a particle, until `particles` of them
-  // are; the remaining draws go to those particles by their weights.
   const auto update_start = std::chrono::steady_clock::now();
-  const int total_samples = options.particles * options.samples_per_particle;
   std::vector<double> cumulative(samples.size());
   double run = 0;
   for (size_t i = 0; i < samples.size(); ++i) {
@@ -800,28 +1166,75 @@ Status DpSlam::Impl::Integrate(const std::vector<Beam>& beams,
     const size_t k = std::upper_bound(cum.begin(), cum.end(), u) - cum.begin();
     return std::min(k, cum.size() - 1);
   };
+  // drawn: each sample's children at the next step; next_weight: its weight
+  // as a particle.
   std::vector<int> drawn(samples.size(), 0);
-  int draws = 0, distinct = 0;
-  const int survivor_draws = std::min(
-      total_samples, options.survivor_draws_per_particle * options.particles);
-  while (draws < survivor_draws && distinct < options.particles) {
-    size_t k = pick(cumulative);
-    while (weight[k] <= 0 && k > 0) --k;  // Never a culled sample.
-    if (drawn[k]++ == 0) ++distinct;
-    ++draws;
-  }
+  std::vector<double> next_weight(weight);
   std::vector<size_t> kept;
-  for (size_t i = 0; i < samples.size(); ++i) {
-    if (drawn[i] > 0) kept.push_back(i);
-  }
-  if (draws < total_samples) {
-    std::vector<double> kept_cum(kept.size());
-    double acc = 0;
-    for (size_t j = 0; j < kept.size(); ++j) {
-      acc += weight[kept[j]];
-      kept_cum[j] = acc;
+  if (adaptive) {
+    const int n = options.particles;
+    step.resampled = step.effective_particles < options.resample_threshold * n;
+    if (step.resampled) {
+      // Systematic resampling: n evenly spaced draws from one uniform.
+      const double u0 = random.Uniform();
+      size_t k = 0;
+      for (int j = 0; j < n; ++j) {
+        const double u = (u0 + j) / n * cumulative.back();
+        while (k + 1 < cumulative.size() &&
+               (cumulative[k] <= u || weight[k] <= 0)) {
+          ++k;
+        }
+        ++drawn[k];
+      }
+      for (size_t i = 0; i < samples.size(); ++i) {
+        next_weight[i] = static_cast<double>(drawn[i]) / n;
+      }
+    } else {
+      // Every sample carries on with its weight; culled ones leave places
+      // that the others fill by weight (their weight is then shared).
+      int places = n;
+      for (size_t i = 0; i < samples.size(); ++i) {
+        if (weight[i] > 0) {
+          drawn[i] = 1;
+          --places;
+        }
+      }
+      for (; places > 0; --places) {
+        size_t k = pick(cumulative);
+        while (weight[k] <= 0 && k > 0) --k;
+        ++drawn[k];
+      }
     }
-    for (; draws < total_samples; ++draws) ++drawn[kept[pick(kept_cum)]];
+    for (size_t i = 0; i < samples.size(); ++i) {
+      if (drawn[i] > 0) kept.push_back(i);
+    }
+  } else {
+    // Resampling (Localize): draw the next step's samples from the weights;
+    // each distinct sample drawn becomes a particle, until `particles` of
+    // them are; the remaining draws go to those particles by their weights.
+    const int total_samples = options.particles * options.samples_per_particle;
+    int draws = 0, distinct = 0;
+    const int survivor_draws = std::min(
+        total_samples, options.survivor_draws_per_particle * options.particles);
+    while (draws < survivor_draws && distinct < options.particles) {
+      size_t k = pick(cumulative);
+      while (weight[k] <= 0 && k > 0) --k;  // Never a culled sample.
+      if (drawn[k]++ == 0) ++distinct;
+      ++draws;
+    }
+    for (size_t i = 0; i < samples.size(); ++i) {
+      if (drawn[i] > 0) kept.push_back(i);
+    }
+    if (draws < total_samples) {
+      std::vector<double> kept_cum(kept.size());
+      double acc = 0;
+      for (size_t j = 0; j < kept.size(); ++j) {
+        acc += weight[kept[j]];
+        kept_cum[j] = acc;
+      }
+      for (; draws < total_samples; ++draws) ++drawn[kept[pick(kept_cum)]];
+    }
+    step.resampled = true;
   }
   step.particles = static_cast<int>(kept.size());
 
@@ -841,7 +1254,7 @@ Status DpSlam::Impl::Integrate(const std::vector<Beam>& beams,
   std::vector<Particle> next;
   next.reserve(kept.size());
   double kept_total = 0;
-  for (size_t k : kept) kept_total += weight[k];
+  for (size_t k : kept) kept_total += next_weight[k];
   best = 0;
   for (size_t j = 0; j < kept.size(); ++j) {
     const Sample& s = samples[kept[j]];
@@ -851,7 +1264,7 @@ Status DpSlam::Impl::Integrate(const std::vector<Beam>& beams,
     p.node = child_count[static_cast<size_t>(s.parent)] == 1
                  ? parent.node
                  : map.CreateChild(parent.node, generation);
-    p.weight = weight[kept[j]] / kept_total;
+    p.weight = next_weight[kept[j]] / kept_total;
     p.children = drawn[kept[j]];
     next.push_back(p);
     if (next[j].weight > next[static_cast<size_t>(best)].weight) {
@@ -1103,15 +1516,15 @@ const DpSlamOptions& DpSlam::options() const { return impl_->options; }
 // ---------------------------------------------------------------- runs
 
 std::string DpSlamSummary::ToString() const {
-  char buffer[512];
+  char buffer[768];
   std::snprintf(
       buffer,
       sizeof(buffer),
       "DP-SLAM: %d scans (%d integrated, %d small motion, %d sparse, %d "
       "without odometry), %d particles x %d samples, %.1f ms per integrated "
       "scan (max %.1f), %.3f s per s of data, effective particles mean %.1f "
-      "(min %.1f), peak memory %.1f MB (%lld nodes, %lld entries, %lld "
-      "cells)",
+      "(min %.1f), %d resamplings, %.1f %% of matches fell back, peak "
+      "memory %.1f MB (%lld nodes, %lld entries, %lld cells)",
       scans,
       integrated,
       skipped_small_motion,
@@ -1124,6 +1537,8 @@ std::string DpSlamSummary::ToString() const {
       data_s > 0 ? total_s / data_s : 0.0,
       mean_effective_particles,
       min_effective_particles,
+      resamplings,
+      100.0 * match_failure_share,
       static_cast<double>(peak_memory.bytes) / 1e6,
       static_cast<long long>(peak_memory.ancestry_nodes),
       static_cast<long long>(peak_memory.map_entries),
@@ -1142,6 +1557,16 @@ DpSlamOptions DepthSurveyDpSlamOptions() {
   return o;
 }
 
+DpSlamOptions ScanMatchDpSlamOptions() {
+  DpSlamOptions o = DepthSurveyDpSlamOptions();
+  o.particles = 100;
+  o.proposal = DpSlamProposal::kScanMatch;
+  o.resampling = DpSlamResampling::kAdaptive;
+  o.beam_stride = 1;
+  o.min_beam_spacing_rad = std::numbers::pi / 180;
+  return o;
+}
+
 StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
                               const std::vector<OdometryPose>& odometry,
                               const Rigid2d& base_T_laser,
@@ -1154,10 +1579,13 @@ StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
   DpSlamRun run;
   DpSlamSummary& summary = run.summary;
   summary.particles = options.particles;
-  summary.samples = options.particles * options.samples_per_particle;
+  summary.samples = options.resampling == DpSlamResampling::kAdaptive
+                        ? options.particles
+                        : options.particles * options.samples_per_particle;
   summary.scans = static_cast<int>(scans.size());
   std::optional<Time> first_t, last_t;
   double ms_sum = 0, neff_sum = 0;
+  int64_t matched = 0, match_failures = 0;
   summary.min_effective_particles = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < scans.size(); ++i) {
     if (cancelled && cancelled()) {
@@ -1176,6 +1604,9 @@ StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
       switch (step->kind) {
         case DpSlamStepKind::kIntegrated:
           ++summary.integrated;
+          summary.resamplings += step->resampled ? 1 : 0;
+          matched += step->matched;
+          match_failures += step->match_failures;
           ms_sum += step->elapsed_ms;
           neff_sum += step->effective_particles;
           summary.min_effective_particles = std::min(
@@ -1211,6 +1642,10 @@ StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
   run.trajectory = slam.BestTrajectory();
   RFS_ASSIGN_OR_RETURN(run.map, slam.BestMap(map_options));
   summary.final_memory = slam.Memory();
+  if (matched + match_failures > 0) {
+    summary.match_failure_share = static_cast<double>(match_failures) /
+                                  static_cast<double>(matched + match_failures);
+  }
   summary.data_s = (*last_t - *first_t).seconds();
   summary.total_s = MsSince(start) / 1000.0;
   if (summary.integrated > 0) {

@@ -93,6 +93,76 @@ struct DpSlamMotionOptions {
   Status Validate() const;
 };
 
+// How each particle's samples are drawn at a step.
+enum class DpSlamProposal {
+  // Through the motion model from the particle's pose (DP-SLAM's own); the
+  // samples are weighted by the scan's likelihood.
+  kOdometry,
+  // The improved proposal of Grisetti, Stachniss, Burgard ("Improved
+  // techniques for grid mapping with Rao-Blackwellized particle filters",
+  // T-RO 23(1), 2007, section IV): the odometry's prediction is refined by
+  // scan matching against the particle's own map (hill climbing on the
+  // QuickScore likelihood), K poses x_j around the match are weighted by
+  // p(z | x_j, m) p(x_j | x_{t-1}, u), and the particle's samples are drawn
+  // from the Gaussian of their weighted mean and covariance; each sample's
+  // weight is eta = sum_j p(z | x_j, m) p(x_j | x_{t-1}, u) (times the
+  // kernel's cell volume, the Riemann sum of the integral). A particle whose
+  // match fails (too far from the prediction, or a flat likelihood) falls
+  // back to kOdometry, as Grisetti et al. do.
+  kScanMatch,
+};
+std::string_view DpSlamProposalName(DpSlamProposal proposal);
+// "odometry", "scan-match"; InvalidArgument otherwise.
+StatusOr<DpSlamProposal> ParseDpSlamProposal(std::string_view text);
+
+// When the particles are resampled.
+enum class DpSlamResampling {
+  // Every step, DP-SLAM's way: particles x samples_per_particle samples,
+  // of which at most `particles` distinct ones drawn by weight survive.
+  kEveryStep,
+  // Only when Kish's effective sample size 1 / sum(w^2) of the particles'
+  // weights falls below resample_threshold x particles (Doucet; GMapping,
+  // Grisetti et al. 2007 section V): each particle draws one sample per
+  // step and carries its weight, multiplied by the sample's likelihood,
+  // from step to step; a resampling draws `particles` times (systematic
+  // resampling) and the weights start even again. Between resamplings every
+  // lineage continues in its own node of the ancestry tree (the merge folds
+  // each single-child chain), so the tree still shares everything the
+  // lineages have in common. samples_per_particle is not used.
+  kAdaptive,
+};
+std::string_view DpSlamResamplingName(DpSlamResampling resampling);
+// "every-step", "adaptive"; InvalidArgument otherwise.
+StatusOr<DpSlamResampling> ParseDpSlamResampling(std::string_view text);
+
+// The scan matching of the kScanMatch proposal.
+struct DpSlamScanMatchOptions {
+  // Hill climbing (GMapping's ScanMatcher::optimize): from the odometry's
+  // prediction, steps of start_step_m and start_step_rad in each of the six
+  // directions while one improves the score, then halved `refinements`
+  // times; at most max_evaluations scores. Larger steps escape worse
+  // predictions; more refinements give a finer match.
+  double start_step_m = 0.05;
+  double start_step_rad = 0.05;
+  int refinements = 4;
+  int max_evaluations = 200;
+  // A match further than this from the prediction is taken for a failure.
+  double max_correction_m = 0.5;
+  double max_correction_rad = 0.35;
+  // The kernel: the 3 x 3 x 3 poses at +-kernel_xy_m and +-kernel_theta_rad
+  // around the match (GMapping's llsamplerange / lasamplerange: 0.01 m,
+  // 0.005 rad); its likelihoods are the full trace's at the match times the
+  // QuickScore's ratio at each pose.
+  double kernel_xy_m = 0.01;
+  double kernel_theta_rad = 0.005;
+  // Floors of the proposal's stds: a likelihood far sharper than the kernel
+  // would leave a degenerate Gaussian.
+  double min_std_m = 0.002;
+  double min_std_rad = 0.001;
+
+  Status Validate() const;
+};
+
 // DP-SLAM 0.1.1's motion model (low.c) for its iRobot ATRV Jr on carpet, the
 // robot of the loop5 log: C mean -0.0107 D_o + 0.0061 T_o, std 0.0630 |D_o| +
 // 2.2992 |T_o|; D mean 0.9577 D_o - 0.1731 T_o, std 0.1560 |D_o| + 1.9924
@@ -139,6 +209,11 @@ struct DpSlamOptions {
   // Every beam_stride-th beam is used (1: all). DP-SLAM is tuned for the
   // SICK's 180 beams; a 682-beam Hokuyo at stride 3 costs the same.
   int beam_stride = 1;
+  // Of those, a beam is used only when its bearing lies at least this far
+  // from the last one used (0: every one): the same angular density for
+  // scanners of 180 and 360 beams (Intel's 1 degree, Freiburg 079's 0.5).
+  // Fewer beams cost proportionally less time and constrain the pose less.
+  double min_beam_spacing_rad = 0.0;
   // A scanner that sweeps its beams in bearing order takes this long per
   // radian (the Mines logs' Hokuyo URG-04LX: 0.1 s per turn, 0.1 / (2 pi)
   // s/rad, 67 ms for its 240 degrees): each return is moved into the laser
@@ -221,6 +296,14 @@ struct DpSlamOptions {
   double blind_overlap_radius_m = 0.3;
   int min_overlap_returns = 12;
   DpSlamMotionOptions motion;
+  DpSlamProposal proposal = DpSlamProposal::kOdometry;
+  DpSlamScanMatchOptions scan_match;
+  DpSlamResampling resampling = DpSlamResampling::kEveryStep;
+  // kAdaptive: resample when the effective sample size falls below this
+  // share of the particles (GMapping: 0.5). Raising it resamples more often
+  // (fewer degenerate particles, faster loss of diversity: a loop closed
+  // late may find its right hypothesis gone); 1 resamples every step.
+  double resample_threshold = 0.5;
   // The lookup window of the map cache reaches this far beyond the sensor's
   // range around the robot (covering the particles' spread); lookups outside
   // it are correct but slower.
@@ -267,6 +350,12 @@ struct DpSlamStep {
   int quick_survivors = 0;  // After the quick culling passes.
   int survivors = 0;        // After the full scoring.
   int particles = 0;        // Distinct samples kept by resampling.
+  // kScanMatch: particles whose samples came from their match, and those
+  // that fell back to the motion model.
+  int matched = 0;
+  int match_failures = 0;
+  // Whether this step resampled (always for kEveryStep).
+  bool resampled = true;
   // Kish's effective sample size of the samples' normalised weights,
   // 1 / sum(w^2): how many samples carried the posterior this step.
   double effective_particles = 0;
@@ -351,6 +440,10 @@ struct DpSlamSummary {
   double max_ms_per_scan = 0;
   double mean_effective_particles = 0;  // Over integrated steps.
   double min_effective_particles = 0;
+  int resamplings = 0;  // Steps that resampled.
+  // kScanMatch: the share of particle proposals that fell back to the
+  // motion model.
+  double match_failure_share = 0;
   DpSlamMemory peak_memory;  // Largest byte count seen after a step.
   DpSlamMemory final_memory;
 
@@ -377,6 +470,10 @@ struct DpSlamRun {
 // 0.05, alpha2 0.01, alpha3 0.03) because that input's heading is already
 // corrected.
 DpSlamOptions DepthSurveyDpSlamOptions();
+// The variant's options with the improved proposal and adaptive resampling
+// (docs/algorithms.md: 100 particles, chosen by measurement on the shared
+// logs).
+DpSlamOptions ScanMatchDpSlamOptions();
 
 // Called after every scan with the fraction of scans done and the stage.
 using DpSlamProgressFn =

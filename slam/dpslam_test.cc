@@ -265,6 +265,82 @@ TEST(DpSlamSyntheticTest, SparseScansOnKnownWallsAreIntegrated) {
   EXPECT_EQ(strict->summary.skipped_sparse, 20);
 }
 
+// Adaptive resampling (N_eff below half the particles): between
+// resamplings every particle carries its weight and draws one sample, so
+// some steps do not resample; the tree still shares (fewer than 2P nodes)
+// and the room loop is tracked; the same seed gives the same run. With the
+// improved proposal, whose weights vary less between particles than the
+// noise-free scans' likelihood of motion-model samples (with the odometry
+// proposal N_eff stays near 4 of 100 and every step resamples).
+TEST(DpSlamSyntheticTest, AdaptiveResamplingCarriesWeights) {
+  const RoomLoop loop = MakeRoomLoop();
+  DpSlamOptions options = RoomOptions();
+  options.particles = 20;
+  options.resampling = DpSlamResampling::kAdaptive;
+  options.proposal = DpSlamProposal::kScanMatch;
+  auto run = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
+  ASSERT_TRUE(run.ok()) << run.status();
+  std::printf("%s\n", run->summary.ToString().c_str());
+  double max_deg = 0;
+  const double max_m = MaxError(run->trajectory, loop.truth, &max_deg);
+  std::printf("adaptive: within %.3f m and %.2f deg\n", max_m, max_deg);
+  // Measured 0.048 m, 0.50 degrees; 90 resamplings in 149 steps.
+  EXPECT_LT(max_m, 0.08);
+  EXPECT_LT(max_deg, 1.0);
+  int quiet = 0;
+  for (const DpSlamStep& step : run->steps) {
+    if (step.kind != DpSlamStepKind::kIntegrated) continue;
+    ASSERT_EQ(step.samples, options.particles);
+    ASSERT_LT(step.memory.ancestry_nodes, 2 * options.particles);
+    if (!step.resampled) {
+      ++quiet;
+      // Without resampling every sample carries on.
+      EXPECT_EQ(step.particles, step.survivors);
+      EXPECT_GE(step.effective_particles, 0.5 * options.particles);
+    } else {
+      EXPECT_LT(step.effective_particles, 0.5 * options.particles);
+    }
+  }
+  EXPECT_GT(quiet, 0);
+  EXPECT_EQ(run->summary.resamplings, 149 - quiet);
+  auto again = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->map.occupancy, run->map.occupancy);
+}
+
+// The improved proposal (Grisetti et al. 2007) tracks the room loop with
+// 5 particles, where DP-SLAM's odometry proposal with as few samples loses
+// it: each particle's sample is drawn around its scan match.
+TEST(DpSlamSyntheticTest, ScanMatchProposalNeedsFewParticles) {
+  const RoomLoop loop = MakeRoomLoop();
+  DpSlamOptions options = RoomOptions();
+  options.particles = 5;
+  options.resampling = DpSlamResampling::kAdaptive;
+  options.proposal = DpSlamProposal::kScanMatch;
+  auto run = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
+  ASSERT_TRUE(run.ok()) << run.status();
+  std::printf("%s\n", run->summary.ToString().c_str());
+  double max_deg = 0;
+  const double max_m = MaxError(run->trajectory, loop.truth, &max_deg);
+  options.proposal = DpSlamProposal::kOdometry;
+  auto plain = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
+  ASSERT_TRUE(plain.ok());
+  double plain_deg = 0;
+  const double plain_m = MaxError(plain->trajectory, loop.truth, &plain_deg);
+  std::printf(
+      "scan-match proposal: within %.3f m and %.2f deg; odometry proposal "
+      "%.3f m, %.2f deg\n",
+      max_m,
+      max_deg,
+      plain_m,
+      plain_deg);
+  // Measured 0.049 m, 0.62 degrees; the odometry proposal 0.180 m, 4.2.
+  EXPECT_LT(max_m, 0.07);
+  EXPECT_LT(max_deg, 1.0);
+  EXPECT_GT(plain_m, 2 * max_m);
+  EXPECT_LT(run->summary.match_failure_share, 0.05);
+}
+
 TEST(DpSlamTest, RefusesBadOptionsAndInput) {
   DpSlamOptions bad;
   bad.particles = 0;
@@ -282,6 +358,17 @@ TEST(DpSlamTest, RefusesBadOptionsAndInput) {
   bad.blind_overlap_radius_m = -0.1;
   EXPECT_EQ(DpSlam::Create(bad, Rigid2d()).status().context(),
             "DpSlamOptions.blind_overlap_radius_m");
+  bad = DpSlamOptions();
+  bad.resample_threshold = 0;
+  EXPECT_EQ(DpSlam::Create(bad, Rigid2d()).status().context(),
+            "DpSlamOptions.resample_threshold");
+  bad = DpSlamOptions();
+  bad.scan_match.kernel_xy_m = 0;
+  EXPECT_EQ(DpSlam::Create(bad, Rigid2d()).status().context(),
+            "DpSlamScanMatchOptions.kernel_xy_m");
+  EXPECT_EQ(ParseDpSlamProposal("icp").status().code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(*ParseDpSlamResampling("adaptive"), DpSlamResampling::kAdaptive);
   bad = DpSlamOptions();
   bad.motion.alpha3_m_per_m = -1;
   EXPECT_EQ(DpSlam::Create(bad, Rigid2d()).status().context(),

@@ -6,16 +6,11 @@
 #include "server/runs/dpslam_variant.h"
 
 #include <algorithm>
-#include <cmath>
-#include <span>
 #include <string>
 #include <vector>
 
-#include "core/image.h"
+#include "server/runs/scan_inputs.h"
 #include "slam/dpslam.h"
-#include "slam/horizon_scan.h"
-#include "slam/image_io.h"
-#include "slam/occupancy_grid.h"
 
 namespace rfs::server::runs {
 namespace {
@@ -43,6 +38,42 @@ std::vector<OptionSpec> DpSlamOptionSpecs() {
        {"auto", "depth", "laser"},
        "Horizon scans from the depth frames, or an imported log's laser "
        "scans; auto takes depth when the survey has RGB-D frames."},
+      {"proposal",
+       Type::kString,
+       std::string(slam::DpSlamProposalName(d.proposal)),
+       0,
+       0,
+       {"odometry", "scan-match"},
+       "How each particle's samples are drawn: through the motion model "
+       "(DP-SLAM's), or around a scan match against the particle's own map "
+       "(Grisetti et al. 2007's improved proposal; fewer particles hold "
+       "large loops, each costs a match)."},
+      {"resampling",
+       Type::kString,
+       std::string(slam::DpSlamResamplingName(d.resampling)),
+       0,
+       0,
+       {"every-step", "adaptive"},
+       "every-step: DP-SLAM's, particles x samples_per_particle samples a "
+       "step; adaptive: one sample a particle, weights carried, resampled "
+       "only when the effective sample size falls below resample_threshold "
+       "x particles (GMapping's)."},
+      {"resample_threshold",
+       Type::kNumber,
+       d.resample_threshold,
+       0.01,
+       1,
+       {},
+       "Adaptive resampling's share of the particles (0.5); raising it "
+       "resamples more often."},
+      {"min_beam_spacing_deg",
+       Type::kNumber,
+       d.min_beam_spacing_rad * 180 / 3.14159265358979323846,
+       0,
+       45,
+       {},
+       "Beams closer in bearing than this to the last one used are skipped "
+       "(0: every beam_stride-th is used)."},
       {"particles",
        Type::kInteger,
        d.particles,
@@ -166,97 +197,6 @@ std::vector<OptionSpec> DpSlamOptionSpecs() {
   };
 }
 
-// The motion input: the named variant run with its default options on the
-// same survey and seed; its progress takes [0, span] of the job's.
-StatusOr<std::vector<OdometryPose>> MotionInput(RunContext& rc,
-                                                const std::string& name,
-                                                double span,
-                                                std::string* summary) {
-  const VariantDefinition* v = BuiltInVariants().Find(name);
-  if (v == nullptr) return InternalError("no built-in variant " + name);
-  RFS_ASSIGN_OR_RETURN(nlohmann::json options,
-                       v->options.Validate(nlohmann::json::object()));
-  RunContext inner{rc.inputs, rc.frames, options, rc.seed, {}, {}, {}};
-  inner.progress = [&rc, span, name](double f, std::string_view stage) {
-    rc.progress(f * span, name + ": " + std::string(stage));
-  };
-  inner.stop_requested = rc.stop_requested;
-  RFS_ASSIGN_OR_RETURN(storage::RunResults r, v->execute(inner));
-  nlohmann::json s = nlohmann::json::parse(r.summary_json, nullptr, false);
-  if (s.is_object() && s.contains("text") && s["text"].is_string()) {
-    *summary = s["text"].get<std::string>();
-  }
-  std::vector<OdometryPose> poses;
-  poses.reserve(r.map_poses.size());
-  for (const storage::RunPose& p : r.map_poses) {
-    poses.push_back({p.t, p.frame_T_base.ToRigid2()});
-  }
-  return poses;
-}
-
-// Horizon scans of every depth frame (base frame), progress in [from, to].
-StatusOr<std::vector<Scan2d>> HorizonScans(RunContext& rc,
-                                           double from,
-                                           double to,
-                                           int* empty_scans) {
-  const SurveyInputs& in = rc.inputs;
-  const ingest::RgbdSensor& sensor = *in.manifest.rgbd;
-  slam::HorizonScanOptions o;
-  o.max_range_m = sensor.max_range_m;
-  o.min_range_m = sensor.min_range_m;
-  RFS_ASSIGN_OR_RETURN(
-      slam::HorizonScanner scanner,
-      slam::HorizonScanner::Create(
-          sensor.depth, sensor.base_T_camera * sensor.camera_T_depth, o));
-  std::vector<Scan2d> scans;
-  scans.reserve(in.frames.size());
-  *empty_scans = 0;
-  for (size_t i = 0; i < in.frames.size(); ++i) {
-    if (rc.stop_requested && rc.stop_requested()) {
-      return CancelledError("dpslam cancelled while making horizon scans");
-    }
-    const storage::StoredFrame& f = in.frames[i];
-    const std::string context = "frame " + std::to_string(f.index);
-    StatusOr<std::string> bytes = rc.frames.Get(f.depth_sha256);
-    if (!bytes.ok()) return bytes.status().WithContext(context);
-    StatusOr<DepthImage> depth = slam::DecodeDepth(
-        std::span<const uint8_t>(
-            reinterpret_cast<const uint8_t*>(bytes->data()), bytes->size()),
-        sensor.depth_scale_m_per_unit);
-    if (!depth.ok()) return depth.status().WithContext(context + ": depth");
-    StatusOr<slam::HorizonScan> h = scanner.Convert(*depth, f.t);
-    if (!h.ok()) return h.status().WithContext(context + ": depth");
-    if (h->stats.beams_with_return == 0) ++*empty_scans;
-    if (!scans.empty() && h->scan.t <= scans.back().t) continue;
-    scans.push_back(std::move(h->scan));
-    rc.progress(from + (to - from) * static_cast<double>(i + 1) /
-                           static_cast<double>(in.frames.size()),
-                "horizon scans");
-  }
-  return scans;
-}
-
-// The map for viewers: unknown mid grey, free white, walls black.
-StatusOr<std::vector<uint8_t>> MapPng(const slam::OccupancyGrid& grid) {
-  RgbImage image;
-  image.width_px = grid.width_cells;
-  image.height_px = grid.height_cells;
-  image.bgr.resize(static_cast<size_t>(image.width_px) * image.height_px * 3);
-  for (int j = 0; j < grid.height_cells; ++j) {
-    for (int i = 0; i < grid.width_cells; ++i) {
-      const float p = grid.at(i, j);
-      const uint8_t v =
-          p < 0 ? 205
-                : static_cast<uint8_t>(std::lround(
-                      255.0 * (1.0 - std::clamp<double>(p, 0.0, 1.0))));
-      // Row j = 0 is the south edge: the image's bottom row.
-      uint8_t* px = image.at(i, grid.height_cells - 1 - j);
-      px[0] = px[1] = px[2] = v;
-    }
-  }
-  return slam::EncodePng(image);
-}
-
 }  // namespace
 
 VariantDefinition DpSlamVariant() {
@@ -269,49 +209,24 @@ VariantDefinition DpSlamVariant() {
       "input; stores the best particle's trajectory and its map.";
   v.options = OptionTable(DpSlamOptionSpecs());
   v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
-    const SurveyInputs& in = rc.inputs;
     const auto get = [&](const char* name) -> const nlohmann::json& {
       return OptionTable::Get(rc.options, name);
     };
-    std::string scans_source = get("scans");
-    if (scans_source == "auto") {
-      scans_source = in.manifest.rgbd && !in.frames.empty() ? "depth"
-                     : !in.scans.empty()                    ? "laser"
-                                                            : "";
-    }
-    if (scans_source.empty() ||
-        (scans_source == "depth" && (!in.manifest.rgbd || in.frames.empty()))) {
-      return FailedPreconditionError(
-          "survey '" + in.survey.id.value() +
-          "' has no RGB-D frames for horizon scans" +
-          (scans_source.empty() ? " and no laser scans" : ""));
-    }
-    if (scans_source == "laser" && in.scans.empty()) {
-      return FailedPreconditionError("survey '" + in.survey.id.value() +
-                                     "' has no laser scans");
-    }
-    // A laser log's robot has no depth frames for the online stage: its
-    // motion input is its own odometry.
-    const std::string motion_name =
-        scans_source == "laser" ? "odometry" : get("motion").get<std::string>();
-    std::string motion_summary;
-    RFS_ASSIGN_OR_RETURN(std::vector<OdometryPose> motion,
-                         MotionInput(rc, motion_name, 0.4, &motion_summary));
-    if (motion.size() < 2) {
-      return FailedPreconditionError("the motion input (" + motion_name +
-                                     ") has fewer than two poses");
-    }
-    std::vector<Scan2d> scans;
-    Rigid2d base_T_laser;
-    int empty_scans = 0;
-    if (scans_source == "depth") {
-      RFS_ASSIGN_OR_RETURN(scans, HorizonScans(rc, 0.4, 0.5, &empty_scans));
-    } else {
-      scans = in.scans;
-      if (in.manifest.laser) base_T_laser = in.manifest.laser->base_T_laser;
-    }
+    RFS_ASSIGN_OR_RETURN(
+        ScanInputs inputs,
+        LoadScanInputs(rc, get("scans"), get("motion").get<std::string>()));
+    const std::vector<OdometryPose>& motion = inputs.motion;
 
     slam::DpSlamOptions o;
+    RFS_ASSIGN_OR_RETURN(
+        o.proposal,
+        slam::ParseDpSlamProposal(get("proposal").get<std::string>()));
+    RFS_ASSIGN_OR_RETURN(
+        o.resampling,
+        slam::ParseDpSlamResampling(get("resampling").get<std::string>()));
+    o.resample_threshold = get("resample_threshold");
+    o.min_beam_spacing_rad = get("min_beam_spacing_deg").get<double>() *
+                             3.14159265358979323846 / 180;
     o.particles = get("particles");
     o.samples_per_particle = get("samples_per_particle");
     o.survivor_draws_per_particle =
@@ -335,9 +250,9 @@ VariantDefinition DpSlamVariant() {
     RFS_RETURN_IF_ERROR(o.Validate());
     RFS_ASSIGN_OR_RETURN(slam::DpSlamRun run,
                          slam::RunDpSlam(
-                             scans,
+                             inputs.scans,
                              motion,
-                             base_T_laser,
+                             inputs.base_T_laser,
                              o,
                              {},
                              [&rc](double f, std::string_view) {
@@ -346,35 +261,7 @@ VariantDefinition DpSlamVariant() {
                              rc.stop_requested));
 
     storage::RunResults r;
-    r.map_poses.reserve(run.trajectory.size());
-    for (size_t i = 0; i < run.trajectory.size(); ++i) {
-      const OdometryPose& p = run.trajectory[i];
-      if (!r.map_poses.empty() && p.t <= r.map_poses.back().t) continue;
-      r.map_poses.push_back(
-          {p.t, Rigid3d::FromRigid2(p.odom_T_base), "dpslam"});
-    }
-    // occupancy.pgm/.yaml for `rfsurvey export map`; the same grid as
-    // map.pgm/.yaml, the names the tiles and the viewer read
-    // (server/tiles/occupancy_tiles.h).
-    for (const char* stem : {"occupancy", "map"}) {
-      slam::Nav2MapOptions nav2;
-      nav2.image_file_name = std::string(stem) + ".pgm";
-      // Scale mode keeps DP-SLAM's stopping probabilities as grey levels: a
-      // wall seen a few times from a narrow depth scan stays below the 0.65
-      // threshold that trinary mode would require to draw it at all.
-      nav2.mode = slam::Nav2MapMode::kScale;
-      RFS_ASSIGN_OR_RETURN(slam::Nav2MapFiles files,
-                           slam::EncodeNav2Map(run.map, nav2));
-      r.artifacts.push_back({std::string(stem) + ".pgm",
-                             "image/x-portable-graymap",
-                             std::move(files.pgm)});
-      r.artifacts.push_back({std::string(stem) + ".yaml",
-                             "application/yaml",
-                             std::move(files.yaml)});
-    }
-    RFS_ASSIGN_OR_RETURN(std::vector<uint8_t> png, MapPng(run.map));
-    r.artifacts.push_back(
-        {"occupancy.png", "image/png", std::string(png.begin(), png.end())});
+    RFS_RETURN_IF_ERROR(StoreScanRun(run.trajectory, run.map, "dpslam", r));
 
     const slam::DpSlamSummary& s = run.summary;
     nlohmann::json neff = nlohmann::json::array();
@@ -385,10 +272,10 @@ VariantDefinition DpSlamVariant() {
     }
     r.summary_json = nlohmann::json{
         {"text", s.ToString()},
-        {"motion_input", motion_name},
-        {"motion_summary", motion_summary},
-        {"scan_source", scans_source},
-        {"empty_scans", empty_scans},
+        {"motion_input", inputs.motion_name},
+        {"motion_summary", inputs.motion_summary},
+        {"scan_source", inputs.scan_source},
+        {"empty_scans", inputs.empty_scans},
         {"particles", s.particles},
         {"samples", s.samples},
         {"scans", s.scans},
@@ -410,6 +297,10 @@ VariantDefinition DpSlamVariant() {
           {"resolution_m", run.map.resolution_m},
           {"origin_x_m", run.map.origin_x_m},
           {"origin_y_m", run.map.origin_y_m}}},
+        {"proposal", slam::DpSlamProposalName(o.proposal)},
+        {"resampling", slam::DpSlamResamplingName(o.resampling)},
+        {"resamplings", s.resamplings},
+        {"match_failure_share", s.match_failure_share},
         {"effective_particles",
          std::move(
              neff)}}.dump();

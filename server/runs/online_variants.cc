@@ -4,6 +4,7 @@
 #include <string>
 
 #include "server/runs/dpslam_variant.h"
+#include "server/runs/graph_variant.h"
 #include "server/runs/qr_variants.h"
 #include "server/runs/rgbd_variant.h"
 #include "server/runs/run_job.h"
@@ -453,13 +454,14 @@ const VariantCatalog& BuiltInVariants() {
                                 OdometryBearingVariant(),
                                 GroundTruthVariant(),
                                 RgbdVariant(),
-                                DpSlamVariant()}) {
+                                DpSlamVariant(),
+                                GraphVariant()}) {
       // A failure is a programmer error: the names are fixed here.
       if (!c->Add(std::move(v)).ok()) std::abort();
     }
     // Every base variant named here also has its `+qr` variant.
     for (const char* base :
-         {"odometry", "odometry+bearing", "rgbd", "dpslam"}) {
+         {"odometry", "odometry+bearing", "rgbd", "dpslam", "graph"}) {
       const VariantDefinition* b = c->Find(base);
       if (b == nullptr || !c->Add(MakeQrVariant(*b)).ok()) std::abort();
     }

@@ -274,7 +274,7 @@ StatusOr<PoseGraphResult> OptimizePoseGraph(const PoseGraph2d& input,
             e.from_T_to, SqrtInformation(e.information));
       }
       ceres::LossFunction* loss =
-          options.robust_edges
+          options.robust_edges || e.robust
               ? MakeLoss(options.robust_loss, options.robust_loss_scale)
                     .release()
               : nullptr;

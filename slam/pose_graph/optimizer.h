@@ -66,8 +66,8 @@ struct PoseGraphOptions {
   // place) far less pull. The scale is in whitened units (sqrt(e^T Omega e)):
   // raising it trusts sightings further from the consensus, lowering it
   // discounts good ones too. Relative edges carry no robust loss unless
-  // robust_edges is set (odometry does not have outliers; loop closures of
-  // a front end might).
+  // robust_edges is set or the edge is marked robust (odometry does not
+  // have outliers; loop closures of a front end might).
   RobustLoss robust_loss = RobustLoss::kCauchy;
   double robust_loss_scale = 2.0;
   bool robust_edges = false;

@@ -44,6 +44,10 @@ struct PoseGraphEdge {
   int64_t to = 0;
   Rigid2d from_T_to;
   Eigen::Matrix3d information = Eigen::Matrix3d::Identity();
+  // The optimiser's robust loss applies to this edge (a loop closure of a
+  // front end, which may be wrong), as it does to every edge with
+  // PoseGraphOptions::robust_edges.
+  bool robust = false;
 };
 
 // An absolute measurement of the body's pose at a time between two nodes (a

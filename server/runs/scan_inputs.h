@@ -1,0 +1,50 @@
+#ifndef RFS_SERVER_RUNS_SCAN_INPUTS_H_
+#define RFS_SERVER_RUNS_SCAN_INPUTS_H_
+
+#include <string>
+#include <vector>
+
+#include "core/records.h"
+#include "core/rigid.h"
+#include "core/status.h"
+#include "server/runs/run_job.h"
+#include "slam/occupancy_grid.h"
+#include "storage/run_store.h"
+
+namespace rfs::server::runs {
+
+// What the scan-matching variants (dpslam, graph) run on: 2D scans (depth
+// horizon scans or an imported log's laser scans) with another variant's
+// trajectory as the motion input.
+struct ScanInputs {
+  std::string scan_source;  // "depth" or "laser".
+  std::string motion_name;  // The variant that gave the motion input.
+  std::string motion_summary;
+  std::vector<OdometryPose> motion;
+  std::vector<Scan2d> scans;
+  Rigid2d base_T_laser;  // Identity for horizon scans.
+  int empty_scans = 0;   // Horizon scans without a return.
+};
+
+// `scans` is "auto" (depth when the survey has RGB-D frames, else laser),
+// "depth" or "laser"; `motion` the variant run first for the motion input
+// (a laser log's is always "odometry": its robot has no camera). Progress
+// takes [0, 0.5] of the job's. Errors: FailedPrecondition when the survey
+// lacks what the choice needs or the motion input has fewer than two
+// poses; the motion variant's and the depth decoding's errors.
+StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
+                                    const std::string& scans,
+                                    const std::string& motion);
+
+// Stores a map-frame trajectory (strictly increasing times) and an
+// occupancy grid as the artifacts the tiles and `export map` read:
+// occupancy.pgm/.yaml and map.pgm/.yaml (nav2 map_server, scale mode) and
+// occupancy.png (unknown grey, free white, walls black).
+Status StoreScanRun(const std::vector<OdometryPose>& trajectory,
+                    const slam::OccupancyGrid& map,
+                    const std::string& source,
+                    storage::RunResults& results);
+
+}  // namespace rfs::server::runs
+
+#endif  // RFS_SERVER_RUNS_SCAN_INPUTS_H_
