@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 #include <memory>
+#include <numbers>
 #include <optional>
 #include <unordered_set>
 
@@ -190,6 +191,11 @@ class GraphSlamBuilder {
   Status InsertIntoSubmap(int submap, int node);
   Rigid2d LocalToGlobal() const;
   Status SearchLoop(int node, int submap);
+  // Whether the scan fits nearly as well beside the match (see
+  // GraphSlamLoopOptions::ambiguity_ratio).
+  bool IsAmbiguous(const ProbabilityGrid& grid,
+                   const Points& points,
+                   const Rigid2d& grid_T_base) const;
   Status Optimize(int iterations);
   PoseGraph2d BuildGraph() const;
   Status CheckExtent(const Rigid2d& pose) const;
@@ -252,16 +258,13 @@ StatusOr<Rigid2d> GraphSlamBuilder::MatchLocal(const Points& points,
   ceres.translation_weight = o_.local.translation_weight;
   ceres.rotation_weight = o_.local.rotation_weight;
   ceres.max_iterations = o_.local.max_iterations;
-  // As Cartographer's local SLAM: the translation is held to the
-  // prediction (along a corridor the scan cannot tell, the odometry can),
-  // the rotation to the correlative match.
+  // Held to the prediction (Cartographer holds the rotation to the
+  // correlative match instead): along a corridor the scan cannot tell the
+  // position and a narrow depth scan barely the heading, the motion input
+  // can; the weights set how much.
   RFS_ASSIGN_OR_RETURN(
       internal::CeresMatchResult r,
-      internal::CeresRefine(submap.grid,
-                            points,
-                            start,
-                            Rigid2d(predicted.translation(), start.theta()),
-                            ceres));
+      internal::CeresRefine(submap.grid, points, start, predicted, ceres));
   return r.grid_T_base;
 }
 
@@ -337,9 +340,47 @@ Status GraphSlamBuilder::SearchLoop(int n, int s) {
                                              found->grid_T_base,
                                              found->grid_T_base,
                                              ceres));
+  ++summary_.loop_matches;
+  if (IsAmbiguous(submap.grid, node.loop_points, refined.grid_T_base)) {
+    ++summary_.loop_ambiguous;
+    return Status::Ok();
+  }
   constraints_.push_back(
       {s, n, submap.local_pose.inverse() * refined.grid_T_base, true});
   return Status::Ok();
+}
+
+bool GraphSlamBuilder::IsAmbiguous(const ProbabilityGrid& grid,
+                                   const Points& points,
+                                   const Rigid2d& grid_T_base) const {
+  if (!(o_.loop.ambiguity_ratio < 1)) return false;
+  const auto score = [&](const Rigid2d& pose) {
+    double sum = 0;
+    for (const Eigen::Vector2d& p : points) {
+      const Eigen::Vector2i c = grid.CellOf(pose * p);
+      sum += grid.Probability(c.x(), c.y());
+    }
+    return sum / static_cast<double>(std::max<size_t>(1, points.size()));
+  };
+  const double best = score(grid_T_base);
+  const double d = o_.loop.ambiguity_shift_m;
+  const double a = o_.loop.ambiguity_turn_rad;
+  for (const Rigid2d& shift : {Rigid2d(d, 0, 0),
+                               Rigid2d(-d, 0, 0),
+                               Rigid2d(0, d, 0),
+                               Rigid2d(0, -d, 0)}) {
+    // Shifted in the submap's axes, turned about the scan's origin.
+    const Rigid2d shifted(grid_T_base.translation() + shift.translation(),
+                          grid_T_base.theta());
+    if (score(shifted) >= o_.loop.ambiguity_ratio * best) return true;
+  }
+  for (double turn : {a, -a}) {
+    if (score(grid_T_base * Rigid2d(0, 0, turn)) >=
+        o_.loop.ambiguity_ratio * best) {
+      return true;
+    }
+  }
+  return false;
 }
 
 Status GraphSlamBuilder::InsertNode(Time t,
@@ -718,6 +759,12 @@ Status GraphSlamLoopOptions::Validate() const {
   RFS_RETURN_IF_ERROR(
       Positive(constraint_rotation_weight, p + "constraint_rotation_weight"));
   RFS_RETURN_IF_ERROR(Positive(huber_scale, p + "huber_scale"));
+  RFS_RETURN_IF_ERROR(NonNegative(ambiguity_shift_m, p + "ambiguity_shift_m"));
+  RFS_RETURN_IF_ERROR(
+      NonNegative(ambiguity_turn_rad, p + "ambiguity_turn_rad"));
+  if (!(ambiguity_ratio > 0) || ambiguity_ratio > 1) {
+    return InvalidArgumentError("must be within (0, 1]", p + "ambiguity_ratio");
+  }
   RFS_RETURN_IF_ERROR(NonNegative(max_residual_m, p + "max_residual_m"));
   RFS_RETURN_IF_ERROR(NonNegative(max_residual_rad, p + "max_residual_rad"));
   return Status::Ok();
@@ -761,23 +808,22 @@ Status GraphSlamOptions::Validate() const {
 
 GraphSlamOptions DepthSurveyGraphSlamOptions() {
   GraphSlamOptions o;
-  o.local.max_range_m = 5.5;
-  o.local.match_min_points = 1000;
-  o.local.scans_per_submap = 35;
-  o.loop.min_points = 1000;
-  o.loop.linear_window_m = 3.0;
+  o.local.translation_weight = 40;
+  o.local.rotation_weight = 40;
+  o.loop.linear_window_m = 1.5;
+  o.loop.angular_window_rad = 10 * std::numbers::pi / 180;
   return o;
 }
 
 std::string GraphSlamSummary::ToString() const {
-  char buffer[512];
+  char buffer[640];
   std::snprintf(buffer,
                 sizeof(buffer),
                 "graph SLAM: %d scans (%d matched, %d sparse, %d without "
                 "odometry), %d nodes, %d submaps, %d loop closures of %d "
-                "searches (%d rejected), %d solves; local %.1f s, loop %.1f "
-                "s, optimisation %.1f s; %.3f s per s of data, peak grids "
-                "%.1f MB",
+                "searches (%d matches, %d ambiguous, %d rejected), %d solves; "
+                "local %.1f s, loop %.1f s, optimisation %.1f s; %.3f s per s "
+                "of data, peak grids %.1f MB",
                 scans,
                 matched,
                 skipped_sparse,
@@ -786,6 +832,8 @@ std::string GraphSlamSummary::ToString() const {
                 submaps,
                 loop_closures,
                 loop_searches,
+                loop_matches,
+                loop_ambiguous,
                 loop_rejected,
                 optimizations,
                 local_s,

@@ -136,6 +136,15 @@ struct GraphSlamLoopOptions {
   double constraint_translation_weight = 50.0;
   double constraint_rotation_weight = 100.0;
   double huber_scale = 3.0;
+  // A match is ambiguous, and not used, when the scan placed
+  // ambiguity_shift_m to either side along x or y of the submap (or turned
+  // by ambiguity_turn_rad) still scores at least ambiguity_ratio of the
+  // match's score: a corridor's walls fit anywhere along it, and a narrow
+  // depth scan's few walls fit in many places. 1 turns the check off;
+  // lowering it rejects more.
+  double ambiguity_shift_m = 0.25;
+  double ambiguity_turn_rad = 0.05;
+  double ambiguity_ratio = 0.95;
   // After a solve, a loop closure whose measured pose the optimum misses by
   // more than this is removed and the graph solved again (0: keep all).
   double max_residual_m = 0.5;
@@ -186,10 +195,14 @@ struct GraphSlamOptions {
   Status Validate() const;
 };
 
-// The options for depth horizon scans (variant `graph`, docs/algorithms.md):
-// the Kinect's 5.5 m range and 57-degree field of view give about a tenth of
-// a laser's points, so matching keeps all of them, submaps are built from
-// fewer nodes, and loop closure searches a smaller window.
+// The options for depth horizon scans with odometry+bearing as the motion
+// input (variant `graph`, docs/algorithms.md): the local match is held to
+// the prediction 40 per metre and per radian (odometry+bearing's heading is
+// good, and a 57-degree scan barely fixes one: with the laser defaults the
+// simulated survey's ATE is 0.75 m instead of 0.09 m without loop closure),
+// and loop closure searches 1.5 m and 10 degrees around the estimate (a
+// narrow scan of a corridor fits in many places: with 7 m and 30 degrees
+// false closures brought it to 0.67 m).
 GraphSlamOptions DepthSurveyGraphSlamOptions();
 
 struct GraphSlamSummary {
@@ -199,9 +212,11 @@ struct GraphSlamSummary {
   int skipped_outside_odometry = 0;
   int nodes = 0;
   int submaps = 0;
-  int loop_searches = 0;  // Branch-and-bound searches run.
-  int loop_closures = 0;  // Constraints kept at the end.
-  int loop_rejected = 0;  // Removed after a solve (max_residual_*).
+  int loop_searches = 0;   // Branch-and-bound searches run.
+  int loop_matches = 0;    // Searches that found a match above min_score.
+  int loop_ambiguous = 0;  // Matches refused as ambiguous.
+  int loop_closures = 0;   // Constraints kept at the end.
+  int loop_rejected = 0;   // Removed after a solve (max_residual_*).
   int optimizations = 0;
   double data_s = 0;
   double local_s = 0;     // Matching and insertion (wall time).

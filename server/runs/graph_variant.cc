@@ -4,6 +4,7 @@
 // optimised pose, the pose graph (g2o) and a summary.
 #include "server/runs/graph_variant.h"
 
+#include <cstdio>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -18,8 +19,24 @@ namespace {
 using Type = OptionSpec::Type;
 constexpr double kDeg = std::numbers::pi / 180;
 
+// The options whose default depends on the scan source: -1 takes the
+// laser defaults (slam::GraphSlamOptions) or the depth ones
+// (slam::DepthSurveyGraphSlamOptions).
+constexpr double kFromSource = -1;
+
 std::vector<OptionSpec> GraphOptionSpecs() {
   const slam::GraphSlamOptions d;
+  const slam::GraphSlamOptions depth = slam::DepthSurveyGraphSlamOptions();
+  const auto by_source = [](double laser, double depth_value) {
+    char buffer[128];
+    std::snprintf(buffer,
+                  sizeof(buffer),
+                  " -1 (default): %g for laser scans, %g for depth horizon "
+                  "scans.",
+                  laser,
+                  depth_value);
+    return std::string(buffer);
+  };
   return {
       {"motion",
        Type::kString,
@@ -99,19 +116,22 @@ std::vector<OptionSpec> GraphOptionSpecs() {
        "Its window in heading."},
       {"translation_weight",
        Type::kNumber,
-       d.local.translation_weight,
-       0,
+       kFromSource,
+       -1,
        1000,
        {},
        "Ceres's pull towards the predicted position (per metre); raising it "
-       "trusts the motion input over the map."},
+       "trusts the motion input over the map." +
+           by_source(d.local.translation_weight,
+                     depth.local.translation_weight)},
       {"rotation_weight",
        Type::kNumber,
-       d.local.rotation_weight,
-       0,
+       kFromSource,
+       -1,
        1000,
        {},
-       "Ceres's pull towards the correlative match's heading (per radian)."},
+       "Ceres's pull towards the predicted heading (per radian)." +
+           by_source(d.local.rotation_weight, depth.local.rotation_weight)},
       {"loop.sampling_ratio",
        Type::kNumber,
        d.loop.sampling_ratio,
@@ -129,18 +149,21 @@ std::vector<OptionSpec> GraphOptionSpecs() {
        "Only submaps this near the node's current estimate are searched."},
       {"loop.linear_window_m",
        Type::kNumber,
-       d.loop.linear_window_m,
-       0,
+       kFromSource,
+       -1,
        50,
        {},
-       "The branch-and-bound window in position."},
+       "The branch-and-bound window in position." +
+           by_source(d.loop.linear_window_m, depth.loop.linear_window_m)},
       {"loop.angular_window_deg",
        Type::kNumber,
-       d.loop.angular_window_rad / kDeg,
-       0,
+       kFromSource,
+       -1,
        180,
        {},
-       "The branch-and-bound window in heading."},
+       "The branch-and-bound window in heading." +
+           by_source(d.loop.angular_window_rad / kDeg,
+                     depth.loop.angular_window_rad / kDeg)},
       {"loop.min_score",
        Type::kNumber,
        d.loop.min_score,
@@ -178,7 +201,13 @@ VariantDefinition GraphVariant() {
     RFS_ASSIGN_OR_RETURN(
         ScanInputs inputs,
         LoadScanInputs(rc, get("scans"), get("motion").get<std::string>()));
-    slam::GraphSlamOptions o;
+    slam::GraphSlamOptions o = inputs.scan_source == "depth"
+                                   ? slam::DepthSurveyGraphSlamOptions()
+                                   : slam::GraphSlamOptions();
+    const auto set = [&](const char* name, double& field, double scale) {
+      const double v = get(name);
+      if (v != kFromSource) field = v * scale;
+    };
     o.local.resolution_m = get("resolution_m");
     o.local.scans_per_submap = get("scans_per_submap");
     o.local.max_range_m = get("max_range_m");
@@ -188,13 +217,12 @@ VariantDefinition GraphVariant() {
     o.local.search_linear_window_m = get("search_linear_window_m");
     o.local.search_angular_window_rad =
         get("search_angular_window_deg").get<double>() * kDeg;
-    o.local.translation_weight = get("translation_weight");
-    o.local.rotation_weight = get("rotation_weight");
+    set("translation_weight", o.local.translation_weight, 1.0);
+    set("rotation_weight", o.local.rotation_weight, 1.0);
     o.loop.sampling_ratio = get("loop.sampling_ratio");
     o.loop.max_distance_m = get("loop.max_distance_m");
-    o.loop.linear_window_m = get("loop.linear_window_m");
-    o.loop.angular_window_rad =
-        get("loop.angular_window_deg").get<double>() * kDeg;
+    set("loop.linear_window_m", o.loop.linear_window_m, 1.0);
+    set("loop.angular_window_deg", o.loop.angular_window_rad, kDeg);
     o.loop.min_score = get("loop.min_score");
     o.optimize_every_nodes = get("optimize_every_nodes");
     o.initial_map_T_base = inputs.motion.front().odom_T_base;
