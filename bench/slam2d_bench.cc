@@ -92,10 +92,14 @@ double Take(const Overrides& o, const std::string& key, double fallback) {
 }
 
 // DP-SLAM as the `dpslam` variant runs it on an imported laser log (its
-// defaults, slam::DepthSurveyDpSlamOptions), with overrides.
+// defaults, slam::LaserLogDpSlamOptions), or with the improved proposal
+// (slam::ScanMatchDpSlamOptions: the variant with {"proposal":
+// "scan-match", "resampling": "adaptive", "particles": 100, "beam_stride":
+// 1, "min_beam_spacing_deg": 1, "min_travel_m": 0.3, "min_turn_rad":
+// 0.15}), with overrides.
 rfs::slam::DpSlamOptions DpSlamOptionsFor(const std::string& variant,
                                           const Overrides& o) {
-  rfs::slam::DpSlamOptions d = rfs::slam::DepthSurveyDpSlamOptions();
+  rfs::slam::DpSlamOptions d = rfs::slam::LaserLogDpSlamOptions();
   if (variant == "dpslam-scan-match") {
     d = rfs::slam::ScanMatchDpSlamOptions();
   }
@@ -211,6 +215,14 @@ int Child(const std::string& log_name,
   if (!log.ok()) {
     std::fprintf(stderr, "%s\n", log.status().ToString().c_str());
     return 1;
+  }
+  // For exploring: only the log's first max_scans scans.
+  if (const double max_scans = Take(overrides, "max_scans", 0);
+      max_scans > 0 && max_scans < static_cast<double>(log->scans.size())) {
+    log->scans.resize(static_cast<size_t>(max_scans));
+    const rfs::Time end = log->scans.back().t;
+    std::erase_if(log->ground_truth,
+                  [&](const rfs::GroundTruthPose& p) { return p.t > end; });
   }
   std::ofstream o(out);
   std::vector<rfs::OdometryPose> trajectory;

@@ -208,6 +208,10 @@ Status DpSlamScanMatchOptions::Validate() const {
     return InvalidArgumentError("must be within [1, 100000]",
                                 "DpSlamScanMatchOptions.max_evaluations");
   }
+  if (match_beam_stride < 1 || match_beam_stride > 100) {
+    return InvalidArgumentError("must be within [1, 100]",
+                                "DpSlamScanMatchOptions.match_beam_stride");
+  }
   RFS_RETURN_IF_ERROR(
       Positive(max_correction_m, "DpSlamScanMatchOptions.max_correction_m"));
   RFS_RETURN_IF_ERROR(Positive(max_correction_rad,
@@ -699,7 +703,10 @@ double DpSlam::Impl::EndpointScore(const Rigid2d& map_T_base,
   const double sigma = options.range_std_m * cells_per_m;
   const double inv_two_var = 0.5 / (sigma * sigma);
   double total = 0;
-  for (const Beam& b : beams) {
+  const size_t stride =
+      static_cast<size_t>(options.scan_match.match_beam_stride);
+  for (size_t k = 0; k < beams.size(); k += stride) {
+    const Beam& b = beams[k];
     if (!b.hit) continue;
     const double c = s.cos_l * b.cos_b - s.sin_l * b.sin_b;
     const double sn = s.sin_l * b.cos_b + s.cos_l * b.sin_b;
@@ -735,15 +742,15 @@ DpSlam::Impl::Proposal DpSlam::Impl::ProposeByMatching(
   const DpSlamScanMatchOptions& o = options.scan_match;
   Proposal out;
   const Rigid2d predicted = from * odom_step;
-  // Hill climbing on GMapping's score, coarse to fine: the first levels
-  // search the walls in a wider kernel (3, 2 cells) for a basin that reaches
-  // them from a poor prediction.
+  // Hill climbing on GMapping's score, coarse to fine: the first level
+  // searches the walls in a wider kernel (2 cells, GMapping's kernelSize 1
+  // after it) for a basin that reaches them from a poor prediction.
   Rigid2d best = predicted;
   double best_score = 0;
   int evaluations = 0;
   double step_m = o.start_step_m, step_rad = o.start_step_rad;
   for (int level = 0; level <= o.refinements; ++level) {
-    const int kernel = std::max(1, 3 - level);
+    const int kernel = level == 0 ? 2 : 1;
     best_score = EndpointScore(best, ordinal, beams, kernel);
     ++evaluations;
     bool improved = true;
@@ -1557,6 +1564,16 @@ DpSlamOptions DepthSurveyDpSlamOptions() {
   return o;
 }
 
+DpSlamOptions LaserLogDpSlamOptions() {
+  DpSlamOptions o = DepthSurveyDpSlamOptions();
+  o.samples_per_particle = 5;
+  o.survivor_draws_per_particle = 5;
+  o.culling_log_threshold = 8;
+  o.min_travel_m = 0.1;
+  o.min_turn_rad = 0.05;
+  return o;
+}
+
 DpSlamOptions ScanMatchDpSlamOptions() {
   DpSlamOptions o = DepthSurveyDpSlamOptions();
   o.particles = 100;
@@ -1564,6 +1581,11 @@ DpSlamOptions ScanMatchDpSlamOptions() {
   o.resampling = DpSlamResampling::kAdaptive;
   o.beam_stride = 1;
   o.min_beam_spacing_rad = std::numbers::pi / 180;
+  // Integrated after 0.3 m or 0.15 rad (GMapping: 1 m, 0.5 rad): each
+  // step matches every particle, and the Freiburg log's 4.5 scans a second
+  // at walking speed would make 4218 steps.
+  o.min_travel_m = 0.3;
+  o.min_turn_rad = 0.15;
   return o;
 }
 

@@ -146,6 +146,10 @@ struct DpSlamScanMatchOptions {
   double start_step_rad = 0.05;
   int refinements = 4;
   int max_evaluations = 200;
+  // The hill climb scores every match_beam_stride-th of the filter's beams
+  // (the kernel and the weight use them all). 2 halves the climb's time,
+  // and lost Intel's big loop (mean relative error 0.125 m against 0.046).
+  int match_beam_stride = 1;
   // A match further than this from the prediction is taken for a failure.
   double max_correction_m = 0.5;
   double max_correction_rad = 0.35;
@@ -470,6 +474,15 @@ struct DpSlamRun {
 // 0.05, alpha2 0.01, alpha3 0.03) because that input's heading is already
 // corrected.
 DpSlamOptions DepthSurveyDpSlamOptions();
+// The same for an imported laser log's scans (the variant with scans
+// `laser`), chosen by measurement on Freiburg 079 for speed without loss
+// of accuracy (docs/algorithms.md, "DP-SLAM's speed"): 5 samples per
+// particle and a cull at 8 nats below the best (the release: 10 and 13; a
+// sample that far behind after a pass weighs under 3e-4 of the best and is
+// almost never drawn), integrated after 0.1 m or 0.05 rad (0.05 m, 0.03
+// rad). On the depth survey the same change cost accuracy (ATE 0.191 m
+// against 0.145 m), so the depth options keep the release's.
+DpSlamOptions LaserLogDpSlamOptions();
 // The variant's options with the improved proposal and adaptive resampling
 // (docs/algorithms.md: 100 particles, chosen by measurement on the shared
 // logs).

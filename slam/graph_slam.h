@@ -71,8 +71,11 @@ struct GraphSlamLocalOptions {
   // The motion filter (Cartographer: 0.2 m, 1 degree, 5 s): a scan becomes a
   // node after this much motion or time since the last node. Raising them
   // gives fewer nodes (faster loop closure and optimisation, coarser maps).
+  // 5 degrees rather than 1: Freiburg 079's robot turns 3 degrees a scan,
+  // and 1 degree made nearly every scan a node (3480 of 4791) for no gain
+  // in accuracy.
   double min_travel_m = 0.2;
-  double min_turn_rad = 0.0175;
+  double min_turn_rad = 0.0873;
   double max_interval_s = 5.0;
   // The real-time correlative search before Ceres (off: Ceres starts at the
   // prediction): a window of linear_window_m and angular_window_rad, scores
@@ -112,18 +115,21 @@ struct GraphSlamLoopOptions {
   // The branch-and-bound window around the current estimate and its depth
   // (Cartographer: 7 m, 30 degrees, 7 levels); a match must score at least
   // min_score (mean probability of the scan's points, Cartographer 0.55).
-  double linear_window_m = 7.0;
+  // 3 m: the estimate is solved every optimize_every_nodes nodes and stays
+  // within a metre or so of where a closure puts it; 7 m cost twice the
+  // search time on Freiburg 079 for the same closures.
+  double linear_window_m = 3.0;
   double angular_window_rad = 0.5236;
   int branch_and_bound_depth = 7;
   double min_score = 0.55;
   // The scan's points for loop closure (Cartographer's
   // loop_closure_adaptive_voxel_filter: 0.9 m, 100 points), those within
-  // max_range_m of the robot (Cartographer: 50 m). The search's angular
-  // step is set by the farthest point (one cell of motion there): nearer
-  // points make fewer, coarser angles, a faster search.
+  // max_range_m of the robot (Cartographer: 50 m; 15 m here). The search's
+  // angular step is set by the farthest point (one cell of motion there):
+  // nearer points make fewer, coarser angles, a faster search.
   double max_voxel_m = 0.9;
   int min_points = 100;
-  double max_range_m = 50.0;
+  double max_range_m = 15.0;
   // The refinement of a match (Cartographer: 20, 10, 1).
   double occupied_space_weight = 20.0;
   double translation_weight = 10.0;

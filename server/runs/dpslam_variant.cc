@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "server/runs/scan_inputs.h"
@@ -17,9 +18,12 @@ namespace {
 
 using Type = OptionSpec::Type;
 
-// Defaults for a depth survey (slam::DepthSurveyDpSlamOptions).
+// Defaults for a depth survey (slam::DepthSurveyDpSlamOptions); those that
+// differ for a laser log's scans (slam::LaserLogDpSlamOptions) default to
+// kFromScanSource.
 std::vector<OptionSpec> DpSlamOptionSpecs() {
   const slam::DpSlamOptions d = slam::DepthSurveyDpSlamOptions();
+  const slam::DpSlamOptions laser = slam::LaserLogDpSlamOptions();
   return {
       {"motion",
        Type::kString,
@@ -84,11 +88,23 @@ std::vector<OptionSpec> DpSlamOptionSpecs() {
        "time grows about linearly with it."},
       {"samples_per_particle",
        Type::kInteger,
-       d.samples_per_particle,
-       1,
+       kFromScanSource,
+       -1,
        100,
        {},
-       "Proposal samples per particle (the release: 10)."},
+       "Proposal samples per particle (the release: 10)." +
+           FromScanSourceText(laser.samples_per_particle,
+                              d.samples_per_particle)},
+      {"culling_log_threshold",
+       Type::kNumber,
+       kFromScanSource,
+       -1,
+       100,
+       {},
+       "Samples this far (log-likelihood) below the best after a scoring "
+       "pass are dropped (the release: 13); lower is faster and riskier." +
+           FromScanSourceText(laser.culling_log_threshold,
+                              d.culling_log_threshold)},
       {"cell_size_m",
        Type::kNumber,
        d.cell_size_m,
@@ -182,18 +198,20 @@ std::vector<OptionSpec> DpSlamOptionSpecs() {
        "deg)."},
       {"min_travel_m",
        Type::kNumber,
-       d.min_travel_m,
-       0,
+       kFromScanSource,
+       -1,
        10,
        {},
-       "A scan is integrated once the odometry moved this far..."},
+       "A scan is integrated once the odometry moved this far..." +
+           FromScanSourceText(laser.min_travel_m, d.min_travel_m)},
       {"min_turn_rad",
        Type::kNumber,
-       d.min_turn_rad,
-       0,
+       kFromScanSource,
+       -1,
        3.2,
        {},
-       "...or turned this much since the last integrated scan."},
+       "...or turned this much since the last integrated scan." +
+           FromScanSourceText(laser.min_turn_rad, d.min_turn_rad)},
   };
 }
 
@@ -217,7 +235,17 @@ VariantDefinition DpSlamVariant() {
         LoadScanInputs(rc, get("scans"), get("motion").get<std::string>()));
     const std::vector<OdometryPose>& motion = inputs.motion;
 
-    slam::DpSlamOptions o;
+    // Options the table does not expose, and those left at
+    // kFromScanSource, keep the scan source's values.
+    slam::DpSlamOptions o = inputs.scan_source == "laser"
+                                ? slam::LaserLogDpSlamOptions()
+                                : slam::DepthSurveyDpSlamOptions();
+    const auto set = [&](const char* name, auto& field) {
+      const double v = get(name);
+      if (v != kFromScanSource) {
+        field = static_cast<std::remove_reference_t<decltype(field)>>(v);
+      }
+    };
     RFS_ASSIGN_OR_RETURN(
         o.proposal,
         slam::ParseDpSlamProposal(get("proposal").get<std::string>()));
@@ -228,9 +256,9 @@ VariantDefinition DpSlamVariant() {
     o.min_beam_spacing_rad = get("min_beam_spacing_deg").get<double>() *
                              3.14159265358979323846 / 180;
     o.particles = get("particles");
-    o.samples_per_particle = get("samples_per_particle");
-    o.survivor_draws_per_particle =
-        std::min(o.survivor_draws_per_particle, o.samples_per_particle);
+    set("samples_per_particle", o.samples_per_particle);
+    o.survivor_draws_per_particle = o.samples_per_particle;
+    set("culling_log_threshold", o.culling_log_threshold);
     o.cell_size_m = get("cell_size_m");
     o.range_std_m = get("range_std_m");
     o.beam_stride = get("beam_stride");
@@ -243,8 +271,8 @@ VariantDefinition DpSlamVariant() {
     o.motion.alpha3_m_per_m = get("motion_noise.alpha3_m_per_m");
     o.motion.alpha4_m_per_rad = get("motion_noise.alpha4_m_per_rad");
     o.motion.min_rotation_std_rad = get("motion_noise.min_rotation_std_rad");
-    o.min_travel_m = get("min_travel_m");
-    o.min_turn_rad = get("min_turn_rad");
+    set("min_travel_m", o.min_travel_m);
+    set("min_turn_rad", o.min_turn_rad);
     o.initial_map_T_base = motion.front().odom_T_base;
     o.seed = static_cast<uint64_t>(rc.seed);
     RFS_RETURN_IF_ERROR(o.Validate());

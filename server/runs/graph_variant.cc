@@ -4,7 +4,6 @@
 // optimised pose, the pose graph (g2o) and a summary.
 #include "server/runs/graph_variant.h"
 
-#include <cstdio>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -19,24 +18,13 @@ namespace {
 using Type = OptionSpec::Type;
 constexpr double kDeg = std::numbers::pi / 180;
 
-// The options whose default depends on the scan source: -1 takes the
-// laser defaults (slam::GraphSlamOptions) or the depth ones
+// The options whose default depends on the scan source (kFromScanSource)
+// take the laser defaults (slam::GraphSlamOptions) or the depth ones
 // (slam::DepthSurveyGraphSlamOptions).
-constexpr double kFromSource = -1;
-
 std::vector<OptionSpec> GraphOptionSpecs() {
   const slam::GraphSlamOptions d;
   const slam::GraphSlamOptions depth = slam::DepthSurveyGraphSlamOptions();
-  const auto by_source = [](double laser, double depth_value) {
-    char buffer[128];
-    std::snprintf(buffer,
-                  sizeof(buffer),
-                  " -1 (default): %g for laser scans, %g for depth horizon "
-                  "scans.",
-                  laser,
-                  depth_value);
-    return std::string(buffer);
-  };
+  const auto by_source = FromScanSourceText;
   return {
       {"motion",
        Type::kString,
@@ -116,7 +104,7 @@ std::vector<OptionSpec> GraphOptionSpecs() {
        "Its window in heading."},
       {"translation_weight",
        Type::kNumber,
-       kFromSource,
+       kFromScanSource,
        -1,
        1000,
        {},
@@ -126,7 +114,7 @@ std::vector<OptionSpec> GraphOptionSpecs() {
                      depth.local.translation_weight)},
       {"rotation_weight",
        Type::kNumber,
-       kFromSource,
+       kFromScanSource,
        -1,
        1000,
        {},
@@ -149,7 +137,7 @@ std::vector<OptionSpec> GraphOptionSpecs() {
        "Only submaps this near the node's current estimate are searched."},
       {"loop.linear_window_m",
        Type::kNumber,
-       kFromSource,
+       kFromScanSource,
        -1,
        50,
        {},
@@ -157,7 +145,7 @@ std::vector<OptionSpec> GraphOptionSpecs() {
            by_source(d.loop.linear_window_m, depth.loop.linear_window_m)},
       {"loop.angular_window_deg",
        Type::kNumber,
-       kFromSource,
+       kFromScanSource,
        -1,
        180,
        {},
@@ -206,7 +194,7 @@ VariantDefinition GraphVariant() {
                                    : slam::GraphSlamOptions();
     const auto set = [&](const char* name, double& field, double scale) {
       const double v = get(name);
-      if (v != kFromSource) field = v * scale;
+      if (v != kFromScanSource) field = v * scale;
     };
     o.local.resolution_m = get("resolution_m");
     o.local.scans_per_submap = get("scans_per_submap");

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <span>
 
 #include "core/image.h"
@@ -146,6 +147,17 @@ StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
     if (in.manifest.laser) out.base_T_laser = in.manifest.laser->base_T_laser;
   }
   return out;
+}
+
+std::string FromScanSourceText(double laser, double depth) {
+  char buffer[128];
+  std::snprintf(
+      buffer,
+      sizeof(buffer),
+      " -1 (default): %g for laser scans, %g for depth horizon scans.",
+      laser,
+      depth);
+  return buffer;
 }
 
 Status StoreScanRun(const std::vector<OdometryPose>& trajectory,

@@ -36,6 +36,14 @@ StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
                                     const std::string& scans,
                                     const std::string& motion);
 
+// The value of a numeric option whose default depends on the scan source
+// (laser scans or depth horizon scans): the variant takes it from its
+// laser or depth option set.
+inline constexpr double kFromScanSource = -1;
+// " -1 (default): L for laser scans, D for depth horizon scans.", for the
+// option's description.
+std::string FromScanSourceText(double laser, double depth);
+
 // Stores a map-frame trajectory (strictly increasing times) and an
 // occupancy grid as the artifacts the tiles and `export map` read:
 // occupancy.pgm/.yaml and map.pgm/.yaml (nav2 map_server, scale mode) and
