@@ -1,5 +1,6 @@
 #include "server/api/viewer_api.h"
 
+#include <spdlog/spdlog.h>
 #include <sys/stat.h>
 
 #include <charconv>
@@ -270,18 +271,27 @@ struct ViewerApi::Impl {
     struct stat st {};
     if (options.web_dir.empty() || ::stat(file.c_str(), &st) != 0 ||
         !S_ISREG(st.st_mode)) {
-      if (vendor) {
+      // Where the viewer lives is the operator's business, not the client's:
+      // the log says it.
+      if (vendor && !fs::is_directory(options.web_dir / "vendor" / "leaflet")) {
+        // Once: a client asking again and again must not fill the log.
+        static std::once_flag warned;
+        std::call_once(warned, [&] {
+          spdlog::warn(
+              "the viewer's third-party files are missing under {}/vendor "
+              "(a build fetches them with npm; give --web-dir an installed "
+              "viewer)",
+              options.web_dir.string());
+        });
         return NotFound(ex,
-                        "Leaflet is not installed: run `npm ci` in " +
-                            options.web_dir.string() + " (scripts/test does)",
+                        "the viewer's third-party files are not installed on "
+                        "this server",
                         {{"file", file.filename().string()}});
       }
       return NotFound(ex,
                       options.web_dir.empty()
-                          ? std::string("this server has no web viewer "
-                                        "(start it with --web-dir)")
-                          : "no file " + ex.req.path + " in the viewer (" +
-                                options.web_dir.string() + ")");
+                          ? std::string("this server has no web viewer")
+                          : "no file " + ex.req.path + " in the viewer");
     }
     if (st.st_size > kMaxStaticBytes) {
       return ex.StatusError(InternalError("static file too large"));
@@ -319,12 +329,8 @@ struct ViewerApi::Impl {
     if (!IsSafeAssetPath(path)) {
       return NotFound(ex, "no file " + ex.req.path + " in the viewer");
     }
-    static constexpr std::string_view kLeaflet = "vendor/leaflet/";
-    if (path.starts_with(kLeaflet)) {
-      return ServeFile(ex,
-                       options.web_dir / "node_modules" / "leaflet" / "dist" /
-                           path.substr(kLeaflet.size()),
-                       true);
+    if (path.starts_with("vendor/")) {
+      return ServeFile(ex, options.web_dir / path, true);
     }
     ServeFile(ex, options.web_dir / "app" / path, false);
   }
@@ -351,7 +357,7 @@ struct ViewerApi::Impl {
   std::optional<RunVersion> FindRun(http::Exchange& ex,
                                     storage::Database& db,
                                     bool require_done) {
-    const auto id = http::ParseNonNegative(ex.PathParam(1));
+    const auto id = ParseNonNegative(ex.PathParam(1));
     if (!id) {
       NotFound(ex, "no run '" + ex.PathParam(1) + "'");
       return std::nullopt;
@@ -510,7 +516,7 @@ struct ViewerApi::Impl {
   std::unordered_map<int64_t, HotRun> hot;  // Guarded by hot_mu.
 
   void RunTile(http::Exchange& ex) {
-    const auto id = http::ParseNonNegative(ex.PathParam(1));
+    const auto id = ParseNonNegative(ex.PathParam(1));
     std::optional<HotRun> run;
     if (id) {
       std::lock_guard lock(hot_mu);
@@ -718,7 +724,7 @@ struct ViewerApi::Impl {
   }
 
   void FrameRgb(http::Exchange& ex) {
-    const auto index = http::ParseNonNegative(ex.PathParam(2));
+    const auto index = ParseNonNegative(ex.PathParam(2));
     const auto width = http::QueryInt(ex, "width", 0, 0, 4096);
     if (!width) return;
     if (*width != 0 && *width < 16) {
