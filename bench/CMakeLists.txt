@@ -2,6 +2,7 @@
 add_library(rfs_bench_util STATIC bench_util.cc wrk.cc)
 target_link_libraries(rfs_bench_util PUBLIC nlohmann_json::nlohmann_json PRIVATE rfs_warnings)
 target_include_directories(rfs_bench_util PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(rfs_bench_util PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
 
 add_executable(rfs_ingest_bench ingest_bench.cc)
 target_link_libraries(rfs_ingest_bench PRIVATE rfs_bench_util rfs_ingest_testing rfs_warnings)

@@ -5,6 +5,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdlib>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 namespace rfs::bench {
@@ -19,6 +21,33 @@ void Emit(const Row& row) {
                               {"peer", row.peer}};
   std::printf("%s\n", j.dump().c_str());
   std::fflush(stdout);
+}
+
+std::filesystem::path DataDir() {
+  if (const char* env = std::getenv("RFS_DATA_DIR")) return env;
+  return RFS_CONFIGURED_DATA_DIR;
+}
+
+double CpuSeconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_utime.tv_sec + usage.ru_utime.tv_usec * 1e-6 +
+         usage.ru_stime.tv_sec + usage.ru_stime.tv_usec * 1e-6;
+}
+
+std::string Fixed(double v, int decimals) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, v);
+  return buffer;
+}
+
+std::map<std::string, double> ReadKeyValues(const std::filesystem::path& path) {
+  std::map<std::string, double> r;
+  std::ifstream in(path);
+  std::string key;
+  double value = 0;
+  while (in >> key >> value) r[key] = value;
+  return r;
 }
 
 double Median(std::vector<double> v) {

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,18 @@ ChildRun RunChild(const std::vector<std::string>& argv,
 
 // The rfsurvey binary beside the bench programs (build/rfsurvey).
 std::filesystem::path RfsurveyBinary(const char* argv0);
+
+// The shared datasets: $RFS_DATA_DIR, else the build's RFS_DATA_DIR.
+std::filesystem::path DataDir();
+
+// User + system CPU seconds of this process so far.
+double CpuSeconds();
+
+// `v` with `decimals` digits after the point.
+std::string Fixed(double v, int decimals);
+
+// A file of "key value" lines (a child run's results).
+std::map<std::string, double> ReadKeyValues(const std::filesystem::path& path);
 
 inline double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)

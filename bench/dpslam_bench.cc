@@ -17,7 +17,6 @@
 // Usage: rfs_dpslam_bench [PARTICLES...]   (default 100 300 1000; data from
 // $RFS_DATA_DIR or the configured RFS_DATA_DIR)
 #include <malloc.h>
-#include <sys/resource.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -40,19 +39,10 @@
 namespace {
 
 namespace fs = std::filesystem;
+using rfs::bench::CpuSeconds;
+using rfs::bench::DataDir;
 using rfs::bench::Emit;
-
-fs::path DataDir() {
-  if (const char* env = std::getenv("RFS_DATA_DIR")) return env;
-  return RFS_CONFIGURED_DATA_DIR;
-}
-
-double CpuSeconds() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_utime.tv_sec + usage.ru_utime.tv_usec * 1e-6 +
-         usage.ru_stime.tv_sec + usage.ru_stime.tv_usec * 1e-6;
-}
+using rfs::bench::Fixed;
 
 // VmHWM / VmRSS of this process, MB.
 double ProcStatusMb(const char* key) {
@@ -157,21 +147,6 @@ int Child(const std::string& dataset, int particles, const fs::path& out) {
   return 0;
 }
 
-std::map<std::string, double> ReadResult(const fs::path& path) {
-  std::map<std::string, double> r;
-  std::ifstream in(path);
-  std::string key;
-  double value = 0;
-  while (in >> key >> value) r[key] = value;
-  return r;
-}
-
-std::string Fixed(double v, int decimals) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, v);
-  return buffer;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -215,7 +190,7 @@ int main(int argc, char** argv) {
                      log_path.c_str());
         continue;
       }
-      const auto r = ReadResult(result);
+      const auto r = rfs::bench::ReadKeyValues(result);
       fs::remove(result);
       const std::string name = dataset + "_p" + std::to_string(particles);
       const double per_s = r.at("cpu_s") / r.at("data_s");

@@ -9,6 +9,7 @@
 #include <numbers>
 #include <optional>
 #include <random>
+#include <utility>
 
 #include "slam/internal/ancestry_map.h"
 #include "slam/wheel_odometry.h"
@@ -149,6 +150,22 @@ inline void Traverse(
       next_y += delta_y;
     }
   }
+}
+
+// The odometry-noise model's standard deviations (translation m, rotation
+// rad) for a step of `dist` metres and `dtheta` radians: each grows with
+// the motion and is floored, the floors scaled by floor_scale.
+std::pair<double, double> OdometryNoiseStds(const DpSlamMotionOptions& m,
+                                            double dist,
+                                            double dtheta,
+                                            double scale,
+                                            double floor_scale) {
+  return {scale * std::max(m.alpha3_m_per_m * dist +
+                               m.alpha4_m_per_rad * std::abs(dtheta),
+                           floor_scale * m.min_translation_std_m),
+          scale * std::max(m.alpha1_rad_per_rad * std::abs(dtheta) +
+                               m.alpha2_rad_per_m * dist,
+                           floor_scale * m.min_rotation_std_rad)};
 }
 
 }  // namespace
@@ -574,14 +591,8 @@ Rigid2d DpSlam::Impl::SampleMotion(const Rigid2d& from,
   const double dtheta = u.theta();
   const double dist = u.translation().norm();
   if (m.kind == DpSlamMotionModelKind::kOdometryNoise) {
-    const double sigma_rot =
-        scale * std::max(m.alpha1_rad_per_rad * std::abs(dtheta) +
-                             m.alpha2_rad_per_m * dist,
-                         floor_scale * m.min_rotation_std_rad);
-    const double sigma_trans =
-        scale * std::max(m.alpha3_m_per_m * dist +
-                             m.alpha4_m_per_rad * std::abs(dtheta),
-                         floor_scale * m.min_translation_std_m);
+    const auto [sigma_trans, sigma_rot] =
+        OdometryNoiseStds(m, dist, dtheta, scale, floor_scale);
     const double nx = random.Gaussian();
     const double ny = random.Gaussian();
     const double nt = random.Gaussian();
@@ -621,14 +632,8 @@ std::optional<double> DpSlam::Impl::MotionLogDensity(const Rigid2d& from,
   const double dtheta = u.theta();
   const double dist = u.translation().norm();
   if (m.kind == DpSlamMotionModelKind::kOdometryNoise) {
-    const double sigma_rot =
-        scale * std::max(m.alpha1_rad_per_rad * std::abs(dtheta) +
-                             m.alpha2_rad_per_m * dist,
-                         floor_scale * m.min_rotation_std_rad);
-    const double sigma_trans =
-        scale * std::max(m.alpha3_m_per_m * dist +
-                             m.alpha4_m_per_rad * std::abs(dtheta),
-                         floor_scale * m.min_translation_std_m);
+    const auto [sigma_trans, sigma_rot] =
+        OdometryNoiseStds(m, dist, dtheta, scale, floor_scale);
     if (!(sigma_rot > 0) || !(sigma_trans > 0)) return std::nullopt;
     const Rigid2d noisy = from.inverse() * to;
     return log_normal(noisy.x() - u.x(), sigma_trans) +

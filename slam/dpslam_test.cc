@@ -16,47 +16,16 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
+using testing::RoomLoop;
+
 // A loop of 150 poses around the 8 x 6 m test room (pillar, diagonal
 // corner), the scans a 181-beam, 180 degree laser would take, and odometry
 // with 1 degree of heading noise per 12 cm step and 3 % too long a stride:
 // after the loop it ends 0.3 m and several degrees off.
-struct RoomLoop {
-  std::vector<Scan2d> scans;
-  std::vector<OdometryPose> odometry;
-  std::vector<Rigid2d> truth;  // In the run's map frame (first pose at 0).
-};
-
 RoomLoop MakeRoomLoop(double fov_rad = kPi,
                       double increment_rad = kPi / 180,
                       double max_range_m = 10.0) {
-  RoomLoop loop;
-  std::mt19937_64 rng(5);
-  std::normal_distribution<double> noise(0.0, DegToRad(1.0));
-  Rigid2d odom;
-  std::vector<Rigid2d> world;
-  const int beams = static_cast<int>(std::lround(fov_rad / increment_rad)) + 1;
-  for (int k = 0; k < 150; ++k) {
-    const double a = 2 * kPi * k / 150.0;
-    const Rigid2d pose(2.6 * std::cos(a) - 2.6, 1.9 * std::sin(a), a + kPi / 2);
-    if (k > 0) {
-      const Rigid2d step = world.back().inverse() * pose;
-      odom =
-          odom *
-          Rigid2d(1.03 * step.x(), 1.03 * step.y(), step.theta() + noise(rng));
-    }
-    world.push_back(pose);
-    Scan2d scan = testing::RayCast(testing::TestRoom(),
-                                   Rigid2d(2.6, 0, 0) * pose,
-                                   -0.5 * fov_rad,
-                                   increment_rad,
-                                   beams,
-                                   max_range_m);
-    scan.t = Time::FromSeconds(0.2 * k);
-    loop.scans.push_back(scan);
-    loop.odometry.push_back({scan.t, odom});
-  }
-  for (const Rigid2d& w : world) loop.truth.push_back(world[0].inverse() * w);
-  return loop;
+  return testing::MakeRoomLoop(1, fov_rad, increment_rad, max_range_m);
 }
 
 // The proposal for this odometry: its heading noise is 1 degree per step
@@ -67,6 +36,16 @@ DpSlamOptions RoomOptions() {
   options.cell_size_m = 0.05;
   options.range_std_m = 0.05;
   options.motion.min_rotation_std_rad = DegToRad(1.2);
+  return options;
+}
+
+// RoomOptions() with `particles`, adaptive resampling and the improved
+// proposal.
+DpSlamOptions ScanMatchRoomOptions(int particles) {
+  DpSlamOptions options = RoomOptions();
+  options.particles = particles;
+  options.resampling = DpSlamResampling::kAdaptive;
+  options.proposal = DpSlamProposal::kScanMatch;
   return options;
 }
 
@@ -274,10 +253,7 @@ TEST(DpSlamSyntheticTest, SparseScansOnKnownWallsAreIntegrated) {
 // proposal N_eff stays near 4 of 100 and every step resamples).
 TEST(DpSlamSyntheticTest, AdaptiveResamplingCarriesWeights) {
   const RoomLoop loop = MakeRoomLoop();
-  DpSlamOptions options = RoomOptions();
-  options.particles = 20;
-  options.resampling = DpSlamResampling::kAdaptive;
-  options.proposal = DpSlamProposal::kScanMatch;
+  DpSlamOptions options = ScanMatchRoomOptions(20);
   auto run = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
   ASSERT_TRUE(run.ok()) << run.status();
   std::printf("%s\n", run->summary.ToString().c_str());
@@ -313,10 +289,7 @@ TEST(DpSlamSyntheticTest, AdaptiveResamplingCarriesWeights) {
 // it: each particle's sample is drawn around its scan match.
 TEST(DpSlamSyntheticTest, ScanMatchProposalNeedsFewParticles) {
   const RoomLoop loop = MakeRoomLoop();
-  DpSlamOptions options = RoomOptions();
-  options.particles = 5;
-  options.resampling = DpSlamResampling::kAdaptive;
-  options.proposal = DpSlamProposal::kScanMatch;
+  DpSlamOptions options = ScanMatchRoomOptions(5);
   auto run = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
   ASSERT_TRUE(run.ok()) << run.status();
   std::printf("%s\n", run->summary.ToString().c_str());

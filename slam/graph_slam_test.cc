@@ -154,35 +154,8 @@ TEST(CorrelativeMatcherTest, RealTimeSearchAndCeresRefineRecoverThePose) {
 // of heading noise a step): local SLAM keeps each lap together, loop
 // closure ties the second lap to the first, the result is deterministic
 // and the map has the room's walls.
-struct TwoLaps {
-  std::vector<Scan2d> scans;
-  std::vector<OdometryPose> odometry;
-  std::vector<Rigid2d> truth;
-};
-
-TwoLaps MakeTwoLaps() {
-  TwoLaps laps;
-  std::mt19937_64 rng(5);
-  std::normal_distribution<double> noise(0.0, DegToRad(1.0));
-  Rigid2d odom;
-  std::vector<Rigid2d> world;
-  for (int k = 0; k < 300; ++k) {
-    const double a = 2 * kPi * k / 150.0;
-    const Rigid2d pose(2.6 * std::cos(a) - 2.6, 1.9 * std::sin(a), a + kPi / 2);
-    if (k > 0) {
-      const Rigid2d step = world.back().inverse() * pose;
-      odom =
-          odom *
-          Rigid2d(1.03 * step.x(), 1.03 * step.y(), step.theta() + noise(rng));
-    }
-    world.push_back(pose);
-    Scan2d scan = RoomScan(Rigid2d(2.6, 0, 0) * pose);
-    scan.t = Time::FromSeconds(0.2 * k);
-    laps.scans.push_back(scan);
-    laps.odometry.push_back({scan.t, odom});
-  }
-  for (const Rigid2d& w : world) laps.truth.push_back(world[0].inverse() * w);
-  return laps;
+testing::RoomLoop MakeTwoLaps() {
+  return testing::MakeRoomLoop(2, kPi, kPi / 180, 10.0);
 }
 
 // The defaults, solving every 30 nodes (the loop is 150 nodes long).
@@ -193,7 +166,7 @@ GraphSlamOptions RoomGraphOptions() {
 }
 
 TEST(GraphSlamTest, ClosesTheRoomLoopDeterministically) {
-  const TwoLaps laps = MakeTwoLaps();
+  const testing::RoomLoop laps = MakeTwoLaps();
   const GraphSlamOptions options = RoomGraphOptions();
   auto run = RunGraphSlam(laps.scans, laps.odometry, Rigid2d(), options);
   ASSERT_TRUE(run.ok()) << run.status();
@@ -259,7 +232,7 @@ TEST(GraphSlamTest, RefusesBadOptionsAndInput) {
   bad = GraphSlamOptions();
   bad.local.hit_probability = 1.0;
   EXPECT_EQ(bad.Validate().context(), "GraphSlamOptions.local.hit_probability");
-  const TwoLaps laps = MakeTwoLaps();
+  const testing::RoomLoop laps = MakeTwoLaps();
   EXPECT_EQ(RunGraphSlam(laps.scans, {}, Rigid2d()).status().code(),
             StatusCode::kInvalidArgument);
   std::vector<Scan2d> twice = {laps.scans[0], laps.scans[0]};

@@ -230,9 +230,7 @@ VariantDefinition DpSlamVariant() {
     const auto get = [&](const char* name) -> const nlohmann::json& {
       return OptionTable::Get(rc.options, name);
     };
-    RFS_ASSIGN_OR_RETURN(
-        ScanInputs inputs,
-        LoadScanInputs(rc, get("scans"), get("motion").get<std::string>()));
+    RFS_ASSIGN_OR_RETURN(ScanInputs inputs, LoadScanInputs(rc));
     const std::vector<OdometryPose>& motion = inputs.motion;
 
     // Options the table does not expose, and those left at

@@ -186,9 +186,7 @@ VariantDefinition GraphVariant() {
     const auto get = [&](const char* name) -> const nlohmann::json& {
       return OptionTable::Get(rc.options, name);
     };
-    RFS_ASSIGN_OR_RETURN(
-        ScanInputs inputs,
-        LoadScanInputs(rc, get("scans"), get("motion").get<std::string>()));
+    RFS_ASSIGN_OR_RETURN(ScanInputs inputs, LoadScanInputs(rc));
     slam::GraphSlamOptions o = inputs.scan_source == "depth"
                                    ? slam::DepthSurveyGraphSlamOptions()
                                    : slam::GraphSlamOptions();

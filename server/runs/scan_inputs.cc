@@ -9,6 +9,7 @@
 #include <span>
 
 #include "core/image.h"
+#include "server/runs/options.h"
 #include "slam/horizon_scan.h"
 #include "slam/image_io.h"
 
@@ -108,12 +109,12 @@ StatusOr<std::vector<uint8_t>> MapPng(const slam::OccupancyGrid& grid) {
 
 }  // namespace
 
-StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
-                                    const std::string& scans,
-                                    const std::string& motion) {
+StatusOr<ScanInputs> LoadScanInputs(RunContext& rc) {
   const SurveyInputs& in = rc.inputs;
+  const std::string motion =
+      OptionTable::Get(rc.options, "motion").get<std::string>();
   ScanInputs out;
-  out.scan_source = scans;
+  out.scan_source = OptionTable::Get(rc.options, "scans").get<std::string>();
   if (out.scan_source == "auto") {
     out.scan_source = in.manifest.rgbd && !in.frames.empty() ? "depth"
                       : !in.scans.empty()                    ? "laser"

@@ -26,15 +26,14 @@ struct ScanInputs {
   int empty_scans = 0;   // Horizon scans without a return.
 };
 
-// `scans` is "auto" (depth when the survey has RGB-D frames, else laser),
-// "depth" or "laser"; `motion` the variant run first for the motion input
-// (a laser log's is always "odometry": its robot has no camera). Progress
-// takes [0, 0.5] of the job's. Errors: FailedPrecondition when the survey
-// lacks what the choice needs or the motion input has fewer than two
-// poses; the motion variant's and the depth decoding's errors.
-StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
-                                    const std::string& scans,
-                                    const std::string& motion);
+// From the run's options `scans` and `motion`: `scans` is "auto" (depth
+// when the survey has RGB-D frames, else laser), "depth" or "laser";
+// `motion` the variant run first for the motion input (a laser log's is
+// always "odometry": its robot has no camera). Progress takes [0, 0.5] of
+// the job's. Errors: FailedPrecondition when the survey lacks what the
+// choice needs or the motion input has fewer than two poses; the motion
+// variant's and the depth decoding's errors.
+StatusOr<ScanInputs> LoadScanInputs(RunContext& rc);
 
 // The value of a numeric option whose default depends on the scan source
 // (laser scans or depth horizon scans): the variant takes it from its

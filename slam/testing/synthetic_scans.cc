@@ -2,6 +2,10 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
+#include <random>
+
+#include "core/angle.h"
 
 namespace rfs::slam::testing {
 
@@ -49,6 +53,41 @@ Scan2d RayCast(const std::vector<Wall>& walls,
         static_cast<float>(best < max_range_m ? best : max_range_m));
   }
   return scan;
+}
+
+RoomLoop MakeRoomLoop(int laps,
+                      double fov_rad,
+                      double increment_rad,
+                      double max_range_m) {
+  constexpr double kPi = std::numbers::pi;
+  RoomLoop loop;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, DegToRad(1.0));
+  Rigid2d odom;
+  std::vector<Rigid2d> world;
+  const int beams = static_cast<int>(std::lround(fov_rad / increment_rad)) + 1;
+  for (int k = 0; k < 150 * laps; ++k) {
+    const double a = 2 * kPi * k / 150.0;
+    const Rigid2d pose(2.6 * std::cos(a) - 2.6, 1.9 * std::sin(a), a + kPi / 2);
+    if (k > 0) {
+      const Rigid2d step = world.back().inverse() * pose;
+      odom =
+          odom *
+          Rigid2d(1.03 * step.x(), 1.03 * step.y(), step.theta() + noise(rng));
+    }
+    world.push_back(pose);
+    Scan2d scan = RayCast(TestRoom(),
+                          Rigid2d(2.6, 0, 0) * pose,
+                          -0.5 * fov_rad,
+                          increment_rad,
+                          beams,
+                          max_range_m);
+    scan.t = Time::FromSeconds(0.2 * k);
+    loop.scans.push_back(scan);
+    loop.odometry.push_back({scan.t, odom});
+  }
+  for (const Rigid2d& w : world) loop.truth.push_back(world[0].inverse() * w);
+  return loop;
 }
 
 }  // namespace rfs::slam::testing
