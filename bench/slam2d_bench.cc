@@ -17,7 +17,6 @@
 //          runs one variant (odometry tinyslam dpslam dpslam-scan-match
 //          graph) with option overrides, for exploring; OUT gets "key value"
 //          lines.
-#include <sys/resource.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -38,25 +37,10 @@
 namespace {
 
 namespace fs = std::filesystem;
+using rfs::bench::CpuSeconds;
+using rfs::bench::DataDir;
 using rfs::bench::Emit;
-
-fs::path DataDir() {
-  if (const char* env = std::getenv("RFS_DATA_DIR")) return env;
-  return RFS_CONFIGURED_DATA_DIR;
-}
-
-double CpuSeconds() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_utime.tv_sec + usage.ru_utime.tv_usec * 1e-6 +
-         usage.ru_stime.tv_sec + usage.ru_stime.tv_usec * 1e-6;
-}
-
-std::string Fixed(double v, int decimals) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, v);
-  return buffer;
-}
+using rfs::bench::Fixed;
 
 struct LogInfo {
   std::string name;
@@ -351,15 +335,6 @@ int Child(const std::string& log_name,
   return 0;
 }
 
-std::map<std::string, double> ReadResult(const fs::path& path) {
-  std::map<std::string, double> r;
-  std::ifstream in(path);
-  std::string key;
-  double value = 0;
-  while (in >> key >> value) r[key] = value;
-  return r;
-}
-
 struct VariantRow {
   std::string variant;
   Overrides overrides;
@@ -412,7 +387,7 @@ int main(int argc, char** argv) {
                      log_path.c_str());
         continue;
       }
-      const auto r = ReadResult(result);
+      const auto r = rfs::bench::ReadKeyValues(result);
       fs::remove(result);
       const std::string metric = name + "_" + row.variant;
       const double per_s = r.at("cpu_s") / r.at("data_s");
@@ -458,6 +433,7 @@ int main(int argc, char** argv) {
             "max " + Fixed(r.at("rev_t_max"), 3) + " over " +
                 Fixed(r.at("revisits"), 0) + " loop-revisit pairs; rotation " +
                 Fixed(r.at("rev_r_mean"), 3) + " deg"});
+      if (row.variant == "odometry") continue;  // Nothing is computed.
       std::string speed_target;
       int speed_ok = -1;
       if (row.variant == "graph" || row.variant == "dpslam") {

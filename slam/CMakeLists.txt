@@ -103,6 +103,9 @@ rfs_add_tests(dpslam_test
   DEPS rfs::slam rfs_slam_testing)
 # The submap graph SLAM and its matchers on synthetic scans.
 rfs_add_tests(graph_slam_test SOURCES graph_slam_test.cc DEPS rfs::slam rfs_slam_testing Ceres::ceres)
+# ... and on the Intel and Freiburg 079 logs (about 2 minutes of CPU): label long.
+rfs_add_tests(graph_slam_logs_test SOURCES graph_slam_logs_test.cc
+  DEPS rfs::slam rfs_slam_testing LABEL long TIMEOUT 900)
 rfs_add_tests(dpslam_loop5_test SOURCES dpslam_loop5_test.cc DEPS rfs::slam rfs_slam_testing)
 rfs_add_tests(dpslam_sim_test SOURCES dpslam_sim_test.cc DEPS rfs::slam rfs_slam_sim_testing)
 rfs_add_tests(dpslam_mines_test SOURCES dpslam_mines_test.cc DEPS rfs::slam rfs_slam_testing)

@@ -63,7 +63,9 @@ TEST(DemoTest, ShortDemoPrintsEveryVariantWithItsAteAndDrawsThePlot) {
                         "rgbd",
                         "rgbd+qr",
                         "dpslam",
-                        "dpslam+qr"}) {
+                        "dpslam+qr",
+                        "graph",
+                        "graph+qr"}) {
     ASSERT_TRUE(rows.contains(v)) << v << "\n" << r.out;
     EXPECT_EQ(rows[v].first, "done") << v << "\n" << r.out;
     EXPECT_GT(rows[v].second, 0.0) << v;
