@@ -88,7 +88,7 @@ std::vector<OptionSpec> DpSlamOptionSpecs() {
        "time grows about linearly with it."},
       {"samples_per_particle",
        Type::kInteger,
-       kFromScanSource,
+       static_cast<int>(kFromScanSource),
        -1,
        100,
        {},
