@@ -50,6 +50,25 @@ std::map<std::string, double> ReadKeyValues(const std::filesystem::path& path) {
   return r;
 }
 
+std::optional<std::map<std::string, double>> RunChildForResults(
+    const std::vector<std::string>& argv,
+    const std::filesystem::path& result,
+    const std::filesystem::path& log,
+    ChildRun& child) {
+  child = RunChild(argv, log);
+  if (child.exit_code != 0) {
+    std::fprintf(stderr,
+                 "%s: child failed (%d), see %s\n",
+                 argv.front().c_str(),
+                 child.exit_code,
+                 log.c_str());
+    return std::nullopt;
+  }
+  auto r = ReadKeyValues(result);
+  std::filesystem::remove(result);
+  return r;
+}
+
 double Median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,15 @@ struct ChildRun {
 };
 ChildRun RunChild(const std::vector<std::string>& argv,
                   const std::filesystem::path& log);
+
+// RunChild for a child that writes "key value" lines into `result`: its
+// results (the file removed), or nullopt when it failed (said on stderr,
+// naming `log`). `child` gets the run's figures.
+std::optional<std::map<std::string, double>> RunChildForResults(
+    const std::vector<std::string>& argv,
+    const std::filesystem::path& result,
+    const std::filesystem::path& log,
+    ChildRun& child);
 
 // The rfsurvey binary beside the bench programs (build/rfsurvey).
 std::filesystem::path RfsurveyBinary(const char* argv0);

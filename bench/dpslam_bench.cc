@@ -176,22 +176,18 @@ int main(int argc, char** argv) {
       const fs::path result =
           fs::temp_directory_path() /
           ("rfs-dpslam-bench-" + dataset + "-" + std::to_string(particles));
-      const rfs::bench::ChildRun child =
-          rfs::bench::RunChild({self.string(),
-                                "--child",
-                                dataset,
-                                std::to_string(particles),
-                                result.string()},
-                               log_path);
-      if (child.exit_code != 0) {
-        std::fprintf(stderr,
-                     "dpslam_bench: child failed (%d), see %s\n",
-                     child.exit_code,
-                     log_path.c_str());
-        continue;
-      }
-      const auto r = rfs::bench::ReadKeyValues(result);
-      fs::remove(result);
+      rfs::bench::ChildRun child;
+      const auto results =
+          rfs::bench::RunChildForResults({self.string(),
+                                          "--child",
+                                          dataset,
+                                          std::to_string(particles),
+                                          result.string()},
+                                         result,
+                                         log_path,
+                                         child);
+      if (!results) continue;
+      const auto& r = *results;
       const std::string name = dataset + "_p" + std::to_string(particles);
       const double per_s = r.at("cpu_s") / r.at("data_s");
       const bool target = dataset == "intel" && particles == 300;

@@ -377,18 +377,14 @@ int main(int argc, char** argv) {
           stderr, "slam2d_bench: %s %s\n", name.c_str(), row.variant.c_str());
       const fs::path result = fs::temp_directory_path() /
                               ("rfs-slam2d-bench-" + name + "-" + row.variant);
-      const rfs::bench::ChildRun child = rfs::bench::RunChild(
+      rfs::bench::ChildRun child;
+      const auto results = rfs::bench::RunChildForResults(
           {self.string(), "--child", name, row.variant, result.string()},
-          log_path);
-      if (child.exit_code != 0) {
-        std::fprintf(stderr,
-                     "slam2d_bench: child failed (%d), see %s\n",
-                     child.exit_code,
-                     log_path.c_str());
-        continue;
-      }
-      const auto r = rfs::bench::ReadKeyValues(result);
-      fs::remove(result);
+          result,
+          log_path,
+          child);
+      if (!results) continue;
+      const auto& r = *results;
       const std::string metric = name + "_" + row.variant;
       const double per_s = r.at("cpu_s") / r.at("data_s");
       const double speed = r.at("cpu_s") > 0 ? 1.0 / per_s : 0;
