@@ -79,8 +79,8 @@ double Take(const Overrides& o, const std::string& key, double fallback) {
 // defaults, slam::LaserLogDpSlamOptions), or with the improved proposal
 // (slam::ScanMatchDpSlamOptions: the variant with {"proposal":
 // "scan-match", "resampling": "adaptive", "particles": 100, "beam_stride":
-// 1, "min_beam_spacing_deg": 1, "min_travel_m": 0.3, "min_turn_rad":
-// 0.15}), with overrides.
+// 1, "min_beam_spacing_deg": 1, "min_travel_m": 0.5, "min_turn_rad":
+// 0.25}), with overrides.
 rfs::slam::DpSlamOptions DpSlamOptionsFor(const std::string& variant,
                                           const Overrides& o) {
   rfs::slam::DpSlamOptions d = rfs::slam::LaserLogDpSlamOptions();

@@ -1586,11 +1586,13 @@ DpSlamOptions ScanMatchDpSlamOptions() {
   o.resampling = DpSlamResampling::kAdaptive;
   o.beam_stride = 1;
   o.min_beam_spacing_rad = std::numbers::pi / 180;
-  // Integrated after 0.3 m or 0.15 rad (GMapping: 1 m, 0.5 rad): each
+  // Integrated after 0.5 m or 0.25 rad (GMapping: 1 m, 0.5 rad): each
   // step matches every particle, and the Freiburg log's 4.5 scans a second
-  // at walking speed would make 4218 steps.
-  o.min_travel_m = 0.3;
-  o.min_turn_rad = 0.15;
+  // at walking speed would make 4218 steps. Measured against 0.3 m / 0.15
+  // rad: Freiburg 079 0.0319 m mean at 6.1x real time (0.0299 m at 4.0x),
+  // Intel unchanged (0.0435 m, its scans are 0.55 m apart).
+  o.min_travel_m = 0.5;
+  o.min_turn_rad = 0.25;
   return o;
 }
 
