@@ -103,7 +103,7 @@ rfs_add_tests(dpslam_test
   DEPS rfs::slam rfs_slam_testing)
 # The submap graph SLAM and its matchers on synthetic scans.
 rfs_add_tests(graph_slam_test SOURCES graph_slam_test.cc DEPS rfs::slam rfs_slam_testing Ceres::ceres)
-# ... and on the Intel and Freiburg 079 logs (about 2 minutes of CPU): label long.
+# ... and on the Intel and Freiburg 079 logs (about 95 s of CPU): label long.
 rfs_add_tests(graph_slam_logs_test SOURCES graph_slam_logs_test.cc
   DEPS rfs::slam rfs_slam_testing LABEL long TIMEOUT 900)
 rfs_add_tests(dpslam_loop5_test SOURCES dpslam_loop5_test.cc DEPS rfs::slam rfs_slam_testing)

@@ -1,8 +1,8 @@
 // The submap graph SLAM on the shared CARMEN logs (GMapping-corrected
 // reference poses, odometry made from them with the importer's noise model,
 // seed 7): Kümmerle-style relative errors over the reference pose pairs
-// within 1 m. About 15 s of CPU for Intel and 110 s for Freiburg 079: ctest
-// label `long`.
+// within 1 m. About 11 s of CPU for Intel's run and 83 s for Freiburg 079's
+// (95 s with the logs' loading): ctest label `long`.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -73,7 +73,8 @@ TEST(GraphSlamLogsTest, IntelHoldsItsLoops) {
   EXPECT_LT(20 * r.errors.translation_m.mean, r.odometry.translation_m.mean);
 }
 
-// Freiburg 079 (4791 scans, 1061 s): measured mean 0.0345 m, max 0.23 m.
+// Freiburg 079 (4791 scans, 1061 s): measured mean 0.0338 m, max 0.23 m,
+// the loop revisits 0.038 m.
 // Cartographer: 0.0452 m.
 TEST(GraphSlamLogsTest, Freiburg079BeatsCartographersFigure) {
   RFS_REQUIRE_DATASET(dir, "laser2d-carmen-corrected");
