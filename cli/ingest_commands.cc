@@ -3,20 +3,14 @@
 #include <memory>
 #include <string>
 
+#include "cli/app.h"
+#include "cli/commands.h"
 #include "ingest/bundle_reader.h"
 #include "ingest/ingest.h"
-#include "server/cli/app.h"
-#include "server/cli/commands.h"
 #include "storage/data_dir.h"
 
 namespace rfs::cli {
 namespace {
-
-Time Now() {
-  return Time::FromNs(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                          std::chrono::system_clock::now().time_since_epoch())
-                          .count());
-}
 
 void PrintStats(const ingest::BundleStats& s) {
   std::printf("  duration        %.1f s\n", s.duration_s());
