@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +43,15 @@ struct ChildRun {
 ChildRun RunChild(const std::vector<std::string>& argv,
                   const std::filesystem::path& log);
 
+// RunChild for a child that writes "key value" lines into `result`: its
+// results (the file removed), or nullopt when it failed (said on stderr,
+// naming `log`). `child` gets the run's figures.
+std::optional<std::map<std::string, double>> RunChildForResults(
+    const std::vector<std::string>& argv,
+    const std::filesystem::path& result,
+    const std::filesystem::path& log,
+    ChildRun& child);
+
 // The rfsurvey binary beside the bench programs (build/rfsurvey).
 std::filesystem::path RfsurveyBinary(const char* argv0);
 
@@ -59,6 +70,18 @@ inline double ProcessCpuSeconds() {
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
+
+// The shared datasets: $RFS_DATA_DIR, else the build's RFS_DATA_DIR.
+std::filesystem::path DataDir();
+
+// User + system CPU seconds of this process so far.
+double CpuSeconds();
+
+// `v` with `decimals` digits after the point.
+std::string Fixed(double v, int decimals);
+
+// A file of "key value" lines (a child run's results).
+std::map<std::string, double> ReadKeyValues(const std::filesystem::path& path);
 
 inline double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)

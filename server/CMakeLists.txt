@@ -29,7 +29,9 @@ rfs_add_module(server
     runs/dpslam_variant.cc
     runs/export.cc
     runs/geojson.cc
+    runs/graph_variant.cc
     runs/online_variants.cc
+    runs/scan_inputs.cc
     runs/options.cc
     runs/qr_variants.cc
     runs/rgbd_variant.cc
@@ -85,6 +87,7 @@ rfs_add_tests(server_test
     http/ranges_test.cc
     http/request_head_test.cc
     jobs/job_runner_test.cc
+    runs/run_metrics_test.cc
     tus/tus_metadata_test.cc
     tiles/tiles_test.cc
   DEPS rfs::server rfs_http_testing)
