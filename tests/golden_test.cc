@@ -56,6 +56,10 @@ constexpr Case kCases[] = {
     {"odometry+bearing+qr", "odometry+bearing+qr", "{}", "odometry+bearing"},
     {"rgbd+qr", "rgbd+qr", "{}", "rgbd"},
     {"dpslam+qr", "dpslam+qr", "{}", "dpslam"},
+    // Added after the others, so that their run ids (in the TUM headers)
+    // stay.
+    {"graph", "graph", "{}"},
+    {"graph+qr", "graph+qr", "{}", "graph"},
 };
 constexpr const char* kMapFrom = "odometry+bearing+qr";
 
