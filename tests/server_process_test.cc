@@ -210,9 +210,8 @@ TEST_F(ServerProcessTest, SigtermStopsGracefullyAndPutsTheJobBackInTheQueue) {
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(8));
   auto released = JobInDatabase(data_, JobId(job));
   ASSERT_TRUE(released.has_value());
-  if (released->state == storage::JobState::kDone) {
-    GTEST_SKIP() << "the ingest finished before SIGTERM arrived";
-  }
+  ASSERT_NE(released->state, storage::JobState::kDone)
+      << "the ingest finished before SIGTERM arrived; use a bigger bundle";
   EXPECT_EQ(released->state, storage::JobState::kQueued);
   EXPECT_EQ(released->attempts, 0) << "an interrupted attempt is not counted";
   EXPECT_EQ(testing::SurveyCount(data_), 0);

@@ -28,9 +28,9 @@ std::filesystem::path FindOnPath(const std::string& name) {
 TEST(TusJsClientTest, StockClientUploadsAndResumesABundle) {
   const auto node = FindOnPath("node");
   const auto dir = rfs::testing::SourceDir() / "tests" / "tus-js";
-  if (node.empty()) GTEST_SKIP() << "node is not installed";
+  if (node.empty()) GTEST_FAIL() << "node is not installed";
   if (!std::filesystem::exists(dir / "node_modules" / "tus-js-client")) {
-    GTEST_SKIP() << "run `npm ci` in " << dir
+    GTEST_FAIL() << "run `npm ci` in " << dir
                  << " (scripts/test does) to install tus-js-client";
   }
   testing::TestServer s;

@@ -267,7 +267,7 @@ TEST(CarmenSyntheticTest, LogWithoutScansIsAnError) {
 // base (PARAM robot_frontlaser_offset -0.04), the ipc clock orders them.
 TEST(CarmenFreiburgTest, ImportsWithItsMountingAndClock) {
   const auto dir = rfs::testing::FindDataset("laser2d-carmen-corrected");
-  if (dir.empty()) GTEST_SKIP() << "dataset laser2d-carmen-corrected absent";
+  if (dir.empty()) GTEST_FAIL() << "dataset laser2d-carmen-corrected absent";
   rfs::testing::TempDir tmp;
   CarmenImportOptions options;
   options.reference_poses = true;
@@ -333,7 +333,7 @@ class CarmenFormsTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto dir = rfs::testing::FindDataset("laser2d-carmen-corrected");
-    if (dir.empty()) GTEST_SKIP() << "dataset laser2d-carmen-corrected absent";
+    if (dir.empty()) GTEST_FAIL() << "dataset laser2d-carmen-corrected absent";
     lines_ = IntelFlasers(dir / "intel-corrected.log.gz", 4);
     ASSERT_EQ(lines_.size(), 4u);
     ASSERT_EQ(lines_[0].ranges.size(), 180u);
