@@ -76,8 +76,8 @@ TEST(DpSlamCliTest, RunsExportsTheMapAndEvaluates) {
   // Measured: 0.020 m (SE(2)-aligned RMSE), odometry+bearing 0.048 m.
   const double ate = NumberAfter(r.err, "ate_map (se2): rmse ");
   std::printf("dpslam run: ATE %.3f m\n%s", ate, r.err.c_str());
-  EXPECT_GE(ate, 0);
-  EXPECT_LT(ate, 0.25);
+  EXPECT_GT(ate, 0.01);
+  EXPECT_LT(ate, 0.03);
   // Its motion input alone, the real online stage, as run 2.
   auto plain = RunCommand({bin,
                            "run",
@@ -171,8 +171,9 @@ TEST(DpSlamCliTest, RunsExportsTheMapAndEvaluates) {
                   "1"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const double mean = NumberAfter(r.out, "translational_error.mean ");
-  EXPECT_GE(mean, 0);
-  EXPECT_LT(mean, 0.1);
+  std::printf("relative error within 1 m: mean %.4f m\n", mean);
+  EXPECT_GT(mean, 0.005);  // Measured 0.0126 m.
+  EXPECT_LT(mean, 0.02);
   EXPECT_THAT(r.out, HasSubstr("rotational_error.std"));
   const fs::path gt = tmp.path() / "gt.txt";
   r = RunCommand({bin,
