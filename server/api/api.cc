@@ -322,16 +322,7 @@ void Api::ListJobs(http::Exchange& ex) {
   storage::JobFilter f;
   f.limit = paging->limit;
   f.offset = paging->offset;
-  if (auto state = ex.Query("state")) {
-    auto parsed = storage::ParseJobState(*state);
-    if (!parsed.ok()) {
-      return ex.Error(400,
-                      http::code::kInvalidArgument,
-                      parsed.status().message(),
-                      {{"parameter", "state"}});
-    }
-    f.state = *parsed;
-  }
+  if (!http::QueryEnum(ex, "state", storage::ParseJobState, f.state)) return;
   if (auto kind = ex.Query("kind")) f.kind = *kind;
   if (!ex.principal.is_admin() && ex.principal.scope != TokenScope::kAnalyst) {
     f.owner_token = ex.principal.token_key;

@@ -26,6 +26,28 @@ struct Paging {
 // limit (1..1000, default 50) and offset (>= 0, default 0).
 std::optional<Paging> QueryPaging(Exchange& ex);
 
+// A query parameter naming one value of an enumeration, read by `parse`
+// (text -> StatusOr<E>) into `out` when present. False after writing a 400
+// invalid_argument with parse's message, naming the parameter.
+template <typename E, typename Parse>
+bool QueryEnum(Exchange& ex,
+               const std::string& name,
+               Parse parse,
+               std::optional<E>& out) {
+  const auto text = ex.Query(name);
+  if (!text) return true;
+  auto parsed = parse(*text);
+  if (!parsed.ok()) {
+    ex.Error(400,
+             code::kInvalidArgument,
+             std::string(parsed.status().message()),
+             {{"parameter", name}});
+    return false;
+  }
+  out = *parsed;
+  return true;
+}
+
 }  // namespace rfs::server::http
 
 #endif  // RFS_SERVER_HTTP_PARAMS_H_

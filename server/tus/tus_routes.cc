@@ -651,16 +651,7 @@ void TusService::HandleList(http::Exchange& ex) {
   storage::UploadFilter f;
   f.limit = paging->limit;
   f.offset = paging->offset;
-  if (auto state = ex.Query("state")) {
-    auto parsed = storage::ParseUploadState(*state);
-    if (!parsed.ok()) {
-      return ex.Error(400,
-                      http::code::kInvalidArgument,
-                      parsed.status().message(),
-                      {{"parameter", "state"}});
-    }
-    f.state = *parsed;
-  }
+  if (!http::QueryEnum(ex, "state", storage::ParseUploadState, f.state)) return;
   if (auto sha = ex.Query("sha256")) {
     f.sha256 = Lower(*sha);
     if (!storage::IsSha256Hex(f.sha256)) {
