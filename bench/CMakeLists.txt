@@ -40,7 +40,6 @@ target_link_libraries(rfs_http_bench PRIVATE rfs_bench_util rfs::server rfs_inge
 add_executable(rfs_pose_graph_bench pose_graph_bench.cc)
 target_link_libraries(rfs_pose_graph_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs::sim
                                                    opencv_core rfs_warnings)
-target_compile_definitions(rfs_pose_graph_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
 
 # Tiles (issue 11): render ms of occupancy and heatmap tiles, cold tiles over
 # HTTP and cached tiles under wrk.

@@ -28,13 +28,6 @@ std::filesystem::path DataDir() {
   return RFS_CONFIGURED_DATA_DIR;
 }
 
-double CpuSeconds() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_utime.tv_sec + usage.ru_utime.tv_usec * 1e-6 +
-         usage.ru_stime.tv_sec + usage.ru_stime.tv_usec * 1e-6;
-}
-
 std::string Fixed(double v, int decimals) {
   char buffer[64];
   std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, v);

@@ -74,9 +74,6 @@ inline double ProcessCpuSeconds() {
 // The shared datasets: $RFS_DATA_DIR, else the build's RFS_DATA_DIR.
 std::filesystem::path DataDir();
 
-// User + system CPU seconds of this process so far.
-double CpuSeconds();
-
 // `v` with `decimals` digits after the point.
 std::string Fixed(double v, int decimals);
 

@@ -39,10 +39,10 @@
 namespace {
 
 namespace fs = std::filesystem;
-using rfs::bench::CpuSeconds;
 using rfs::bench::DataDir;
 using rfs::bench::Emit;
 using rfs::bench::Fixed;
+using rfs::bench::ProcessCpuSeconds;
 
 // VmHWM / VmRSS of this process, MB.
 double ProcStatusMb(const char* key) {
@@ -92,10 +92,10 @@ int Child(const std::string& dataset, int particles, const fs::path& out) {
   }
   const double rss_loaded = ProcStatusMb("VmRSS:");
   ResetPeakRss();
-  const double cpu0 = CpuSeconds();
+  const double cpu0 = ProcessCpuSeconds();
   auto run = rfs::slam::RunDpSlam(
       log->scans, log->odometry_poses, base_T_laser, options);
-  const double cpu = CpuSeconds() - cpu0;
+  const double cpu = ProcessCpuSeconds() - cpu0;
   const double rss_peak = ProcStatusMb("VmHWM:");
   if (!run.ok()) {
     std::fprintf(stderr, "%s\n", run.status().ToString().c_str());

@@ -41,28 +41,13 @@
 namespace {
 
 namespace fs = std::filesystem;
+using rfs::bench::DataDir;
 using rfs::bench::Emit;
+using rfs::bench::Fixed;
 using rfs::bench::Median;
+using rfs::bench::ProcessCpuSeconds;
 using namespace rfs;
 using namespace rfs::slam;
-
-fs::path DataDir() {
-  if (const char* env = std::getenv("RFS_DATA_DIR")) return env;
-  return RFS_CONFIGURED_DATA_DIR;
-}
-
-std::string Fixed(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
-  return buf;
-}
-
-double CpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) +
-         1e-9 * static_cast<double>(ts.tv_nsec);
-}
 
 struct Solve {
   double seconds = 0;      // Initialisation + solve, median.
@@ -79,9 +64,9 @@ Solve TimeSolve(const PoseGraph2d& graph,
   std::vector<double> total, init, cpu;
   Solve s;
   for (int r = 0; r < repeats; ++r) {
-    const double cpu0 = CpuSeconds();
+    const double cpu0 = ProcessCpuSeconds();
     auto result = OptimizePoseGraph(graph, options);
-    cpu.push_back(CpuSeconds() - cpu0);
+    cpu.push_back(ProcessCpuSeconds() - cpu0);
     if (!result.ok()) {
       std::fprintf(
           stderr, "pose_graph_bench: %s\n", result.status().ToString().c_str());

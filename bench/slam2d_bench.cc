@@ -37,10 +37,10 @@
 namespace {
 
 namespace fs = std::filesystem;
-using rfs::bench::CpuSeconds;
 using rfs::bench::DataDir;
 using rfs::bench::Emit;
 using rfs::bench::Fixed;
+using rfs::bench::ProcessCpuSeconds;
 
 struct LogInfo {
   std::string name;
@@ -210,7 +210,7 @@ int Child(const std::string& log_name,
   }
   std::ofstream o(out);
   std::vector<rfs::OdometryPose> trajectory;
-  const double cpu0 = CpuSeconds();
+  const double cpu0 = ProcessCpuSeconds();
   if (variant == "odometry") {
     trajectory = log->odometry_poses;
   } else if (variant == "tinyslam") {
@@ -283,7 +283,7 @@ int Child(const std::string& log_name,
     std::fprintf(stderr, "unknown variant %s\n", variant.c_str());
     return 2;
   }
-  const double cpu = CpuSeconds() - cpu0;
+  const double cpu = ProcessCpuSeconds() - cpu0;
   const rfs::slam::Trajectory reference =
       rfs::slam::TrajectoryFromGroundTruth(log->ground_truth);
   auto relations = rfs::slam::GenerateRelations(reference);
