@@ -20,6 +20,7 @@
 #include "server/fingerprints/fingerprint_api.h"
 #include "server/fingerprints/fingerprint_job.h"
 #include "server/fingerprints/fingerprint_service.h"
+#include "server/fingerprints/locator.h"
 #include "server/http/metrics.h"
 #include "server/jobs/ingest_job.h"
 #include "server/runs/run_job.h"
@@ -216,8 +217,9 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
       options.fingerprint_maps
           ? options.fingerprint_maps
           : std::shared_ptr<tiles::FingerprintTileSource>(impl->fingerprints),
-      options.locator ? options.locator
-                      : std::shared_ptr<tiles::Locator>(impl->fingerprints));
+      options.locator
+          ? options.locator
+          : std::shared_ptr<fingerprints::Locator>(impl->fingerprints));
   impl->fingerprint_api = std::make_unique<fingerprints::FingerprintApi>(
       *impl->pool, *impl->runner, impl->fingerprints);
 

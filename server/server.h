@@ -10,6 +10,7 @@
 #include "core/status.h"
 #include "server/api/run_variants.h"
 #include "server/api/viewer_api.h"
+#include "server/fingerprints/locator.h"
 #include "server/http/http_server.h"
 #include "server/jobs/job_runner.h"
 
@@ -42,7 +43,7 @@ struct ServerOptions {
   // The fingerprint maps and the localiser the viewer, the AP heatmap tiles
   // and POST /api/v1/locate use; without them those routes answer 501.
   std::shared_ptr<tiles::FingerprintTileSource> fingerprint_maps;
-  std::shared_ptr<tiles::Locator> locator;
+  std::shared_ptr<fingerprints::Locator> locator;
 
   // The viewer installed beside the binary (bin/../share/rfsurvey/web) when
   // it is there, else the build tree's build/web, else the installed place.

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <numbers>
 
+#include "server/fingerprints/locator.h"
 #include "server/runs/export.h"
 #include "server/tiles/heatmap_tiles.h"
 #include "server/tiles/occupancy_tiles.h"
@@ -446,7 +447,7 @@ TEST_F(ViewerApiTest, FingerprintRoutesBeforeAnyMapIsBuilt) {
 
 // What the fingerprint module will provide, in memory.
 class FakeFingerprints : public server::tiles::FingerprintTileSource,
-                         public server::tiles::Locator {
+                         public server::fingerprints::Locator {
  public:
   StatusOr<std::vector<server::tiles::FingerprintMapInfo>> ListMaps() override {
     return std::vector{Info()};
@@ -469,10 +470,10 @@ class FakeFingerprints : public server::tiles::FingerprintTileSource,
          {{"aa:bb:cc:dd:ee:01", -75, 3, 20}, {"aa:bb:cc:dd:ee:02", -60, 1, 5}}},
     });
   }
-  StatusOr<server::tiles::LocateResult> Locate(
-      const server::tiles::LocateQuery& q) override {
+  StatusOr<server::fingerprints::LocateResult> Locate(
+      const server::fingerprints::LocateQuery& q) override {
     last_scans = q.scans.size();
-    return server::tiles::LocateResult{"7", 2.0, 1.5, 1.2, "kl"};
+    return server::fingerprints::LocateResult{"7", 2.0, 1.5, 1.2, "kl"};
   }
   static server::tiles::FingerprintMapInfo Info() {
     server::tiles::FingerprintMapInfo m;

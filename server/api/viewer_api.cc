@@ -14,6 +14,7 @@
 
 #include "server/api/render.h"
 #include "server/fingerprints/fingerprint_api.h"
+#include "server/fingerprints/locator.h"
 #include "server/http/params.h"
 #include "server/runs/export.h"
 #include "server/runs/run_job.h"
@@ -243,7 +244,7 @@ struct ViewerApi::Impl {
   DbPool& pool;
   const ViewerOptions options;
   std::shared_ptr<tiles::FingerprintTileSource> fingerprints;
-  std::shared_ptr<tiles::Locator> locator;
+  std::shared_ptr<fingerprints::Locator> locator;
   tiles::TileCache cache;
   tiles::ObjectLru<tiles::OccupancyTileRenderer> grids{8};
   tiles::ObjectLru<tiles::HeatmapTileRenderer> heatmaps{32};
@@ -253,7 +254,7 @@ struct ViewerApi::Impl {
   Impl(DbPool& p,
        ViewerOptions o,
        std::shared_ptr<tiles::FingerprintTileSource> f,
-       std::shared_ptr<tiles::Locator> l)
+       std::shared_ptr<fingerprints::Locator> l)
       : pool(p),
         options(std::move(o)),
         fingerprints(std::move(f)),
@@ -1077,7 +1078,7 @@ struct ViewerApi::Impl {
 ViewerApi::ViewerApi(DbPool& pool,
                      ViewerOptions options,
                      std::shared_ptr<tiles::FingerprintTileSource> fingerprints,
-                     std::shared_ptr<tiles::Locator> locator)
+                     std::shared_ptr<fingerprints::Locator> locator)
     : impl_(std::make_unique<Impl>(pool,
                                    std::move(options),
                                    std::move(fingerprints),

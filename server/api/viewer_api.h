@@ -7,6 +7,7 @@
 
 #include "core/rigid.h"
 #include "server/db_pool.h"
+#include "server/fingerprints/locator.h"
 #include "server/http/http_server.h"
 #include "server/tiles/fingerprint_source.h"
 #include "server/tiles/heatmap_tiles.h"
@@ -46,7 +47,7 @@ class ViewerApi {
   ViewerApi(DbPool& pool,
             ViewerOptions options,
             std::shared_ptr<tiles::FingerprintTileSource> fingerprints,
-            std::shared_ptr<tiles::Locator> locator);
+            std::shared_ptr<fingerprints::Locator> locator);
   ~ViewerApi();
 
   void AddRoutes(http::HttpServer& server);

@@ -13,6 +13,7 @@
 #include "core/time.h"
 #include "fingerprint/map_change.h"
 #include "server/fingerprints/fingerprint_job.h"
+#include "server/fingerprints/locator.h"
 #include "server/fingerprints/map_codec.h"
 #include "server/http/errors.h"
 #include "storage/fingerprint_store.h"
@@ -42,7 +43,8 @@ bool ValidDevice(std::string_view d) {
 // `where` names the reading in errors; it is called only on an error, so
 // that a valid query of thousands of readings builds no field paths.
 template <typename Where>
-StatusOr<tiles::LocateReading> ParseReading(const json& r, const Where& where) {
+StatusOr<fingerprints::LocateReading> ParseReading(const json& r,
+                                                   const Where& where) {
   if (!r.is_object()) return Bad("must be an object", where());
   const json* bssid_value = nullptr;
   const json* rssi_value = nullptr;
@@ -73,7 +75,7 @@ StatusOr<tiles::LocateReading> ParseReading(const json& r, const Where& where) {
   if (rssi_value == nullptr || !rssi_value->is_number()) {
     return Bad("must be a number (dBm)", where() + ".rssi_dbm");
   }
-  tiles::LocateReading reading;
+  fingerprints::LocateReading reading;
   reading.bssid = bssid->ToString();
   reading.rssi_dbm = rssi_value->get<double>();
   if (!std::isfinite(reading.rssi_dbm) || reading.rssi_dbm < -150 ||
@@ -95,14 +97,14 @@ StatusOr<tiles::LocateReading> ParseReading(const json& r, const Where& where) {
 
 }  // namespace
 
-StatusOr<tiles::LocateQuery> ParseLocateQuery(const json& body,
-                                              std::string_view prefix_view) {
+StatusOr<fingerprints::LocateQuery> ParseLocateQuery(
+    const json& body, std::string_view prefix_view) {
   const std::string prefix(prefix_view);
   if (!body.is_object()) {
     return Bad("must be a JSON object {\"map\", \"method\", \"readings\"}",
                prefix.empty() ? "body" : prefix.substr(0, prefix.size() - 1));
   }
-  tiles::LocateQuery q;
+  fingerprints::LocateQuery q;
   for (const auto& [k, v] : body.items()) {
     if (k != "map" && k != "map_id" && k != "method" && k != "readings" &&
         k != "scans" && k != "device" && k != "align_offset") {
@@ -163,7 +165,7 @@ StatusOr<tiles::LocateQuery> ParseLocateQuery(const json& body,
     }
     // One scan per distinct time: a scanner reports every AP it heard in one
     // sweep with one time stamp.
-    std::map<int64_t, tiles::LocateScan> by_time;
+    std::map<int64_t, fingerprints::LocateScan> by_time;
     for (size_t i = 0; i < rs.size(); ++i) {
       const auto at = [&] {
         return prefix + "readings[" + std::to_string(i) + "]";
@@ -194,7 +196,7 @@ StatusOr<tiles::LocateQuery> ParseLocateQuery(const json& body,
           !s["readings"].is_array()) {
         return Bad("must be an object with 'readings'", at);
       }
-      tiles::LocateScan scan;
+      fingerprints::LocateScan scan;
       if (s.contains("t_ns")) {
         if (!s["t_ns"].is_number_integer()) {
           return Bad("must be an integer (ns)", at + ".t_ns");
@@ -256,7 +258,8 @@ bool LevelOf(simdjson::dom::element e, double& out) {
 // outside that common, valid form: the caller then takes the document path,
 // which reports the precise error, so this path only has to be right for
 // valid bodies, and gives the same query there.
-bool ParseCommonLocateBody(std::string_view body, tiles::LocateQuery& q) {
+bool ParseCommonLocateBody(std::string_view body,
+                           fingerprints::LocateQuery& q) {
   thread_local simdjson::dom::parser parser;
   simdjson::dom::element doc;
   if (parser.parse(body.data(), body.size()).get(doc) != simdjson::SUCCESS) {
@@ -316,11 +319,11 @@ bool ParseCommonLocateBody(std::string_view body, tiles::LocateQuery& q) {
       readings.size() > kMaxReadings) {
     return false;
   }
-  std::map<int64_t, tiles::LocateScan> by_time;
+  std::map<int64_t, fingerprints::LocateScan> by_time;
   for (simdjson::dom::element r : readings) {
     simdjson::dom::object o;
     if (r.get_object().get(o) != simdjson::SUCCESS) return false;
-    tiles::LocateReading reading;
+    fingerprints::LocateReading reading;
     int64_t t_ns = 0;
     int seen = 0;
     for (auto field : o) {
@@ -372,9 +375,10 @@ bool ParseCommonLocateBody(std::string_view body, tiles::LocateQuery& q) {
 
 }  // namespace
 
-StatusOr<tiles::LocateQuery> ParseLocateQueryText(std::string_view body) {
+StatusOr<fingerprints::LocateQuery> ParseLocateQueryText(
+    std::string_view body) {
   {
-    tiles::LocateQuery q;
+    fingerprints::LocateQuery q;
     if (ParseCommonLocateBody(body, q)) return q;
   }
   const json doc = json::parse(body.begin(), body.end(), nullptr, false);
@@ -385,7 +389,7 @@ StatusOr<tiles::LocateQuery> ParseLocateQueryText(std::string_view body) {
   return ParseLocateQuery(doc);
 }
 
-json LocateResultJson(const tiles::LocateResult& r) {
+json LocateResultJson(const fingerprints::LocateResult& r) {
   json matches = json::array();
   for (const auto& m : r.top_matches) {
     matches.push_back({{"x_m", m.x_m},
@@ -417,7 +421,7 @@ json LocateResultJson(const tiles::LocateResult& r) {
   return out;
 }
 
-json CalibrationJson(const tiles::LocateResult::Calibration& c) {
+json CalibrationJson(const fingerprints::LocateResult::Calibration& c) {
   return {{"device", c.device},
           {"offset_db", c.offset_db},
           {"gain", c.gain},

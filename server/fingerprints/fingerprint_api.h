@@ -8,6 +8,7 @@
 #include "core/status.h"
 #include "server/db_pool.h"
 #include "server/fingerprints/fingerprint_service.h"
+#include "server/fingerprints/locator.h"
 #include "server/http/http_server.h"
 #include "server/jobs/job_runner.h"
 #include "server/tiles/fingerprint_source.h"
@@ -19,19 +20,20 @@ namespace rfs::server::fingerprints {
 // t, seconds) or {"map_id", "scans": [{"t_ns", "readings": [...]}]}, the
 // viewer's form. InvalidArgument whose context names the field
 // ("readings[3].rssi_dbm"), prefixed with `prefix` ("windows[2].").
-StatusOr<tiles::LocateQuery> ParseLocateQuery(const nlohmann::json& body,
-                                              std::string_view prefix = "");
+StatusOr<fingerprints::LocateQuery> ParseLocateQuery(
+    const nlohmann::json& body, std::string_view prefix = "");
 
 // The same from the body's text: a body that fails to parse as JSON is an
 // InvalidArgument on "body". The common form (map, method, readings) is read
 // in one pass without building a JSON document (a /locate request spent a
 // third of its time there); anything else, and every error, goes through the
 // document and ParseLocateQuery, so answers and errors are the same.
-StatusOr<tiles::LocateQuery> ParseLocateQueryText(std::string_view body);
+StatusOr<fingerprints::LocateQuery> ParseLocateQueryText(std::string_view body);
 
 // The JSON answer of /locate (and of each /track window).
-nlohmann::json LocateResultJson(const tiles::LocateResult& result);
-nlohmann::json CalibrationJson(const tiles::LocateResult::Calibration& c);
+nlohmann::json LocateResultJson(const fingerprints::LocateResult& result);
+nlohmann::json CalibrationJson(
+    const fingerprints::LocateResult::Calibration& c);
 
 // The fingerprint routes that build and change maps and track devices (the
 // viewer's ViewerApi serves listing, sites, tiles and /locate over the same

@@ -9,6 +9,7 @@
 
 #include "core/time.h"
 #include "ingest/manifest.h"
+#include "server/fingerprints/locator.h"
 #include "server/fingerprints/map_codec.h"
 #include "storage/survey_store.h"
 
@@ -85,8 +86,8 @@ void Describe(const fingerprint::FingerprintMap& map, LoadedMap& out) {
 
 }  // namespace
 
-tiles::LocateResult ToLocateResult(const LocateAnswer& a) {
-  tiles::LocateResult r;
+fingerprints::LocateResult ToLocateResult(const LocateAnswer& a) {
+  fingerprints::LocateResult r;
   r.map_id = a.map_id;
   r.x_m = a.location.position_m.x();
   r.y_m = a.location.position_m.y();
@@ -111,11 +112,12 @@ tiles::LocateResult ToLocateResult(const LocateAnswer& a) {
   }
   if (a.calibration) {
     const auto& c = a.calibration->state;
-    r.calibration = tiles::LocateResult::Calibration{a.calibration->device,
-                                                     c.correction.offset_db,
-                                                     c.correction.gain,
-                                                     c.calibrated,
-                                                     c.queries};
+    r.calibration =
+        fingerprints::LocateResult::Calibration{a.calibration->device,
+                                                c.correction.offset_db,
+                                                c.correction.gain,
+                                                c.calibrated,
+                                                c.queries};
   }
   if (a.wgs84) {
     r.latitude_deg = a.wgs84->latitude_deg;
@@ -358,8 +360,8 @@ FingerprintService::Sites(std::string_view id) {
   return std::optional<std::vector<tiles::FingerprintSite>>(m->sites);
 }
 
-StatusOr<tiles::LocateResult> FingerprintService::Locate(
-    const tiles::LocateQuery& query) {
+StatusOr<fingerprints::LocateResult> FingerprintService::Locate(
+    const fingerprints::LocateQuery& query) {
   LocateRequest request;
   request.map_id = query.map_id;
   RFS_ASSIGN_OR_RETURN(request.method, fingerprint::ParseMethod(query.method));
@@ -372,7 +374,7 @@ StatusOr<tiles::LocateResult> FingerprintService::Locate(
 }
 
 StatusOr<std::vector<WifiScan>> ScansFromReadings(
-    const std::vector<tiles::LocateScan>& scans) {
+    const std::vector<fingerprints::LocateScan>& scans) {
   std::vector<WifiScan> out;
   out.reserve(scans.size());
   for (size_t i = 0; i < scans.size(); ++i) {

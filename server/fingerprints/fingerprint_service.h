@@ -16,6 +16,7 @@
 #include "fingerprint/localizer.h"
 #include "fingerprint/tracker.h"
 #include "server/db_pool.h"
+#include "server/fingerprints/locator.h"
 #include "server/tiles/fingerprint_source.h"
 #include "slam/georeference.h"
 #include "storage/fingerprint_store.h"
@@ -65,7 +66,7 @@ struct LocateAnswer {
 // changed: requests (ListMaps, Locate, Track) never touch SQLite. Implements
 // the viewer's map source and locator. Thread-safe.
 class FingerprintService : public tiles::FingerprintTileSource,
-                           public tiles::Locator {
+                           public fingerprints::Locator {
  public:
   FingerprintService(DbPool& pool, fingerprint::LocalizerOptions options = {});
 
@@ -102,9 +103,9 @@ class FingerprintService : public tiles::FingerprintTileSource,
       std::string_view id) override;
   StatusOr<std::optional<std::vector<tiles::FingerprintSite>>> Sites(
       std::string_view id) override;
-  // tiles::Locator
-  StatusOr<tiles::LocateResult> Locate(
-      const tiles::LocateQuery& query) override;
+  // fingerprints::Locator
+  StatusOr<fingerprints::LocateResult> Locate(
+      const fingerprints::LocateQuery& query) override;
 
  private:
   using Snapshot = std::map<std::string, std::shared_ptr<const LoadedMap>>;
@@ -135,13 +136,13 @@ class FingerprintService : public tiles::FingerprintTileSource,
 };
 
 // The answer as the viewer's locator interface and the JSON bodies give it.
-tiles::LocateResult ToLocateResult(const LocateAnswer& answer);
+fingerprints::LocateResult ToLocateResult(const LocateAnswer& answer);
 
 // The scans of a request body's readings: [{"bssid", "rssi_dbm", "t"}] (t in
 // seconds, optional) grouped into one scan per distinct t. Fields are named
 // in errors as `what[i].field`.
 StatusOr<std::vector<WifiScan>> ScansFromReadings(
-    const std::vector<tiles::LocateScan>& scans);
+    const std::vector<fingerprints::LocateScan>& scans);
 
 }  // namespace rfs::server::fingerprints
 

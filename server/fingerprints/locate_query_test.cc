@@ -9,13 +9,15 @@
 #include <vector>
 
 #include "server/fingerprints/fingerprint_api.h"
+#include "server/fingerprints/locator.h"
 
 namespace rfs::server::fingerprints {
 namespace {
 
 using nlohmann::json;
 
-void ExpectSameQuery(const tiles::LocateQuery& a, const tiles::LocateQuery& b) {
+void ExpectSameQuery(const fingerprints::LocateQuery& a,
+                     const fingerprints::LocateQuery& b) {
   EXPECT_EQ(a.map_id, b.map_id);
   EXPECT_EQ(a.method, b.method);
   ASSERT_EQ(a.scans.size(), b.scans.size());
