@@ -162,7 +162,7 @@ World BarFloor(const std::string& name, int index, int floor, Vector2d lo) {
 }
 
 // A 40 m x 40 m block of offices around a ring corridor around a 16 m x
-// 16 m atrium, a stub corridor from its west entrance to the ring, and a
+// 16 m atrium, a short spur corridor from its west entrance to the ring, and a
 // stairwell off the ring's east side.
 World AtriumFloor(const std::string& name, int index, int floor, Vector2d lo) {
   World w;
@@ -176,7 +176,7 @@ World AtriumFloor(const std::string& name, int index, int floor, Vector2d lo) {
   if (floor == 0) entrance = {yc};
   OuterWalls(b, lo, hi, entrance, {}, {});
   // The ring's outer wall (x, y +-10.4 from the centre), doorways on every
-  // side, a gap for the stub on the west, a door to the stairwell on the
+  // side, a gap for the spur on the west, a door to the stairwell on the
   // east.
   const double r_out = 10.4, r_in = 8.0;
   const Vector2d a(c.x() - r_out, c.y() - r_out),
@@ -212,7 +212,7 @@ World AtriumFloor(const std::string& name, int index, int floor, Vector2d lo) {
              WallLook::kFeaturePoor);
     }
   }
-  // The west stub from the entrance to the ring.
+  // The west spur from the entrance to the ring.
   for (double y : {yc - kCorridorHalfWidthM, yc + kCorridorHalfWidthM})
     b.Wall({lo.x(), y}, {a.x(), y}, {lo.x() + 5, yc}, kLightWallDb);
   // Partitions of the office bands.
