@@ -10,13 +10,14 @@ rfs_add_module(core
     camera.cc
     encoding.cc
     ids.cc
+    options.cc
     qr_landmark.cc
     records.cc
     status.cc
     time.cc
     text.cc
     ${RFS_VERSION_CC}
-  PUBLIC_DEPS Eigen3::Eigen
+  PUBLIC_DEPS Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE_DEPS OpenSSL::Crypto)
 add_dependencies(rfs_core rfs_version_info)
 
@@ -35,6 +36,7 @@ rfs_add_tests(core_test
     camera_test.cc
     encoding_test.cc
     ids_test.cc
+    options_test.cc
     qr_landmark_test.cc
     rigid_test.cc
     status_test.cc
