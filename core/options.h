@@ -112,14 +112,20 @@ class OptionSchema : public OptionList {
                         std::vector<std::pair<std::string, E>> names,
                         std::string doc);
 
+  // Every option of `sub`, on the member `field` of T.
+  template <typename Field, typename U>
+  OptionSchema& Include(Field field, const OptionSchema<U>& sub);
+
   const T& defaults() const { return defaults_; }
 
-  // Sets every described field of `out` from `values` (Parse's), except
+  // Sets every described field of `out` from `values` (Parse's), from
+  // `offset` on when this schema's options follow another's (Concat), except
   // input-default options left at kInputDefault.
-  void Apply(const OptionValues& values, T& out) const {
+  void Apply(const OptionValues& values, T& out, size_t offset = 0) const {
     for (size_t i = 0; i < setters_.size(); ++i) {
-      if (info_[i].input_default && IsInputDefault(values[i])) continue;
-      setters_[i](out, values[i]);
+      const OptionValue& v = values.at(offset + i);
+      if (info_[i].input_default && IsInputDefault(v)) continue;
+      setters_[i](out, v);
     }
   }
   // The defaults with `options` applied.
@@ -150,6 +156,9 @@ class OptionSchema : public OptionList {
   }
   template <typename Field>
   void Bind(OptionInfo info, Field field, double to, double from);
+
+  template <typename U>
+  friend class OptionSchema;
 
   T defaults_;
   std::vector<std::function<OptionValue(const T&)>> getters_;
@@ -266,6 +275,22 @@ OptionSchema<T>& OptionSchema<T>::AddEnum(
   });
   info.default_value = getters_.back()(defaults_);
   info_.push_back(std::move(info));
+  return *this;
+}
+
+template <typename T>
+template <typename Field, typename U>
+OptionSchema<T>& OptionSchema<T>::Include(Field field,
+                                          const OptionSchema<U>& sub) {
+  for (size_t i = 0; i < sub.size(); ++i) {
+    getters_.push_back(
+        [field, get = sub.getters_[i]](const T& o) { return get(field(o)); });
+    setters_.push_back([field, set = sub.setters_[i]](
+                           T& o, const OptionValue& v) { set(field(o), v); });
+    OptionInfo info = sub.info_[i];
+    if (!info.input_default) info.default_value = getters_.back()(defaults_);
+    info_.push_back(std::move(info));
+  }
   return *this;
 }
 

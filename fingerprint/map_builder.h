@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -47,9 +48,15 @@ struct MapBuilderOptions {
   std::optional<std::string> building;
   std::optional<int> floor;
 
-  // InvalidArgument naming the field.
+  // InvalidArgument naming the field: the described options against
+  // MapBuilderOptionSchema's ranges, and a non-empty building.
   Status Validate() const;
 };
+
+// The options a map build offers (site_spacing_m, window_s,
+// min_scans_per_site, max_pose_gap_s, histogram.bin_width_db,
+// histogram.default_noise_floor_dbm), described once.
+const OptionSchema<MapBuilderOptions>& MapBuilderOptionSchema();
 
 // A scan placed on the trajectory.
 struct PositionedScan {

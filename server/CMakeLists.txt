@@ -32,7 +32,6 @@ rfs_add_module(server
     runs/graph_variant.cc
     runs/online_variants.cc
     runs/scan_inputs.cc
-    runs/options.cc
     runs/qr_variants.cc
     runs/rgbd_variant.cc
     runs/run_job.cc

@@ -38,6 +38,7 @@ rfs_add_module(slam
     rgbd_tracking.cc
     relations.cc
     tinyslam.cc
+    variant_options.cc
     visual_rotation.cc
     wheel_odometry.cc
   PUBLIC_DEPS rfs::core

@@ -18,9 +18,6 @@
 namespace rfs::server::fingerprints {
 namespace {
 
-using runs::OptionSpec;
-using Type = OptionSpec::Type;
-
 double Yaw(const Rigid3d& p) {
   const Eigen::Vector3d x = p.rotation() * Eigen::Vector3d::UnitX();
   return std::atan2(x.y(), x.x());
@@ -57,10 +54,14 @@ StatusOr<nlohmann::json> BuildOne(DbPool& pool,
   const nlohmann::json options =
       nlohmann::json::parse(record->options_json, nullptr, false);
   RFS_ASSIGN_OR_RETURN(
-      auto effective,
-      MapBuildOptionTable().Validate(
+      const OptionValues values,
+      MapBuildOptionSchema().Parse(
           options.is_discarded() ? nlohmann::json::object() : options));
-  RFS_ASSIGN_OR_RETURN(auto builder, MapBuilderOptionsFrom(effective));
+  const nlohmann::json effective = MapBuildOptionSchema().Write(values);
+  MapBuildOptions build = MapBuildOptionSchema().defaults();
+  MapBuildOptionSchema().Apply(values, build);
+  fingerprint::MapBuilderOptions& builder = build.builder;
+  RFS_RETURN_IF_ERROR(builder.Validate());
   RFS_ASSIGN_OR_RETURN(const storage::PoseFrame frame,
                        storage::ParsePoseFrame(record->frame));
   ctx.SetProgress(0.02, "loading the run's trajectory and the WiFi scans");
@@ -124,78 +125,19 @@ StatusOr<nlohmann::json> BuildOne(DbPool& pool,
 
 }  // namespace
 
-const runs::OptionTable& MapBuildOptionTable() {
-  static const runs::OptionTable table({
-      {"site_spacing_m",
-       Type::kNumber,
-       fingerprint::MapBuilderOptions{}.site_spacing_m,
-       0.25,
-       50,
-       {},
-       "Distance between fingerprint sites along the path (the paper: 2 "
-       "m; 1 m by development walks)."},
-      {"window_s",
-       Type::kNumber,
-       fingerprint::MapBuilderOptions{}.window_s,
-       1,
-       600,
-       {},
-       "Each site uses the scans of this window around the robot's passage "
-       "(the paper: 20 s; 10 s by development walks)."},
-      {"min_scans_per_site",
-       Type::kInteger,
-       3,
-       1,
-       10000,
-       {},
-       "Sites with fewer scans in their window are dropped."},
-      {"max_pose_gap_s",
-       Type::kNumber,
-       2.0,
-       0.05,
-       600,
-       {},
-       "A scan between poses further apart than this is dropped."},
-      {"histogram.bin_width_db",
-       Type::kNumber,
-       2.0,
-       0.5,
-       20,
-       {},
-       "SNR histogram bin width (2 dB over 0-80 dB)."},
-      {"histogram.default_noise_floor_dbm",
-       Type::kNumber,
-       -100.0,
-       -130,
-       -50,
-       {},
-       "Noise floor for readings that report none."},
-      {"frame",
-       Type::kString,
-       "auto",
-       0,
-       0,
-       {"auto", "building", "map"},
-       "The trajectory that places the sites: the run's building-frame one "
-       "when it is registered (auto), or its map frame."},
-  });
-  return table;
-}
-
-StatusOr<fingerprint::MapBuilderOptions> MapBuilderOptionsFrom(
-    const nlohmann::json& e) {
-  using runs::OptionTable;
-  fingerprint::MapBuilderOptions o;
-  o.site_spacing_m = OptionTable::Get(e, "site_spacing_m").get<double>();
-  o.window_s = OptionTable::Get(e, "window_s").get<double>();
-  o.min_scans_per_site = OptionTable::Get(e, "min_scans_per_site").get<int>();
-  o.max_pose_gap_s = OptionTable::Get(e, "max_pose_gap_s").get<double>();
-  o.histogram.bin_width_db =
-      OptionTable::Get(e, "histogram.bin_width_db").get<double>();
-  o.histogram.default_noise_floor_dbm =
-      OptionTable::Get(e, "histogram.default_noise_floor_dbm").get<double>();
-  RFS_RETURN_IF_ERROR(o.Validate());
-  return o;
+const OptionSchema<MapBuildOptions>& MapBuildOptionSchema() {
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<MapBuildOptions>();
+    s->Include(RFS_OPTION_FIELD(builder), fingerprint::MapBuilderOptionSchema())
+        .AddChoice("frame",
+                   RFS_OPTION_FIELD(frame),
+                   {"auto", "building", "map"},
+                   "The trajectory that places the sites: the run's "
+                   "building-frame one when it is registered (auto), or its "
+                   "map frame.");
+    return s;
+  }();
+  return *schema;
 }
 
 StatusOr<EnqueuedMap> EnqueueFingerprintMap(storage::Database& db,
@@ -204,9 +146,12 @@ StatusOr<EnqueuedMap> EnqueueFingerprintMap(storage::Database& db,
                                             const nlohmann::json& options,
                                             std::optional<int64_t> owner_token,
                                             Time now) {
-  RFS_ASSIGN_OR_RETURN(auto effective, MapBuildOptionTable().Validate(options));
-  auto builder = MapBuilderOptionsFrom(effective);
-  if (!builder.ok()) return builder.status();
+  RFS_ASSIGN_OR_RETURN(const OptionValues values,
+                       MapBuildOptionSchema().Parse(options));
+  MapBuildOptions build = MapBuildOptionSchema().defaults();
+  MapBuildOptionSchema().Apply(values, build);
+  RFS_RETURN_IF_ERROR(build.builder.Validate());
+  const nlohmann::json effective = MapBuildOptionSchema().Write(values);
   RFS_ASSIGN_OR_RETURN(auto tx, storage::Transaction::Begin(db));
   storage::RunStore runs(db);
   RFS_ASSIGN_OR_RETURN(auto record, runs.Find(run));
@@ -220,7 +165,7 @@ StatusOr<EnqueuedMap> EnqueueFingerprintMap(storage::Database& db,
             "; a fingerprint map needs a finished run's trajectory",
         "run_id");
   }
-  std::string frame = effective["frame"].get<std::string>();
+  std::string frame = build.frame;
   if (frame == "auto") {
     RFS_ASSIGN_OR_RETURN(auto building,
                          runs.Poses(run, storage::PoseFrame::kBuilding));

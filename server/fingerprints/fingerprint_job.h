@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/ids.h"
+#include "core/options.h"
 #include "core/status.h"
 #include "core/time.h"
 #include "fingerprint/map_builder.h"
@@ -16,7 +17,6 @@
 #include "server/db_pool.h"
 #include "server/fingerprints/fingerprint_service.h"
 #include "server/jobs/job_runner.h"
-#include "server/runs/options.h"
 #include "storage/database.h"
 
 namespace rfs::server::fingerprints {
@@ -24,14 +24,14 @@ namespace rfs::server::fingerprints {
 // Fingerprint maps are built by jobs of this kind; params {"map_id": N}.
 inline constexpr char kFingerprintMapJobKind[] = "fingerprint-map";
 
-// The options of a map build (MapBuilderOptions), validated as data so the
-// API, the CLI and docs/api.md share them: site_spacing_m, window_s,
-// min_scans_per_site, max_pose_gap_s, histogram.bin_width_db,
-// histogram.default_noise_floor_dbm, frame ("auto": building when the run
-// is registered, else map).
-const runs::OptionTable& MapBuildOptionTable();
-StatusOr<fingerprint::MapBuilderOptions> MapBuilderOptionsFrom(
-    const nlohmann::json& effective);
+// The options of a map build: the builder's (MapBuilderOptionSchema) and
+// the trajectory that places the sites, `frame` ("auto": building when the
+// run is registered, else map).
+struct MapBuildOptions {
+  fingerprint::MapBuilderOptions builder;
+  std::string frame = "auto";
+};
+const OptionSchema<MapBuildOptions>& MapBuildOptionSchema();
 
 struct EnqueuedMap {
   int64_t map_id = 0;

@@ -11,79 +11,21 @@
 #include "slam/online_stage.h"
 #include "slam/pipeline.h"
 #include "slam/tinyslam.h"
+#include "slam/variant_options.h"
 #include "slam/wheel_odometry.h"
 
 namespace rfs::server::runs {
 namespace {
 
-using Type = OptionSpec::Type;
-
-std::vector<OptionSpec> DeadReckoningOptions() {
-  return {
-      {"source",
-       Type::kString,
-       "auto",
-       0,
-       0,
-       {"auto", "commands", "odometry_pose", "wheel_encoders"},
-       "Which odometry to dead-reckon: the front encoder with the motor "
-       "commands (the paper's robot), a stream of planar odometry poses, or "
-       "two wheel encoders; auto takes the first the survey has in that "
-       "order."},
-      {"drift_rad_per_m",
-       Type::kNumber,
-       0.0,
-       -1,
-       1,
-       {},
-       "Heading change per metre of travel, counter-clockwise positive (the "
-       "paper's circular drift term; rfsurvey calibrate-drift fits it)."},
-      {"turn_speed_radps",
-       Type::kNumber,
-       0.0,
-       0,
-       10,
-       {},
-       "Commanded on-the-spot turn rate; 0 takes the manifest's (the "
-       "paper's robot: 0.46 rad/s)."},
-      {"left_turn_scale",
-       Type::kNumber,
-       1.0,
-       0.1,
-       10,
-       {},
-       "True over commanded left-turn rate."},
-      {"right_turn_scale",
-       Type::kNumber,
-       1.0,
-       0.1,
-       10,
-       {},
-       "True over commanded right-turn rate."},
-      {"command_latency_s",
-       Type::kNumber,
-       0.0,
-       0,
-       5,
-       {},
-       "Delay between a command's time stamp and the motion it starts."},
-      {"coast_after_stop",
-       Type::kBool,
-       true,
-       0,
-       0,
-       {},
-       "Encoder distance under stop continues the preceding forward or "
-       "backward motion."},
-  };
-}
-
 StatusOr<std::vector<OdometryPose>> DeadReckon(const RunContext& rc,
                                                std::string* summary,
                                                std::string* used) {
   const SurveyInputs& in = rc.inputs;
-  std::string source = OptionTable::Get(rc.options, "source");
-  const double drift = OptionTable::Get(rc.options, "drift_rad_per_m");
+  slam::DeadReckoningVariantOptions options =
+      slam::DeadReckoningOptionSchema().defaults();
+  slam::DeadReckoningOptionSchema().Apply(rc.options, options);
+  std::string source = options.source;
+  const double drift = options.commands.drift_rad_per_m;
   if (source == "auto") {
     source = !in.odometry.empty() && !in.commands.empty() ? "commands"
              : !in.odometry_poses.empty()                 ? "odometry_pose"
@@ -98,17 +40,11 @@ StatusOr<std::vector<OdometryPose>> DeadReckon(const RunContext& rc,
   }
   *used = source;
   if (source == "commands") {
-    slam::CommandOdometryOptions o;
-    o.turn_speed_radps = OptionTable::Get(rc.options, "turn_speed_radps");
+    slam::CommandOdometryOptions o = options.commands;
     if (o.turn_speed_radps == 0) {
       o.turn_speed_radps =
           in.manifest.motion ? in.manifest.motion->turn_speed_radps : 0.46;
     }
-    o.left_turn_scale = OptionTable::Get(rc.options, "left_turn_scale");
-    o.right_turn_scale = OptionTable::Get(rc.options, "right_turn_scale");
-    o.drift_rad_per_m = drift;
-    o.command_latency_s = OptionTable::Get(rc.options, "command_latency_s");
-    o.coast_after_stop = OptionTable::Get(rc.options, "coast_after_stop");
     RFS_ASSIGN_OR_RETURN(auto r,
                          slam::DeadReckonCommands(in.odometry, in.commands, o));
     *summary = r.Summary();
@@ -159,7 +95,7 @@ VariantDefinition OdometryVariant() {
   v.description =
       "Dead reckoning: encoder translation with the rotation of the motor "
       "commands and the paper's drift term (Fig. 3a).";
-  v.options = OptionTable(DeadReckoningOptions());
+  v.options = slam::DeadReckoningOptionSchema();
   v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
     rc.progress(0, "dead reckoning");
     std::string summary, used;
@@ -174,120 +110,6 @@ VariantDefinition OdometryVariant() {
     return r;
   };
   return v;
-}
-
-std::vector<OptionSpec> OnlineStageOptionSpecs() {
-  const slam::OnlineStageOptions d;
-  return {
-      {"open_space_range_m",
-       Type::kNumber,
-       d.open_space_range_m,
-       0.5,
-       20,
-       {},
-       "The paper's switch: tinySLAM when an obstacle is nearer than this "
-       "(metres) in the horizon scan, visual rotation otherwise (5 m)."},
-      {"min_near_beams",
-       Type::kInteger,
-       d.min_near_beams,
-       1,
-       2000,
-       {},
-       "Beams that must see such an obstacle; more ignores a lone return."},
-      {"odometry.drift_rad_per_m",
-       Type::kNumber,
-       d.odometry.drift_rad_per_m,
-       -1,
-       1,
-       {},
-       "The paper's circular drift term, counter-clockwise positive "
-       "(rfsurvey calibrate-drift fits it)."},
-      {"odometry.left_turn_scale",
-       Type::kNumber,
-       d.odometry.left_turn_scale,
-       0.1,
-       10,
-       {},
-       "True over commanded left-turn rate."},
-      {"odometry.right_turn_scale",
-       Type::kNumber,
-       d.odometry.right_turn_scale,
-       0.1,
-       10,
-       {},
-       "True over commanded right-turn rate."},
-      {"odometry.command_latency_s",
-       Type::kNumber,
-       d.odometry.command_latency_s,
-       0,
-       5,
-       {},
-       "Delay between a command's time stamp and its motion."},
-      {"visual.max_features",
-       Type::kInteger,
-       d.visual.max_features,
-       10,
-       5000,
-       {},
-       "Shi-Tomasi corners tracked between frames."},
-      {"visual.max_abs_yaw_rad",
-       Type::kNumber,
-       d.visual.max_abs_yaw_rad,
-       0.01,
-       1.5,
-       {},
-       "Largest yaw change a frame pair may show."},
-      {"horizon.band_half_height_px",
-       Type::kInteger,
-       d.horizon.band_half_height_px,
-       0,
-       200,
-       {},
-       "Rows above and below the horizon whose nearest return makes the "
-       "scan."},
-      {"tinyslam.cell_size_m",
-       Type::kNumber,
-       d.tinyslam.cell_size_m,
-       0.005,
-       0.5,
-       {},
-       "Hole-map resolution (the map spans map_size_cells cells)."},
-      {"tinyslam.hole_width_m",
-       Type::kNumber,
-       d.tinyslam.hole_width_m,
-       0.05,
-       2,
-       {},
-       "Width of the hole drawn behind each obstacle point."},
-      {"tinyslam.map_quality",
-       Type::kInteger,
-       d.tinyslam.map_quality,
-       1,
-       255,
-       {},
-       "How fast the map follows new scans (tinySLAM's quality)."},
-      {"tinyslam.search.sigma_xy_m",
-       Type::kNumber,
-       d.tinyslam.search.sigma_xy_m,
-       0.001,
-       2,
-       {},
-       "Monte-Carlo search spread in position (tinySLAM: 0.1 m)."},
-      {"tinyslam.search.sigma_theta_rad",
-       Type::kNumber,
-       d.tinyslam.search.sigma_theta_rad,
-       0.001,
-       1.5,
-       {},
-       "Monte-Carlo search spread in heading (tinySLAM: 20 deg)."},
-      {"tinyslam.search.stop_count",
-       Type::kInteger,
-       d.tinyslam.search.stop_count,
-       10,
-       100000,
-       {},
-       "Draws without improvement before the search stops (tinySLAM: 1000)."},
-  };
 }
 
 slam::OnlineSensors SensorsOf(const SurveyInputs& in) {
@@ -308,39 +130,22 @@ VariantDefinition OdometryBearingVariant() {
       "The paper's online stage (Fig. 3b): encoder translation, bearing from "
       "tinySLAM on the depth horizon scan near obstacles and from visual "
       "rotation in open space (command timing when it refuses).";
-  v.options = OptionTable(OnlineStageOptionSpecs());
+  v.options = slam::OnlineStageOptionSchema();
   v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
     const SurveyInputs& in = rc.inputs;
     if (!in.manifest.rgbd) {
       return FailedPreconditionError("survey '" + in.survey.id.value() +
                                      "' has no RGB-D sensor in its manifest");
     }
-    const auto get = [&](const char* name) -> const nlohmann::json& {
-      return OptionTable::Get(rc.options, name);
-    };
     slam::PipelineSpec spec;
     spec.variant = slam::PipelineVariant::kOdometryBearing;
     spec.seed = static_cast<uint64_t>(rc.seed);
     slam::OnlineStageOptions& o = spec.online;
-    o.open_space_range_m = get("open_space_range_m");
-    o.min_near_beams = get("min_near_beams");
+    slam::OnlineStageOptionSchema().Apply(rc.options, o);
     o.odometry.turn_speed_radps =
         in.manifest.motion ? in.manifest.motion->turn_speed_radps : 0.46;
-    o.odometry.drift_rad_per_m = get("odometry.drift_rad_per_m");
-    o.odometry.left_turn_scale = get("odometry.left_turn_scale");
-    o.odometry.right_turn_scale = get("odometry.right_turn_scale");
-    o.odometry.command_latency_s = get("odometry.command_latency_s");
-    o.visual.max_features = get("visual.max_features");
-    o.visual.max_abs_yaw_rad = get("visual.max_abs_yaw_rad");
-    o.horizon.band_half_height_px = get("horizon.band_half_height_px");
     o.horizon.max_range_m = in.manifest.rgbd->max_range_m;
     o.horizon.min_range_m = in.manifest.rgbd->min_range_m;
-    o.tinyslam.cell_size_m = get("tinyslam.cell_size_m");
-    o.tinyslam.hole_width_m = get("tinyslam.hole_width_m");
-    o.tinyslam.map_quality = get("tinyslam.map_quality");
-    o.tinyslam.search.sigma_xy_m = get("tinyslam.search.sigma_xy_m");
-    o.tinyslam.search.sigma_theta_rad = get("tinyslam.search.sigma_theta_rad");
-    o.tinyslam.search.stop_count = get("tinyslam.search.stop_count");
 
     slam::OnlineSurvey survey;
     survey.encoder = in.odometry;
@@ -414,7 +219,7 @@ VariantDefinition GroundTruthVariant() {
   v.description =
       "The survey's ground truth (groundtruth.csv) as a run, for reference "
       "fingerprint maps and comparisons; fails when the survey has none.";
-  v.options = OptionTable({});
+  v.options = OptionList();
   v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
     const auto& gt = rc.inputs.ground_truth;
     if (gt.size() < 2) {

@@ -18,143 +18,10 @@
 #include "slam/pose_graph/qr_registration.h"
 #include "slam/qr_detection.h"
 #include "slam/qr_pose.h"
+#include "slam/variant_options.h"
 
 namespace rfs::server::runs {
 namespace {
-
-using Type = OptionSpec::Type;
-
-std::vector<OptionSpec> QrOptionSpecs() {
-  const slam::QrScheduleOptions schedule;
-  const slam::QrRegistrationOptions reg;
-  return {
-      {"source_run",
-       Type::kInteger,
-       0,
-       0,
-       9.2e18,
-       {},
-       "The run whose map-frame trajectory is registered (a run of the base "
-       "variant of this survey; the new run links to it). 0 runs the base "
-       "variant first, in this job, with these options and seed."},
-      {"qr.every_k_frames",
-       Type::kInteger,
-       schedule.every_k_frames,
-       1,
-       1000,
-       {},
-       "Frames examined for codes: every k-th, plus the dense passes around "
-       "sightings. Raising it saves detection time and risks missing short "
-       "passes (5 at 5 Hz: one frame a second)."},
-      {"qr.dense_radius_frames",
-       Type::kInteger,
-       schedule.dense_radius_frames,
-       0,
-       100,
-       {},
-       "Every frame within this many of a frame with a sighting or a "
-       "candidate is examined too (0: only the sparse frames)."},
-      {"qr.upscale",
-       Type::kBool,
-       true,
-       0,
-       0,
-       {},
-       "Try a 2x upscaled frame when nothing decodes at native resolution "
-       "(reads codes from 4-7 m, about 10 times the cost on such frames)."},
-      {"qr.max_sighting_distance_m",
-       Type::kNumber,
-       reg.max_sighting_distance_m,
-       0.5,
-       20,
-       {},
-       "Sightings of codes farther than this are not used (their pose is "
-       "too uncertain)."},
-      {"qr.keyframe_distance_m",
-       Type::kNumber,
-       reg.keyframe_distance_m,
-       0.01,
-       100,
-       {},
-       "A pose-graph node after this much travel (the issue's 0.5 m); lower "
-       "gives a finer correction and a slower solve."},
-      {"qr.keyframe_angle_deg",
-       Type::kNumber,
-       reg.keyframe_angle_rad * 180 / std::numbers::pi,
-       0.1,
-       180,
-       {},
-       "A node after this much turning (10 degrees)."},
-      {"qr.translation_sigma_per_sqrt_m",
-       Type::kNumber,
-       reg.translation_sigma_per_sqrt_m,
-       1e-4,
-       10,
-       {},
-       "The source trajectory's position noise per sqrt(metre) travelled; "
-       "raising it lets the sightings bend the run more."},
-      {"qr.heading_sigma_per_sqrt_m",
-       Type::kNumber,
-       reg.heading_sigma_per_sqrt_m,
-       1e-5,
-       10,
-       {},
-       "Its heading noise (radians) per sqrt(metre) travelled."},
-      {"qr.heading_sigma_per_sqrt_rad",
-       Type::kNumber,
-       reg.heading_sigma_per_sqrt_rad,
-       1e-5,
-       10,
-       {},
-       "Its heading noise (radians) per sqrt(radian) turned."},
-      {"qr.robust_loss",
-       Type::kString,
-       "cauchy",
-       0,
-       0,
-       {"cauchy", "huber", "none"},
-       "Robust loss on the sightings: a code posted at the wrong place is "
-       "down-weighted once the other codes and the run disagree with it."},
-      {"qr.robust_loss_scale",
-       Type::kNumber,
-       reg.solver.robust_loss_scale,
-       0.1,
-       100,
-       {},
-       "Where the loss starts to discount, in whitened units (sigmas); "
-       "lowering it discounts good sightings too."},
-      {"qr.reject_weight_below",
-       Type::kNumber,
-       reg.reject_weight_below,
-       0,
-       1,
-       {},
-       "Sightings the loss weighs below this are removed and the graph "
-       "solved again (0 keeps every one)."},
-      {"qr.use_start_pose",
-       Type::kBool,
-       true,
-       0,
-       0,
-       {},
-       "Hold the run's first pose at the manifest's start_pose (where the "
-       "robot left, with its stated std) beside the codes, when the bundle "
-       "gives one: the stretch before the first code is then fixed at both "
-       "ends instead of extrapolated."},
-      {"qr.optimizer",
-       Type::kString,
-       "ceres",
-       0,
-       0,
-       {"ceres", "sgd"},
-       "Ceres Levenberg-Marquardt, or the stochastic gradient descent of "
-       "Olson 2006 / Grisetti 2007 (TORO), as the paper compared."},
-  };
-}
-
-const nlohmann::json& Get(const RunContext& rc, const char* name) {
-  return OptionTable::Get(rc.options, name);
-}
 
 // The registered pose at t, interpolated between the poses around it
 // (clamped at the ends).
@@ -191,6 +58,7 @@ struct QrScan {
 
 StatusOr<QrScan> ScanSurvey(
     RunContext& rc,
+    const slam::QrVariantOptions& qr,
     const std::function<void(double, std::string_view)>& progress) {
   const SurveyInputs& in = rc.inputs;
   const ingest::RgbdSensor& sensor = *in.manifest.rgbd;
@@ -204,12 +72,10 @@ StatusOr<QrScan> ScanSurvey(
     if (l.size_m) printed_side_m[l.id.value()] = *l.size_m;
   }
   slam::QrDetectionOptions detection;
-  if (!Get(rc, "qr.upscale").get<bool>()) detection.upscale_factors.clear();
+  if (!qr.upscale) detection.upscale_factors.clear();
   slam::QrPoseOptions pose_options;
   pose_options.seed = static_cast<uint64_t>(rc.seed) + 1;
-  slam::QrScheduleOptions schedule;
-  schedule.every_k_frames = Get(rc, "qr.every_k_frames");
-  schedule.dense_radius_frames = Get(rc, "qr.dense_radius_frames");
+  const slam::QrScheduleOptions& schedule = qr.schedule;
 
   QrScan scan;
   const auto load = [&rc](const std::string& sha) -> StatusOr<std::string> {
@@ -297,28 +163,6 @@ StatusOr<QrScan> ScanSurvey(
   return sorted;
 }
 
-StatusOr<slam::QrRegistrationOptions> RegistrationOptions(
-    const RunContext& rc) {
-  slam::QrRegistrationOptions o;
-  o.max_sighting_distance_m = Get(rc, "qr.max_sighting_distance_m");
-  o.keyframe_distance_m = Get(rc, "qr.keyframe_distance_m");
-  o.keyframe_angle_rad =
-      Get(rc, "qr.keyframe_angle_deg").get<double>() * std::numbers::pi / 180;
-  o.translation_sigma_per_sqrt_m = Get(rc, "qr.translation_sigma_per_sqrt_m");
-  o.heading_sigma_per_sqrt_m = Get(rc, "qr.heading_sigma_per_sqrt_m");
-  o.heading_sigma_per_sqrt_rad = Get(rc, "qr.heading_sigma_per_sqrt_rad");
-  o.reject_weight_below = Get(rc, "qr.reject_weight_below");
-  o.solver.robust_loss_scale = Get(rc, "qr.robust_loss_scale");
-  RFS_ASSIGN_OR_RETURN(
-      o.solver.robust_loss,
-      slam::ParseRobustLoss(Get(rc, "qr.robust_loss").get<std::string>()));
-  RFS_ASSIGN_OR_RETURN(o.solver.optimizer,
-                       slam::ParsePoseGraphOptimizer(
-                           Get(rc, "qr.optimizer").get<std::string>()));
-  RFS_RETURN_IF_ERROR(o.Validate().WithContext("qr"));
-  return o;
-}
-
 // Per landmark, after the solve: where the registered run puts the code
 // (the registered pose at each sighting times base_T_qr) against where its
 // text says it is, and the robot-pose residuals of its sightings.
@@ -386,9 +230,7 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
                   "section III-E, Fig. 3c/d); from the run named by "
                   "source_run, or the " +
                   base.name + " variant run first.";
-  std::vector<OptionSpec> specs = base.options.specs();
-  for (OptionSpec& s : QrOptionSpecs()) specs.push_back(std::move(s));
-  v.options = OptionTable(std::move(specs));
+  v.options = base.options.Concat(slam::QrOptionSchema());
   v.execute = [base](RunContext& rc) -> StatusOr<storage::RunResults> {
     const SurveyInputs& in = rc.inputs;
     if (!in.manifest.rgbd) {
@@ -396,8 +238,11 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
                                      "' has no RGB-D sensor in its manifest: "
                                      "no frames to read QR codes from");
     }
-    RFS_ASSIGN_OR_RETURN(const slam::QrRegistrationOptions reg_options,
-                         RegistrationOptions(rc));
+    // The base's options come first, then the QR ones.
+    slam::QrVariantOptions qr = slam::QrOptionSchema().defaults();
+    slam::QrOptionSchema().Apply(rc.options, qr, base.options.size());
+    const slam::QrRegistrationOptions& reg_options = qr.registration;
+    RFS_RETURN_IF_ERROR(reg_options.Validate().WithContext("qr"));
     const auto progress = [&rc](double from, double to) {
       return [&rc, from, to](double f, std::string_view stage) {
         if (rc.progress) rc.progress(from + (to - from) * f, stage);
@@ -427,7 +272,7 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
     } else {
       // Any run of the survey may be the source (its variant is in its own
       // record; the run links to it).
-      source_json = {{"run", Get(rc, "source_run")}};
+      source_json = {{"run", qr.source_run}};
     }
     if (source.size() < 2) {
       return FailedPreconditionError("the " + base.name +
@@ -441,7 +286,8 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
 
     // 2. Sightings.
     if (rc.progress) rc.progress(qr_from, "reading QR codes");
-    RFS_ASSIGN_OR_RETURN(QrScan scan, ScanSurvey(rc, progress(qr_from, 0.95)));
+    RFS_ASSIGN_OR_RETURN(QrScan scan,
+                         ScanSurvey(rc, qr, progress(qr_from, 0.95)));
     if (rc.stop_requested && rc.stop_requested()) {
       return CancelledError("the run was stopped");
     }
@@ -449,7 +295,7 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
     // 3. The pose graph.
     if (rc.progress) rc.progress(0.95, "optimising the pose graph");
     std::optional<slam::KnownStart> start;
-    if (in.manifest.start_pose && Get(rc, "qr.use_start_pose").get<bool>()) {
+    if (in.manifest.start_pose && qr.use_start_pose) {
       const ingest::StartPose& p = *in.manifest.start_pose;
       const double sp = p.position_std_m;
       const double sh = p.heading_std_deg * std::numbers::pi / 180;

@@ -12,121 +12,11 @@
 
 #include "slam/image_io.h"
 #include "slam/rgbd_tracking.h"
+#include "slam/variant_options.h"
 #include "slam/wheel_odometry.h"
 
 namespace rfs::server::runs {
 namespace {
-
-using Type = OptionSpec::Type;
-
-std::vector<OptionSpec> RgbdOptionSpecs() {
-  const slam::RgbdTrackingOptions d;
-  return {
-      {"features.type",
-       Type::kString,
-       "sift",
-       0,
-       0,
-       {"sift", "orb"},
-       "Keypoints and descriptors: SIFT (the paper's, Henry et al.'s) or "
-       "ORB (about 4x faster to extract, slightly less accurate)."},
-      {"features.max_features",
-       Type::kInteger,
-       d.features.max_features,
-       50,
-       20000,
-       {},
-       "Keypoints kept per frame (the strongest); more costs matching time."},
-      {"features.sift_double_image",
-       Type::kBool,
-       d.features.sift_double_image,
-       0,
-       0,
-       {},
-       "SIFT: double the image before the first octave, as Lowe does "
-       "(more fine-scale keypoints for weak texture, three times the "
-       "extraction time)."},
-      {"icp.method",
-       Type::kString,
-       std::string(slam::IcpMethodName(d.motion.icp.method)),
-       0,
-       0,
-       {"none", "rgbd-icp", "point-to-plane", "gicp"},
-       "Refinement after RANSAC: Henry's joint feature + point-to-plane "
-       "RGBD-ICP, PCL's point-to-plane ICP or GICP (dense only), or none."},
-      {"icp.feature_weight",
-       Type::kNumber,
-       d.motion.icp.feature_weight,
-       0,
-       1,
-       {},
-       "RGBD-ICP's alpha: weight of the keypoint term against the dense "
-       "term (low for a Kinect, whose colour and depth are not taken at "
-       "the same instant)."},
-      {"keyframes.max_translation_m",
-       Type::kNumber,
-       d.keyframes.max_translation_m,
-       0.01,
-       2,
-       {},
-       "A new keyframe when the camera moved this far from the current one."},
-      {"keyframes.max_rotation_rad",
-       Type::kNumber,
-       d.keyframes.max_rotation_rad,
-       0.01,
-       1.5,
-       {},
-       "... or turned this much."},
-      {"keyframes.min_overlap",
-       Type::kNumber,
-       d.keyframes.min_overlap,
-       0,
-       1,
-       {},
-       "... or the share of the keyframe's features still matched fell "
-       "below this."},
-      {"max_depth_m",
-       Type::kNumber,
-       d.registration.max_depth_m,
-       0.5,
-       10,
-       {},
-       "Depth beyond this is dropped (the Kinect's error grows with the "
-       "square of the range)."},
-      {"odometry_fallback",
-       Type::kBool,
-       true,
-       0,
-       0,
-       {},
-       "A step whose vision fails takes the wheel odometry's increment "
-       "(marked odometry-fallback); off keeps the previous pose (marked "
-       "unestimated)."},
-      {"threads",
-       Type::kInteger,
-       d.threads,
-       1,
-       16,
-       {},
-       "Threads preparing frames (decoding, features) ahead of the matching; "
-       "the result does not depend on it."},
-      {"cloud.voxel_size_m",
-       Type::kNumber,
-       d.cloud.voxel_size_m,
-       0.005,
-       1,
-       {},
-       "Voxel edge of the fused model (model.ply)."},
-      {"cloud.max_voxels",
-       Type::kInteger,
-       200000,
-       1000,
-       20000000,
-       {},
-       "Memory bound of the model: past it the grid coarsens (voxels double) "
-       "so a long survey's model stays within it (about 64 bytes a voxel)."},
-  };
-}
 
 // The wheel odometry's poses odom_T_base: the front encoder with the motor
 // commands (the paper's robot), a planar pose stream, or two wheel encoders,
@@ -186,9 +76,6 @@ StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
     return FailedPreconditionError("survey '" + in.survey.id.value() +
                                    "' has no RGB-D frames");
   }
-  const auto get = [&](const char* name) -> const nlohmann::json& {
-    return OptionTable::Get(rc.options, name);
-  };
   const ingest::RgbdSensor& sensor = *in.manifest.rgbd;
   slam::RgbdCalibration calibration;
   calibration.rgb = sensor.rgb;
@@ -196,29 +83,15 @@ StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
   calibration.depth_registered = sensor.depth_registered;
   calibration.camera_T_depth = sensor.camera_T_depth;
 
-  slam::RgbdTrackingOptions o;
-  RFS_ASSIGN_OR_RETURN(
-      o.features.type,
-      slam::ParseFeatureType(get("features.type").get<std::string>()));
-  o.features.max_features = get("features.max_features");
-  o.features.sift_double_image = get("features.sift_double_image");
-  RFS_ASSIGN_OR_RETURN(
-      o.motion.icp.method,
-      slam::ParseIcpMethod(get("icp.method").get<std::string>()));
-  o.motion.icp.feature_weight = get("icp.feature_weight");
-  o.keyframes.max_translation_m = get("keyframes.max_translation_m");
-  o.keyframes.max_rotation_rad = get("keyframes.max_rotation_rad");
-  o.keyframes.min_overlap = get("keyframes.min_overlap");
-  o.registration.max_depth_m = get("max_depth_m");
-  o.threads = get("threads");
+  slam::RgbdVariantOptions options = slam::RgbdOptionSchema().defaults();
+  slam::RgbdOptionSchema().Apply(rc.options, options);
+  slam::RgbdTrackingOptions& o = options.tracking;
   o.seed = static_cast<uint64_t>(rc.seed);
   o.build_cloud = true;
-  o.cloud.voxel_size_m = get("cloud.voxel_size_m");
-  o.cloud.max_voxels = get("cloud.max_voxels").get<size_t>();
 
   std::string odometry_source = "none";
   std::vector<OdometryPose> odometry;
-  if (get("odometry_fallback").get<bool>()) {
+  if (options.odometry_fallback) {
     RFS_ASSIGN_OR_RETURN(odometry, WheelOdometry(in, &odometry_source));
   }
   const Rigid3d& base_T_camera = sensor.base_T_camera;
@@ -356,7 +229,7 @@ VariantDefinition RgbdVariant() {
       "SIFT or ORB keypoints, RANSAC over 3-point SVD motions, RGBD-ICP "
       "refinement against keyframes; failed steps take the wheel odometry's "
       "increment; the keyframes fused into a voxel model (model.ply).";
-  v.options = OptionTable(RgbdOptionSpecs());
+  v.options = slam::RgbdOptionSchema();
   v.execute = ExecuteRgbd;
   return v;
 }

@@ -269,8 +269,8 @@ StatusOr<nlohmann::json> RunOneRun(const VariantCatalog& catalog,
   }
   // Stored options were validated when the run was made; validating again
   // fills options a newer build added, at their defaults.
-  RFS_ASSIGN_OR_RETURN(const nlohmann::json options,
-                       variant->options.Validate(spec["options"]));
+  RFS_ASSIGN_OR_RETURN(const OptionValues options,
+                       variant->options.Parse(spec["options"]));
   RFS_RETURN_IF_ERROR(runs.SetState(run_id, storage::JobState::kRunning));
 
   ctx.SetProgress(0, "loading the survey");
@@ -353,8 +353,10 @@ Status RegisterRunKinds(const VariantCatalog& catalog,
     rv.description = v->description;
     rv.job_kind = kRunJobKind;
     rv.options = v->options.Describe();
-    rv.validate = [v](const nlohmann::json& options) {
-      return v->options.Validate(options);
+    rv.validate =
+        [v](const nlohmann::json& options) -> StatusOr<nlohmann::json> {
+      RFS_ASSIGN_OR_RETURN(OptionValues values, v->options.Parse(options));
+      return v->options.Write(values);
     };
     RFS_RETURN_IF_ERROR(variants.Register(std::move(rv)));
   }

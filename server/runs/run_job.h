@@ -10,11 +10,11 @@
 #include <vector>
 
 #include "core/ids.h"
+#include "core/options.h"
 #include "core/status.h"
 #include "server/api/run_variants.h"
 #include "server/db_pool.h"
 #include "server/jobs/job_runner.h"
-#include "server/runs/options.h"
 #include "server/runs/survey_inputs.h"
 #include "storage/database.h"
 #include "storage/frame_store.h"
@@ -32,7 +32,8 @@ inline constexpr const char* kRunJobKind = "run";
 struct RunContext {
   const SurveyInputs& inputs;
   storage::FrameStore& frames;  // The survey's images, by SHA-256.
-  const nlohmann::json& options;
+  // The effective options, in the order of the variant's OptionList.
+  const OptionValues& options;
   int64_t seed = 0;
   // The trajectory of the run a derived variant starts from (its "source"
   // option); empty for the others.
@@ -45,7 +46,7 @@ struct RunContext {
 struct VariantDefinition {
   std::string name;
   std::string description;
-  OptionTable options{{}};
+  OptionList options;
   // Fills the results' poses, artifacts and summary_json; the job adds the
   // metrics and the code version. kCancelled when stop_requested() turned
   // true.

@@ -9,7 +9,6 @@
 #include <span>
 
 #include "core/image.h"
-#include "server/runs/options.h"
 #include "slam/horizon_scan.h"
 #include "slam/image_io.h"
 
@@ -24,8 +23,7 @@ StatusOr<std::vector<OdometryPose>> MotionInput(RunContext& rc,
                                                 std::string* summary) {
   const VariantDefinition* v = BuiltInVariants().Find(name);
   if (v == nullptr) return InternalError("no built-in variant " + name);
-  RFS_ASSIGN_OR_RETURN(nlohmann::json options,
-                       v->options.Validate(nlohmann::json::object()));
+  const OptionValues options = v->options.Defaults();
   RunContext inner{rc.inputs, rc.frames, options, rc.seed, {}, {}, {}};
   inner.progress = [&rc, span, name](double f, std::string_view stage) {
     rc.progress(f * span, name + ": " + std::string(stage));
@@ -109,12 +107,12 @@ StatusOr<std::vector<uint8_t>> MapPng(const slam::OccupancyGrid& grid) {
 
 }  // namespace
 
-StatusOr<ScanInputs> LoadScanInputs(RunContext& rc) {
+StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
+                                    const slam::ScanInputOptions& options) {
   const SurveyInputs& in = rc.inputs;
-  const std::string motion =
-      OptionTable::Get(rc.options, "motion").get<std::string>();
+  const std::string& motion = options.motion;
   ScanInputs out;
-  out.scan_source = OptionTable::Get(rc.options, "scans").get<std::string>();
+  out.scan_source = options.scans;
   if (out.scan_source == "auto") {
     out.scan_source = in.manifest.rgbd && !in.frames.empty() ? "depth"
                       : !in.scans.empty()                    ? "laser"
@@ -148,17 +146,6 @@ StatusOr<ScanInputs> LoadScanInputs(RunContext& rc) {
     if (in.manifest.laser) out.base_T_laser = in.manifest.laser->base_T_laser;
   }
   return out;
-}
-
-std::string FromScanSourceText(double laser, double depth) {
-  char buffer[128];
-  std::snprintf(
-      buffer,
-      sizeof(buffer),
-      " -1 (default): %g for laser scans, %g for depth horizon scans.",
-      laser,
-      depth);
-  return buffer;
 }
 
 Status StoreScanRun(const std::vector<OdometryPose>& trajectory,

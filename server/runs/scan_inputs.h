@@ -9,6 +9,7 @@
 #include "core/status.h"
 #include "server/runs/run_job.h"
 #include "slam/occupancy_grid.h"
+#include "slam/variant_options.h"
 #include "storage/run_store.h"
 
 namespace rfs::server::runs {
@@ -26,22 +27,15 @@ struct ScanInputs {
   int empty_scans = 0;   // Horizon scans without a return.
 };
 
-// From the run's options `scans` and `motion`: `scans` is "auto" (depth
+// From `options`: `scans` is "auto" (depth
 // when the survey has RGB-D frames, else laser), "depth" or "laser";
 // `motion` the variant run first for the motion input (a laser log's is
 // always "odometry": its robot has no camera). Progress takes [0, 0.5] of
 // the job's. Errors: FailedPrecondition when the survey lacks what the
 // choice needs or the motion input has fewer than two poses; the motion
 // variant's and the depth decoding's errors.
-StatusOr<ScanInputs> LoadScanInputs(RunContext& rc);
-
-// The value of a numeric option whose default depends on the scan source
-// (laser scans or depth horizon scans): the variant takes it from its
-// laser or depth option set.
-inline constexpr double kFromScanSource = -1;
-// " -1 (default): L for laser scans, D for depth horizon scans.", for the
-// option's description.
-std::string FromScanSourceText(double laser, double depth);
+StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
+                                    const slam::ScanInputOptions& options);
 
 // Stores a map-frame trajectory (strictly increasing times) and an
 // occupancy grid as the artifacts the tiles and `export map` read:

@@ -1,0 +1,712 @@
+#include "slam/variant_options.h"
+
+#include <cstdio>
+#include <numbers>
+#include <utility>
+#include <vector>
+
+namespace rfs::slam {
+namespace {
+
+// An angle kept in radians, offered in degrees.
+constexpr double kDegPerRad = 180 / std::numbers::pi;
+constexpr double kRadPerDeg = std::numbers::pi / 180;
+
+// " -1 (default): L for laser scans, D for depth horizon scans.", for an
+// input_default option's doc.
+std::string BySource(double laser, double depth) {
+  char buffer[128];
+  std::snprintf(buffer,
+                sizeof(buffer),
+                " -1 (default): %g for laser scans, %g for depth horizon "
+                "scans.",
+                laser,
+                depth);
+  return buffer;
+}
+
+template <typename T>
+void AddScanInputs(OptionSchema<T>& s, const char* motion_doc) {
+  s.AddChoice("motion",
+              RFS_OPTION_FIELD(input.motion),
+              {"odometry+bearing", "odometry"},
+              motion_doc)
+      .AddChoice("scans",
+                 RFS_OPTION_FIELD(input.scans),
+                 {"auto", "depth", "laser"},
+                 "Horizon scans from the depth frames, or an imported log's "
+                 "laser scans; auto takes depth when the survey has RGB-D "
+                 "frames.");
+}
+
+}  // namespace
+
+const OptionSchema<DeadReckoningVariantOptions>& DeadReckoningOptionSchema() {
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<DeadReckoningVariantOptions>();
+    s->AddChoice("source",
+                 RFS_OPTION_FIELD(source),
+                 {"auto", "commands", "odometry_pose", "wheel_encoders"},
+                 "Which odometry to dead-reckon: the front encoder with the "
+                 "motor commands (the paper's robot), a stream of planar "
+                 "odometry poses, or two wheel encoders; auto takes the "
+                 "first the survey has in that order.")
+        .Add("drift_rad_per_m",
+             RFS_OPTION_FIELD(commands.drift_rad_per_m),
+             {.unit = "rad/m",
+              .min = -1,
+              .max = 1,
+              .doc = "Heading change per metre of travel, counter-clockwise "
+                     "positive (the paper's circular drift term; rfsurvey "
+                     "calibrate-drift fits it)."})
+        .Add("turn_speed_radps",
+             RFS_OPTION_FIELD(commands.turn_speed_radps),
+             {.unit = "rad/s",
+              .min = 0,
+              .max = 10,
+              .doc = "Commanded on-the-spot turn rate; 0 takes the "
+                     "manifest's (the paper's robot: 0.46 rad/s)."})
+        .Add("left_turn_scale",
+             RFS_OPTION_FIELD(commands.left_turn_scale),
+             {.min = 0.1,
+              .max = 10,
+              .doc = "True over commanded left-turn "
+                     "rate."})
+        .Add("right_turn_scale",
+             RFS_OPTION_FIELD(commands.right_turn_scale),
+             {.min = 0.1,
+              .max = 10,
+              .doc = "True over commanded right-turn "
+                     "rate."})
+        .Add("command_latency_s",
+             RFS_OPTION_FIELD(commands.command_latency_s),
+             {.unit = "s",
+              .min = 0,
+              .max = 5,
+              .doc = "Delay between a command's time stamp and the motion "
+                     "it starts."})
+        .Add("coast_after_stop",
+             RFS_OPTION_FIELD(commands.coast_after_stop),
+             {.doc = "Encoder distance under stop continues the preceding "
+                     "forward or backward motion."});
+    return s;
+  }();
+  return *schema;
+}
+
+const OptionSchema<OnlineStageOptions>& OnlineStageOptionSchema() {
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<OnlineStageOptions>();
+    s->Add("open_space_range_m",
+           RFS_OPTION_FIELD(open_space_range_m),
+           {.unit = "m",
+            .min = 0.5,
+            .max = 20,
+            .doc = "The paper's switch: tinySLAM when an obstacle is nearer "
+                   "than this in the horizon scan, visual rotation "
+                   "otherwise (5 m)."})
+        .Add("min_near_beams",
+             RFS_OPTION_FIELD(min_near_beams),
+             {.min = 1,
+              .max = 2000,
+              .doc = "Beams that must see such an obstacle; more ignores a "
+                     "lone return."})
+        .Add("odometry.drift_rad_per_m",
+             RFS_OPTION_FIELD(odometry.drift_rad_per_m),
+             {.unit = "rad/m",
+              .min = -1,
+              .max = 1,
+              .doc = "The paper's circular drift term, counter-clockwise "
+                     "positive (rfsurvey calibrate-drift fits it)."})
+        .Add("odometry.left_turn_scale",
+             RFS_OPTION_FIELD(odometry.left_turn_scale),
+             {.min = 0.1,
+              .max = 10,
+              .doc = "True over commanded left-turn "
+                     "rate."})
+        .Add("odometry.right_turn_scale",
+             RFS_OPTION_FIELD(odometry.right_turn_scale),
+             {.min = 0.1,
+              .max = 10,
+              .doc = "True over commanded right-turn "
+                     "rate."})
+        .Add("odometry.command_latency_s",
+             RFS_OPTION_FIELD(odometry.command_latency_s),
+             {.unit = "s",
+              .min = 0,
+              .max = 5,
+              .doc = "Delay between a command's time stamp and its motion."})
+        .Add("visual.max_features",
+             RFS_OPTION_FIELD(visual.max_features),
+             {.min = 10,
+              .max = 5000,
+              .doc = "Shi-Tomasi corners tracked between frames."})
+        .Add("visual.max_abs_yaw_rad",
+             RFS_OPTION_FIELD(visual.max_abs_yaw_rad),
+             {.unit = "rad",
+              .min = 0.01,
+              .max = 1.5,
+              .doc = "Largest yaw change a frame pair may show."})
+        .Add("horizon.band_half_height_px",
+             RFS_OPTION_FIELD(horizon.band_half_height_px),
+             {.unit = "px",
+              .min = 0,
+              .max = 200,
+              .doc = "Rows above and below the horizon whose nearest return "
+                     "makes the scan."})
+        .Add("tinyslam.cell_size_m",
+             RFS_OPTION_FIELD(tinyslam.cell_size_m),
+             {.unit = "m",
+              .min = 0.005,
+              .max = 0.5,
+              .doc = "Hole-map resolution (the map spans map_size_cells "
+                     "cells)."})
+        .Add("tinyslam.hole_width_m",
+             RFS_OPTION_FIELD(tinyslam.hole_width_m),
+             {.unit = "m",
+              .min = 0.05,
+              .max = 2,
+              .doc = "Width of the hole drawn behind each obstacle point."})
+        .Add("tinyslam.map_quality",
+             RFS_OPTION_FIELD(tinyslam.map_quality),
+             {.min = 1,
+              .max = 255,
+              .doc = "How fast the map follows new scans (tinySLAM's "
+                     "quality)."})
+        .Add("tinyslam.search.sigma_xy_m",
+             RFS_OPTION_FIELD(tinyslam.search.sigma_xy_m),
+             {.unit = "m",
+              .min = 0.001,
+              .max = 2,
+              .doc = "Monte-Carlo search spread in position (tinySLAM: 0.1 "
+                     "m)."})
+        .Add("tinyslam.search.sigma_theta_rad",
+             RFS_OPTION_FIELD(tinyslam.search.sigma_theta_rad),
+             {.unit = "rad",
+              .min = 0.001,
+              .max = 1.5,
+              .doc = "Monte-Carlo search spread in heading (tinySLAM: 20 "
+                     "deg)."})
+        .Add("tinyslam.search.stop_count",
+             RFS_OPTION_FIELD(tinyslam.search.stop_count),
+             {.min = 10,
+              .max = 100000,
+              .doc = "Draws without improvement before the search stops "
+                     "(tinySLAM: 1000)."});
+    return s;
+  }();
+  return *schema;
+}
+
+const OptionSchema<RgbdVariantOptions>& RgbdOptionSchema() {
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<RgbdVariantOptions>();
+    s->AddEnum("features.type",
+               RFS_OPTION_FIELD(tracking.features.type),
+               std::vector<std::pair<std::string, FeatureType>>{
+                   {"sift", FeatureType::kSift}, {"orb", FeatureType::kOrb}},
+               "Keypoints and descriptors: SIFT (the paper's, Henry et "
+               "al.'s) or ORB (about 4x faster to extract, slightly less "
+               "accurate).")
+        .Add("features.max_features",
+             RFS_OPTION_FIELD(tracking.features.max_features),
+             {.min = 50,
+              .max = 20000,
+              .doc = "Keypoints kept per frame (the strongest); more costs "
+                     "matching time."})
+        .Add("features.sift_double_image",
+             RFS_OPTION_FIELD(tracking.features.sift_double_image),
+             {.doc = "SIFT: double the image before the first octave, as "
+                     "Lowe does (more fine-scale keypoints for weak texture, "
+                     "three times the extraction time)."})
+        .AddEnum("icp.method",
+                 RFS_OPTION_FIELD(tracking.motion.icp.method),
+                 std::vector<std::pair<std::string, IcpMethod>>{
+                     {"none", IcpMethod::kNone},
+                     {"rgbd-icp", IcpMethod::kRgbdIcp},
+                     {"point-to-plane", IcpMethod::kPointToPlane},
+                     {"gicp", IcpMethod::kGeneralized}},
+                 "Refinement after RANSAC: Henry's joint feature + "
+                 "point-to-plane RGBD-ICP, PCL's point-to-plane ICP or GICP "
+                 "(dense only), or none.")
+        .Add("icp.feature_weight",
+             RFS_OPTION_FIELD(tracking.motion.icp.feature_weight),
+             {.min = 0,
+              .max = 1,
+              .doc = "RGBD-ICP's alpha: weight of the keypoint term against "
+                     "the dense term (low for a Kinect, whose colour and "
+                     "depth are not taken at the same instant)."})
+        .Add("keyframes.max_translation_m",
+             RFS_OPTION_FIELD(tracking.keyframes.max_translation_m),
+             {.unit = "m",
+              .min = 0.01,
+              .max = 2,
+              .doc = "A new keyframe when the camera moved this far from the "
+                     "current one."})
+        .Add("keyframes.max_rotation_rad",
+             RFS_OPTION_FIELD(tracking.keyframes.max_rotation_rad),
+             {.unit = "rad",
+              .min = 0.01,
+              .max = 1.5,
+              .doc = "... or turned "
+                     "this much."})
+        .Add("keyframes.min_overlap",
+             RFS_OPTION_FIELD(tracking.keyframes.min_overlap),
+             {.min = 0,
+              .max = 1,
+              .doc = "... or the share of the keyframe's features still "
+                     "matched fell below this."})
+        .Add("max_depth_m",
+             RFS_OPTION_FIELD(tracking.registration.max_depth_m),
+             {.unit = "m",
+              .min = 0.5,
+              .max = 10,
+              .doc = "Depth beyond this is dropped (the Kinect's error grows "
+                     "with the square of the range)."})
+        .Add("odometry_fallback",
+             RFS_OPTION_FIELD(odometry_fallback),
+             {.doc = "A step whose vision fails takes the wheel odometry's "
+                     "increment (marked odometry-fallback); off keeps the "
+                     "previous pose (marked unestimated)."})
+        .Add("threads",
+             RFS_OPTION_FIELD(tracking.threads),
+             {.min = 1,
+              .max = 16,
+              .doc = "Threads preparing frames (decoding, features) ahead of "
+                     "the matching; the result does not depend on it."})
+        .Add("cloud.voxel_size_m",
+             RFS_OPTION_FIELD(tracking.cloud.voxel_size_m),
+             {.unit = "m",
+              .min = 0.005,
+              .max = 1,
+              .doc = "Voxel edge of the fused model (model.ply)."})
+        .Add("cloud.max_voxels",
+             RFS_OPTION_FIELD(tracking.cloud.max_voxels),
+             {.min = 1000,
+              .max = 20000000,
+              .doc = "Memory bound of the model: past it the grid coarsens "
+                     "(voxels double) so a long survey's model stays within "
+                     "it (about 64 bytes a voxel)."});
+    return s;
+  }();
+  return *schema;
+}
+
+const OptionSchema<DpSlamVariantOptions>& DpSlamOptionSchema() {
+  static const auto* schema = [] {
+    const DpSlamOptions d = DepthSurveyDpSlamOptions();
+    const DpSlamOptions laser = LaserLogDpSlamOptions();
+    auto* s = new OptionSchema<DpSlamVariantOptions>();
+    AddScanInputs(*s,
+                  "The variant whose trajectory (with its default options) "
+                  "is the filter's motion input: the online stage (default) "
+                  "or dead reckoning.");
+    s->AddEnum("proposal",
+               RFS_OPTION_FIELD(dpslam.proposal),
+               std::vector<std::pair<std::string, DpSlamProposal>>{
+                   {"odometry", DpSlamProposal::kOdometry},
+                   {"scan-match", DpSlamProposal::kScanMatch}},
+               "How each particle's samples are drawn: through the motion "
+               "model (DP-SLAM's), or around a scan match against the "
+               "particle's own map (Grisetti et al. 2007's improved "
+               "proposal; fewer particles hold large loops, each costs a "
+               "match).")
+        .AddEnum("resampling",
+                 RFS_OPTION_FIELD(dpslam.resampling),
+                 std::vector<std::pair<std::string, DpSlamResampling>>{
+                     {"every-step", DpSlamResampling::kEveryStep},
+                     {"adaptive", DpSlamResampling::kAdaptive}},
+                 "every-step: DP-SLAM's, particles x samples_per_particle "
+                 "samples a step; adaptive: one sample a particle, weights "
+                 "carried, resampled only when the effective sample size "
+                 "falls below resample_threshold x particles (GMapping's).")
+        .Add("resample_threshold",
+             RFS_OPTION_FIELD(dpslam.resample_threshold),
+             {.min = 0.01,
+              .max = 1,
+              .doc = "Adaptive resampling's share of the particles (0.5); "
+                     "raising it resamples more often."})
+        .Add("min_beam_spacing_deg",
+             RFS_OPTION_FIELD(dpslam.min_beam_spacing_rad),
+             {.unit = "deg",
+              .min = 0,
+              .max = 45,
+              .doc = "Beams closer in bearing than this to the last one used "
+                     "are skipped (0: every beam_stride-th is used).",
+              .to_option = kDegPerRad,
+              .from_option = kRadPerDeg})
+        .Add("particles",
+             RFS_OPTION_FIELD(dpslam.particles),
+             {.min = 1,
+              .max = 5000,
+              .doc = "Distinct particles kept per step (DP-SLAM's "
+                     "PARTICLE_NUMBER, 50); time grows about linearly with "
+                     "it."})
+        .Add("samples_per_particle",
+             RFS_OPTION_FIELD(dpslam.samples_per_particle),
+             {.min = 1,
+              .max = 100,
+              .doc =
+                  "Proposal samples per particle (the release: 10)." +
+                  BySource(laser.samples_per_particle, d.samples_per_particle),
+              .input_default = true})
+        .Add("culling_log_threshold",
+             RFS_OPTION_FIELD(dpslam.culling_log_threshold),
+             {.min = 0,
+              .max = 100,
+              .doc = "Samples this far (log-likelihood) below the best after "
+                     "a scoring pass are dropped (the release: 13); lower is "
+                     "faster and riskier." +
+                     BySource(laser.culling_log_threshold,
+                              d.culling_log_threshold),
+              .input_default = true})
+        .Add("cell_size_m",
+             RFS_OPTION_FIELD(dpslam.cell_size_m),
+             {.unit = "m",
+              .min = 0.01,
+              .max = 0.5,
+              .doc = "Grid cell size (the release: 1/35 m)."})
+        .Add("range_std_m",
+             RFS_OPTION_FIELD(dpslam.range_std_m),
+             {.unit = "m",
+              .min = 0.005,
+              .max = 1,
+              .doc = "Range error std of the laser likelihood (0.05 m for a "
+                     "Kinect horizon scan; the release's SICK model: 0.13 "
+                     "m)."})
+        .Add("beam_stride",
+             RFS_OPTION_FIELD(dpslam.beam_stride),
+             {.min = 1,
+              .max = 100,
+              .doc = "Every n-th beam is used (a 320-column horizon scan at "
+                     "4: 80 beams)."})
+        .Add("max_range_m",
+             RFS_OPTION_FIELD(dpslam.max_range_m),
+             {.unit = "m",
+              .min = 0.5,
+              .max = 80,
+              .doc = "Returns at or beyond this (or the scan's own maximum) "
+                     "are 'no return': they clear space without a stop."})
+        .Add("min_returns",
+             RFS_OPTION_FIELD(dpslam.min_returns),
+             {.min = 0,
+              .max = 10000,
+              .doc = "Scans with fewer returns are not integrated (open "
+                     "space); the next integrated step widens its motion "
+                     "noise."})
+        .Add("sparse_min_returns_on_map",
+             RFS_OPTION_FIELD(dpslam.sparse_min_returns_on_map),
+             {.min = 0,
+              .max = 10000,
+              .doc = "A scan with fewer than min_returns returns is still "
+                     "integrated when this many of them land on walls "
+                     "already mapped (the last metres of a corridor before "
+                     "open space)."})
+        .Add("blind_noise_growth",
+             RFS_OPTION_FIELD(dpslam.blind_noise_growth),
+             {.min = 0,
+              .max = 10,
+              .doc = "Motion std growth per skipped sparse scan."})
+        .Add("motion_noise.alpha1_rad_per_rad",
+             RFS_OPTION_FIELD(dpslam.motion.alpha1_rad_per_rad),
+             {.unit = "rad/rad",
+              .min = 0,
+              .max = 10,
+              .doc = "Rotation noise per radian turned."})
+        .Add("motion_noise.alpha2_rad_per_m",
+             RFS_OPTION_FIELD(dpslam.motion.alpha2_rad_per_m),
+             {.unit = "rad/m",
+              .min = 0,
+              .max = 10,
+              .doc = "Rotation noise per metre travelled."})
+        .Add("motion_noise.alpha3_m_per_m",
+             RFS_OPTION_FIELD(dpslam.motion.alpha3_m_per_m),
+             {.unit = "m/m",
+              .min = 0,
+              .max = 10,
+              .doc = "Translation noise per metre travelled."})
+        .Add("motion_noise.alpha4_m_per_rad",
+             RFS_OPTION_FIELD(dpslam.motion.alpha4_m_per_rad),
+             {.unit = "m/rad",
+              .min = 0,
+              .max = 10,
+              .doc = "Translation noise per radian turned."})
+        .Add("motion_noise.min_rotation_std_rad",
+             RFS_OPTION_FIELD(dpslam.motion.min_rotation_std_rad),
+             {.unit = "rad",
+              .min = 0,
+              .max = 1,
+              .doc = "Floor of the rotation noise per integrated scan (0.002 "
+                     "rad: 0.11 deg)."})
+        .Add("min_travel_m",
+             RFS_OPTION_FIELD(dpslam.min_travel_m),
+             {.unit = "m",
+              .min = 0,
+              .max = 10,
+              .doc = "A scan is integrated once the odometry moved this "
+                     "far..." +
+                     BySource(laser.min_travel_m, d.min_travel_m),
+              .input_default = true})
+        .Add("min_turn_rad",
+             RFS_OPTION_FIELD(dpslam.min_turn_rad),
+             {.unit = "rad",
+              .min = 0,
+              .max = 3.2,
+              .doc = "...or turned this much since the last integrated "
+                     "scan." +
+                     BySource(laser.min_turn_rad, d.min_turn_rad),
+              .input_default = true});
+    return s;
+  }();
+  return *schema;
+}
+
+const OptionSchema<GraphVariantOptions>& GraphOptionSchema() {
+  static const auto* schema = [] {
+    const GraphSlamOptions d;
+    const GraphSlamOptions depth = DepthSurveyGraphSlamOptions();
+    auto* s = new OptionSchema<GraphVariantOptions>();
+    AddScanInputs(*s,
+                  "The variant whose trajectory (with its default options) "
+                  "predicts each scan's pose: the online stage (default) or "
+                  "dead reckoning; a laser log's is its odometry.");
+    s->Add("resolution_m",
+           RFS_OPTION_FIELD(graph.local.resolution_m),
+           {.unit = "m",
+            .min = 0.01,
+            .max = 0.5,
+            .doc = "Submap cell size; finer sharpens the match and slows "
+                   "every search."})
+        .Add("scans_per_submap",
+             RFS_OPTION_FIELD(graph.local.scans_per_submap),
+             {.min = 1,
+              .max = 10000,
+              .doc = "Nodes a submap takes while it is the newest (it gets "
+                     "as many again as the older one); fewer keep its drift "
+                     "small."})
+        .Add("max_range_m",
+             RFS_OPTION_FIELD(graph.local.max_range_m),
+             {.unit = "m",
+              .min = 0.5,
+              .max = 100,
+              .doc = "Returns at or beyond this (or the scanner's maximum) "
+                     "free space instead of marking a wall."})
+        .Add("min_travel_m",
+             RFS_OPTION_FIELD(graph.local.min_travel_m),
+             {.unit = "m",
+              .min = 0,
+              .max = 10,
+              .doc = "A scan becomes a node after this much travel..."})
+        .Add("min_turn_deg",
+             RFS_OPTION_FIELD(graph.local.min_turn_rad),
+             {.unit = "deg",
+              .min = 0,
+              .max = 180,
+              .doc = "...or this much turning since the last node.",
+              .to_option = kDegPerRad,
+              .from_option = kRadPerDeg})
+        .Add("real_time_search",
+             RFS_OPTION_FIELD(graph.local.real_time_search),
+             {.doc = "The correlative search before the Ceres refinement "
+                     "(off: Ceres starts at the prediction)."})
+        .Add("search_linear_window_m",
+             RFS_OPTION_FIELD(graph.local.search_linear_window_m),
+             {.unit = "m",
+              .min = 0,
+              .max = 2,
+              .doc = "Its window in position around the prediction."})
+        .Add("search_angular_window_deg",
+             RFS_OPTION_FIELD(graph.local.search_angular_window_rad),
+             {.unit = "deg",
+              .min = 0,
+              .max = 90,
+              .doc = "Its window in heading.",
+              .to_option = kDegPerRad,
+              .from_option = kRadPerDeg})
+        .Add("translation_weight",
+             RFS_OPTION_FIELD(graph.local.translation_weight),
+             {.unit = "1/m",
+              .min = 0,
+              .max = 1000,
+              .doc = "Ceres's pull towards the predicted position (per "
+                     "metre); raising it trusts the motion input over the "
+                     "map." +
+                     BySource(d.local.translation_weight,
+                              depth.local.translation_weight),
+              .input_default = true})
+        .Add("rotation_weight",
+             RFS_OPTION_FIELD(graph.local.rotation_weight),
+             {.unit = "1/rad",
+              .min = 0,
+              .max = 1000,
+              .doc = "Ceres's pull towards the predicted heading (per "
+                     "radian)." +
+                     BySource(d.local.rotation_weight,
+                              depth.local.rotation_weight),
+              .input_default = true})
+        .Add("loop.sampling_ratio",
+             RFS_OPTION_FIELD(graph.loop.sampling_ratio),
+             {.min = 0,
+              .max = 1,
+              .doc = "Share of the (node, finished submap) pairs searched for "
+                     "loop closures; 0 turns loop closure off."})
+        .Add("loop.max_distance_m",
+             RFS_OPTION_FIELD(graph.loop.max_distance_m),
+             {.unit = "m",
+              .min = 0,
+              .max = 100,
+              .doc = "Only submaps this near the node's current estimate are "
+                     "searched."})
+        .Add("loop.linear_window_m",
+             RFS_OPTION_FIELD(graph.loop.linear_window_m),
+             {.unit = "m",
+              .min = 0,
+              .max = 50,
+              .doc =
+                  "The branch-and-bound window in position." +
+                  BySource(d.loop.linear_window_m, depth.loop.linear_window_m),
+              .input_default = true})
+        .Add("loop.angular_window_deg",
+             RFS_OPTION_FIELD(graph.loop.angular_window_rad),
+             {.unit = "deg",
+              .min = 0,
+              .max = 180,
+              .doc = "The branch-and-bound window in heading." +
+                     BySource(d.loop.angular_window_rad * kDegPerRad,
+                              depth.loop.angular_window_rad * kDegPerRad),
+              .input_default = true,
+              .to_option = kDegPerRad,
+              .from_option = kRadPerDeg})
+        .Add("loop.min_score",
+             RFS_OPTION_FIELD(graph.loop.min_score),
+             {.min = 0.1,
+              .max = 0.9,
+              .doc = "A match must score this (mean probability of its "
+                     "points) to become a constraint."})
+        .Add("optimize_every_nodes",
+             RFS_OPTION_FIELD(graph.optimize_every_nodes),
+             {.min = 1,
+              .max = 100000,
+              .doc = "The pose graph is solved after this many new nodes "
+                     "(and at the end)."});
+    return s;
+  }();
+  return *schema;
+}
+
+const OptionSchema<QrVariantOptions>& QrOptionSchema() {
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<QrVariantOptions>();
+    s->Add("source_run",
+           RFS_OPTION_FIELD(source_run),
+           {.min = 0,
+            .max = 9.2e18,
+            .doc = "The run whose map-frame trajectory is registered (a run "
+                   "of the base variant of this survey; the new run links "
+                   "to it). 0 runs the base variant first, in this job, "
+                   "with these options and seed."})
+        .Add("qr.every_k_frames",
+             RFS_OPTION_FIELD(schedule.every_k_frames),
+             {.min = 1,
+              .max = 1000,
+              .doc = "Frames examined for codes: every k-th, plus the dense "
+                     "passes around sightings. Raising it saves detection "
+                     "time and risks missing short passes (5 at 5 Hz: one "
+                     "frame a second)."})
+        .Add("qr.dense_radius_frames",
+             RFS_OPTION_FIELD(schedule.dense_radius_frames),
+             {.min = 0,
+              .max = 100,
+              .doc = "Every frame within this many of a frame with a "
+                     "sighting or a candidate is examined too (0: only the "
+                     "sparse frames)."})
+        .Add("qr.upscale",
+             RFS_OPTION_FIELD(upscale),
+             {.doc = "Try a 2x upscaled frame when nothing decodes at native "
+                     "resolution (reads codes from 4-7 m, about 10 times the "
+                     "cost on such frames)."})
+        .Add("qr.max_sighting_distance_m",
+             RFS_OPTION_FIELD(registration.max_sighting_distance_m),
+             {.unit = "m",
+              .min = 0.5,
+              .max = 20,
+              .doc = "Sightings of codes farther than this are not used "
+                     "(their pose is too uncertain)."})
+        .Add("qr.keyframe_distance_m",
+             RFS_OPTION_FIELD(registration.keyframe_distance_m),
+             {.unit = "m",
+              .min = 0.01,
+              .max = 100,
+              .doc = "A pose-graph node after this much travel (0.5 m); "
+                     "lower gives a finer correction and a slower solve."})
+        .Add("qr.keyframe_angle_deg",
+             RFS_OPTION_FIELD(registration.keyframe_angle_rad),
+             {.unit = "deg",
+              .min = 0.1,
+              .max = 180,
+              .doc = "A node after this much turning (10 degrees).",
+              .to_option = kDegPerRad,
+              .from_option = kRadPerDeg})
+        .Add("qr.translation_sigma_per_sqrt_m",
+             RFS_OPTION_FIELD(registration.translation_sigma_per_sqrt_m),
+             {.unit = "m/sqrt(m)",
+              .min = 1e-4,
+              .max = 10,
+              .doc = "The source trajectory's position noise per sqrt(metre) "
+                     "travelled; raising it lets the sightings bend the run "
+                     "more."})
+        .Add("qr.heading_sigma_per_sqrt_m",
+             RFS_OPTION_FIELD(registration.heading_sigma_per_sqrt_m),
+             {.unit = "rad/sqrt(m)",
+              .min = 1e-5,
+              .max = 10,
+              .doc = "Its heading noise (radians) per sqrt(metre) "
+                     "travelled."})
+        .Add("qr.heading_sigma_per_sqrt_rad",
+             RFS_OPTION_FIELD(registration.heading_sigma_per_sqrt_rad),
+             {.unit = "rad/sqrt(rad)",
+              .min = 1e-5,
+              .max = 10,
+              .doc = "Its heading noise (radians) per sqrt(radian) turned."})
+        .AddEnum("qr.robust_loss",
+                 RFS_OPTION_FIELD(registration.solver.robust_loss),
+                 std::vector<std::pair<std::string, RobustLoss>>{
+                     {"cauchy", RobustLoss::kCauchy},
+                     {"huber", RobustLoss::kHuber},
+                     {"none", RobustLoss::kNone}},
+                 "Robust loss on the sightings: a code posted at the wrong "
+                 "place is down-weighted once the other codes and the run "
+                 "disagree with it.")
+        .Add("qr.robust_loss_scale",
+             RFS_OPTION_FIELD(registration.solver.robust_loss_scale),
+             {.min = 0.1,
+              .max = 100,
+              .doc = "Where the loss starts to discount, in whitened units "
+                     "(sigmas); lowering it discounts good sightings too."})
+        .Add("qr.reject_weight_below",
+             RFS_OPTION_FIELD(registration.reject_weight_below),
+             {.min = 0,
+              .max = 1,
+              .doc = "Sightings the loss weighs below this are removed and "
+                     "the graph solved again (0 keeps every one)."})
+        .Add("qr.use_start_pose",
+             RFS_OPTION_FIELD(use_start_pose),
+             {.doc = "Hold the run's first pose at the manifest's start_pose "
+                     "(where the robot left, with its stated std) beside the "
+                     "codes, when the bundle gives one: the stretch before "
+                     "the first code is then fixed at both ends instead of "
+                     "extrapolated."})
+        .AddEnum("qr.optimizer",
+                 RFS_OPTION_FIELD(registration.solver.optimizer),
+                 std::vector<std::pair<std::string, PoseGraphOptimizer>>{
+                     {"ceres", PoseGraphOptimizer::kCeres},
+                     {"sgd", PoseGraphOptimizer::kSgd}},
+                 "Ceres Levenberg-Marquardt, or the stochastic gradient "
+                 "descent of Olson 2006 / Grisetti 2007 (TORO), as the "
+                 "paper compared.");
+    return s;
+  }();
+  return *schema;
+}
+
+}  // namespace rfs::slam
