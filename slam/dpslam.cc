@@ -1601,8 +1601,7 @@ StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
                               const Rigid2d& base_T_laser,
                               const DpSlamOptions& options,
                               const DpSlamMapOptions& map_options,
-                              const DpSlamProgressFn& progress,
-                              const std::function<bool()>& cancelled) {
+                              const RunHooks& hooks) {
   const auto start = std::chrono::steady_clock::now();
   RFS_ASSIGN_OR_RETURN(DpSlam slam, DpSlam::Create(options, base_T_laser));
   DpSlamRun run;
@@ -1617,7 +1616,7 @@ StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
   int64_t matched = 0, match_failures = 0;
   summary.min_effective_particles = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < scans.size(); ++i) {
-    if (cancelled && cancelled()) {
+    if (hooks.Cancelled()) {
       return CancelledError("DP-SLAM cancelled at scan " + std::to_string(i));
     }
     const std::optional<Rigid2d> odom = InterpolatePose(odometry, scans[i].t);
@@ -1657,10 +1656,8 @@ StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
       }
       run.steps.push_back(*step);
     }
-    if (progress) {
-      progress(static_cast<double>(i + 1) / static_cast<double>(scans.size()),
-               "dpslam");
-    }
+    hooks.Report(static_cast<double>(i + 1) / static_cast<double>(scans.size()),
+                 "dpslam");
   }
   if (run.steps.empty()) {
     return InvalidArgumentError(

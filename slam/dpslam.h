@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/progress.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -488,23 +489,19 @@ DpSlamOptions LaserLogDpSlamOptions();
 // logs).
 DpSlamOptions ScanMatchDpSlamOptions();
 
-// Called after every scan with the fraction of scans done and the stage.
-using DpSlamProgressFn =
-    std::function<void(double fraction, std::string_view stage)>;
-
 // Runs DP-SLAM over a log: the motion input is an odometry pose stream
 // (wheel dead reckoning, the online stage's `odometry+bearing`, or a log's
 // odometry), interpolated at each scan's time; scans outside its time span
 // are skipped and counted. Errors: as DpSlam::Create and AddScan;
 // InvalidArgument when no scan lies inside the odometry's time span;
-// Cancelled when `cancelled` (asked before every scan) returns true.
+// Cancelled when hooks.cancelled (asked before every scan) returns true.
+// Progress is reported after every scan.
 StatusOr<DpSlamRun> RunDpSlam(const std::vector<Scan2d>& scans,
                               const std::vector<OdometryPose>& odometry,
                               const Rigid2d& base_T_laser,
                               const DpSlamOptions& options = {},
                               const DpSlamMapOptions& map_options = {},
-                              const DpSlamProgressFn& progress = {},
-                              const std::function<bool()>& cancelled = {});
+                              const RunHooks& hooks = {});
 
 }  // namespace rfs::slam
 

@@ -98,6 +98,28 @@ TEST(DpSlamLikelihoodTest, PeaksAtTheTruth) {
 // odometry ends 0.3 m off), the same seed gives the same trajectory and
 // map bit for bit, and another seed another run. The ancestry tree stays
 // below twice the particle count at every step.
+// The shared hook: progress after every scan, a cancel asked before each.
+TEST(DpSlamSyntheticTest, ReportsEveryScanAndStopsWhenCancelled) {
+  const RoomLoop loop = MakeRoomLoop();
+  DpSlamOptions options = RoomOptions();
+  options.particles = 5;
+  size_t reported = 0;
+  double last = 0;
+  RunHooks hooks;
+  hooks.progress = [&](double f, std::string_view stage) {
+    ++reported;
+    last = f;
+    EXPECT_EQ(stage, "dpslam");
+  };
+  hooks.cancelled = [&] { return reported >= 10; };
+  auto run =
+      RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options, {}, hooks);
+  ASSERT_FALSE(run.ok());
+  EXPECT_EQ(run.status().code(), StatusCode::kCancelled);
+  EXPECT_EQ(reported, 10u);
+  EXPECT_DOUBLE_EQ(last, 10.0 / static_cast<double>(loop.scans.size()));
+}
+
 TEST(DpSlamSyntheticTest, TracksARoomLoopDeterministically) {
   const RoomLoop loop = MakeRoomLoop();
   const DpSlamOptions options = RoomOptions();

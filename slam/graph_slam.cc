@@ -848,8 +848,7 @@ StatusOr<GraphSlamRun> RunGraphSlam(const std::vector<Scan2d>& scans,
                                     const std::vector<OdometryPose>& odometry,
                                     const Rigid2d& base_T_laser,
                                     const GraphSlamOptions& options,
-                                    const GraphSlamProgressFn& progress,
-                                    const std::function<bool()>& cancelled) {
+                                    const RunHooks& hooks) {
   const auto start = std::chrono::steady_clock::now();
   RFS_RETURN_IF_ERROR(options.Validate());
   if (!std::isfinite(base_T_laser.x()) || !std::isfinite(base_T_laser.y()) ||
@@ -861,7 +860,7 @@ StatusOr<GraphSlamRun> RunGraphSlam(const std::vector<Scan2d>& scans,
   summary.scans = static_cast<int>(scans.size());
   std::optional<Time> first_t, last_t;
   for (size_t i = 0; i < scans.size(); ++i) {
-    if (cancelled && cancelled()) {
+    if (hooks.Cancelled()) {
       return CancelledError("graph SLAM cancelled at scan " +
                             std::to_string(i));
     }
@@ -874,10 +873,8 @@ StatusOr<GraphSlamRun> RunGraphSlam(const std::vector<Scan2d>& scans,
       if (!first_t) first_t = scans[i].t;
       last_t = scans[i].t;
     }
-    if (progress) {
-      progress(static_cast<double>(i + 1) / static_cast<double>(scans.size()),
-               "graph");
-    }
+    hooks.Report(static_cast<double>(i + 1) / static_cast<double>(scans.size()),
+                 "graph");
   }
   if (!first_t) {
     return InvalidArgumentError(

@@ -7,6 +7,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/progress.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -250,24 +251,19 @@ struct GraphSlamRun {
   GraphSlamSummary summary;
 };
 
-using GraphSlamProgressFn =
-    std::function<void(double fraction, std::string_view stage)>;
-
 // Runs the graph SLAM over a log: the motion input is an odometry pose
 // stream interpolated at each scan's time (scans outside its span are
 // skipped and counted); base_T_laser places the scanner on the base
 // (identity for depth horizon scans). Errors: InvalidArgument for bad
 // options, a scan without beams or out of time order, or when no scan lies
 // inside the odometry's time span; ResourceExhausted when a grid would
-// exceed the limits; Cancelled when `cancelled` returns true; Internal when
+// exceed the limits; Cancelled when hooks.cancelled returns true; Internal when
 // a solve fails.
-StatusOr<GraphSlamRun> RunGraphSlam(
-    const std::vector<Scan2d>& scans,
-    const std::vector<OdometryPose>& odometry,
-    const Rigid2d& base_T_laser,
-    const GraphSlamOptions& options = {},
-    const GraphSlamProgressFn& progress = {},
-    const std::function<bool()>& cancelled = {});
+StatusOr<GraphSlamRun> RunGraphSlam(const std::vector<Scan2d>& scans,
+                                    const std::vector<OdometryPose>& odometry,
+                                    const Rigid2d& base_T_laser,
+                                    const GraphSlamOptions& options = {},
+                                    const RunHooks& hooks = {});
 
 }  // namespace rfs::slam
 

@@ -165,6 +165,25 @@ GraphSlamOptions RoomGraphOptions() {
   return o;
 }
 
+// The shared hook: progress after every scan, a cancel asked before each.
+TEST(GraphSlamTest, ReportsEveryScanAndStopsWhenCancelled) {
+  const testing::RoomLoop laps = MakeTwoLaps();
+  size_t reported = 0;
+  RunHooks hooks;
+  hooks.progress = [&](double, std::string_view stage) {
+    ++reported;
+    EXPECT_EQ(stage, "graph");
+  };
+  hooks.cancelled = [&] { return reported >= 7; };
+  auto run = RunGraphSlam(
+      laps.scans, laps.odometry, Rigid2d(), RoomGraphOptions(), hooks);
+  ASSERT_FALSE(run.ok());
+  EXPECT_EQ(run.status().code(), StatusCode::kCancelled);
+  EXPECT_NE(run.status().message().find("scan 7"), std::string::npos)
+      << run.status();
+  EXPECT_EQ(reported, 7u);
+}
+
 TEST(GraphSlamTest, ClosesTheRoomLoopDeterministically) {
   const testing::RoomLoop laps = MakeTwoLaps();
   const GraphSlamOptions options = RoomGraphOptions();

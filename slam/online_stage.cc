@@ -27,7 +27,7 @@ std::string FrameContext(size_t index, Time t) {
 // Progress at most every 0.5 % of the frames.
 class Progress {
  public:
-  Progress(const OnlineRunHooks& hooks, size_t total, std::string_view stage)
+  Progress(const RunHooks& hooks, size_t total, std::string_view stage)
       : hooks_(hooks),
         total_(std::max<size_t>(total, 1)),
         every_(std::max<size_t>(total / 200, 1)),
@@ -46,7 +46,7 @@ class Progress {
   }
 
  private:
-  const OnlineRunHooks& hooks_;
+  const RunHooks& hooks_;
   size_t total_;
   size_t every_;
   std::string_view stage_;
@@ -215,7 +215,7 @@ std::vector<OdometryPose> OnlineTrajectory::Poses() const {
 
 StatusOr<OnlineTrajectory> RunDeadReckoning(const OnlineSurvey& survey,
                                             const OnlineStageOptions& options,
-                                            const OnlineRunHooks& hooks) {
+                                            const RunHooks& hooks) {
   RFS_RETURN_IF_ERROR(options.Validate());
   RFS_RETURN_IF_ERROR(CheckFrameOrder(survey.frames));
   const auto start = Clock::now();
@@ -271,7 +271,7 @@ StatusOr<OnlineTrajectory> RunDeadReckoning(const OnlineSurvey& survey,
 StatusOr<OnlineTrajectory> RunOdometryBearing(const OnlineSurvey& survey,
                                               const FrameLoader& load_frame,
                                               const OnlineStageOptions& options,
-                                              const OnlineRunHooks& hooks) {
+                                              const RunHooks& hooks) {
   RFS_RETURN_IF_ERROR(options.Validate());
   RFS_RETURN_IF_ERROR(survey.sensors.Validate().WithContext("sensors"));
   if (survey.frames.empty()) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/camera.h"
+#include "core/progress.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -144,15 +145,6 @@ struct OnlineSurvey {
   OnlineSensors sensors;
 };
 
-// Long runs report progress and can be cancelled between steps.
-struct OnlineRunHooks {
-  // Fraction of the frames done, in [0, 1], and the stage's name; called
-  // from the calling thread, at most about 200 times per run.
-  std::function<void(double fraction, std::string_view stage)> progress;
-  // Polled between frames; true stops the run with a Cancelled error.
-  std::function<bool()> cancelled;
-};
-
 // One step: one frame (the `odometry` variant without frames: one encoder
 // sample).
 struct OnlineStep {
@@ -229,7 +221,7 @@ struct OnlineTrajectory {
 StatusOr<OnlineTrajectory> RunOdometryBearing(const OnlineSurvey& survey,
                                               const FrameLoader& load_frame,
                                               const OnlineStageOptions& options,
-                                              const OnlineRunHooks& hooks = {});
+                                              const RunHooks& hooks = {});
 
 // Variant `odometry`: dead reckoning from encoder and command timing only
 // (options.odometry), sampled at the frame times so that both variants have
@@ -237,7 +229,7 @@ StatusOr<OnlineTrajectory> RunOdometryBearing(const OnlineSurvey& survey,
 // Every step's source is kOdometry. Errors: as DeadReckonCommands; Cancelled.
 StatusOr<OnlineTrajectory> RunDeadReckoning(const OnlineSurvey& survey,
                                             const OnlineStageOptions& options,
-                                            const OnlineRunHooks& hooks = {});
+                                            const RunHooks& hooks = {});
 
 }  // namespace rfs::slam
 

@@ -117,12 +117,12 @@ TEST_F(OnlineStageTest, OdometryVariantIsTheDeadReckoning) {
   PipelineSpec spec = Spec(PipelineVariant::kOdometry);
   spec.online.initial_map_T_base = Rigid2d(2, 3, 0.5);
   std::vector<double> fractions;
-  const OnlineRunHooks hooks{.progress =
-                                 [&](double f, std::string_view stage) {
-                                   EXPECT_EQ(stage, "odometry");
-                                   fractions.push_back(f);
-                                 },
-                             .cancelled = {}};
+  const RunHooks hooks{.progress =
+                           [&](double f, std::string_view stage) {
+                             EXPECT_EQ(stage, "odometry");
+                             fractions.push_back(f);
+                           },
+                       .cancelled = {}};
   auto run = RunPipeline(spec, survey_->survey, {}, hooks);
   ASSERT_TRUE(run.ok()) << run.status();
   const auto dr = DeadReckonCommands(
@@ -153,12 +153,12 @@ TEST_F(OnlineStageTest, RecordsSourcesAndIsDeterministic) {
   ASSERT_NE(survey_, nullptr);
   const PipelineSpec spec = Spec(PipelineVariant::kOdometryBearing);
   std::vector<double> fractions;
-  const OnlineRunHooks hooks{.progress =
-                                 [&](double f, std::string_view stage) {
-                                   EXPECT_EQ(stage, "odometry+bearing");
-                                   fractions.push_back(f);
-                                 },
-                             .cancelled = {}};
+  const RunHooks hooks{.progress =
+                           [&](double f, std::string_view stage) {
+                             EXPECT_EQ(stage, "odometry+bearing");
+                             fractions.push_back(f);
+                           },
+                       .cancelled = {}};
   auto run = RunPipeline(spec, survey_->survey, survey_->Loader(), hooks);
   ASSERT_TRUE(run.ok()) << run.status();
   std::printf("%s\n", run->summary.ToString().c_str());
@@ -273,15 +273,14 @@ TEST_F(OnlineStageTest, RefusesBadInputAndStopsWhenCancelled) {
     ++loads;
     return loader(i, ref);
   };
-  const OnlineRunHooks hooks{.progress = {},
-                             .cancelled = [&] { return loads >= 20; }};
+  const RunHooks hooks{.progress = {},
+                       .cancelled = [&] { return loads >= 20; }};
   EXPECT_EQ(RunPipeline(spec, survey_->survey, counting, hooks).status().code(),
             StatusCode::kCancelled);
   EXPECT_EQ(loads, 20);
   PipelineSpec odometry = spec;
   odometry.variant = PipelineVariant::kOdometry;
-  const OnlineRunHooks stop_now{.progress = {},
-                                .cancelled = [] { return true; }};
+  const RunHooks stop_now{.progress = {}, .cancelled = [] { return true; }};
   EXPECT_EQ(
       RunPipeline(odometry, survey_->survey, {}, stop_now).status().code(),
       StatusCode::kCancelled);

@@ -58,7 +58,7 @@ Status PipelineSpec::Validate() const {
 StatusOr<OnlineTrajectory> RunPipeline(const PipelineSpec& spec,
                                        const OnlineSurvey& survey,
                                        const FrameLoader& load_frame,
-                                       const OnlineRunHooks& hooks) {
+                                       const RunHooks& hooks) {
   RFS_RETURN_IF_ERROR(spec.Validate());
   const OnlineStageOptions options = spec.EffectiveOnlineOptions();
   switch (spec.variant) {

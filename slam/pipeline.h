@@ -58,7 +58,7 @@ struct PipelineSpec {
 StatusOr<OnlineTrajectory> RunPipeline(const PipelineSpec& spec,
                                        const OnlineSurvey& survey,
                                        const FrameLoader& load_frame,
-                                       const OnlineRunHooks& hooks = {});
+                                       const RunHooks& hooks = {});
 
 }  // namespace rfs::slam
 

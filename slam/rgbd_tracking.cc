@@ -290,7 +290,7 @@ StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
                                        const RgbdFrameLoader& loader,
                                        const MotionFallback& fallback,
                                        const RgbdTrackingOptions& options,
-                                       const TrackingProgress& progress) {
+                                       const RunHooks& hooks) {
   const auto start = Clock::now();
   RFS_RETURN_IF_ERROR(options.Validate());
   if (frame_count == 0)
@@ -334,6 +334,10 @@ StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
                       std::move(extractors),
                       options.motion.icp);
     for (size_t i = 0; i < frame_count; ++i) {
+      if (hooks.Cancelled()) {
+        return CancelledError("RGB-D tracking cancelled at frame " +
+                              std::to_string(i));
+      }
       Prepared p = pipeline.Take(i);
       if (!p.status.ok())
         return p.status.WithContext("frame " + std::to_string(i));
@@ -443,9 +447,9 @@ StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
       motion_ms.push_back(step.motion_ms);
       result.trajectory.push_back({step.t, step.map_T_camera});
       result.steps.push_back(std::move(step));
-      if (progress)
-        progress(static_cast<double>(i + 1) / static_cast<double>(frame_count),
-                 "tracking");
+      hooks.Report(
+          static_cast<double>(i + 1) / static_cast<double>(frame_count),
+          "tracking");
     }
   }
   if (cloud) {

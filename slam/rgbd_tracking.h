@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/image.h"
+#include "core/progress.h"
 #include "core/rigid.h"
 #include "core/status.h"
 #include "core/time.h"
@@ -52,11 +53,6 @@ using RgbdFrameLoader =
 // calling thread only.
 using MotionFallback =
     std::function<std::optional<Rigid3d>(size_t from, size_t to)>;
-
-// fraction in [0, 1] of the frames tracked, and the stage ("tracking").
-// Called on the calling thread.
-using TrackingProgress =
-    std::function<void(double fraction, std::string_view stage)>;
 
 struct KeyframeOptions {
   // A frame becomes the next keyframe when its motion from the current
@@ -173,14 +169,15 @@ struct RgbdTrackingResult {
 // empty. Errors: InvalidArgument for bad options, calibration or
 // frame_count 0, or a frame whose size does not match the calibration
 // (with "frame N"); the loader's error (with "frame N"); Internal for an
-// OpenCV or PCL exception. The same inputs and options give the same
+// OpenCV or PCL exception; Cancelled when hooks.cancelled (asked before
+// every frame) returns true. The same inputs and options give the same
 // result, whatever `threads`.
 StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
                                        const RgbdCalibration& calibration,
                                        const RgbdFrameLoader& loader,
                                        const MotionFallback& fallback,
                                        const RgbdTrackingOptions& options,
-                                       const TrackingProgress& progress = {});
+                                       const RunHooks& hooks = {});
 
 }  // namespace rfs::slam
 

@@ -194,12 +194,12 @@ TEST(RgbdTrackingTest, DeterministicWhateverTheThreads) {
                             TumLoader{seq, {}},
                             {},
                             options,
-                            [&](double f, std::string_view stage) {
+                            RunHooks{[&](double f, std::string_view stage) {
                               fractions.push_back(f);
                               on_caller = on_caller &&
                                           std::this_thread::get_id() == caller;
                               EXPECT_EQ(stage, "tracking");
-                            });
+                            }});
     ASSERT_TRUE(result.ok()) << result.status();
     EXPECT_EQ(result->threads, threads);
     ASSERT_EQ(fractions.size(), n);
@@ -275,6 +275,24 @@ TEST(RgbdTrackingTest, FailedStepsAreMarked) {
     if (i == blank) continue;
     EXPECT_NE(with_fallback->steps[i].source, PoseSource::kFallback) << i;
   }
+}
+
+TEST(RgbdTrackingTest, ACancelStopsTheRunBeforeTheNextFrame) {
+  const RgbdSequence* seq = Tum();
+  if (seq == nullptr) GTEST_FAIL() << "tum-fr1-xyz not found";
+  RgbdTrackingOptions options;
+  options.features.type = FeatureType::kOrb;
+  size_t reported = 0;
+  RunHooks hooks;
+  hooks.progress = [&](double, std::string_view) { ++reported; };
+  hooks.cancelled = [&] { return reported >= 3; };
+  auto r =
+      TrackRgbd(8, seq->calibration, TumLoader{seq, {}}, {}, options, hooks);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kCancelled);
+  EXPECT_NE(r.status().message().find("frame 3"), std::string::npos)
+      << r.status();
+  EXPECT_EQ(reported, 3u);
 }
 
 TEST(RgbdTrackingTest, LoaderAndInputErrorsStopTheRunWithTheFrame) {

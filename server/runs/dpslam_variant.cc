@@ -42,16 +42,12 @@ VariantDefinition DpSlamVariant() {
     o.seed = static_cast<uint64_t>(rc.seed);
     RFS_RETURN_IF_ERROR(o.Validate());
     RFS_ASSIGN_OR_RETURN(slam::DpSlamRun run,
-                         slam::RunDpSlam(
-                             inputs.scans,
-                             motion,
-                             inputs.base_T_laser,
-                             o,
-                             {},
-                             [&rc](double f, std::string_view) {
-                               rc.progress(0.5 + 0.5 * f, "dpslam");
-                             },
-                             rc.stop_requested));
+                         slam::RunDpSlam(inputs.scans,
+                                         motion,
+                                         inputs.base_T_laser,
+                                         o,
+                                         {},
+                                         rc.hooks.Within(0.5, 1)));
 
     storage::RunResults r;
     RFS_RETURN_IF_ERROR(StoreScanRun(run.trajectory, run.map, "dpslam", r));
@@ -97,7 +93,7 @@ VariantDefinition DpSlamVariant() {
         {"effective_particles",
          std::move(
              neff)}}.dump();
-    rc.progress(1, "dpslam done");
+    rc.hooks.Report(1, "dpslam done");
     return r;
   };
   return v;

@@ -38,15 +38,11 @@ VariantDefinition GraphVariant() {
     o.seed = static_cast<uint64_t>(rc.seed);
     RFS_RETURN_IF_ERROR(o.Validate());
     RFS_ASSIGN_OR_RETURN(slam::GraphSlamRun run,
-                         slam::RunGraphSlam(
-                             inputs.scans,
-                             inputs.motion,
-                             inputs.base_T_laser,
-                             o,
-                             [&rc](double f, std::string_view) {
-                               rc.progress(0.5 + 0.5 * f, "graph");
-                             },
-                             rc.stop_requested));
+                         slam::RunGraphSlam(inputs.scans,
+                                            inputs.motion,
+                                            inputs.base_T_laser,
+                                            o,
+                                            rc.hooks.Within(0.5, 1)));
     storage::RunResults r;
     RFS_RETURN_IF_ERROR(StoreScanRun(run.trajectory, run.map, "graph", r));
     RFS_ASSIGN_OR_RETURN(
@@ -84,7 +80,7 @@ VariantDefinition GraphVariant() {
               {"origin_x_m", run.map.origin_x_m},
               {"origin_y_m", run.map.origin_y_m}}}}
             .dump();
-    rc.progress(1, "graph done");
+    rc.hooks.Report(1, "graph done");
     return r;
   };
   return v;

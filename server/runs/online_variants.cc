@@ -97,7 +97,7 @@ VariantDefinition OdometryVariant() {
       "commands and the paper's drift term (Fig. 3a).";
   v.options = slam::DeadReckoningOptionSchema();
   v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
-    rc.progress(0, "dead reckoning");
+    rc.hooks.Report(0, "dead reckoning");
     std::string summary, used;
     RFS_ASSIGN_OR_RETURN(auto poses, DeadReckon(rc, &summary, &used));
     storage::RunResults r;
@@ -106,7 +106,7 @@ VariantDefinition OdometryVariant() {
                                     {"odometry_source", used},
                                     {"poses", r.map_poses.size()}}
                          .dump();
-    rc.progress(1, "dead reckoning done");
+    rc.hooks.Report(1, "dead reckoning done");
     return r;
   };
   return v;
@@ -166,11 +166,8 @@ VariantDefinition OdometryBearingVariant() {
       f.depth.assign(depth.begin(), depth.end());
       return f;
     };
-    slam::OnlineRunHooks hooks;
-    hooks.progress = rc.progress;
-    hooks.cancelled = rc.stop_requested;
     RFS_ASSIGN_OR_RETURN(slam::OnlineTrajectory t,
-                         slam::RunPipeline(spec, survey, loader, hooks));
+                         slam::RunPipeline(spec, survey, loader, rc.hooks));
     storage::RunResults r;
     for (const slam::OnlineStep& step : t.steps) {
       if (!r.map_poses.empty() && step.t <= r.map_poses.back().t) continue;
@@ -244,7 +241,7 @@ VariantDefinition GroundTruthVariant() {
                                     {"ground_truth_frame", frame},
                                     {"source", info ? info->source : ""}}
                          .dump();
-    rc.progress(1, "ground truth copied");
+    rc.hooks.Report(1, "ground truth copied");
     return r;
   };
   return v;

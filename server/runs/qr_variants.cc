@@ -86,7 +86,7 @@ StatusOr<QrScan> ScanSurvey(
                                     s.size());
   };
   const auto detect = [&](size_t i) -> StatusOr<slam::QrFrameDetections> {
-    if (rc.stop_requested && rc.stop_requested()) {
+    if (rc.hooks.Cancelled()) {
       return CancelledError("the run was stopped");
     }
     const storage::StoredFrame& f = in.frames[i];
@@ -243,12 +243,6 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
     slam::QrOptionSchema().Apply(rc.options, qr, base.options.size());
     const slam::QrRegistrationOptions& reg_options = qr.registration;
     RFS_RETURN_IF_ERROR(reg_options.Validate().WithContext("qr"));
-    const auto progress = [&rc](double from, double to) {
-      return [&rc, from, to](double f, std::string_view stage) {
-        if (rc.progress) rc.progress(from + (to - from) * f, stage);
-      };
-    };
-
     // 1. The trajectory to register.
     std::vector<storage::RunPose> source = rc.source_map_poses;
     nlohmann::json source_json;
@@ -259,8 +253,7 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
                      rc.options,
                      rc.seed,
                      {},
-                     progress(0, 0.5),
-                     rc.stop_requested};
+                     rc.hooks.Within(0, 0.5)};
       RFS_ASSIGN_OR_RETURN(storage::RunResults b, base.execute(sub));
       source = std::move(b.map_poses);
       const nlohmann::json bs =
@@ -285,15 +278,16 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
     }
 
     // 2. Sightings.
-    if (rc.progress) rc.progress(qr_from, "reading QR codes");
-    RFS_ASSIGN_OR_RETURN(QrScan scan,
-                         ScanSurvey(rc, qr, progress(qr_from, 0.95)));
-    if (rc.stop_requested && rc.stop_requested()) {
+    rc.hooks.Report(qr_from, "reading QR codes");
+    RFS_ASSIGN_OR_RETURN(
+        QrScan scan,
+        ScanSurvey(rc, qr, rc.hooks.Within(qr_from, 0.95).progress));
+    if (rc.hooks.Cancelled()) {
       return CancelledError("the run was stopped");
     }
 
     // 3. The pose graph.
-    if (rc.progress) rc.progress(0.95, "optimising the pose graph");
+    rc.hooks.Report(0.95, "optimising the pose graph");
     std::optional<slam::KnownStart> start;
     if (in.manifest.start_pose && qr.use_start_pose) {
       const ingest::StartPose& p = *in.manifest.start_pose;
@@ -384,7 +378,7 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
           {"usable", s.usable},
           {"solve_s",
            s.solve_s}}}}.dump();
-    if (rc.progress) rc.progress(1, "registered to the building");
+    rc.hooks.Report(1, "registered to the building");
     return r;
   };
   return v;

@@ -115,7 +115,7 @@ StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
   storage::FrameStore& store = rc.frames;
   const double depth_scale = sensor.depth_scale_m_per_unit;
   const auto& frames = in.frames;
-  const auto& stop = rc.stop_requested;
+  const auto& stop = rc.hooks.cancelled;
   const slam::RgbdFrameLoader loader =
       [&](size_t i) -> StatusOr<slam::RgbdTrackingInput> {
     if (stop && stop()) return CancelledError("the run was cancelled");
@@ -142,9 +142,9 @@ StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
     return input;
   };
 
-  rc.progress(0, "tracking");
+  rc.hooks.Report(0, "tracking");
   auto tracked = slam::TrackRgbd(
-      frames.size(), calibration, loader, fallback, o, rc.progress);
+      frames.size(), calibration, loader, fallback, o, rc.hooks);
   if (!tracked.ok()) {
     if (tracked.status().code() == StatusCode::kCancelled || (stop && stop()))
       return CancelledError("the run was cancelled");
@@ -215,7 +215,7 @@ StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
           {"model_voxel_size_m", t.cloud_voxel_size_m},
           {"model_memory_bytes", t.cloud_memory_bytes}}
           .dump();
-  rc.progress(1, "tracking done");
+  rc.hooks.Report(1, "tracking done");
   return r;
 }
 

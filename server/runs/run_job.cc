@@ -276,7 +276,7 @@ StatusOr<nlohmann::json> RunOneRun(const VariantCatalog& catalog,
   ctx.SetProgress(0, "loading the survey");
   RFS_ASSIGN_OR_RETURN(SurveyInputs inputs,
                        LoadSurveyInputs(db, run->survey_id));
-  RunContext rc{inputs, lease.dir().frames(), options, run->seed, {}, {}, {}};
+  RunContext rc{inputs, lease.dir().frames(), options, run->seed, {}, {}};
   if (run->source_run) {
     RFS_ASSIGN_OR_RETURN(
         rc.source_map_poses,
@@ -288,10 +288,10 @@ StatusOr<nlohmann::json> RunOneRun(const VariantCatalog& catalog,
           "source_run");
     }
   }
-  rc.progress = [&ctx](double f, std::string_view stage) {
+  rc.hooks.progress = [&ctx](double f, std::string_view stage) {
     ctx.SetProgress(0.02 + 0.95 * std::clamp(f, 0.0, 1.0), std::string(stage));
   };
-  rc.stop_requested = [&ctx] { return ctx.stop_requested(); };
+  rc.hooks.cancelled = [&ctx] { return ctx.stop_requested(); };
   RFS_ASSIGN_OR_RETURN(storage::RunResults results, variant->execute(rc));
   if (ctx.stop_requested()) return CancelledError("the run was stopped");
 

@@ -11,6 +11,7 @@
 
 #include "core/ids.h"
 #include "core/options.h"
+#include "core/progress.h"
 #include "core/status.h"
 #include "server/api/run_variants.h"
 #include "server/db_pool.h"
@@ -38,8 +39,7 @@ struct RunContext {
   // The trajectory of the run a derived variant starts from (its "source"
   // option); empty for the others.
   std::vector<storage::RunPose> source_map_poses;
-  std::function<void(double fraction, std::string_view stage)> progress;
-  std::function<bool()> stop_requested;
+  RunHooks hooks;
 };
 
 // A pipeline variant with the code that computes it.
@@ -48,7 +48,7 @@ struct VariantDefinition {
   std::string description;
   OptionList options;
   // Fills the results' poses, artifacts and summary_json; the job adds the
-  // metrics and the code version. kCancelled when stop_requested() turned
+  // metrics and the code version. kCancelled when hooks.Cancelled() turned
   // true.
   std::function<StatusOr<storage::RunResults>(RunContext&)> execute;
 };

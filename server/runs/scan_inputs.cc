@@ -24,11 +24,12 @@ StatusOr<std::vector<OdometryPose>> MotionInput(RunContext& rc,
   const VariantDefinition* v = BuiltInVariants().Find(name);
   if (v == nullptr) return InternalError("no built-in variant " + name);
   const OptionValues options = v->options.Defaults();
-  RunContext inner{rc.inputs, rc.frames, options, rc.seed, {}, {}, {}};
-  inner.progress = [&rc, span, name](double f, std::string_view stage) {
-    rc.progress(f * span, name + ": " + std::string(stage));
-  };
-  inner.stop_requested = rc.stop_requested;
+  RunContext inner{rc.inputs,
+                   rc.frames,
+                   options,
+                   rc.seed,
+                   {},
+                   rc.hooks.Within(0, span, name + ": ")};
   RFS_ASSIGN_OR_RETURN(storage::RunResults r, v->execute(inner));
   nlohmann::json s = nlohmann::json::parse(r.summary_json, nullptr, false);
   if (s.is_object() && s.contains("text") && s["text"].is_string()) {
@@ -60,7 +61,7 @@ StatusOr<std::vector<Scan2d>> HorizonScans(RunContext& rc,
   scans.reserve(in.frames.size());
   *empty_scans = 0;
   for (size_t i = 0; i < in.frames.size(); ++i) {
-    if (rc.stop_requested && rc.stop_requested()) {
+    if (rc.hooks.Cancelled()) {
       return CancelledError("dpslam cancelled while making horizon scans");
     }
     const storage::StoredFrame& f = in.frames[i];
@@ -77,9 +78,9 @@ StatusOr<std::vector<Scan2d>> HorizonScans(RunContext& rc,
     if (h->stats.beams_with_return == 0) ++*empty_scans;
     if (!scans.empty() && h->scan.t <= scans.back().t) continue;
     scans.push_back(std::move(h->scan));
-    rc.progress(from + (to - from) * static_cast<double>(i + 1) /
-                           static_cast<double>(in.frames.size()),
-                "horizon scans");
+    rc.hooks.Report(from + (to - from) * static_cast<double>(i + 1) /
+                               static_cast<double>(in.frames.size()),
+                    "horizon scans");
   }
   return scans;
 }
