@@ -33,7 +33,6 @@
 #include "core/camera.h"
 #include "slam/image_io.h"
 #include "slam/online_stage.h"
-#include "slam/pipeline.h"
 #include "slam/testing/datasets.h"
 #include "slam/testing/simulated_survey.h"
 #include "slam/tinyslam.h"
@@ -138,21 +137,21 @@ int TimeOnlineStage(int repeats) {
     fs::remove_all(work);
     return 1;
   }
-  rfs::slam::PipelineSpec spec;
-  spec.online.odometry.turn_speed_radps = sim->turn_speed_radps;
+  rfs::slam::OnlineStageOptions spec;
+  spec.odometry.turn_speed_radps = sim->turn_speed_radps;
   struct Figures {
     std::vector<double> step, decode, scan, visual, tinyslam;
   };
-  auto run = [&](const rfs::slam::PipelineSpec& s, Figures& f) {
+  auto run = [&](const rfs::slam::OnlineStageOptions& s, Figures& f) {
     for (int r = 0; r < repeats; ++r) {
       std::fprintf(stderr,
                    "online_bench: odometry+bearing on %zu frames (min %d near "
                    "beams), run %d/%d\n",
                    sim->survey.frames.size(),
-                   s.online.min_near_beams,
+                   s.min_near_beams,
                    r + 1,
                    repeats);
-      auto out = rfs::slam::RunPipeline(s, sim->survey, sim->Loader());
+      auto out = rfs::slam::RunOdometryBearing(sim->survey, sim->Loader(), s);
       if (!out.ok()) {
         std::fprintf(
             stderr, "online_bench: %s\n", out.status().ToString().c_str());
@@ -173,7 +172,7 @@ int TimeOnlineStage(int repeats) {
   };
   Figures near, open;
   const bool ok = run(spec, near);
-  spec.online.min_near_beams = 100000;
+  spec.min_near_beams = 100000;
   const bool ok_open = ok && run(spec, open);
   fs::remove_all(work);
   if (!ok || !ok_open) return 1;

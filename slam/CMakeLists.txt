@@ -22,7 +22,6 @@ rfs_add_module(slam
     occupancy.cc
     occupancy_grid.cc
     online_stage.cc
-    pipeline.cc
     point_cloud_map.cc
     pose_graph/chordal.cc
     pose_graph/graph_io.cc

@@ -19,7 +19,7 @@
 #include "slam/evaluation.h"
 #include "slam/horizon_scan.h"
 #include "slam/image_io.h"
-#include "slam/pipeline.h"
+#include "slam/online_stage.h"
 #include "slam/testing/simulated_survey.h"
 
 namespace rfs::slam {
@@ -47,10 +47,9 @@ class DpSlamOfficeTest : public ::testing::Test {
     ASSERT_TRUE(s.ok()) << s.status();
     sim_ = new testing::SimulatedSurvey(std::move(*s));
 
-    PipelineSpec spec;
-    spec.online.odometry.turn_speed_radps = sim_->turn_speed_radps;
-    spec.variant = PipelineVariant::kOdometryBearing;
-    auto bearing = RunPipeline(spec, sim_->survey, sim_->Loader());
+    OnlineStageOptions spec;
+    spec.odometry.turn_speed_radps = sim_->turn_speed_radps;
+    auto bearing = RunOdometryBearing(sim_->survey, sim_->Loader(), spec);
     ASSERT_TRUE(bearing.ok()) << bearing.status();
     motion_ = new std::vector<OdometryPose>(bearing->Poses());
 

@@ -16,7 +16,6 @@
 #include "core/testing/test_env.h"
 #include "slam/evaluation.h"
 #include "slam/online_stage.h"
-#include "slam/pipeline.h"
 #include "slam/testing/simulated_survey.h"
 #include "slam/wheel_odometry.h"
 
@@ -84,15 +83,13 @@ TEST(OnlineStageOfficeTest, BearingCorrectionBeatsDeadReckoning) {
 
   // Defaults throughout; the runner's part: the manifest's turn speed, and
   // the true start pose so that the map frame is the building frame.
-  PipelineSpec spec;
-  spec.online.odometry.turn_speed_radps = sim->turn_speed_radps;
-  spec.online.initial_map_T_base = *start;
-  spec.variant = PipelineVariant::kOdometry;
-  auto odometry = RunPipeline(spec, sim->survey, {});
+  OnlineStageOptions spec;
+  spec.odometry.turn_speed_radps = sim->turn_speed_radps;
+  spec.initial_map_T_base = *start;
+  auto odometry = RunDeadReckoning(sim->survey, spec);
   ASSERT_TRUE(odometry.ok()) << odometry.status();
-  spec.variant = PipelineVariant::kOdometryBearing;
   t0 = std::chrono::steady_clock::now();
-  auto bearing = RunPipeline(spec, sim->survey, sim->Loader());
+  auto bearing = RunOdometryBearing(sim->survey, sim->Loader(), spec);
   ASSERT_TRUE(bearing.ok()) << bearing.status();
   const double bearing_s = SecondsSince(t0);
 

@@ -11,51 +11,33 @@
 
 #include "core/angle.h"
 #include "core/testing/test_env.h"
-#include "slam/pipeline.h"
 #include "slam/testing/simulated_survey.h"
 #include "slam/wheel_odometry.h"
 
 namespace rfs::slam {
 namespace {
 
-TEST(PipelineSpecTest, ParsesVariantsAndNamesBadFields) {
-  EXPECT_EQ(*ParsePipelineVariant("odometry"), PipelineVariant::kOdometry);
-  EXPECT_EQ(*ParsePipelineVariant("odometry+bearing"),
-            PipelineVariant::kOdometryBearing);
-  const auto unknown = ParsePipelineVariant("rgbd");
-  ASSERT_FALSE(unknown.ok());
-  EXPECT_EQ(unknown.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(unknown.status().message().find("odometry+bearing"),
-            std::string::npos);
-  ASSERT_EQ(PipelineVariants().size(), 2u);
-  for (const PipelineVariantInfo& info : PipelineVariants()) {
-    EXPECT_EQ(PipelineVariantName(info.variant), info.name);
-  }
-  EXPECT_FALSE(PipelineVariants()[0].needs_frames);
-  EXPECT_TRUE(PipelineVariants()[1].needs_frames);
-
-  PipelineSpec spec;
-  EXPECT_TRUE(spec.Validate().ok());
-  spec.seed = 42;
-  EXPECT_EQ(spec.EffectiveOnlineOptions().tinyslam.seed, 42u);
-  spec.online.tinyslam.cell_size_m = -1;
-  Status bad = spec.Validate();
+TEST(OnlineStageOptionsTest, NamesBadFields) {
+  OnlineStageOptions options;
+  EXPECT_TRUE(options.Validate().ok());
+  options.tinyslam.cell_size_m = -1;
+  Status bad = options.Validate();
   EXPECT_EQ(bad.code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(bad.context(), "online: tinyslam");
+  EXPECT_EQ(bad.context(), "tinyslam");
   EXPECT_NE(bad.message().find("cell_size_m"), std::string::npos) << bad;
-  spec = PipelineSpec();
-  spec.online.visual.max_features = 0;
-  EXPECT_EQ(spec.Validate().context(), "online: visual");
-  spec = PipelineSpec();
-  spec.online.odometry.turn_speed_radps = 0;
-  EXPECT_EQ(spec.Validate().context(), "online: odometry");
-  spec = PipelineSpec();
-  spec.online.min_near_beams = 0;
-  EXPECT_NE(spec.Validate().message().find("min_near_beams"),
+  options = OnlineStageOptions();
+  options.visual.max_features = 0;
+  EXPECT_EQ(options.Validate().context(), "visual");
+  options = OnlineStageOptions();
+  options.odometry.turn_speed_radps = 0;
+  EXPECT_EQ(options.Validate().context(), "odometry");
+  options = OnlineStageOptions();
+  options.min_near_beams = 0;
+  EXPECT_NE(options.Validate().message().find("min_near_beams"),
             std::string::npos);
-  spec = PipelineSpec();
-  spec.online.open_space_range_m = std::nan("");
-  EXPECT_NE(spec.Validate().message().find("open_space_range_m"),
+  options = OnlineStageOptions();
+  options.open_space_range_m = std::nan("");
+  EXPECT_NE(options.Validate().message().find("open_space_range_m"),
             std::string::npos);
 
   OnlineSensors sensors;
@@ -95,12 +77,11 @@ class OnlineStageTest : public ::testing::Test {
   // (of 231), the frames that see less of the corridor's walls count as open
   // space and use visual rotation, which at 160x120 refuses some, so that
   // every source is exercised.
-  static PipelineSpec Spec(PipelineVariant variant) {
-    PipelineSpec spec;
-    spec.variant = variant;
-    spec.online.odometry.turn_speed_radps = survey_->turn_speed_radps;
-    spec.online.min_near_beams = 90;
-    return spec;
+  static OnlineStageOptions Spec() {
+    OnlineStageOptions options;
+    options.odometry.turn_speed_radps = survey_->turn_speed_radps;
+    options.min_near_beams = 90;
+    return options;
   }
 
   static rfs::testing::TempDir* dir_;
@@ -114,8 +95,8 @@ testing::SimulatedSurvey* OnlineStageTest::survey_ = nullptr;
 // frame times, re-based at the initial pose.
 TEST_F(OnlineStageTest, OdometryVariantIsTheDeadReckoning) {
   ASSERT_NE(survey_, nullptr);
-  PipelineSpec spec = Spec(PipelineVariant::kOdometry);
-  spec.online.initial_map_T_base = Rigid2d(2, 3, 0.5);
+  OnlineStageOptions spec = Spec();
+  spec.initial_map_T_base = Rigid2d(2, 3, 0.5);
   std::vector<double> fractions;
   const RunHooks hooks{.progress =
                            [&](double f, std::string_view stage) {
@@ -123,15 +104,15 @@ TEST_F(OnlineStageTest, OdometryVariantIsTheDeadReckoning) {
                              fractions.push_back(f);
                            },
                        .cancelled = {}};
-  auto run = RunPipeline(spec, survey_->survey, {}, hooks);
+  auto run = RunDeadReckoning(survey_->survey, spec, hooks);
   ASSERT_TRUE(run.ok()) << run.status();
   const auto dr = DeadReckonCommands(
-      survey_->survey.encoder, survey_->survey.commands, spec.online.odometry);
+      survey_->survey.encoder, survey_->survey.commands, spec.odometry);
   ASSERT_TRUE(dr.ok());
   ASSERT_EQ(run->steps.size(), survey_->survey.frames.size());
   const Rigid2d first = *InterpolatePose(dr->poses, run->steps[0].t);
   for (const OnlineStep& step : run->steps) {
-    const Rigid2d expected = spec.online.initial_map_T_base * first.inverse() *
+    const Rigid2d expected = spec.initial_map_T_base * first.inverse() *
                              *InterpolatePose(dr->poses, step.t);
     EXPECT_NEAR(step.map_T_base.x(), expected.x(), 1e-9);
     EXPECT_NEAR(step.map_T_base.y(), expected.y(), 1e-9);
@@ -151,7 +132,7 @@ TEST_F(OnlineStageTest, OdometryVariantIsTheDeadReckoning) {
 // different one for another seed.
 TEST_F(OnlineStageTest, RecordsSourcesAndIsDeterministic) {
   ASSERT_NE(survey_, nullptr);
-  const PipelineSpec spec = Spec(PipelineVariant::kOdometryBearing);
+  const OnlineStageOptions spec = Spec();
   std::vector<double> fractions;
   const RunHooks hooks{.progress =
                            [&](double f, std::string_view stage) {
@@ -159,7 +140,8 @@ TEST_F(OnlineStageTest, RecordsSourcesAndIsDeterministic) {
                              fractions.push_back(f);
                            },
                        .cancelled = {}};
-  auto run = RunPipeline(spec, survey_->survey, survey_->Loader(), hooks);
+  auto run =
+      RunOdometryBearing(survey_->survey, survey_->Loader(), spec, hooks);
   ASSERT_TRUE(run.ok()) << run.status();
   std::printf("%s\n", run->summary.ToString().c_str());
 
@@ -175,7 +157,7 @@ TEST_F(OnlineStageTest, RecordsSourcesAndIsDeterministic) {
   for (size_t i = 1; i < run->steps.size(); ++i) {
     const OnlineStep& step = run->steps[i];
     ASSERT_GE(step.near_beams, 0);
-    const bool near = step.near_beams >= spec.online.min_near_beams;
+    const bool near = step.near_beams >= spec.min_near_beams;
     if (near) {
       EXPECT_EQ(step.source, BearingSource::kTinySlam) << i;
       EXPECT_FALSE(step.visual_yaw_rad.has_value());
@@ -200,7 +182,7 @@ TEST_F(OnlineStageTest, RecordsSourcesAndIsDeterministic) {
   EXPECT_DOUBLE_EQ(fractions.back(), 1.0);
   EXPECT_TRUE(std::is_sorted(fractions.begin(), fractions.end()));
 
-  auto again = RunPipeline(spec, survey_->survey, survey_->Loader());
+  auto again = RunOdometryBearing(survey_->survey, survey_->Loader(), spec);
   ASSERT_TRUE(again.ok());
   ASSERT_EQ(again->steps.size(), run->steps.size());
   for (size_t i = 0; i < run->steps.size(); ++i) {
@@ -213,28 +195,28 @@ TEST_F(OnlineStageTest, RecordsSourcesAndIsDeterministic) {
     ASSERT_EQ(again->steps[i].source, run->steps[i].source) << i;
   }
   EXPECT_EQ(again->map->cells(), run->map->cells());
-  PipelineSpec other = spec;
-  other.seed = 1234;
-  auto reseeded = RunPipeline(other, survey_->survey, survey_->Loader());
+  OnlineStageOptions other = spec;
+  other.tinyslam.seed = 1234;
+  auto reseeded = RunOdometryBearing(survey_->survey, survey_->Loader(), other);
   ASSERT_TRUE(reseeded.ok());
   EXPECT_NE(reseeded->map->cells(), run->map->cells());
 }
 
 TEST_F(OnlineStageTest, RefusesBadInputAndStopsWhenCancelled) {
   ASSERT_NE(survey_, nullptr);
-  const PipelineSpec spec = Spec(PipelineVariant::kOdometryBearing);
+  const OnlineStageOptions spec = Spec();
   const FrameLoader loader = survey_->Loader();
 
   // No loader, no frames, frames out of order.
-  EXPECT_EQ(RunPipeline(spec, survey_->survey, {}).status().code(),
+  EXPECT_EQ(RunOdometryBearing(survey_->survey, {}, spec).status().code(),
             StatusCode::kInvalidArgument);
   OnlineSurvey no_frames = survey_->survey;
   no_frames.frames.clear();
-  EXPECT_EQ(RunPipeline(spec, no_frames, loader).status().code(),
+  EXPECT_EQ(RunOdometryBearing(no_frames, loader, spec).status().code(),
             StatusCode::kInvalidArgument);
   OnlineSurvey swapped = survey_->survey;
   std::swap(swapped.frames[3], swapped.frames[4]);
-  const Status order = RunPipeline(spec, swapped, loader).status();
+  const Status order = RunOdometryBearing(swapped, loader, spec).status();
   EXPECT_EQ(order.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(order.context().find("frame 4"), std::string::npos) << order;
 
@@ -245,7 +227,7 @@ TEST_F(OnlineStageTest, RefusesBadInputAndStopsWhenCancelled) {
     if (i == 7) return IoError("disk on fire");
     return loader(i, ref);
   };
-  const Status io = RunPipeline(spec, survey_->survey, failing).status();
+  const Status io = RunOdometryBearing(survey_->survey, failing, spec).status();
   EXPECT_EQ(io.code(), StatusCode::kIoError);
   EXPECT_NE(io.context().find("frame 7"), std::string::npos) << io;
   const FrameLoader garbage =
@@ -254,7 +236,8 @@ TEST_F(OnlineStageTest, RefusesBadInputAndStopsWhenCancelled) {
     if (frame.ok() && i == 2) frame->depth = {1, 2, 3};
     return frame;
   };
-  const Status bytes = RunPipeline(spec, survey_->survey, garbage).status();
+  const Status bytes =
+      RunOdometryBearing(survey_->survey, garbage, spec).status();
   EXPECT_EQ(bytes.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(bytes.context().find("frame 2"), std::string::npos) << bytes;
   EXPECT_NE(bytes.context().find("depth"), std::string::npos) << bytes;
@@ -263,7 +246,7 @@ TEST_F(OnlineStageTest, RefusesBadInputAndStopsWhenCancelled) {
   OnlineSurvey wrong = survey_->survey;
   wrong.sensors.depth_camera.width_px = 640;
   wrong.sensors.depth_camera.height_px = 480;
-  EXPECT_EQ(RunPipeline(spec, wrong, loader).status().code(),
+  EXPECT_EQ(RunOdometryBearing(wrong, loader, spec).status().code(),
             StatusCode::kInvalidArgument);
 
   // Cancelled after 20 frames.
@@ -275,15 +258,14 @@ TEST_F(OnlineStageTest, RefusesBadInputAndStopsWhenCancelled) {
   };
   const RunHooks hooks{.progress = {},
                        .cancelled = [&] { return loads >= 20; }};
-  EXPECT_EQ(RunPipeline(spec, survey_->survey, counting, hooks).status().code(),
+  EXPECT_EQ(RunOdometryBearing(survey_->survey, counting, spec, hooks)
+                .status()
+                .code(),
             StatusCode::kCancelled);
   EXPECT_EQ(loads, 20);
-  PipelineSpec odometry = spec;
-  odometry.variant = PipelineVariant::kOdometry;
   const RunHooks stop_now{.progress = {}, .cancelled = [] { return true; }};
-  EXPECT_EQ(
-      RunPipeline(odometry, survey_->survey, {}, stop_now).status().code(),
-      StatusCode::kCancelled);
+  EXPECT_EQ(RunDeadReckoning(survey_->survey, spec, stop_now).status().code(),
+            StatusCode::kCancelled);
 }
 
 }  // namespace

@@ -9,7 +9,6 @@
 #include "server/runs/rgbd_variant.h"
 #include "server/runs/run_job.h"
 #include "slam/online_stage.h"
-#include "slam/pipeline.h"
 #include "slam/tinyslam.h"
 #include "slam/variant_options.h"
 #include "slam/wheel_odometry.h"
@@ -137,11 +136,9 @@ VariantDefinition OdometryBearingVariant() {
       return FailedPreconditionError("survey '" + in.survey.id.value() +
                                      "' has no RGB-D sensor in its manifest");
     }
-    slam::PipelineSpec spec;
-    spec.variant = slam::PipelineVariant::kOdometryBearing;
-    spec.seed = static_cast<uint64_t>(rc.seed);
-    slam::OnlineStageOptions& o = spec.online;
+    slam::OnlineStageOptions o;
     slam::OnlineStageOptionSchema().Apply(rc.options, o);
+    o.tinyslam.seed = static_cast<uint64_t>(rc.seed);
     o.odometry.turn_speed_radps =
         in.manifest.motion ? in.manifest.motion->turn_speed_radps : 0.46;
     o.horizon.max_range_m = in.manifest.rgbd->max_range_m;
@@ -167,7 +164,7 @@ VariantDefinition OdometryBearingVariant() {
       return f;
     };
     RFS_ASSIGN_OR_RETURN(slam::OnlineTrajectory t,
-                         slam::RunPipeline(spec, survey, loader, rc.hooks));
+                         slam::RunOdometryBearing(survey, loader, o, rc.hooks));
     storage::RunResults r;
     for (const slam::OnlineStep& step : t.steps) {
       if (!r.map_poses.empty() && step.t <= r.map_poses.back().t) continue;
