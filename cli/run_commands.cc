@@ -32,11 +32,11 @@
 #include "server/jobs/job_runner.h"
 #include "server/runs/export.h"
 #include "server/runs/geojson.h"
-#include "server/runs/rgbd_variant.h"
 #include "server/runs/run_job.h"
 #include "server/runs/survey_inputs.h"
 #include "slam/pose_graph/graph_io.h"
 #include "slam/pose_graph/qr_registration.h"
+#include "slam/variant.h"
 #include "storage/data_dir.h"
 #include "storage/fingerprint_store.h"
 #include "storage/run_store.h"
@@ -205,21 +205,20 @@ int RunRun(const RunArgs& a) {
 
   server::DbPool pool(root, storage::OpenOptions{}, 4);
   server::jobs::JobKindRegistry kinds;
-  server::api::RunVariantRegistry variants;
-  if (Status s = server::runs::RegisterRunKinds(
-          server::runs::BuiltInVariants(), pool, kinds, variants);
+  const slam::VariantCatalog& variants = slam::BuiltInVariants();
+  if (Status s = server::runs::RegisterRunKinds(variants, pool, kinds);
       !s.ok()) {
     return ReportError(s);
   }
-  const server::api::RunVariant* variant = variants.Find(a.variant);
+  const slam::Variant* variant = variants.Find(a.variant);
   if (variant == nullptr) {
     std::string names;
-    for (const auto& n : variants.Names()) names += " " + n;
+    for (const slam::Variant* v : variants.All()) names += " " + v->name;
     return ReportError(InvalidArgumentError(
         "no variant '" + a.variant + "'; this build has:" + names,
         "--variant"));
   }
-  auto effective = variant->validate(*options);
+  auto effective = server::runs::EffectiveOptions(*variant, *options);
   if (!effective.ok()) {
     return ReportError(effective.status().WithContext("options"));
   }
@@ -822,7 +821,7 @@ int RunExportCloud(const ExportArgs& a) {
   storage::RunStore store(dir->db());
   auto run = FindRun(store, RunId(id), a.data);
   if (!run.ok()) return ReportError(run.status());
-  const std::string name(server::runs::kRgbdModelArtifact);
+  const std::string name(slam::kRgbdModelArtifact);
   auto artifact = store.FindArtifact(RunId(id), name);
   if (!artifact.ok()) return ReportError(artifact.status());
   if (!artifact->has_value()) {

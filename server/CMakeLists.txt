@@ -5,7 +5,6 @@ rfs_add_module(server
   SOURCES
     api/api.cc
     api/render.cc
-    api/run_variants.cc
     api/viewer_api.cc
     auth/auth.cc
     backup/backup.cc
@@ -26,14 +25,8 @@ rfs_add_module(server
     fingerprints/fingerprint_job.cc
     fingerprints/fingerprint_service.cc
     fingerprints/map_codec.cc
-    runs/dpslam_variant.cc
     runs/export.cc
     runs/geojson.cc
-    runs/graph_variant.cc
-    runs/online_variants.cc
-    runs/scan_inputs.cc
-    runs/qr_variants.cc
-    runs/rgbd_variant.cc
     runs/run_job.cc
     runs/survey_inputs.cc
     server.cc

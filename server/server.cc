@@ -75,7 +75,6 @@ struct Server::Impl {
   std::unique_ptr<DbPool> pool;
   http::Metrics metrics;
   jobs::JobKindRegistry kinds;
-  api::RunVariantRegistry variants;
   std::unique_ptr<jobs::JobRunner> runner;
   std::unique_ptr<tus::TusService> tus;
   std::unique_ptr<api::Api> api;
@@ -174,8 +173,10 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
   jobs::IngestJobOptions ingest;
   RFS_RETURN_IF_ERROR(
       impl->kinds.Register(jobs::MakeIngestJobKind(root, ingest)));
-  RFS_RETURN_IF_ERROR(runs::RegisterRunKinds(
-      runs::BuiltInVariants(), *impl->pool, impl->kinds, impl->variants));
+  const slam::VariantCatalog& variants =
+      options.variants != nullptr ? *options.variants : slam::BuiltInVariants();
+  RFS_RETURN_IF_ERROR(
+      runs::RegisterRunKinds(variants, *impl->pool, impl->kinds));
   impl->fingerprints =
       std::make_shared<fingerprints::FingerprintService>(*impl->pool);
   RFS_RETURN_IF_ERROR(fingerprints::RegisterFingerprintJobKind(
@@ -203,7 +204,7 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
 
   impl->api = std::make_unique<api::Api>(*impl->pool,
                                          *impl->runner,
-                                         impl->variants,
+                                         variants,
                                          impl->metrics,
                                          !options.http.tls_cert_file.empty());
 
@@ -276,7 +277,6 @@ std::filesystem::path ServerOptions::DefaultWebDir() {
 }
 
 jobs::JobKindRegistry& Server::job_kinds() { return impl_->kinds; }
-api::RunVariantRegistry& Server::run_variants() { return impl_->variants; }
 
 Status Server::Start() {
   if (impl_->started) return FailedPreconditionError("already started");

@@ -8,11 +8,11 @@
 #include <vector>
 
 #include "core/status.h"
-#include "server/api/run_variants.h"
 #include "server/api/viewer_api.h"
 #include "server/fingerprints/locator.h"
 #include "server/http/http_server.h"
 #include "server/jobs/job_runner.h"
+#include "slam/variant.h"
 
 namespace rfs::server {
 
@@ -20,6 +20,9 @@ struct ServerOptions {
   std::filesystem::path data_dir;  // Created with its database when missing.
   http::HttpOptions http;
   int job_workers = 2;  // 0: jobs are queued but not run by this server.
+  // The SLAM variants runs may name; null: slam::BuiltInVariants(). Must
+  // outlive the server.
+  const slam::VariantCatalog* variants = nullptr;
   double job_heartbeat_s = 1.0;
   // Idle workers look for jobs enqueued by other processes this often.
   double job_poll_s = 1.0;
@@ -64,8 +67,6 @@ class Server {
 
   // Before Start: where modules (and tests) add job kinds and run variants.
   jobs::JobKindRegistry& job_kinds();
-  api::RunVariantRegistry& run_variants();
-
   // Recovers uploads and orphaned jobs, then starts the workers and the
   // listener.
   Status Start();

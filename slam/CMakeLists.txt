@@ -37,7 +37,14 @@ rfs_add_module(slam
     rgbd_tracking.cc
     relations.cc
     tinyslam.cc
+    variant.cc
     variant_options.cc
+    variants/dpslam_variant.cc
+    variants/graph_variant.cc
+    variants/online_variants.cc
+    variants/qr_variants.cc
+    variants/rgbd_variant.cc
+    variants/scan_inputs.cc
     visual_rotation.cc
     wheel_odometry.cc
   PUBLIC_DEPS rfs::core

@@ -9,9 +9,11 @@
 #include <set>
 #include <thread>
 
+#include "core/options.h"
 #include "ingest/testing/synthetic_bundle.h"
 #include "server/api/api.h"
 #include "slam/evaluation.h"
+#include "slam/variant.h"
 #include "slam/wheel_odometry.h"
 #include "storage/data_dir.h"
 #include "storage/job_store.h"
@@ -367,28 +369,106 @@ TEST(ServerApiTest, RunSpecsAreValidatedAndUnknownVariantsRefused) {
   EXPECT_EQ(Body(maps)["total"], 0);
 }
 
-// The run plumbing with a variant registered by the test (the SLAM issues
-// register the real ones): validated spec in, run and queued job out.
+// A variant only this test has, with one option described once: the option
+// appears in the API's table, is validated, is stored with its default and
+// reaches the run function, which puts it in the trajectory.
+struct CellOptions {
+  double cell_m = 0.05;
+};
+
+const OptionSchema<CellOptions>& CellSchema() {
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<CellOptions>();
+    s->Add("cell_m",
+           RFS_OPTION_FIELD(cell_m),
+           {.unit = "m", .min = 0.01, .max = 1, .doc = "Test cell size."});
+    return s;
+  }();
+  return *schema;
+}
+
+slam::VariantCatalog TestCatalog() {
+  slam::Variant v;
+  v.name = "test-variant";
+  v.description = "A test's variant.";
+  v.inputs = {slam::SurveyStream::kOdometryPoses};
+  v.options = CellSchema();
+  v.run = [](const slam::VariantInput& in) -> StatusOr<slam::VariantResult> {
+    CellOptions o = CellSchema().defaults();
+    CellSchema().Apply(in.options, o);
+    if (in.survey.odometry_poses.size() < 2) {
+      return FailedPreconditionError("no odometry poses");
+    }
+    slam::VariantResult r;
+    for (size_t i : {size_t{0}, in.survey.odometry_poses.size() - 1}) {
+      r.map_poses.push_back({in.survey.odometry_poses[i].t,
+                             Rigid3d::FromRigid2(Rigid2d(o.cell_m, 0, 0)),
+                             "test"});
+    }
+    return r;
+  };
+  slam::VariantCatalog c;
+  EXPECT_TRUE(c.Add(std::move(v)).ok());
+  return c;
+}
+
+TEST(ServerApiTest, ATestVariantsOptionIsListedValidatedAndReachesItsRun) {
+  static const slam::VariantCatalog catalog = TestCatalog();
+  TestServer s([](server::ServerOptions& o) { o.variants = &catalog; });
+  auto c = s.Client(s.tokens().analyst);
+  const nlohmann::json listed = Body(c->Get("/api/v1/variants"));
+  ASSERT_EQ(listed["variants"].size(), 1u) << listed.dump();
+  const nlohmann::json& table = listed["variants"][0]["options"];
+  ASSERT_EQ(table.size(), 1u);
+  EXPECT_EQ(table[0]["name"], "cell_m");
+  EXPECT_EQ(table[0]["unit"], "m");
+  EXPECT_EQ(table[0]["default"], 0.05);
+  EXPECT_EQ(table[0]["min"], 0.01);
+  EXPECT_EQ(table[0]["max"], 1);
+  EXPECT_EQ(listed["variants"][0]["inputs"], nlohmann::json({"odometry_pose"}));
+
+  ingest::testing::SyntheticOptions so;
+  so.frames = 2;
+  so.duration_s = 4;
+  so.survey_id = "runs-2";
+  const auto survey = ingest::testing::MakeSyntheticSurvey(so);
+  ASSERT_TRUE(
+      ingest::testing::WriteSyntheticBundle(survey, s.tmp() / "b.tar").ok());
+  ASSERT_TRUE(testing::DirectIngest(s.tmp() / "b.tar", s.data_dir()).ok());
+  auto out_of_range = c->Post(
+      "/api/v1/runs",
+      R"({"survey_id":"runs-2","variant":"test-variant","options":{"cell_m":2}})",
+      "application/json");
+  EXPECT_EQ(out_of_range->status, 400);
+  EXPECT_EQ(Body(out_of_range)["error"]["details"]["field"], "options.cell_m");
+  auto made = c->Post(
+      "/api/v1/runs",
+      R"({"survey_id":"runs-2","variant":"test-variant","options":{"cell_m":0.25}})",
+      "application/json");
+  ASSERT_EQ(made->status, 201) << made->body;
+  const auto job = testing::WaitForJob(
+      *c,
+      Body(made)["job_id"],
+      [](const nlohmann::json& j) {
+        return j["state"] == "done" || j["state"] == "failed";
+      },
+      std::chrono::seconds(30));
+  ASSERT_EQ(job["state"], "done") << job.dump();
+  const std::string url = Body(made)["url"];
+  const nlohmann::json poses =
+      Body(c->Get(url + "/trajectory?format=json"))["poses"];
+  ASSERT_EQ(poses.size(), 2u);
+  EXPECT_EQ(poses[1][1].get<double>(), 0.25) << "the option reached the run";
+}
+
+// The run plumbing with a variant registered by the test: validated spec in,
+// run and queued job out.
 TEST(ServerApiTest, ARegisteredVariantMakesARunWithItsJob) {
-  TestServer s(
-      [](server::ServerOptions& o) { o.job_workers = 0; },
-      [](server::Server& srv) {
-        server::api::RunVariant v;
-        v.name = "test-variant";
-        v.job_kind = "test_run";
-        v.validate =
-            [](const nlohmann::json& options) -> StatusOr<nlohmann::json> {
-          nlohmann::json effective = {{"cell_m", 0.05}};
-          for (const auto& [key, value] : options.items()) {
-            if (key != "cell_m") {
-              return InvalidArgumentError("unknown option", key);
-            }
-            effective[key] = value;
-          }
-          return effective;
-        };
-        ASSERT_TRUE(srv.run_variants().Register(std::move(v)).ok());
-      });
+  static const slam::VariantCatalog catalog = TestCatalog();
+  TestServer s([](server::ServerOptions& o) {
+    o.job_workers = 0;
+    o.variants = &catalog;
+  });
   const auto bundle = testing::MakeBundle(s.tmp(), "runs-2", 0.5);
   ASSERT_TRUE(testing::DirectIngest(bundle, s.data_dir()).ok());
   auto c = s.Client(s.tokens().analyst);
@@ -416,7 +496,7 @@ TEST(ServerApiTest, ARegisteredVariantMakesARunWithItsJob) {
   EXPECT_EQ(run["spec"]["options"]["cell_m"], 0.05) << "defaults are stored";
   auto got = Body(c->Get(run["url"].get<std::string>()));
   EXPECT_EQ(got["state"], "queued");
-  EXPECT_EQ(got["job"]["kind"], "test_run");
+  EXPECT_EQ(got["job"]["kind"], "run");
   EXPECT_EQ(got["job"]["params"]["run_id"], run["id"]);
   EXPECT_EQ(Body(c->Get("/api/v1/surveys/runs-2/runs"))["runs"].size(), 2u);
   auto compare = Body(c->Get(

@@ -133,7 +133,7 @@ std::vector<std::pair<std::string, nlohmann::json>> Leaves(
 
 Api::Api(DbPool& pool,
          jobs::JobRunner& runner,
-         const RunVariantRegistry& variants,
+         const slam::VariantCatalog& variants,
          http::Metrics& metrics,
          bool tls)
     : pool_(pool),
@@ -437,16 +437,16 @@ void Api::CreateRun(http::Exchange& ex) {
     options = spec["options"];
   }
   const std::string variant_name = spec["variant"].get<std::string>();
-  const RunVariant* variant = variants_.Find(variant_name);
+  const slam::Variant* variant = variants_.Find(variant_name);
   if (variant == nullptr) {
     return ex.Error(
         422,
         http::code::kUnknownVariant,
         "no pipeline variant '" + variant_name +
             "' is registered in this server",
-        {{"variant", variant_name}, {"registered", variants_.Names()}});
+        {{"variant", variant_name}, {"registered", VariantNames()}});
   }
-  auto effective = variant->validate(options);
+  auto effective = runs::EffectiveOptions(*variant, options);
   if (!effective.ok()) {
     const std::string field = effective.status().context().empty()
                                   ? std::string("options")
@@ -594,13 +594,23 @@ void Api::CompareRuns(http::Exchange& ex) {
            {"differences", differences}});
 }
 
+std::vector<std::string> Api::VariantNames() const {
+  std::vector<std::string> out;
+  for (const slam::Variant* v : variants_.All()) out.push_back(v->name);
+  return out;
+}
+
 void Api::ListVariants(http::Exchange& ex) {
   nlohmann::json items = nlohmann::json::array();
-  for (const std::string& name : variants_.Names()) {
-    const RunVariant* v = variants_.Find(name);
+  for (const slam::Variant* v : variants_.All()) {
+    nlohmann::json inputs = nlohmann::json::array();
+    for (slam::SurveyStream s : v->inputs) {
+      inputs.push_back(slam::SurveyStreamName(s));
+    }
     items.push_back({{"name", v->name},
                      {"description", v->description},
-                     {"options", v->options}});
+                     {"inputs", std::move(inputs)},
+                     {"options", v->options.Describe()}});
   }
   ex.Json(200, {{"variants", std::move(items)}});
 }

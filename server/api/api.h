@@ -7,12 +7,13 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
-#include "server/api/run_variants.h"
 #include "server/db_pool.h"
 #include "server/http/http_server.h"
 #include "server/http/metrics.h"
 #include "server/jobs/job_runner.h"
+#include "slam/variant.h"
 
 namespace rfs::server::api {
 
@@ -23,7 +24,7 @@ class Api {
  public:
   Api(DbPool& pool,
       jobs::JobRunner& runner,
-      const RunVariantRegistry& variants,
+      const slam::VariantCatalog& variants,
       http::Metrics& metrics,
       bool tls);
 
@@ -50,6 +51,7 @@ class Api {
   void GetRun(http::Exchange& ex);
   void CompareRuns(http::Exchange& ex);
   void ListVariants(http::Exchange& ex);
+  std::vector<std::string> VariantNames() const;
   void GetRunTrajectory(http::Exchange& ex);
   void GetRunArtifact(http::Exchange& ex);
   void GetSurveyGroundTruth(http::Exchange& ex);
@@ -72,7 +74,7 @@ class Api {
 
   DbPool& pool_;
   jobs::JobRunner& runner_;
-  const RunVariantRegistry& variants_;
+  const slam::VariantCatalog& variants_;
   http::Metrics& metrics_;
   const bool tls_;
   const std::chrono::steady_clock::time_point started_;

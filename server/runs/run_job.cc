@@ -107,28 +107,11 @@ bool IsPlanar(const slam::Trajectory& gt) {
 
 }  // namespace
 
-Status VariantCatalog::Add(VariantDefinition variant) {
-  if (variant.name.empty() || !variant.execute) {
-    return InvalidArgumentError("a variant needs a name and an executor");
-  }
-  if (variants_.contains(variant.name)) {
-    return AlreadyExistsError("variant '" + variant.name +
-                              "' is already defined");
-  }
-  std::string name = variant.name;
-  variants_.emplace(std::move(name), std::move(variant));
-  return Status::Ok();
-}
-
-const VariantDefinition* VariantCatalog::Find(std::string_view name) const {
-  auto it = variants_.find(name);
-  return it == variants_.end() ? nullptr : &it->second;
-}
-
-std::vector<const VariantDefinition*> VariantCatalog::All() const {
-  std::vector<const VariantDefinition*> out;
-  for (const auto& [name, v] : variants_) out.push_back(&v);
-  return out;
+StatusOr<nlohmann::json> EffectiveOptions(const slam::Variant& variant,
+                                          const nlohmann::json& options) {
+  RFS_ASSIGN_OR_RETURN(const OptionValues values,
+                       variant.options.Parse(options));
+  return variant.options.Write(values);
 }
 
 nlohmann::json ComputeRunMetrics(const SurveyInputs& inputs,
@@ -197,7 +180,7 @@ StatusOr<Rigid3d> AlignTrajectories(
 }
 
 StatusOr<EnqueuedRun> EnqueueRun(storage::Database& db,
-                                 const api::RunVariant& variant,
+                                 const slam::Variant& variant,
                                  const SurveyId& survey,
                                  const nlohmann::json& options,
                                  int64_t seed,
@@ -229,7 +212,7 @@ StatusOr<EnqueuedRun> EnqueueRun(storage::Database& db,
   }
   RFS_ASSIGN_OR_RETURN(const RunId run_id, runs.Insert(run, now));
   storage::NewJob job;
-  job.kind = variant.job_kind;
+  job.kind = kRunJobKind;
   job.params_json = nlohmann::json{{"run_id", run_id.value()}}.dump();
   job.owner_token = owner_token;
   RFS_ASSIGN_OR_RETURN(const JobId job_id,
@@ -241,24 +224,25 @@ StatusOr<EnqueuedRun> EnqueueRun(storage::Database& db,
 
 namespace {
 
-StatusOr<nlohmann::json> RunOneRun(const VariantCatalog& catalog,
-                                   jobs::JobContext& ctx) {
-  const nlohmann::json& params = ctx.params();
-  if (!params.contains("run_id") || !params["run_id"].is_number_integer()) {
-    return InvalidArgumentError("the job has no integer run_id", "run_id");
-  }
-  const RunId run_id(params["run_id"].get<int64_t>());
-  RFS_ASSIGN_OR_RETURN(DbPool::Lease lease, ctx.pool().Acquire());
-  storage::Database& db = lease.db();
-  storage::RunStore runs(db);
+// A stored run with its variant and effective options.
+struct RunSpec {
+  storage::RunRecord run;
+  const slam::Variant* variant = nullptr;
+  OptionValues options;
+};
+
+StatusOr<RunSpec> ReadRunSpec(const slam::VariantCatalog& catalog,
+                              storage::RunStore& runs,
+                              RunId run_id) {
   RFS_ASSIGN_OR_RETURN(std::optional<storage::RunRecord> run,
                        runs.Find(run_id));
   if (!run) {
     return NotFoundError("run " + std::to_string(run_id.value()) +
                          " no longer exists");
   }
-  const VariantDefinition* variant = catalog.Find(run->variant);
-  if (variant == nullptr) {
+  RunSpec out;
+  out.variant = catalog.Find(run->variant);
+  if (out.variant == nullptr) {
     return InvalidArgumentError(
         "this build has no variant '" + run->variant + "'", "variant");
   }
@@ -269,31 +253,78 @@ StatusOr<nlohmann::json> RunOneRun(const VariantCatalog& catalog,
   }
   // Stored options were validated when the run was made; validating again
   // fills options a newer build added, at their defaults.
-  RFS_ASSIGN_OR_RETURN(const OptionValues options,
-                       variant->options.Parse(spec["options"]));
+  RFS_ASSIGN_OR_RETURN(out.options,
+                       out.variant->options.Parse(spec["options"]));
+  out.run = std::move(*run);
+  return out;
+}
+
+// The map-frame trajectory of the run a derived run starts from.
+StatusOr<std::vector<slam::VariantPose>> SourcePoses(
+    storage::RunStore& runs, const storage::RunRecord& run) {
+  std::vector<slam::VariantPose> out;
+  if (!run.source_run) return out;
+  RFS_ASSIGN_OR_RETURN(const std::vector<storage::RunPose> poses,
+                       runs.Poses(*run.source_run, storage::PoseFrame::kMap));
+  if (poses.empty()) {
+    return FailedPreconditionError("source run " +
+                                       std::to_string(run.source_run->value()) +
+                                       " has no trajectory (is it done?)",
+                                   "source_run");
+  }
+  for (const storage::RunPose& p : poses) {
+    out.push_back({p.t, p.frame_T_base, p.source});
+  }
+  return out;
+}
+
+storage::RunResults ToRunResults(slam::VariantResult r) {
+  storage::RunResults out;
+  const auto poses = [](std::vector<slam::VariantPose>& in) {
+    std::vector<storage::RunPose> v;
+    v.reserve(in.size());
+    for (slam::VariantPose& p : in) {
+      v.push_back({p.t, p.frame_T_base, std::move(p.source)});
+    }
+    return v;
+  };
+  out.map_poses = poses(r.map_poses);
+  out.building_poses = poses(r.building_poses);
+  for (slam::VariantArtifact& a : r.artifacts) {
+    out.artifacts.push_back(
+        {std::move(a.name), std::move(a.media_type), std::move(a.bytes)});
+  }
+  out.summary_json = std::move(r.summary_json);
+  return out;
+}
+
+StatusOr<nlohmann::json> RunOneRun(const slam::VariantCatalog& catalog,
+                                   jobs::JobContext& ctx) {
+  const nlohmann::json& params = ctx.params();
+  if (!params.contains("run_id") || !params["run_id"].is_number_integer()) {
+    return InvalidArgumentError("the job has no integer run_id", "run_id");
+  }
+  const RunId run_id(params["run_id"].get<int64_t>());
+  RFS_ASSIGN_OR_RETURN(DbPool::Lease lease, ctx.pool().Acquire());
+  storage::Database& db = lease.db();
+  storage::RunStore runs(db);
+  RFS_ASSIGN_OR_RETURN(const RunSpec spec, ReadRunSpec(catalog, runs, run_id));
   RFS_RETURN_IF_ERROR(runs.SetState(run_id, storage::JobState::kRunning));
 
   ctx.SetProgress(0, "loading the survey");
   RFS_ASSIGN_OR_RETURN(SurveyInputs inputs,
-                       LoadSurveyInputs(db, run->survey_id));
-  RunContext rc{inputs, lease.dir().frames(), options, run->seed, {}, {}};
-  if (run->source_run) {
-    RFS_ASSIGN_OR_RETURN(
-        rc.source_map_poses,
-        runs.Poses(*run->source_run, storage::PoseFrame::kMap));
-    if (rc.source_map_poses.empty()) {
-      return FailedPreconditionError(
-          "source run " + std::to_string(run->source_run->value()) +
-              " has no trajectory (is it done?)",
-          "source_run");
-    }
-  }
-  rc.hooks.progress = [&ctx](double f, std::string_view stage) {
+                       LoadSurveyInputs(db, spec.run.survey_id));
+  const slam::SurveyData survey =
+      ToSurveyData(inputs, spec.variant->inputs, lease.dir().frames());
+  slam::VariantInput in{survey, spec.options, spec.run.seed, {}, {}};
+  RFS_ASSIGN_OR_RETURN(in.source_map_poses, SourcePoses(runs, spec.run));
+  in.hooks.progress = [&ctx](double f, std::string_view stage) {
     ctx.SetProgress(0.02 + 0.95 * std::clamp(f, 0.0, 1.0), std::string(stage));
   };
-  rc.hooks.cancelled = [&ctx] { return ctx.stop_requested(); };
-  RFS_ASSIGN_OR_RETURN(storage::RunResults results, variant->execute(rc));
+  in.hooks.cancelled = [&ctx] { return ctx.stop_requested(); };
+  RFS_ASSIGN_OR_RETURN(slam::VariantResult result, spec.variant->run(in));
   if (ctx.stop_requested()) return CancelledError("the run was stopped");
+  storage::RunResults results = ToRunResults(std::move(result));
 
   ctx.SetProgress(0.97, "evaluating against the ground truth");
   std::string plot;
@@ -320,10 +351,9 @@ StatusOr<nlohmann::json> RunOneRun(const VariantCatalog& catalog,
 
 }  // namespace
 
-Status RegisterRunKinds(const VariantCatalog& catalog,
+Status RegisterRunKinds(const slam::VariantCatalog& catalog,
                         DbPool& pool,
-                        jobs::JobKindRegistry& kinds,
-                        api::RunVariantRegistry& variants) {
+                        jobs::JobKindRegistry& kinds) {
   jobs::JobKind kind;
   kind.name = kRunJobKind;
   kind.max_attempts = 2;
@@ -347,19 +377,6 @@ Status RegisterRunKinds(const VariantCatalog& catalog,
         .SetState(RunId(params["run_id"].get<int64_t>()), job.state);
   };
   RFS_RETURN_IF_ERROR(kinds.Register(std::move(kind)));
-  for (const VariantDefinition* v : catalog.All()) {
-    api::RunVariant rv;
-    rv.name = v->name;
-    rv.description = v->description;
-    rv.job_kind = kRunJobKind;
-    rv.options = v->options.Describe();
-    rv.validate =
-        [v](const nlohmann::json& options) -> StatusOr<nlohmann::json> {
-      RFS_ASSIGN_OR_RETURN(OptionValues values, v->options.Parse(options));
-      return v->options.Write(values);
-    };
-    RFS_RETURN_IF_ERROR(variants.Register(std::move(rv)));
-  }
   return Status::Ok();
 }
 

@@ -10,13 +10,11 @@
 #include <vector>
 
 #include "core/ids.h"
-#include "core/options.h"
-#include "core/progress.h"
 #include "core/status.h"
-#include "server/api/run_variants.h"
 #include "server/db_pool.h"
 #include "server/jobs/job_runner.h"
 #include "server/runs/survey_inputs.h"
+#include "slam/variant.h"
 #include "storage/database.h"
 #include "storage/frame_store.h"
 #include "storage/run_store.h"
@@ -27,63 +25,27 @@ namespace rfs::server::runs {
 // {"run_id": N} and the variant comes from the stored run.
 inline constexpr const char* kRunJobKind = "run";
 
-// What a variant's executor sees: the survey, the effective options, the seed,
-// and the job's progress and stop flag. Executors are pure functions of these
-// (the same inputs, options and seed give the same result).
-struct RunContext {
-  const SurveyInputs& inputs;
-  storage::FrameStore& frames;  // The survey's images, by SHA-256.
-  // The effective options, in the order of the variant's OptionList.
-  const OptionValues& options;
-  int64_t seed = 0;
-  // The trajectory of the run a derived variant starts from (its "source"
-  // option); empty for the others.
-  std::vector<storage::RunPose> source_map_poses;
-  RunHooks hooks;
-};
-
-// A pipeline variant with the code that computes it.
-struct VariantDefinition {
-  std::string name;
-  std::string description;
-  OptionList options;
-  // Fills the results' poses, artifacts and summary_json; the job adds the
-  // metrics and the code version. kCancelled when hooks.Cancelled() turned
-  // true.
-  std::function<StatusOr<storage::RunResults>(RunContext&)> execute;
-};
-
-class VariantCatalog {
- public:
-  // kAlreadyExists for a name taken; kInvalidArgument without name or
-  // executor.
-  Status Add(VariantDefinition variant);
-  const VariantDefinition* Find(std::string_view name) const;
-  std::vector<const VariantDefinition*> All() const;
-
- private:
-  std::map<std::string, VariantDefinition, std::less<>> variants_;
-};
-
-// The variants this build has (odometry, odometry+bearing, ...).
-const VariantCatalog& BuiltInVariants();
-
-// Adds the "run" job kind and every variant of `catalog` to the server's
-// registries. `catalog` and `pool` must outlive them.
-Status RegisterRunKinds(const VariantCatalog& catalog,
+// Adds the "run" job kind, which runs the variants of `catalog` (load the
+// survey's inputs, run, store the results). `catalog` and `pool` must outlive
+// the registry.
+Status RegisterRunKinds(const slam::VariantCatalog& catalog,
                         DbPool& pool,
-                        jobs::JobKindRegistry& kinds,
-                        api::RunVariantRegistry& variants);
+                        jobs::JobKindRegistry& kinds);
+
+// The effective options of `options` for `variant` (defaults filled in), as
+// stored with a run. kInvalidArgument with the option's name as context.
+StatusOr<nlohmann::json> EffectiveOptions(const slam::Variant& variant,
+                                          const nlohmann::json& options);
 
 // Stores a run (state queued) with its job in one transaction. `options` are
-// the effective options (RunVariant::validate's result). kNotFound for an
+// the effective options (EffectiveOptions'). kNotFound for an
 // unknown survey.
 struct EnqueuedRun {
   RunId run;
   JobId job;
 };
 StatusOr<EnqueuedRun> EnqueueRun(storage::Database& db,
-                                 const api::RunVariant& variant,
+                                 const slam::Variant& variant,
                                  const SurveyId& survey,
                                  const nlohmann::json& options,
                                  int64_t seed,

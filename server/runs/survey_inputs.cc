@@ -49,4 +49,55 @@ StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
   return in;
 }
 
+slam::SurveyData ToSurveyData(const SurveyInputs& in,
+                              const std::vector<slam::SurveyStream>& streams,
+                              storage::FrameStore& frames) {
+  slam::SurveyData out;
+  out.id = in.survey.id.value();
+  out.rgbd = in.manifest.rgbd;
+  out.motion = in.manifest.motion;
+  out.laser = in.manifest.laser;
+  out.wheels = in.manifest.wheels;
+  out.start_pose = in.manifest.start_pose;
+  out.groundtruth = in.manifest.groundtruth;
+  using S = slam::SurveyStream;
+  for (const S s : streams) {
+    switch (s) {
+      case S::kCommands:
+        out.commands = in.commands;
+        break;
+      case S::kOdometry:
+        out.odometry = in.odometry;
+        break;
+      case S::kOdometryPoses:
+        out.odometry_poses = in.odometry_poses;
+        break;
+      case S::kWheelEncoders:
+        out.wheel_encoders = in.wheel_encoders;
+        break;
+      case S::kFrames:
+        out.frames.reserve(in.frames.size());
+        for (const storage::StoredFrame& f : in.frames) {
+          out.frames.push_back({f.t, f.rgb_sha256, f.depth_sha256});
+        }
+        break;
+      case S::kScans:
+        out.scans = in.scans;
+        break;
+      case S::kGroundTruth:
+        out.ground_truth = in.ground_truth;
+        break;
+      case S::kLandmarks:
+        for (const storage::StoredLandmark& l : in.landmarks) {
+          if (l.size_m) out.landmark_side_m[l.id.value()] = *l.size_m;
+        }
+        break;
+    }
+  }
+  out.read_image = [&frames](const std::string& ref) {
+    return frames.Get(ref);
+  };
+  return out;
+}
+
 }  // namespace rfs::server::runs

@@ -7,7 +7,9 @@
 #include "core/records.h"
 #include "core/status.h"
 #include "ingest/manifest.h"
+#include "slam/variant.h"
 #include "storage/database.h"
+#include "storage/frame_store.h"
 #include "storage/survey_store.h"
 
 namespace rfs::server::runs {
@@ -34,6 +36,13 @@ struct SurveyInputs {
 // longer parses.
 StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
                                         const SurveyId& id);
+
+// The survey as a variant reads it: its sensors, the streams `streams` names
+// (the others left empty, so a variant sees only what it declared), and its
+// images read from `frames`, which must outlive the result.
+slam::SurveyData ToSurveyData(const SurveyInputs& in,
+                              const std::vector<slam::SurveyStream>& streams,
+                              storage::FrameStore& frames);
 
 }  // namespace rfs::server::runs
 

@@ -3,27 +3,34 @@
 // horizon scans from the depth frames (or takes an imported log's laser
 // scans), runs the filter, and stores the best particle's trajectory, the
 // occupancy grid (nav2 map_server PGM + YAML, and a PNG) and a summary.
-#include "server/runs/dpslam_variant.h"
 
 #include <algorithm>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include "server/runs/scan_inputs.h"
 #include "slam/dpslam.h"
+#include "slam/variants/scan_inputs.h"
 
-namespace rfs::server::runs {
+namespace rfs::slam {
 
-VariantDefinition DpSlamVariant() {
-  VariantDefinition v;
+Variant DpSlamVariant() {
+  Variant v;
   v.name = "dpslam";
   v.description =
       "DP-SLAM (Eliazar & Parr 2003/2004; paper section III-D): a particle "
       "filter whose particles share one occupancy grid through an ancestry "
       "tree, on the depth horizon scans with odometry+bearing as motion "
       "input; stores the best particle's trajectory and its map.";
+  // The motion input is another variant run on the same survey.
+  v.inputs = {SurveyStream::kFrames,
+              SurveyStream::kScans,
+              SurveyStream::kCommands,
+              SurveyStream::kOdometry,
+              SurveyStream::kOdometryPoses,
+              SurveyStream::kWheelEncoders};
   v.options = slam::DpSlamOptionSchema();
-  v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
+  v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
     const auto& schema = slam::DpSlamOptionSchema();
     slam::DpSlamVariantOptions options = schema.defaults();
     schema.Apply(rc.options, options);
@@ -49,7 +56,7 @@ VariantDefinition DpSlamVariant() {
                                          {},
                                          rc.hooks.Within(0.5, 1)));
 
-    storage::RunResults r;
+    VariantResult r;
     RFS_RETURN_IF_ERROR(StoreScanRun(run.trajectory, run.map, "dpslam", r));
 
     const slam::DpSlamSummary& s = run.summary;
@@ -99,4 +106,4 @@ VariantDefinition DpSlamVariant() {
   return v;
 }
 
-}  // namespace rfs::server::runs
+}  // namespace rfs::slam

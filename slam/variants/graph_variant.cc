@@ -1,28 +1,35 @@
 // Variant `graph`: the job side of slam/graph_slam.h. Loads the motion input
-// and the scans (server/runs/scan_inputs.h), runs the submap graph SLAM, and
+// and the scans (slam/variants/scan_inputs.h), runs the submap graph SLAM, and
 // stores its trajectory, the occupancy grid of every node's scan at its
 // optimised pose, the pose graph (g2o) and a summary.
-#include "server/runs/graph_variant.h"
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include "server/runs/scan_inputs.h"
 #include "slam/graph_slam.h"
 #include "slam/pose_graph/graph_io.h"
+#include "slam/variants/scan_inputs.h"
 
-namespace rfs::server::runs {
+namespace rfs::slam {
 
-VariantDefinition GraphVariant() {
-  VariantDefinition v;
+Variant GraphVariant() {
+  Variant v;
   v.name = "graph";
   v.description =
       "Submap graph SLAM (Hess et al., ICRA 2016: Cartographer's 2D): "
       "correlative scan matching refined by Ceres into submaps, "
       "branch-and-bound loop closure, a sparse pose graph on Ceres with a "
       "Huber loss; on the depth horizon scans or a log's laser scans.";
+  // The motion input is another variant run on the same survey.
+  v.inputs = {SurveyStream::kFrames,
+              SurveyStream::kScans,
+              SurveyStream::kCommands,
+              SurveyStream::kOdometry,
+              SurveyStream::kOdometryPoses,
+              SurveyStream::kWheelEncoders};
   v.options = slam::GraphOptionSchema();
-  v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
+  v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
     const auto& schema = slam::GraphOptionSchema();
     slam::GraphVariantOptions options = schema.defaults();
     schema.Apply(rc.options, options);
@@ -43,7 +50,7 @@ VariantDefinition GraphVariant() {
                                             inputs.base_T_laser,
                                             o,
                                             rc.hooks.Within(0.5, 1)));
-    storage::RunResults r;
+    VariantResult r;
     RFS_RETURN_IF_ERROR(StoreScanRun(run.trajectory, run.map, "graph", r));
     RFS_ASSIGN_OR_RETURN(
         std::string g2o,
@@ -86,4 +93,4 @@ VariantDefinition GraphVariant() {
   return v;
 }
 
-}  // namespace rfs::server::runs
+}  // namespace rfs::slam

@@ -1,25 +1,22 @@
 // The online-stage variants (paper section III-A, III-B): `odometry` (dead
 // reckoning) and `odometry+bearing`.
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <string>
 
-#include "server/runs/dpslam_variant.h"
-#include "server/runs/graph_variant.h"
-#include "server/runs/qr_variants.h"
-#include "server/runs/rgbd_variant.h"
-#include "server/runs/run_job.h"
 #include "slam/online_stage.h"
 #include "slam/tinyslam.h"
 #include "slam/variant_options.h"
+#include "slam/variants/variants.h"
 #include "slam/wheel_odometry.h"
 
-namespace rfs::server::runs {
+namespace rfs::slam {
 namespace {
 
-StatusOr<std::vector<OdometryPose>> DeadReckon(const RunContext& rc,
+StatusOr<std::vector<OdometryPose>> DeadReckon(const VariantInput& rc,
                                                std::string* summary,
                                                std::string* used) {
-  const SurveyInputs& in = rc.inputs;
+  const SurveyData& in = rc.survey;
   slam::DeadReckoningVariantOptions options =
       slam::DeadReckoningOptionSchema().defaults();
   slam::DeadReckoningOptionSchema().Apply(rc.options, options);
@@ -32,7 +29,7 @@ StatusOr<std::vector<OdometryPose>> DeadReckon(const RunContext& rc,
                                                           : "";
     if (source.empty()) {
       return FailedPreconditionError(
-          "survey '" + in.survey.id.value() +
+          "survey '" + in.id +
           "' has no odometry (odometry.csv with commands.csv, "
           "odometry_pose.csv or wheel_encoders.csv)");
     }
@@ -41,8 +38,7 @@ StatusOr<std::vector<OdometryPose>> DeadReckon(const RunContext& rc,
   if (source == "commands") {
     slam::CommandOdometryOptions o = options.commands;
     if (o.turn_speed_radps == 0) {
-      o.turn_speed_radps =
-          in.manifest.motion ? in.manifest.motion->turn_speed_radps : 0.46;
+      o.turn_speed_radps = in.motion ? in.motion->turn_speed_radps : 0.46;
     }
     RFS_ASSIGN_OR_RETURN(auto r,
                          slam::DeadReckonCommands(in.odometry, in.commands, o));
@@ -59,11 +55,11 @@ StatusOr<std::vector<OdometryPose>> DeadReckon(const RunContext& rc,
     return poses;
   }
   slam::DifferentialDriveOptions o;
-  if (in.manifest.wheels) {
-    o.ticks_per_turn = in.manifest.wheels->ticks_per_turn;
-    o.wheel_radius_m = in.manifest.wheels->wheel_radius_m;
-    o.half_axle_m = in.manifest.wheels->half_axle_m;
-    o.left_right_ratio = in.manifest.wheels->left_right_ratio;
+  if (in.wheels) {
+    o.ticks_per_turn = in.wheels->ticks_per_turn;
+    o.wheel_radius_m = in.wheels->wheel_radius_m;
+    o.half_axle_m = in.wheels->half_axle_m;
+    o.left_right_ratio = in.wheels->left_right_ratio;
   }
   RFS_ASSIGN_OR_RETURN(auto poses,
                        slam::DeadReckonDifferentialDrive(in.wheel_encoders, o));
@@ -74,9 +70,9 @@ StatusOr<std::vector<OdometryPose>> DeadReckon(const RunContext& rc,
 
 // Drops poses whose time repeats (a command change at an encoder sample's
 // time): a trajectory's times increase strictly.
-std::vector<storage::RunPose> ToRunPoses(const std::vector<OdometryPose>& in,
-                                         const std::string& source) {
-  std::vector<storage::RunPose> out;
+std::vector<VariantPose> ToRunPoses(const std::vector<OdometryPose>& in,
+                                    const std::string& source) {
+  std::vector<VariantPose> out;
   out.reserve(in.size());
   for (const OdometryPose& p : in) {
     if (!out.empty() && p.t <= out.back().t) {
@@ -88,18 +84,24 @@ std::vector<storage::RunPose> ToRunPoses(const std::vector<OdometryPose>& in,
   return out;
 }
 
-VariantDefinition OdometryVariant() {
-  VariantDefinition v;
+}  // namespace
+
+Variant OdometryVariant() {
+  Variant v;
   v.name = "odometry";
   v.description =
       "Dead reckoning: encoder translation with the rotation of the motor "
       "commands and the paper's drift term (Fig. 3a).";
+  v.inputs = {SurveyStream::kCommands,
+              SurveyStream::kOdometry,
+              SurveyStream::kOdometryPoses,
+              SurveyStream::kWheelEncoders};
   v.options = slam::DeadReckoningOptionSchema();
-  v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
+  v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
     rc.hooks.Report(0, "dead reckoning");
     std::string summary, used;
     RFS_ASSIGN_OR_RETURN(auto poses, DeadReckon(rc, &summary, &used));
-    storage::RunResults r;
+    VariantResult r;
     r.map_poses = ToRunPoses(poses, "odometry");
     r.summary_json = nlohmann::json{{"text", summary},
                                     {"odometry_source", used},
@@ -111,9 +113,11 @@ VariantDefinition OdometryVariant() {
   return v;
 }
 
-slam::OnlineSensors SensorsOf(const SurveyInputs& in) {
+namespace {
+
+slam::OnlineSensors SensorsOf(const SurveyData& in) {
   slam::OnlineSensors s;
-  const ingest::RgbdSensor& r = *in.manifest.rgbd;
+  const RgbdSensor& r = *in.rgbd;
   s.rgb_camera = r.rgb;
   s.depth_camera = r.depth;
   s.depth_scale_m_per_unit = r.depth_scale_m_per_unit;
@@ -122,42 +126,46 @@ slam::OnlineSensors SensorsOf(const SurveyInputs& in) {
   return s;
 }
 
-VariantDefinition OdometryBearingVariant() {
-  VariantDefinition v;
+}  // namespace
+
+Variant OdometryBearingVariant() {
+  Variant v;
   v.name = "odometry+bearing";
   v.description =
       "The paper's online stage (Fig. 3b): encoder translation, bearing from "
       "tinySLAM on the depth horizon scan near obstacles and from visual "
       "rotation in open space (command timing when it refuses).";
+  v.inputs = {
+      SurveyStream::kCommands, SurveyStream::kOdometry, SurveyStream::kFrames};
   v.options = slam::OnlineStageOptionSchema();
-  v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
-    const SurveyInputs& in = rc.inputs;
-    if (!in.manifest.rgbd) {
-      return FailedPreconditionError("survey '" + in.survey.id.value() +
+  v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
+    const SurveyData& in = rc.survey;
+    if (!in.rgbd) {
+      return FailedPreconditionError("survey '" + in.id +
                                      "' has no RGB-D sensor in its manifest");
     }
     slam::OnlineStageOptions o;
     slam::OnlineStageOptionSchema().Apply(rc.options, o);
     o.tinyslam.seed = static_cast<uint64_t>(rc.seed);
     o.odometry.turn_speed_radps =
-        in.manifest.motion ? in.manifest.motion->turn_speed_radps : 0.46;
-    o.horizon.max_range_m = in.manifest.rgbd->max_range_m;
-    o.horizon.min_range_m = in.manifest.rgbd->min_range_m;
+        in.motion ? in.motion->turn_speed_radps : 0.46;
+    o.horizon.max_range_m = in.rgbd->max_range_m;
+    o.horizon.min_range_m = in.rgbd->min_range_m;
 
     slam::OnlineSurvey survey;
     survey.encoder = in.odometry;
     survey.commands = in.commands;
     survey.sensors = SensorsOf(in);
     survey.frames.reserve(in.frames.size());
-    for (const storage::StoredFrame& f : in.frames) {
-      survey.frames.push_back({f.t, f.rgb_sha256, f.depth_sha256});
+    for (const RgbdFrameRef& f : in.frames) {
+      survey.frames.push_back({f.t, f.rgb_ref, f.depth_ref});
     }
-    storage::FrameStore& frames = rc.frames;
+    const auto& read = in.read_image;
     const slam::FrameLoader loader =
-        [&frames](size_t,
-                  const RgbdFrameRef& ref) -> StatusOr<slam::EncodedRgbdFrame> {
-      RFS_ASSIGN_OR_RETURN(std::string rgb, frames.Get(ref.rgb_ref));
-      RFS_ASSIGN_OR_RETURN(std::string depth, frames.Get(ref.depth_ref));
+        [&read](size_t,
+                const RgbdFrameRef& ref) -> StatusOr<slam::EncodedRgbdFrame> {
+      RFS_ASSIGN_OR_RETURN(std::string rgb, read(ref.rgb_ref));
+      RFS_ASSIGN_OR_RETURN(std::string depth, read(ref.depth_ref));
       slam::EncodedRgbdFrame f;
       f.rgb.assign(rgb.begin(), rgb.end());
       f.depth.assign(depth.begin(), depth.end());
@@ -165,7 +173,7 @@ VariantDefinition OdometryBearingVariant() {
     };
     RFS_ASSIGN_OR_RETURN(slam::OnlineTrajectory t,
                          slam::RunOdometryBearing(survey, loader, o, rc.hooks));
-    storage::RunResults r;
+    VariantResult r;
     for (const slam::OnlineStep& step : t.steps) {
       if (!r.map_poses.empty() && step.t <= r.map_poses.back().t) continue;
       r.map_poses.push_back(
@@ -199,35 +207,31 @@ VariantDefinition OdometryBearingVariant() {
   return v;
 }
 
-}  // namespace
-
-namespace {
-
 // The survey's own ground truth as a run: the reference an analyst builds a
 // fingerprint map from before any SLAM run is registered (the simulator's
 // ground truth is exact), and a row to compare the SLAM variants against.
 // Not a SLAM variant: it reads groundtruth.csv and nothing else.
-VariantDefinition GroundTruthVariant() {
-  VariantDefinition v;
+Variant GroundTruthVariant() {
+  Variant v;
   v.name = "groundtruth";
   v.description =
       "The survey's ground truth (groundtruth.csv) as a run, for reference "
       "fingerprint maps and comparisons; fails when the survey has none.";
-  v.options = OptionList();
-  v.execute = [](RunContext& rc) -> StatusOr<storage::RunResults> {
-    const auto& gt = rc.inputs.ground_truth;
+  v.inputs = {SurveyStream::kGroundTruth};
+  v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
+    const auto& gt = rc.survey.ground_truth;
     if (gt.size() < 2) {
-      return FailedPreconditionError("survey '" + rc.inputs.survey.id.value() +
+      return FailedPreconditionError("survey '" + rc.survey.id +
                                      "' has no ground truth (groundtruth.csv)");
     }
-    const auto& info = rc.inputs.manifest.groundtruth;
+    const auto& info = rc.survey.groundtruth;
     if (info && info->body != "base") {
       return FailedPreconditionError(
           "the ground truth is of the " + info->body +
           ", not the robot base; a camera trajectory cannot place WiFi "
           "scans without the camera_T_base the bundle lacks");
     }
-    storage::RunResults r;
+    VariantResult r;
     for (const GroundTruthPose& p : gt) {
       if (!r.map_poses.empty() && p.t <= r.map_poses.back().t) continue;
       r.map_poses.push_back({p.t, p.reference_T_body, "groundtruth"});
@@ -244,29 +248,4 @@ VariantDefinition GroundTruthVariant() {
   return v;
 }
 
-}  // namespace
-
-const VariantCatalog& BuiltInVariants() {
-  static const VariantCatalog* catalog = [] {
-    auto* c = new VariantCatalog;
-    for (VariantDefinition v : {OdometryVariant(),
-                                OdometryBearingVariant(),
-                                GroundTruthVariant(),
-                                RgbdVariant(),
-                                DpSlamVariant(),
-                                GraphVariant()}) {
-      // A failure is a programmer error: the names are fixed here.
-      if (!c->Add(std::move(v)).ok()) std::abort();
-    }
-    // Every base variant named here also has its `+qr` variant.
-    for (const char* base :
-         {"odometry", "odometry+bearing", "rgbd", "dpslam", "graph"}) {
-      const VariantDefinition* b = c->Find(base);
-      if (b == nullptr || !c->Add(MakeQrVariant(*b)).ok()) std::abort();
-    }
-    return c;
-  }();
-  return *catalog;
-}
-
-}  // namespace rfs::server::runs
+}  // namespace rfs::slam

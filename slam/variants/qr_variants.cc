@@ -1,10 +1,10 @@
 // The `*+qr` variants (paper section III-E): any variant's trajectory
 // registered to the building with the survey's QR landmark sightings.
-#include "server/runs/qr_variants.h"
 
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
 #include <set>
@@ -19,8 +19,9 @@
 #include "slam/qr_detection.h"
 #include "slam/qr_pose.h"
 #include "slam/variant_options.h"
+#include "slam/variants/variants.h"
 
-namespace rfs::server::runs {
+namespace rfs::slam {
 namespace {
 
 // The registered pose at t, interpolated between the poses around it
@@ -57,20 +58,17 @@ struct QrScan {
 };
 
 StatusOr<QrScan> ScanSurvey(
-    RunContext& rc,
+    const VariantInput& rc,
     const slam::QrVariantOptions& qr,
     const std::function<void(double, std::string_view)>& progress) {
-  const SurveyInputs& in = rc.inputs;
-  const ingest::RgbdSensor& sensor = *in.manifest.rgbd;
+  const SurveyData& in = rc.survey;
+  const RgbdSensor& sensor = *in.rgbd;
   slam::RgbdGeometry geometry;
   geometry.rgb = sensor.rgb;
   geometry.depth = sensor.depth;
   geometry.camera_T_depth = sensor.camera_T_depth;
   geometry.base_T_camera = sensor.base_T_camera;
-  std::map<int64_t, double> printed_side_m;
-  for (const storage::StoredLandmark& l : in.landmarks) {
-    if (l.size_m) printed_side_m[l.id.value()] = *l.size_m;
-  }
+  const std::map<int64_t, double>& printed_side_m = in.landmark_side_m;
   slam::QrDetectionOptions detection;
   if (!qr.upscale) detection.upscale_factors.clear();
   slam::QrPoseOptions pose_options;
@@ -79,7 +77,7 @@ StatusOr<QrScan> ScanSurvey(
 
   QrScan scan;
   const auto load = [&rc](const std::string& sha) -> StatusOr<std::string> {
-    return rc.frames.Get(sha);
+    return rc.survey.read_image(sha);
   };
   const auto bytes = [](const std::string& s) {
     return std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(s.data()),
@@ -89,9 +87,9 @@ StatusOr<QrScan> ScanSurvey(
     if (rc.hooks.Cancelled()) {
       return CancelledError("the run was stopped");
     }
-    const storage::StoredFrame& f = in.frames[i];
+    const RgbdFrameRef& f = in.frames[i];
     const std::string where = "frames[" + std::to_string(i) + "]";
-    RFS_ASSIGN_OR_RETURN(const std::string rgb_bytes, load(f.rgb_sha256));
+    RFS_ASSIGN_OR_RETURN(const std::string rgb_bytes, load(f.rgb_ref));
     auto rgb = slam::DecodeRgb(bytes(rgb_bytes));
     if (!rgb.ok()) return rgb.status().WithContext(where + ".rgb");
     RFS_ASSIGN_OR_RETURN(slam::QrDetectionResult found,
@@ -111,8 +109,8 @@ StatusOr<QrScan> ScanSurvey(
         w.second = q.warning;
         continue;
       }
-      if (!depth && !f.depth_sha256.empty()) {
-        RFS_ASSIGN_OR_RETURN(const std::string d, load(f.depth_sha256));
+      if (!depth && !f.depth_ref.empty()) {
+        RFS_ASSIGN_OR_RETURN(const std::string d, load(f.depth_ref));
         auto decoded =
             slam::DecodeDepth(bytes(d), sensor.depth_scale_m_per_unit);
         if (!decoded.ok()) {
@@ -221,8 +219,8 @@ nlohmann::json LandmarkResiduals(const QrScan& scan,
 
 }  // namespace
 
-VariantDefinition MakeQrVariant(const VariantDefinition& base) {
-  VariantDefinition v;
+Variant MakeQrVariant(const Variant& base) {
+  Variant v;
   v.name = base.name + "+qr";
   v.description = "The " + base.name +
                   " trajectory registered to the building with the QR "
@@ -230,11 +228,17 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
                   "section III-E, Fig. 3c/d); from the run named by "
                   "source_run, or the " +
                   base.name + " variant run first.";
+  v.inputs = base.inputs;
+  for (SurveyStream s : {SurveyStream::kFrames, SurveyStream::kLandmarks}) {
+    if (std::find(v.inputs.begin(), v.inputs.end(), s) == v.inputs.end()) {
+      v.inputs.push_back(s);
+    }
+  }
   v.options = base.options.Concat(slam::QrOptionSchema());
-  v.execute = [base](RunContext& rc) -> StatusOr<storage::RunResults> {
-    const SurveyInputs& in = rc.inputs;
-    if (!in.manifest.rgbd) {
-      return FailedPreconditionError("survey '" + in.survey.id.value() +
+  v.run = [base](const VariantInput& rc) -> StatusOr<VariantResult> {
+    const SurveyData& in = rc.survey;
+    if (!in.rgbd) {
+      return FailedPreconditionError("survey '" + in.id +
                                      "' has no RGB-D sensor in its manifest: "
                                      "no frames to read QR codes from");
     }
@@ -244,17 +248,13 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
     const slam::QrRegistrationOptions& reg_options = qr.registration;
     RFS_RETURN_IF_ERROR(reg_options.Validate().WithContext("qr"));
     // 1. The trajectory to register.
-    std::vector<storage::RunPose> source = rc.source_map_poses;
+    std::vector<VariantPose> source = rc.source_map_poses;
     nlohmann::json source_json;
     double qr_from = 0;
     if (source.empty()) {
-      RunContext sub{rc.inputs,
-                     rc.frames,
-                     rc.options,
-                     rc.seed,
-                     {},
-                     rc.hooks.Within(0, 0.5)};
-      RFS_ASSIGN_OR_RETURN(storage::RunResults b, base.execute(sub));
+      const VariantInput sub{
+          rc.survey, rc.options, rc.seed, {}, rc.hooks.Within(0, 0.5)};
+      RFS_ASSIGN_OR_RETURN(VariantResult b, base.run(sub));
       source = std::move(b.map_poses);
       const nlohmann::json bs =
           nlohmann::json::parse(b.summary_json, nullptr, false);
@@ -273,7 +273,7 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
     }
     std::vector<OdometryPose> map_T_base;
     map_T_base.reserve(source.size());
-    for (const storage::RunPose& p : source) {
+    for (const VariantPose& p : source) {
       map_T_base.push_back({p.t, p.frame_T_base.ToRigid2()});
     }
 
@@ -289,8 +289,8 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
     // 3. The pose graph.
     rc.hooks.Report(0.95, "optimising the pose graph");
     std::optional<slam::KnownStart> start;
-    if (in.manifest.start_pose && qr.use_start_pose) {
-      const ingest::StartPose& p = *in.manifest.start_pose;
+    if (in.start_pose && qr.use_start_pose) {
+      const StartPose& p = *in.start_pose;
       const double sp = p.position_std_m;
       const double sh = p.heading_std_deg * std::numbers::pi / 180;
       start = slam::KnownStart{
@@ -311,7 +311,7 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
     }
     const slam::QrRegistration& reg = *registered;
 
-    storage::RunResults r;
+    VariantResult r;
     const Rigid2d map_T_building = reg.building_T_map.inverse();
     for (size_t i = 0; i < source.size(); ++i) {
       const Rigid2d& b = reg.building_T_base[i].odom_T_base;
@@ -384,4 +384,4 @@ VariantDefinition MakeQrVariant(const VariantDefinition& base) {
   return v;
 }
 
-}  // namespace rfs::server::runs
+}  // namespace rfs::slam

@@ -2,10 +2,9 @@
 // + RANSAC/SVD + RGBD-ICP frame-to-keyframe tracking, a failed step falling
 // back to the wheel odometry's increment, and the keyframes fused into a
 // coloured voxel model (model.ply).
-#include "server/runs/rgbd_variant.h"
-
 #include <cmath>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <span>
 #include <string>
 #include <vector>
@@ -13,21 +12,21 @@
 #include "slam/image_io.h"
 #include "slam/rgbd_tracking.h"
 #include "slam/variant_options.h"
+#include "slam/variants/variants.h"
 #include "slam/wheel_odometry.h"
 
-namespace rfs::server::runs {
+namespace rfs::slam {
 namespace {
 
 // The wheel odometry's poses odom_T_base: the front encoder with the motor
 // commands (the paper's robot), a planar pose stream, or two wheel encoders,
 // the first the survey has; empty without any.
-StatusOr<std::vector<OdometryPose>> WheelOdometry(const SurveyInputs& in,
+StatusOr<std::vector<OdometryPose>> WheelOdometry(const SurveyData& in,
                                                   std::string* used) {
   if (!in.odometry.empty() && !in.commands.empty()) {
     *used = "commands";
     slam::CommandOdometryOptions o;
-    o.turn_speed_radps =
-        in.manifest.motion ? in.manifest.motion->turn_speed_radps : 0.46;
+    o.turn_speed_radps = in.motion ? in.motion->turn_speed_radps : 0.46;
     RFS_ASSIGN_OR_RETURN(auto r,
                          slam::DeadReckonCommands(in.odometry, in.commands, o));
     return std::move(r.poses);
@@ -39,11 +38,11 @@ StatusOr<std::vector<OdometryPose>> WheelOdometry(const SurveyInputs& in,
   if (!in.wheel_encoders.empty()) {
     *used = "wheel_encoders";
     slam::DifferentialDriveOptions o;
-    if (in.manifest.wheels) {
-      o.ticks_per_turn = in.manifest.wheels->ticks_per_turn;
-      o.wheel_radius_m = in.manifest.wheels->wheel_radius_m;
-      o.half_axle_m = in.manifest.wheels->half_axle_m;
-      o.left_right_ratio = in.manifest.wheels->left_right_ratio;
+    if (in.wheels) {
+      o.ticks_per_turn = in.wheels->ticks_per_turn;
+      o.wheel_radius_m = in.wheels->wheel_radius_m;
+      o.half_axle_m = in.wheels->half_axle_m;
+      o.left_right_ratio = in.wheels->left_right_ratio;
     }
     return slam::DeadReckonDifferentialDrive(in.wheel_encoders, o);
   }
@@ -66,17 +65,17 @@ nlohmann::json Times(const slam::StageTimes& t) {
   return {{"mean", t.mean_ms}, {"median", t.median_ms}, {"max", t.max_ms}};
 }
 
-StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
-  const SurveyInputs& in = rc.inputs;
-  if (!in.manifest.rgbd) {
-    return FailedPreconditionError("survey '" + in.survey.id.value() +
+StatusOr<VariantResult> ExecuteRgbd(const VariantInput& rc) {
+  const SurveyData& in = rc.survey;
+  if (!in.rgbd) {
+    return FailedPreconditionError("survey '" + in.id +
                                    "' has no RGB-D sensor in its manifest");
   }
   if (in.frames.empty()) {
-    return FailedPreconditionError("survey '" + in.survey.id.value() +
+    return FailedPreconditionError("survey '" + in.id +
                                    "' has no RGB-D frames");
   }
-  const ingest::RgbdSensor& sensor = *in.manifest.rgbd;
+  const RgbdSensor& sensor = *in.rgbd;
   slam::RgbdCalibration calibration;
   calibration.rgb = sensor.rgb;
   calibration.depth = sensor.depth_registered ? sensor.rgb : sensor.depth;
@@ -112,19 +111,19 @@ StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
   // The frame store is read from the worker threads; one read at a time,
   // the decoding (most of a frame's load time) in parallel.
   std::mutex store_mu;
-  storage::FrameStore& store = rc.frames;
+  const auto& read = in.read_image;
   const double depth_scale = sensor.depth_scale_m_per_unit;
   const auto& frames = in.frames;
   const auto& stop = rc.hooks.cancelled;
   const slam::RgbdFrameLoader loader =
       [&](size_t i) -> StatusOr<slam::RgbdTrackingInput> {
     if (stop && stop()) return CancelledError("the run was cancelled");
-    const storage::StoredFrame& f = frames[i];
+    const RgbdFrameRef& f = frames[i];
     std::string rgb, depth;
     {
       std::lock_guard lock(store_mu);
-      RFS_ASSIGN_OR_RETURN(rgb, store.Get(f.rgb_sha256));
-      RFS_ASSIGN_OR_RETURN(depth, store.Get(f.depth_sha256));
+      RFS_ASSIGN_OR_RETURN(rgb, read(f.rgb_ref));
+      RFS_ASSIGN_OR_RETURN(depth, read(f.depth_ref));
     }
     const auto bytes = [](const std::string& s) {
       return std::span<const uint8_t>(
@@ -133,11 +132,15 @@ StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
     slam::RgbdTrackingInput input;
     input.t = f.t;
     auto decoded_rgb = slam::DecodeRgb(bytes(rgb));
-    if (!decoded_rgb.ok()) return decoded_rgb.status().WithContext(f.rgb_name);
+    if (!decoded_rgb.ok()) {
+      return decoded_rgb.status().WithContext("frame " + std::to_string(i) +
+                                              ": rgb");
+    }
     input.rgb = std::move(*decoded_rgb);
     auto decoded_depth = slam::DecodeDepth(bytes(depth), depth_scale);
     if (!decoded_depth.ok())
-      return decoded_depth.status().WithContext(f.depth_name);
+      return decoded_depth.status().WithContext("frame " + std::to_string(i) +
+                                                ": depth");
     input.depth = std::move(*decoded_depth);
     return input;
   };
@@ -160,7 +163,7 @@ StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
     if (auto p = slam::InterpolatePose(odometry, frames.front().t))
       map_T_base0 = Rigid3d::FromRigid2(*p);
   }
-  storage::RunResults r;
+  VariantResult r;
   r.map_poses.reserve(t.steps.size());
   for (const slam::RgbdTrackingStep& step : t.steps) {
     if (!r.map_poses.empty() && step.t <= r.map_poses.back().t) continue;
@@ -175,13 +178,12 @@ StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
   for (slam::ColoredPoint& p : cloud) {
     p.position_m = (map_T_camera0 * p.position_m.cast<double>()).cast<float>();
   }
-  r.artifacts.push_back(
-      {std::string(kRgbdModelArtifact),
-       "application/x-ply",
-       slam::EncodePly(cloud,
-                       slam::PlyFormat::kBinaryLittleEndian,
-                       "rfsurvey rgbd model of survey " + in.survey.id.value() +
-                           ", map frame")});
+  r.artifacts.push_back({std::string(kRgbdModelArtifact),
+                         "application/x-ply",
+                         slam::EncodePly(cloud,
+                                         slam::PlyFormat::kBinaryLittleEndian,
+                                         "rfsurvey rgbd model of survey " +
+                                             in.id + ", map frame")});
 
   nlohmann::json reasons = nlohmann::json::object();
   for (size_t i = 0; i < t.failures_by_reason.size(); ++i) {
@@ -221,17 +223,22 @@ StatusOr<storage::RunResults> ExecuteRgbd(RunContext& rc) {
 
 }  // namespace
 
-VariantDefinition RgbdVariant() {
-  VariantDefinition v;
+Variant RgbdVariant() {
+  Variant v;
   v.name = "rgbd";
   v.description =
       "RGB-D odometry (paper section III-C, Henry et al.'s RGB-D Mapping): "
       "SIFT or ORB keypoints, RANSAC over 3-point SVD motions, RGBD-ICP "
       "refinement against keyframes; failed steps take the wheel odometry's "
       "increment; the keyframes fused into a voxel model (model.ply).";
+  v.inputs = {SurveyStream::kFrames,
+              SurveyStream::kCommands,
+              SurveyStream::kOdometry,
+              SurveyStream::kOdometryPoses,
+              SurveyStream::kWheelEncoders};
   v.options = slam::RgbdOptionSchema();
-  v.execute = ExecuteRgbd;
+  v.run = ExecuteRgbd;
   return v;
 }
 
-}  // namespace rfs::server::runs
+}  // namespace rfs::slam

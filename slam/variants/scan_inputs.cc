@@ -1,55 +1,52 @@
 // The inputs and outputs shared by the scan-matching variants (dpslam,
 // graph): the motion input, depth horizon scans or laser scans, and the
 // stored trajectory and occupancy grid.
-#include "server/runs/scan_inputs.h"
+#include "slam/variants/scan_inputs.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <span>
 
 #include "core/image.h"
 #include "slam/horizon_scan.h"
 #include "slam/image_io.h"
 
-namespace rfs::server::runs {
+namespace rfs::slam {
 namespace {
 
 // The motion input: the named variant run with its default options on the
 // same survey and seed; its progress takes [0, span] of the job's.
-StatusOr<std::vector<OdometryPose>> MotionInput(RunContext& rc,
+StatusOr<std::vector<OdometryPose>> MotionInput(const VariantInput& rc,
                                                 const std::string& name,
                                                 double span,
                                                 std::string* summary) {
-  const VariantDefinition* v = BuiltInVariants().Find(name);
+  const Variant* v = BuiltInVariants().Find(name);
   if (v == nullptr) return InternalError("no built-in variant " + name);
   const OptionValues options = v->options.Defaults();
-  RunContext inner{rc.inputs,
-                   rc.frames,
-                   options,
-                   rc.seed,
-                   {},
-                   rc.hooks.Within(0, span, name + ": ")};
-  RFS_ASSIGN_OR_RETURN(storage::RunResults r, v->execute(inner));
+  const VariantInput inner{
+      rc.survey, options, rc.seed, {}, rc.hooks.Within(0, span, name + ": ")};
+  RFS_ASSIGN_OR_RETURN(VariantResult r, v->run(inner));
   nlohmann::json s = nlohmann::json::parse(r.summary_json, nullptr, false);
   if (s.is_object() && s.contains("text") && s["text"].is_string()) {
     *summary = s["text"].get<std::string>();
   }
   std::vector<OdometryPose> poses;
   poses.reserve(r.map_poses.size());
-  for (const storage::RunPose& p : r.map_poses) {
+  for (const VariantPose& p : r.map_poses) {
     poses.push_back({p.t, p.frame_T_base.ToRigid2()});
   }
   return poses;
 }
 
 // Horizon scans of every depth frame (base frame), progress in [from, to].
-StatusOr<std::vector<Scan2d>> HorizonScans(RunContext& rc,
+StatusOr<std::vector<Scan2d>> HorizonScans(const VariantInput& rc,
                                            double from,
                                            double to,
                                            int* empty_scans) {
-  const SurveyInputs& in = rc.inputs;
-  const ingest::RgbdSensor& sensor = *in.manifest.rgbd;
+  const SurveyData& in = rc.survey;
+  const RgbdSensor& sensor = *in.rgbd;
   slam::HorizonScanOptions o;
   o.max_range_m = sensor.max_range_m;
   o.min_range_m = sensor.min_range_m;
@@ -64,9 +61,9 @@ StatusOr<std::vector<Scan2d>> HorizonScans(RunContext& rc,
     if (rc.hooks.Cancelled()) {
       return CancelledError("dpslam cancelled while making horizon scans");
     }
-    const storage::StoredFrame& f = in.frames[i];
-    const std::string context = "frame " + std::to_string(f.index);
-    StatusOr<std::string> bytes = rc.frames.Get(f.depth_sha256);
+    const RgbdFrameRef& f = in.frames[i];
+    const std::string context = "frame " + std::to_string(i);
+    StatusOr<std::string> bytes = in.read_image(f.depth_ref);
     if (!bytes.ok()) return bytes.status().WithContext(context);
     StatusOr<DepthImage> depth = slam::DecodeDepth(
         std::span<const uint8_t>(
@@ -108,27 +105,25 @@ StatusOr<std::vector<uint8_t>> MapPng(const slam::OccupancyGrid& grid) {
 
 }  // namespace
 
-StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
+StatusOr<ScanInputs> LoadScanInputs(const VariantInput& rc,
                                     const slam::ScanInputOptions& options) {
-  const SurveyInputs& in = rc.inputs;
+  const SurveyData& in = rc.survey;
   const std::string& motion = options.motion;
   ScanInputs out;
   out.scan_source = options.scans;
   if (out.scan_source == "auto") {
-    out.scan_source = in.manifest.rgbd && !in.frames.empty() ? "depth"
-                      : !in.scans.empty()                    ? "laser"
-                                                             : "";
+    out.scan_source = in.rgbd && !in.frames.empty() ? "depth"
+                      : !in.scans.empty()           ? "laser"
+                                                    : "";
   }
-  if (out.scan_source.empty() || (out.scan_source == "depth" &&
-                                  (!in.manifest.rgbd || in.frames.empty()))) {
+  if (out.scan_source.empty() ||
+      (out.scan_source == "depth" && (!in.rgbd || in.frames.empty()))) {
     return FailedPreconditionError(
-        "survey '" + in.survey.id.value() +
-        "' has no RGB-D frames for horizon scans" +
+        "survey '" + in.id + "' has no RGB-D frames for horizon scans" +
         (out.scan_source.empty() ? " and no laser scans" : ""));
   }
   if (out.scan_source == "laser" && in.scans.empty()) {
-    return FailedPreconditionError("survey '" + in.survey.id.value() +
-                                   "' has no laser scans");
+    return FailedPreconditionError("survey '" + in.id + "' has no laser scans");
   }
   // A laser log's robot has no depth frames for the online stage: its
   // motion input is its own odometry.
@@ -144,7 +139,7 @@ StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
                          HorizonScans(rc, 0.4, 0.5, &out.empty_scans));
   } else {
     out.scans = in.scans;
-    if (in.manifest.laser) out.base_T_laser = in.manifest.laser->base_T_laser;
+    if (in.laser) out.base_T_laser = in.laser->base_T_laser;
   }
   return out;
 }
@@ -152,7 +147,7 @@ StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
 Status StoreScanRun(const std::vector<OdometryPose>& trajectory,
                     const slam::OccupancyGrid& map,
                     const std::string& source,
-                    storage::RunResults& r) {
+                    VariantResult& r) {
   r.map_poses.reserve(trajectory.size());
   for (const OdometryPose& p : trajectory) {
     if (!r.map_poses.empty() && p.t <= r.map_poses.back().t) continue;
@@ -183,4 +178,4 @@ Status StoreScanRun(const std::vector<OdometryPose>& trajectory,
   return Status::Ok();
 }
 
-}  // namespace rfs::server::runs
+}  // namespace rfs::slam

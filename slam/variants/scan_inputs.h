@@ -1,5 +1,5 @@
-#ifndef RFS_SERVER_RUNS_SCAN_INPUTS_H_
-#define RFS_SERVER_RUNS_SCAN_INPUTS_H_
+#ifndef RFS_SLAM_VARIANTS_SCAN_INPUTS_H_
+#define RFS_SLAM_VARIANTS_SCAN_INPUTS_H_
 
 #include <string>
 #include <vector>
@@ -7,12 +7,11 @@
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
-#include "server/runs/run_job.h"
 #include "slam/occupancy_grid.h"
 #include "slam/variant_options.h"
-#include "storage/run_store.h"
+#include "slam/variants/variants.h"
 
-namespace rfs::server::runs {
+namespace rfs::slam {
 
 // What the scan-matching variants (dpslam, graph) run on: 2D scans (depth
 // horizon scans or an imported log's laser scans) with another variant's
@@ -27,25 +26,24 @@ struct ScanInputs {
   int empty_scans = 0;   // Horizon scans without a return.
 };
 
-// From `options`: `scans` is "auto" (depth
-// when the survey has RGB-D frames, else laser), "depth" or "laser";
-// `motion` the variant run first for the motion input (a laser log's is
-// always "odometry": its robot has no camera). Progress takes [0, 0.5] of
-// the job's. Errors: FailedPrecondition when the survey lacks what the
+// From `options`: `scans` is "auto" (depth when the survey has RGB-D frames,
+// else laser), "depth" or "laser"; `motion` the variant run first for the
+// motion input (a laser log's is always "odometry": its robot has no
+// camera). Progress takes [0, 0.5] of the run's. Errors: FailedPrecondition when the survey lacks what the
 // choice needs or the motion input has fewer than two poses; the motion
 // variant's and the depth decoding's errors.
-StatusOr<ScanInputs> LoadScanInputs(RunContext& rc,
-                                    const slam::ScanInputOptions& options);
+StatusOr<ScanInputs> LoadScanInputs(const VariantInput& rc,
+                                    const ScanInputOptions& options);
 
 // Stores a map-frame trajectory (strictly increasing times) and an
 // occupancy grid as the artifacts the tiles and `export map` read:
 // occupancy.pgm/.yaml and map.pgm/.yaml (nav2 map_server, scale mode) and
 // occupancy.png (unknown grey, free white, walls black).
 Status StoreScanRun(const std::vector<OdometryPose>& trajectory,
-                    const slam::OccupancyGrid& map,
+                    const OccupancyGrid& map,
                     const std::string& source,
-                    storage::RunResults& results);
+                    VariantResult& results);
 
-}  // namespace rfs::server::runs
+}  // namespace rfs::slam
 
-#endif  // RFS_SERVER_RUNS_SCAN_INPUTS_H_
+#endif  // RFS_SLAM_VARIANTS_SCAN_INPUTS_H_
