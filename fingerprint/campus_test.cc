@@ -134,11 +134,11 @@ TEST(CampusTest, NextDayWalksWithFivePhonesCalibratedOnline) {
   EXPECT_EQ(*kl.building_accuracy, 1.0);
   EXPECT_GE(*kl.floor_accuracy, 0.99);
   EXPECT_LT(kl.median_m, 2.0);
-  // Measured: mean 0.589 m, median 0.549 m, P90 1.049 m (Horus 0.659 /
-  // 1.184 m, Sorensen 0.670 / 1.254 m); phone-a as it is 0.577 m.
-  EXPECT_NEAR(kl.mean_m, 0.589, 0.05 * 0.589 + 0.02);
-  EXPECT_NEAR(kl.median_m, 0.549, 0.05 * 0.549 + 0.02);
-  EXPECT_NEAR(kl.p90_m, 1.049, 0.05 * 1.049 + 0.02);
+  // Measured: mean 0.590 m, median 0.544 m, P90 1.055 m (Horus 0.666 /
+  // 1.216 m, Sorensen 0.670 / 1.238 m); phone-a as it is 0.577 m.
+  EXPECT_NEAR(kl.mean_m, 0.590, 0.05 * 0.590 + 0.02);
+  EXPECT_NEAR(kl.median_m, 0.544, 0.05 * 0.544 + 0.02);
+  EXPECT_NEAR(kl.p90_m, 1.055, 0.05 * 1.055 + 0.02);
   EXPECT_NEAR(ResultOf(*reference, Method::kKl).stats.mean_m,
               0.577,
               0.05 * 0.577 + 0.02);
@@ -161,8 +161,8 @@ TEST(CampusTest, TwentyQueriesCalibrateEachPhone) {
   ASSERT_TRUE(reference.ok());
   const double calibrated_phone = MeanAfter(reference->methods[0], 20);
   kl_only.device_levels = EvaluationOptions::DeviceLevels::kCalibrate;
-  // Measured, calibrated online: 0.573, 0.544, 0.569, 0.582, 0.579 m.
-  const double measured[] = {0.573, 0.544, 0.569, 0.582, 0.579};
+  // Measured, calibrated online: 0.562, 0.546, 0.591, 0.560, 0.578 m.
+  const double measured[] = {0.562, 0.546, 0.591, 0.560, 0.578};
   for (size_t p = 0; p < d.phones.size(); ++p) {
     EvaluationOptions raw = kl_only;
     raw.device_levels = EvaluationOptions::DeviceLevels::kAsIs;
@@ -211,12 +211,12 @@ TEST(CampusTest, SingleScansOfTheWalks) {
   std::printf("single scans of five phones calibrated online, %zu\n%s",
               singles.size(),
               eval->ToString().c_str());
-  // Measured: 2,745 scans; KL mean 0.679 m, median 0.595 m, floor hit
-  // 0.998 (Horus 0.728 m, Sorensen 0.761 m).
+  // Measured: 2,745 scans; KL mean 0.670 m, median 0.600 m, floor hit
+  // 0.998 (Horus 0.732 m, Sorensen 0.763 m).
   EXPECT_NEAR(singles.size(), 2745u, 30u);
   const ErrorStats& kl = ResultOf(*eval, Method::kKl).stats;
-  EXPECT_NEAR(kl.mean_m, 0.679, 0.05 * 0.679 + 0.02);
-  EXPECT_NEAR(kl.median_m, 0.595, 0.05 * 0.595 + 0.02);
+  EXPECT_NEAR(kl.mean_m, 0.670, 0.05 * 0.670 + 0.02);
+  EXPECT_NEAR(kl.median_m, 0.600, 0.05 * 0.600 + 0.02);
   EXPECT_EQ(*kl.building_accuracy, 1.0);
   EXPECT_GE(*kl.floor_accuracy, 0.99);
   for (const MethodResult& r : eval->methods) {

@@ -13,35 +13,35 @@ namespace rfs::fingerprint {
 
 // Learning a phone's levels online from its own queries (nobody calibrates
 // a visitor's phone): each query the device sends is compared with the map
-// by Localizer::EstimateOffset, which matches by the differences of its
-// readings, not their levels; the APs both it and the best site heard give
-// pairs (site mean, query reading). The device's correction is fitted to its
-// recent queries: the offset that matches them best together (the least sum
-// of their cost curves, so that a query whose pattern a wrong offset fits
-// too is outvoted) and, with enough spread of levels, the gain by least
-// squares over the pairs, both bounded.
+// by Localizer::EstimateOffset, which finds the sites whose pattern it
+// matches by the differences of its readings, not their levels, and the
+// likelihood of its readings there under each offset and gain of a grid
+// (censoring by the device's threshold and the map's included). The
+// device's correction is the most likely transfer for its recent queries
+// together (the sum of their log-likelihoods, so that a query a wrong
+// offset fits too is outvoted) under a Gaussian prior about the identity,
+// refined between grid cells by a parabola, and bounded.
 struct CalibrationOptions {
-  // The fit uses the pairs of this many recent queries (older ones are
-  // forgotten: a phone's levels drift with its case, its battery, the hand
-  // that holds it). Raising it steadies the estimate, lowering it follows
-  // changes faster.
+  // The fit uses this many recent queries (older ones are forgotten: a
+  // phone's levels drift with its case, its battery, the hand that holds
+  // it). Raising it steadies the estimate, lowering it follows changes
+  // faster.
   int history_queries = 20;
   // Until this many queries were seen the correction stays the identity
   // (one query's offset scatters by 1-2 dB).
   int min_queries = 3;
-  // Bounds of the correction.
+  // Bounds of the correction (within the localizer's OffsetOptions grid).
   double max_offset_db = 15;
   double min_gain = 0.7;
   double max_gain = 1.4;
-  // Fit the gain too, once the pairs span this many dB of site levels
-  // (a narrow span cannot tell a gain from an offset).
+  // Fit the gain too (else it stays 1).
   bool fit_gain = true;
-  double min_gain_span_db = 20;
-  // The fit leaves out pairs whose expected reading lies within this much
-  // of the device's weakest reading: its detection threshold cuts off the
-  // low draws there, so those that were heard read high and would flatten
-  // the gain.
-  double censor_margin_db = 6;
+  // The prior's spreads about offset 0 and gain 1: lowering them shrinks
+  // the correction toward the identity (a phone read like the scanner
+  // keeps its levels), raising them lets fewer queries move it. Chosen on
+  // the development splits (docs/algorithms.md).
+  double prior_offset_std_db = 4;
+  double prior_gain_std = 0.1;
   // A query whose best site matches worse than this (mean squared residual,
   // dB^2) teaches nothing: it is off the map or hears too little.
   double max_match_cost_db2 = 40;
@@ -57,8 +57,9 @@ struct CalibrationState {
   // (LocateOptions::align_offset).
   bool calibrated = false;
   int queries = 0;  // Learned from, in the history.
+  // APs both the queries of the history and their best sites heard.
   int pairs = 0;
-  bool gain_fitted = false;
+  bool gain_fitted = false;  // Fitted (fit_gain and calibrated).
 };
 
 // Not thread-safe (it holds the device's history); a server keeps one per
@@ -89,10 +90,9 @@ class DeviceCalibrator {
 
   CalibrationOptions options_;
   struct Query {
-    double offset_db = 0;
     double weakest_dbm = 0;  // Its weakest reading.
-    std::vector<std::pair<double, double>> pairs;
-    std::vector<double> cost_by_offset_db;
+    int pairs = 0;
+    OffsetLikelihood likelihood;
   };
   std::deque<Query> history_;
   CalibrationState state_;

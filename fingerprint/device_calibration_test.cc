@@ -81,7 +81,10 @@ TEST_F(DeviceCalibrationTest, OneQuerysOffsetIsFoundWithoutItsLevels) {
     // reading (censored by its threshold).
     EXPECT_GE(e->pairs.size(), 3u);
     EXPECT_LE(e->pairs.size(), static_cast<size_t>(e->common_aps));
-    EXPECT_EQ(e->cost_by_offset_db.size(), 41u);  // -20 .. 20 dB.
+    // -20 .. 20 dB by 1, gains 0.7 .. 1.4 by 0.05.
+    EXPECT_EQ(e->likelihood.offsets, 41);
+    EXPECT_EQ(e->likelihood.gains, 15);
+    EXPECT_EQ(e->likelihood.per_scan.size(), 41u * 15u);
     sum += e->offset_db;
     sum2 += e->offset_db * e->offset_db;
   }
@@ -111,24 +114,46 @@ TEST_F(DeviceCalibrationTest, TwentyQueriesCalibrateAnOffsetAndGain) {
       reference,
       raw,
       calibrated);
-  // Measured: 1.019 m, 3.895 m and 1.354 m. The fitted gain falls short
-  // (1.044): a query between sites pairs its readings with its best site's
-  // means, which scatter with the distance to it, and a least-squares slope
-  // shrinks by that scatter (regression dilution). The steep synthetic
-  // radio (path loss exponent 3) shows it most; on the campus the gains
-  // come within 0.03-0.07 (docs/algorithms.md).
+  // Measured: 1.021 m, 3.895 m and 1.242 m; the fit 1.090 and 6.07 dB.
+  // The likelihood mixes the best sites of each query, so a query between
+  // sites does not pair its readings with one site's means (a least-squares
+  // slope over such pairs shrinks by their scatter: 1.044 before).
   EXPECT_GT(raw, 3 * reference);
-  EXPECT_LT(calibrated, 1.4 * reference);
+  EXPECT_LT(calibrated, 1.3 * reference);
   const CalibrationState& s = calibrator->state();
   EXPECT_EQ(s.queries, 20);  // The history.
   EXPECT_TRUE(s.gain_fitted);
   EXPECT_TRUE(s.calibrated);
-  EXPECT_NEAR(s.correction.gain, 1.044, 0.03);
-  EXPECT_NEAR(s.correction.offset_db, 6, 1.0);
+  std::printf("fitted: offset %.2f dB, gain %.3f\n",
+              s.correction.offset_db,
+              s.correction.gain);
+  EXPECT_NEAR(s.correction.gain, 1.1, 0.03);
+  EXPECT_NEAR(s.correction.offset_db, 6, 0.5);
   calibrator->Reset();
   EXPECT_EQ(calibrator->state().queries, 0);
   EXPECT_EQ(calibrator->state().correction.offset_db, 0);
   EXPECT_EQ(calibrator->state().correction.gain, 1);
+}
+
+TEST_F(DeviceCalibrationTest, APhoneReadLikeTheScannerKeepsItsLevels) {
+  // The survey's own levels, heard down to -95 dBm: no reading is chosen by
+  // its level, so the fit is not pulled high by the APs the query heard
+  // well (the best site's pairs above the query's weakest reading gave
+  // about +1 dB).
+  auto calibrator = DeviceCalibrator::Create();
+  ASSERT_TRUE(calibrator.ok());
+  const double reference = MeanErrorAfter(20, 0, 1, -95, nullptr);
+  const double calibrated = MeanErrorAfter(20, 0, 1, -95, &*calibrator);
+  const LevelCorrection& c = calibrator->state().correction;
+  std::printf("as it is %.3f m, calibrated online %.3f m (%.2f dB, %.3f)\n",
+              reference,
+              calibrated,
+              c.offset_db,
+              c.gain);
+  // Measured 1.021 m and 1.086 m, the fit 0.12 dB and 0.989.
+  EXPECT_NEAR(c.offset_db, 0, 0.5);
+  EXPECT_NEAR(c.gain, 1, 0.03);
+  EXPECT_LT(calibrated, 1.1 * reference);
 }
 
 TEST_F(DeviceCalibrationTest, TheCorrectionWaitsForQueriesAndStaysBounded) {

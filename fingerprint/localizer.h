@@ -221,8 +221,11 @@ struct LevelOptions {
 // The level-independent comparison behind EstimateOffset: a phone that
 // reads every AP some dB lower (or higher) than the survey's scanner
 // matches a site by the differences of its readings, not their levels.
+// Then the likelihood of the query's readings under each (offset, gain) of
+// a grid, over the best sites of that comparison (OffsetLikelihood).
 struct OffsetOptions {
-  // Bound on the offset, dB (phones differ by up to about 10 dB).
+  // Bound on the offset, dB (phones differ by up to about 10 dB); the
+  // likelihood grid spans it in whole dB.
   double max_offset_db = 20;
   // The cost of an AP only one side heard, as if it were this far off, dB.
   // Raising it trusts which APs are heard more than their levels.
@@ -235,6 +238,21 @@ struct OffsetOptions {
   // threshold hides weaker ones), dB.
   double min_heard_fraction = 0.5;
   double threshold_margin_db = 5;
+  // The likelihood: the sites it mixes (the best of the comparison above,
+  // equally likely a priori). Raising it hedges between places whose
+  // patterns the query matches alike, lowering it trusts the best match.
+  int likelihood_sites = 5;
+  // Its gains: min_gain to max_gain in steps of gain_step.
+  double min_gain = 0.7;
+  double max_gain = 1.4;
+  double gain_step = 0.05;
+  // A site's readings of an AP are Gaussian about their mean with their
+  // spread and this much more in quadrature, dB (rounding to whole dB, a
+  // site's few scans; keeps an AP read alike in every scan from ruling
+  // out every offset but one).
+  double extra_std_db = 2;
+  // The density of a reading of an AP the site never heard, per dB.
+  double unheard_density_per_db = 1e-3;
 };
 
 struct LocalizerOptions {
@@ -357,20 +375,45 @@ struct SiteScores {
   std::vector<double> fingerprint_score;
 };
 
+// The log-likelihood of a query's readings as a function of the device's
+// transfer (LevelCorrection's offset and gain), on a grid.
+struct OffsetLikelihood {
+  double first_offset_db = 0;  // Offsets first + i * step, i < offsets.
+  double offset_step_db = 1;
+  int offsets = 0;
+  double first_gain = 1;  // Gains first + j * step, j < gains.
+  double gain_step = 0;
+  int gains = 0;
+  // [j * offsets + i], nats per scan of the window (the scans of one
+  // window, taken at one place within seconds, are not independent
+  // evidence: a window counts as one observation).
+  std::vector<double> per_scan;
+  bool SameGrid(const OffsetLikelihood& other) const;
+};
+
 // A query's level offset against the map (Localizer::EstimateOffset).
 struct OffsetEstimate {
-  // The query's readings minus the map's, dB (within +-max_offset_db).
+  // The query's readings minus the map's, dB (within +-max_offset_db), by
+  // the level-independent comparison (for one query on its own:
+  // LocateOptions::align_offset).
   double offset_db = 0;
   int site = -1;  // The site that gave it.
   int common_aps = 0;
   double cost_db2 = 0;  // Its mean squared residual, penalties included.
-  // Per AP both heard there: the site's mean RSSI and the query's, dBm (a
-  // calibration fits these).
+  // Per AP both heard there: the site's mean RSSI and the query's, dBm.
   std::vector<std::pair<double, double>> pairs;
-  // The least cost over the sites with the offset held at each whole dB
-  // from -max_offset_db to +max_offset_db: a device's queries add these up
-  // to find the offset they share (DeviceCalibrator).
-  std::vector<double> cost_by_offset_db;
+  // The readings' log-likelihood over offsets and gains, a mixture over the
+  // likelihood_sites best sites: at each site an AP it hears in a fraction
+  // f of its scans is heard by the device with probability f, at a level
+  // Gaussian about the site's mean (its spread and extra_std_db); a scan
+  // that did not hear it has the probability that the site missed it or
+  // that its level fell below the device's threshold (the query's weakest
+  // reading) or the map's weakest (what the scanner could not have
+  // reported). Censoring on both sides is thus in the model, and no
+  // reading is chosen by its own level (choosing the APs a query heard
+  // well biases an offset high). A device's queries add these up
+  // (DeviceCalibrator).
+  OffsetLikelihood likelihood;
 };
 
 // Answers localisation queries on one fingerprint map. Create compiles the
@@ -425,7 +468,8 @@ class Localizer {
   // miss_penalty_db off; the site of least cost gives the estimate. It
   // does not depend on the query's absolute levels: a phone's offset shifts
   // delta, not the cost. Errors as Score; FailedPrecondition when no site
-  // shares min_common_aps APs with the query.
+  // shares min_common_aps APs with the query. The likelihood (see
+  // OffsetEstimate) costs O(likelihood_sites x APs x grid cells).
   StatusOr<OffsetEstimate> EstimateOffset(
       const std::vector<WifiScan>& window) const;
 

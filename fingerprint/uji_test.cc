@@ -306,34 +306,60 @@ TEST(UjiLibTest, PhonesCalibratedOnlineFromTheirQueries) {
     double offset, gain, threshold;
     double reference, as_is, calibrated;  // Measured.
   };
-  const Phone phones[] = {{"phone-b", -8, 1.0, -90, 2.124, 3.739, 2.039},
-                          {"phone-c", 6, 1.05, -94, 0.255, 1.449, 0.384},
-                          {"phone-d", -3, 1.2, -88, 2.561, 3.325, 2.349},
-                          {"phone-e", -10, 0.9, -85, 3.256, 4.413, 3.679}};
+  const Phone phones[] = {{"phone-b", -8, 1.0, -90, 2.124, 3.739, 1.378},
+                          {"phone-c", 6, 1.05, -94, 0.255, 1.449, 0.247},
+                          {"phone-d", -3, 1.2, -88, 2.561, 3.325, 1.514},
+                          {"phone-e", -10, 0.9, -85, 3.256, 4.413, 2.126}};
+  // The survey's own phone: calibrating it online must not cost it (its
+  // levels are the map's, less the days' drift). Measured 0.255 m as it
+  // is, 0.249 m calibrated online (0.375 m when the offset came from the
+  // best site's pairs above the query's weakest reading: +0.6 to +2.3 dB).
+  const double s3 = mean_after(queries, Levels::kAsIs);
+  const double s3_online = mean_after(queries, Levels::kCalibrate);
   std::printf(
       "S3: KL mean after 20 queries %.3f m as it is, %.3f m "
       "calibrated online\n",
-      mean_after(queries, Levels::kAsIs),
-      mean_after(queries, Levels::kCalibrate));
+      s3,
+      s3_online);
+  EXPECT_NEAR(s3_online, 0.249, 0.05 * 0.249 + 0.02);
+  EXPECT_LT(s3_online, 1.1 * s3);
   for (const Phone& p : phones) {
     // What the phone hears, in the S3's levels.
     const double s3_threshold = (p.threshold + 60 - p.offset) / p.gain - 60;
-    const double reference =
-        mean_after(through(0, 1, s3_threshold), Levels::kAsIs);
+    const auto hears = through(0, 1, s3_threshold);
+    const double reference = mean_after(hears, Levels::kAsIs);
+    // The same with its floor known (a site's AP below it no evidence), as
+    // a calibration tells KL: the phones that hear less gain by it.
+    double sum = 0;
+    int n = 0;
+    LocateOptions known;
+    known.correction = LevelCorrection{0, 1, s3_threshold};
+    for (size_t i = 20; i < hears.size(); ++i) {
+      auto loc = localizer->Locate(hears[i].scans, Method::kKl, known);
+      if (!loc.ok()) continue;
+      sum += (loc->position_m - hears[i].position_m).norm();
+      ++n;
+    }
+    const double known_floor = sum / n;
     const auto read = through(p.offset, p.gain, p.threshold);
     const double a = mean_after(read, Levels::kAsIs);
     const double c = mean_after(read, Levels::kCalibrate);
     std::printf(
-        "%s: calibrated %.3f m; as it is %.3f m, calibrated online "
-        "%.3f m (%.2f x)\n",
+        "%s: calibrated %.3f m (floor known %.3f m); as it is %.3f m, "
+        "calibrated online %.3f m (%.2f x, %.2f x)\n",
         p.name,
         reference,
+        known_floor,
         a,
         c,
-        c / reference);
+        c / reference,
+        c / known_floor);
     EXPECT_NEAR(reference, p.reference, 0.05 * p.reference + 0.02) << p.name;
     EXPECT_NEAR(a, p.as_is, 0.05 * p.as_is + 0.02) << p.name;
     EXPECT_NEAR(c, p.calibrated, 0.05 * p.calibrated + 0.02) << p.name;
+    // The target: within 10 % of a calibrated phone's.
+    EXPECT_LT(c, 1.1 * reference) << p.name;
+    EXPECT_LT(c, 1.1 * known_floor) << p.name;
   }
 }
 

@@ -203,6 +203,72 @@ int main(int argc, char** argv) {
   if (!sets.ok()) return 1;
   EvaluationOptions eo;
   eo.reference_points = ft::ReferencePointsOf(ft::WindowsOf(*sets, "*"));
+  if (which == "ujisweep") {
+    // KL's mean (queries after the 20th) with a fixed correction of each
+    // offset (FROM..TO step STEP dB), and the calibrator's state: where the
+    // best fixed offset lies against what the online estimate settles at.
+    const char* train = std::getenv("TRAIN");
+    const char* test = std::getenv("QUERIES");
+    auto map =
+        BuildReferenceMap(ft::ScansOf(*sets, train ? train : "trn0[1-5]*"));
+    auto loc = Localizer::Create(map->map, OptionsFromEnv());
+    auto queries = ft::WindowsOf(*sets, test ? test : "trn0[6-9]*,trn10*");
+    if (Env("SINGLE", 0) > 0) queries = ft::SingleScans(queries);
+    const double off = Env("OFF", 0), gain = Env("G", 1),
+                 thr = Env("THR", -200);
+    queries = ft::ThroughPhone(queries, {"", off, gain, thr});
+    auto cal = DeviceCalibrator::Create();
+    for (size_t i = 0; i < queries.size(); ++i) {
+      (void)cal->Observe(*loc, queries[i].scans);
+      if (i == 19 || i == 49 || i == 99 || i + 1 == queries.size())
+        std::printf("after %zu: offset %.2f gain %.3f floor %.1f\n",
+                    i + 1,
+                    cal->state().correction.offset_db,
+                    cal->state().correction.gain,
+                    cal->state().correction.floor_dbm.value_or(0));
+    }
+    const std::optional<double> floor = cal->state().correction.floor_dbm;
+    {
+      EvaluationOptions e2 = eo;
+      e2.methods = {Method::kKl};
+      e2.calibration.prior_offset_std_db =
+          Env("PRIOR_DB", e2.calibration.prior_offset_std_db);
+      e2.calibration.prior_gain_std =
+          Env("PRIOR_GAIN", e2.calibration.prior_gain_std);
+      e2.calibration.fit_gain = Env("GAIN", 1) != 0;
+      for (int levels = 0; levels < 3; levels += 2) {
+        e2.device_levels = (EvaluationOptions::DeviceLevels)levels;
+        auto ev = EvaluateQueries(*loc, queries, e2);
+        const auto& err = ev->methods[0].query_errors_m;
+        double sum = 0;
+        int n = 0;
+        for (size_t i = 20; i < err.size(); ++i)
+          if (!std::isnan(err[i])) sum += err[i], ++n;
+        std::printf("%s: KL mean after 20 %.3f m\n",
+                    levels ? "calibrated online" : "as it is",
+                    sum / n);
+      }
+    }
+    if (Env("SWEEP", 1) == 0) return 0;
+    for (double o = Env("FROM", -4); o <= Env("TO", 4) + 1e-9;
+         o += Env("STEP", 1)) {
+      LocateOptions lo;
+      lo.correction = LevelCorrection{off + o, gain, floor};
+      double sum = 0;
+      int n = 0;
+      for (size_t i = 20; i < queries.size(); ++i) {
+        auto l = loc->Locate(queries[i].scans, Method::kKl, lo);
+        if (!l.ok()) continue;
+        sum += (l->position_m - queries[i].position_m).norm();
+        ++n;
+      }
+      std::printf("fixed offset %+.1f (true %+.1f): KL mean %.3f m\n",
+                  off + o,
+                  off,
+                  sum / n);
+    }
+    return 0;
+  }
   if (which == "ujiphone") {
     // The development split X unless TRAIN and QUERIES name others.
     const char* train = std::getenv("TRAIN");
