@@ -194,6 +194,17 @@ int Campus() {
   return 0;
 }
 
+// UJI's development split X unless TRAIN and QUERIES name others: its
+// localiser and queries.
+std::pair<rfs::StatusOr<Localizer>, std::vector<LabelledQuery>> DevSplit(
+    const auto& sets) {
+  const char* train = std::getenv("TRAIN");
+  const char* test = std::getenv("QUERIES");
+  auto map = BuildReferenceMap(ft::ScansOf(sets, train ? train : "trn0[1-5]*"));
+  return {Localizer::Create(map->map, OptionsFromEnv()),
+          ft::WindowsOf(sets, test ? test : "trn0[6-9]*,trn10*")};
+}
+
 int main(int argc, char** argv) {
   std::string which = argc > 1 ? argv[1] : "uji";
   if (which == "campus") return Campus();
@@ -207,12 +218,7 @@ int main(int argc, char** argv) {
     // KL's mean (queries after the 20th) with a fixed correction of each
     // offset (FROM..TO step STEP dB), and the calibrator's state: where the
     // best fixed offset lies against what the online estimate settles at.
-    const char* train = std::getenv("TRAIN");
-    const char* test = std::getenv("QUERIES");
-    auto map =
-        BuildReferenceMap(ft::ScansOf(*sets, train ? train : "trn0[1-5]*"));
-    auto loc = Localizer::Create(map->map, OptionsFromEnv());
-    auto queries = ft::WindowsOf(*sets, test ? test : "trn0[6-9]*,trn10*");
+    auto [loc, queries] = DevSplit(*sets);
     if (Env("SINGLE", 0) > 0) queries = ft::SingleScans(queries);
     const double off = Env("OFF", 0), gain = Env("G", 1),
                  thr = Env("THR", -200);
@@ -271,12 +277,7 @@ int main(int argc, char** argv) {
   }
   if (which == "ujiphone") {
     // The development split X unless TRAIN and QUERIES name others.
-    const char* train = std::getenv("TRAIN");
-    const char* test = std::getenv("QUERIES");
-    auto map =
-        BuildReferenceMap(ft::ScansOf(*sets, train ? train : "trn0[1-5]*"));
-    auto loc = Localizer::Create(map->map, OptionsFromEnv());
-    auto queries = ft::WindowsOf(*sets, test ? test : "trn0[6-9]*,trn10*");
+    auto [loc, queries] = DevSplit(*sets);
     const double off = Env("OFF", -8), gain = Env("G", 1),
                  thr = Env("THR", -90);
     queries = ft::ThroughPhone(queries, {"", off, gain, thr});
