@@ -369,9 +369,10 @@ TEST(ServerApiTest, RunSpecsAreValidatedAndUnknownVariantsRefused) {
   EXPECT_EQ(Body(maps)["total"], 0);
 }
 
-// A variant only this test has, with one option described once: the option
-// appears in the API's table, is validated, is stored with its default and
-// reaches the run function, which puts it in the trajectory.
+// A variant only these tests have, with one option described once: the
+// option appears in the API's table, is validated (below, with the run
+// plumbing), is stored with its default and reaches the run function, which
+// puts it in the trajectory.
 struct CellOptions {
   double cell_m = 0.05;
 };
@@ -435,12 +436,6 @@ TEST(ServerApiTest, ATestVariantsOptionIsListedValidatedAndReachesItsRun) {
   ASSERT_TRUE(
       ingest::testing::WriteSyntheticBundle(survey, s.tmp() / "b.tar").ok());
   ASSERT_TRUE(testing::DirectIngest(s.tmp() / "b.tar", s.data_dir()).ok());
-  auto out_of_range = c->Post(
-      "/api/v1/runs",
-      R"({"survey_id":"runs-2","variant":"test-variant","options":{"cell_m":2}})",
-      "application/json");
-  EXPECT_EQ(out_of_range->status, 400);
-  EXPECT_EQ(Body(out_of_range)["error"]["details"]["field"], "options.cell_m");
   auto made = c->Post(
       "/api/v1/runs",
       R"({"survey_id":"runs-2","variant":"test-variant","options":{"cell_m":0.25}})",
@@ -478,6 +473,15 @@ TEST(ServerApiTest, ARegisteredVariantMakesARunWithItsJob) {
       "application/json");
   EXPECT_EQ(bad_option->status, 400);
   EXPECT_EQ(Body(bad_option)["error"]["details"]["field"], "options.cell");
+  auto out_of_range = c->Post(
+      "/api/v1/runs",
+      R"({"survey_id":"runs-2","variant":"test-variant","options":{"cell_m":2}})",
+      "application/json");
+  EXPECT_EQ(Body(out_of_range)["error"]["details"]["field"], "options.cell_m");
+  EXPECT_NE(Body(out_of_range)["error"]["message"].get<std::string>().find(
+                "out of range [0.01, 1]"),
+            std::string::npos)
+      << out_of_range->body;
   auto no_survey = c->Post("/api/v1/runs",
                            R"({"survey_id":"nope","variant":"test-variant"})",
                            "application/json");

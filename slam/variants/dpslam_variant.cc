@@ -22,17 +22,11 @@ Variant DpSlamVariant() {
       "filter whose particles share one occupancy grid through an ancestry "
       "tree, on the depth horizon scans with odometry+bearing as motion "
       "input; stores the best particle's trajectory and its map.";
-  // The motion input is another variant run on the same survey.
-  v.inputs = {SurveyStream::kFrames,
-              SurveyStream::kScans,
-              SurveyStream::kCommands,
-              SurveyStream::kOdometry,
-              SurveyStream::kOdometryPoses,
-              SurveyStream::kWheelEncoders};
+  v.inputs = ScanVariantInputs();
   v.options = slam::DpSlamOptionSchema();
   v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
     const auto& schema = slam::DpSlamOptionSchema();
-    slam::DpSlamVariantOptions options = schema.defaults();
+    auto options = schema.defaults();
     schema.Apply(rc.options, options);
     RFS_ASSIGN_OR_RETURN(ScanInputs inputs, LoadScanInputs(rc, options.input));
     const std::vector<OdometryPose>& motion = inputs.motion;

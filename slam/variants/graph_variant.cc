@@ -21,17 +21,11 @@ Variant GraphVariant() {
       "correlative scan matching refined by Ceres into submaps, "
       "branch-and-bound loop closure, a sparse pose graph on Ceres with a "
       "Huber loss; on the depth horizon scans or a log's laser scans.";
-  // The motion input is another variant run on the same survey.
-  v.inputs = {SurveyStream::kFrames,
-              SurveyStream::kScans,
-              SurveyStream::kCommands,
-              SurveyStream::kOdometry,
-              SurveyStream::kOdometryPoses,
-              SurveyStream::kWheelEncoders};
+  v.inputs = ScanVariantInputs();
   v.options = slam::GraphOptionSchema();
   v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
     const auto& schema = slam::GraphOptionSchema();
-    slam::GraphVariantOptions options = schema.defaults();
+    auto options = schema.defaults();
     schema.Apply(rc.options, options);
     RFS_ASSIGN_OR_RETURN(ScanInputs inputs, LoadScanInputs(rc, options.input));
     // Options the schema does not expose, and those left at their input

@@ -1,5 +1,6 @@
 // The online-stage variants (paper section III-A, III-B): `odometry` (dead
 // reckoning) and `odometry+bearing`.
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -86,16 +87,25 @@ std::vector<VariantPose> ToRunPoses(const std::vector<OdometryPose>& in,
 
 }  // namespace
 
+std::vector<SurveyStream> WithOdometryStreams(std::vector<SurveyStream> more) {
+  for (SurveyStream s : {SurveyStream::kCommands,
+                         SurveyStream::kOdometry,
+                         SurveyStream::kOdometryPoses,
+                         SurveyStream::kWheelEncoders}) {
+    if (std::find(more.begin(), more.end(), s) == more.end()) {
+      more.push_back(s);
+    }
+  }
+  return more;
+}
+
 Variant OdometryVariant() {
   Variant v;
   v.name = "odometry";
   v.description =
       "Dead reckoning: encoder translation with the rotation of the motor "
       "commands and the paper's drift term (Fig. 3a).";
-  v.inputs = {SurveyStream::kCommands,
-              SurveyStream::kOdometry,
-              SurveyStream::kOdometryPoses,
-              SurveyStream::kWheelEncoders};
+  v.inputs = WithOdometryStreams({});
   v.options = slam::DeadReckoningOptionSchema();
   v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
     rc.hooks.Report(0, "dead reckoning");

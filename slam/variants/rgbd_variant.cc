@@ -231,11 +231,7 @@ Variant RgbdVariant() {
       "SIFT or ORB keypoints, RANSAC over 3-point SVD motions, RGBD-ICP "
       "refinement against keyframes; failed steps take the wheel odometry's "
       "increment; the keyframes fused into a voxel model (model.ply).";
-  v.inputs = {SurveyStream::kFrames,
-              SurveyStream::kCommands,
-              SurveyStream::kOdometry,
-              SurveyStream::kOdometryPoses,
-              SurveyStream::kWheelEncoders};
+  v.inputs = WithOdometryStreams({SurveyStream::kFrames});
   v.options = slam::RgbdOptionSchema();
   v.run = ExecuteRgbd;
   return v;

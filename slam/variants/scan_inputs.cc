@@ -105,6 +105,10 @@ StatusOr<std::vector<uint8_t>> MapPng(const slam::OccupancyGrid& grid) {
 
 }  // namespace
 
+std::vector<SurveyStream> ScanVariantInputs() {
+  return WithOdometryStreams({SurveyStream::kFrames, SurveyStream::kScans});
+}
+
 StatusOr<ScanInputs> LoadScanInputs(const VariantInput& rc,
                                     const slam::ScanInputOptions& options) {
   const SurveyData& in = rc.survey;

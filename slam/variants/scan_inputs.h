@@ -26,12 +26,16 @@ struct ScanInputs {
   int empty_scans = 0;   // Horizon scans without a return.
 };
 
+// The streams LoadScanInputs reads: the frames or laser scans, and those of
+// the motion input's variant.
+std::vector<SurveyStream> ScanVariantInputs();
+
 // From `options`: `scans` is "auto" (depth when the survey has RGB-D frames,
 // else laser), "depth" or "laser"; `motion` the variant run first for the
 // motion input (a laser log's is always "odometry": its robot has no
-// camera). Progress takes [0, 0.5] of the run's. Errors: FailedPrecondition when the survey lacks what the
-// choice needs or the motion input has fewer than two poses; the motion
-// variant's and the depth decoding's errors.
+// camera). Progress takes [0, 0.5] of the run's. Errors: FailedPrecondition
+// when the survey lacks what the choice needs or the motion input has fewer
+// than two poses; the motion variant's and the depth decoding's errors.
 StatusOr<ScanInputs> LoadScanInputs(const VariantInput& rc,
                                     const ScanInputOptions& options);
 

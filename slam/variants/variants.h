@@ -7,6 +7,10 @@ namespace rfs::slam {
 
 // The built-in variants (BuiltInVariants() holds them).
 
+// `more` and the streams a wheel odometry may come from (the front encoder
+// with the motor commands, a pose stream, two wheel encoders).
+std::vector<SurveyStream> WithOdometryStreams(std::vector<SurveyStream> more);
+
 // `odometry`: dead reckoning from the first odometry the survey has;
 // `odometry+bearing`: the paper's online stage (Fig. 3b); `groundtruth`: the
 // survey's own ground truth as a run, for reference maps and comparisons.
