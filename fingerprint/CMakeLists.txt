@@ -7,6 +7,12 @@ rfs_add_module(fingerprint
     fingerprint_map.cc
     histogram.cc
     localizer.cc
+    localizer_baselines.cc
+    localizer_estimate.cc
+    localizer_kl.cc
+    localizer_levels.cc
+    localizer_offset.cc
+    localizer_query.cc
     map_builder.cc
     map_change.cc
     tracker.cc
