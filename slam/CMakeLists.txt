@@ -34,7 +34,11 @@ rfs_add_module(slam
     qr_detection.cc
     qr_pose.cc
     rgbd_frame.cc
+    rgbd_features.cc
+    rgbd_motion_features.cc
+    rgbd_motion_icp.cc
     rgbd_odometry.cc
+    rgbd_ransac.cc
     rgbd_tracking.cc
     relations.cc
     tinyslam.cc
