@@ -24,6 +24,7 @@ rfs_add_module(server
     jobs/job_runner.cc
     fingerprints/fingerprint_api.cc
     fingerprints/fingerprint_job.cc
+    fingerprints/fingerprint_routes.cc
     fingerprints/fingerprint_service.cc
     fingerprints/map_codec.cc
     runs/dpslam_variant.cc
@@ -43,6 +44,7 @@ rfs_add_module(server
     tiles/png.cc
     tiles/tile_cache.cc
     tiles/tile_grid.cc
+    tiles/tile_http.cc
     tus/internal/tus_internal.cc
     tus/tus_routes.cc
     tus/tus_service.cc

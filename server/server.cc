@@ -19,11 +19,13 @@
 #include "server/db_pool.h"
 #include "server/fingerprints/fingerprint_api.h"
 #include "server/fingerprints/fingerprint_job.h"
+#include "server/fingerprints/fingerprint_routes.h"
 #include "server/fingerprints/fingerprint_service.h"
 #include "server/fingerprints/locator.h"
 #include "server/http/metrics.h"
 #include "server/jobs/ingest_job.h"
 #include "server/runs/run_job.h"
+#include "server/tiles/tile_http.h"
 #include "server/tus/tus_service.h"
 #include "storage/data_dir.h"
 #include "storage/job_store.h"
@@ -81,6 +83,7 @@ struct Server::Impl {
   std::unique_ptr<api::Api> api;
   std::unique_ptr<api::ViewerApi> viewer;
   std::shared_ptr<fingerprints::FingerprintService> fingerprints;
+  std::unique_ptr<fingerprints::FingerprintRoutes> fingerprint_routes;
   std::unique_ptr<fingerprints::FingerprintApi> fingerprint_api;
   std::unique_ptr<http::HttpServer> http;
   int port = 0;
@@ -130,33 +133,40 @@ Server::~Server() {
   }
 }
 
-StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
-  auto impl = std::make_unique<Impl>();
-  impl->options = options;
-  const std::filesystem::path& root = options.data_dir;
+namespace {
+
+// Creates the data directory when missing and takes its exclusive lock
+// (held by impl.lock_fd until the server goes).
+Status LockDataDir(Server::Impl& impl, const std::filesystem::path& root) {
   {
     RFS_ASSIGN_OR_RETURN(storage::DataDir dir,
                          storage::DataDir::Open(root, /*create=*/true));
   }
   const auto lock_path = root / "serve.lock";
-  impl->lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (impl->lock_fd < 0) {
+  impl.lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (impl.lock_fd < 0) {
     return IoError(
         std::string("cannot open the lock file: ") + std::strerror(errno),
         lock_path.string());
   }
-  if (::flock(impl->lock_fd, LOCK_EX | LOCK_NB) != 0) {
+  if (::flock(impl.lock_fd, LOCK_EX | LOCK_NB) != 0) {
     return FailedPreconditionError("another rfsurvey serve is using " +
                                    root.string());
   }
+  return Status::Ok();
+}
+
+// The database pool, and the job queue's gauge in /metrics over it.
+void OpenPool(Server::Impl& impl, const ServerOptions& options) {
   storage::OpenOptions db_options;
   db_options.busy_timeout_ms = options.db_busy_timeout_ms;
   db_options.create_if_missing = false;
-  impl->pool = std::make_unique<DbPool>(
-      root, db_options, static_cast<size_t>(options.http.workers) + 8);
-
-  DbPool* pool = impl->pool.get();
-  impl->metrics.AddCollector([pool](std::string& out) {
+  impl.pool =
+      std::make_unique<DbPool>(options.data_dir,
+                               db_options,
+                               static_cast<size_t>(options.http.workers) + 8);
+  DbPool* pool = impl.pool.get();
+  impl.metrics.AddCollector([pool](std::string& out) {
     auto lease = pool->Acquire();
     if (!lease.ok()) return;
     auto counts = storage::JobStore(lease->db()).CountByKindAndState();
@@ -170,16 +180,21 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
              "\"} " + std::to_string(n) + "\n";
     }
   });
+}
 
-  jobs::IngestJobOptions ingest;
+// The built-in job kinds (ingest, the SLAM variants' runs, fingerprint map
+// builds), the fingerprint service they feed, and the runner over them.
+Status StartJobs(Server::Impl& impl,
+                 const ServerOptions& options,
+                 const jobs::IngestJobOptions& ingest) {
   RFS_RETURN_IF_ERROR(
-      impl->kinds.Register(jobs::MakeIngestJobKind(root, ingest)));
+      impl.kinds.Register(jobs::MakeIngestJobKind(options.data_dir, ingest)));
   RFS_RETURN_IF_ERROR(runs::RegisterRunKinds(
-      runs::BuiltInVariants(), *impl->pool, impl->kinds, impl->variants));
-  impl->fingerprints =
-      std::make_shared<fingerprints::FingerprintService>(*impl->pool);
+      runs::BuiltInVariants(), *impl.pool, impl.kinds, impl.variants));
+  impl.fingerprints =
+      std::make_shared<fingerprints::FingerprintService>(*impl.pool);
   RFS_RETURN_IF_ERROR(fingerprints::RegisterFingerprintJobKind(
-      *impl->pool, impl->fingerprints, impl->kinds));
+      *impl.pool, impl.fingerprints, impl.kinds));
 
   jobs::RunnerOptions runner;
   runner.workers = options.job_workers;
@@ -188,9 +203,16 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
   runner.stale_after_s = options.job_stale_after_s;
   runner.retry_base_s = options.job_retry_base_s;
   runner.instance_id = jobs::MakeInstanceId();
-  impl->runner =
-      std::make_unique<jobs::JobRunner>(*impl->pool, impl->kinds, runner);
+  impl.runner =
+      std::make_unique<jobs::JobRunner>(*impl.pool, impl.kinds, runner);
+  return Status::Ok();
+}
 
+// The parts that answer requests: tus uploads, the REST API, the viewer,
+// the fingerprint routes (the viewer's tiles and theirs from one cache).
+void MakeRouteSets(Server::Impl& impl,
+                   const ServerOptions& options,
+                   const jobs::IngestJobOptions& ingest) {
   tus::TusOptions tus;
   tus.max_upload_bytes = options.max_upload_bytes;
   tus.max_chunk_bytes = options.http.max_stream_bytes;
@@ -198,36 +220,44 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
   tus.sweep_interval_s = options.upload_sweep_s;
   tus.fsync_chunks = options.fsync_chunks;
   tus.ingest_max_attempts = ingest.max_attempts;
-  impl->tus = std::make_unique<tus::TusService>(
-      *impl->pool, impl->metrics, *impl->runner, tus);
+  impl.tus = std::make_unique<tus::TusService>(
+      *impl.pool, impl.metrics, *impl.runner, tus);
 
-  impl->api = std::make_unique<api::Api>(*impl->pool,
-                                         *impl->runner,
-                                         impl->variants,
-                                         impl->metrics,
-                                         !options.http.tls_cert_file.empty());
+  impl.api = std::make_unique<api::Api>(*impl.pool,
+                                        *impl.runner,
+                                        impl.variants,
+                                        impl.metrics,
+                                        !options.http.tls_cert_file.empty());
 
+  tiles::TileCacheOptions tile_cache;
+  tile_cache.memory_bytes = options.tile_cache_bytes;
+  tile_cache.disk_dir = options.data_dir / "cache" / "tiles";
+  auto tiles = std::make_shared<tiles::TileResponder>(std::move(tile_cache));
   api::ViewerOptions viewer;
   viewer.web_dir = options.web_dir;
-  viewer.tile_cache.memory_bytes = options.tile_cache_bytes;
-  viewer.tile_cache.disk_dir = root / "cache" / "tiles";
-  impl->viewer = std::make_unique<api::ViewerApi>(
-      *impl->pool,
-      std::move(viewer),
+  impl.fingerprint_routes = std::make_unique<fingerprints::FingerprintRoutes>(
       options.fingerprint_maps
           ? options.fingerprint_maps
-          : std::shared_ptr<tiles::FingerprintTileSource>(impl->fingerprints),
+          : std::shared_ptr<tiles::FingerprintTileSource>(impl.fingerprints),
       options.locator
           ? options.locator
-          : std::shared_ptr<fingerprints::Locator>(impl->fingerprints));
-  impl->fingerprint_api = std::make_unique<fingerprints::FingerprintApi>(
-      *impl->pool, *impl->runner, impl->fingerprints);
+          : std::shared_ptr<fingerprints::Locator>(impl.fingerprints),
+      viewer.heatmap,
+      tiles);
+  impl.viewer = std::make_unique<api::ViewerApi>(
+      *impl.pool, std::move(viewer), std::move(tiles));
+  impl.fingerprint_api = std::make_unique<fingerprints::FingerprintApi>(
+      *impl.pool, *impl.runner, impl.fingerprints);
+}
 
+// The HTTP front: tokens through the cache, then the database; the access
+// log; answers that never name the server's own folders.
+Status MakeHttp(Server::Impl& impl, const ServerOptions& options) {
   RFS_ASSIGN_OR_RETURN(std::shared_ptr<spdlog::logger> access,
                        MakeAccessLog(options.access_log));
-  impl->http = std::make_unique<http::HttpServer>(
+  impl.http = std::make_unique<http::HttpServer>(
       options.http,
-      [pool, cache = impl->tokens.get()](
+      [pool = impl.pool.get(), cache = impl.tokens.get()](
           std::string_view token) -> StatusOr<std::optional<auth::Principal>> {
         if (auto hit = cache->Find(token)) return hit;
         RFS_ASSIGN_OR_RETURN(DbPool::Lease lease, pool->Acquire());
@@ -236,19 +266,35 @@ StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
         if (who) cache->Put(token, *who);
         return who;
       },
-      impl->metrics,
+      impl.metrics,
       std::move(access));
-  // Answers never name the server's own folders.
-  for (const std::filesystem::path& folder : {root, options.web_dir}) {
+  for (const std::filesystem::path& folder :
+       {options.data_dir, options.web_dir}) {
     if (folder.empty()) continue;
     std::error_code ec;
     http::RedactInAnswers(std::filesystem::absolute(folder, ec).string());
     const auto canonical = std::filesystem::weakly_canonical(folder, ec);
     if (!ec) http::RedactInAnswers(canonical.string());
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  RFS_RETURN_IF_ERROR(LockDataDir(*impl, options.data_dir));
+  OpenPool(*impl, options);
+  const jobs::IngestJobOptions ingest{};
+  RFS_RETURN_IF_ERROR(StartJobs(*impl, options, ingest));
+  MakeRouteSets(*impl, options, ingest);
+  RFS_RETURN_IF_ERROR(MakeHttp(*impl, options));
+  // The route table lists them in this order.
   impl->tus->AddRoutes(*impl->http);
   impl->api->AddRoutes(*impl->http);
   impl->viewer->AddRoutes(*impl->http);
+  impl->fingerprint_routes->AddRoutes(*impl->http);
   impl->fingerprint_api->AddRoutes(*impl->http);
   RFS_ASSIGN_OR_RETURN(impl->port, impl->http->Bind());
   return std::unique_ptr<Server>(new Server(std::move(impl)));

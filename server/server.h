@@ -13,6 +13,7 @@
 #include "server/fingerprints/locator.h"
 #include "server/http/http_server.h"
 #include "server/jobs/job_runner.h"
+#include "server/tiles/fingerprint_source.h"
 
 namespace rfs::server {
 

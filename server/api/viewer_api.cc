@@ -13,11 +13,10 @@
 #include <unordered_map>
 
 #include "server/api/render.h"
-#include "server/fingerprints/fingerprint_api.h"
-#include "server/fingerprints/locator.h"
 #include "server/http/params.h"
 #include "server/runs/export.h"
 #include "server/runs/run_job.h"
+#include "server/tiles/tile_http.h"
 #include "slam/image_io.h"
 #include "storage/run_store.h"
 #include "storage/survey_store.h"
@@ -27,39 +26,15 @@ namespace {
 
 namespace fs = std::filesystem;
 using auth::TokenScope;
+using tiles::AnswerNotModified;
+using tiles::NotFound;
+using tiles::Point;
 
-// Bumped whenever a renderer's output changes, so that cached tiles (and the
-// browsers' copies, through the ETag) are not reused across the change.
+// Bumped whenever the occupancy renderer's output changes, so that cached
+// tiles (and the browsers' copies, through the ETag) are not reused across
+// the change.
 constexpr const char* kOccupancyRendererVersion = "occ1";
-constexpr const char* kHeatmapRendererVersion = "heat1";
 constexpr int64_t kMaxStaticBytes = 16 << 20;
-
-void NotFound(http::Exchange& ex,
-              std::string message,
-              nlohmann::json details = nlohmann::json::object()) {
-  ex.Error(404, http::code::kNotFound, std::move(message), std::move(details));
-}
-
-// Whether the request's If-None-Match names `etag` (or is "*").
-bool NoneMatch(const http::Exchange& ex, const std::string& etag) {
-  const std::string given = ex.req.get_header_value("If-None-Match");
-  if (given.empty()) return false;
-  if (given == "*") return true;
-  return given.find(etag) != std::string::npos;
-}
-
-// Validators first: a client that has the tile already gets 304.
-bool AnswerNotModified(http::Exchange& ex,
-                       const std::string& etag,
-                       const char* cache_control) {
-  ex.res.set_header("ETag", etag);
-  ex.res.set_header("Cache-Control", cache_control);
-  if (!NoneMatch(ex, etag)) return false;
-  ex.res.status = 304;
-  return true;
-}
-
-constexpr const char* kTileCacheControl = "private, no-cache";
 
 std::string MediaTypeOf(const fs::path& path) {
   static const std::map<std::string, std::string> kTypes = {
@@ -139,74 +114,8 @@ std::vector<Eigen::Vector2d> Simplify(const std::vector<Eigen::Vector2d>& pts,
   return out;
 }
 
-double Round6(double v) { return std::round(v * 1e6) / 1e6; }
-
-nlohmann::json Point(double x, double y) {
-  return nlohmann::json::array({Round6(x), Round6(y)});
-}
-
 nlohmann::json PoseJson(const Rigid2d& p) {
   return {{"x_m", p.x()}, {"y_m", p.y()}, {"theta_rad", p.theta()}};
-}
-
-std::string HexColour(const std::array<uint8_t, 3>& rgb) {
-  char buf[8];
-  std::snprintf(buf, sizeof(buf), "#%02x%02x%02x", rgb[0], rgb[1], rgb[2]);
-  return buf;
-}
-
-nlohmann::json LegendJson(const tiles::HeatmapOptions& o) {
-  nlohmann::json stops = nlohmann::json::array();
-  for (const auto& s : tiles::HeatmapRamp()) {
-    stops.push_back({{"dbm", o.min_dbm + s.fraction * (o.max_dbm - o.min_dbm)},
-                     {"color", HexColour(s.rgb)}});
-  }
-  return {{"unit", "dBm"},
-          {"min_dbm", o.min_dbm},
-          {"max_dbm", o.max_dbm},
-          {"stops", stops},
-          {"radius_m", o.radius_m},
-          {"interpolation",
-           "inverse-distance weighted mean of the sites' mean RSSI within "
-           "radius_m; transparent beyond"}};
-}
-
-nlohmann::json MapInfoJson(const tiles::FingerprintMapInfo& m,
-                           const tiles::HeatmapOptions& o,
-                           bool with_aps) {
-  nlohmann::json j = {
-      {"id", m.id},
-      {"name", m.name},
-      {"survey_id", m.survey_id},
-      {"run_id", m.run_id ? nlohmann::json(*m.run_id) : nlohmann::json()},
-      {"building", m.building},
-      {"floor", m.floor},
-      {"site_count", m.site_count},
-      {"ap_count", m.aps.size()},
-      {"version", m.version},
-      {"created_at", m.created_at},
-      {"frame", m.frame},
-      {"url", "/api/v1/fingerprint-maps/" + m.id},
-  };
-  const nlohmann::json stats =
-      nlohmann::json::parse(m.summary_json, nullptr, false);
-  j["statistics"] = stats.is_discarded() ? nlohmann::json::object() : stats;
-  if (with_aps) {
-    nlohmann::json aps = nlohmann::json::array();
-    for (const auto& ap : m.aps) {
-      aps.push_back({{"bssid", ap.bssid},
-                     {"ssid", ap.ssid},
-                     {"site_count", ap.site_count},
-                     {"min_rssi_dbm", ap.min_rssi_dbm},
-                     {"max_rssi_dbm", ap.max_rssi_dbm},
-                     {"tiles",
-                      "/api/v1/fingerprint-maps/" + m.id + "/aps/" + ap.bssid +
-                          "/tiles/{z}/{x}/{y}.png"}});
-    }
-    j["aps"] = std::move(aps);
-    j["legend"] = LegendJson(o);
-  }
-  return j;
 }
 
 // An int64 query parameter (nanosecond times need 19 digits, more than
@@ -230,40 +139,17 @@ std::optional<int64_t> QueryTime(http::Exchange& ex,
   return v;
 }
 
-void NoFingerprints(http::Exchange& ex) {
-  ex.Error(501,
-           http::code::kNotImplemented,
-           "fingerprint maps are not built by this server yet; the "
-           "fingerprint issue adds them",
-           {{"resource", "fingerprint-maps"}});
-}
-
 }  // namespace
 
 struct ViewerApi::Impl {
   DbPool& pool;
   const ViewerOptions options;
-  std::shared_ptr<tiles::FingerprintTileSource> fingerprints;
-  std::shared_ptr<fingerprints::Locator> locator;
-  tiles::TileCache cache;
+  std::shared_ptr<tiles::TileResponder> tiles;
   tiles::ObjectLru<tiles::OccupancyTileRenderer> grids{8};
-  tiles::ObjectLru<tiles::HeatmapTileRenderer> heatmaps{32};
   tiles::ObjectLru<RunPlacement> placements{64};
-  std::string empty_tile;
 
-  Impl(DbPool& p,
-       ViewerOptions o,
-       std::shared_ptr<tiles::FingerprintTileSource> f,
-       std::shared_ptr<fingerprints::Locator> l)
-      : pool(p),
-        options(std::move(o)),
-        fingerprints(std::move(f)),
-        locator(std::move(l)),
-        cache(options.tile_cache) {
-    auto png = tiles::EncodePng(
-        tiles::RgbaImage(tiles::kTileSizePx, tiles::kTileSizePx));
-    if (png.ok()) empty_tile = std::move(*png);
-  }
+  Impl(DbPool& p, ViewerOptions o, std::shared_ptr<tiles::TileResponder> t)
+      : pool(p), options(std::move(o)), tiles(std::move(t)) {}
 
   // --- static files -------------------------------------------------------
 
@@ -480,28 +366,6 @@ struct ViewerApi::Impl {
     return renderer;
   }
 
-  void WriteTile(http::Exchange& ex, const tiles::CachedTile& tile) {
-    ex.res.status = 200;
-    ex.res.set_header("ETag", tile.etag);
-    ex.res.set_header("Cache-Control", kTileCacheControl);
-    ex.res.set_content(*tile.png, "image/png");
-  }
-
-  std::optional<tiles::TileKey> ParseKey(http::Exchange& ex,
-                                         size_t first_param) {
-    auto key = tiles::ParseTileKey(ex.PathParam(first_param),
-                                   ex.PathParam(first_param + 1),
-                                   ex.PathParam(first_param + 2));
-    if (!key.ok()) {
-      ex.Error(400,
-               http::code::kInvalidArgument,
-               key.status().message(),
-               {{"parameter", key.status().context()}});
-      return std::nullopt;
-    }
-    return *key;
-  }
-
   // The run's version and grid renderer as the tile requests of the last
   // second saw them: a burst of tiles (a map view is 20-40 of them) costs
   // one database read. Results that a retried job replaces show within
@@ -546,24 +410,15 @@ struct ViewerApi::Impl {
       if (hot.size() >= 1024) hot.clear();
       hot[v->id] = *run;
     }
-    const auto key = ParseKey(ex, 2);
+    const auto key = tiles::ParseKey(ex, 2);
     if (!key) return;
-    const RunVersion* v = &run->version;
-    const auto* grid = &run->grid;
-    const bool inside = (*grid)->Intersects(*key);
-    // Every tile off the grid is the same transparent image.
-    const std::string cache_key =
-        inside ? std::string(kOccupancyRendererVersion) + "/run/" + v->Key() +
-                     "/" + key->ToString()
-               : std::string("empty");
-    const std::string etag = tiles::TileCache::ETagOf(cache_key);
-    if (AnswerNotModified(ex, etag, kTileCacheControl)) return;
-    auto tile = cache.Get(cache_key, [&]() -> StatusOr<std::string> {
-      if (!inside) return empty_tile;
-      return tiles::EncodePng((*grid)->Render(*key), 6);
-    });
-    if (!tile.ok()) return ex.StatusError(tile.status());
-    WriteTile(ex, *tile);
+    const tiles::OccupancyTileRenderer& grid = *run->grid;
+    tiles->Answer(
+        ex,
+        std::string(kOccupancyRendererVersion) + "/run/" + run->version.Key(),
+        *key,
+        grid.Intersects(*key),
+        [&] { return grid.Render(*key); });
   }
 
   void RunGeoJson(http::Exchange& ex) {
@@ -885,173 +740,6 @@ struct ViewerApi::Impl {
              {"truncated", truncated}});
   }
 
-  // --- fingerprint maps and locate -----------------------------------------
-
-  void ListMaps(http::Exchange& ex) {
-    if (!fingerprints) return NoFingerprints(ex);
-    auto maps = fingerprints->ListMaps();
-    if (!maps.ok()) return ex.StatusError(maps.status());
-    nlohmann::json items = nlohmann::json::array();
-    for (const auto& m : *maps) {
-      items.push_back(MapInfoJson(m, options.heatmap, false));
-    }
-    ex.Json(200, {{"fingerprint_maps", items}, {"total", maps->size()}});
-  }
-
-  std::optional<tiles::FingerprintMapInfo> FindMap(http::Exchange& ex) {
-    const std::string id = ex.PathParam(1);
-    auto map = fingerprints->FindMap(id);
-    if (!map.ok()) {
-      ex.StatusError(map.status());
-      return std::nullopt;
-    }
-    if (!*map) {
-      NotFound(ex, "no fingerprint map '" + id + "'");
-      return std::nullopt;
-    }
-    return std::move(**map);
-  }
-
-  void GetMap(http::Exchange& ex) {
-    if (!fingerprints) return NoFingerprints(ex);
-    auto map = FindMap(ex);
-    if (!map) return;
-    ex.Json(200, MapInfoJson(*map, options.heatmap, true));
-  }
-
-  void ApTile(http::Exchange& ex) {
-    if (!fingerprints) return NoFingerprints(ex);
-    auto map = FindMap(ex);
-    if (!map) return;
-    auto bssid = Bssid::Parse(ex.PathParam(2));
-    if (!bssid.ok()) {
-      return NotFound(ex, "'" + ex.PathParam(2) + "' is not a BSSID");
-    }
-    const std::string ap = bssid->ToString();
-    const bool known =
-        std::any_of(map->aps.begin(), map->aps.end(), [&](const auto& a) {
-          return a.bssid == ap;
-        });
-    if (!known) {
-      return NotFound(ex,
-                      "fingerprint map '" + map->id + "' has no AP " + ap,
-                      {{"bssid", ap}});
-    }
-    const auto key = ParseKey(ex, 3);
-    if (!key) return;
-    const std::string layer = map->id + "/" + map->version + "/" + ap;
-    auto renderer = heatmaps.Find(layer);
-    if (!renderer) {
-      auto sites = fingerprints->Sites(map->id);
-      if (!sites.ok()) return ex.StatusError(sites.status());
-      if (!*sites) return NotFound(ex, "no fingerprint map '" + map->id + "'");
-      std::vector<tiles::ApSite> ap_sites;
-      for (const auto& s : **sites) {
-        for (const auto& r : s.readings) {
-          if (r.bssid == ap)
-            ap_sites.push_back({s.x_m, s.y_m, r.mean_rssi_dbm});
-        }
-      }
-      renderer = std::make_shared<const tiles::HeatmapTileRenderer>(
-          std::move(ap_sites), options.heatmap);
-      heatmaps.Put(layer, renderer);
-    }
-    const bool inside = renderer->Intersects(*key);
-    const std::string cache_key = inside
-                                      ? std::string(kHeatmapRendererVersion) +
-                                            "/" + layer + "/" + key->ToString()
-                                      : std::string("empty");
-    const std::string etag = tiles::TileCache::ETagOf(cache_key);
-    if (AnswerNotModified(ex, etag, kTileCacheControl)) return;
-    auto tile = cache.Get(cache_key, [&]() -> StatusOr<std::string> {
-      if (!inside) return empty_tile;
-      return tiles::EncodePng(renderer->Render(*key), 6);
-    });
-    if (!tile.ok()) return ex.StatusError(tile.status());
-    WriteTile(ex, *tile);
-  }
-
-  void Sites(http::Exchange& ex) {
-    if (!fingerprints) return NoFingerprints(ex);
-    auto map = FindMap(ex);
-    if (!map) return;
-    std::optional<std::string> ap;
-    if (auto b = ex.Query("bssid")) {
-      auto parsed = Bssid::Parse(*b);
-      if (!parsed.ok()) {
-        return ex.Error(400,
-                        http::code::kInvalidArgument,
-                        "'bssid' is not a BSSID (aa:bb:cc:dd:ee:ff)",
-                        {{"parameter", "bssid"}});
-      }
-      ap = parsed->ToString();
-    }
-    auto sites = fingerprints->Sites(map->id);
-    if (!sites.ok()) return ex.StatusError(sites.status());
-    if (!*sites) return NotFound(ex, "no fingerprint map '" + map->id + "'");
-    nlohmann::json features = nlohmann::json::array();
-    for (const auto& s : **sites) {
-      nlohmann::json props = {{"kind", "fingerprint_site"},
-                              {"scans", s.scans},
-                              {"ap_count", s.readings.size()}};
-      if (ap) {
-        const auto it = std::find_if(
-            s.readings.begin(), s.readings.end(), [&](const auto& r) {
-              return r.bssid == *ap;
-            });
-        if (it == s.readings.end()) continue;
-        props["bssid"] = *ap;
-        props["mean_rssi_dbm"] = it->mean_rssi_dbm;
-        props["std_db"] = it->std_db;
-        props["samples"] = it->samples;
-      }
-      features.push_back(
-          {{"type", "Feature"},
-           {"geometry",
-            {{"type", "Point"}, {"coordinates", Point(s.x_m, s.y_m)}}},
-           {"properties", props}});
-    }
-    ex.Json(200,
-            {{"type", "FeatureCollection"},
-             {"frame", "building"},
-             {"map_id", map->id},
-             {"features", features}});
-  }
-
-  void Locate(http::Exchange& ex) {
-    auto bad = [&](std::string message, std::string field) {
-      ex.Error(400,
-               http::code::kInvalidArgument,
-               std::move(message),
-               {{"field", field}});
-    };
-    auto q = fingerprints::ParseLocateQueryText(ex.body);
-    if (!q.ok()) {
-      return bad(std::string(q.status().message()),
-                 std::string(q.status().context()));
-    }
-    if (!locator) {
-      return ex.Error(501,
-                      http::code::kNotImplemented,
-                      "this server has no fingerprint localiser",
-                      {{"resource", "locate"}});
-    }
-    auto result = locator->Locate(*q);
-    if (!result.ok()) {
-      const Status& s = result.status();
-      // A map the client named that does not exist is a bad request field,
-      // like any other in the body.
-      if (s.code() == StatusCode::kNotFound ||
-          s.code() == StatusCode::kInvalidArgument) {
-        return bad(std::string(s.message()),
-                   s.context().empty() ? std::string("map")
-                                       : std::string(s.context()));
-      }
-      return ex.StatusError(s);
-    }
-    ex.Json(200, fingerprints::LocateResultJson(*result));
-  }
-
   void TilesInfo(http::Exchange& ex) {
     nlohmann::json zooms = nlohmann::json::array();
     for (int z = tiles::kMinZoom; z <= tiles::kMaxZoom; ++z) {
@@ -1071,28 +759,24 @@ struct ViewerApi::Impl {
               "tile (z, x, y) spans x in [x, x+1) and y in (-(y+1), -y] "
               "times tile_span_m"},
              {"zooms", zooms},
-             {"heatmap_legend", LegendJson(options.heatmap)}});
+             {"heatmap_legend", tiles::LegendJson(options.heatmap)}});
   }
 };
 
 ViewerApi::ViewerApi(DbPool& pool,
                      ViewerOptions options,
-                     std::shared_ptr<tiles::FingerprintTileSource> fingerprints,
-                     std::shared_ptr<fingerprints::Locator> locator)
-    : impl_(std::make_unique<Impl>(pool,
-                                   std::move(options),
-                                   std::move(fingerprints),
-                                   std::move(locator))) {}
+                     std::shared_ptr<tiles::TileResponder> tiles)
+    : impl_(
+          std::make_unique<Impl>(pool, std::move(options), std::move(tiles))) {}
 
 ViewerApi::~ViewerApi() = default;
 
 tiles::TileCacheStats ViewerApi::tile_cache_stats() const {
-  return impl_->cache.stats();
+  return impl_->tiles->stats();
 }
 
 void ViewerApi::AddRoutes(http::HttpServer& server) {
   const auth::ScopeSet analyst{TokenScope::kAnalyst};
-  const auth::ScopeSet locate{TokenScope::kLocate, TokenScope::kAnalyst};
   Impl* impl = impl_.get();
   auto h = [impl](void (Impl::*f)(http::Exchange&)) {
     return [impl, f](http::Exchange& ex) { (impl->*f)(ex); };
@@ -1129,17 +813,6 @@ void ViewerApi::AddRoutes(http::HttpServer& server) {
       analyst,
       &Impl::FrameRgb);
   add("GET", "/api/v1/surveys/{id}/wifi", analyst, &Impl::Wifi);
-  add("GET", "/api/v1/fingerprint-maps", analyst, &Impl::ListMaps);
-  add("GET", "/api/v1/fingerprint-maps/{id}", analyst, &Impl::GetMap);
-  add("GET",
-      "/api/v1/fingerprint-maps/{id}/sites.geojson",
-      analyst,
-      &Impl::Sites);
-  add("GET",
-      "/api/v1/fingerprint-maps/{id}/aps/{bssid}/tiles/{z}/{x}/{y}.png",
-      analyst,
-      &Impl::ApTile);
-  add("POST", "/api/v1/locate", locate, &Impl::Locate);
 }
 
 }  // namespace rfs::server::api

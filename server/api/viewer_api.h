@@ -7,12 +7,11 @@
 
 #include "core/rigid.h"
 #include "server/db_pool.h"
-#include "server/fingerprints/locator.h"
 #include "server/http/http_server.h"
-#include "server/tiles/fingerprint_source.h"
 #include "server/tiles/heatmap_tiles.h"
 #include "server/tiles/occupancy_tiles.h"
 #include "server/tiles/tile_cache.h"
+#include "server/tiles/tile_http.h"
 
 namespace rfs::server::api {
 
@@ -22,7 +21,8 @@ struct ViewerOptions {
   // (vendor/leaflet/: Leaflet's dist/). Empty: the viewer routes answer 404
   // with a message saying so.
   std::filesystem::path web_dir;
-  tiles::TileCacheOptions tile_cache;
+  // The AP heatmaps' legend /api/v1/tiles gives (FingerprintRoutes draws
+  // them with the same options).
   tiles::HeatmapOptions heatmap;
 };
 
@@ -37,20 +37,20 @@ struct RunPlacement {
 };
 
 // What the web viewer needs besides the REST resources of Api: the viewer's
-// own files at / (public), occupancy and AP heatmap tiles, GeoJSON overlays
-// (trajectories, landmarks, fingerprint sites), frame images, a survey's
-// WiFi scans, and the fingerprint-map and locate routes over the pluggable
-// FingerprintTileSource and Locator (501 without them). Thread-safe; `pool`
-// must outlive it.
+// own files at / (public), the tiling's description, occupancy tiles,
+// GeoJSON overlays (trajectories, landmarks), frame images and a survey's
+// WiFi scans. The fingerprint maps' routes (their tiles, sites and /locate)
+// are server/fingerprints' FingerprintRoutes, answering tiles from the same
+// TileResponder. Thread-safe; `pool` must outlive it.
 class ViewerApi {
  public:
   ViewerApi(DbPool& pool,
             ViewerOptions options,
-            std::shared_ptr<tiles::FingerprintTileSource> fingerprints,
-            std::shared_ptr<fingerprints::Locator> locator);
+            std::shared_ptr<tiles::TileResponder> tiles);
   ~ViewerApi();
 
   void AddRoutes(http::HttpServer& server);
+  // Of the shared tile cache.
   tiles::TileCacheStats tile_cache_stats() const;
 
  private:
