@@ -95,25 +95,11 @@ StatusOr<fingerprints::LocateReading> ParseReading(const json& r,
   return reading;
 }
 
-}  // namespace
-
-StatusOr<fingerprints::LocateQuery> ParseLocateQuery(
-    const json& body, std::string_view prefix_view) {
-  const std::string prefix(prefix_view);
-  if (!body.is_object()) {
-    return Bad("must be a JSON object {\"map\", \"method\", \"readings\"}",
-               prefix.empty() ? "body" : prefix.substr(0, prefix.size() - 1));
-  }
-  fingerprints::LocateQuery q;
-  for (const auto& [k, v] : body.items()) {
-    if (k != "map" && k != "map_id" && k != "method" && k != "readings" &&
-        k != "scans" && k != "device" && k != "align_offset") {
-      return Bad("unknown field '" + k +
-                     "'; a query has map, method, readings (or scans), "
-                     "device, align_offset",
-                 prefix + k);
-    }
-  }
+// The query's options besides its readings: device, align_offset, map (or
+// map_id) and method.
+Status ParseQueryOptions(const json& body,
+                         const std::string& prefix,
+                         fingerprints::LocateQuery& q) {
   if (body.contains("device")) {
     const json& d = body["device"];
     if (!d.is_string() || !ValidDevice(d.get<std::string>())) {
@@ -147,80 +133,118 @@ StatusOr<fingerprints::LocateQuery> ParseLocateQuery(
     auto m = fingerprint::ParseMethod(q.method);
     if (!m.ok()) return Bad(m.status().message(), prefix + "method");
   }
+  return Status::Ok();
+}
+
+// The "readings" form: readings with a time t (seconds) each, one scan per
+// distinct time (a scanner reports every AP it heard in one sweep with one
+// time stamp), in time order.
+StatusOr<std::vector<fingerprints::LocateScan>> ParseReadingsByTime(
+    const json& rs, const std::string& prefix) {
+  if (!rs.is_array() || rs.empty()) {
+    return Bad("must be a non-empty array of readings", prefix + "readings");
+  }
+  if (rs.size() > kMaxReadings) {
+    return Bad("at most " + std::to_string(kMaxReadings) + " readings",
+               prefix + "readings");
+  }
+  std::map<int64_t, fingerprints::LocateScan> by_time;
+  for (size_t i = 0; i < rs.size(); ++i) {
+    const auto at = [&] {
+      return prefix + "readings[" + std::to_string(i) + "]";
+    };
+    RFS_ASSIGN_OR_RETURN(auto reading, ParseReading(rs[i], at));
+    int64_t t_ns = 0;
+    if (const auto t = rs[i].find("t"); t != rs[i].end()) {
+      if (!t->is_number() || !std::isfinite(t->get<double>()) ||
+          std::abs(t->get<double>()) > 1e10) {
+        return Bad("must be a time in seconds", at() + ".t");
+      }
+      t_ns = std::llround(t->get<double>() * 1e9);
+    }
+    auto& scan = by_time[t_ns];
+    scan.t_ns = t_ns;
+    scan.readings.push_back(std::move(reading));
+  }
+  std::vector<fingerprints::LocateScan> scans;
+  for (auto& [t, scan] : by_time) scans.push_back(std::move(scan));
+  return scans;
+}
+
+// The viewer's "scans" form: [{"t_ns", "readings": [...]}].
+StatusOr<std::vector<fingerprints::LocateScan>> ParseScans(
+    const json& ss, const std::string& prefix) {
+  if (!ss.is_array() || ss.empty() || ss.size() > 600) {
+    return Bad("must be an array of 1 to 600 scans", prefix + "scans");
+  }
+  std::vector<fingerprints::LocateScan> scans;
+  size_t total = 0;
+  for (size_t i = 0; i < ss.size(); ++i) {
+    const auto& s = ss[i];
+    const std::string at = prefix + "scans[" + std::to_string(i) + "]";
+    if (!s.is_object() || !s.contains("readings") ||
+        !s["readings"].is_array()) {
+      return Bad("must be an object with 'readings'", at);
+    }
+    fingerprints::LocateScan scan;
+    if (s.contains("t_ns")) {
+      if (!s["t_ns"].is_number_integer()) {
+        return Bad("must be an integer (ns)", at + ".t_ns");
+      }
+      scan.t_ns = s["t_ns"].get<int64_t>();
+    }
+    total += s["readings"].size();
+    if (total > kMaxReadings) {
+      return Bad("at most " + std::to_string(kMaxReadings) + " readings",
+                 prefix + "scans");
+    }
+    const json& readings = s["readings"];
+    for (size_t j = 0; j < readings.size(); ++j) {
+      const auto where = [&] {
+        return at + ".readings[" + std::to_string(j) + "]";
+      };
+      RFS_ASSIGN_OR_RETURN(auto reading, ParseReading(readings[j], where));
+      scan.readings.push_back(std::move(reading));
+    }
+    scans.push_back(std::move(scan));
+  }
+  size_t readings = 0;
+  for (const auto& s : scans) readings += s.readings.size();
+  if (readings == 0) return Bad("has no readings", prefix + "scans");
+  return scans;
+}
+
+}  // namespace
+
+StatusOr<fingerprints::LocateQuery> ParseLocateQuery(
+    const json& body, std::string_view prefix_view) {
+  const std::string prefix(prefix_view);
+  if (!body.is_object()) {
+    return Bad("must be a JSON object {\"map\", \"method\", \"readings\"}",
+               prefix.empty() ? "body" : prefix.substr(0, prefix.size() - 1));
+  }
+  fingerprints::LocateQuery q;
+  for (const auto& [k, v] : body.items()) {
+    if (k != "map" && k != "map_id" && k != "method" && k != "readings" &&
+        k != "scans" && k != "device" && k != "align_offset") {
+      return Bad("unknown field '" + k +
+                     "'; a query has map, method, readings (or scans), "
+                     "device, align_offset",
+                 prefix + k);
+    }
+  }
+  RFS_RETURN_IF_ERROR(ParseQueryOptions(body, prefix, q));
   const bool has_readings = body.contains("readings");
   const bool has_scans = body.contains("scans");
   if (has_readings == has_scans) {
     return Bad("a query has either 'readings' or 'scans'",
                prefix + (has_scans ? "scans" : "readings"));
   }
-  size_t total = 0;
   if (has_readings) {
-    const json& rs = body["readings"];
-    if (!rs.is_array() || rs.empty()) {
-      return Bad("must be a non-empty array of readings", prefix + "readings");
-    }
-    if (rs.size() > kMaxReadings) {
-      return Bad("at most " + std::to_string(kMaxReadings) + " readings",
-                 prefix + "readings");
-    }
-    // One scan per distinct time: a scanner reports every AP it heard in one
-    // sweep with one time stamp.
-    std::map<int64_t, fingerprints::LocateScan> by_time;
-    for (size_t i = 0; i < rs.size(); ++i) {
-      const auto at = [&] {
-        return prefix + "readings[" + std::to_string(i) + "]";
-      };
-      RFS_ASSIGN_OR_RETURN(auto reading, ParseReading(rs[i], at));
-      int64_t t_ns = 0;
-      if (const auto t = rs[i].find("t"); t != rs[i].end()) {
-        if (!t->is_number() || !std::isfinite(t->get<double>()) ||
-            std::abs(t->get<double>()) > 1e10) {
-          return Bad("must be a time in seconds", at() + ".t");
-        }
-        t_ns = std::llround(t->get<double>() * 1e9);
-      }
-      auto& scan = by_time[t_ns];
-      scan.t_ns = t_ns;
-      scan.readings.push_back(std::move(reading));
-    }
-    for (auto& [t, scan] : by_time) q.scans.push_back(std::move(scan));
+    RFS_ASSIGN_OR_RETURN(q.scans,
+                         ParseReadingsByTime(body["readings"], prefix));
   } else {
-    const json& ss = body["scans"];
-    if (!ss.is_array() || ss.empty() || ss.size() > 600) {
-      return Bad("must be an array of 1 to 600 scans", prefix + "scans");
-    }
-    for (size_t i = 0; i < ss.size(); ++i) {
-      const auto& s = ss[i];
-      const std::string at = prefix + "scans[" + std::to_string(i) + "]";
-      if (!s.is_object() || !s.contains("readings") ||
-          !s["readings"].is_array()) {
-        return Bad("must be an object with 'readings'", at);
-      }
-      fingerprints::LocateScan scan;
-      if (s.contains("t_ns")) {
-        if (!s["t_ns"].is_number_integer()) {
-          return Bad("must be an integer (ns)", at + ".t_ns");
-        }
-        scan.t_ns = s["t_ns"].get<int64_t>();
-      }
-      total += s["readings"].size();
-      if (total > kMaxReadings) {
-        return Bad("at most " + std::to_string(kMaxReadings) + " readings",
-                   prefix + "scans");
-      }
-      const json& readings = s["readings"];
-      for (size_t j = 0; j < readings.size(); ++j) {
-        const auto where = [&] {
-          return at + ".readings[" + std::to_string(j) + "]";
-        };
-        RFS_ASSIGN_OR_RETURN(auto reading, ParseReading(readings[j], where));
-        scan.readings.push_back(std::move(reading));
-      }
-      q.scans.push_back(std::move(scan));
-    }
-    size_t readings = 0;
-    for (const auto& s : q.scans) readings += s.readings.size();
-    if (readings == 0) return Bad("has no readings", prefix + "scans");
+    RFS_ASSIGN_OR_RETURN(q.scans, ParseScans(body["scans"], prefix));
   }
   return q;
 }
