@@ -17,7 +17,8 @@
 namespace rfs::server::api {
 
 // The REST resources other than uploads: health, metrics, surveys, jobs,
-// runs (ViewerApi has the fingerprint maps, tiles and the viewer's files).
+// runs (ViewerApi has the tiles and the viewer's files; the fingerprint maps
+// are server/fingerprints').
 // Thread-safe; the references must outlive it.
 class Api {
  public:

@@ -35,8 +35,8 @@ nlohmann::json LocateResultJson(const fingerprints::LocateResult& result);
 nlohmann::json CalibrationJson(
     const fingerprints::LocateResult::Calibration& c);
 
-// The fingerprint routes that build and change maps and track devices (the
-// viewer's ViewerApi serves listing, sites, tiles and /locate over the same
+// The fingerprint routes that build and change maps and track devices
+// (FingerprintRoutes serves listing, sites, tiles and /locate over the same
 // service): POST /api/v1/fingerprint-maps (a build job from a run), POST
 // /api/v1/fingerprint-maps/combine, GET
 // /api/v1/fingerprint-maps/{id}/changes?before=ID, POST /api/v1/track, and a
