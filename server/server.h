@@ -12,6 +12,7 @@
 #include "server/fingerprints/locator.h"
 #include "server/http/http_server.h"
 #include "server/jobs/job_runner.h"
+#include "server/tiles/fingerprint_source.h"
 #include "slam/variant.h"
 
 namespace rfs::server {

@@ -479,7 +479,7 @@ TEST(ServerApiTest, ARegisteredVariantMakesARunWithItsJob) {
       "application/json");
   EXPECT_EQ(Body(out_of_range)["error"]["details"]["field"], "options.cell_m");
   EXPECT_NE(Body(out_of_range)["error"]["message"].get<std::string>().find(
-                "out of range [0.01, 1]"),
+                "out of range [0.01, 1.0]: 2.0"),
             std::string::npos)
       << out_of_range->body;
   auto no_survey = c->Post("/api/v1/runs",
