@@ -414,7 +414,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
   /api/v1/variants:
     get:
-      summary: The pipeline variants this server runs, with their options (name, type, default, bounds, description)
+      summary: The pipeline variants this server runs, with the survey streams each reads (inputs) and their options (name, type, unit, default, bounds or choices, description; input_default -1 where -1 takes the scan source's value)
       x-scopes: [analyst]
       responses:
         "200":
@@ -424,7 +424,29 @@ paths:
               schema:
                 type: object
                 properties:
-                  variants: {type: array, items: {type: object}}
+                  variants:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        name: {type: string}
+                        description: {type: string}
+                        inputs: {type: array, items: {type: string, enum: [commands, odometry, odometry_pose, wheel_encoders, frames, scans, groundtruth, landmarks]}}
+                        options:
+                          type: array
+                          items:
+                            type: object
+                            required: [name, type, default, description]
+                            properties:
+                              name: {type: string}
+                              type: {type: string, enum: [number, integer, boolean, string]}
+                              unit: {type: string}
+                              default: {}
+                              min: {type: number}
+                              max: {type: number}
+                              choices: {type: array, items: {type: string}}
+                              input_default: {type: number}
+                              description: {type: string}
   /api/v1/surveys/{id}/groundtruth:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
