@@ -73,6 +73,36 @@ std::chrono::milliseconds Ms(double seconds) {
       static_cast<int64_t>(std::max(0.0, seconds) * 1000));
 }
 
+// The error a failed attempt stores: its code, message and details; an
+// internal or storage error's text goes to the log only.
+std::string ErrorJson(const JobRecord& job,
+                      const JobContext::Shared& shared,
+                      const Status& status) {
+  std::lock_guard lock(shared.mu);
+  nlohmann::json details = shared.error_details;
+  if (!status.context().empty()) details["context"] = status.context();
+  std::string message = status.message();
+  const StatusCode c = status.code();
+  if (c == StatusCode::kInternal || c == StatusCode::kIoError) {
+    // What failed inside (an exception's text, a file of the server's) is
+    // the operator's to read, in the log; the job says where to look.
+    spdlog::error(
+        "job {} ({}): {}", job.id.value(), job.kind, status.ToString());
+    message = std::string(c == StatusCode::kIoError
+                              ? "the server could not read or write its storage"
+                              : "internal error") +
+              "; the server log has the details under job " +
+              std::to_string(job.id.value());
+    details = nlohmann::json::object();
+  }
+  return nlohmann::json{{"code",
+                         shared.error_code.empty() ? DefaultErrorCode(status)
+                                                   : shared.error_code},
+                        {"message", message},
+                        {"details", details}}
+      .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 }  // namespace
 
 JobId JobContext::id() const { return s_->id; }
@@ -291,77 +321,16 @@ void JobRunner::WorkerLoop() {
   all_done_.notify_all();
 }
 
-void JobRunner::RunOne(JobRecord job, const JobKind& kind) {
-  auto shared = std::make_shared<JobContext::Shared>();
-  shared->id = job.id;
-  shared->attempt = job.attempts;
-  shared->owner_token = job.owner_token;
-  shared->pool = &pool_;
-  shared->params = nlohmann::json::parse(job.params_json, nullptr, false);
-  shared->on_progress = options_.on_progress;
-  {
-    std::lock_guard lock(mu_);
-    if (stopping_) shared->shutdown = true;
-    live_[job.id] = shared;
-  }
-  spdlog::info("job {} ({}) started, attempt {}/{}",
-               job.id.value(),
-               job.kind,
-               job.attempts,
-               job.max_attempts);
-  JobContext ctx(shared);
-  StatusOr<nlohmann::json> result = InternalError("not run");
-  if (shared->params.is_discarded()) {
-    result = InvalidArgumentError("the job's params are not valid JSON");
-  } else {
-    try {
-      result = kind.run(ctx);
-    } catch (const std::exception& e) {
-      result = InternalError(std::string("unexpected exception: ") + e.what());
-    }
-  }
-  {
-    std::lock_guard lock(mu_);
-    live_.erase(job.id);
-  }
-
-  std::string error_json;
-  if (!result.ok()) {
-    std::lock_guard lock(shared->mu);
-    nlohmann::json details = shared->error_details;
-    if (!result.status().context().empty()) {
-      details["context"] = result.status().context();
-    }
-    std::string message = result.status().message();
-    const StatusCode c = result.status().code();
-    if (c == StatusCode::kInternal || c == StatusCode::kIoError) {
-      // What failed inside (an exception's text, a file of the server's) is
-      // the operator's to read, in the log; the job says where to look.
-      spdlog::error("job {} ({}): {}",
-                    job.id.value(),
-                    job.kind,
-                    result.status().ToString());
-      message =
-          std::string(c == StatusCode::kIoError
-                          ? "the server could not read or write its storage"
-                          : "internal error") +
-          "; the server log has the details under job " +
-          std::to_string(job.id.value());
-      details = nlohmann::json::object();
-    }
-    error_json =
-        nlohmann::json{
-            {"code",
-             shared->error_code.empty() ? DefaultErrorCode(result.status())
-                                        : shared->error_code},
-            {"message", message},
-            {"details", details}}
-            .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-  }
+void JobRunner::RecordOutcome(const JobRecord& job,
+                              const JobKind& kind,
+                              const JobContext::Shared& shared,
+                              const StatusOr<nlohmann::json>& result) {
+  const std::string error_json =
+      result.ok() ? std::string() : ErrorJson(job, shared, result.status());
   const std::string& worker = options_.instance_id;
   std::optional<JobState> terminal;
   Status written;
-  if (shared->lost) {
+  if (shared.lost) {
     spdlog::warn(
         "job {} was taken over by another worker; its outcome is "
         "dropped",
@@ -372,13 +341,13 @@ void JobRunner::RunOne(JobRecord job, const JobKind& kind) {
     written = WriteWithRetry([&](JobStore& s) {
       return s.Finish(job.id, worker, JobState::kDone, out, "", Now());
     });
-  } else if (shared->shutdown && !shared->cancel) {
+  } else if (shared.shutdown && !shared.cancel) {
     written =
         WriteWithRetry([&](JobStore& s) { return s.Release(job.id, worker); });
     spdlog::info("job {} ({}) interrupted by the shutdown; back in the queue",
                  job.id.value(),
                  job.kind);
-  } else if (shared->cancel ||
+  } else if (shared.cancel ||
              result.status().code() == StatusCode::kCancelled) {
     terminal = JobState::kCancelled;
     written = WriteWithRetry([&](JobStore& s) {
@@ -420,6 +389,43 @@ void JobRunner::RunOne(JobRecord job, const JobKind& kind) {
       }
     }
   }
+}
+
+void JobRunner::RunOne(JobRecord job, const JobKind& kind) {
+  auto shared = std::make_shared<JobContext::Shared>();
+  shared->id = job.id;
+  shared->attempt = job.attempts;
+  shared->owner_token = job.owner_token;
+  shared->pool = &pool_;
+  shared->params = nlohmann::json::parse(job.params_json, nullptr, false);
+  shared->on_progress = options_.on_progress;
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_) shared->shutdown = true;
+    live_[job.id] = shared;
+  }
+  spdlog::info("job {} ({}) started, attempt {}/{}",
+               job.id.value(),
+               job.kind,
+               job.attempts,
+               job.max_attempts);
+  JobContext ctx(shared);
+  StatusOr<nlohmann::json> result = InternalError("not run");
+  if (shared->params.is_discarded()) {
+    result = InvalidArgumentError("the job's params are not valid JSON");
+  } else {
+    try {
+      result = kind.run(ctx);
+    } catch (const std::exception& e) {
+      result = InternalError(std::string("unexpected exception: ") + e.what());
+    }
+  }
+  {
+    std::lock_guard lock(mu_);
+    live_.erase(job.id);
+  }
+
+  RecordOutcome(job, kind, *shared, result);
   {
     std::lock_guard lock(mu_);
     --running_by_kind_[job.kind];

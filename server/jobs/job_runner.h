@@ -147,6 +147,12 @@ class JobRunner {
   void WorkerLoop();
   void HeartbeatLoop();
   void RunOne(storage::JobRecord job, const JobKind& kind);
+  // Writes a finished attempt's outcome (done, cancelled, retried, failed or
+  // released at shutdown) and calls the kind's on_terminal hook.
+  void RecordOutcome(const storage::JobRecord& job,
+                     const JobKind& kind,
+                     const JobContext::Shared& shared,
+                     const StatusOr<nlohmann::json>& result);
   StatusOr<std::optional<storage::JobRecord>> ClaimNext(const JobKind** kind);
   // Retries a queue write while the database is busy (an ingest holds it).
   Status WriteWithRetry(const std::function<Status(storage::JobStore&)>& write);

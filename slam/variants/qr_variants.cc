@@ -217,6 +217,170 @@ nlohmann::json LandmarkResiduals(const QrScan& scan,
   return out;
 }
 
+// The trajectory to register: the source run's, or the base variant's run
+// first (its progress the first half of this run's).
+struct SourceTrajectory {
+  std::vector<VariantPose> poses;
+  nlohmann::json json;  // What it came from, for the summary.
+  double progress_after = 0;
+};
+
+StatusOr<SourceTrajectory> TrajectoryToRegister(
+    const Variant& base,
+    const VariantInput& rc,
+    const slam::QrVariantOptions& qr) {
+  SourceTrajectory out;
+  out.poses = rc.source_map_poses;
+  if (out.poses.empty()) {
+    const VariantInput sub{
+        rc.survey, rc.options, rc.seed, {}, rc.hooks.Within(0, 0.5)};
+    RFS_ASSIGN_OR_RETURN(VariantResult b, base.run(sub));
+    out.poses = std::move(b.map_poses);
+    const nlohmann::json bs =
+        nlohmann::json::parse(b.summary_json, nullptr, false);
+    out.json = {{"variant", base.name},
+                {"run", nullptr},
+                {"summary", bs.is_discarded() ? nlohmann::json() : bs}};
+    out.progress_after = 0.5;
+  } else {
+    // Any run of the survey may be the source (its variant is in its own
+    // record; the run links to it).
+    out.json = {{"run", qr.source_run}};
+  }
+  if (out.poses.size() < 2) {
+    return FailedPreconditionError("the " + base.name +
+                                   " trajectory has fewer than two poses");
+  }
+  return out;
+}
+
+// The manifest's start pose as a prior on the first pose, when asked for.
+std::optional<slam::KnownStart> StartPrior(const SurveyData& in,
+                                           const slam::QrVariantOptions& qr) {
+  if (!in.start_pose || !qr.use_start_pose) return std::nullopt;
+  const StartPose& p = *in.start_pose;
+  const double sp = p.position_std_m;
+  const double sh = p.heading_std_deg * std::numbers::pi / 180;
+  return slam::KnownStart{
+      p.building_T_base,
+      Eigen::Vector3d(sp * sp, sp * sp, sh * sh).asDiagonal()};
+}
+
+nlohmann::json QrSummary(const SurveyData& in,
+                         const QrScan& scan,
+                         const slam::QrRegistration& reg,
+                         const nlohmann::json& source,
+                         bool start_pose_used) {
+  std::map<std::string, int> why_not;
+  for (const slam::QrFactorReport& f : reg.factors) {
+    if (!f.used && !f.rejected) ++why_not[f.why_not];
+  }
+  nlohmann::json warnings = nlohmann::json::array();
+  for (const auto& [text, w] : scan.warnings) {
+    warnings.push_back(
+        {{"text", text}, {"sightings", w.first}, {"warning", w.second}});
+  }
+  nlohmann::json not_used = nlohmann::json::object();
+  for (const auto& [why, n] : why_not) not_used[why] = n;
+  for (const auto& [why, n] : scan.pose_failures) {
+    not_used["no relative pose: " + why] = n;
+  }
+  const slam::PoseGraphSummary& s = reg.summary;
+  const Rigid2d& bm = reg.building_T_map;
+  return nlohmann::json{
+      {"text", reg.Summary()},
+      {"source", source},
+      {"frames_examined", scan.frames_examined},
+      {"frames", in.frames.size()},
+      {"frames_with_codes", scan.frames_with_codes},
+      {"detection_ms", Round(scan.detection_ms, 0.1)},
+      {"sightings",
+       {{"found", scan.sightings},
+        {"landmark_sightings_with_pose", scan.observations.size()},
+        {"used", reg.sightings_used},
+        {"rejected", reg.sightings_rejected},
+        {"not_used", not_used},
+        {"landmarks_used", reg.landmarks_used}}},
+      {"warnings", warnings},
+      {"qr_residuals", LandmarkResiduals(scan, reg)},
+      {"start_pose_used", start_pose_used},
+      {"keyframes", reg.keyframes.size()},
+      {"building_T_map",
+       {{"x_m", bm.translation().x()},
+        {"y_m", bm.translation().y()},
+        {"theta_rad", bm.theta()}}},
+      {"solver",
+       {{"text", s.Summary()},
+        {"optimizer", slam::PoseGraphOptimizerName(s.optimizer)},
+        {"nodes", s.nodes},
+        {"edges", s.edges},
+        {"priors", s.priors},
+        {"iterations", s.iterations},
+        {"initial_cost", s.initial_cost},
+        {"final_cost", s.final_cost},
+        {"termination", s.termination},
+        {"usable", s.usable},
+        {"solve_s", s.solve_s}}}};
+}
+
+StatusOr<VariantResult> RunQr(const Variant& base, const VariantInput& rc) {
+  const SurveyData& in = rc.survey;
+  if (!in.rgbd) {
+    return FailedPreconditionError("survey '" + in.id +
+                                   "' has no RGB-D sensor in its manifest: "
+                                   "no frames to read QR codes from");
+  }
+  // The base's options come first, then the QR ones.
+  slam::QrVariantOptions qr = slam::QrOptionSchema().defaults();
+  slam::QrOptionSchema().Apply(rc.options, qr, base.options.size());
+  RFS_RETURN_IF_ERROR(qr.registration.Validate().WithContext("qr"));
+  RFS_ASSIGN_OR_RETURN(const SourceTrajectory source,
+                       TrajectoryToRegister(base, rc, qr));
+  std::vector<OdometryPose> map_T_base;
+  map_T_base.reserve(source.poses.size());
+  for (const VariantPose& p : source.poses) {
+    map_T_base.push_back({p.t, p.frame_T_base.ToRigid2()});
+  }
+
+  const double from = source.progress_after;
+  rc.hooks.Report(from, "reading QR codes");
+  RFS_ASSIGN_OR_RETURN(
+      QrScan scan, ScanSurvey(rc, qr, rc.hooks.Within(from, 0.95).progress));
+  if (rc.hooks.Cancelled()) return CancelledError("the run was stopped");
+
+  rc.hooks.Report(0.95, "optimising the pose graph");
+  const std::optional<slam::KnownStart> start = StartPrior(in, qr);
+  auto registered = slam::RegisterTrajectoryWithQr(
+      map_T_base, scan.observations, qr.registration, start);
+  if (!registered.ok()) {
+    return Status(
+        registered.status().code(),
+        registered.status().message() + " (" + std::to_string(scan.sightings) +
+            " codes decoded in " + std::to_string(scan.frames_examined) +
+            " frames examined, " + std::to_string(scan.observations.size()) +
+            " landmark sightings with a pose)",
+        registered.status().context());
+  }
+  const slam::QrRegistration& reg = *registered;
+  VariantResult r;
+  const Rigid2d map_T_building = reg.building_T_map.inverse();
+  for (size_t i = 0; i < source.poses.size(); ++i) {
+    const VariantPose& p = source.poses[i];
+    const Rigid2d& b = reg.building_T_base[i].odom_T_base;
+    r.building_poses.push_back({p.t, Rigid3d::FromRigid2(b), p.source});
+    r.map_poses.push_back(
+        {p.t, Rigid3d::FromRigid2(map_T_building * b), p.source});
+  }
+  RFS_ASSIGN_OR_RETURN(
+      std::string g2o,
+      slam::FormatPoseGraph(reg.graph, slam::PoseGraphFormat::kG2o));
+  r.artifacts.push_back({"graph.g2o", "text/plain", std::move(g2o)});
+  r.summary_json =
+      QrSummary(in, scan, reg, source.json, start.has_value()).dump();
+  rc.hooks.Report(1, "registered to the building");
+  return r;
+}
+
 }  // namespace
 
 Variant MakeQrVariant(const Variant& base) {
@@ -235,152 +399,7 @@ Variant MakeQrVariant(const Variant& base) {
     }
   }
   v.options = base.options.Concat(slam::QrOptionSchema());
-  v.run = [base](const VariantInput& rc) -> StatusOr<VariantResult> {
-    const SurveyData& in = rc.survey;
-    if (!in.rgbd) {
-      return FailedPreconditionError("survey '" + in.id +
-                                     "' has no RGB-D sensor in its manifest: "
-                                     "no frames to read QR codes from");
-    }
-    // The base's options come first, then the QR ones.
-    slam::QrVariantOptions qr = slam::QrOptionSchema().defaults();
-    slam::QrOptionSchema().Apply(rc.options, qr, base.options.size());
-    const slam::QrRegistrationOptions& reg_options = qr.registration;
-    RFS_RETURN_IF_ERROR(reg_options.Validate().WithContext("qr"));
-    // 1. The trajectory to register.
-    std::vector<VariantPose> source = rc.source_map_poses;
-    nlohmann::json source_json;
-    double qr_from = 0;
-    if (source.empty()) {
-      const VariantInput sub{
-          rc.survey, rc.options, rc.seed, {}, rc.hooks.Within(0, 0.5)};
-      RFS_ASSIGN_OR_RETURN(VariantResult b, base.run(sub));
-      source = std::move(b.map_poses);
-      const nlohmann::json bs =
-          nlohmann::json::parse(b.summary_json, nullptr, false);
-      source_json = {{"variant", base.name},
-                     {"run", nullptr},
-                     {"summary", bs.is_discarded() ? nlohmann::json() : bs}};
-      qr_from = 0.5;
-    } else {
-      // Any run of the survey may be the source (its variant is in its own
-      // record; the run links to it).
-      source_json = {{"run", qr.source_run}};
-    }
-    if (source.size() < 2) {
-      return FailedPreconditionError("the " + base.name +
-                                     " trajectory has fewer than two poses");
-    }
-    std::vector<OdometryPose> map_T_base;
-    map_T_base.reserve(source.size());
-    for (const VariantPose& p : source) {
-      map_T_base.push_back({p.t, p.frame_T_base.ToRigid2()});
-    }
-
-    // 2. Sightings.
-    rc.hooks.Report(qr_from, "reading QR codes");
-    RFS_ASSIGN_OR_RETURN(
-        QrScan scan,
-        ScanSurvey(rc, qr, rc.hooks.Within(qr_from, 0.95).progress));
-    if (rc.hooks.Cancelled()) {
-      return CancelledError("the run was stopped");
-    }
-
-    // 3. The pose graph.
-    rc.hooks.Report(0.95, "optimising the pose graph");
-    std::optional<slam::KnownStart> start;
-    if (in.start_pose && qr.use_start_pose) {
-      const StartPose& p = *in.start_pose;
-      const double sp = p.position_std_m;
-      const double sh = p.heading_std_deg * std::numbers::pi / 180;
-      start = slam::KnownStart{
-          p.building_T_base,
-          Eigen::Vector3d(sp * sp, sp * sp, sh * sh).asDiagonal()};
-    }
-    auto registered = slam::RegisterTrajectoryWithQr(
-        map_T_base, scan.observations, reg_options, start);
-    if (!registered.ok()) {
-      return Status(registered.status().code(),
-                    registered.status().message() + " (" +
-                        std::to_string(scan.sightings) + " codes decoded in " +
-                        std::to_string(scan.frames_examined) +
-                        " frames examined, " +
-                        std::to_string(scan.observations.size()) +
-                        " landmark sightings with a pose)",
-                    registered.status().context());
-    }
-    const slam::QrRegistration& reg = *registered;
-
-    VariantResult r;
-    const Rigid2d map_T_building = reg.building_T_map.inverse();
-    for (size_t i = 0; i < source.size(); ++i) {
-      const Rigid2d& b = reg.building_T_base[i].odom_T_base;
-      r.building_poses.push_back(
-          {source[i].t, Rigid3d::FromRigid2(b), source[i].source});
-      r.map_poses.push_back({source[i].t,
-                             Rigid3d::FromRigid2(map_T_building * b),
-                             source[i].source});
-    }
-    RFS_ASSIGN_OR_RETURN(
-        std::string g2o,
-        slam::FormatPoseGraph(reg.graph, slam::PoseGraphFormat::kG2o));
-    r.artifacts.push_back({"graph.g2o", "text/plain", std::move(g2o)});
-
-    // 4. The summary.
-    std::map<std::string, int> why_not;
-    for (const slam::QrFactorReport& f : reg.factors) {
-      if (!f.used && !f.rejected) ++why_not[f.why_not];
-    }
-    nlohmann::json warnings = nlohmann::json::array();
-    for (const auto& [text, w] : scan.warnings) {
-      warnings.push_back(
-          {{"text", text}, {"sightings", w.first}, {"warning", w.second}});
-    }
-    nlohmann::json not_used = nlohmann::json::object();
-    for (const auto& [why, n] : why_not) not_used[why] = n;
-    for (const auto& [why, n] : scan.pose_failures) {
-      not_used["no relative pose: " + why] = n;
-    }
-    const slam::PoseGraphSummary& s = reg.summary;
-    const Rigid2d& bm = reg.building_T_map;
-    r.summary_json = nlohmann::json{
-        {"text", reg.Summary()},
-        {"source", source_json},
-        {"frames_examined", scan.frames_examined},
-        {"frames", in.frames.size()},
-        {"frames_with_codes", scan.frames_with_codes},
-        {"detection_ms", Round(scan.detection_ms, 0.1)},
-        {"sightings",
-         {{"found", scan.sightings},
-          {"landmark_sightings_with_pose", scan.observations.size()},
-          {"used", reg.sightings_used},
-          {"rejected", reg.sightings_rejected},
-          {"not_used", not_used},
-          {"landmarks_used", reg.landmarks_used}}},
-        {"warnings", warnings},
-        {"qr_residuals", LandmarkResiduals(scan, reg)},
-        {"start_pose_used", start.has_value()},
-        {"keyframes", reg.keyframes.size()},
-        {"building_T_map",
-         {{"x_m", bm.translation().x()},
-          {"y_m", bm.translation().y()},
-          {"theta_rad", bm.theta()}}},
-        {"solver",
-         {{"text", s.Summary()},
-          {"optimizer", slam::PoseGraphOptimizerName(s.optimizer)},
-          {"nodes", s.nodes},
-          {"edges", s.edges},
-          {"priors", s.priors},
-          {"iterations", s.iterations},
-          {"initial_cost", s.initial_cost},
-          {"final_cost", s.final_cost},
-          {"termination", s.termination},
-          {"usable", s.usable},
-          {"solve_s",
-           s.solve_s}}}}.dump();
-    rc.hooks.Report(1, "registered to the building");
-    return r;
-  };
+  v.run = [base](const VariantInput& rc) { return RunQr(base, rc); };
   return v;
 }
 

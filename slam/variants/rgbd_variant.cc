@@ -65,6 +65,117 @@ nlohmann::json Times(const slam::StageTimes& t) {
   return {{"mean", t.mean_ms}, {"median", t.median_ms}, {"max", t.max_ms}};
 }
 
+// Frames read from the survey's images on the tracker's worker threads: one
+// read at a time, the decoding (most of a frame's load time) in parallel.
+slam::RgbdFrameLoader FrameLoaderOf(const VariantInput& rc,
+                                    std::mutex& read_mu) {
+  return [&rc, &read_mu](size_t i) -> StatusOr<slam::RgbdTrackingInput> {
+    const SurveyData& in = rc.survey;
+    if (rc.hooks.Cancelled()) return CancelledError("the run was cancelled");
+    const RgbdFrameRef& f = in.frames[i];
+    std::string rgb, depth;
+    {
+      std::lock_guard lock(read_mu);
+      RFS_ASSIGN_OR_RETURN(rgb, in.read_image(f.rgb_ref));
+      RFS_ASSIGN_OR_RETURN(depth, in.read_image(f.depth_ref));
+    }
+    const auto bytes = [](const std::string& s) {
+      return std::span<const uint8_t>(
+          reinterpret_cast<const uint8_t*>(s.data()), s.size());
+    };
+    const std::string where = "frame " + std::to_string(i);
+    slam::RgbdTrackingInput input;
+    input.t = f.t;
+    auto decoded_rgb = slam::DecodeRgb(bytes(rgb));
+    if (!decoded_rgb.ok()) {
+      return decoded_rgb.status().WithContext(where + ": rgb");
+    }
+    input.rgb = std::move(*decoded_rgb);
+    auto decoded_depth =
+        slam::DecodeDepth(bytes(depth), in.rgbd->depth_scale_m_per_unit);
+    if (!decoded_depth.ok()) {
+      return decoded_depth.status().WithContext(where + ": depth");
+    }
+    input.depth = std::move(*decoded_depth);
+    return input;
+  };
+}
+
+nlohmann::json RgbdSummary(const slam::RgbdTrackingResult& t,
+                           const std::string& odometry_source,
+                           size_t model_points) {
+  nlohmann::json reasons = nlohmann::json::object();
+  for (size_t i = 0; i < t.failures_by_reason.size(); ++i) {
+    if (t.failures_by_reason[i] == 0) continue;
+    reasons[std::string(slam::MotionFailureName(
+        static_cast<slam::MotionFailure>(i)))] = t.failures_by_reason[i];
+  }
+  const int steps = static_cast<int>(t.steps.size()) - 1;
+  return nlohmann::json{
+      {"text", t.Summary()},
+      {"frames", t.steps.size()},
+      {"keyframes", t.keyframes.size()},
+      {"failed_steps", t.failed_steps},
+      {"failed_share",
+       steps > 0 ? static_cast<double>(t.failed_steps) / steps : 0.0},
+      {"fallback_steps", t.fallback_steps},
+      {"unestimated_steps", t.unestimated_steps},
+      {"retried_steps", t.retried_steps},
+      {"failure_reasons", reasons},
+      {"odometry_source", odometry_source},
+      {"ms_per_frame",
+       {{"load", Times(t.load)},
+        {"registration", Times(t.registration)},
+        {"features", Times(t.features)},
+        {"icp_cloud", Times(t.icp_cloud)},
+        {"motion", Times(t.motion)},
+        {"wall", t.wall_ms_per_frame}}},
+      {"threads", t.threads},
+      {"model_points", model_points},
+      {"model_voxel_size_m", t.cloud_voxel_size_m},
+      {"model_memory_bytes", t.cloud_memory_bytes}};
+}
+
+// The trajectory and the model in the map frame: the odometry frame when
+// there is odometry (the first base pose is the odometry's at that time),
+// the first base pose otherwise; either way on the floor, z up, as the
+// other variants.
+VariantResult RgbdResult(const SurveyData& in,
+                         const slam::RgbdTrackingResult& t,
+                         const std::vector<OdometryPose>& odometry,
+                         const std::string& odometry_source) {
+  const Rigid3d& base_T_camera = in.rgbd->base_T_camera;
+  const Rigid3d camera_T_base = base_T_camera.inverse();
+  Rigid3d map_T_base0;
+  if (!odometry.empty()) {
+    if (auto p = slam::InterpolatePose(odometry, in.frames.front().t))
+      map_T_base0 = Rigid3d::FromRigid2(*p);
+  }
+  VariantResult r;
+  r.map_poses.reserve(t.steps.size());
+  for (const slam::RgbdTrackingStep& step : t.steps) {
+    if (!r.map_poses.empty() && step.t <= r.map_poses.back().t) continue;
+    r.map_poses.push_back(
+        {step.t,
+         map_T_base0 * base_T_camera * step.map_T_camera * camera_T_base,
+         RunPoseSource(step.source)});
+  }
+  // The tracker's model is in the first camera's frame.
+  std::vector<slam::ColoredPoint> cloud = t.cloud;
+  const Rigid3d map_T_camera0 = map_T_base0 * base_T_camera;
+  for (slam::ColoredPoint& p : cloud) {
+    p.position_m = (map_T_camera0 * p.position_m.cast<double>()).cast<float>();
+  }
+  r.artifacts.push_back({std::string(kRgbdModelArtifact),
+                         "application/x-ply",
+                         slam::EncodePly(cloud,
+                                         slam::PlyFormat::kBinaryLittleEndian,
+                                         "rfsurvey rgbd model of survey " +
+                                             in.id + ", map frame")});
+  r.summary_json = RgbdSummary(t, odometry_source, cloud.size()).dump();
+  return r;
+}
+
 StatusOr<VariantResult> ExecuteRgbd(const VariantInput& rc) {
   const SurveyData& in = rc.survey;
   if (!in.rgbd) {
@@ -107,116 +218,21 @@ StatusOr<VariantResult> ExecuteRgbd(const VariantInput& rc) {
              base_T_camera;
     };
   }
-
-  // The frame store is read from the worker threads; one read at a time,
-  // the decoding (most of a frame's load time) in parallel.
-  std::mutex store_mu;
-  const auto& read = in.read_image;
-  const double depth_scale = sensor.depth_scale_m_per_unit;
-  const auto& frames = in.frames;
-  const auto& stop = rc.hooks.cancelled;
-  const slam::RgbdFrameLoader loader =
-      [&](size_t i) -> StatusOr<slam::RgbdTrackingInput> {
-    if (stop && stop()) return CancelledError("the run was cancelled");
-    const RgbdFrameRef& f = frames[i];
-    std::string rgb, depth;
-    {
-      std::lock_guard lock(store_mu);
-      RFS_ASSIGN_OR_RETURN(rgb, read(f.rgb_ref));
-      RFS_ASSIGN_OR_RETURN(depth, read(f.depth_ref));
-    }
-    const auto bytes = [](const std::string& s) {
-      return std::span<const uint8_t>(
-          reinterpret_cast<const uint8_t*>(s.data()), s.size());
-    };
-    slam::RgbdTrackingInput input;
-    input.t = f.t;
-    auto decoded_rgb = slam::DecodeRgb(bytes(rgb));
-    if (!decoded_rgb.ok()) {
-      return decoded_rgb.status().WithContext("frame " + std::to_string(i) +
-                                              ": rgb");
-    }
-    input.rgb = std::move(*decoded_rgb);
-    auto decoded_depth = slam::DecodeDepth(bytes(depth), depth_scale);
-    if (!decoded_depth.ok())
-      return decoded_depth.status().WithContext("frame " + std::to_string(i) +
-                                                ": depth");
-    input.depth = std::move(*decoded_depth);
-    return input;
-  };
-
+  std::mutex read_mu;
   rc.hooks.Report(0, "tracking");
-  auto tracked = slam::TrackRgbd(
-      frames.size(), calibration, loader, fallback, o, rc.hooks);
+  auto tracked = slam::TrackRgbd(in.frames.size(),
+                                 calibration,
+                                 FrameLoaderOf(rc, read_mu),
+                                 fallback,
+                                 o,
+                                 rc.hooks);
   if (!tracked.ok()) {
-    if (tracked.status().code() == StatusCode::kCancelled || (stop && stop()))
+    if (tracked.status().code() == StatusCode::kCancelled ||
+        rc.hooks.Cancelled())
       return CancelledError("the run was cancelled");
     return tracked.status();
   }
-  const slam::RgbdTrackingResult& t = *tracked;
-
-  // The map frame: the odometry frame when there is odometry (the first
-  // base pose is the odometry's at that time), the first base pose
-  // otherwise; either way on the floor, z up, as the other variants.
-  Rigid3d map_T_base0;
-  if (!odometry.empty()) {
-    if (auto p = slam::InterpolatePose(odometry, frames.front().t))
-      map_T_base0 = Rigid3d::FromRigid2(*p);
-  }
-  VariantResult r;
-  r.map_poses.reserve(t.steps.size());
-  for (const slam::RgbdTrackingStep& step : t.steps) {
-    if (!r.map_poses.empty() && step.t <= r.map_poses.back().t) continue;
-    r.map_poses.push_back(
-        {step.t,
-         map_T_base0 * base_T_camera * step.map_T_camera * camera_T_base,
-         RunPoseSource(step.source)});
-  }
-  // The model in the same map frame (the tracker's is the first camera).
-  std::vector<slam::ColoredPoint> cloud = t.cloud;
-  const Rigid3d map_T_camera0 = map_T_base0 * base_T_camera;
-  for (slam::ColoredPoint& p : cloud) {
-    p.position_m = (map_T_camera0 * p.position_m.cast<double>()).cast<float>();
-  }
-  r.artifacts.push_back({std::string(kRgbdModelArtifact),
-                         "application/x-ply",
-                         slam::EncodePly(cloud,
-                                         slam::PlyFormat::kBinaryLittleEndian,
-                                         "rfsurvey rgbd model of survey " +
-                                             in.id + ", map frame")});
-
-  nlohmann::json reasons = nlohmann::json::object();
-  for (size_t i = 0; i < t.failures_by_reason.size(); ++i) {
-    if (t.failures_by_reason[i] == 0) continue;
-    reasons[std::string(slam::MotionFailureName(
-        static_cast<slam::MotionFailure>(i)))] = t.failures_by_reason[i];
-  }
-  const int steps = static_cast<int>(t.steps.size()) - 1;
-  r.summary_json =
-      nlohmann::json{
-          {"text", t.Summary()},
-          {"frames", t.steps.size()},
-          {"keyframes", t.keyframes.size()},
-          {"failed_steps", t.failed_steps},
-          {"failed_share",
-           steps > 0 ? static_cast<double>(t.failed_steps) / steps : 0.0},
-          {"fallback_steps", t.fallback_steps},
-          {"unestimated_steps", t.unestimated_steps},
-          {"retried_steps", t.retried_steps},
-          {"failure_reasons", reasons},
-          {"odometry_source", odometry_source},
-          {"ms_per_frame",
-           {{"load", Times(t.load)},
-            {"registration", Times(t.registration)},
-            {"features", Times(t.features)},
-            {"icp_cloud", Times(t.icp_cloud)},
-            {"motion", Times(t.motion)},
-            {"wall", t.wall_ms_per_frame}}},
-          {"threads", t.threads},
-          {"model_points", cloud.size()},
-          {"model_voxel_size_m", t.cloud_voxel_size_m},
-          {"model_memory_bytes", t.cloud_memory_bytes}}
-          .dump();
+  VariantResult r = RgbdResult(in, *tracked, odometry, odometry_source);
   rc.hooks.Report(1, "tracking done");
   return r;
 }
