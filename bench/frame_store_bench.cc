@@ -222,19 +222,20 @@ void BenchOdometry(const fs::path& dir, int rows) {
     if (!tx.ok()) Die(tx.status(), "begin");
     auto key = store.InsertSurvey(record);
     if (!key.ok()) Die(key.status(), "insert survey");
-    Check(store.AppendOdometry(*key, samples), "append odometry");
+    Check(store.Append<streams::Odometry>(*key, samples), "append odometry");
     Check(tx->Commit(), "commit");
   }
   const double insert_s = SecondsSince(start);
 
   start = Clock::now();
   size_t seen = 0;
-  Check(store.ForEachOdometry(record.id,
-                              {},
-                              [&](std::span<const OdometrySample> batch) {
-                                seen += batch.size();
-                                return Status::Ok();
-                              }),
+  Check(store.ForEach<streams::Odometry>(
+            record.id,
+            {},
+            [&](std::span<const OdometrySample> batch) {
+              seen += batch.size();
+              return Status::Ok();
+            }),
         "read odometry");
   const double read_s = SecondsSince(start);
   if (seen != samples.size()) {

@@ -509,12 +509,12 @@ Status WalkWindows(Demo& d) {
   RFS_RETURN_IF_ERROR(ingest::ReadBundle(
       d.walk_path, ingest::BundleReaderOptions{}, sink, report));
   std::vector<fingerprint::StampedPose2d> walk_truth;
-  for (const GroundTruthPose& p : sink.groundtruth) {
+  for (const GroundTruthPose& p : sink.Of<streams::GroundTruth>()) {
     if (!walk_truth.empty() && p.t <= walk_truth.back().t) continue;
     walk_truth.push_back({p.t, p.reference_T_body.ToRigid2()});
   }
   const auto all = fingerprint::QueriesAlongTrajectory(
-      sink.wifi_scans, walk_truth, 3.0, 2.0);
+      sink.Of<streams::Wifi>(), walk_truth, 3.0, 2.0);
   d.all_windows = all.size();
   for (const auto& q : all) {
     double nearest = std::numeric_limits<double>::infinity();

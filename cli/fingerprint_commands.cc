@@ -212,8 +212,8 @@ StatusOr<Walk> LoadWalk(const LocateArgs& args, const std::string& source) {
         ingest::ReadBundle(source, ingest::BundleReaderOptions{}, sink, report);
     if (!read.ok()) return read.status();
     if (!report.ok()) return report.ToStatus().WithContext(source);
-    scans = std::move(sink.wifi_scans);
-    truth = std::move(sink.groundtruth);
+    scans = std::move(sink.Of<streams::Wifi>());
+    truth = std::move(sink.Of<streams::GroundTruth>());
     manifest = std::move(sink.manifest);
   } else {
     if (args.data.empty()) {

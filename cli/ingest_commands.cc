@@ -13,25 +13,29 @@ namespace rfs::cli {
 namespace {
 
 void PrintStats(const ingest::BundleStats& s) {
+  namespace streams = rfs::streams;
+  const ingest::StreamStats wifi = s.Of<streams::Wifi>();
+  const int64_t groundtruth = s.Of<streams::GroundTruth>().records;
   std::printf("  duration        %.1f s\n", s.duration_s());
-  std::printf("  frames          %lld\n", static_cast<long long>(s.frames));
+  std::printf("  frames          %lld\n",
+              static_cast<long long>(s.Of<streams::Frames>().records));
   std::printf("  distance        %.2f m\n", s.distance_m);
   std::printf("  wifi scans      %lld (%lld readings, %lld distinct BSSIDs)\n",
-              static_cast<long long>(s.wifi_scans),
-              static_cast<long long>(s.wifi_readings),
-              static_cast<long long>(s.distinct_bssids));
+              static_cast<long long>(wifi.records),
+              static_cast<long long>(wifi.rows),
+              static_cast<long long>(wifi.distinct));
   std::printf("  landmarks       %lld\n", static_cast<long long>(s.landmarks));
-  std::printf("  laser scans     %lld\n", static_cast<long long>(s.scans));
+  std::printf("  laser scans     %lld\n",
+              static_cast<long long>(s.Of<streams::Scans>().records));
   std::printf(
       "  odometry        %lld encoder, %lld poses, %lld wheel samples\n",
-      static_cast<long long>(s.odometry_samples),
-      static_cast<long long>(s.odometry_poses),
-      static_cast<long long>(s.wheel_encoder_samples));
-  std::printf(
-      "  ground truth    %s\n",
-      s.groundtruth_poses > 0
-          ? ("yes (" + std::to_string(s.groundtruth_poses) + " poses)").c_str()
-          : "no");
+      static_cast<long long>(s.Of<streams::Odometry>().records),
+      static_cast<long long>(s.Of<streams::OdometryPoses>().records),
+      static_cast<long long>(s.Of<streams::WheelEncoders>().records));
+  std::printf("  ground truth    %s\n",
+              groundtruth > 0
+                  ? ("yes (" + std::to_string(groundtruth) + " poses)").c_str()
+                  : "no");
   std::printf("  bundle          %.1f MB%s, sha256 %s\n",
               static_cast<double>(s.bundle_bytes) / 1e6,
               s.compressed ? " (zstd)" : "",

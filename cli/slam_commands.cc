@@ -126,11 +126,12 @@ StatusOr<std::pair<slam::Trajectory, slam::Trajectory>> EvalInputs(
     RFS_ASSIGN_OR_RETURN(gt, ReadTrajectory(args.ground_truth));
   } else {
     std::vector<GroundTruthPose> g;
-    RFS_RETURN_IF_ERROR(storage::SurveyStore(dir.db()).ForEachGroundTruth(
-        run->survey_id, {}, [&g](std::span<const GroundTruthPose> batch) {
-          g.insert(g.end(), batch.begin(), batch.end());
-          return Status::Ok();
-        }));
+    RFS_RETURN_IF_ERROR(
+        storage::SurveyStore(dir.db()).ForEach<streams::GroundTruth>(
+            run->survey_id, {}, [&g](std::span<const GroundTruthPose> batch) {
+              g.insert(g.end(), batch.begin(), batch.end());
+              return Status::Ok();
+            }));
     if (g.empty() && !need_ground_truth) {
       return std::make_pair(std::move(est), slam::Trajectory());
     }
@@ -214,13 +215,14 @@ int RunCalibrateDrift(const CalibrateArgs& args) {
     std::fprintf(stderr, "%s", report.ToString().c_str());
     return ReportError(report.ToStatus());
   }
-  if (sink.odometry.empty() || sink.commands.empty()) {
+  if (sink.Of<streams::Odometry>().empty() ||
+      sink.Of<streams::Commands>().empty()) {
     return ReportError(FailedPreconditionError(
         "the bundle has no encoder (odometry.csv) or no motor commands "
         "(commands.csv): drift calibration needs both",
         args.bundle));
   }
-  if (sink.groundtruth.empty()) {
+  if (sink.Of<streams::GroundTruth>().empty()) {
     return ReportError(FailedPreconditionError(
         "the bundle has no ground truth (groundtruth.csv)", args.bundle));
   }
@@ -238,8 +240,10 @@ int RunCalibrateDrift(const CalibrateArgs& args) {
   if (sink.manifest.motion) {
     options.odometry.turn_speed_radps = sink.manifest.motion->turn_speed_radps;
   }
-  auto fit = slam::CalibrateDrift(
-      sink.odometry, sink.commands, sink.groundtruth, options);
+  auto fit = slam::CalibrateDrift(sink.Of<streams::Odometry>(),
+                                  sink.Of<streams::Commands>(),
+                                  sink.Of<streams::GroundTruth>(),
+                                  options);
   if (!fit.ok()) return ReportError(fit.status().WithContext(args.bundle));
   std::printf("%s\n", fit->Summary().c_str());
   std::printf("drift_rad_per_m %.8f\n", fit->calibrated.drift_rad_per_m);

@@ -12,6 +12,7 @@ rfs_add_module(core
     ids.cc
     qr_landmark.cc
     records.cc
+    streams.cc
     status.cc
     time.cc
     text.cc

@@ -59,6 +59,19 @@ struct RgbdFrameRef {
   friend bool operator==(const RgbdFrameRef&, const RgbdFrameRef&) = default;
 };
 
+// One row of frames.csv once its images are in the frame store: `index` is
+// the row's position from 0, the hashes are the frame store keys and the
+// names are the members' paths inside the bundle ("rgb/000017.jpg").
+struct StoredFrame {
+  int64_t index = 0;
+  Time t;
+  std::string rgb_sha256;
+  std::string depth_sha256;
+  std::string rgb_name;
+  std::string depth_name;
+  friend bool operator==(const StoredFrame&, const StoredFrame&) = default;
+};
+
 // A planar range scan in the sensor frame: beam i has bearing angle_min + i *
 // increment (counter-clockwise, 0 ahead). A range of 0 means no return; a
 // range at or above max_range_m means nothing was seen within reach.

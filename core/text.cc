@@ -1,6 +1,7 @@
 #include "core/text.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cstdint>
 #include <cstring>
 
@@ -119,6 +120,20 @@ int JsonNestingDepth(std::string_view text, int stop_above) {
     }
   }
   return deepest;
+}
+
+std::string FormatDouble(double value) {
+  char buf[64];
+  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof(buf), value);
+  if (ec != std::errc()) return "0";
+  return std::string(buf, ptr);
+}
+
+std::string FormatFloat(float value) {
+  char buf[32];
+  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof(buf), value);
+  if (ec != std::errc()) return "0";
+  return std::string(buf, ptr);
 }
 
 }  // namespace rfs

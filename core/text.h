@@ -38,6 +38,11 @@ std::optional<int64_t> ParseNonNegative(std::string_view text);
 // level and overflow the stack at about 100,000 levels.
 int JsonNestingDepth(std::string_view text, int stop_above);
 
+// Shortest text that parses back to exactly the same double (float): how
+// bundles write numbers and messages quote them.
+std::string FormatDouble(double value);
+std::string FormatFloat(float value);
+
 }  // namespace rfs
 
 #endif  // RFS_CORE_TEXT_H_

@@ -21,6 +21,7 @@ rfs_add_module(ingest
     importers/uji_lib.cc
     importers/ujiindoorloc.cc
     internal/csv.cc
+    internal/members.cc
     manifest.cc
     validation.cc
   PUBLIC_DEPS rfs::core rfs::storage

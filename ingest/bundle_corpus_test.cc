@@ -62,7 +62,7 @@ TEST(MalformedBundleCorpusTest, AllProblemsAreReported) {
         << text;
     EXPECT_NE(text.find("3 errors, 0 warnings"), std::string::npos) << text;
     // Nothing reaches the sink past the first error.
-    EXPECT_TRUE(sink.wifi_scans.empty());
+    EXPECT_TRUE(sink.Of<streams::Wifi>().empty());
     return;
   }
   FAIL() << "case several_errors not in the corpus";

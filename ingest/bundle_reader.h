@@ -9,8 +9,11 @@
 
 #include "core/records.h"
 #include "core/status.h"
+#include "core/streams.h"
 #include "ingest/bundle_format.h"
+#include "ingest/bundle_sink.h"
 #include "ingest/manifest.h"
+#include "ingest/stream_reader.h"
 #include "ingest/validation.h"
 
 namespace rfs::ingest {
@@ -37,52 +40,6 @@ struct BundleReaderOptions {
   size_t batch_size = 4096;
 };
 
-// Receives a bundle's content while it is read, in member order. A sink must
-// treat everything as provisional until ReadBundle returns ok with a clean
-// report: checksums are only known at the end of each member, and later members
-// may be bad (the storage sink writes inside one transaction and commits only
-// then). Returning an error from a callback stops the read with that error.
-class BundleSink {
- public:
-  virtual ~BundleSink() = default;
-  virtual Status OnManifest(const Manifest&) { return Status::Ok(); }
-  virtual Status OnLandmarks(std::span<const LandmarkEntry>) {
-    return Status::Ok();
-  }
-  virtual Status OnCommands(std::span<const MotorCommand>) {
-    return Status::Ok();
-  }
-  virtual Status OnOdometry(std::span<const OdometrySample>) {
-    return Status::Ok();
-  }
-  virtual Status OnOdometryPoses(std::span<const OdometryPose>) {
-    return Status::Ok();
-  }
-  // Frame `index` is the row's position in frames.csv, from 0.
-  virtual Status OnFrames(int64_t /*first_index*/,
-                          std::span<const RgbdFrameRef>) {
-    return Status::Ok();
-  }
-  virtual Status OnWifiScans(std::span<const WifiScan>) { return Status::Ok(); }
-  virtual Status OnSonar(std::span<const SonarReading>) { return Status::Ok(); }
-  virtual Status OnWheelEncoders(std::span<const WheelEncoderSample>) {
-    return Status::Ok();
-  }
-  virtual Status OnScans(std::span<const Scan2d>) { return Status::Ok(); }
-  virtual Status OnGroundTruth(std::span<const GroundTruthPose>) {
-    return Status::Ok();
-  }
-  // An image member whose size and SHA-256 matched the manifest. With a spool
-  // dir, `spooled_file` holds its bytes and the sink may move it away;
-  // otherwise it is empty.
-  virtual Status OnBlob(const std::string& /*member*/,
-                        const std::string& /*sha256*/,
-                        uint64_t /*size_bytes*/,
-                        const std::filesystem::path& /*spooled_file*/) {
-    return Status::Ok();
-  }
-};
-
 // What a bundle holds, computed while reading.
 struct BundleStats {
   bool compressed = false;
@@ -93,23 +50,24 @@ struct BundleStats {
   std::string bundle_sha256;
   uint64_t member_bytes = 0;  // Uncompressed, all members.
   int64_t members = 0;
-  int64_t odometry_samples = 0;
-  int64_t odometry_poses = 0;
-  int64_t commands = 0;
-  int64_t frames = 0;
-  int64_t wifi_scans = 0;
-  int64_t wifi_readings = 0;
-  int64_t distinct_bssids = 0;
-  int64_t sonar_readings = 0;
-  int64_t wheel_encoder_samples = 0;
-  int64_t scans = 0;
-  int64_t groundtruth_poses = 0;
+  // The streams the bundle holds, in the order of the reader's stream list.
+  std::vector<StreamStats> streams;
   int64_t landmarks = 0;
   std::optional<Time> first_time;  // Over every time-stamped record.
   std::optional<Time> last_time;
-  // Encoder distance (last minus first sample) or, without an encoder, the
-  // odometry poses' path.
+  // The distance of the first stream in the list that measures one: the
+  // encoder (last minus first sample) or, without an encoder, the odometry
+  // poses' path.
   double distance_m = 0;
+
+  // The stats of stream `name`, or null when the bundle does not hold it.
+  const StreamStats* Find(std::string_view name) const;
+  // The stats of stream S; zero counts when the bundle does not hold it.
+  template <streams::StreamTraits S>
+  StreamStats Of() const {
+    const StreamStats* found = Find(S::kName);
+    return found != nullptr ? *found : StreamStats{.name = S::kName};
+  }
 
   double duration_s() const {
     return first_time && last_time ? (*last_time - *first_time).seconds() : 0.0;
@@ -126,26 +84,31 @@ struct BundleStats {
 // reported, and stops at structural ones (corrupt tar, a limit hit). Returns
 // the stats when the bundle was read to its end (the report says whether it is
 // valid), or the fatal error that stopped it (also in the report).
+// The streams are those of bundle format v1 (streams::BuiltinStreams);
+// ReadBundleOf reads another list's, ReadBundleWith any entries'.
 StatusOr<BundleStats> ReadBundle(const std::filesystem::path& bundle,
                                  const BundleReaderOptions& options,
                                  BundleSink& sink,
                                  ValidationReport& report);
+StatusOr<BundleStats> ReadBundleWith(const std::filesystem::path& bundle,
+                                     const BundleReaderOptions& options,
+                                     std::span<const StreamEntry> streams,
+                                     BundleSink& sink,
+                                     ValidationReport& report);
+template <typename List>
+StatusOr<BundleStats> ReadBundleOf(const std::filesystem::path& bundle,
+                                   const BundleReaderOptions& options,
+                                   BundleSink& sink,
+                                   ValidationReport& report) {
+  static constexpr auto kEntries = StreamEntries<List>();
+  return ReadBundleWith(bundle, options, kEntries, sink, report);
+}
 
-// A sink that keeps everything in memory: for tests and small bundles only.
-class MemorySink : public BundleSink {
+// The non-stream part of MemorySinkOf.
+class MemorySinkBase : public BundleSink {
  public:
   Status OnManifest(const Manifest& m) override;
   Status OnLandmarks(std::span<const LandmarkEntry> l) override;
-  Status OnCommands(std::span<const MotorCommand> c) override;
-  Status OnOdometry(std::span<const OdometrySample> s) override;
-  Status OnOdometryPoses(std::span<const OdometryPose> p) override;
-  Status OnFrames(int64_t first_index,
-                  std::span<const RgbdFrameRef> f) override;
-  Status OnWifiScans(std::span<const WifiScan> s) override;
-  Status OnSonar(std::span<const SonarReading> r) override;
-  Status OnWheelEncoders(std::span<const WheelEncoderSample> w) override;
-  Status OnScans(std::span<const Scan2d> s) override;
-  Status OnGroundTruth(std::span<const GroundTruthPose> p) override;
   Status OnBlob(const std::string& member,
                 const std::string& sha256,
                 uint64_t size_bytes,
@@ -153,15 +116,6 @@ class MemorySink : public BundleSink {
 
   Manifest manifest;
   std::vector<LandmarkEntry> landmarks;
-  std::vector<MotorCommand> commands;
-  std::vector<OdometrySample> odometry;
-  std::vector<OdometryPose> odometry_poses;
-  std::vector<RgbdFrameRef> frames;
-  std::vector<WifiScan> wifi_scans;
-  std::vector<SonarReading> sonar;
-  std::vector<WheelEncoderSample> wheel_encoders;
-  std::vector<Scan2d> scans;
-  std::vector<GroundTruthPose> groundtruth;
   struct Blob {
     std::string member;
     std::string sha256;
@@ -170,6 +124,44 @@ class MemorySink : public BundleSink {
   };
   std::vector<Blob> blobs;
 };
+
+// Keeps stream S's records in memory.
+template <streams::Stream S>
+class MemoryStream : public StreamSink<S> {
+ public:
+  Status OnRecords(const RecordBatch<S>& batch) override {
+    if (batch.first_index != static_cast<int64_t>(records_.size()))
+      return InternalError(std::string(S::kName) + " batches out of order");
+    records_.insert(records_.end(), batch.records.begin(), batch.records.end());
+    return Status::Ok();
+  }
+
+  std::vector<typename S::Record>& records() { return records_; }
+  const std::vector<typename S::Record>& records() const { return records_; }
+
+ private:
+  std::vector<typename S::Record> records_;
+};
+
+// A sink that keeps everything in memory: for tests and small bundles only.
+// Of<S>() is stream S's records in order.
+template <typename List>
+class MemorySinkOf;
+template <streams::Stream... S>
+class MemorySinkOf<streams::StreamList<S...>> : public MemorySinkBase,
+                                                public MemoryStream<S>... {
+ public:
+  template <streams::Stream T>
+  std::vector<typename T::Record>& Of() {
+    return static_cast<MemoryStream<T>&>(*this).records();
+  }
+  template <streams::Stream T>
+  const std::vector<typename T::Record>& Of() const {
+    return static_cast<const MemoryStream<T>&>(*this).records();
+  }
+};
+
+using MemorySink = MemorySinkOf<streams::BuiltinStreams>;
 
 }  // namespace rfs::ingest
 

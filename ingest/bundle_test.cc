@@ -26,39 +26,41 @@ std::string ReadAll(const std::filesystem::path& p) {
 void ExpectSameSurvey(const SyntheticSurvey& s, const MemorySink& sink) {
   EXPECT_EQ(sink.manifest.survey_id, s.manifest.survey_id);
   EXPECT_EQ(sink.landmarks, s.landmarks);
-  EXPECT_EQ(sink.commands, s.commands);
-  EXPECT_EQ(sink.odometry, s.odometry);
-  EXPECT_EQ(sink.wifi_scans, s.wifi_scans);
-  EXPECT_EQ(sink.sonar, s.sonar);
-  EXPECT_EQ(sink.wheel_encoders, s.wheel_encoders);
-  EXPECT_EQ(sink.scans, s.scans);
-  ASSERT_EQ(sink.odometry_poses.size(), s.odometry_poses.size());
+  EXPECT_EQ(sink.Of<streams::Commands>(), s.commands);
+  EXPECT_EQ(sink.Of<streams::Odometry>(), s.odometry);
+  EXPECT_EQ(sink.Of<streams::Wifi>(), s.wifi_scans);
+  EXPECT_EQ(sink.Of<streams::Sonar>(), s.sonar);
+  EXPECT_EQ(sink.Of<streams::WheelEncoders>(), s.wheel_encoders);
+  EXPECT_EQ(sink.Of<streams::Scans>(), s.scans);
+  ASSERT_EQ(sink.Of<streams::OdometryPoses>().size(), s.odometry_poses.size());
   for (size_t i = 0; i < s.odometry_poses.size(); ++i) {
-    EXPECT_EQ(sink.odometry_poses[i].t, s.odometry_poses[i].t);
-    EXPECT_EQ(sink.odometry_poses[i].odom_T_base.x(),
+    EXPECT_EQ(sink.Of<streams::OdometryPoses>()[i].t, s.odometry_poses[i].t);
+    EXPECT_EQ(sink.Of<streams::OdometryPoses>()[i].odom_T_base.x(),
               s.odometry_poses[i].odom_T_base.x());
-    EXPECT_EQ(sink.odometry_poses[i].odom_T_base.theta(),
+    EXPECT_EQ(sink.Of<streams::OdometryPoses>()[i].odom_T_base.theta(),
               s.odometry_poses[i].odom_T_base.theta());
   }
-  ASSERT_EQ(sink.groundtruth.size(), s.groundtruth.size());
+  ASSERT_EQ(sink.Of<streams::GroundTruth>().size(), s.groundtruth.size());
   for (size_t i = 0; i < s.groundtruth.size(); ++i) {
-    EXPECT_EQ(sink.groundtruth[i].t, s.groundtruth[i].t);
+    EXPECT_EQ(sink.Of<streams::GroundTruth>()[i].t, s.groundtruth[i].t);
     // Rigid3d normalises the quaternion on construction; the text round trip is
     // exact.
-    EXPECT_EQ(sink.groundtruth[i].reference_T_body.translation(),
+    EXPECT_EQ(sink.Of<streams::GroundTruth>()[i].reference_T_body.translation(),
               s.groundtruth[i].reference_T_body.translation());
-    EXPECT_EQ(sink.groundtruth[i].reference_T_body.rotation().coeffs(),
-              s.groundtruth[i].reference_T_body.rotation().coeffs());
+    EXPECT_EQ(
+        sink.Of<streams::GroundTruth>()[i].reference_T_body.rotation().coeffs(),
+        s.groundtruth[i].reference_T_body.rotation().coeffs());
   }
-  ASSERT_EQ(sink.frames.size(), s.frames.size());
+  ASSERT_EQ(sink.Of<streams::Frames>().size(), s.frames.size());
   ASSERT_EQ(sink.blobs.size(), 2 * s.frames.size());
   for (size_t i = 0; i < s.frames.size(); ++i) {
-    EXPECT_EQ(sink.frames[i].t, s.frames[i].t);
-    EXPECT_EQ(sink.blobs[2 * i].member, sink.frames[i].rgb_ref);
+    EXPECT_EQ(sink.Of<streams::Frames>()[i].t, s.frames[i].t);
+    EXPECT_EQ(sink.blobs[2 * i].member, sink.Of<streams::Frames>()[i].rgb_ref);
     EXPECT_EQ(sink.blobs[2 * i].bytes, s.frames[i].rgb_jpg);
     EXPECT_EQ(sink.blobs[2 * i].sha256,
               storage::Sha256Hex(s.frames[i].rgb_jpg));
-    EXPECT_EQ(sink.blobs[2 * i + 1].member, sink.frames[i].depth_ref);
+    EXPECT_EQ(sink.blobs[2 * i + 1].member,
+              sink.Of<streams::Frames>()[i].depth_ref);
     EXPECT_EQ(sink.blobs[2 * i + 1].bytes, s.frames[i].depth_png);
   }
 }
@@ -89,10 +91,12 @@ TEST_P(BundleRoundTripTest, WriterThenReaderIsLossless) {
   EXPECT_EQ(stats->compressed, GetParam());
   EXPECT_EQ(stats->bundle_sha256, *storage::Sha256OfFile(path));
   EXPECT_EQ(stats->bundle_bytes, std::filesystem::file_size(path));
-  EXPECT_EQ(stats->frames, 7);
-  EXPECT_EQ(stats->odometry_samples, static_cast<int64_t>(s.odometry.size()));
-  EXPECT_EQ(stats->wifi_scans, static_cast<int64_t>(s.wifi_scans.size()));
-  EXPECT_EQ(stats->distinct_bssids, 6);
+  EXPECT_EQ(stats->Of<streams::Frames>().records, 7);
+  EXPECT_EQ(stats->Of<streams::Odometry>().records,
+            static_cast<int64_t>(s.odometry.size()));
+  EXPECT_EQ(stats->Of<streams::Wifi>().records,
+            static_cast<int64_t>(s.wifi_scans.size()));
+  EXPECT_EQ(stats->Of<streams::Wifi>().distinct, 6);
   EXPECT_EQ(stats->landmarks, 2);
   EXPECT_EQ(stats->members, 1 + 10 + 14);
   EXPECT_NEAR(stats->duration_s(), 10.0, 1e-9);
@@ -131,7 +135,7 @@ TEST(BundleWriterTest, RefusesOutOfOrderTimesAndBadImages) {
   ASSERT_TRUE(writer.ok());
   std::vector<OdometrySample> odo = {{Time::FromNs(10), 0.0},
                                      {Time::FromNs(5), 0.1}};
-  Status s = (*writer)->WriteOdometry(odo);
+  Status s = (*writer)->Write<streams::Odometry>(odo);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(s.context(), "odometry.csv");
   EXPECT_FALSE(
@@ -160,7 +164,7 @@ TEST(BundleReaderTest, ValidatesWithoutSpoolAndReportsMissingFile) {
   auto stats = ReadBundle(dir.path() / "s.tar", {}, null_sink, report);
   ASSERT_TRUE(stats.ok()) << report.ToString();
   EXPECT_TRUE(report.ok());
-  EXPECT_EQ(stats->frames, 2);
+  EXPECT_EQ(stats->Of<streams::Frames>().records, 2);
 
   ValidationReport missing;
   auto none = ReadBundle(dir.path() / "nope.tar", {}, null_sink, missing);

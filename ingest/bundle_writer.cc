@@ -3,20 +3,19 @@
 #include <archive.h>
 #include <archive_entry.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <random>
 #include <vector>
 
 #include "core/qr_landmark.h"
+#include "core/text.h"
 #include "ingest/internal/csv.h"
 #include "storage/sha256.h"
 
 namespace rfs::ingest {
 namespace {
-
-using internal::CsvEscape;
-using internal::FormatDouble;
 
 // A member being staged on disk, hashed as it is written.
 struct StagedMember {
@@ -38,19 +37,15 @@ struct StagedMember {
   }
 };
 
-// The fixed order of members after manifest.json.
-constexpr std::string_view kStreamOrder[] = {
-    kLandmarksMember,
-    kCommandsMember,
-    kOdometryMember,
-    kOdometryPoseMember,
-    kFramesMember,
-    kWifiMember,
-    kSonarMember,
-    kWheelEncodersMember,
-    kScansMember,
-    kGroundTruthMember,
-};
+// The fixed order of members after manifest.json: landmarks, then the
+// streams in the table's order; streams from outside the table follow in the
+// order they were first written.
+std::vector<std::string_view> MemberOrder() {
+  std::vector<std::string_view> order = {kLandmarksMember};
+  streams::BuiltinStreams::Visit(
+      [&order](auto stream) { order.push_back(decltype(stream)::kMember); });
+  return order;
+}
 
 bool LooksLikePng(std::string_view b) {
   return b.size() >= 8 &&
@@ -77,6 +72,7 @@ struct BundleWriter::Impl {
   Manifest manifest;
   BundleWriterOptions options;
   std::map<std::string, std::unique_ptr<StagedMember>, std::less<>> streams;
+  std::vector<std::string> stream_creation_order;
   std::vector<std::unique_ptr<StagedMember>>
       images;  // rgb, depth, rgb, depth, ...
   int64_t frames = 0;
@@ -111,17 +107,19 @@ struct BundleWriter::Impl {
       images.push_back(std::move(m));
     } else {
       streams[path] = std::move(m);
+      stream_creation_order.push_back(path);
     }
     return raw;
   }
 
-  // The stream's staged file, created with its header line on first use.
+  // The stream's staged file, created with its header line (ending in a line
+  // break) on first use.
   StatusOr<StagedMember*> Stream(std::string_view member,
                                  std::string_view header) {
     auto it = streams.find(member);
     if (it != streams.end()) return it->second.get();
     RFS_ASSIGN_OR_RETURN(StagedMember * m, NewMember(std::string(member)));
-    RFS_RETURN_IF_ERROR(m->Append(std::string(header) + "\n"));
+    RFS_RETURN_IF_ERROR(m->Append(header));
     return m;
   }
 
@@ -237,122 +235,16 @@ StatusOr<std::unique_ptr<BundleWriter>> BundleWriter::Create(
 
 int64_t BundleWriter::frame_count() const { return impl_->frames; }
 
-Status BundleWriter::WriteOdometry(std::span<const OdometrySample> samples) {
-  RFS_ASSIGN_OR_RETURN(StagedMember * m,
-                       impl_->Stream(kOdometryMember, kOdometryHeader));
-  std::string out;
-  for (const auto& s : samples) {
-    RFS_RETURN_IF_ERROR(impl_->CheckTime(m, s.t, /*strictly_increasing=*/true));
-    out += std::to_string(s.t.ns()) + "," + FormatDouble(s.distance_m) + "\n";
+Status BundleWriter::AppendRows(std::string_view member,
+                                std::string_view header,
+                                bool equal_times_allowed,
+                                std::span<const Time> times,
+                                std::string_view rows) {
+  RFS_ASSIGN_OR_RETURN(StagedMember * m, impl_->Stream(member, header));
+  for (const Time t : times) {
+    RFS_RETURN_IF_ERROR(impl_->CheckTime(m, t, !equal_times_allowed));
   }
-  return m->Append(out);
-}
-
-Status BundleWriter::WriteOdometryPoses(std::span<const OdometryPose> poses) {
-  RFS_ASSIGN_OR_RETURN(StagedMember * m,
-                       impl_->Stream(kOdometryPoseMember, kOdometryPoseHeader));
-  std::string out;
-  for (const auto& p : poses) {
-    RFS_RETURN_IF_ERROR(impl_->CheckTime(m, p.t, true));
-    out += std::to_string(p.t.ns()) + "," + FormatDouble(p.odom_T_base.x()) +
-           "," + FormatDouble(p.odom_T_base.y()) + "," +
-           FormatDouble(p.odom_T_base.theta()) + "\n";
-  }
-  return m->Append(out);
-}
-
-Status BundleWriter::WriteCommands(std::span<const MotorCommand> commands) {
-  RFS_ASSIGN_OR_RETURN(StagedMember * m,
-                       impl_->Stream(kCommandsMember, kCommandsHeader));
-  std::string out;
-  for (const auto& c : commands) {
-    RFS_RETURN_IF_ERROR(impl_->CheckTime(m, c.t, true));
-    out += std::to_string(c.t.ns()) + "," +
-           std::string(MotorCommandName(c.kind)) + "\n";
-  }
-  return m->Append(out);
-}
-
-Status BundleWriter::WriteWifiScans(std::span<const WifiScan> scans) {
-  RFS_ASSIGN_OR_RETURN(StagedMember * m,
-                       impl_->Stream(kWifiMember, kWifiHeader));
-  std::string out;
-  for (const auto& scan : scans) {
-    RFS_RETURN_IF_ERROR(impl_->CheckTime(m, scan.t, true));
-    for (const auto& r : scan.readings) {
-      out += std::to_string(scan.t.ns()) + "," + r.bssid.ToString() + "," +
-             CsvEscape(r.ssid) + "," + std::to_string(r.freq_mhz) + "," +
-             FormatDouble(r.rssi_dbm) + "," +
-             (r.noise_dbm ? FormatDouble(*r.noise_dbm) : std::string()) + "\n";
-    }
-  }
-  return m->Append(out);
-}
-
-Status BundleWriter::WriteSonar(std::span<const SonarReading> readings) {
-  RFS_ASSIGN_OR_RETURN(StagedMember * m,
-                       impl_->Stream(kSonarMember, kSonarHeader));
-  std::string out;
-  for (const auto& r : readings) {
-    RFS_RETURN_IF_ERROR(impl_->CheckTime(m, r.t, false));
-    out += std::to_string(r.t.ns()) + "," + std::to_string(r.sensor) + "," +
-           FormatDouble(r.range_m) + "\n";
-  }
-  return m->Append(out);
-}
-
-Status BundleWriter::WriteWheelEncoders(
-    std::span<const WheelEncoderSample> samples) {
-  RFS_ASSIGN_OR_RETURN(
-      StagedMember * m,
-      impl_->Stream(kWheelEncodersMember, kWheelEncodersHeader));
-  std::string out;
-  for (const auto& w : samples) {
-    RFS_RETURN_IF_ERROR(impl_->CheckTime(m, w.t, true));
-    out += std::to_string(w.t.ns()) + "," + std::to_string(w.left_ticks) + "," +
-           std::to_string(w.right_ticks) + "\n";
-  }
-  return m->Append(out);
-}
-
-Status BundleWriter::WriteScans(std::span<const Scan2d> scans) {
-  RFS_ASSIGN_OR_RETURN(StagedMember * m,
-                       impl_->Stream(kScansMember, kScansHeader));
-  std::string out;
-  for (const auto& s : scans) {
-    RFS_RETURN_IF_ERROR(impl_->CheckTime(m, s.t, true));
-    if (s.ranges_m.empty() ||
-        s.ranges_m.size() > static_cast<size_t>(kMaxScanBeams)) {
-      return InvalidArgumentError(
-          "a scan needs 1 to " + std::to_string(kMaxScanBeams) + " beams",
-          std::string(kScansMember));
-    }
-    out += std::to_string(s.t.ns()) + "," + FormatDouble(s.angle_min_rad) +
-           "," + FormatDouble(s.angle_increment_rad) + "," +
-           FormatDouble(s.max_range_m) + ",";
-    for (size_t i = 0; i < s.ranges_m.size(); ++i) {
-      if (i > 0) out += ' ';
-      out += internal::FormatFloat(s.ranges_m[i]);
-    }
-    out += '\n';
-  }
-  return m->Append(out);
-}
-
-Status BundleWriter::WriteGroundTruth(std::span<const GroundTruthPose> poses) {
-  RFS_ASSIGN_OR_RETURN(StagedMember * m,
-                       impl_->Stream(kGroundTruthMember, kGroundTruthHeader));
-  std::string out;
-  for (const auto& p : poses) {
-    RFS_RETURN_IF_ERROR(impl_->CheckTime(m, p.t, true));
-    const auto& t = p.reference_T_body.translation();
-    const auto& q = p.reference_T_body.rotation();
-    out += std::to_string(p.t.ns()) + "," + FormatDouble(t.x()) + "," +
-           FormatDouble(t.y()) + "," + FormatDouble(t.z()) + "," +
-           FormatDouble(q.x()) + "," + FormatDouble(q.y()) + "," +
-           FormatDouble(q.z()) + "," + FormatDouble(q.w()) + "\n";
-  }
-  return m->Append(out);
+  return m->Append(rows);
 }
 
 Status BundleWriter::WriteLandmarks(std::span<const LandmarkEntry> landmarks) {
@@ -391,8 +283,10 @@ Status BundleWriter::AddFrame(Time t,
   }
   if (!LooksLikePng(depth_png))
     return InvalidArgumentError("the depth image is not a PNG");
-  RFS_ASSIGN_OR_RETURN(StagedMember * frames,
-                       impl_->Stream(kFramesMember, kFramesHeader));
+  RFS_ASSIGN_OR_RETURN(
+      StagedMember * frames,
+      impl_->Stream(streams::Frames::kMember,
+                    internal::HeaderOf<streams::Frames>() + "\n"));
   RFS_RETURN_IF_ERROR(impl_->CheckTime(frames, t, true));
   const std::string name = FrameName(impl_->frames);
   const std::string rgb_path =
@@ -408,8 +302,9 @@ Status BundleWriter::AddFrame(Time t,
   std::fclose(depth_member->handle);
   depth_member->handle = nullptr;
   ++impl_->frames;
-  return frames->Append(std::to_string(t.ns()) + "," + rgb_path + "," +
-                        depth_path + "\n");
+  std::string row;
+  internal::FormatRow<streams::Frames>({t, rgb_path, depth_path}, row);
+  return frames->Append(row);
 }
 
 Status BundleWriter::AddFrameFiles(Time t,
@@ -444,9 +339,14 @@ StatusOr<Manifest> BundleWriter::Finish() {
   impl.finished = true;
   Manifest manifest = impl.manifest;
   std::vector<StagedMember*> order;
-  for (std::string_view name : kStreamOrder) {
+  const std::vector<std::string_view> known = MemberOrder();
+  for (std::string_view name : known) {
     auto it = impl.streams.find(name);
     if (it != impl.streams.end()) order.push_back(it->second.get());
+  }
+  for (const std::string& name : impl.stream_creation_order) {
+    if (std::find(known.begin(), known.end(), name) == known.end())
+      order.push_back(impl.streams.at(name).get());
   }
   for (auto& m : impl.images) order.push_back(m.get());
   for (StagedMember* m : order) {

@@ -6,10 +6,13 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "core/records.h"
 #include "core/status.h"
+#include "core/streams.h"
 #include "ingest/bundle_format.h"
+#include "ingest/internal/stream_rows.h"
 #include "ingest/manifest.h"
 
 namespace rfs::ingest {
@@ -40,16 +43,12 @@ class BundleWriter {
       const BundleWriterOptions& options = {});
   ~BundleWriter();
 
-  // Each call appends rows; times must not decrease across calls (the reader
-  // would refuse them).
-  Status WriteOdometry(std::span<const OdometrySample> samples);
-  Status WriteOdometryPoses(std::span<const OdometryPose> poses);
-  Status WriteCommands(std::span<const MotorCommand> commands);
-  Status WriteWifiScans(std::span<const WifiScan> scans);
-  Status WriteSonar(std::span<const SonarReading> readings);
-  Status WriteWheelEncoders(std::span<const WheelEncoderSample> samples);
-  Status WriteScans(std::span<const Scan2d> scans);
-  Status WriteGroundTruth(std::span<const GroundTruthPose> poses);
+  // Appends stream S's records (core/streams.h) as rows of its member.
+  // Times must not decrease across calls, nor repeat where the stream forbids
+  // it, and every row must pass the checks the reader applies: the writer
+  // refuses (kInvalidArgument naming member and field) what the reader would.
+  template <streams::Stream S>
+  Status Write(std::span<const typename S::Record> records);
   Status WriteLandmarks(std::span<const LandmarkEntry> landmarks);
 
   // Adds an RGB-D frame from encoded images: `rgb` is JPEG or PNG
@@ -73,9 +72,53 @@ class BundleWriter {
 
  private:
   struct Impl;
+  // Appends formatted rows to the member, created with `header` on first use;
+  // `times` are the records' times, checked against the previous call's.
+  Status AppendRows(std::string_view member,
+                    std::string_view header,
+                    bool equal_times_allowed,
+                    std::span<const Time> times,
+                    std::string_view rows);
   explicit BundleWriter(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
+
+template <streams::Stream S>
+Status BundleWriter::Write(std::span<const typename S::Record> records) {
+  std::string out;
+  std::vector<Time> times;
+  times.reserve(records.size());
+  auto add = [&](const typename S::Row& row) -> Status {
+    if (auto bad = internal::ValidateRow<S>(row)) {
+      return InvalidArgumentError(bad->message,
+                                  std::string(S::kMember) + ":" + bad->field);
+    }
+    internal::FormatRow<S>(row, out);
+    return Status::Ok();
+  };
+  for (const auto& r : records) {
+    times.push_back(r.t);
+    if constexpr (streams::GroupedStream<S>) {
+      typename S::Record seen{r.t, {}};
+      for (const auto& item : S::Items(r)) {
+        if (auto bad = S::CheckItem(seen, item)) {
+          return InvalidArgumentError(
+              bad->message, std::string(S::kMember) + ":" + bad->field);
+        }
+        S::Items(seen).push_back(item);
+        RFS_RETURN_IF_ERROR(add(S::ToRow(r.t, item)));
+      }
+    } else {
+      RFS_RETURN_IF_ERROR(add(S::ToRow(r)));
+    }
+  }
+  return AppendRows(
+      S::kMember,
+      internal::HeaderOf<S>() + "\n",
+      streams::EqualTimesAllowed<S>() && !streams::GroupedStream<S>,
+      times,
+      out);
+}
 
 }  // namespace rfs::ingest
 

@@ -1,9 +1,11 @@
 #include "ingest/ingest.h"
 
+#include <concepts>
 #include <optional>
 #include <vector>
 
 #include "core/qr_landmark.h"
+#include "core/streams.h"
 #include "storage/sha256.h"
 
 namespace rfs::ingest {
@@ -19,12 +21,70 @@ using storage::Transaction;
 // bundle need not be parsed to decide between a no-op and a conflict.
 constexpr std::string_view kAlreadyStored = "survey already stored";
 
+// Appends stream S's batches to the store under the survey being written.
+// Frames become the store's rows naming the frame store's objects.
+template <streams::Stream S>
+class StoreStream : public StreamSink<S> {
+ public:
+  StoreStream(SurveyStore& store, const int64_t& key, const Manifest& manifest)
+      : store_(store), key_(key), manifest_(manifest) {}
+
+  Status OnRecords(const RecordBatch<S>& batch) override {
+    if constexpr (std::same_as<S, streams::Frames>) {
+      RFS_ASSIGN_OR_RETURN(std::vector<StoredFrame> rows, ToStored(batch));
+      return store_.Append<S>(key_, rows);
+    } else {
+      return store_.Append<S>(key_, batch.records);
+    }
+  }
+
+ private:
+  StatusOr<std::vector<StoredFrame>> ToStored(
+      const RecordBatch<streams::Frames>& batch) const {
+    std::vector<StoredFrame> rows;
+    rows.reserve(batch.records.size());
+    for (size_t i = 0; i < batch.records.size(); ++i) {
+      const RgbdFrameRef& f = batch.records[i];
+      // The reader checked that both members are listed; their hashes are the
+      // store's keys.
+      const ManifestFile* rgb = manifest_.FindFile(f.rgb_ref);
+      const ManifestFile* depth = manifest_.FindFile(f.depth_ref);
+      if (rgb == nullptr || depth == nullptr)
+        return InternalError("frame member missing from the manifest");
+      rows.push_back({batch.first_index + static_cast<int64_t>(i),
+                      f.t,
+                      rgb->sha256,
+                      depth->sha256,
+                      f.rgb_ref,
+                      f.depth_ref});
+    }
+    return rows;
+  }
+
+  SurveyStore& store_;
+  const int64_t& key_;
+  const Manifest& manifest_;
+};
+
+template <typename List>
+class StoreStreams;
+template <streams::Stream... S>
+class StoreStreams<streams::StreamList<S...>> : public StoreStream<S>... {
+ public:
+  StoreStreams(SurveyStore& store, const int64_t& key, const Manifest& manifest)
+      : StoreStream<S>(store, key, manifest)... {}
+};
+
 // Writes a bundle's content into storage as the reader delivers it, inside one
 // transaction.
-class StorageSink final : public BundleSink {
+class StorageSink final : public BundleSink,
+                          public StoreStreams<streams::BuiltinStreams> {
  public:
   StorageSink(storage::Database& db, storage::FrameStore& frames)
-      : db_(db), store_(db), frames_(frames) {}
+      : StoreStreams(store_, key_, manifest_),
+        db_(db),
+        store_(db),
+        frames_(frames) {}
 
   ~StorageSink() override {
     if (!committed_) {
@@ -58,51 +118,6 @@ class StorageSink final : public BundleSink {
     }
     return store_.AppendLandmarks(key_, rows);
   }
-  Status OnCommands(std::span<const MotorCommand> c) override {
-    return store_.AppendCommands(key_, c);
-  }
-  Status OnOdometry(std::span<const OdometrySample> s) override {
-    return store_.AppendOdometry(key_, s);
-  }
-  Status OnOdometryPoses(std::span<const OdometryPose> p) override {
-    return store_.AppendOdometryPoses(key_, p);
-  }
-  Status OnFrames(int64_t first_index,
-                  std::span<const RgbdFrameRef> f) override {
-    std::vector<StoredFrame> rows;
-    rows.reserve(f.size());
-    for (size_t i = 0; i < f.size(); ++i) {
-      // The reader checked that both members are listed; their hashes are the
-      // store's keys.
-      const ManifestFile* rgb = manifest_.FindFile(f[i].rgb_ref);
-      const ManifestFile* depth = manifest_.FindFile(f[i].depth_ref);
-      if (rgb == nullptr || depth == nullptr) {
-        return InternalError("frame member missing from the manifest");
-      }
-      rows.push_back({first_index + static_cast<int64_t>(i),
-                      f[i].t,
-                      rgb->sha256,
-                      depth->sha256,
-                      f[i].rgb_ref,
-                      f[i].depth_ref});
-    }
-    return store_.AppendFrames(key_, rows);
-  }
-  Status OnWifiScans(std::span<const WifiScan> s) override {
-    return store_.AppendWifiScans(key_, s);
-  }
-  Status OnSonar(std::span<const SonarReading> r) override {
-    return store_.AppendSonar(key_, r);
-  }
-  Status OnWheelEncoders(std::span<const WheelEncoderSample> w) override {
-    return store_.AppendWheelEncoders(key_, w);
-  }
-  Status OnScans(std::span<const Scan2d> s) override {
-    return store_.AppendScans(key_, s);
-  }
-  Status OnGroundTruth(std::span<const GroundTruthPose> p) override {
-    return store_.AppendGroundTruth(key_, p);
-  }
   Status OnBlob(const std::string& member,
                 const std::string& sha256,
                 uint64_t /*size_bytes*/,
@@ -127,14 +142,15 @@ class StorageSink final : public BundleSink {
     r.start_time = manifest_.start_time;
     r.end_time = stats.last_time.value_or(manifest_.start_time);
     r.duration_s = stats.duration_s();
-    r.frame_count = stats.frames;
-    r.odometry_count = stats.odometry_samples + stats.odometry_poses;
-    r.wifi_scan_count = stats.wifi_scans;
-    r.distinct_bssids = stats.distinct_bssids;
+    r.frame_count = stats.Of<streams::Frames>().records;
+    r.odometry_count = stats.Of<streams::Odometry>().records +
+                       stats.Of<streams::OdometryPoses>().records;
+    r.wifi_scan_count = stats.Of<streams::Wifi>().records;
+    r.distinct_bssids = stats.Of<streams::Wifi>().distinct;
     r.landmark_count = stats.landmarks;
-    r.scan_count = stats.scans;
+    r.scan_count = stats.Of<streams::Scans>().records;
     r.distance_m = stats.distance_m;
-    r.has_groundtruth = stats.groundtruth_poses > 0;
+    r.has_groundtruth = stats.Of<streams::GroundTruth>().records > 0;
     r.bundle_bytes = static_cast<int64_t>(stats.bundle_bytes);
     r.ingested_at = now;
     RFS_RETURN_IF_ERROR(store_.UpdateSurvey(key_, r));

@@ -97,31 +97,36 @@ TEST_F(IngestTest, StoresEveryStreamLosslessly) {
   EXPECT_EQ(**found, r);
   const SurveyId id = r.id;
   storage::TimeRange all;
-  EXPECT_EQ((All<OdometrySample>(
-                [&](auto fn) { return store.ForEachOdometry(id, all, fn); })),
+  EXPECT_EQ((All<OdometrySample>([&](auto fn) {
+              return store.ForEach<streams::Odometry>(id, all, fn);
+            })),
             s.odometry);
-  EXPECT_EQ((All<MotorCommand>(
-                [&](auto fn) { return store.ForEachCommand(id, all, fn); })),
+  EXPECT_EQ((All<MotorCommand>([&](auto fn) {
+              return store.ForEach<streams::Commands>(id, all, fn);
+            })),
             s.commands);
-  EXPECT_EQ((All<WifiScan>(
-                [&](auto fn) { return store.ForEachWifiScan(id, all, fn); })),
+  EXPECT_EQ((All<WifiScan>([&](auto fn) {
+              return store.ForEach<streams::Wifi>(id, all, fn);
+            })),
             s.wifi_scans);
-  EXPECT_EQ((All<SonarReading>(
-                [&](auto fn) { return store.ForEachSonar(id, all, fn); })),
+  EXPECT_EQ((All<SonarReading>([&](auto fn) {
+              return store.ForEach<streams::Sonar>(id, all, fn);
+            })),
             s.sonar);
-  EXPECT_EQ(
-      (All<Scan2d>([&](auto fn) { return store.ForEachScan(id, all, fn); })),
-      s.scans);
+  EXPECT_EQ((All<Scan2d>([&](auto fn) {
+              return store.ForEach<streams::Scans>(id, all, fn);
+            })),
+            s.scans);
   EXPECT_EQ((All<WheelEncoderSample>([&](auto fn) {
-              return store.ForEachWheelEncoder(id, all, fn);
+              return store.ForEach<streams::WheelEncoders>(id, all, fn);
             })),
             s.wheel_encoders);
   EXPECT_EQ((All<GroundTruthPose>([&](auto fn) {
-              return store.ForEachGroundTruth(id, all, fn);
+              return store.ForEach<streams::GroundTruth>(id, all, fn);
             })).size(),
             s.groundtruth.size());
   const auto frames = All<storage::StoredFrame>(
-      [&](auto fn) { return store.ForEachFrame(id, all, fn); });
+      [&](auto fn) { return store.ForEach<streams::Frames>(id, all, fn); });
   ASSERT_EQ(frames.size(), 6u);
   for (size_t i = 0; i < frames.size(); ++i) {
     EXPECT_EQ(frames[i].t, s.frames[i].t);

@@ -527,11 +527,11 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
     }
     RFS_RETURN_IF_ERROR(writer->WriteLandmarks(landmarks));
     s.landmarks = static_cast<int>(landmarks.size());
-    RFS_RETURN_IF_ERROR(writer->WriteCommands(drive.commands));
-    RFS_RETURN_IF_ERROR(writer->WriteOdometry(drive.odometry));
+    RFS_RETURN_IF_ERROR(writer->Write<streams::Commands>(drive.commands));
+    RFS_RETURN_IF_ERROR(writer->Write<streams::Odometry>(drive.odometry));
   }
-  RFS_RETURN_IF_ERROR(writer->WriteWifiScans(scans));
-  RFS_RETURN_IF_ERROR(writer->WriteGroundTruth(groundtruth));
+  RFS_RETURN_IF_ERROR(writer->Write<streams::Wifi>(scans));
+  RFS_RETURN_IF_ERROR(writer->Write<streams::GroundTruth>(groundtruth));
 
   if (robot) {
     std::vector<Time> times;

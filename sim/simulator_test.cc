@@ -95,19 +95,19 @@ TEST(SimulatorTest, WritesAValidRobotBundle) {
   ASSERT_EQ(back->sink.landmarks.size(), 4u);
   EXPECT_EQ(back->sink.landmarks[0].text, "i001 x16 y1.2 t-180");
   EXPECT_EQ(back->sink.landmarks[0].size_m, 0.4);
-  EXPECT_EQ(back->sink.frames.size(), 13u);
-  EXPECT_EQ(back->sink.groundtruth.size(), 6u * 20 + 1);
-  EXPECT_EQ(back->sink.odometry.size(), 6u * 20 + 1);
-  EXPECT_FALSE(back->sink.commands.empty());
-  EXPECT_EQ(back->sink.wifi_scans.size(), 6u);
-  for (const WifiScan& scan : back->sink.wifi_scans) {
+  EXPECT_EQ(back->sink.Of<streams::Frames>().size(), 13u);
+  EXPECT_EQ(back->sink.Of<streams::GroundTruth>().size(), 6u * 20 + 1);
+  EXPECT_EQ(back->sink.Of<streams::Odometry>().size(), 6u * 20 + 1);
+  EXPECT_FALSE(back->sink.Of<streams::Commands>().empty());
+  EXPECT_EQ(back->sink.Of<streams::Wifi>().size(), 6u);
+  for (const WifiScan& scan : back->sink.Of<streams::Wifi>()) {
     for (const WifiReading& r : scan.readings) {
       ASSERT_TRUE(r.noise_dbm.has_value());
       EXPECT_GT(r.rssi_dbm - *r.noise_dbm, 0);  // Positive SNR.
     }
   }
   // Ground truth is the base's pose in the building frame.
-  const GroundTruthPose& g0 = back->sink.groundtruth.front();
+  const GroundTruthPose& g0 = back->sink.Of<streams::GroundTruth>().front();
   EXPECT_NEAR(
       (g0.reference_T_body.translation() - Eigen::Vector3d(4, 1.2, 0)).norm(),
       0,
@@ -165,16 +165,16 @@ TEST(SimulatorTest, NextDayWalkHasOnlyWifiAndGroundTruth) {
   EXPECT_EQ(result->summary.frames, 0);
   auto back = Read(dir.path() / "walk.tar", dir);
   EXPECT_TRUE(back->report.ok()) << back->report.ToString();
-  EXPECT_TRUE(back->sink.frames.empty());
-  EXPECT_TRUE(back->sink.odometry.empty());
-  EXPECT_TRUE(back->sink.commands.empty());
+  EXPECT_TRUE(back->sink.Of<streams::Frames>().empty());
+  EXPECT_TRUE(back->sink.Of<streams::Odometry>().empty());
+  EXPECT_TRUE(back->sink.Of<streams::Commands>().empty());
   EXPECT_FALSE(back->sink.manifest.rgbd.has_value());
-  EXPECT_EQ(back->sink.wifi_scans.size(), 240u);
-  EXPECT_EQ(back->sink.groundtruth.size(), 240u * 20 + 1);
+  EXPECT_EQ(back->sink.Of<streams::Wifi>().size(), 240u);
+  EXPECT_EQ(back->sink.Of<streams::GroundTruth>().size(), 240u * 20 + 1);
   EXPECT_EQ(back->sink.manifest.start_time,
             o.start_time + Duration::FromSeconds(86400));
   // Walking speed while moving, with pauses.
-  const auto& gt = back->sink.groundtruth;
+  const auto& gt = back->sink.Of<streams::GroundTruth>();
   double moving_s = 0, paused_s = 0, walked = 0;
   for (size_t i = 1; i < gt.size(); ++i) {
     const double d = (gt[i].reference_T_body.translation() -
@@ -209,7 +209,7 @@ TEST(SimulatorTest, ApChangesReachTheScans) {
             std::string::npos);
   EXPECT_EQ(off->access_points.size(), 21u);
   auto back = Read(dir.path() / "off.tar", dir);
-  for (const WifiScan& scan : back->sink.wifi_scans)
+  for (const WifiScan& scan : back->sink.Of<streams::Wifi>())
     for (const WifiReading& r : scan.readings)
       EXPECT_NE(r.bssid, *off->summary.changed_bssid);
 
@@ -270,7 +270,7 @@ TEST(SimulatorTest, WifiResidualsOverARunMatchTheModel) {
   auto back = Read(dir.path() / "w.tar", dir);
   double s = 0, s2 = 0;
   int n = 0;
-  for (const WifiScan& scan : back->sink.wifi_scans) {
+  for (const WifiScan& scan : back->sink.Of<streams::Wifi>()) {
     const Rigid2d pose = InterpolatePose(result->truth, scan.t);
     const Eigen::Vector3d rx(pose.x(), pose.y(), o.walk.laptop_height_m);
     for (const WifiReading& r : scan.readings) {

@@ -8,6 +8,7 @@ rfs_add_module(storage
     run_store.cc
     schema.cc
     sha256.cc
+    stream_tables.cc
     survey_store.cc
     token_store.cc
     upload_store.cc

@@ -222,7 +222,7 @@ class Database {
 // kFailedPrecondition while the connection already has one open.
 //
 //   RFS_ASSIGN_OR_RETURN(auto tx, Transaction::Begin(db));
-//   RFS_RETURN_IF_ERROR(store.AppendOdometry(key, samples));
+//   RFS_RETURN_IF_ERROR(store.Append<streams::Odometry>(key, samples));
 //   return tx.Commit();
 class Transaction {
  public:

@@ -2,6 +2,9 @@
 
 #include <string>
 
+#include "core/streams.h"
+#include "storage/stream_tables.h"
+
 namespace rfs::storage {
 namespace {
 
@@ -340,7 +343,10 @@ StatusOr<int> SchemaVersion(Database& db) {
   return static_cast<int>(version);
 }
 
-Status Migrate(Database& db) { return Migrate(db, SchemaMigrations()); }
+Status Migrate(Database& db) {
+  RFS_RETURN_IF_ERROR(Migrate(db, SchemaMigrations()));
+  return CreateMissingStreamTables<streams::BuiltinStreams>(db);
+}
 
 namespace {
 

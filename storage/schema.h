@@ -29,7 +29,9 @@ int LatestSchemaVersion();
 // PRAGMA user_version of the database (0 for a new file).
 StatusOr<int> SchemaVersion(Database& db);
 
-// Applies the built-in steps the database has not had yet. Database::Open
+// Applies the built-in steps the database has not had yet, then creates the
+// tables of any stream of the stream table (core/streams.h) that the steps
+// did not make (a stream added after them needs no step). Database::Open
 // calls this; there is no need to call it again.
 Status Migrate(Database& db);
 

@@ -181,10 +181,10 @@ TEST_F(SurveyStoreTest, RollbackLeavesNothingBehind) {
     auto key = store().InsertSurvey(MakeRecord(id_.value()));
     ASSERT_TRUE(key.ok()) << key.status();
     const std::vector<OdometrySample> odometry = {{T(1), 0.5}, {T(2), 1.0}};
-    ASSERT_TRUE(store().AppendOdometry(*key, odometry).ok());
+    ASSERT_TRUE(store().Append<streams::Odometry>(*key, odometry).ok());
     const std::vector<WifiScan> wifi = {
         {T(1), {{Bssid(1), "net", 2412, -50, std::nullopt}}}};
-    ASSERT_TRUE(store().AppendWifiScans(*key, wifi).ok());
+    ASSERT_TRUE(store().Append<streams::Wifi>(*key, wifi).ok());
     // Destroyed without Commit.
   }
   auto found = store().Find(id_);
@@ -199,25 +199,25 @@ TEST_F(SurveyStoreTest, RollbackLeavesNothingBehind) {
 TEST_F(SurveyStoreTest, WritersNeedATransactionAndAnExistingSurvey) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   const std::vector<OdometrySample> odometry = {{T(1), 0.5}};
-  EXPECT_EQ(store().AppendOdometry(key, odometry).code(),
+  EXPECT_EQ(store().Append<streams::Odometry>(key, odometry).code(),
             StatusCode::kFailedPrecondition);
 
   auto tx = Transaction::Begin(*db_);
   ASSERT_TRUE(tx.ok());
-  const Status fk = store().AppendOdometry(key + 100, odometry);
+  const Status fk = store().Append<streams::Odometry>(key + 100, odometry);
   EXPECT_EQ(fk.code(), StatusCode::kFailedPrecondition) << fk;
   EXPECT_THAT(fk.message(), HasSubstr("FOREIGN KEY"));
   EXPECT_EQ(fk.context(), "odometry[0]");
 
   const std::vector<OdometrySample> nan = {{T(1), 0.5}, {T(2), std::nan("")}};
-  const Status s = store().AppendOdometry(key, nan);
+  const Status s = store().Append<streams::Odometry>(key, nan);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s;
   EXPECT_EQ(s.context(), "odometry[1]");
 
   const std::vector<StoredFrame> frames = {
       {0, T(1), "r0", "d0", "rgb/0.jpg", "depth/0.png"},
       {0, T(2), "r1", "d1", "rgb/1.jpg", "depth/1.png"}};
-  EXPECT_EQ(store().AppendFrames(key, frames).code(),
+  EXPECT_EQ(store().Append<streams::Frames>(key, frames).code(),
             StatusCode::kAlreadyExists);
   const std::vector<StoredLandmark> landmarks = {
       {LandmarkId(1), "i001 x0 y0 t0", 0, 0, 0, std::nullopt},
@@ -226,7 +226,7 @@ TEST_F(SurveyStoreTest, WritersNeedATransactionAndAnExistingSurvey) {
             StatusCode::kAlreadyExists);
   const std::vector<WifiScan> wide_bssid = {
       {T(1), {{Bssid(0xffff'ffff'ffffULL), "max", 5180, -40, -95.0}}}};
-  EXPECT_TRUE(store().AppendWifiScans(key, wide_bssid).ok());
+  EXPECT_TRUE(store().Append<streams::Wifi>(key, wide_bssid).ok());
 }
 
 TEST_F(SurveyStoreTest, EveryStreamRoundTripsExactly) {
@@ -293,24 +293,24 @@ TEST_F(SurveyStoreTest, EveryStreamRoundTripsExactly) {
        std::nullopt}};
 
   Write([&]() -> Status {
-    RFS_RETURN_IF_ERROR(store().AppendOdometry(key, odometry));
-    RFS_RETURN_IF_ERROR(store().AppendOdometryPoses(key, poses));
-    RFS_RETURN_IF_ERROR(store().AppendWheelEncoders(key, wheels));
-    RFS_RETURN_IF_ERROR(store().AppendCommands(key, commands));
-    RFS_RETURN_IF_ERROR(store().AppendFrames(key, frames));
-    RFS_RETURN_IF_ERROR(store().AppendWifiScans(key, wifi));
-    RFS_RETURN_IF_ERROR(store().AppendSonar(key, sonar));
-    RFS_RETURN_IF_ERROR(store().AppendScans(key, scans));
-    RFS_RETURN_IF_ERROR(store().AppendGroundTruth(key, groundtruth));
+    RFS_RETURN_IF_ERROR(store().Append<streams::Odometry>(key, odometry));
+    RFS_RETURN_IF_ERROR(store().Append<streams::OdometryPoses>(key, poses));
+    RFS_RETURN_IF_ERROR(store().Append<streams::WheelEncoders>(key, wheels));
+    RFS_RETURN_IF_ERROR(store().Append<streams::Commands>(key, commands));
+    RFS_RETURN_IF_ERROR(store().Append<streams::Frames>(key, frames));
+    RFS_RETURN_IF_ERROR(store().Append<streams::Wifi>(key, wifi));
+    RFS_RETURN_IF_ERROR(store().Append<streams::Sonar>(key, sonar));
+    RFS_RETURN_IF_ERROR(store().Append<streams::Scans>(key, scans));
+    RFS_RETURN_IF_ERROR(store().Append<streams::GroundTruth>(key, groundtruth));
     return store().AppendLandmarks(key, landmarks);
   });
 
   Collector<OdometrySample> o;
-  ASSERT_TRUE(store().ForEachOdometry(id_, {}, o.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::Odometry>(id_, {}, o.fn()).ok());
   EXPECT_EQ(o.records, odometry);
 
   Collector<OdometryPose> p;
-  ASSERT_TRUE(store().ForEachOdometryPose(id_, {}, p.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::OdometryPoses>(id_, {}, p.fn()).ok());
   ASSERT_EQ(p.records.size(), poses.size());
   for (size_t i = 0; i < poses.size(); ++i) {
     EXPECT_EQ(p.records[i].t, poses[i].t);
@@ -320,33 +320,33 @@ TEST_F(SurveyStoreTest, EveryStreamRoundTripsExactly) {
   }
 
   Collector<WheelEncoderSample> we;
-  ASSERT_TRUE(store().ForEachWheelEncoder(id_, {}, we.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::WheelEncoders>(id_, {}, we.fn()).ok());
   EXPECT_EQ(we.records, wheels);
 
   Collector<MotorCommand> c;
-  ASSERT_TRUE(store().ForEachCommand(id_, {}, c.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::Commands>(id_, {}, c.fn()).ok());
   EXPECT_EQ(c.records, commands);
 
   Collector<StoredFrame> f;
-  ASSERT_TRUE(store().ForEachFrame(id_, {}, f.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::Frames>(id_, {}, f.fn()).ok());
   EXPECT_EQ(f.records, frames);
 
   Collector<WifiScan> w;
-  ASSERT_TRUE(store().ForEachWifiScan(id_, {}, w.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::Wifi>(id_, {}, w.fn()).ok());
   EXPECT_EQ(w.records, wifi);
 
   Collector<SonarReading> s;
-  ASSERT_TRUE(store().ForEachSonar(id_, {}, s.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::Sonar>(id_, {}, s.fn()).ok());
   EXPECT_EQ(s.records, sonar);
 
   Collector<Scan2d> sc;
-  ASSERT_TRUE(store().ForEachScan(id_, {}, sc.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::Scans>(id_, {}, sc.fn()).ok());
   EXPECT_EQ(sc.records, scans);
   ASSERT_EQ(sc.records.size(), 2u);
   EXPECT_TRUE(std::signbit(sc.records[0].ranges_m[3])) << "-0.0f kept";
 
   Collector<GroundTruthPose> g;
-  ASSERT_TRUE(store().ForEachGroundTruth(id_, {}, g.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::GroundTruth>(id_, {}, g.fn()).ok());
   ASSERT_EQ(g.records.size(), groundtruth.size());
   for (size_t i = 0; i < groundtruth.size(); ++i) {
     EXPECT_EQ(g.records[i].t, groundtruth[i].t);
@@ -363,17 +363,17 @@ TEST_F(SurveyStoreTest, EveryStreamRoundTripsExactly) {
   auto counts = store().CountStreams(key);
   ASSERT_TRUE(counts.ok()) << counts.status();
   StreamCounts expected;
-  expected.odometry = 4;
-  expected.odometry_poses = 3;
-  expected.wheel_encoders = 3;
-  expected.commands = 5;
-  expected.frames = 2;
-  expected.wifi_scans = 3;
-  expected.wifi_readings = 4;
-  expected.distinct_bssids = 3;
-  expected.sonar = 3;
-  expected.scans = 2;
-  expected.groundtruth = 3;
+  expected.rows = {{"odometry", 4},
+                   {"odometry_poses", 3},
+                   {"wheel_encoders", 3},
+                   {"commands", 5},
+                   {"frames", 2},
+                   {"wifi_scans", 3},
+                   {"wifi_readings", 4},
+                   {"distinct_bssids", 3},
+                   {"sonar", 3},
+                   {"scans", 2},
+                   {"groundtruth", 3}};
   expected.landmarks = 2;
   EXPECT_EQ(*counts, expected);
   EXPECT_EQ(store().CountStreams(key + 1).status().code(),
@@ -384,9 +384,9 @@ TEST_F(SurveyStoreTest, NanRangesSurviveBitForBit) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const std::vector<Scan2d> scans = {{T(1), 0, 0.1, 4, {nan, 1.0f}}};
-  Write([&] { return store().AppendScans(key, scans); });
+  Write([&] { return store().Append<streams::Scans>(key, scans); });
   Collector<Scan2d> sc;
-  ASSERT_TRUE(store().ForEachScan(id_, {}, sc.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::Scans>(id_, {}, sc.fn()).ok());
   ASSERT_EQ(sc.records.size(), 1u);
   ASSERT_EQ(sc.records[0].ranges_m.size(), 2u);
   EXPECT_EQ(std::memcmp(sc.records[0].ranges_m.data(),
@@ -407,9 +407,9 @@ TEST_F(SurveyStoreTest, GeneralQuaternionsComeBackToTheLastBit) {
                  Eigen::Quaterniond(
                      normal(rng), normal(rng), normal(rng), normal(rng)))});
   }
-  Write([&] { return store().AppendGroundTruth(key, poses); });
+  Write([&] { return store().Append<streams::GroundTruth>(key, poses); });
   Collector<GroundTruthPose> g;
-  ASSERT_TRUE(store().ForEachGroundTruth(id_, {}, g.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::GroundTruth>(id_, {}, g.fn()).ok());
   ASSERT_EQ(g.records.size(), poses.size());
   for (size_t i = 0; i < poses.size(); ++i) {
     EXPECT_EQ(g.records[i].reference_T_body.translation(),
@@ -433,32 +433,36 @@ TEST_F(SurveyStoreTest, TimeRangeIsInclusiveAtBothEnds) {
     frames.push_back({i, T(i * 10), "r", "d", "rgb", "depth"});
   }
   Write([&]() -> Status {
-    RFS_RETURN_IF_ERROR(store().AppendOdometry(key, odometry));
-    RFS_RETURN_IF_ERROR(store().AppendFrames(key, frames));
-    return store().AppendWifiScans(key, wifi);
+    RFS_RETURN_IF_ERROR(store().Append<streams::Odometry>(key, odometry));
+    RFS_RETURN_IF_ERROR(store().Append<streams::Frames>(key, frames));
+    return store().Append<streams::Wifi>(key, wifi);
   });
 
   Collector<OdometrySample> o;
-  ASSERT_TRUE(store().ForEachOdometry(id_, {T(20), T(50)}, o.fn()).ok());
+  ASSERT_TRUE(
+      store().ForEach<streams::Odometry>(id_, {T(20), T(50)}, o.fn()).ok());
   EXPECT_EQ(
       o.records,
       std::vector<OdometrySample>(odometry.begin() + 2, odometry.begin() + 6));
   Collector<WifiScan> w;
-  ASSERT_TRUE(store().ForEachWifiScan(id_, {T(21), T(39)}, w.fn()).ok());
+  ASSERT_TRUE(store().ForEach<streams::Wifi>(id_, {T(21), T(39)}, w.fn()).ok());
   EXPECT_EQ(w.records, std::vector<WifiScan>({wifi[3]}));
   Collector<StoredFrame> f;
-  ASSERT_TRUE(store().ForEachFrame(id_, {T(90), T(90)}, f.fn()).ok());
+  ASSERT_TRUE(
+      store().ForEach<streams::Frames>(id_, {T(90), T(90)}, f.fn()).ok());
   EXPECT_EQ(f.records, std::vector<StoredFrame>({frames[9]}));
   Collector<OdometrySample> none;
-  ASSERT_TRUE(store().ForEachOdometry(id_, {T(91), T(99)}, none.fn()).ok());
+  ASSERT_TRUE(
+      store().ForEach<streams::Odometry>(id_, {T(91), T(99)}, none.fn()).ok());
   EXPECT_TRUE(none.records.empty());
   EXPECT_TRUE(none.batch_sizes.empty()) << "no call for an empty result";
 
-  EXPECT_EQ(store().ForEachOdometry(id_, {T(5), T(4)}, o.fn()).code(),
+  EXPECT_EQ(
+      store().ForEach<streams::Odometry>(id_, {T(5), T(4)}, o.fn()).code(),
+      StatusCode::kInvalidArgument);
+  EXPECT_EQ(store().ForEach<streams::Odometry>(id_, {}, o.fn(), 0).code(),
             StatusCode::kInvalidArgument);
-  EXPECT_EQ(store().ForEachOdometry(id_, {}, o.fn(), 0).code(),
-            StatusCode::kInvalidArgument);
-  EXPECT_EQ(store().ForEachOdometry(id_, {}, nullptr).code(),
+  EXPECT_EQ(store().ForEach<streams::Odometry>(id_, {}, nullptr).code(),
             StatusCode::kInvalidArgument);
 }
 
@@ -467,19 +471,19 @@ TEST_F(SurveyStoreTest, BatchesAreBoundedAndCoverEveryRowOnce) {
   std::vector<OdometrySample> odometry;
   // Equal times keep insertion order.
   for (int i = 0; i < 10; ++i) odometry.push_back({T(i / 2), 1.0 * i});
-  Write([&] { return store().AppendOdometry(key, odometry); });
+  Write([&] { return store().Append<streams::Odometry>(key, odometry); });
 
   Collector<OdometrySample> three;
-  ASSERT_TRUE(store().ForEachOdometry(id_, {}, three.fn(), 3).ok());
+  ASSERT_TRUE(store().ForEach<streams::Odometry>(id_, {}, three.fn(), 3).ok());
   EXPECT_THAT(three.batch_sizes, ElementsAre(3, 3, 3, 1));
   EXPECT_EQ(three.records, odometry);
   Collector<OdometrySample> five;
-  ASSERT_TRUE(store().ForEachOdometry(id_, {}, five.fn(), 5).ok());
+  ASSERT_TRUE(store().ForEach<streams::Odometry>(id_, {}, five.fn(), 5).ok());
   EXPECT_THAT(five.batch_sizes, ElementsAre(5, 5));
   EXPECT_EQ(five.records, odometry);
   Collector<OdometrySample> huge;
   ASSERT_TRUE(store()
-                  .ForEachOdometry(
+                  .ForEach<streams::Odometry>(
                       id_, {}, huge.fn(), std::numeric_limits<size_t>::max())
                   .ok());
   EXPECT_THAT(huge.batch_sizes, ElementsAre(10));
@@ -502,10 +506,10 @@ TEST_F(SurveyStoreTest, WifiScansAreNeverSplitAcrossBatches) {
     }
     wifi.push_back(scan);
   }
-  Write([&] { return store().AppendWifiScans(key, wifi); });
+  Write([&] { return store().Append<streams::Wifi>(key, wifi); });
   for (size_t batch : {1u, 2u, 3u, 7u, 8u}) {
     Collector<WifiScan> w;
-    ASSERT_TRUE(store().ForEachWifiScan(id_, {}, w.fn(), batch).ok());
+    ASSERT_TRUE(store().ForEach<streams::Wifi>(id_, {}, w.fn(), batch).ok());
     EXPECT_EQ(w.records, wifi) << "batch " << batch;
     for (size_t b = 0; b + 1 < w.batch_sizes.size(); ++b)
       EXPECT_EQ(w.batch_sizes[b], batch);
@@ -517,9 +521,9 @@ TEST_F(SurveyStoreTest, CallbackErrorStopsTheIteration) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   std::vector<SonarReading> sonar;
   for (int i = 0; i < 20; ++i) sonar.push_back({T(i), i % 4, 1.0 + i});
-  Write([&] { return store().AppendSonar(key, sonar); });
+  Write([&] { return store().Append<streams::Sonar>(key, sonar); });
   int calls = 0;
-  const Status s = store().ForEachSonar(
+  const Status s = store().ForEach<streams::Sonar>(
       id_,
       {},
       [&](std::span<const SonarReading>) {
@@ -534,31 +538,32 @@ TEST_F(SurveyStoreTest, CallbackErrorStopsTheIteration) {
 TEST_F(SurveyStoreTest, UnknownSurveyIsNotFoundForEveryReader) {
   const SurveyId unknown("ghost");
   Collector<OdometrySample> o;
-  EXPECT_EQ(store().ForEachOdometry(unknown, {}, o.fn()).code(),
+  EXPECT_EQ(store().ForEach<streams::Odometry>(unknown, {}, o.fn()).code(),
             StatusCode::kNotFound);
   Collector<OdometryPose> p;
-  EXPECT_EQ(store().ForEachOdometryPose(unknown, {}, p.fn()).code(),
+  EXPECT_EQ(store().ForEach<streams::OdometryPoses>(unknown, {}, p.fn()).code(),
             StatusCode::kNotFound);
   Collector<WheelEncoderSample> we;
-  EXPECT_EQ(store().ForEachWheelEncoder(unknown, {}, we.fn()).code(),
-            StatusCode::kNotFound);
+  EXPECT_EQ(
+      store().ForEach<streams::WheelEncoders>(unknown, {}, we.fn()).code(),
+      StatusCode::kNotFound);
   Collector<MotorCommand> c;
-  EXPECT_EQ(store().ForEachCommand(unknown, {}, c.fn()).code(),
+  EXPECT_EQ(store().ForEach<streams::Commands>(unknown, {}, c.fn()).code(),
             StatusCode::kNotFound);
   Collector<StoredFrame> f;
-  EXPECT_EQ(store().ForEachFrame(unknown, {}, f.fn()).code(),
+  EXPECT_EQ(store().ForEach<streams::Frames>(unknown, {}, f.fn()).code(),
             StatusCode::kNotFound);
   Collector<WifiScan> w;
-  EXPECT_EQ(store().ForEachWifiScan(unknown, {}, w.fn()).code(),
+  EXPECT_EQ(store().ForEach<streams::Wifi>(unknown, {}, w.fn()).code(),
             StatusCode::kNotFound);
   Collector<SonarReading> s;
-  EXPECT_EQ(store().ForEachSonar(unknown, {}, s.fn()).code(),
+  EXPECT_EQ(store().ForEach<streams::Sonar>(unknown, {}, s.fn()).code(),
             StatusCode::kNotFound);
   Collector<Scan2d> sc;
-  EXPECT_EQ(store().ForEachScan(unknown, {}, sc.fn()).code(),
+  EXPECT_EQ(store().ForEach<streams::Scans>(unknown, {}, sc.fn()).code(),
             StatusCode::kNotFound);
   Collector<GroundTruthPose> g;
-  EXPECT_EQ(store().ForEachGroundTruth(unknown, {}, g.fn()).code(),
+  EXPECT_EQ(store().ForEach<streams::GroundTruth>(unknown, {}, g.fn()).code(),
             StatusCode::kNotFound);
   EXPECT_EQ(store().Landmarks(unknown).status().code(), StatusCode::kNotFound);
   EXPECT_EQ(store().Delete(unknown).code(), StatusCode::kNotFound);
@@ -576,15 +581,16 @@ TEST_F(SurveyStoreTest, SurveysAreIsolatedAndDeleteCascades) {
   const std::vector<Scan2d> scans = {{T(1), 0, 1, 2, {1.0f}}};
   Write([&]() -> Status {
     for (int64_t key : {a, b}) {
-      RFS_RETURN_IF_ERROR(store().AppendWifiScans(key, wifi));
+      RFS_RETURN_IF_ERROR(store().Append<streams::Wifi>(key, wifi));
       RFS_RETURN_IF_ERROR(store().AppendLandmarks(key, landmarks));
-      RFS_RETURN_IF_ERROR(store().AppendScans(key, scans));
+      RFS_RETURN_IF_ERROR(store().Append<streams::Scans>(key, scans));
     }
-    RFS_RETURN_IF_ERROR(store().AppendOdometry(a, odo_a));
-    return store().AppendOdometry(b, odo_b);
+    RFS_RETURN_IF_ERROR(store().Append<streams::Odometry>(a, odo_a));
+    return store().Append<streams::Odometry>(b, odo_b);
   });
   Collector<OdometrySample> o;
-  ASSERT_TRUE(store().ForEachOdometry(SurveyId("b"), {}, o.fn()).ok());
+  ASSERT_TRUE(
+      store().ForEach<streams::Odometry>(SurveyId("b"), {}, o.fn()).ok());
   EXPECT_EQ(o.records, odo_b);
 
   ASSERT_TRUE(store().Delete(SurveyId("a")).ok());
@@ -610,8 +616,8 @@ TEST_F(SurveyStoreTest, FrameObjectReferencesFollowEverySurvey) {
   const std::vector<StoredFrame> frames_b = {
       {0, T(1), shared, depth_b, "rgb/0.jpg", "depth/0.png"}};
   Write([&]() -> Status {
-    RFS_RETURN_IF_ERROR(store().AppendFrames(a, frames_a));
-    return store().AppendFrames(b, frames_b);
+    RFS_RETURN_IF_ERROR(store().Append<streams::Frames>(a, frames_a));
+    return store().Append<streams::Frames>(b, frames_b);
   });
   EXPECT_TRUE(*store().IsFrameObjectReferenced(shared));
   EXPECT_TRUE(*store().IsFrameObjectReferenced(only_a));
@@ -637,11 +643,12 @@ TEST_F(SurveyStoreTest, CorruptStoredValuesAreDataLoss) {
                         std::to_string(key) + ", 1, 0, 0, 0, x'000000')")
                   .ok());
   Collector<MotorCommand> c;
-  const Status command = store().ForEachCommand(id_, {}, c.fn());
+  const Status command = store().ForEach<streams::Commands>(id_, {}, c.fn());
   EXPECT_EQ(command.code(), StatusCode::kDataLoss) << command;
   EXPECT_THAT(command.message(), HasSubstr("jump"));
   Collector<Scan2d> s;
-  EXPECT_EQ(store().ForEachScan(id_, {}, s.fn()).code(), StatusCode::kDataLoss);
+  EXPECT_EQ(store().ForEach<streams::Scans>(id_, {}, s.fn()).code(),
+            StatusCode::kDataLoss);
 }
 
 TEST_F(SurveyStoreTest, HundredThousandOdometryRowsStreamInBoundedBatches) {
@@ -650,11 +657,11 @@ TEST_F(SurveyStoreTest, HundredThousandOdometryRowsStreamInBoundedBatches) {
   std::vector<OdometrySample> odometry(kRows);
   for (int i = 0; i < kRows; ++i)
     odometry[i] = {T(int64_t{i} * 10'000'000), 0.001 * i};
-  Write([&] { return store().AppendOdometry(key, odometry); });
+  Write([&] { return store().Append<streams::Odometry>(key, odometry); });
   size_t seen = 0;
   size_t largest = 0;
   bool in_order = true;
-  const Status s = store().ForEachOdometry(
+  const Status s = store().ForEach<streams::Odometry>(
       id_, {}, [&](std::span<const OdometrySample> batch) {
         largest = std::max(largest, batch.size());
         for (const auto& sample : batch)
@@ -665,7 +672,7 @@ TEST_F(SurveyStoreTest, HundredThousandOdometryRowsStreamInBoundedBatches) {
   EXPECT_EQ(seen, odometry.size());
   EXPECT_EQ(largest, 4096u);
   EXPECT_TRUE(in_order);
-  EXPECT_EQ(store().CountStreams(key)->odometry, kRows);
+  EXPECT_EQ(store().CountStreams(key)->Of("odometry"), kRows);
 }
 
 }  // namespace

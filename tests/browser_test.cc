@@ -115,15 +115,15 @@ TEST(BrowserTest, ViewerSignsInComparesRunsStartsOneAndLocates) {
     auto world = sim::MakeWorld("office");
     ASSERT_TRUE(world.ok());
     std::vector<GroundTruthPose> gt;
-    ASSERT_TRUE(
-        storage::SurveyStore(dir->db())
-            .ForEachGroundTruth(SurveyId(survey),
-                                {},
-                                [&](std::span<const GroundTruthPose> b) {
-                                  gt.insert(gt.end(), b.begin(), b.end());
-                                  return Status::Ok();
-                                })
-            .ok());
+    ASSERT_TRUE(storage::SurveyStore(dir->db())
+                    .ForEach<streams::GroundTruth>(
+                        SurveyId(survey),
+                        {},
+                        [&](std::span<const GroundTruthPose> b) {
+                          gt.insert(gt.end(), b.begin(), b.end());
+                          return Status::Ok();
+                        })
+                    .ok());
     storage::RunStore runs(dir->db());
     storage::NewRun n;
     n.survey_id = SurveyId(survey);

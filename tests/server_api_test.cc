@@ -227,9 +227,10 @@ TEST(ServerApiTest, SurveysPageGetWithStreamsAndDelete) {
   auto stored = testing::LoadSurvey(s.data_dir(), SurveyId("s-b"));
   ASSERT_TRUE(stored.ok());
   EXPECT_EQ(body["frame_count"], stored->record.frame_count);
-  EXPECT_EQ(body["streams"]["frames"], stored->counts.frames);
-  EXPECT_EQ(body["streams"]["wifi_readings"], stored->counts.wifi_readings);
-  EXPECT_EQ(body["streams"]["odometry"], stored->counts.odometry);
+  EXPECT_EQ(body["streams"]["frames"], stored->counts.Of("frames"));
+  EXPECT_EQ(body["streams"]["wifi_readings"],
+            stored->counts.Of("wifi_readings"));
+  EXPECT_EQ(body["streams"]["odometry"], stored->counts.Of("odometry"));
   EXPECT_EQ(body["bundle_sha256"], stored->record.bundle_sha256);
   EXPECT_EQ(body["manifest"]["survey_id"], "s-b");
   EXPECT_EQ(c->Get("/api/v1/surveys/s-b/runs")->status, 200);

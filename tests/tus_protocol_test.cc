@@ -113,7 +113,7 @@ TEST_F(TusProtocolTest, ChunkedUploadBecomesASurveyIdenticalToADirectIngest) {
   ASSERT_TRUE(uploaded.ok()) << uploaded.status();
   ASSERT_TRUE(reference.ok());
   EXPECT_EQ(*uploaded, *reference);
-  EXPECT_GT(uploaded->counts.frames, 0);
+  EXPECT_GT(uploaded->counts.Of("frames"), 0);
   // The spool file is gone once ingested.
   EXPECT_TRUE(std::filesystem::is_empty(s.data_dir() / "spool" / "uploads"));
 }

@@ -108,15 +108,15 @@ class ViewerApiTest : public ::testing::Test {
   std::vector<storage::RunPose> GroundTruth() {
     auto dir = storage::DataDir::Open(server_->data_dir(), false);
     std::vector<GroundTruthPose> gt;
-    EXPECT_TRUE(
-        storage::SurveyStore(dir->db())
-            .ForEachGroundTruth(SurveyId(survey_),
-                                {},
-                                [&](std::span<const GroundTruthPose> b) {
-                                  gt.insert(gt.end(), b.begin(), b.end());
-                                  return Status::Ok();
-                                })
-            .ok());
+    EXPECT_TRUE(storage::SurveyStore(dir->db())
+                    .ForEach<streams::GroundTruth>(
+                        SurveyId(survey_),
+                        {},
+                        [&](std::span<const GroundTruthPose> b) {
+                          gt.insert(gt.end(), b.begin(), b.end());
+                          return Status::Ok();
+                        })
+                    .ok());
     return server::runs::GroundTruthPoses(gt);
   }
 
@@ -344,13 +344,13 @@ TEST_F(ViewerApiTest, LandmarksFramesAndWifi) {
   EXPECT_EQ(frames["total"], 13);
   std::vector<storage::StoredFrame> stored;
   ASSERT_TRUE(store
-                  .ForEachFrame(SurveyId(survey_),
-                                {},
-                                [&](std::span<const storage::StoredFrame> b) {
-                                  stored.insert(
-                                      stored.end(), b.begin(), b.end());
-                                  return Status::Ok();
-                                })
+                  .ForEach<streams::Frames>(
+                      SurveyId(survey_),
+                      {},
+                      [&](std::span<const storage::StoredFrame> b) {
+                        stored.insert(stored.end(), b.begin(), b.end());
+                        return Status::Ok();
+                      })
                   .ok());
   auto rgb = Get(frames["frames"][1]["rgb_url"].get<std::string>());
   ASSERT_TRUE(rgb);
@@ -377,13 +377,13 @@ TEST_F(ViewerApiTest, LandmarksFramesAndWifi) {
 
   std::vector<WifiScan> scans;
   ASSERT_TRUE(store
-                  .ForEachWifiScan(SurveyId(survey_),
-                                   {},
-                                   [&](std::span<const WifiScan> b) {
-                                     scans.insert(
-                                         scans.end(), b.begin(), b.end());
-                                     return Status::Ok();
-                                   })
+                  .ForEach<streams::Wifi>(
+                      SurveyId(survey_),
+                      {},
+                      [&](std::span<const WifiScan> b) {
+                        scans.insert(scans.end(), b.begin(), b.end());
+                        return Status::Ok();
+                      })
                   .ok());
   ASSERT_GE(scans.size(), 4u);
   const std::string window = "?from_ns=" + std::to_string(scans[1].t.ns()) +

@@ -28,9 +28,9 @@ StatusOr<SimulatedSurvey> SimulateSurvey(
   if (!report.ok()) return report.ToStatus();
   SimulatedSurvey out;
   out.summary = result.summary;
-  out.scans = std::move(sink.wifi_scans);
+  out.scans = std::move(sink.Of<streams::Wifi>());
   out.manifest = sink.manifest;
-  for (const GroundTruthPose& p : sink.groundtruth) {
+  for (const GroundTruthPose& p : sink.Of<streams::GroundTruth>()) {
     out.truth.push_back({p.t, p.reference_T_body.ToRigid2()});
     out.truth_z.push_back(p.reference_T_body.translation().z());
   }

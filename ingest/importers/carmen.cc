@@ -103,7 +103,7 @@ StatusOr<std::vector<float>> ParseRanges(const TextPlace& at,
   for (size_t i = 0; i < count; ++i) {
     const std::string field = "r" + std::to_string(i + 1);
     RFS_ASSIGN_OR_RETURN(double r, ParseDoubleAt(at, field, f[first + i]));
-    if (r < 0 || r > kMaxRangeM) {
+    if (r < 0 || r > streams::kMaxRangeM) {
       return FieldError(
           at,
           field,
@@ -157,7 +157,7 @@ StatusOr<LaserMessage> ParseGuessedLaser(const TextPlace& at,
                                          Layout layout) {
   const std::string_view text = LayoutText(layout);
   RFS_ASSIGN_OR_RETURN(size_t n,
-                       ParseCount(at, f, 1, "n", kMaxScanBeams, text));
+                       ParseCount(at, f, 1, "n", streams::kMaxScanBeams, text));
   if (n < 1) return FieldError(at, "n", "beam count 0: no scan");
   const size_t poses = layout == Layout::kFlaser ? 6 : 0;
   if (f.size() < 2 + n + poses + 1) {
@@ -203,11 +203,12 @@ StatusOr<LaserMessage> ParseConfiguredLaser(
     return FieldError(at, "start_angle", "beyond 2 pi rad");
   }
   RFS_ASSIGN_OR_RETURN(
-      size_t n, ParseCount(at, f, 8, "num_readings", kMaxScanBeams, text));
+      size_t n,
+      ParseCount(at, f, 8, "num_readings", streams::kMaxScanBeams, text));
   if (n < 1) return FieldError(at, "num_readings", "beam count 0: no scan");
   RFS_ASSIGN_OR_RETURN(
       size_t m_count,
-      ParseCount(at, f, 9 + n, "num_remissions", kMaxScanBeams, text));
+      ParseCount(at, f, 9 + n, "num_remissions", streams::kMaxScanBeams, text));
   const size_t after = 10 + n + m_count;  // The field after the remissions.
   const size_t poses = layout == Layout::kRobotLaser ? 11 : 0;
   if (f.size() < after + poses + 1) {
@@ -531,7 +532,7 @@ double CarmenAngleIncrementRad(int beams) {
 StatusOr<ImportSummary> ImportCarmen(const std::filesystem::path& log,
                                      const std::filesystem::path& out_bundle,
                                      const CarmenImportOptions& options) {
-  if (!(options.max_range_m > 0) || options.max_range_m > kMaxRangeM) {
+  if (!(options.max_range_m > 0) || options.max_range_m > streams::kMaxRangeM) {
     return InvalidArgumentError("must be within (0, 100] m",
                                 "CARMEN import max_range_m");
   }

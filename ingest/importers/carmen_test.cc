@@ -55,13 +55,13 @@ TEST_F(CarmenIntelTest, ScansAndOdometryRoundTripThroughTheReader) {
   auto back = ReadBackBundle(out);
   ASSERT_TRUE(back.status.ok()) << back.status;
   EXPECT_TRUE(back.report.ok()) << back.report.ToString();
-  EXPECT_EQ(back.stats->scans, 910);
-  EXPECT_EQ(back.stats->odometry_poses, 910);
-  EXPECT_EQ(back.stats->groundtruth_poses, 0);
+  EXPECT_EQ(back.stats->Of<streams::Scans>().records, 910);
+  EXPECT_EQ(back.stats->Of<streams::OdometryPoses>().records, 910);
+  EXPECT_EQ(back.stats->Of<streams::GroundTruth>().records, 0);
 
   // Line 175: FLASER 180 1.09 1.08 ... 1.23 0.600266 -0.0320327 -0.354665
   // 0.600266 -0.0320327 -0.354665 32.9068 pippo 32.9068.
-  const Scan2d& s = back.sink.scans[0];
+  const Scan2d& s = back.sink.Of<streams::Scans>()[0];
   EXPECT_EQ(s.t.ns(), 32'906'800'000);
   ASSERT_EQ(s.ranges_m.size(), 180u);
   EXPECT_EQ(s.ranges_m[0], 1.09f);
@@ -70,13 +70,13 @@ TEST_F(CarmenIntelTest, ScansAndOdometryRoundTripThroughTheReader) {
   EXPECT_EQ(s.angle_min_rad, -std::numbers::pi / 2);
   EXPECT_EQ(s.angle_increment_rad, std::numbers::pi / 180);
   EXPECT_EQ(s.max_range_m, 80.0);
-  const OdometryPose& o = back.sink.odometry_poses[0];
+  const OdometryPose& o = back.sink.Of<streams::OdometryPoses>()[0];
   EXPECT_EQ(o.t.ns(), 32'906'800'000);
   EXPECT_EQ(o.odom_T_base.x(), 0.600266);
   EXPECT_EQ(o.odom_T_base.y(), -0.0320327);
   EXPECT_EQ(o.odom_T_base.theta(), -0.354665);
   // The retimed scan sits 1 us after its predecessor (940.654 s).
-  EXPECT_EQ(back.sink.scans[295].t.ns(), 940'654'001'000);
+  EXPECT_EQ(back.sink.Of<streams::Scans>()[295].t.ns(), 940'654'001'000);
 
   const Manifest& m = back.sink.manifest;
   EXPECT_EQ(m.survey_id.value(), "intel-corrected");
@@ -94,10 +94,11 @@ TEST_F(CarmenIntelTest, ReferencePosesBecomeGroundTruth) {
   ASSERT_TRUE(summary.ok()) << summary.status();
   auto back = ReadBackBundle(out);
   EXPECT_TRUE(back.report.ok()) << back.report.ToString();
-  EXPECT_EQ(back.stats->scans, 910);
-  EXPECT_EQ(back.stats->odometry_poses, 910);
-  EXPECT_EQ(back.stats->groundtruth_poses, 910);
-  const Rigid2d g = back.sink.groundtruth[0].reference_T_body.ToRigid2();
+  EXPECT_EQ(back.stats->Of<streams::Scans>().records, 910);
+  EXPECT_EQ(back.stats->Of<streams::OdometryPoses>().records, 910);
+  EXPECT_EQ(back.stats->Of<streams::GroundTruth>().records, 910);
+  const Rigid2d g =
+      back.sink.Of<streams::GroundTruth>()[0].reference_T_body.ToRigid2();
   EXPECT_NEAR(g.x(), 0.600266, 1e-12);
   EXPECT_NEAR(g.y(), -0.0320327, 1e-12);
   EXPECT_NEAR(g.theta(), -0.354665, 1e-12);
@@ -121,20 +122,22 @@ TEST_F(CarmenIntelTest, PerturbedOdometryIsDeterministicAndFollowsTheModel) {
 
   auto back = ReadBackBundle(a);
   ASSERT_TRUE(back.report.ok()) << back.report.ToString();
-  ASSERT_EQ(back.sink.groundtruth.size(), 910u);  // Implied by perturbation.
-  ASSERT_EQ(back.sink.odometry_poses.size(), 910u);
+  ASSERT_EQ(back.sink.Of<streams::GroundTruth>().size(),
+            910u);  // Implied by perturbation.
+  ASSERT_EQ(back.sink.Of<streams::OdometryPoses>().size(), 910u);
   const OdometryNoiseModel model;
   // Normalised residuals of every step: (noisy - reference) / sigma should
   // be standard normal, per component.
   std::vector<double> z_trans, z_rot;
   for (size_t k = 1; k < 910; ++k) {
     const Rigid2d ref_prev =
-        back.sink.groundtruth[k - 1].reference_T_body.ToRigid2();
-    const Rigid2d ref = back.sink.groundtruth[k].reference_T_body.ToRigid2();
+        back.sink.Of<streams::GroundTruth>()[k - 1].reference_T_body.ToRigid2();
+    const Rigid2d ref =
+        back.sink.Of<streams::GroundTruth>()[k].reference_T_body.ToRigid2();
     const Rigid2d ref_delta = ref_prev.inverse() * ref;
     const Rigid2d odo_delta =
-        back.sink.odometry_poses[k - 1].odom_T_base.inverse() *
-        back.sink.odometry_poses[k].odom_T_base;
+        back.sink.Of<streams::OdometryPoses>()[k - 1].odom_T_base.inverse() *
+        back.sink.Of<streams::OdometryPoses>()[k].odom_T_base;
     const MotionNoiseStd sigma = NoiseStdFor(model, ref_delta);
     if (sigma.translation_m < 1e-6 || sigma.rotation_rad < 1e-6) continue;
     z_trans.push_back((odo_delta.x() - ref_delta.x()) / sigma.translation_m);
@@ -155,11 +158,13 @@ TEST_F(CarmenIntelTest, PerturbedOdometryIsDeterministicAndFollowsTheModel) {
     EXPECT_NEAR(sd, 1.0, 0.1);
   }
   // The first pose is the reference's own; the last has drifted away.
-  const Rigid2d first = back.sink.odometry_poses.front().odom_T_base;
+  const Rigid2d first =
+      back.sink.Of<streams::OdometryPoses>().front().odom_T_base;
   EXPECT_NEAR(first.x(), 0.600266, 1e-12);
-  const Rigid2d last_odo = back.sink.odometry_poses.back().odom_T_base;
+  const Rigid2d last_odo =
+      back.sink.Of<streams::OdometryPoses>().back().odom_T_base;
   const Rigid2d last_ref =
-      back.sink.groundtruth.back().reference_T_body.ToRigid2();
+      back.sink.Of<streams::GroundTruth>().back().reference_T_body.ToRigid2();
   EXPECT_GT((last_odo.translation() - last_ref.translation()).norm(), 0.05);
 }
 
@@ -227,7 +232,8 @@ TEST(CarmenSyntheticTest, GzipLogsAndOtherMessagesAreAccepted) {
   ASSERT_TRUE(back.report.ok()) << back.report.ToString();
   // FLASER's x y theta is the laser's pose; the ground truth is the base's,
   // 0.25 m behind it along the heading.
-  const Rigid2d g = back.sink.groundtruth[0].reference_T_body.ToRigid2();
+  const Rigid2d g =
+      back.sink.Of<streams::GroundTruth>()[0].reference_T_body.ToRigid2();
   EXPECT_NEAR(g.x(), 0.1 - 0.25 * std::cos(0.3), 1e-12);
   EXPECT_NEAR(g.y(), 0.2 - 0.25 * std::sin(0.3), 1e-12);
 }
@@ -280,11 +286,11 @@ TEST(CarmenFreiburgTest, ImportsWithItsMountingAndClock) {
   EXPECT_EQ(summary->manifest.laser->base_T_laser.x(), -0.04);
   auto back = ReadBackBundle(tmp.path() / "fr079.tar");
   ASSERT_TRUE(back.report.ok()) << back.report.ToString();
-  const Scan2d& s = back.sink.scans[0];
+  const Scan2d& s = back.sink.Of<streams::Scans>()[0];
   EXPECT_EQ(s.ranges_m.size(), 360u);
   EXPECT_EQ(s.angle_increment_rad, std::numbers::pi / 360);
   EXPECT_EQ(s.t.ns(), 227'623'000);
-  EXPECT_EQ(back.sink.scans.back().t.ns(), 1'061'500'000'000);
+  EXPECT_EQ(back.sink.Of<streams::Scans>().back().t.ns(), 1'061'500'000'000);
 }
 
 // Real lines of the Intel log (its FLASER messages from line 175 on), for
@@ -378,11 +384,15 @@ TEST_F(CarmenFormsTest, ExponentTimesThatRepeatTakeTheFileOrder) {
   EXPECT_EQ(summary->adjusted[0].examples[0], "forms.log:1");
   auto back = Back();
   ASSERT_TRUE(back.report.ok()) << back.report.ToString();
-  ASSERT_EQ(back.sink.scans.size(), 4u);
-  EXPECT_EQ(back.sink.scans[0].t.ns(), 1'134'860'000'000'000'000);
-  EXPECT_EQ(back.sink.scans[3].t.ns(), 1'134'860'000'750'000'000);
-  EXPECT_EQ(back.sink.odometry_poses[3].t.ns(), 1'134'860'000'750'000'000);
-  EXPECT_EQ(back.sink.scans[1].ranges_m[0], std::stof(lines_[1].ranges[0]));
+  ASSERT_EQ(back.sink.Of<streams::Scans>().size(), 4u);
+  EXPECT_EQ(back.sink.Of<streams::Scans>()[0].t.ns(),
+            1'134'860'000'000'000'000);
+  EXPECT_EQ(back.sink.Of<streams::Scans>()[3].t.ns(),
+            1'134'860'000'750'000'000);
+  EXPECT_EQ(back.sink.Of<streams::OdometryPoses>()[3].t.ns(),
+            1'134'860'000'750'000'000);
+  EXPECT_EQ(back.sink.Of<streams::Scans>()[1].ranges_m[0],
+            std::stof(lines_[1].ranges[0]));
 }
 
 // A finer exponent form orders the scans by itself; zeros everywhere do not,
@@ -395,14 +405,16 @@ TEST_F(CarmenFormsTest, ExponentTimesThatOrderAreUsedAndZerosAreNot) {
   auto summary = Import(text);
   ASSERT_TRUE(summary.ok()) << summary.status();
   EXPECT_EQ(summary->adjusted_count(), 0);
-  EXPECT_EQ(Back().sink.scans[2].t.ns(), 1'134'860'020'000'000'000);
+  EXPECT_EQ(Back().sink.Of<streams::Scans>()[2].t.ns(),
+            1'134'860'020'000'000'000);
 
   std::string zeros;
   for (size_t k = 0; k < 3; ++k) zeros += Flaser(k, "0 h 0");
   summary = Import(zeros);
   ASSERT_TRUE(summary.ok()) << summary.status();
   EXPECT_EQ(summary->adjusted_count(), 3);
-  EXPECT_EQ(Back().sink.scans[2].t.ns(), 400'000'000);  // 5 Hz from 0.
+  EXPECT_EQ(Back().sink.Of<streams::Scans>()[2].t.ns(),
+            400'000'000);  // 5 Hz from 0.
 
   CarmenImportOptions ipc;
   ipc.clock = CarmenClock::kIpc;
@@ -419,8 +431,8 @@ TEST_F(CarmenFormsTest, OldTailsAreAccepted) {
       Import(Flaser(0, lines_[0].ipc + " pippo") + Flaser(1, lines_[1].ipc));
   ASSERT_TRUE(summary.ok()) << summary.status();
   auto back = Back();
-  ASSERT_EQ(back.sink.scans.size(), 2u);
-  EXPECT_EQ(back.sink.scans[0].t.ns(), 32'906'800'000);
+  ASSERT_EQ(back.sink.Of<streams::Scans>().size(), 2u);
+  EXPECT_EQ(back.sink.Of<streams::Scans>()[0].t.ns(), 32'906'800'000);
   // A line with a fourth trailing field fits no form: refused at the line.
   summary = Import(Flaser(0, lines_[0].ipc + " h 1 2"));
   ASSERT_FALSE(summary.ok());
@@ -445,19 +457,23 @@ TEST_F(CarmenFormsTest, RobotLaserMessagesCarryTheirGeometry) {
   EXPECT_EQ(summary->skipped_count(), 3);  // The FLASER copies.
   auto back = Back();
   ASSERT_TRUE(back.report.ok()) << back.report.ToString();
-  const Scan2d& s = back.sink.scans[0];
+  const Scan2d& s = back.sink.Of<streams::Scans>()[0];
   EXPECT_EQ(s.angle_min_rad, -1.5708);
   EXPECT_EQ(s.angle_increment_rad, 0.0174533);
   EXPECT_EQ(s.max_range_m, 80.0);  // The option's cap below 81.9.
-  EXPECT_EQ(back.sink.odometry_poses[0].odom_T_base.x(), 0.600266);
-  EXPECT_NEAR(back.sink.groundtruth[0].reference_T_body.ToRigid2().theta(),
+  EXPECT_EQ(back.sink.Of<streams::OdometryPoses>()[0].odom_T_base.x(),
+            0.600266);
+  EXPECT_NEAR(back.sink.Of<streams::GroundTruth>()[0]
+                  .reference_T_body.ToRigid2()
+                  .theta(),
               -0.354665,
               1e-12);
   // Asked for the FLASER copies instead, they are imported.
   options.laser = "FLASER";
   summary = Import(text, options);
   ASSERT_TRUE(summary.ok()) << summary.status();
-  EXPECT_EQ(Back().sink.scans[0].angle_increment_rad, std::numbers::pi / 180);
+  EXPECT_EQ(Back().sink.Of<streams::Scans>()[0].angle_increment_rad,
+            std::numbers::pi / 180);
 }
 
 // RAWLASER1 has no pose: the odometry is the ODOM messages', by their clock,
@@ -476,8 +492,8 @@ TEST_F(CarmenFormsTest, RawLaserTakesTheOdomMessages) {
   EXPECT_EQ(summary->odometry_poses, 3);
   auto back = Back();
   ASSERT_TRUE(back.report.ok()) << back.report.ToString();
-  EXPECT_EQ(back.sink.odometry_poses[1].t.ns(), 1'500'000'000);
-  EXPECT_EQ(back.sink.odometry_poses[1].odom_T_base.x(), 0.5);
+  EXPECT_EQ(back.sink.Of<streams::OdometryPoses>()[1].t.ns(), 1'500'000'000);
+  EXPECT_EQ(back.sink.Of<streams::OdometryPoses>()[1].odom_T_base.x(), 0.5);
 
   // All at 0: scans at 0, 0.2, 0.4 s; the ODOM before the first scan has no
   // time, the others sit halfway between their scans.
@@ -489,8 +505,8 @@ TEST_F(CarmenFormsTest, RawLaserTakesTheOdomMessages) {
   EXPECT_EQ(summary->odometry_poses, 2);
   back = Back();
   ASSERT_TRUE(back.report.ok()) << back.report.ToString();
-  EXPECT_EQ(back.sink.odometry_poses[0].t.ns(), 100'000'000);
-  EXPECT_EQ(back.sink.odometry_poses[1].t.ns(), 300'000'000);
+  EXPECT_EQ(back.sink.Of<streams::OdometryPoses>()[0].t.ns(), 100'000'000);
+  EXPECT_EQ(back.sink.Of<streams::OdometryPoses>()[1].t.ns(), 300'000'000);
   // Reference poses need messages that have them.
   CarmenImportOptions reference;
   reference.reference_poses = true;

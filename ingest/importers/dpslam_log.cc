@@ -39,7 +39,7 @@ StatusOr<ImportSummary> ImportDpSlamLog(const std::filesystem::path& log,
     return InvalidArgumentError("must be within (0, 1e6] Hz",
                                 "DP-SLAM import scan_rate_hz");
   }
-  if (!(options.max_range_m > 0) || options.max_range_m > kMaxRangeM) {
+  if (!(options.max_range_m > 0) || options.max_range_m > streams::kMaxRangeM) {
     return InvalidArgumentError("must be within (0, 100] m",
                                 "DP-SLAM import max_range_m");
   }
@@ -103,11 +103,11 @@ StatusOr<ImportSummary> ImportDpSlamLog(const std::filesystem::path& log,
       return internal::ExpectFieldCount(at, f.size(), 3, "Laser n r_0..r_n-1");
     }
     RFS_ASSIGN_OR_RETURN(int64_t n, internal::ParseIntAt(at, "n", f[1]));
-    if (n < 2 || n > kMaxScanBeams) {
+    if (n < 2 || n > streams::kMaxScanBeams) {
       return FieldError(at,
                         "n",
                         "beam count " + std::to_string(n) + " is outside [2, " +
-                            std::to_string(kMaxScanBeams) + "]");
+                            std::to_string(streams::kMaxScanBeams) + "]");
     }
     RFS_RETURN_IF_ERROR(internal::ExpectFieldCount(
         at, f.size(), static_cast<size_t>(n) + 2, "Laser n r_0..r_n-1"));
@@ -123,7 +123,7 @@ StatusOr<ImportSummary> ImportDpSlamLog(const std::filesystem::path& log,
     for (int64_t i = 0; i < n; ++i) {
       const std::string field = "r_" + std::to_string(i);
       RFS_ASSIGN_OR_RETURN(double r, ParseDoubleAt(at, field, f[2 + i]));
-      if (r < 0 || r > kMaxRangeM) {
+      if (r < 0 || r > streams::kMaxRangeM) {
         return FieldError(
             at,
             field,

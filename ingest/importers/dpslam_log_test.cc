@@ -27,20 +27,20 @@ TEST(DpSlamImportTest, Loop5RoundTripsThroughTheReader) {
   auto back = ReadBackBundle(out);
   ASSERT_TRUE(back.status.ok()) << back.status;
   EXPECT_TRUE(back.report.ok()) << back.report.ToString();
-  EXPECT_EQ(back.stats->scans, 551);
-  EXPECT_EQ(back.stats->odometry_poses, 551);
-  EXPECT_EQ(back.stats->groundtruth_poses, 0);
+  EXPECT_EQ(back.stats->Of<streams::Scans>().records, 551);
+  EXPECT_EQ(back.stats->Of<streams::OdometryPoses>().records, 551);
+  EXPECT_EQ(back.stats->Of<streams::GroundTruth>().records, 0);
   // The odometry path the PROVENANCE states: about 56 m.
   EXPECT_NEAR(back.stats->distance_m, 56.08, 0.01);
 
   // Line 1: Odometry -2.424026 4.800517 2.590948.
-  const OdometryPose& o = back.sink.odometry_poses[0];
+  const OdometryPose& o = back.sink.Of<streams::OdometryPoses>()[0];
   EXPECT_EQ(o.t.ns(), 0);
   EXPECT_EQ(o.odom_T_base.x(), -2.424026);
   EXPECT_EQ(o.odom_T_base.y(), 4.800517);
   EXPECT_EQ(o.odom_T_base.theta(), 2.590948);
   // Line 2: Laser 181 0.642000 0.645000 ... (beam 90 is a max reading).
-  const Scan2d& s = back.sink.scans[0];
+  const Scan2d& s = back.sink.Of<streams::Scans>()[0];
   ASSERT_EQ(s.ranges_m.size(), 181u);
   EXPECT_EQ(s.ranges_m[0], 0.642f);
   EXPECT_EQ(s.ranges_m[1], 0.645f);
@@ -51,8 +51,8 @@ TEST(DpSlamImportTest, Loop5RoundTripsThroughTheReader) {
   EXPECT_EQ(s.angle_min_rad, -std::numbers::pi / 2);
   EXPECT_EQ(s.angle_increment_rad, std::numbers::pi / 180);
   // Synthesized at 5 Hz.
-  EXPECT_EQ(back.sink.scans[1].t.ns(), 200'000'000);
-  EXPECT_EQ(back.sink.scans[550].t.ns(), 110'000'000'000);
+  EXPECT_EQ(back.sink.Of<streams::Scans>()[1].t.ns(), 200'000'000);
+  EXPECT_EQ(back.sink.Of<streams::Scans>()[550].t.ns(), 110'000'000'000);
   EXPECT_EQ(back.sink.manifest.survey_id.value(), "loop5");
   EXPECT_EQ(back.sink.manifest.created_by, "rfsurvey import dpslam");
 }

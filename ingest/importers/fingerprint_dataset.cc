@@ -11,6 +11,7 @@
 #include <set>
 #include <tuple>
 
+#include "core/text.h"
 #include "ingest/importers/internal/fields.h"
 #include "ingest/importers/internal/line_reader.h"
 #include "ingest/internal/csv.h"
@@ -154,9 +155,9 @@ Status WriteSet(const DatasetSet& set, const fs::path& dir) {
     }
     scans.Line(std::to_string(i) + "," + std::to_string(s.window) + "," +
                std::to_string(s.visit) + "," + std::to_string(s.scan.t.ns()) +
-               "," + internal::FormatDouble(s.x_m) + "," +
-               internal::FormatDouble(s.y_m) + "," + std::to_string(s.floor) +
-               "," + std::to_string(s.building) + "," + s.device);
+               "," + FormatDouble(s.x_m) + "," + FormatDouble(s.y_m) + "," +
+               std::to_string(s.floor) + "," + std::to_string(s.building) +
+               "," + s.device);
     for (const WifiReading& r : s.scan.readings) {
       if (!std::isfinite(r.rssi_dbm) || r.rssi_dbm < kMinRssiDbm ||
           r.rssi_dbm > kMaxRssiDbm) {
@@ -165,8 +166,8 @@ Status WriteSet(const DatasetSet& set, const fs::path& dir) {
             set.name + ": scan " + std::to_string(i) + ": rssi_dbm");
       }
       std::string line = std::to_string(i) + "," + r.bssid.ToString() + "," +
-                         internal::FormatDouble(r.rssi_dbm) + ",";
-      if (r.noise_dbm) line += internal::FormatDouble(*r.noise_dbm);
+                         FormatDouble(r.rssi_dbm) + ",";
+      if (r.noise_dbm) line += FormatDouble(*r.noise_dbm);
       readings.Line(line);
     }
   }

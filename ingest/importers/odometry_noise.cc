@@ -4,6 +4,7 @@
 #include <numbers>
 #include <string>
 
+#include "core/text.h"
 #include "ingest/internal/csv.h"
 
 namespace rfs::ingest {
@@ -19,7 +20,7 @@ Status OdometryNoiseModel::Validate() const {
   for (const auto& f : fields) {
     if (!std::isfinite(f.value) || f.value < 0) {
       return InvalidArgumentError(
-          internal::FormatDouble(f.value) + " must be finite and not negative",
+          FormatDouble(f.value) + " must be finite and not negative",
           std::string("odometry noise ") + f.name);
     }
   }

@@ -25,19 +25,20 @@ TEST(SevenScenesImportTest, RedKitchenRoundTripsThroughTheReader) {
   ASSERT_TRUE(back.status.ok()) << back.status;
   EXPECT_TRUE(back.report.ok()) << back.report.ToString();
   EXPECT_EQ(back.report.warning_count(), 0) << back.report.ToString();
-  EXPECT_EQ(back.stats->frames, 120);
-  EXPECT_EQ(back.stats->groundtruth_poses, 120);
-  ASSERT_EQ(back.sink.frames.size(), 120u);
+  EXPECT_EQ(back.stats->Of<streams::Frames>().records, 120);
+  EXPECT_EQ(back.stats->Of<streams::GroundTruth>().records, 120);
+  ASSERT_EQ(back.sink.Of<streams::Frames>().size(), 120u);
   // 30 Hz from t = 0.
-  EXPECT_EQ(back.sink.frames[0].t.ns(), 0);
-  EXPECT_EQ(back.sink.frames[1].t.ns(), 33'333'333);
-  EXPECT_EQ(back.sink.frames[119].t.ns(), 3'966'666'667);
-  EXPECT_TRUE(back.sink.frames[0].rgb_ref.ends_with(".jpg"));
+  EXPECT_EQ(back.sink.Of<streams::Frames>()[0].t.ns(), 0);
+  EXPECT_EQ(back.sink.Of<streams::Frames>()[1].t.ns(), 33'333'333);
+  EXPECT_EQ(back.sink.Of<streams::Frames>()[119].t.ns(), 3'966'666'667);
+  EXPECT_TRUE(back.sink.Of<streams::Frames>()[0].rgb_ref.ends_with(".jpg"));
 
   // frame-000000.pose.txt, camera-to-world.
-  ASSERT_EQ(back.sink.groundtruth.size(), 120u);
-  const Rigid3d& pose = back.sink.groundtruth[0].reference_T_body;
-  EXPECT_EQ(back.sink.groundtruth[0].t.ns(), 0);
+  ASSERT_EQ(back.sink.Of<streams::GroundTruth>().size(), 120u);
+  const Rigid3d& pose =
+      back.sink.Of<streams::GroundTruth>()[0].reference_T_body;
+  EXPECT_EQ(back.sink.Of<streams::GroundTruth>()[0].t.ns(), 0);
   EXPECT_EQ(pose.translation().x(), -3.404563400000000239e-01);
   EXPECT_EQ(pose.translation().y(), 1.646981800000000065e-02);
   EXPECT_EQ(pose.translation().z(), 2.965691699999999931e-01);
@@ -109,8 +110,11 @@ TEST_F(SevenScenesSyntheticTest, DocumentedDepthIntrinsicsWithoutTheFile) {
   EXPECT_EQ(summary->adjusted_count(), 1);
   auto back = ReadBackBundle(tmp_.path() / "out.tar");
   EXPECT_TRUE(back.report.ok()) << back.report.ToString();
-  EXPECT_EQ(back.sink.groundtruth.size(), 3u);
-  EXPECT_EQ(back.sink.groundtruth[2].reference_T_body.translation().x(), 0.5);
+  EXPECT_EQ(back.sink.Of<streams::GroundTruth>().size(), 3u);
+  EXPECT_EQ(back.sink.Of<streams::GroundTruth>()[2]
+                .reference_T_body.translation()
+                .x(),
+            0.5);
 }
 
 TEST_F(SevenScenesSyntheticTest, NonNumericPoseValueNamesFileLineAndField) {

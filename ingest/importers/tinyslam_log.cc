@@ -34,7 +34,7 @@ StatusOr<ImportSummary> ImportTinySlamLog(
     const std::filesystem::path& log,
     const std::filesystem::path& out_bundle,
     const TinySlamImportOptions& options) {
-  if (!(options.max_range_m > 0) || options.max_range_m > kMaxRangeM) {
+  if (!(options.max_range_m > 0) || options.max_range_m > streams::kMaxRangeM) {
     return InvalidArgumentError("must be within (0, 100] m",
                                 "tinySLAM import max_range_m");
   }
@@ -93,7 +93,7 @@ StatusOr<ImportSummary> ImportTinySlamLog(
       const size_t column = kFirstRangeField - 1 + i;
       const std::string field = "range_" + std::to_string(i);
       RFS_ASSIGN_OR_RETURN(int64_t mm, ParseIntAt(at, field, f[column]));
-      if (mm < 0 || mm > static_cast<int64_t>(kMaxRangeM * 1000)) {
+      if (mm < 0 || mm > static_cast<int64_t>(streams::kMaxRangeM * 1000)) {
         return FieldError(
             at, field, std::to_string(mm) + " mm is outside [0, 100] m");
       }

@@ -38,13 +38,13 @@ TEST_P(TinySlamRealTest, RoundTripsThroughTheReader) {
   auto back = ReadBackBundle(out);
   ASSERT_TRUE(back.status.ok()) << back.status;
   EXPECT_TRUE(back.report.ok()) << back.report.ToString();
-  EXPECT_EQ(back.stats->scans, run.scans);
-  EXPECT_EQ(back.stats->wheel_encoder_samples, run.scans);
-  const WheelEncoderSample& w = back.sink.wheel_encoders[0];
+  EXPECT_EQ(back.stats->Of<streams::Scans>().records, run.scans);
+  EXPECT_EQ(back.stats->Of<streams::WheelEncoders>().records, run.scans);
+  const WheelEncoderSample& w = back.sink.Of<streams::WheelEncoders>()[0];
   EXPECT_EQ(w.t.ns(), run.first_us * 1000);
   EXPECT_EQ(w.left_ticks, run.first_left);
   EXPECT_EQ(w.right_ticks, run.first_right);
-  const Scan2d& s = back.sink.scans[0];
+  const Scan2d& s = back.sink.Of<streams::Scans>()[0];
   ASSERT_EQ(s.ranges_m.size(), 682u);
   EXPECT_EQ(s.angle_min_rad, DegToRad(-120.0));
   EXPECT_DOUBLE_EQ(s.angle_min_rad + 681 * s.angle_increment_rad,
@@ -76,7 +76,7 @@ TEST(TinySlamImportTest, Exp1RangesAndTravel) {
   auto summary = ImportTinySlamLog(data / "exp1.dat.gz", tmp.path() / "a.tar");
   ASSERT_TRUE(summary.ok()) << summary.status();
   auto back = ReadBackBundle(tmp.path() / "a.tar");
-  const Scan2d& s = back.sink.scans[0];
+  const Scan2d& s = back.sink.Of<streams::Scans>()[0];
   // Line 1, fields 25 + 174 and 25 + 359: 2229 and 3461 mm; field 25 + 334
   // is the error code 7, written as no return.
   EXPECT_EQ(s.ranges_m[174], 2.229f);
@@ -84,8 +84,8 @@ TEST(TinySlamImportTest, Exp1RangesAndTravel) {
   EXPECT_EQ(s.ranges_m[334], 0.0f);
   EXPECT_EQ(s.ranges_m[0], 0.0f);
   // Travel the PROVENANCE states: 44.2 m left, 44.8 m right.
-  const auto& first = back.sink.wheel_encoders.front();
-  const auto& last = back.sink.wheel_encoders.back();
+  const auto& first = back.sink.Of<streams::WheelEncoders>().front();
+  const auto& last = back.sink.Of<streams::WheelEncoders>().back();
   const double m_per_tick = 2 * 3.141592653589793 * 0.077 / 2000;
   EXPECT_NEAR((last.left_ticks - first.left_ticks) * m_per_tick, 44.2, 0.05);
   EXPECT_NEAR((last.right_ticks - first.right_ticks) * m_per_tick, 44.8, 0.05);
@@ -138,9 +138,9 @@ TEST(TinySlamImportTest, SmallLogRoundTrips) {
   ASSERT_TRUE(summary.ok()) << summary.status();
   auto back = ReadBackBundle(tmp.path() / "out.tar");
   ASSERT_TRUE(back.report.ok()) << back.report.ToString();
-  ASSERT_EQ(back.sink.scans.size(), 2u);
-  EXPECT_EQ(back.sink.scans[1].ranges_m[5], 1.5f);  // Field 30.
-  EXPECT_EQ(back.sink.wheel_encoders[1].right_ticks, 4);
+  ASSERT_EQ(back.sink.Of<streams::Scans>().size(), 2u);
+  EXPECT_EQ(back.sink.Of<streams::Scans>()[1].ranges_m[5], 1.5f);  // Field 30.
+  EXPECT_EQ(back.sink.Of<streams::WheelEncoders>()[1].right_ticks, 4);
 }
 
 }  // namespace

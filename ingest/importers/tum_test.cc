@@ -37,18 +37,18 @@ TEST(TumImportTest, Fr1XyzRoundTripsThroughTheReader) {
   ASSERT_TRUE(back.status.ok()) << back.status;
   EXPECT_TRUE(back.report.ok()) << back.report.ToString();
   EXPECT_EQ(back.report.warning_count(), 0) << back.report.ToString();
-  EXPECT_EQ(back.stats->frames, 32);
-  EXPECT_EQ(back.stats->groundtruth_poses, 221);
-  ASSERT_EQ(back.sink.frames.size(), 32u);
-  EXPECT_EQ(back.sink.frames[0].t.ns(), 1305031102175304000);
-  EXPECT_EQ(back.sink.frames[31].t.ns(), 1305031103375327000);
-  EXPECT_TRUE(back.sink.frames[0].rgb_ref.ends_with(".png"));
+  EXPECT_EQ(back.stats->Of<streams::Frames>().records, 32);
+  EXPECT_EQ(back.stats->Of<streams::GroundTruth>().records, 221);
+  ASSERT_EQ(back.sink.Of<streams::Frames>().size(), 32u);
+  EXPECT_EQ(back.sink.Of<streams::Frames>()[0].t.ns(), 1305031102175304000);
+  EXPECT_EQ(back.sink.Of<streams::Frames>()[31].t.ns(), 1305031103375327000);
+  EXPECT_TRUE(back.sink.Of<streams::Frames>()[0].rgb_ref.ends_with(".png"));
   EXPECT_EQ(back.sink.blobs.size(), 64u);
 
   // groundtruth.txt line 4: 1305031101.6658 1.4279 0.6362 1.7616 0.6610
   // 0.5868 -0.2994 -0.3594.
-  ASSERT_EQ(back.sink.groundtruth.size(), 221u);
-  const GroundTruthPose& g = back.sink.groundtruth[0];
+  ASSERT_EQ(back.sink.Of<streams::GroundTruth>().size(), 221u);
+  const GroundTruthPose& g = back.sink.Of<streams::GroundTruth>()[0];
   EXPECT_EQ(g.t.ns(), 1305031101665800000);
   EXPECT_EQ(g.reference_T_body.translation().x(), 1.4279);
   EXPECT_EQ(g.reference_T_body.translation().y(), 0.6362);

@@ -171,18 +171,4 @@ StatusOr<double> ParseDoubleField(std::string_view text) {
   return value;
 }
 
-std::string FormatDouble(double value) {
-  char buf[64];
-  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof(buf), value);
-  if (ec != std::errc()) return "0";
-  return std::string(buf, ptr);
-}
-
-std::string FormatFloat(float value) {
-  char buf[32];
-  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof(buf), value);
-  if (ec != std::errc()) return "0";
-  return std::string(buf, ptr);
-}
-
 }  // namespace rfs::ingest::internal

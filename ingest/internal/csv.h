@@ -55,10 +55,6 @@ std::string CsvEscape(std::string_view field);
 StatusOr<int64_t> ParseInt64Field(std::string_view text);
 StatusOr<double> ParseDoubleField(std::string_view text);
 
-// Shortest text that parses back to exactly the same double (float).
-std::string FormatDouble(double value);
-std::string FormatFloat(float value);
-
 }  // namespace rfs::ingest::internal
 
 #endif  // RFS_INGEST_INTERNAL_CSV_H_

@@ -95,14 +95,14 @@ StatusOr<Manifest> WriteSyntheticBundle(const SyntheticSurvey& s,
   RFS_ASSIGN_OR_RETURN(auto writer,
                        BundleWriter::Create(path, s.manifest, options));
   RFS_RETURN_IF_ERROR(writer->WriteLandmarks(s.landmarks));
-  RFS_RETURN_IF_ERROR(writer->WriteCommands(s.commands));
-  RFS_RETURN_IF_ERROR(writer->WriteOdometry(s.odometry));
-  RFS_RETURN_IF_ERROR(writer->WriteOdometryPoses(s.odometry_poses));
-  RFS_RETURN_IF_ERROR(writer->WriteWifiScans(s.wifi_scans));
-  RFS_RETURN_IF_ERROR(writer->WriteSonar(s.sonar));
-  RFS_RETURN_IF_ERROR(writer->WriteWheelEncoders(s.wheel_encoders));
-  RFS_RETURN_IF_ERROR(writer->WriteScans(s.scans));
-  RFS_RETURN_IF_ERROR(writer->WriteGroundTruth(s.groundtruth));
+  RFS_RETURN_IF_ERROR(writer->Write<streams::Commands>(s.commands));
+  RFS_RETURN_IF_ERROR(writer->Write<streams::Odometry>(s.odometry));
+  RFS_RETURN_IF_ERROR(writer->Write<streams::OdometryPoses>(s.odometry_poses));
+  RFS_RETURN_IF_ERROR(writer->Write<streams::Wifi>(s.wifi_scans));
+  RFS_RETURN_IF_ERROR(writer->Write<streams::Sonar>(s.sonar));
+  RFS_RETURN_IF_ERROR(writer->Write<streams::WheelEncoders>(s.wheel_encoders));
+  RFS_RETURN_IF_ERROR(writer->Write<streams::Scans>(s.scans));
+  RFS_RETURN_IF_ERROR(writer->Write<streams::GroundTruth>(s.groundtruth));
   for (const auto& f : s.frames)
     RFS_RETURN_IF_ERROR(writer->AddFrame(f.t, f.rgb_jpg, "jpg", f.depth_png));
   return writer->Finish();

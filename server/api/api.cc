@@ -733,7 +733,7 @@ void Api::GetSurveyGroundTruth(http::Exchange& ex) {
   if (!survey.ok()) return ex.StatusError(survey.status());
   if (!survey->has_value()) return SurveyNotFound(ex, id);
   std::vector<GroundTruthPose> gt;
-  Status s = store.ForEachGroundTruth(
+  Status s = store.ForEach<streams::GroundTruth>(
       SurveyId(id), {}, [&gt](std::span<const GroundTruthPose> batch) {
         gt.insert(gt.end(), batch.begin(), batch.end());
         return Status::Ok();

@@ -88,18 +88,10 @@ nlohmann::json SurveyJson(const storage::SurveyRecord& s) {
 }
 
 nlohmann::json StreamsJson(const storage::StreamCounts& c) {
-  return {{"odometry", c.odometry},
-          {"odometry_poses", c.odometry_poses},
-          {"wheel_encoders", c.wheel_encoders},
-          {"commands", c.commands},
-          {"frames", c.frames},
-          {"wifi_scans", c.wifi_scans},
-          {"wifi_readings", c.wifi_readings},
-          {"distinct_bssids", c.distinct_bssids},
-          {"sonar", c.sonar},
-          {"scans", c.scans},
-          {"groundtruth", c.groundtruth},
-          {"landmarks", c.landmarks}};
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& [table, rows] : c.rows) out[table] = rows;
+  out["landmarks"] = c.landmarks;
+  return out;
 }
 
 nlohmann::json RunJson(const storage::RunRecord& r) {

@@ -26,6 +26,8 @@ nlohmann::json SurveyJson(const storage::SurveyRecord& survey);
 // document (the survey list renders dozens per request).
 void AppendSurveyJson(std::string& out, const storage::SurveyRecord& survey);
 
+// Row counts by table name (the stream table decides the names), and the
+// landmarks.
 nlohmann::json StreamsJson(const storage::StreamCounts& counts);
 
 nlohmann::json RunJson(const storage::RunRecord& run);

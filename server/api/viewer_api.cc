@@ -428,7 +428,7 @@ struct ViewerApi::Impl {
       }
       std::vector<GroundTruthPose> gt;
       if (survey && gt_frame == "building") {
-        RFS_RETURN_IF_ERROR(surveys.ForEachGroundTruth(
+        RFS_RETURN_IF_ERROR(surveys.ForEach<streams::GroundTruth>(
             SurveyId(v.survey_id),
             {},
             [&gt](std::span<const GroundTruthPose> batch) {
@@ -846,7 +846,7 @@ struct ViewerApi::Impl {
     nlohmann::json scans = nlohmann::json::array();
     bool truncated = false;
     Status s = storage::SurveyStore(lease->db())
-                   .ForEachWifiScan(
+                   .ForEach<streams::Wifi>(
                        SurveyId(id),
                        range,
                        [&](std::span<const WifiScan> batch) {

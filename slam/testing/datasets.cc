@@ -26,10 +26,10 @@ StatusOr<LaserLog> ReadBack(const std::filesystem::path& bundle) {
   (void)stats;
   if (!report.ok()) return report.ToStatus();
   LaserLog log;
-  log.scans = std::move(sink.scans);
-  log.wheel_encoders = std::move(sink.wheel_encoders);
-  log.odometry_poses = std::move(sink.odometry_poses);
-  log.ground_truth = std::move(sink.groundtruth);
+  log.scans = std::move(sink.Of<streams::Scans>());
+  log.wheel_encoders = std::move(sink.Of<streams::WheelEncoders>());
+  log.odometry_poses = std::move(sink.Of<streams::OdometryPoses>());
+  log.ground_truth = std::move(sink.Of<streams::GroundTruth>());
   if (sink.manifest.laser) log.base_T_laser = sink.manifest.laser->base_T_laser;
   if (sink.manifest.wheels) {
     log.wheels.ticks_per_turn = sink.manifest.wheels->ticks_per_turn;
@@ -87,8 +87,8 @@ StatusOr<RgbdSequence> LoadRgbdBundle(const std::filesystem::path& bundle) {
   seq.calibration.depth_registered = s.depth_registered;
   seq.calibration.camera_T_depth = s.camera_T_depth;
   seq.depth_scale_m_per_unit = s.depth_scale_m_per_unit;
-  seq.frames = std::move(sink.frames);
-  seq.ground_truth = std::move(sink.groundtruth);
+  seq.frames = std::move(sink.Of<streams::Frames>());
+  seq.ground_truth = std::move(sink.Of<streams::GroundTruth>());
   for (ingest::MemorySink::Blob& b : sink.blobs)
     seq.blobs[b.member] = std::move(b.bytes);
   return seq;

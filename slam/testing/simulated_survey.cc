@@ -90,16 +90,16 @@ StatusOr<SimulatedSurvey> SimulateSurvey(const sim::SimulationOptions& options,
   }
   SimulatedSurvey out;
   out.simulation = simulated.summary;
-  out.survey.encoder = std::move(sink.odometry);
-  out.survey.commands = std::move(sink.commands);
-  out.survey.frames = std::move(sink.frames);
+  out.survey.encoder = std::move(sink.Of<streams::Odometry>());
+  out.survey.commands = std::move(sink.Of<streams::Commands>());
+  out.survey.frames = std::move(sink.Of<streams::Frames>());
   out.survey.sensors.rgb_camera = manifest.rgbd->rgb;
   out.survey.sensors.depth_camera = manifest.rgbd->depth;
   out.survey.sensors.depth_scale_m_per_unit =
       manifest.rgbd->depth_scale_m_per_unit;
   out.survey.sensors.base_T_camera = manifest.rgbd->base_T_camera;
   out.survey.sensors.camera_T_depth = manifest.rgbd->camera_T_depth;
-  out.ground_truth = std::move(sink.groundtruth);
+  out.ground_truth = std::move(sink.Of<streams::GroundTruth>());
   out.turn_speed_radps = manifest.motion->turn_speed_radps;
   out.images = std::move(sink.images);
   return out;

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/qr_landmark.h"
+#include "core/streams.h"
 #include "ingest/bundle_format.h"
 #include "ingest/bundle_reader.h"
 #include "ingest/manifest.h"
@@ -34,16 +35,18 @@ const std::string& TarPath() {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace rfs::ingest;
   if (size == 0) return 0;
+  namespace streams = rfs::streams;
+  // In the order the seeds' first byte was chosen for.
   static constexpr std::string_view kMembers[] = {
-      kOdometryMember,
-      kOdometryPoseMember,
-      kCommandsMember,
-      kFramesMember,
-      kWifiMember,
-      kSonarMember,
-      kWheelEncodersMember,
-      kScansMember,
-      kGroundTruthMember,
+      streams::Odometry::kMember,
+      streams::OdometryPoses::kMember,
+      streams::Commands::kMember,
+      streams::Frames::kMember,
+      streams::Wifi::kMember,
+      streams::Sonar::kMember,
+      streams::WheelEncoders::kMember,
+      streams::Scans::kMember,
+      streams::GroundTruth::kMember,
       kLandmarksMember,
   };
   const std::string content(reinterpret_cast<const char*>(data) + 1, size - 1);

@@ -34,13 +34,16 @@ Status ImportWriter::Open(Time first) {
 }
 
 Status ImportWriter::Flush() {
-  if (!scans_.empty()) RFS_RETURN_IF_ERROR(writer_->WriteScans(scans_));
+  if (!scans_.empty())
+    RFS_RETURN_IF_ERROR(writer_->Write<streams::Scans>(scans_));
   if (!odometry_poses_.empty())
-    RFS_RETURN_IF_ERROR(writer_->WriteOdometryPoses(odometry_poses_));
+    RFS_RETURN_IF_ERROR(
+        writer_->Write<streams::OdometryPoses>(odometry_poses_));
   if (!groundtruth_.empty())
-    RFS_RETURN_IF_ERROR(writer_->WriteGroundTruth(groundtruth_));
+    RFS_RETURN_IF_ERROR(writer_->Write<streams::GroundTruth>(groundtruth_));
   if (!wheel_encoders_.empty())
-    RFS_RETURN_IF_ERROR(writer_->WriteWheelEncoders(wheel_encoders_));
+    RFS_RETURN_IF_ERROR(
+        writer_->Write<streams::WheelEncoders>(wheel_encoders_));
   scans_.clear();
   odometry_poses_.clear();
   groundtruth_.clear();
@@ -50,7 +53,7 @@ Status ImportWriter::Flush() {
 
 Status ImportWriter::AddScan(Scan2d scan) {
   if (!(scan.angle_increment_rad > 0) ||
-      scan.angle_increment_rad > kMaxAngleIncrementRad) {
+      scan.angle_increment_rad > streams::kMaxAngleIncrementRad) {
     return InvalidArgumentError(
         std::to_string(scan.ranges_m.size()) + " beams lie " +
         std::to_string(scan.angle_increment_rad) +
