@@ -39,6 +39,7 @@ rfs_add_tests(ingest_test
     bundle_corpus_test.cc
     bundle_test.cc
     ingest_test.cc
+    stream_table_test.cc
     importers/carmen_test.cc
     importers/dpslam_log_test.cc
     importers/fingerprint_dataset_test.cc

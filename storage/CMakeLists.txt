@@ -25,6 +25,7 @@ rfs_add_tests(storage_test
     run_store_test.cc
     schema_test.cc
     sha256_test.cc
+    stream_tables_test.cc
     survey_store_test.cc
     token_store_test.cc
     upload_store_test.cc
