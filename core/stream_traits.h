@@ -184,6 +184,37 @@ struct StreamList {
   static constexpr bool kContains = (std::same_as<T, S> || ...);
 };
 
+// The position of stream T in the list S...
+template <typename T, typename... S>
+constexpr size_t IndexOf() {
+  size_t index = 0;
+  bool found = false;
+  ((found = found || std::same_as<T, S>, index += found ? 0 : 1), ...);
+  return index;
+}
+
+// One vector of records per stream of a list, by stream: what a consumer
+// that asks for several streams (a variant's inputs) holds.
+template <typename List, template <typename> typename RecordOf>
+class RecordsOf;
+template <Stream... S, template <typename> typename RecordOf>
+class RecordsOf<StreamList<S...>, RecordOf> {
+ public:
+  template <Stream T>
+  std::vector<RecordOf<T>>& Of() {
+    static_assert(StreamList<S...>::template kContains<T>);
+    return std::get<IndexOf<T, S...>()>(records_);
+  }
+  template <Stream T>
+  const std::vector<RecordOf<T>>& Of() const {
+    static_assert(StreamList<S...>::template kContains<T>);
+    return std::get<IndexOf<T, S...>()>(records_);
+  }
+
+ private:
+  std::tuple<std::vector<RecordOf<S>>...> records_;
+};
+
 template <typename List, typename... More>
 struct Extend;
 template <typename... S, typename... More>

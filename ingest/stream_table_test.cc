@@ -161,6 +161,13 @@ TEST(StreamTableTest, ANewStreamIsAppendedToAndReadFromTheStore) {
   EXPECT_EQ(
       *window,
       std::vector<BatterySample>(battery.begin() + 1, battery.begin() + 4));
+  // A consumer asks for the streams it needs by their traits.
+  auto inputs =
+      store.ReadStreams<streams::StreamList<Battery, streams::Odometry>>(
+          record.id);
+  ASSERT_TRUE(inputs.ok()) << inputs.status();
+  EXPECT_EQ(inputs->Of<Battery>(), battery);
+  EXPECT_TRUE(inputs->Of<streams::Odometry>().empty());
   // A NaN never reaches the table: the codec refuses it.
   auto tx = storage::Transaction::Begin(*db);
   ASSERT_TRUE(tx.ok());

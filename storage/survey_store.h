@@ -85,6 +85,10 @@ struct StreamCounts {
   friend bool operator==(const StreamCounts&, const StreamCounts&) = default;
 };
 
+// What ReadStreams returns: the stored records of each stream of `List`.
+template <typename List>
+using StreamRecords = streams::RecordsOf<List, streams::StoredRecordOf>;
+
 // The surveys and their sensor streams in a Database. Surveys are named by
 // their SurveyId outside storage; the writers take the survey's row key
 // (`survey_key`, from InsertSurvey) so that a bulk ingest does not look the id
@@ -173,6 +177,13 @@ class SurveyStore {
   template <streams::Stream S>
   StatusOr<std::vector<streams::StoredRecordOf<S>>> Read(const SurveyId& id,
                                                          TimeRange range = {});
+
+  // Every stream of `List` of the survey in `range`, by stream
+  // (`records.Of<streams::Frames>()`): a variant declares the streams it needs
+  // as a StreamList and loads them with one call.
+  template <typename List>
+  StatusOr<StreamRecords<List>> ReadStreams(const SurveyId& id,
+                                            TimeRange range = {});
 
   // Transitional: server/runs/survey_inputs.cc reads through these until it
   // calls Read<S>; they are ForEach<S> under their old names.
@@ -369,6 +380,18 @@ StatusOr<std::vector<streams::StoredRecordOf<S>>> SurveyStore::Read(
         out.insert(out.end(), batch.begin(), batch.end());
         return Status::Ok();
       }));
+  return out;
+}
+
+template <typename List>
+StatusOr<StreamRecords<List>> SurveyStore::ReadStreams(const SurveyId& id,
+                                                       TimeRange range) {
+  StreamRecords<List> out;
+  RFS_RETURN_IF_ERROR(List::ForEach([&](auto stream) -> Status {
+    using S = decltype(stream);
+    RFS_ASSIGN_OR_RETURN(out.template Of<S>(), Read<S>(id, range));
+    return Status::Ok();
+  }));
   return out;
 }
 
