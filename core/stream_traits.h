@@ -120,6 +120,17 @@ concept GroupedStream = StreamTraits<S> &&
   { S::Items(r) } -> std::same_as<std::vector<typename S::Item>&>;
 };
 
+// Besides the members the concepts require, a stream may declare:
+// - kEqualTimes: rows may share a time stamp (default: only grouped rows);
+// - CheckRow(const Row&) -> optional<FieldError>: a rule over a whole row;
+// - CheckAfter(const Row& previous, const Row&): a rule between rows;
+// - CumulativeDistanceM(record) or DistanceM(previous, record): the distance
+//   the stream measures, for the statistics;
+// - grouped: CheckItem(record, item), DistinctKey(item), kDistinctCount;
+// - kSqlUnique, kSqlLookups: a column unique within a survey, columns with
+//   an index of their own;
+// - CheckStored(const StoredRow&) -> Status: a stored row it cannot decode;
+// - the stored form below.
 template <typename S>
 concept Stream = FlatStream<S> || GroupedStream<S>;
 

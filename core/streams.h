@@ -18,6 +18,11 @@
 // (docs/bundle-format.md), SQL table (docs/storage.md), columns with their
 // physical bounds, and its typed record (core/records.h). The bundle reader,
 // writer and sinks, the statistics and the survey store derive from these.
+//
+// Adding a stream: its record type (core/records.h), one struct here like
+// those below, and its place in BuiltinStreams. The reader then reads and
+// validates the member, the writer writes it, the sinks and the stats see
+// it, and the store makes its table at open and appends and reads it.
 namespace rfs::streams {
 
 // Physical bounds the reader enforces on rows (a reading outside is an error,
