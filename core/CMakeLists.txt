@@ -13,6 +13,7 @@ rfs_add_module(core
     options.cc
     qr_landmark.cc
     records.cc
+    streams.cc
     status.cc
     time.cc
     text.cc

@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <utility>
 
+#include "core/streams.h"
 #include "slam/variants/variants.h"
 
 namespace rfs::slam {
@@ -10,19 +11,19 @@ namespace rfs::slam {
 std::string_view SurveyStreamName(SurveyStream stream) {
   switch (stream) {
     case SurveyStream::kCommands:
-      return "commands";
+      return streams::Commands::kName;
     case SurveyStream::kOdometry:
-      return "odometry";
+      return streams::Odometry::kName;
     case SurveyStream::kOdometryPoses:
-      return "odometry_pose";
+      return streams::OdometryPoses::kName;
     case SurveyStream::kWheelEncoders:
-      return "wheel_encoders";
+      return streams::WheelEncoders::kName;
     case SurveyStream::kFrames:
-      return "frames";
+      return streams::Frames::kName;
     case SurveyStream::kScans:
-      return "scans";
+      return streams::Scans::kName;
     case SurveyStream::kGroundTruth:
-      return "groundtruth";
+      return streams::GroundTruth::kName;
     case SurveyStream::kLandmarks:
       return "landmarks";
   }

@@ -25,7 +25,9 @@ namespace rfs::slam {
 // its options (one description each, core/options.h) and a run function over
 // typed inputs; the server only loads the inputs, runs and stores the result.
 
-// A survey's record streams, as a variant asks for them.
+// A survey's record streams, as a variant asks for them: the streams of the
+// stream table (core/streams.h, whose names SurveyStreamName gives) and the
+// landmark registry.
 enum class SurveyStream {
   kCommands,
   kOdometry,

@@ -6,17 +6,6 @@
 #include "ingest/validation.h"
 
 namespace rfs::server::runs {
-namespace {
-
-template <typename T>
-auto AppendTo(std::vector<T>& out) {
-  return [&out](std::span<const T> batch) {
-    out.insert(out.end(), batch.begin(), batch.end());
-    return Status::Ok();
-  };
-}
-
-}  // namespace
 
 StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
                                         const SurveyId& id) {
@@ -33,18 +22,16 @@ StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
                          "' does not parse: " + manifest.status().message());
   }
   in.manifest = std::move(*manifest);
-  const storage::TimeRange all;
-  RFS_RETURN_IF_ERROR(store.ForEachCommand(id, all, AppendTo(in.commands)));
-  RFS_RETURN_IF_ERROR(store.ForEachOdometry(id, all, AppendTo(in.odometry)));
-  RFS_RETURN_IF_ERROR(
-      store.ForEachOdometryPose(id, all, AppendTo(in.odometry_poses)));
-  RFS_RETURN_IF_ERROR(
-      store.ForEachWheelEncoder(id, all, AppendTo(in.wheel_encoders)));
-  RFS_RETURN_IF_ERROR(store.ForEachFrame(id, all, AppendTo(in.frames)));
-  RFS_RETURN_IF_ERROR(store.ForEachScan(id, all, AppendTo(in.scans)));
-  RFS_RETURN_IF_ERROR(store.ForEachWifiScan(id, all, AppendTo(in.wifi)));
-  RFS_RETURN_IF_ERROR(
-      store.ForEachGroundTruth(id, all, AppendTo(in.ground_truth)));
+  RFS_ASSIGN_OR_RETURN(in.commands, store.Read<streams::Commands>(id));
+  RFS_ASSIGN_OR_RETURN(in.odometry, store.Read<streams::Odometry>(id));
+  RFS_ASSIGN_OR_RETURN(in.odometry_poses,
+                       store.Read<streams::OdometryPoses>(id));
+  RFS_ASSIGN_OR_RETURN(in.wheel_encoders,
+                       store.Read<streams::WheelEncoders>(id));
+  RFS_ASSIGN_OR_RETURN(in.frames, store.Read<streams::Frames>(id));
+  RFS_ASSIGN_OR_RETURN(in.scans, store.Read<streams::Scans>(id));
+  RFS_ASSIGN_OR_RETURN(in.wifi, store.Read<streams::Wifi>(id));
+  RFS_ASSIGN_OR_RETURN(in.ground_truth, store.Read<streams::GroundTruth>(id));
   RFS_ASSIGN_OR_RETURN(in.landmarks, store.Landmarks(id));
   return in;
 }
@@ -77,7 +64,7 @@ slam::SurveyData ToSurveyData(const SurveyInputs& in,
         break;
       case S::kFrames:
         out.frames.reserve(in.frames.size());
-        for (const storage::StoredFrame& f : in.frames) {
+        for (const StoredFrame& f : in.frames) {
           out.frames.push_back({f.t, f.rgb_sha256, f.depth_sha256});
         }
         break;

@@ -25,7 +25,7 @@ struct SurveyInputs {
   std::vector<OdometrySample> odometry;
   std::vector<OdometryPose> odometry_poses;
   std::vector<WheelEncoderSample> wheel_encoders;
-  std::vector<storage::StoredFrame> frames;
+  std::vector<StoredFrame> frames;
   std::vector<Scan2d> scans;
   std::vector<WifiScan> wifi;
   std::vector<GroundTruthPose> ground_truth;
