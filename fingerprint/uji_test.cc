@@ -240,6 +240,10 @@ TEST(UjiLibTest, ProtocolB_LeaveOnePointOut) {
   // best neighbour (docs/algorithms.md has the trade-off).
   const ErrorStats& kl = StatsOf(*eval, Method::kKl);
   EXPECT_LE(kl.mean_m, BestBaseline(*eval, &ErrorStats::mean_m, true));
+  // Its exact-point rate no lower than before the campus work (75 of the
+  // 1440 queries at their own point; the two-point tolerance above would let
+  // 29 of them go).
+  EXPECT_GE(std::lround(kl.exact_point_rate * queries.size()), 74);
 }
 
 TEST(UjiLibTest, SingleScanQueries) {
@@ -453,6 +457,8 @@ TEST(UjiLibTest, RemovingAThirdOfTheApsFromTheQueries) {
         a_unbounded,
         a_floor);
     EXPECT_NEAR(a_after, x.a_after, 0.05 * x.a_after + 0.02);
+    // No worse than before the campus work, whose figures these are.
+    EXPECT_LE(a_after, 1.01 * x.a_after);
     EXPECT_NEAR(a_unbounded, x.a_unbounded, 0.05 * x.a_unbounded + 0.02);
     EXPECT_NEAR(a_floor, x.a_floor, 0.05 * x.a_floor + 0.02);
     EXPECT_LT(a_after, 0.9 * a_unbounded);
