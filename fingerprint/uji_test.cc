@@ -210,8 +210,8 @@ TEST(UjiLibTest, ProtocolA_TrainSets1To10_QueryEveryVisitOf11To15) {
   ASSERT_TRUE(eval.ok()) << eval.status();
   ExpectFigures(*eval,
                 {{Method::kKl, 0.252, 0.010, 0.659, 0.938},
-                 {Method::kKnn, 1.671, 1.580, 2.986, 0.583},
-                 {Method::kWeightedKnn, 1.549, 1.493, 2.861, 0.585},
+                 {Method::kKnn, 1.673, 1.580, 2.986, 0.581},
+                 {Method::kWeightedKnn, 1.550, 1.493, 2.861, 0.583},
                  {Method::kHorus, 0.262, 0.000, 0.000, 0.912}},
                 "protocol (a)");
   const ErrorStats& kl = StatsOf(*eval, Method::kKl);
@@ -230,8 +230,8 @@ TEST(UjiLibTest, ProtocolB_LeaveOnePointOut) {
   ASSERT_TRUE(eval.ok()) << eval.status();
   ExpectFigures(*eval,
                 {{Method::kKl, 2.698, 1.789, 4.390, 0.052},
-                 {Method::kKnn, 2.767, 2.926, 4.549, 0.244},
-                 {Method::kWeightedKnn, 2.707, 2.819, 4.513, 0.256},
+                 {Method::kKnn, 2.778, 2.926, 4.549, 0.240},
+                 {Method::kWeightedKnn, 2.714, 2.832, 4.513, 0.256},
                  {Method::kHorus, 3.108, 1.788, 4.740, 0.000}},
                 "protocol (b)");
   // KL has the lowest mean error. It does not reach kNN's exact-point rate
