@@ -268,6 +268,40 @@ int RunRun(const RunArgs& a) {
   return kExitOk;
 }
 
+// The variants this build has: with --json the API's /variants document,
+// else one block per variant with its input streams and option table.
+int RunVariants(bool json) {
+  const slam::VariantCatalog& catalog = slam::BuiltInVariants();
+  nlohmann::json all = nlohmann::json::array();
+  for (const slam::Variant* v : catalog.All()) {
+    all.push_back(server::runs::VariantJson(*v));
+  }
+  if (json) {
+    std::printf("%s\n", nlohmann::json{{"variants", all}}.dump(1).c_str());
+    return kExitOk;
+  }
+  for (const nlohmann::json& v : all) {
+    std::printf("%s: %s\n  reads: %s\n",
+                v["name"].get<std::string>().c_str(),
+                v["description"].get<std::string>().c_str(),
+                v["inputs"].dump().c_str());
+    for (const nlohmann::json& o : v["options"]) {
+      std::string range;
+      if (o.contains("min")) range += " [" + o["min"].dump() + ", ";
+      if (o.contains("max")) range += o["max"].dump() + "]";
+      if (o.contains("choices")) range += " " + o["choices"].dump();
+      if (o.contains("input_default")) range += " (-1: the scan source's)";
+      std::printf("  %-36s %-8s %-6s default %s%s\n",
+                  o["name"].get<std::string>().c_str(),
+                  o["type"].get<std::string>().c_str(),
+                  o.value("unit", std::string("")).c_str(),
+                  o["default"].dump().c_str(),
+                  range.c_str());
+    }
+  }
+  return kExitOk;
+}
+
 struct RunsArgs {
   std::string data;
   std::string survey;
@@ -892,9 +926,8 @@ int RunExportMap(const ExportArgs& a) {
   return kExitOk;
 }
 
-}  // namespace
-
-void RegisterRunCommands(CommandRegistry& registry) {
+// `run` and `runs`.
+void RegisterRunAndRuns(CommandRegistry& registry) {
   auto run = std::make_shared<RunArgs>();
   CLI::App* c = registry.Add(
       nullptr,
@@ -917,6 +950,14 @@ void RegisterRunCommands(CommandRegistry& registry) {
       ->check(CLI::NonNegativeNumber);
   c->add_flag("--quiet", run->quiet, "No progress lines");
 
+  auto variants_json = std::make_shared<bool>(false);
+  c = registry.Add(nullptr,
+                   "variants",
+                   "List this build's SLAM variants with the streams they "
+                   "read and their options (type, unit, default, range)",
+                   [variants_json] { return RunVariants(*variants_json); });
+  c->add_flag("--json", *variants_json, "As GET /api/v1/variants answers");
+
   auto runs = std::make_shared<RunsArgs>();
   c = registry.Add(
       nullptr, "runs", "List the stored runs with their ATE", [runs] {
@@ -927,11 +968,12 @@ void RegisterRunCommands(CommandRegistry& registry) {
   c->add_flag("--json",
               runs->json,
               "One JSON object per run and line (spec, summary, metrics)");
+}
 
-  CLI::App* group = registry.AddGroup(
-      "export", "Write a run's or a survey's results to files");
+// `export trajectory|cloud|groundtruth`.
+void RegisterPoseExports(CommandRegistry& registry, CLI::App* group) {
   auto traj = std::make_shared<ExportArgs>();
-  c = registry.Add(
+  CLI::App* c = registry.Add(
       group, "trajectory", "A run's trajectory (TUM or CSV)", [traj] {
         return RunExportTrajectory(*traj);
       });
@@ -961,13 +1003,17 @@ void RegisterRunCommands(CommandRegistry& registry) {
   c->add_option("--format", gt->format, "tum or csv")->capture_default_str();
   c->add_option("-o,--output", gt->output, "Output file ('-': stdout)")
       ->capture_default_str();
+}
 
+// `fingerprint build|combine|list|export`.
+void RegisterFingerprintMapCommands(CommandRegistry& registry) {
   CLI::App* fp = registry.FindGroup("fingerprint");
   if (fp == nullptr) {
     fp = registry.AddGroup("fingerprint", "WiFi fingerprint maps");
   }
   auto build = std::make_shared<FingerprintBuildArgs>();
-  c = registry.Add(fp,
+  CLI::App* c =
+      registry.Add(fp,
                    "build",
                    "Build a fingerprint map from a finished run's trajectory "
                    "and its survey's WiFi scans (the server's fingerprint-map "
@@ -1011,8 +1057,13 @@ void RegisterRunCommands(CommandRegistry& registry) {
   c->add_option("-o,--output", fexport->output, "Output file")->required();
   c->add_option("--format", fexport->format, "json or cbor")
       ->capture_default_str();
+}
+
+// `export graph|geojson|map`.
+void RegisterMapExports(CommandRegistry& registry, CLI::App* group) {
   auto graph = std::make_shared<ExportArgs>();
-  c = registry.Add(group,
+  CLI::App* c =
+      registry.Add(group,
                    "graph",
                    "A run's pose graph as g2o (a +qr run's optimised graph; "
                    "otherwise its trajectory's keyframes and odometry edges)",
@@ -1044,6 +1095,17 @@ void RegisterRunCommands(CommandRegistry& registry) {
   c->add_option("--data", map->data, "Data directory")->required();
   c->add_option("-o,--output", map->output, "The YAML file (floor.yaml)")
       ->required();
+}
+
+}  // namespace
+
+void RegisterRunCommands(CommandRegistry& registry) {
+  RegisterRunAndRuns(registry);
+  CLI::App* group = registry.AddGroup(
+      "export", "Write a run's or a survey's results to files");
+  RegisterPoseExports(registry, group);
+  RegisterFingerprintMapCommands(registry);
+  RegisterMapExports(registry, group);
 }
 
 }  // namespace rfs::cli

@@ -160,9 +160,14 @@ nlohmann::json OptionList::Describe() const {
                         {"default", ToJson(s.default_value)},
                         {"description", s.doc}};
     if (!s.unit.empty()) o["unit"] = s.unit;
+    const auto bound = [&](double b) {
+      return s.type == OptionType::kInteger && std::abs(b) < 9e18
+                 ? nlohmann::json(static_cast<int64_t>(b))
+                 : nlohmann::json(b);
+    };
     if (s.type == OptionType::kNumber || s.type == OptionType::kInteger) {
-      if (s.min > -kUnbounded) o["min"] = s.min;
-      if (s.max < kUnbounded) o["max"] = s.max;
+      if (s.min > -kUnbounded) o["min"] = bound(s.min);
+      if (s.max < kUnbounded) o["max"] = bound(s.max);
     }
     if (!s.choices.empty()) o["choices"] = s.choices;
     if (s.input_default) o["input_default"] = kInputDefault;

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 
@@ -41,6 +43,30 @@ TEST(CliTest, UnknownArgumentsPrintUsageAndExit2) {
   EXPECT_EQ(extra.exit_code, 2);
   EXPECT_NE(extra.err.find("parse"), std::string::npos)
       << "usage of the subcommand: " << extra.err;
+}
+
+// The variant catalogue with its option tables, as the API lists it.
+TEST(CliTest, VariantsListsEveryVariantWithItsInputsAndOptions) {
+  auto r = RunCommand({RfsurveyBinary().string(), "variants", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json doc = nlohmann::json::parse(r.out);
+  std::map<std::string, nlohmann::json> by_name;
+  for (const nlohmann::json& v : doc["variants"]) by_name[v["name"]] = v;
+  EXPECT_EQ(by_name.size(), 11u);
+  ASSERT_TRUE(by_name.contains("dpslam+qr"));
+  const nlohmann::json& qr = by_name["dpslam+qr"];
+  EXPECT_NE(qr["inputs"].dump().find("landmarks"), std::string::npos);
+  EXPECT_NE(qr["inputs"].dump().find("scans"), std::string::npos);
+  bool unit = false, input_default = false;
+  for (const nlohmann::json& o : qr["options"]) {
+    if (o["name"] == "qr.keyframe_angle_deg") unit = o["unit"] == "deg";
+    if (o["name"] == "min_travel_m") input_default = o["default"] == -1.0;
+  }
+  EXPECT_TRUE(unit) << qr.dump();
+  EXPECT_TRUE(input_default) << qr.dump();
+  auto text = RunCommand({RfsurveyBinary().string(), "variants"});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("drift_rad_per_m"), std::string::npos) << text.out;
 }
 
 TEST(CliTest, QrParsePrintsPoseOrOneErrorLine) {

@@ -603,14 +603,7 @@ std::vector<std::string> Api::VariantNames() const {
 void Api::ListVariants(http::Exchange& ex) {
   nlohmann::json items = nlohmann::json::array();
   for (const slam::Variant* v : variants_.All()) {
-    nlohmann::json inputs = nlohmann::json::array();
-    for (slam::SurveyStream s : v->inputs) {
-      inputs.push_back(slam::SurveyStreamName(s));
-    }
-    items.push_back({{"name", v->name},
-                     {"description", v->description},
-                     {"inputs", std::move(inputs)},
-                     {"options", v->options.Describe()}});
+    items.push_back(runs::VariantJson(*v));
   }
   ex.Json(200, {{"variants", std::move(items)}});
 }

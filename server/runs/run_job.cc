@@ -107,6 +107,17 @@ bool IsPlanar(const slam::Trajectory& gt) {
 
 }  // namespace
 
+nlohmann::json VariantJson(const slam::Variant& variant) {
+  nlohmann::json inputs = nlohmann::json::array();
+  for (slam::SurveyStream s : variant.inputs) {
+    inputs.push_back(slam::SurveyStreamName(s));
+  }
+  return {{"name", variant.name},
+          {"description", variant.description},
+          {"inputs", std::move(inputs)},
+          {"options", variant.options.Describe()}};
+}
+
 StatusOr<nlohmann::json> EffectiveOptions(const slam::Variant& variant,
                                           const nlohmann::json& options) {
   RFS_ASSIGN_OR_RETURN(const OptionValues values,

@@ -32,6 +32,10 @@ Status RegisterRunKinds(const slam::VariantCatalog& catalog,
                         DbPool& pool,
                         jobs::JobKindRegistry& kinds);
 
+// A variant as GET /api/v1/variants and `rfsurvey variants --json` list it:
+// name, description, the streams it reads and its option table.
+nlohmann::json VariantJson(const slam::Variant& variant);
+
 // The effective options of `options` for `variant` (defaults filled in), as
 // stored with a run. kInvalidArgument with the option's name as context.
 StatusOr<nlohmann::json> EffectiveOptions(const slam::Variant& variant,
