@@ -7,6 +7,10 @@ rfs_add_module(slam
   SOURCES
     camera_calibration.cc
     dpslam.cc
+    dpslam_map.cc
+    dpslam_proposal.cc
+    dpslam_run.cc
+    dpslam_scoring.cc
     evaluation.cc
     georeference.cc
     graph_slam.cc
