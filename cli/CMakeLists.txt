@@ -16,6 +16,7 @@ rfs_add_module(cli
     ingest_commands.cc
     sim_commands.cc
     run_commands.cc
+    export_commands.cc
     slam_commands.cc
     serve_options.cc
     server_commands.cc

@@ -1,6 +1,7 @@
 #include "cli/commands.h"
 
 #include <cstdio>
+#include <fstream>
 
 #include "cli/app.h"
 
@@ -59,6 +60,19 @@ int ReportError(const Status& status) {
   line += status.message();
   std::fprintf(stderr, "rfsurvey: error: %s\n", line.c_str());
   return ExitCodeFor(status);
+}
+
+Status WriteText(const std::string& path, const std::string& text) {
+  if (path == "-") {
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    return Status::Ok();
+  }
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return IoError("cannot open for writing", path);
+  out << text;
+  out.close();
+  if (!out) return IoError("write failed", path);
+  return Status::Ok();
 }
 
 }  // namespace rfs::cli

@@ -51,6 +51,10 @@ class CommandRegistry {
 // code.
 int ReportError(const Status& status);
 
+// Writes `text` to the file `path`, or to stdout for "-"; kIoError naming the
+// path when it cannot.
+Status WriteText(const std::string& path, const std::string& text);
+
 // Each module's commands, in cli/<module>_commands.cc.
 void RegisterCoreCommands(CommandRegistry& registry);
 void RegisterGraphCommands(CommandRegistry& registry);
@@ -63,6 +67,7 @@ void RegisterServerCommands(CommandRegistry& registry);
 void RegisterConfigCommands(CommandRegistry& registry);
 void RegisterBackupCommands(CommandRegistry& registry);
 void RegisterRunCommands(CommandRegistry& registry);
+void RegisterExportCommands(CommandRegistry& registry);
 void RegisterDemoCommands(CommandRegistry& registry);
 // After the import and slam commands: it adds to their "import" and "eval".
 void RegisterFingerprintCommands(CommandRegistry& registry);

@@ -43,15 +43,6 @@ StatusOr<std::string> ReadGraphFile(const std::string& path) {
   return text;
 }
 
-Status WriteText(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return IoError("cannot open for writing", path);
-  out.write(text.data(), static_cast<std::streamsize>(text.size()));
-  out.close();
-  if (!out) return IoError("write failed", path);
-  return Status::Ok();
-}
-
 // The name errors cite: the file name without ".gz" (line numbers count the
 // decompressed text).
 std::string DisplayName(const std::string& path) {
