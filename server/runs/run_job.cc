@@ -323,10 +323,11 @@ StatusOr<nlohmann::json> RunOneRun(const slam::VariantCatalog& catalog,
   RFS_RETURN_IF_ERROR(runs.SetState(run_id, storage::JobState::kRunning));
 
   ctx.SetProgress(0, "loading the survey");
-  RFS_ASSIGN_OR_RETURN(SurveyInputs inputs,
-                       LoadSurveyInputs(db, spec.run.survey_id));
-  const slam::SurveyData survey =
-      ToSurveyData(inputs, spec.variant->inputs, lease.dir().frames());
+  RFS_ASSIGN_OR_RETURN(const SurveyInputs inputs,
+                       LoadSurveyHeader(db, spec.run.survey_id));
+  RFS_ASSIGN_OR_RETURN(
+      const slam::SurveyData survey,
+      LoadSurveyData(db, inputs, spec.variant->inputs, lease.dir().frames()));
   slam::VariantInput in{survey, spec.options, spec.run.seed, {}, {}};
   RFS_ASSIGN_OR_RETURN(in.source_map_poses, SourcePoses(runs, spec.run));
   in.hooks.progress = [&ctx](double f, std::string_view stage) {

@@ -6,8 +6,17 @@
 #include "ingest/validation.h"
 
 namespace rfs::server::runs {
+namespace {
 
-StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
+template <typename Stream, typename Records>
+Status ReadInto(storage::SurveyStore& store, const SurveyId& id, Records& out) {
+  RFS_ASSIGN_OR_RETURN(out, store.Read<Stream>(id));
+  return Status::Ok();
+}
+
+}  // namespace
+
+StatusOr<SurveyInputs> LoadSurveyHeader(storage::Database& db,
                                         const SurveyId& id) {
   storage::SurveyStore store(db);
   RFS_ASSIGN_OR_RETURN(std::optional<storage::SurveyRecord> record,
@@ -22,6 +31,14 @@ StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
                          "' does not parse: " + manifest.status().message());
   }
   in.manifest = std::move(*manifest);
+  RFS_ASSIGN_OR_RETURN(in.ground_truth, store.Read<streams::GroundTruth>(id));
+  return in;
+}
+
+StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
+                                        const SurveyId& id) {
+  RFS_ASSIGN_OR_RETURN(SurveyInputs in, LoadSurveyHeader(db, id));
+  storage::SurveyStore store(db);
   RFS_ASSIGN_OR_RETURN(in.commands, store.Read<streams::Commands>(id));
   RFS_ASSIGN_OR_RETURN(in.odometry, store.Read<streams::Odometry>(id));
   RFS_ASSIGN_OR_RETURN(in.odometry_poses,
@@ -31,54 +48,68 @@ StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
   RFS_ASSIGN_OR_RETURN(in.frames, store.Read<streams::Frames>(id));
   RFS_ASSIGN_OR_RETURN(in.scans, store.Read<streams::Scans>(id));
   RFS_ASSIGN_OR_RETURN(in.wifi, store.Read<streams::Wifi>(id));
-  RFS_ASSIGN_OR_RETURN(in.ground_truth, store.Read<streams::GroundTruth>(id));
   RFS_ASSIGN_OR_RETURN(in.landmarks, store.Landmarks(id));
   return in;
 }
 
-slam::SurveyData ToSurveyData(const SurveyInputs& in,
-                              const std::vector<slam::SurveyStream>& streams,
-                              storage::FrameStore& frames) {
+StatusOr<slam::SurveyData> LoadSurveyData(
+    storage::Database& db,
+    const SurveyInputs& header,
+    const std::vector<slam::SurveyStream>& streams,
+    storage::FrameStore& frames) {
+  const SurveyId& id = header.survey.id;
+  storage::SurveyStore store(db);
   slam::SurveyData out;
-  out.id = in.survey.id.value();
-  out.rgbd = in.manifest.rgbd;
-  out.motion = in.manifest.motion;
-  out.laser = in.manifest.laser;
-  out.wheels = in.manifest.wheels;
-  out.start_pose = in.manifest.start_pose;
-  out.groundtruth = in.manifest.groundtruth;
+  out.id = id.value();
+  out.rgbd = header.manifest.rgbd;
+  out.motion = header.manifest.motion;
+  out.laser = header.manifest.laser;
+  out.wheels = header.manifest.wheels;
+  out.start_pose = header.manifest.start_pose;
+  out.groundtruth = header.manifest.groundtruth;
   using S = slam::SurveyStream;
   for (const S s : streams) {
     switch (s) {
       case S::kCommands:
-        out.commands = in.commands;
+        RFS_RETURN_IF_ERROR(
+            ReadInto<streams::Commands>(store, id, out.commands));
         break;
       case S::kOdometry:
-        out.odometry = in.odometry;
+        RFS_RETURN_IF_ERROR(
+            ReadInto<streams::Odometry>(store, id, out.odometry));
         break;
       case S::kOdometryPoses:
-        out.odometry_poses = in.odometry_poses;
+        RFS_RETURN_IF_ERROR(
+            ReadInto<streams::OdometryPoses>(store, id, out.odometry_poses));
         break;
       case S::kWheelEncoders:
-        out.wheel_encoders = in.wheel_encoders;
+        RFS_RETURN_IF_ERROR(
+            ReadInto<streams::WheelEncoders>(store, id, out.wheel_encoders));
         break;
-      case S::kFrames:
-        out.frames.reserve(in.frames.size());
-        for (const StoredFrame& f : in.frames) {
-          out.frames.push_back({f.t, f.rgb_sha256, f.depth_sha256});
+      case S::kFrames: {
+        RFS_ASSIGN_OR_RETURN(std::vector<StoredFrame> stored,
+                             store.Read<streams::Frames>(id));
+        out.frames.reserve(stored.size());
+        for (StoredFrame& f : stored) {
+          out.frames.push_back(
+              {f.t, std::move(f.rgb_sha256), std::move(f.depth_sha256)});
         }
         break;
+      }
       case S::kScans:
-        out.scans = in.scans;
+        RFS_RETURN_IF_ERROR(ReadInto<streams::Scans>(store, id, out.scans));
         break;
       case S::kGroundTruth:
-        out.ground_truth = in.ground_truth;
+        out.ground_truth = header.ground_truth;
         break;
-      case S::kLandmarks:
-        for (const storage::StoredLandmark& l : in.landmarks) {
+      case S::kLandmarks: {
+        RFS_ASSIGN_OR_RETURN(const std::vector<storage::StoredLandmark> all,
+                             store.Landmarks(id));
+        for (const storage::StoredLandmark& l : all) {
           if (l.size_m) out.landmark_side_m[l.id.value()] = *l.size_m;
         }
         break;
+      }
     }
   }
   out.read_image = [&frames](const std::string& ref) {

@@ -37,12 +37,20 @@ struct SurveyInputs {
 StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
                                         const SurveyId& id);
 
-// The survey as a variant reads it: its sensors, the streams `streams` names
-// (the others left empty, so a variant sees only what it declared), and its
-// images read from `frames`, which must outlive the result.
-slam::SurveyData ToSurveyData(const SurveyInputs& in,
-                              const std::vector<slam::SurveyStream>& streams,
-                              storage::FrameStore& frames);
+// The survey's record, manifest and ground truth, without its other streams:
+// what a run's metrics need. Errors as LoadSurveyInputs.
+StatusOr<SurveyInputs> LoadSurveyHeader(storage::Database& db,
+                                        const SurveyId& id);
+
+// The survey as a variant reads it: the sensors of `header` (LoadSurveyHeader)
+// and only the streams `streams` names, read from the store (the others stay
+// empty, so a variant sees only what it declared); its images come from
+// `frames`, which must outlive the result.
+StatusOr<slam::SurveyData> LoadSurveyData(
+    storage::Database& db,
+    const SurveyInputs& header,
+    const std::vector<slam::SurveyStream>& streams,
+    storage::FrameStore& frames);
 
 }  // namespace rfs::server::runs
 
