@@ -6,6 +6,9 @@
 
 namespace rfs {
 
+inline constexpr double kDegPerRad = 180.0 / std::numbers::pi;
+inline constexpr double kRadPerDeg = std::numbers::pi / 180.0;
+
 template <typename T>
 constexpr T DegToRad(T deg) {
   return deg * T(std::numbers::pi / 180.0);

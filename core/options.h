@@ -3,8 +3,10 @@
 
 #include <cstdint>
 #include <functional>
+#include <initializer_list>
 #include <nlohmann/json_fwd.hpp>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -112,9 +114,29 @@ class OptionSchema : public OptionList {
                         std::vector<std::pair<std::string, E>> names,
                         std::string doc);
 
-  // Every option of `sub`, on the member `field` of T.
+  // Every option of `sub`, on the member `field` of T; with a prefix, named
+  // "prefix.name" (a nested object in JSON).
   template <typename Field, typename U>
-  OptionSchema& Include(Field field, const OptionSchema<U>& sub);
+  OptionSchema& Include(Field field, const OptionSchema<U>& sub) {
+    return Include("", field, sub);
+  }
+  template <typename Field, typename U>
+  OptionSchema& Include(std::string_view prefix,
+                        Field field,
+                        const OptionSchema<U>& sub);
+
+  // Drops the named options (a variant that sets those fields itself).
+  OptionSchema& Exclude(std::initializer_list<std::string_view> names);
+
+  // Marks input_default every option whose value differs between `a` and
+  // `b` (the defaults for two kinds of input), appending doc(a's, b's value)
+  // to its doc: such an option is left at the input's default unless a run
+  // spec sets it.
+  OptionSchema& MarkInputDefaults(
+      const T& a,
+      const T& b,
+      const std::function<std::string(const OptionValue&, const OptionValue&)>&
+          doc);
 
   const T& defaults() const { return defaults_; }
 
@@ -140,10 +162,18 @@ class OptionSchema : public OptionList {
     for (const auto& get : getters_) out.push_back(get(o));
     return out;
   }
-  // Every described field within its range or choices.
-  Status Validate(const T& o) const {
+  // Every described field within its range or choices; the error's context
+  // is "context.option" ("DpSlamOptions.particles") when `context` is given.
+  Status Validate(const T& o, std::string_view context = {}) const {
     for (size_t i = 0; i < getters_.size(); ++i) {
-      RFS_RETURN_IF_ERROR(Check(i, getters_[i](o)));
+      Status s = Check(i, getters_[i](o));
+      if (!s.ok()) {
+        return context.empty()
+                   ? s
+                   : Status(s.code(),
+                            s.message(),
+                            std::string(context) + "." + s.context());
+      }
     }
     return Status::Ok();
   }
@@ -164,6 +194,16 @@ class OptionSchema : public OptionList {
   std::vector<std::function<OptionValue(const T&)>> getters_;
   std::vector<std::function<void(T&, const OptionValue&)>> setters_;
 };
+
+// AddEnum's names from the enum's own name function:
+// EnumNames({Kind::kA, Kind::kB}, KindName).
+template <typename E, typename NameFn>
+std::vector<std::pair<std::string, E>> EnumNames(
+    std::initializer_list<E> values, NameFn name) {
+  std::vector<std::pair<std::string, E>> out;
+  for (E e : values) out.emplace_back(std::string(name(e)), e);
+  return out;
+}
 
 // The field accessor Add() takes: RFS_OPTION_FIELD(tinyslam.cell_size_m).
 #define RFS_OPTION_FIELD(path) \
@@ -280,7 +320,8 @@ OptionSchema<T>& OptionSchema<T>::AddEnum(
 
 template <typename T>
 template <typename Field, typename U>
-OptionSchema<T>& OptionSchema<T>::Include(Field field,
+OptionSchema<T>& OptionSchema<T>::Include(std::string_view prefix,
+                                          Field field,
                                           const OptionSchema<U>& sub) {
   for (size_t i = 0; i < sub.size(); ++i) {
     getters_.push_back(
@@ -288,8 +329,52 @@ OptionSchema<T>& OptionSchema<T>::Include(Field field,
     setters_.push_back([field, set = sub.setters_[i]](
                            T& o, const OptionValue& v) { set(field(o), v); });
     OptionInfo info = sub.info_[i];
+    if (!prefix.empty()) info.name = std::string(prefix) + "." + info.name;
     if (!info.input_default) info.default_value = getters_.back()(defaults_);
     info_.push_back(std::move(info));
+  }
+  return *this;
+}
+
+template <typename T>
+OptionSchema<T>& OptionSchema<T>::Exclude(
+    std::initializer_list<std::string_view> names) {
+  for (std::string_view name : names) {
+    for (size_t i = 0; i < info_.size(); ++i) {
+      if (info_[i].name != name) continue;
+      info_.erase(info_.begin() + i);
+      getters_.erase(getters_.begin() + i);
+      setters_.erase(setters_.begin() + i);
+      break;
+    }
+  }
+  return *this;
+}
+
+template <typename T>
+OptionSchema<T>& OptionSchema<T>::MarkInputDefaults(
+    const T& a,
+    const T& b,
+    const std::function<std::string(const OptionValue&, const OptionValue&)>&
+        doc) {
+  for (size_t i = 0; i < info_.size(); ++i) {
+    const OptionValue va = getters_[i](a);
+    const OptionValue vb = getters_[i](b);
+    OptionInfo& info = info_[i];
+    if (va == vb) continue;
+    // -1 must be outside the range for it to mean "the input's default".
+    if (info.min <= kInputDefault || (info.type != OptionType::kNumber &&
+                                      info.type != OptionType::kInteger)) {
+      throw std::logic_error("option " + info.name +
+                             " has a default per input but cannot take -1");
+    }
+    info.input_default = true;
+    info.doc += doc(va, vb);
+    if (info.type == OptionType::kInteger) {
+      info.default_value = static_cast<int64_t>(kInputDefault);
+    } else {
+      info.default_value = kInputDefault;
+    }
   }
   return *this;
 }

@@ -8,6 +8,7 @@ rfs_add_module(slam
     camera_calibration.cc
     dpslam.cc
     dpslam_map.cc
+    dpslam_options.cc
     dpslam_proposal.cc
     dpslam_run.cc
     dpslam_scoring.cc

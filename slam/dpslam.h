@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/options.h"
 #include "core/progress.h"
 #include "core/records.h"
 #include "core/rigid.h"
@@ -91,6 +92,10 @@ struct DpSlamMotionOptions {
   // odometry itself (an odometry-only map with one particle).
   double noise_scale = 1.0;
 
+  // The options a run spec sets, with their ranges (dpslam_options.cc).
+  static const OptionSchema<DpSlamMotionOptions>& Schema();
+  // InvalidArgument naming the field
+  // ("DpSlamMotionOptions.alpha1_rad_per_rad").
   Status Validate() const;
 };
 
@@ -113,8 +118,6 @@ enum class DpSlamProposal {
   kScanMatch,
 };
 std::string_view DpSlamProposalName(DpSlamProposal proposal);
-// "odometry", "scan-match"; InvalidArgument otherwise.
-StatusOr<DpSlamProposal> ParseDpSlamProposal(std::string_view text);
 
 // When the particles are resampled.
 enum class DpSlamResampling {
@@ -133,8 +136,6 @@ enum class DpSlamResampling {
   kAdaptive,
 };
 std::string_view DpSlamResamplingName(DpSlamResampling resampling);
-// "every-step", "adaptive"; InvalidArgument otherwise.
-StatusOr<DpSlamResampling> ParseDpSlamResampling(std::string_view text);
 
 // The scan matching of the kScanMatch proposal.
 struct DpSlamScanMatchOptions {
@@ -165,6 +166,7 @@ struct DpSlamScanMatchOptions {
   double min_std_m = 0.002;
   double min_std_rad = 0.001;
 
+  static const OptionSchema<DpSlamScanMatchOptions>& Schema();
   Status Validate() const;
 };
 
@@ -322,6 +324,9 @@ struct DpSlamOptions {
   // odometry, options and seed give the same run, bit for bit on one build.
   uint64_t seed = 1;
 
+  // Every option but the motion model's axes, the start pose and the seed,
+  // with their ranges (dpslam_options.cc).
+  static const OptionSchema<DpSlamOptions>& Schema();
   // InvalidArgument naming the field ("DpSlamOptions.particles").
   Status Validate() const;
 };

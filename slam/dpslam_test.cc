@@ -361,9 +361,6 @@ TEST(DpSlamTest, RefusesBadOptionsAndInput) {
   bad.scan_match.kernel_xy_m = 0;
   EXPECT_EQ(DpSlam::Create(bad, Rigid2d()).status().context(),
             "DpSlamScanMatchOptions.kernel_xy_m");
-  EXPECT_EQ(ParseDpSlamProposal("icp").status().code(),
-            StatusCode::kInvalidArgument);
-  EXPECT_EQ(*ParseDpSlamResampling("adaptive"), DpSlamResampling::kAdaptive);
   bad = DpSlamOptions();
   bad.motion.alpha3_m_per_m = -1;
   EXPECT_EQ(DpSlam::Create(bad, Rigid2d()).status().context(),

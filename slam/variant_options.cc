@@ -1,27 +1,30 @@
 #include "slam/variant_options.h"
 
 #include <cstdio>
-#include <numbers>
 #include <utility>
+#include <variant>
 #include <vector>
+
+#include "core/angle.h"
 
 namespace rfs::slam {
 namespace {
 
-// An angle kept in radians, offered in degrees.
-constexpr double kDegPerRad = 180 / std::numbers::pi;
-constexpr double kRadPerDeg = std::numbers::pi / 180;
-
 // " -1 (default): L for laser scans, D for depth horizon scans.", for an
 // input_default option's doc.
-std::string BySource(double laser, double depth) {
+std::string BySource(const OptionValue& laser, const OptionValue& depth) {
+  const auto number = [](const OptionValue& v) {
+    return std::holds_alternative<double>(v)
+               ? std::get<double>(v)
+               : static_cast<double>(std::get<int64_t>(v));
+  };
   char buffer[128];
   std::snprintf(buffer,
                 sizeof(buffer),
                 " -1 (default): %g for laser scans, %g for depth horizon "
                 "scans.",
-                laser,
-                depth);
+                number(laser),
+                number(depth));
   return buffer;
 }
 
@@ -294,168 +297,17 @@ const OptionSchema<RgbdVariantOptions>& RgbdOptionSchema() {
 
 const OptionSchema<DpSlamVariantOptions>& DpSlamOptionSchema() {
   static const auto* schema = [] {
-    const DpSlamOptions d = DepthSurveyDpSlamOptions();
-    const DpSlamOptions laser = LaserLogDpSlamOptions();
     auto* s = new OptionSchema<DpSlamVariantOptions>();
     AddScanInputs(*s,
                   "The variant whose trajectory (with its default options) "
                   "is the filter's motion input: the online stage (default) "
                   "or dead reckoning.");
-    s->AddEnum("proposal",
-               RFS_OPTION_FIELD(dpslam.proposal),
-               std::vector<std::pair<std::string, DpSlamProposal>>{
-                   {"odometry", DpSlamProposal::kOdometry},
-                   {"scan-match", DpSlamProposal::kScanMatch}},
-               "How each particle's samples are drawn: through the motion "
-               "model (DP-SLAM's), or around a scan match against the "
-               "particle's own map (Grisetti et al. 2007's improved "
-               "proposal; fewer particles hold large loops, each costs a "
-               "match).")
-        .AddEnum("resampling",
-                 RFS_OPTION_FIELD(dpslam.resampling),
-                 std::vector<std::pair<std::string, DpSlamResampling>>{
-                     {"every-step", DpSlamResampling::kEveryStep},
-                     {"adaptive", DpSlamResampling::kAdaptive}},
-                 "every-step: DP-SLAM's, particles x samples_per_particle "
-                 "samples a step; adaptive: one sample a particle, weights "
-                 "carried, resampled only when the effective sample size "
-                 "falls below resample_threshold x particles (GMapping's).")
-        .Add("resample_threshold",
-             RFS_OPTION_FIELD(dpslam.resample_threshold),
-             {.min = 0.01,
-              .max = 1,
-              .doc = "Adaptive resampling's share of the particles (0.5); "
-                     "raising it resamples more often."})
-        .Add("min_beam_spacing_deg",
-             RFS_OPTION_FIELD(dpslam.min_beam_spacing_rad),
-             {.unit = "deg",
-              .min = 0,
-              .max = 45,
-              .doc = "Beams closer in bearing than this to the last one used "
-                     "are skipped (0: every beam_stride-th is used).",
-              .to_option = kDegPerRad,
-              .from_option = kRadPerDeg})
-        .Add("particles",
-             RFS_OPTION_FIELD(dpslam.particles),
-             {.min = 1,
-              .max = 5000,
-              .doc = "Distinct particles kept per step (DP-SLAM's "
-                     "PARTICLE_NUMBER, 50); time grows about linearly with "
-                     "it."})
-        .Add("samples_per_particle",
-             RFS_OPTION_FIELD(dpslam.samples_per_particle),
-             {.min = 1,
-              .max = 100,
-              .doc =
-                  "Proposal samples per particle (the release: 10)." +
-                  BySource(laser.samples_per_particle, d.samples_per_particle),
-              .input_default = true})
-        .Add("culling_log_threshold",
-             RFS_OPTION_FIELD(dpslam.culling_log_threshold),
-             {.min = 0,
-              .max = 100,
-              .doc = "Samples this far (log-likelihood) below the best after "
-                     "a scoring pass are dropped (the release: 13); lower is "
-                     "faster and riskier." +
-                     BySource(laser.culling_log_threshold,
-                              d.culling_log_threshold),
-              .input_default = true})
-        .Add("cell_size_m",
-             RFS_OPTION_FIELD(dpslam.cell_size_m),
-             {.unit = "m",
-              .min = 0.01,
-              .max = 0.5,
-              .doc = "Grid cell size (the release: 1/35 m)."})
-        .Add("range_std_m",
-             RFS_OPTION_FIELD(dpslam.range_std_m),
-             {.unit = "m",
-              .min = 0.005,
-              .max = 1,
-              .doc = "Range error std of the laser likelihood (0.05 m for a "
-                     "Kinect horizon scan; the release's SICK model: 0.13 "
-                     "m)."})
-        .Add("beam_stride",
-             RFS_OPTION_FIELD(dpslam.beam_stride),
-             {.min = 1,
-              .max = 100,
-              .doc = "Every n-th beam is used (a 320-column horizon scan at "
-                     "4: 80 beams)."})
-        .Add("max_range_m",
-             RFS_OPTION_FIELD(dpslam.max_range_m),
-             {.unit = "m",
-              .min = 0.5,
-              .max = 80,
-              .doc = "Returns at or beyond this (or the scan's own maximum) "
-                     "are 'no return': they clear space without a stop."})
-        .Add("min_returns",
-             RFS_OPTION_FIELD(dpslam.min_returns),
-             {.min = 0,
-              .max = 10000,
-              .doc = "Scans with fewer returns are not integrated (open "
-                     "space); the next integrated step widens its motion "
-                     "noise."})
-        .Add("sparse_min_returns_on_map",
-             RFS_OPTION_FIELD(dpslam.sparse_min_returns_on_map),
-             {.min = 0,
-              .max = 10000,
-              .doc = "A scan with fewer than min_returns returns is still "
-                     "integrated when this many of them land on walls "
-                     "already mapped (the last metres of a corridor before "
-                     "open space)."})
-        .Add("blind_noise_growth",
-             RFS_OPTION_FIELD(dpslam.blind_noise_growth),
-             {.min = 0,
-              .max = 10,
-              .doc = "Motion std growth per skipped sparse scan."})
-        .Add("motion_noise.alpha1_rad_per_rad",
-             RFS_OPTION_FIELD(dpslam.motion.alpha1_rad_per_rad),
-             {.unit = "rad/rad",
-              .min = 0,
-              .max = 10,
-              .doc = "Rotation noise per radian turned."})
-        .Add("motion_noise.alpha2_rad_per_m",
-             RFS_OPTION_FIELD(dpslam.motion.alpha2_rad_per_m),
-             {.unit = "rad/m",
-              .min = 0,
-              .max = 10,
-              .doc = "Rotation noise per metre travelled."})
-        .Add("motion_noise.alpha3_m_per_m",
-             RFS_OPTION_FIELD(dpslam.motion.alpha3_m_per_m),
-             {.unit = "m/m",
-              .min = 0,
-              .max = 10,
-              .doc = "Translation noise per metre travelled."})
-        .Add("motion_noise.alpha4_m_per_rad",
-             RFS_OPTION_FIELD(dpslam.motion.alpha4_m_per_rad),
-             {.unit = "m/rad",
-              .min = 0,
-              .max = 10,
-              .doc = "Translation noise per radian turned."})
-        .Add("motion_noise.min_rotation_std_rad",
-             RFS_OPTION_FIELD(dpslam.motion.min_rotation_std_rad),
-             {.unit = "rad",
-              .min = 0,
-              .max = 1,
-              .doc = "Floor of the rotation noise per integrated scan (0.002 "
-                     "rad: 0.11 deg)."})
-        .Add("min_travel_m",
-             RFS_OPTION_FIELD(dpslam.min_travel_m),
-             {.unit = "m",
-              .min = 0,
-              .max = 10,
-              .doc = "A scan is integrated once the odometry moved this "
-                     "far..." +
-                     BySource(laser.min_travel_m, d.min_travel_m),
-              .input_default = true})
-        .Add("min_turn_rad",
-             RFS_OPTION_FIELD(dpslam.min_turn_rad),
-             {.unit = "rad",
-              .min = 0,
-              .max = 3.2,
-              .doc = "...or turned this much since the last integrated "
-                     "scan." +
-                     BySource(laser.min_turn_rad, d.min_turn_rad),
-              .input_default = true});
+    DpSlamVariantOptions laser;
+    laser.dpslam = LaserLogDpSlamOptions();
+    // The variant draws survivors as the release does: one per sample.
+    s->Include(RFS_OPTION_FIELD(dpslam), DpSlamOptions::Schema())
+        .Exclude({"survivor_draws_per_particle"})
+        .MarkInputDefaults(laser, s->defaults(), BySource);
     return s;
   }();
   return *schema;
