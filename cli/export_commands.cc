@@ -99,14 +99,14 @@ int RunExportGroundTruth(const ExportArgs& a) {
   std::vector<storage::RunPose> poses;
   std::string frame;
   std::string what;
-  if (!inputs->ground_truth.empty()) {
-    poses = server::runs::GroundTruthPoses(inputs->ground_truth);
+  if (!inputs->ground_truth().empty()) {
+    poses = server::runs::GroundTruthPoses(inputs->ground_truth());
     frame = inputs->manifest.groundtruth ? inputs->manifest.groundtruth->frame
                                          : std::string("building");
     what = "ground truth";
-  } else if (!inputs->odometry_poses.empty()) {
+  } else if (!inputs->records.Of<streams::OdometryPoses>().empty()) {
     // Logs without ground truth carry the robot's own reference poses.
-    for (const auto& p : inputs->odometry_poses) {
+    for (const auto& p : inputs->records.Of<streams::OdometryPoses>()) {
       if (!poses.empty() && p.t <= poses.back().t) continue;
       poses.push_back({p.t, Rigid3d::FromRigid2(p.odom_T_base), "odometry"});
     }
@@ -232,23 +232,26 @@ int RunExportGeoJson(const GeoJsonArgs& a) {
          {{"run_id", r.id.value()}, {"variant", r.variant}},
          std::move(*poses)});
   }
-  if (a.run.empty() && !inputs->ground_truth.empty() &&
+  if (a.run.empty() && !inputs->ground_truth().empty() &&
       (!inputs->manifest.groundtruth ||
        inputs->manifest.groundtruth->frame == "building")) {
     content.tracks.push_back(
         {"ground truth",
          {{"ground_truth", true}},
-         server::runs::GroundTruthPoses(inputs->ground_truth)});
+         server::runs::GroundTruthPoses(inputs->ground_truth())});
   }
   // Fingerprint sites along the newest registered run (the server keeps no
   // fingerprint maps of its own yet): every 2 m, from the survey's scans.
   for (auto it = content.tracks.rbegin(); it != content.tracks.rend(); ++it) {
-    if (!it->properties.contains("run_id") || inputs->wifi.empty()) continue;
+    if (!it->properties.contains("run_id") ||
+        inputs->records.Of<streams::Wifi>().empty())
+      continue;
     std::vector<fingerprint::StampedPose2d> trajectory;
     for (const storage::RunPose& p : it->building_T_base) {
       trajectory.push_back({p.t, p.frame_T_base.ToRigid2()});
     }
-    auto map = fingerprint::BuildFingerprintMap(trajectory, inputs->wifi);
+    auto map = fingerprint::BuildFingerprintMap(
+        trajectory, inputs->records.Of<streams::Wifi>());
     if (map.ok()) {
       content.sites = std::move(map->map.sites);
       content.sites_from = it->name;

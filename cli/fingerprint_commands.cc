@@ -224,8 +224,8 @@ StatusOr<Walk> LoadWalk(const LocateArgs& args, const std::string& source) {
     RFS_ASSIGN_OR_RETURN(
         auto inputs,
         server::runs::LoadSurveyInputs(dir.db(), SurveyId(source)));
-    scans = std::move(inputs.wifi);
-    truth = std::move(inputs.ground_truth);
+    scans = std::move(inputs.records.Of<streams::Wifi>());
+    truth = std::move(inputs.records.Of<streams::GroundTruth>());
     manifest = std::move(inputs.manifest);
   }
   if (truth.size() < 2) {

@@ -175,6 +175,15 @@ constexpr bool EqualTimesAllowed() {
   }
 }
 
+// The position of stream T in the list S...
+template <typename T, typename... S>
+constexpr size_t IndexOf() {
+  size_t index = 0;
+  bool found = false;
+  ((found = found || std::same_as<T, S>, index += found ? 0 : 1), ...);
+  return index;
+}
+
 // An ordered list of streams: the reader's, the writer's and the store's set.
 template <Stream... S>
 struct StreamList {
@@ -193,16 +202,13 @@ struct StreamList {
   }
   template <typename T>
   static constexpr bool kContains = (std::same_as<T, S> || ...);
+  // T's position in the list.
+  template <typename T>
+  static constexpr size_t Index() {
+    static_assert(kContains<T>);
+    return IndexOf<T, S...>();
+  }
 };
-
-// The position of stream T in the list S...
-template <typename T, typename... S>
-constexpr size_t IndexOf() {
-  size_t index = 0;
-  bool found = false;
-  ((found = found || std::same_as<T, S>, index += found ? 0 : 1), ...);
-  return index;
-}
 
 // One vector of records per stream of a list, by stream: what a consumer
 // that asks for several streams (a variant's inputs) holds.

@@ -8,26 +8,14 @@
 
 namespace rfs::slam {
 
-std::string_view SurveyStreamName(SurveyStream stream) {
-  switch (stream) {
-    case SurveyStream::kCommands:
-      return streams::Commands::kName;
-    case SurveyStream::kOdometry:
-      return streams::Odometry::kName;
-    case SurveyStream::kOdometryPoses:
-      return streams::OdometryPoses::kName;
-    case SurveyStream::kWheelEncoders:
-      return streams::WheelEncoders::kName;
-    case SurveyStream::kFrames:
-      return streams::Frames::kName;
-    case SurveyStream::kScans:
-      return streams::Scans::kName;
-    case SurveyStream::kGroundTruth:
-      return streams::GroundTruth::kName;
-    case SurveyStream::kLandmarks:
-      return "landmarks";
-  }
-  return "?";
+std::vector<std::string_view> VariantInputs::Names() const {
+  std::vector<std::string_view> out;
+  SurveyStreams::Visit([&](auto stream) {
+    using S = decltype(stream);
+    if (Has<S>()) out.push_back(S::kName);
+  });
+  if (landmarks_) out.push_back("landmarks");
+  return out;
 }
 
 Status VariantCatalog::Add(Variant variant) {

@@ -1,6 +1,7 @@
 #ifndef RFS_SLAM_VARIANT_H_
 #define RFS_SLAM_VARIANT_H_
 
+#include <bitset>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -16,6 +17,7 @@
 #include "core/rigid.h"
 #include "core/sensors.h"
 #include "core/status.h"
+#include "core/streams.h"
 #include "core/time.h"
 
 namespace rfs::slam {
@@ -25,24 +27,49 @@ namespace rfs::slam {
 // its options (one description each, core/options.h) and a run function over
 // typed inputs; the server only loads the inputs, runs and stores the result.
 
-// A survey's record streams, as a variant asks for them: the streams of the
-// stream table (core/streams.h, whose names SurveyStreamName gives) and the
-// landmark registry.
-enum class SurveyStream {
-  kCommands,
-  kOdometry,
-  kOdometryPoses,
-  kWheelEncoders,
-  kFrames,
-  kScans,
-  kGroundTruth,
-  kLandmarks,
-};
-std::string_view SurveyStreamName(SurveyStream stream);
+// The survey's record streams a variant may read: those of the stream table
+// (core/streams.h), each as its typed record. A stream added to the table is
+// one a variant can ask for, with no change here.
+using SurveyStreams = streams::BuiltinStreams;
+template <typename S>
+using SurveyRecordOf = typename S::Record;
 
-// The survey as a variant reads it: its sensors, the small streams in memory
-// and the RGB-D frames by reference (a 20-minute survey holds 6,000 frame
-// pairs, a few GB decoded, so variants read them one at a time).
+// Which streams a variant reads (the loader skips the others), and whether it
+// reads the landmark registry.
+class VariantInputs {
+ public:
+  template <typename... S>
+  static VariantInputs Of() {
+    VariantInputs in;
+    (in.streams_.set(SurveyStreams::Index<S>()), ...);
+    return in;
+  }
+  VariantInputs& WithLandmarks() {
+    landmarks_ = true;
+    return *this;
+  }
+  // This set and `more`'s.
+  VariantInputs& Add(const VariantInputs& more) {
+    streams_ |= more.streams_;
+    landmarks_ = landmarks_ || more.landmarks_;
+    return *this;
+  }
+  template <typename S>
+  bool Has() const {
+    return streams_.test(SurveyStreams::Index<S>());
+  }
+  bool landmarks() const { return landmarks_; }
+  // The streams' names (core/streams.h), then "landmarks".
+  std::vector<std::string_view> Names() const;
+
+ private:
+  std::bitset<SurveyStreams::kSize> streams_;
+  bool landmarks_ = false;
+};
+
+// The survey as a variant reads it: its sensors, the declared streams in
+// memory, with the RGB-D frames by reference (a 20-minute survey holds 6,000
+// frame pairs, a few GB decoded, so variants read them one at a time).
 struct SurveyData {
   std::string id;  // For messages.
   std::optional<RgbdSensor> rgbd;
@@ -51,18 +78,23 @@ struct SurveyData {
   std::optional<WheelSensor> wheels;
   std::optional<StartPose> start_pose;
   std::optional<GroundTruthInfo> groundtruth;
-  std::vector<MotorCommand> commands;
-  std::vector<OdometrySample> odometry;
-  std::vector<OdometryPose> odometry_poses;
-  std::vector<WheelEncoderSample> wheel_encoders;
-  std::vector<RgbdFrameRef> frames;  // References are content hashes.
-  std::vector<Scan2d> scans;
-  std::vector<GroundTruthPose> ground_truth;
+  // Frames' references are the images' content hashes.
+  streams::RecordsOf<SurveyStreams, SurveyRecordOf> records;
   // Printed side of each QR landmark whose size the registry knows, by id.
   std::map<int64_t, double> landmark_side_m;
   // The bytes of a frame's image by its reference; called from one thread
   // at a time.
   std::function<StatusOr<std::string>(const std::string& ref)> read_image;
+
+  // The records of stream S (empty unless the variant declared it).
+  template <typename S>
+  const std::vector<SurveyRecordOf<S>>& Get() const {
+    return records.Of<S>();
+  }
+  template <typename S>
+  std::vector<SurveyRecordOf<S>>& Get() {
+    return records.Of<S>();
+  }
 };
 
 // One pose of a result: the base in the run's frame, and what gave it
@@ -107,8 +139,7 @@ struct VariantInput {
 struct Variant {
   std::string name;
   std::string description;
-  // The streams it reads; the loader may skip the others.
-  std::vector<SurveyStream> inputs;
+  VariantInputs inputs;
   OptionList options;
   // kCancelled when hooks.Cancelled() turned true; FailedPrecondition when the
   // survey lacks what the variant needs.

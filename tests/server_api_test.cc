@@ -393,17 +393,18 @@ slam::VariantCatalog TestCatalog() {
   slam::Variant v;
   v.name = "test-variant";
   v.description = "A test's variant.";
-  v.inputs = {slam::SurveyStream::kOdometryPoses};
+  v.inputs = slam::VariantInputs::Of<streams::OdometryPoses>();
   v.options = CellSchema();
   v.run = [](const slam::VariantInput& in) -> StatusOr<slam::VariantResult> {
     CellOptions o = CellSchema().defaults();
     CellSchema().Apply(in.options, o);
-    if (in.survey.odometry_poses.size() < 2) {
+    if (in.survey.Get<streams::OdometryPoses>().size() < 2) {
       return FailedPreconditionError("no odometry poses");
     }
     slam::VariantResult r;
-    for (size_t i : {size_t{0}, in.survey.odometry_poses.size() - 1}) {
-      r.map_poses.push_back({in.survey.odometry_poses[i].t,
+    for (size_t i :
+         {size_t{0}, in.survey.Get<streams::OdometryPoses>().size() - 1}) {
+      r.map_poses.push_back({in.survey.Get<streams::OdometryPoses>()[i].t,
                              Rigid3d::FromRigid2(Rigid2d(o.cell_m, 0, 0)),
                              "test"});
     }

@@ -87,7 +87,7 @@ StatusOr<nlohmann::json> BuildOne(DbPool& pool,
   RFS_ASSIGN_OR_RETURN(auto built,
                        fingerprint::BuildFingerprintMap(
                            trajectory,
-                           inputs.wifi,
+                           inputs.records.Of<streams::Wifi>(),
                            builder,
                            [&ctx](double f, std::string_view stage) {
                              ctx.SetProgress(0.05 + 0.9 * f,

@@ -109,9 +109,7 @@ bool IsPlanar(const slam::Trajectory& gt) {
 
 nlohmann::json VariantJson(const slam::Variant& variant) {
   nlohmann::json inputs = nlohmann::json::array();
-  for (slam::SurveyStream s : variant.inputs) {
-    inputs.push_back(slam::SurveyStreamName(s));
-  }
+  for (std::string_view name : variant.inputs.Names()) inputs.push_back(name);
   return {{"name", variant.name},
           {"description", variant.description},
           {"inputs", std::move(inputs)},
@@ -129,11 +127,11 @@ nlohmann::json ComputeRunMetrics(const SurveyInputs& inputs,
                                  const storage::RunResults& results,
                                  std::string* plot_png) {
   nlohmann::json out = nlohmann::json::object();
-  if (inputs.ground_truth.size() < 2 || results.map_poses.size() < 2) {
+  if (inputs.ground_truth().size() < 2 || results.map_poses.size() < 2) {
     return out;
   }
   const slam::Trajectory gt =
-      slam::TrajectoryFromGroundTruth(inputs.ground_truth);
+      slam::TrajectoryFromGroundTruth(inputs.ground_truth());
   const std::string gt_frame = inputs.manifest.groundtruth
                                    ? inputs.manifest.groundtruth->frame
                                    : std::string("building");

@@ -30,7 +30,7 @@ std::vector<GroundTruthPose> Walk(bool hand_held) {
 TEST(RunMetricsTest, AlignsInSe3WhenTheGroundTruthLeavesThePlane) {
   for (const bool hand_held : {true, false}) {
     SurveyInputs inputs;
-    inputs.ground_truth = Walk(hand_held);
+    inputs.records.Of<streams::GroundTruth>() = Walk(hand_held);
     const Rigid3d other_T_world(
         Eigen::Vector3d(0.5, -1.0, hand_held ? 0.3 : 0.0),
         Eigen::Quaterniond(Eigen::AngleAxisd(
@@ -38,7 +38,7 @@ TEST(RunMetricsTest, AlignsInSe3WhenTheGroundTruthLeavesThePlane) {
             Eigen::Quaterniond(
                 Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ())));
     storage::RunResults results;
-    for (const GroundTruthPose& p : inputs.ground_truth) {
+    for (const GroundTruthPose& p : inputs.ground_truth()) {
       results.map_poses.push_back(
           {p.t, other_T_world * p.reference_T_body, "test"});
     }

@@ -2,15 +2,33 @@
 
 #include <span>
 #include <string>
+#include <type_traits>
+#include <vector>
 
 #include "ingest/validation.h"
 
 namespace rfs::server::runs {
 namespace {
 
-template <typename Stream, typename Records>
-Status ReadInto(storage::SurveyStore& store, const SurveyId& id, Records& out) {
-  RFS_ASSIGN_OR_RETURN(out, store.Read<Stream>(id));
+// Stream S's records as a variant reads them: the stored ones, frames by
+// their images' keys, the ground truth the header already holds.
+template <typename S>
+Status ReadStream(storage::SurveyStore& store,
+                  const SurveyInputs& header,
+                  std::vector<slam::SurveyRecordOf<S>>& out) {
+  const SurveyId& id = header.survey.id;
+  if constexpr (std::is_same_v<S, streams::Frames>) {
+    RFS_ASSIGN_OR_RETURN(std::vector<StoredFrame> stored,
+                         store.Read<streams::Frames>(id));
+    out.reserve(stored.size());
+    for (StoredFrame& f : stored) {
+      out.push_back({f.t, std::move(f.rgb_sha256), std::move(f.depth_sha256)});
+    }
+  } else if constexpr (std::is_same_v<S, streams::GroundTruth>) {
+    out = header.ground_truth();
+  } else {
+    RFS_ASSIGN_OR_RETURN(out, store.Read<S>(id));
+  }
   return Status::Ok();
 }
 
@@ -31,7 +49,8 @@ StatusOr<SurveyInputs> LoadSurveyHeader(storage::Database& db,
                          "' does not parse: " + manifest.status().message());
   }
   in.manifest = std::move(*manifest);
-  RFS_ASSIGN_OR_RETURN(in.ground_truth, store.Read<streams::GroundTruth>(id));
+  RFS_ASSIGN_OR_RETURN(in.records.Of<streams::GroundTruth>(),
+                       store.Read<streams::GroundTruth>(id));
   return in;
 }
 
@@ -39,24 +58,16 @@ StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
                                         const SurveyId& id) {
   RFS_ASSIGN_OR_RETURN(SurveyInputs in, LoadSurveyHeader(db, id));
   storage::SurveyStore store(db);
-  RFS_ASSIGN_OR_RETURN(in.commands, store.Read<streams::Commands>(id));
-  RFS_ASSIGN_OR_RETURN(in.odometry, store.Read<streams::Odometry>(id));
-  RFS_ASSIGN_OR_RETURN(in.odometry_poses,
-                       store.Read<streams::OdometryPoses>(id));
-  RFS_ASSIGN_OR_RETURN(in.wheel_encoders,
-                       store.Read<streams::WheelEncoders>(id));
-  RFS_ASSIGN_OR_RETURN(in.frames, store.Read<streams::Frames>(id));
-  RFS_ASSIGN_OR_RETURN(in.scans, store.Read<streams::Scans>(id));
-  RFS_ASSIGN_OR_RETURN(in.wifi, store.Read<streams::Wifi>(id));
+  RFS_ASSIGN_OR_RETURN(in.records,
+                       store.ReadStreams<streams::BuiltinStreams>(id));
   RFS_ASSIGN_OR_RETURN(in.landmarks, store.Landmarks(id));
   return in;
 }
 
-StatusOr<slam::SurveyData> LoadSurveyData(
-    storage::Database& db,
-    const SurveyInputs& header,
-    const std::vector<slam::SurveyStream>& streams,
-    storage::FrameStore& frames) {
+StatusOr<slam::SurveyData> LoadSurveyData(storage::Database& db,
+                                          const SurveyInputs& header,
+                                          const slam::VariantInputs& inputs,
+                                          storage::FrameStore& frames) {
   const SurveyId& id = header.survey.id;
   storage::SurveyStore store(db);
   slam::SurveyData out;
@@ -67,49 +78,19 @@ StatusOr<slam::SurveyData> LoadSurveyData(
   out.wheels = header.manifest.wheels;
   out.start_pose = header.manifest.start_pose;
   out.groundtruth = header.manifest.groundtruth;
-  using S = slam::SurveyStream;
-  for (const S s : streams) {
-    switch (s) {
-      case S::kCommands:
-        RFS_RETURN_IF_ERROR(
-            ReadInto<streams::Commands>(store, id, out.commands));
-        break;
-      case S::kOdometry:
-        RFS_RETURN_IF_ERROR(
-            ReadInto<streams::Odometry>(store, id, out.odometry));
-        break;
-      case S::kOdometryPoses:
-        RFS_RETURN_IF_ERROR(
-            ReadInto<streams::OdometryPoses>(store, id, out.odometry_poses));
-        break;
-      case S::kWheelEncoders:
-        RFS_RETURN_IF_ERROR(
-            ReadInto<streams::WheelEncoders>(store, id, out.wheel_encoders));
-        break;
-      case S::kFrames: {
-        RFS_ASSIGN_OR_RETURN(std::vector<StoredFrame> stored,
-                             store.Read<streams::Frames>(id));
-        out.frames.reserve(stored.size());
-        for (StoredFrame& f : stored) {
-          out.frames.push_back(
-              {f.t, std::move(f.rgb_sha256), std::move(f.depth_sha256)});
-        }
-        break;
-      }
-      case S::kScans:
-        RFS_RETURN_IF_ERROR(ReadInto<streams::Scans>(store, id, out.scans));
-        break;
-      case S::kGroundTruth:
-        out.ground_truth = header.ground_truth;
-        break;
-      case S::kLandmarks: {
-        RFS_ASSIGN_OR_RETURN(const std::vector<storage::StoredLandmark> all,
-                             store.Landmarks(id));
-        for (const storage::StoredLandmark& l : all) {
-          if (l.size_m) out.landmark_side_m[l.id.value()] = *l.size_m;
-        }
-        break;
-      }
+  Status status = Status::Ok();
+  slam::SurveyStreams::Visit([&](auto stream) {
+    using S = decltype(stream);
+    if (status.ok() && inputs.Has<S>()) {
+      status = ReadStream<S>(store, header, out.Get<S>());
+    }
+  });
+  RFS_RETURN_IF_ERROR(status);
+  if (inputs.landmarks()) {
+    RFS_ASSIGN_OR_RETURN(const std::vector<storage::StoredLandmark> all,
+                         store.Landmarks(id));
+    for (const storage::StoredLandmark& l : all) {
+      if (l.size_m) out.landmark_side_m[l.id.value()] = *l.size_m;
     }
   }
   out.read_image = [&frames](const std::string& ref) {

@@ -21,15 +21,13 @@ namespace rfs::server::runs {
 struct SurveyInputs {
   storage::SurveyRecord survey;
   ingest::Manifest manifest;
-  std::vector<MotorCommand> commands;
-  std::vector<OdometrySample> odometry;
-  std::vector<OdometryPose> odometry_poses;
-  std::vector<WheelEncoderSample> wheel_encoders;
-  std::vector<StoredFrame> frames;
-  std::vector<Scan2d> scans;
-  std::vector<WifiScan> wifi;
-  std::vector<GroundTruthPose> ground_truth;
+  // Every stream of the stream table (core/streams.h), as stored.
+  storage::StreamRecords<streams::BuiltinStreams> records;
   std::vector<storage::StoredLandmark> landmarks;
+
+  const std::vector<GroundTruthPose>& ground_truth() const {
+    return records.Of<streams::GroundTruth>();
+  }
 };
 
 // kNotFound for an unknown survey; kDataLoss when its stored manifest no
@@ -37,7 +35,7 @@ struct SurveyInputs {
 StatusOr<SurveyInputs> LoadSurveyInputs(storage::Database& db,
                                         const SurveyId& id);
 
-// The survey's record, manifest and ground truth, without its other streams:
+// The survey's record, manifest and ground truth, without its other streams
 // what a run's metrics need. Errors as LoadSurveyInputs.
 StatusOr<SurveyInputs> LoadSurveyHeader(storage::Database& db,
                                         const SurveyId& id);
@@ -46,11 +44,10 @@ StatusOr<SurveyInputs> LoadSurveyHeader(storage::Database& db,
 // and only the streams `streams` names, read from the store (the others stay
 // empty, so a variant sees only what it declared); its images come from
 // `frames`, which must outlive the result.
-StatusOr<slam::SurveyData> LoadSurveyData(
-    storage::Database& db,
-    const SurveyInputs& header,
-    const std::vector<slam::SurveyStream>& streams,
-    storage::FrameStore& frames);
+StatusOr<slam::SurveyData> LoadSurveyData(storage::Database& db,
+                                          const SurveyInputs& header,
+                                          const slam::VariantInputs& inputs,
+                                          storage::FrameStore& frames);
 
 }  // namespace rfs::server::runs
 

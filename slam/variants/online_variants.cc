@@ -24,10 +24,12 @@ StatusOr<std::vector<OdometryPose>> DeadReckon(const VariantInput& rc,
   std::string source = options.source;
   const double drift = options.commands.drift_rad_per_m;
   if (source == "auto") {
-    source = !in.odometry.empty() && !in.commands.empty() ? "commands"
-             : !in.odometry_poses.empty()                 ? "odometry_pose"
-             : !in.wheel_encoders.empty()                 ? "wheel_encoders"
-                                                          : "";
+    source = !in.Get<streams::Odometry>().empty() &&
+                     !in.Get<streams::Commands>().empty()
+                 ? "commands"
+             : !in.Get<streams::OdometryPoses>().empty() ? "odometry_pose"
+             : !in.Get<streams::WheelEncoders>().empty() ? "wheel_encoders"
+                                                         : "";
     if (source.empty()) {
       return FailedPreconditionError(
           "survey '" + in.id +
@@ -41,16 +43,19 @@ StatusOr<std::vector<OdometryPose>> DeadReckon(const VariantInput& rc,
     if (o.turn_speed_radps == 0) {
       o.turn_speed_radps = in.motion ? in.motion->turn_speed_radps : 0.46;
     }
-    RFS_ASSIGN_OR_RETURN(auto r,
-                         slam::DeadReckonCommands(in.odometry, in.commands, o));
+    RFS_ASSIGN_OR_RETURN(
+        auto r,
+        slam::DeadReckonCommands(
+            in.Get<streams::Odometry>(), in.Get<streams::Commands>(), o));
     *summary = r.Summary();
     return std::move(r.poses);
   }
   if (source == "odometry_pose") {
     slam::PoseStreamOptions o;
     o.drift_rad_per_m = drift;
-    RFS_ASSIGN_OR_RETURN(auto poses,
-                         slam::DeadReckonPoseStream(in.odometry_poses, o));
+    RFS_ASSIGN_OR_RETURN(
+        auto poses,
+        slam::DeadReckonPoseStream(in.Get<streams::OdometryPoses>(), o));
     *summary = "dead reckoning from " + std::to_string(poses.size()) +
                " odometry poses";
     return poses;
@@ -62,8 +67,9 @@ StatusOr<std::vector<OdometryPose>> DeadReckon(const VariantInput& rc,
     o.half_axle_m = in.wheels->half_axle_m;
     o.left_right_ratio = in.wheels->left_right_ratio;
   }
-  RFS_ASSIGN_OR_RETURN(auto poses,
-                       slam::DeadReckonDifferentialDrive(in.wheel_encoders, o));
+  RFS_ASSIGN_OR_RETURN(
+      auto poses,
+      slam::DeadReckonDifferentialDrive(in.Get<streams::WheelEncoders>(), o));
   *summary = "dead reckoning from " + std::to_string(poses.size()) +
              " wheel-encoder samples";
   return poses;
@@ -87,16 +93,11 @@ std::vector<VariantPose> ToRunPoses(const std::vector<OdometryPose>& in,
 
 }  // namespace
 
-std::vector<SurveyStream> WithOdometryStreams(std::vector<SurveyStream> more) {
-  for (SurveyStream s : {SurveyStream::kCommands,
-                         SurveyStream::kOdometry,
-                         SurveyStream::kOdometryPoses,
-                         SurveyStream::kWheelEncoders}) {
-    if (std::find(more.begin(), more.end(), s) == more.end()) {
-      more.push_back(s);
-    }
-  }
-  return more;
+VariantInputs WithOdometryStreams(VariantInputs more) {
+  return more.Add(VariantInputs::Of<streams::Commands,
+                                    streams::Odometry,
+                                    streams::OdometryPoses,
+                                    streams::WheelEncoders>());
 }
 
 Variant OdometryVariant() {
@@ -145,8 +146,8 @@ Variant OdometryBearingVariant() {
       "The paper's online stage (Fig. 3b): encoder translation, bearing from "
       "tinySLAM on the depth horizon scan near obstacles and from visual "
       "rotation in open space (command timing when it refuses).";
-  v.inputs = {
-      SurveyStream::kCommands, SurveyStream::kOdometry, SurveyStream::kFrames};
+  v.inputs = VariantInputs::
+      Of<streams::Commands, streams::Odometry, streams::Frames>();
   v.options = slam::OnlineStageOptionSchema();
   v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
     const SurveyData& in = rc.survey;
@@ -163,11 +164,11 @@ Variant OdometryBearingVariant() {
     o.horizon.min_range_m = in.rgbd->min_range_m;
 
     slam::OnlineSurvey survey;
-    survey.encoder = in.odometry;
-    survey.commands = in.commands;
+    survey.encoder = in.Get<streams::Odometry>();
+    survey.commands = in.Get<streams::Commands>();
     survey.sensors = SensorsOf(in);
-    survey.frames.reserve(in.frames.size());
-    for (const RgbdFrameRef& f : in.frames) {
+    survey.frames.reserve(in.Get<streams::Frames>().size());
+    for (const RgbdFrameRef& f : in.Get<streams::Frames>()) {
       survey.frames.push_back({f.t, f.rgb_ref, f.depth_ref});
     }
     const auto& read = in.read_image;
@@ -227,9 +228,9 @@ Variant GroundTruthVariant() {
   v.description =
       "The survey's ground truth (groundtruth.csv) as a run, for reference "
       "fingerprint maps and comparisons; fails when the survey has none.";
-  v.inputs = {SurveyStream::kGroundTruth};
+  v.inputs = VariantInputs::Of<streams::GroundTruth>();
   v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
-    const auto& gt = rc.survey.ground_truth;
+    const auto& gt = rc.survey.Get<streams::GroundTruth>();
     if (gt.size() < 2) {
       return FailedPreconditionError("survey '" + rc.survey.id +
                                      "' has no ground truth (groundtruth.csv)");

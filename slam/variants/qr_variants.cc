@@ -87,7 +87,7 @@ StatusOr<QrScan> ScanSurvey(
     if (rc.hooks.Cancelled()) {
       return CancelledError("the run was stopped");
     }
-    const RgbdFrameRef& f = in.frames[i];
+    const RgbdFrameRef& f = in.Get<streams::Frames>()[i];
     const std::string where = "frames[" + std::to_string(i) + "]";
     RFS_ASSIGN_OR_RETURN(const std::string rgb_bytes, load(f.rgb_ref));
     auto rgb = slam::DecodeRgb(bytes(rgb_bytes));
@@ -144,7 +144,8 @@ StatusOr<QrScan> ScanSurvey(
   };
   RFS_ASSIGN_OR_RETURN(
       slam::QrScanResult result,
-      slam::ScanFramesForQr(in.frames.size(), {}, detect, schedule, progress));
+      slam::ScanFramesForQr(
+          in.Get<streams::Frames>().size(), {}, detect, schedule, progress));
   scan.frames_examined = result.frames_examined;
   // ScanFramesForQr examines frames wave by wave; the registration wants
   // the observations in time order (stable: one frame's codes keep theirs).
@@ -291,7 +292,7 @@ nlohmann::json QrSummary(const SurveyData& in,
       {"text", reg.Summary()},
       {"source", source},
       {"frames_examined", scan.frames_examined},
-      {"frames", in.frames.size()},
+      {"frames", in.Get<streams::Frames>().size()},
       {"frames_with_codes", scan.frames_with_codes},
       {"detection_ms", Round(scan.detection_ms, 0.1)},
       {"sightings",
@@ -393,11 +394,7 @@ Variant MakeQrVariant(const Variant& base) {
                   "source_run, or the " +
                   base.name + " variant run first.";
   v.inputs = base.inputs;
-  for (SurveyStream s : {SurveyStream::kFrames, SurveyStream::kLandmarks}) {
-    if (std::find(v.inputs.begin(), v.inputs.end(), s) == v.inputs.end()) {
-      v.inputs.push_back(s);
-    }
-  }
+  v.inputs.Add(VariantInputs::Of<streams::Frames>()).WithLandmarks();
   v.options = base.options.Concat(slam::QrOptionSchema());
   v.run = [base](const VariantInput& rc) { return RunQr(base, rc); };
   return v;

@@ -23,19 +23,22 @@ namespace {
 // the first the survey has; empty without any.
 StatusOr<std::vector<OdometryPose>> WheelOdometry(const SurveyData& in,
                                                   std::string* used) {
-  if (!in.odometry.empty() && !in.commands.empty()) {
+  if (!in.Get<streams::Odometry>().empty() &&
+      !in.Get<streams::Commands>().empty()) {
     *used = "commands";
     slam::CommandOdometryOptions o;
     o.turn_speed_radps = in.motion ? in.motion->turn_speed_radps : 0.46;
-    RFS_ASSIGN_OR_RETURN(auto r,
-                         slam::DeadReckonCommands(in.odometry, in.commands, o));
+    RFS_ASSIGN_OR_RETURN(
+        auto r,
+        slam::DeadReckonCommands(
+            in.Get<streams::Odometry>(), in.Get<streams::Commands>(), o));
     return std::move(r.poses);
   }
-  if (!in.odometry_poses.empty()) {
+  if (!in.Get<streams::OdometryPoses>().empty()) {
     *used = "odometry_pose";
-    return slam::DeadReckonPoseStream(in.odometry_poses, {});
+    return slam::DeadReckonPoseStream(in.Get<streams::OdometryPoses>(), {});
   }
-  if (!in.wheel_encoders.empty()) {
+  if (!in.Get<streams::WheelEncoders>().empty()) {
     *used = "wheel_encoders";
     slam::DifferentialDriveOptions o;
     if (in.wheels) {
@@ -44,7 +47,8 @@ StatusOr<std::vector<OdometryPose>> WheelOdometry(const SurveyData& in,
       o.half_axle_m = in.wheels->half_axle_m;
       o.left_right_ratio = in.wheels->left_right_ratio;
     }
-    return slam::DeadReckonDifferentialDrive(in.wheel_encoders, o);
+    return slam::DeadReckonDifferentialDrive(in.Get<streams::WheelEncoders>(),
+                                             o);
   }
   *used = "none";
   return std::vector<OdometryPose>{};
@@ -72,7 +76,7 @@ slam::RgbdFrameLoader FrameLoaderOf(const VariantInput& rc,
   return [&rc, &read_mu](size_t i) -> StatusOr<slam::RgbdTrackingInput> {
     const SurveyData& in = rc.survey;
     if (rc.hooks.Cancelled()) return CancelledError("the run was cancelled");
-    const RgbdFrameRef& f = in.frames[i];
+    const RgbdFrameRef& f = in.Get<streams::Frames>()[i];
     std::string rgb, depth;
     {
       std::lock_guard lock(read_mu);
@@ -148,7 +152,8 @@ VariantResult RgbdResult(const SurveyData& in,
   const Rigid3d camera_T_base = base_T_camera.inverse();
   Rigid3d map_T_base0;
   if (!odometry.empty()) {
-    if (auto p = slam::InterpolatePose(odometry, in.frames.front().t))
+    if (auto p = slam::InterpolatePose(odometry,
+                                       in.Get<streams::Frames>().front().t))
       map_T_base0 = Rigid3d::FromRigid2(*p);
   }
   VariantResult r;
@@ -182,7 +187,7 @@ StatusOr<VariantResult> ExecuteRgbd(const VariantInput& rc) {
     return FailedPreconditionError("survey '" + in.id +
                                    "' has no RGB-D sensor in its manifest");
   }
-  if (in.frames.empty()) {
+  if (in.Get<streams::Frames>().empty()) {
     return FailedPreconditionError("survey '" + in.id +
                                    "' has no RGB-D frames");
   }
@@ -211,8 +216,10 @@ StatusOr<VariantResult> ExecuteRgbd(const VariantInput& rc) {
   slam::MotionFallback fallback;
   if (!odometry.empty()) {
     fallback = [&](size_t from, size_t to) -> std::optional<Rigid3d> {
-      const auto a = slam::InterpolatePose(odometry, in.frames[from].t);
-      const auto b = slam::InterpolatePose(odometry, in.frames[to].t);
+      const auto a =
+          slam::InterpolatePose(odometry, in.Get<streams::Frames>()[from].t);
+      const auto b =
+          slam::InterpolatePose(odometry, in.Get<streams::Frames>()[to].t);
       if (!a || !b) return std::nullopt;
       return camera_T_base * Rigid3d::FromRigid2(a->inverse() * *b) *
              base_T_camera;
@@ -220,7 +227,7 @@ StatusOr<VariantResult> ExecuteRgbd(const VariantInput& rc) {
   }
   std::mutex read_mu;
   rc.hooks.Report(0, "tracking");
-  auto tracked = slam::TrackRgbd(in.frames.size(),
+  auto tracked = slam::TrackRgbd(in.Get<streams::Frames>().size(),
                                  calibration,
                                  FrameLoaderOf(rc, read_mu),
                                  fallback,
@@ -247,7 +254,7 @@ Variant RgbdVariant() {
       "SIFT or ORB keypoints, RANSAC over 3-point SVD motions, RGBD-ICP "
       "refinement against keyframes; failed steps take the wheel odometry's "
       "increment; the keyframes fused into a voxel model (model.ply).";
-  v.inputs = WithOdometryStreams({SurveyStream::kFrames});
+  v.inputs = WithOdometryStreams(VariantInputs::Of<streams::Frames>());
   v.options = slam::RgbdOptionSchema();
   v.run = ExecuteRgbd;
   return v;

@@ -55,13 +55,13 @@ StatusOr<std::vector<Scan2d>> HorizonScans(const VariantInput& rc,
       slam::HorizonScanner::Create(
           sensor.depth, sensor.base_T_camera * sensor.camera_T_depth, o));
   std::vector<Scan2d> scans;
-  scans.reserve(in.frames.size());
+  scans.reserve(in.Get<streams::Frames>().size());
   *empty_scans = 0;
-  for (size_t i = 0; i < in.frames.size(); ++i) {
+  for (size_t i = 0; i < in.Get<streams::Frames>().size(); ++i) {
     if (rc.hooks.Cancelled()) {
       return CancelledError("dpslam cancelled while making horizon scans");
     }
-    const RgbdFrameRef& f = in.frames[i];
+    const RgbdFrameRef& f = in.Get<streams::Frames>()[i];
     const std::string context = "frame " + std::to_string(i);
     StatusOr<std::string> bytes = in.read_image(f.depth_ref);
     if (!bytes.ok()) return bytes.status().WithContext(context);
@@ -75,9 +75,10 @@ StatusOr<std::vector<Scan2d>> HorizonScans(const VariantInput& rc,
     if (h->stats.beams_with_return == 0) ++*empty_scans;
     if (!scans.empty() && h->scan.t <= scans.back().t) continue;
     scans.push_back(std::move(h->scan));
-    rc.hooks.Report(from + (to - from) * static_cast<double>(i + 1) /
-                               static_cast<double>(in.frames.size()),
-                    "horizon scans");
+    rc.hooks.Report(
+        from + (to - from) * static_cast<double>(i + 1) /
+                   static_cast<double>(in.Get<streams::Frames>().size()),
+        "horizon scans");
   }
   return scans;
 }
@@ -105,8 +106,9 @@ StatusOr<std::vector<uint8_t>> MapPng(const slam::OccupancyGrid& grid) {
 
 }  // namespace
 
-std::vector<SurveyStream> ScanVariantInputs() {
-  return WithOdometryStreams({SurveyStream::kFrames, SurveyStream::kScans});
+VariantInputs ScanVariantInputs() {
+  return WithOdometryStreams(
+      VariantInputs::Of<streams::Frames, streams::Scans>());
 }
 
 StatusOr<ScanInputs> LoadScanInputs(const VariantInput& rc,
@@ -116,17 +118,18 @@ StatusOr<ScanInputs> LoadScanInputs(const VariantInput& rc,
   ScanInputs out;
   out.scan_source = options.scans;
   if (out.scan_source == "auto") {
-    out.scan_source = in.rgbd && !in.frames.empty() ? "depth"
-                      : !in.scans.empty()           ? "laser"
-                                                    : "";
+    out.scan_source = in.rgbd && !in.Get<streams::Frames>().empty() ? "depth"
+                      : !in.Get<streams::Scans>().empty()           ? "laser"
+                                                                    : "";
   }
   if (out.scan_source.empty() ||
-      (out.scan_source == "depth" && (!in.rgbd || in.frames.empty()))) {
+      (out.scan_source == "depth" &&
+       (!in.rgbd || in.Get<streams::Frames>().empty()))) {
     return FailedPreconditionError(
         "survey '" + in.id + "' has no RGB-D frames for horizon scans" +
         (out.scan_source.empty() ? " and no laser scans" : ""));
   }
-  if (out.scan_source == "laser" && in.scans.empty()) {
+  if (out.scan_source == "laser" && in.Get<streams::Scans>().empty()) {
     return FailedPreconditionError("survey '" + in.id + "' has no laser scans");
   }
   // A laser log's robot has no depth frames for the online stage: its
@@ -142,7 +145,7 @@ StatusOr<ScanInputs> LoadScanInputs(const VariantInput& rc,
     RFS_ASSIGN_OR_RETURN(out.scans,
                          HorizonScans(rc, 0.4, 0.5, &out.empty_scans));
   } else {
-    out.scans = in.scans;
+    out.scans = in.Get<streams::Scans>();
     if (in.laser) out.base_T_laser = in.laser->base_T_laser;
   }
   return out;

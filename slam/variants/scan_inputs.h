@@ -28,7 +28,7 @@ struct ScanInputs {
 
 // The streams LoadScanInputs reads: the frames or laser scans, and those of
 // the motion input's variant.
-std::vector<SurveyStream> ScanVariantInputs();
+VariantInputs ScanVariantInputs();
 
 // From `options`: `scans` is "auto" (depth when the survey has RGB-D frames,
 // else laser), "depth" or "laser"; `motion` the variant run first for the

@@ -9,7 +9,7 @@ namespace rfs::slam {
 
 // `more` and the streams a wheel odometry may come from (the front encoder
 // with the motor commands, a pose stream, two wheel encoders).
-std::vector<SurveyStream> WithOdometryStreams(std::vector<SurveyStream> more);
+VariantInputs WithOdometryStreams(VariantInputs more);
 
 // `odometry`: dead reckoning from the first odometry the survey has;
 // `odometry+bearing`: the paper's online stage (Fig. 3b); `groundtruth`: the
