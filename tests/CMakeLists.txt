@@ -1,26 +1,32 @@
 # Cross-module tests: the CLI binary, the repository checks.
 
+# Running the binary, and a simulated survey ingested with it.
+add_library(rfs_cli_testing STATIC testing/run_command.cc testing/sim_ingest.cc)
+target_link_libraries(rfs_cli_testing PUBLIC rfs::sim rfs::core rfs_testing
+  PRIVATE rfs_warnings)
+target_include_directories(rfs_cli_testing PUBLIC ${PROJECT_SOURCE_DIR})
+
 rfs_add_tests(cli_test
-  SOURCES cli_test.cc testing/run_command.cc
-  DEPS rfs::core)
+  SOURCES cli_test.cc
+  DEPS rfs_cli_testing rfs::core)
 add_dependencies(cli_test rfsurvey)
 
 rfs_add_tests(run_cli_test
-  SOURCES run_cli_test.cc testing/run_command.cc
-  DEPS rfs::ingest rfs_ingest_testing)
+  SOURCES run_cli_test.cc
+  DEPS rfs_cli_testing rfs::ingest rfs_ingest_testing)
 add_dependencies(run_cli_test rfsurvey)
 
 rfs_add_tests(fingerprint_cli_test
-  SOURCES fingerprint_cli_test.cc testing/run_command.cc
-  DEPS rfs::server)
+  SOURCES fingerprint_cli_test.cc
+  DEPS rfs_cli_testing rfs::server)
 add_dependencies(fingerprint_cli_test rfsurvey)
 
 # The *+qr variants, export graph and export geojson on simulated surveys.
 # One ctest for the binary, not one per TEST: its tests share two simulated
 # surveys and their runs, made once per process.
 if(RFS_BUILD_TESTS)
-  add_executable(qr_variants_test qr_variants_test.cc testing/run_command.cc)
-  target_link_libraries(qr_variants_test PRIVATE rfs::sim rfs::slam
+  add_executable(qr_variants_test qr_variants_test.cc)
+  target_link_libraries(qr_variants_test PRIVATE rfs_cli_testing rfs::sim rfs::slam
     rfs::storage rfs_testing GTest::gtest GTest::gmock GTest::gtest_main
     rfs_warnings)
   add_test(NAME qr_variants_test COMMAND qr_variants_test)
@@ -30,35 +36,34 @@ endif()
 
 # The rgbd variant (issue 7) through the run job on a simulated survey.
 rfs_add_tests(run_rgbd_test
-  SOURCES run_rgbd_test.cc testing/run_command.cc
-  DEPS rfs::sim rfs::storage)
+  SOURCES run_rgbd_test.cc
+  DEPS rfs_cli_testing rfs::sim rfs::storage)
 add_dependencies(run_rgbd_test rfsurvey)
 
 rfs_add_tests(demo_test
-  SOURCES demo_test.cc testing/run_command.cc
-  DEPS rfs::core
+  SOURCES demo_test.cc
+  DEPS rfs_cli_testing rfs::core
   LABEL long TIMEOUT 900)
 add_dependencies(demo_test rfsurvey)
 
 rfs_add_tests(ingest_crash_test
-  SOURCES ingest_crash_test.cc testing/run_command.cc
-  DEPS rfs::ingest rfs_ingest_testing)
+  SOURCES ingest_crash_test.cc
+  DEPS rfs_cli_testing rfs::ingest rfs_ingest_testing)
 add_dependencies(ingest_crash_test rfsurvey)
 
 rfs_add_tests(manifest_schema_test
-  SOURCES manifest_schema_test.cc testing/run_command.cc
-  DEPS rfs::ingest rfs_ingest_testing)
+  SOURCES manifest_schema_test.cc
+  DEPS rfs_cli_testing rfs::ingest rfs_ingest_testing)
 
 # The server (issue 4): the API and the tus protocol in this process, uploads
 # through a cutting proxy, a killed and restarted server, and the stock
 # tus-js-client. Helpers in testing/ start servers and proxies.
 add_library(rfs_server_testing STATIC
   testing/cutting_proxy.cc
-  testing/run_command.cc
   testing/server_fixture.cc
   testing/server_process.cc)
 target_link_libraries(rfs_server_testing
-  PUBLIC rfs::server rfs_testing rfs_ingest_testing
+  PUBLIC rfs::server rfs_testing rfs_ingest_testing rfs_cli_testing
   PRIVATE rfs_warnings)
 
 rfs_add_tests(server_api_test
@@ -165,13 +170,13 @@ endif()
 
 # Variant dpslam through the binary on a short simulated survey (issue 8).
 rfs_add_tests(dpslam_cli_test
-  SOURCES dpslam_cli_test.cc testing/run_command.cc
-  DEPS rfs::sim)
+  SOURCES dpslam_cli_test.cc
+  DEPS rfs_cli_testing rfs::sim)
 add_dependencies(dpslam_cli_test rfsurvey)
 
 # Every variant's digests and metrics on one simulated survey (tests/golden/).
 rfs_add_tests(golden_test
-  SOURCES golden_test.cc testing/run_command.cc
-  DEPS rfs::storage
+  SOURCES golden_test.cc
+  DEPS rfs_cli_testing rfs::storage
   TIMEOUT 1200)
 add_dependencies(golden_test rfsurvey)

@@ -28,6 +28,7 @@
 #include "tests/testing/run_command.h"
 #include "tests/testing/server_fixture.h"
 #include "tests/testing/server_process.h"
+#include "tests/testing/sim_ingest.h"
 
 namespace rfs {
 namespace {
@@ -64,21 +65,12 @@ TEST(BrowserTest, ViewerSignsInComparesRunsStartsOneAndLocates) {
   const std::string bin = RfsurveyBinary().string();
 
   // A 100-second survey of the paper's office floor, small frames.
-  sim::SimulationOptions o;
-  o.world = "office";
-  o.duration_s = 100;
-  o.frame_rate_hz = 1;
-  o.rgbd.rgb = sim::ScaleCamera(o.rgbd.rgb, 160, 120);
-  o.rgbd.depth = sim::ScaleCamera(o.rgbd.depth, 160, 120);
-  o.rgbd.wall_texels_per_m = 40;
-  const fs::path bundle = tmp.path() / "office.tar";
-  auto simulated = sim::Simulate(o, bundle);
-  ASSERT_TRUE(simulated.ok()) << simulated.status();
-  const std::string survey = simulated->summary.survey_id;
+  const auto ingested = rfs::testing::SimulateAndIngest(
+      rfs::testing::SmallOfficeSurvey(100, 1), tmp.path() / "office.tar", data);
+  ASSERT_TRUE(ingested.ok()) << ingested.status();
+  const std::string survey = ingested->survey_id;
 
-  auto r =
-      RunCommand({bin, "ingest", bundle.string(), "--data", data.string()});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
+  rfs::testing::CommandResult r;
   for (const std::string options : {"{}", R"({"drift_rad_per_m":0.004})"}) {
     r = RunCommand({bin,
                     "run",

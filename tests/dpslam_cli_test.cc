@@ -14,6 +14,7 @@
 #include "sim/rgbd_renderer.h"
 #include "sim/simulator.h"
 #include "tests/testing/run_command.h"
+#include "tests/testing/sim_ingest.h"
 
 namespace rfs {
 namespace {
@@ -41,35 +42,25 @@ TEST(DpSlamCliTest, RunsExportsTheMapAndEvaluates) {
   rfs::testing::TempDir tmp;
   const fs::path data = tmp.path() / "data";
   const std::string bin = RfsurveyBinary().string();
-  // 60 s of the paper's office survey at 5 Hz, small frames.
-  sim::SimulationOptions o;
-  o.world = "office";
-  o.duration_s = 60;
-  o.frame_rate_hz = 5;
-  o.rgbd.rgb = sim::ScaleCamera(o.rgbd.rgb, 160, 120);
-  o.rgbd.depth = sim::ScaleCamera(o.rgbd.depth, 160, 120);
-  o.rgbd.wall_texels_per_m = 40;
-  const fs::path bundle = tmp.path() / "office.tar";
-  auto simulated = sim::Simulate(o, bundle);
-  ASSERT_TRUE(simulated.ok()) << simulated.status();
-  const std::string survey = simulated->summary.survey_id;
-  auto r =
-      RunCommand({bin, "ingest", bundle.string(), "--data", data.string()});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // 60 s of the paper's office survey at 5 Hz.
+  const auto ingested = rfs::testing::SimulateAndIngest(
+      rfs::testing::SmallOfficeSurvey(60, 5), tmp.path() / "office.tar", data);
+  ASSERT_TRUE(ingested.ok()) << ingested.status();
+  const std::string survey = ingested->survey_id;
 
-  r = RunCommand({bin,
-                  "run",
-                  "--data",
-                  data.string(),
-                  "--survey",
-                  survey,
-                  "--variant",
-                  "dpslam",
-                  "--seed",
-                  "3",
-                  "--options-json",
-                  R"({"particles": 30})"},
-                 std::chrono::seconds(120));
+  auto r = RunCommand({bin,
+                       "run",
+                       "--data",
+                       data.string(),
+                       "--survey",
+                       survey,
+                       "--variant",
+                       "dpslam",
+                       "--seed",
+                       "3",
+                       "--options-json",
+                       R"({"particles": 30})"},
+                      std::chrono::seconds(120));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out, "1\n");
   EXPECT_THAT(r.err, HasSubstr("dpslam"));

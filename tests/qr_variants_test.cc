@@ -22,6 +22,7 @@
 #include "storage/data_dir.h"
 #include "storage/run_store.h"
 #include "tests/testing/run_command.h"
+#include "tests/testing/sim_ingest.h"
 
 namespace rfs {
 namespace {
@@ -66,7 +67,9 @@ class QrVariantsTest : public ::testing::Test {
     o.building_T_start = Rigid2d(27.2, 3.4, -0.5 * std::numbers::pi);
     o.georeference = kGeo;
     o.survey_id = "office-qr";
-    ASSERT_TRUE(sim::Simulate(o, tmp_->path() / "a.tar").ok());
+    ASSERT_TRUE(
+        rfs::testing::SimulateAndIngest(o, tmp_->path() / "a.tar", Data())
+            .ok());
     auto world = sim::MakeWorld("office");
     ASSERT_TRUE(world.ok());
     for (const sim::Poster& p : world->posters) {
@@ -80,18 +83,16 @@ class QrVariantsTest : public ::testing::Test {
     ASSERT_EQ(o.poster_texts.size(), 1u);
     o.survey_id = "office-qr-wrong";
     o.georeference.reset();
-    ASSERT_TRUE(sim::Simulate(o, tmp_->path() / "b.tar").ok());
+    ASSERT_TRUE(
+        rfs::testing::SimulateAndIngest(o, tmp_->path() / "b.tar", Data())
+            .ok());
     // The same code replaced by one of another use: the building's guest
     // WiFi, as offices post them.
     o.poster_texts[kVictim] = kForeignText;
     o.survey_id = "office-qr-foreign";
-    auto foreign = sim::Simulate(o, tmp_->path() / "c.tar");
+    auto foreign =
+        rfs::testing::SimulateAndIngest(o, tmp_->path() / "c.tar", Data());
     ASSERT_TRUE(foreign.ok()) << foreign.status();
-    for (const char* b : {"a.tar", "b.tar", "c.tar"}) {
-      auto r = RunCommand(
-          {Bin(), "ingest", (tmp_->path() / b).string(), "--data", Data()});
-      ASSERT_EQ(r.exit_code, 0) << r.err;
-    }
   }
   static void TearDownTestSuite() {
     delete tmp_;

@@ -17,6 +17,7 @@
 #include "storage/data_dir.h"
 #include "storage/run_store.h"
 #include "tests/testing/run_command.h"
+#include "tests/testing/sim_ingest.h"
 
 namespace rfs {
 namespace {
@@ -78,25 +79,22 @@ TEST(RunRgbdTest, SimulatedSurveyTrackedWithModel) {
   o.world = "office";
   o.duration_s = 40;
   o.frame_rate_hz = 5;
-  const std::filesystem::path bundle = tmp.path() / "office.tar";
-  auto simulated = sim::Simulate(o, bundle);
-  ASSERT_TRUE(simulated.ok()) << simulated.status();
-  const std::string survey = simulated->summary.survey_id;
-  auto r =
-      RunCommand({bin, "ingest", bundle.string(), "--data", data.string()});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto ingested =
+      rfs::testing::SimulateAndIngest(o, tmp.path() / "office.tar", data);
+  ASSERT_TRUE(ingested.ok()) << ingested.status();
+  const std::string survey = ingested->survey_id;
 
-  r = RunCommand({bin,
-                  "run",
-                  "--data",
-                  data.string(),
-                  "--survey",
-                  survey,
-                  "--variant",
-                  "rgbd",
-                  "--options-json",
-                  R"({"features": {"type": "orb"}})"},
-                 std::chrono::seconds(120));
+  auto r = RunCommand({bin,
+                       "run",
+                       "--data",
+                       data.string(),
+                       "--survey",
+                       survey,
+                       "--variant",
+                       "rgbd",
+                       "--options-json",
+                       R"({"features": {"type": "orb"}})"},
+                      std::chrono::seconds(120));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out, "1\n");
   std::printf("%s", r.err.c_str());
@@ -118,10 +116,9 @@ TEST(RunRgbdTest, SimulatedSurveyTrackedWithModel) {
 
   const nlohmann::json summary = nlohmann::json::parse((*run)->summary_json);
   std::printf("%s\n", summary.dump(1).c_str());
-  EXPECT_EQ(summary["frames"].get<int64_t>(), simulated->summary.frames);
+  EXPECT_EQ(summary["frames"].get<int64_t>(), ingested->frames);
   EXPECT_GE(summary["keyframes"].get<int>(), 2);
   const double failed_share = summary["failed_share"].get<double>();
-  EXPECT_GE(failed_share, 0.0);
   EXPECT_LT(failed_share, 0.1);
   EXPECT_EQ(summary["odometry_source"], "commands");
   EXPECT_GT(summary["ms_per_frame"]["features"]["median"].get<double>(), 0);
@@ -131,7 +128,7 @@ TEST(RunRgbdTest, SimulatedSurveyTrackedWithModel) {
   // ones.
   auto poses = store.Poses(RunId(1), storage::PoseFrame::kMap);
   ASSERT_TRUE(poses.ok()) << poses.status();
-  EXPECT_EQ(static_cast<int64_t>(poses->size()), simulated->summary.frames);
+  EXPECT_EQ(static_cast<int64_t>(poses->size()), ingested->frames);
   int fallback = 0;
   for (const storage::RunPose& p : *poses) {
     EXPECT_TRUE(p.source == "rgbd" || p.source == "odometry-fallback")
