@@ -23,7 +23,6 @@ target_link_libraries(rfs_frame_store_bench PRIVATE rfs_bench_util rfs::storage 
 add_executable(rfs_online_bench online_bench.cc)
 target_link_libraries(rfs_online_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing
                                                rfs_slam_sim_testing opencv_core rfs_warnings)
-target_compile_definitions(rfs_online_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
 
 # The server (issue 4): upload throughput on loopback and request rate and
 # latency under wrk.
@@ -53,7 +52,6 @@ add_executable(rfs_fingerprint_bench fingerprint_bench.cc)
 target_link_libraries(rfs_fingerprint_bench PRIVATE rfs_bench_util rfs::fingerprint
                                                     rfs_fingerprint_testing rfs_testing GTest::gtest
                                                     rfs_warnings)
-target_compile_definitions(rfs_fingerprint_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
 
 # Localisation over HTTP (issue 10): /locate latency for 50 / 500 / 5,000
 # sites beside the library's, and requests/s under wrk with 50 connections.
@@ -66,18 +64,15 @@ target_link_libraries(rfs_locate_bench PRIVATE rfs_bench_util rfs::server rfs_se
 # records its figures.
 add_executable(rfs_rgbd_bench rgbd_bench.cc)
 target_link_libraries(rfs_rgbd_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs_warnings)
-target_compile_definitions(rfs_rgbd_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}"
-                                                  RFS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(rfs_rgbd_bench PRIVATE RFS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # DP-SLAM (issue 8): loop5 and Intel at 100, 300 and 1000 particles, each in a child process (peak
 # RSS); docs/algorithms.md records its figures.
 add_executable(rfs_dpslam_bench dpslam_bench.cc)
 target_link_libraries(rfs_dpslam_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs_warnings)
-target_compile_definitions(rfs_dpslam_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
 
 # 2D SLAM on the laser logs: every variant on Intel and Freiburg 079, one table beside the published
 # figures (docs/algorithms.md, "2D SLAM on laser logs"); `scripts/bench slam2d`.
 add_executable(rfs_slam2d_bench slam2d_bench.cc)
 target_link_libraries(rfs_slam2d_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs_warnings)
-target_compile_definitions(rfs_slam2d_bench PRIVATE RFS_CONFIGURED_DATA_DIR="${RFS_DATA_DIR}")
 

@@ -44,12 +44,8 @@ namespace {
 
 namespace fs = std::filesystem;
 namespace fp = rfs::fingerprint;
+using rfs::bench::DataDir;
 using rfs::bench::Emit;
-
-fs::path DataDir() {
-  if (const char* env = std::getenv("RFS_DATA_DIR")) return env;
-  return RFS_CONFIGURED_DATA_DIR;
-}
 
 void Latency(int sites, int queries) {
   // 100 APs over a 100 m x 60 m floor, every one heard everywhere.

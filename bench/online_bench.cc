@@ -42,13 +42,9 @@
 namespace {
 
 namespace fs = std::filesystem;
+using rfs::bench::DataDir;
 using rfs::bench::Emit;
 using rfs::bench::Median;
-
-fs::path DataDir() {
-  if (const char* env = std::getenv("RFS_DATA_DIR")) return env;
-  return RFS_CONFIGURED_DATA_DIR;
-}
 
 std::string ReadText(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);

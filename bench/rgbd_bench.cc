@@ -40,14 +40,10 @@
 namespace {
 
 namespace fs = std::filesystem;
+using rfs::bench::DataDir;
 using rfs::bench::Emit;
 using rfs::bench::Median;
 using rfs::slam::Trajectory;
-
-fs::path DataDir() {
-  if (const char* env = std::getenv("RFS_DATA_DIR")) return env;
-  return RFS_CONFIGURED_DATA_DIR;
-}
 
 fs::path SourceDir() { return RFS_SOURCE_DIR; }
 

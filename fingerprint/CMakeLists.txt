@@ -38,14 +38,3 @@ rfs_add_tests(fingerprint_test
     tracker_test.cc
     uji_test.cc
   DEPS rfs::fingerprint rfs_fingerprint_testing)
-
-# Development sweeps (fingerprint/testing/explore_*.cc), not part of the build by default.
-option(RFS_FINGERPRINT_EXPLORE "Build the fingerprint parameter sweep tools" OFF)
-if(RFS_FINGERPRINT_EXPLORE)
-  add_executable(fp_explore testing/explore_main.cc)
-  target_link_libraries(fp_explore PRIVATE rfs_fingerprint_testing rfs_testing GTest::gtest)
-  add_executable(fp_explore_sim testing/explore_sim.cc)
-  target_link_libraries(fp_explore_sim PRIVATE rfs_fingerprint_testing rfs_testing GTest::gtest)
-  add_executable(fp_explore_campus testing/explore_campus.cc)
-  target_link_libraries(fp_explore_campus PRIVATE rfs_fingerprint_testing rfs_testing GTest::gtest)
-endif()

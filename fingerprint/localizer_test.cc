@@ -88,7 +88,7 @@ TEST_F(LocalizerTest, AnswerHasTopMatchesWeightsAndCounts) {
     EXPECT_EQ(m.position_m, map_.sites[m.site].position_m);
   }
   EXPECT_NEAR(weights, 1.0, 1e-9);  // k = 3 places, all among the top 5.
-  EXPECT_GE(loc->uncertainty_m, 0);
+  EXPECT_GT(loc->uncertainty_m, 0);
   EXPECT_LT(loc->uncertainty_m, 3);
 }
 

@@ -156,7 +156,6 @@ TEST_F(OnlineStageTest, RecordsSourcesAndIsDeterministic) {
   ASSERT_TRUE(run->map.has_value());
   for (size_t i = 1; i < run->steps.size(); ++i) {
     const OnlineStep& step = run->steps[i];
-    ASSERT_GE(step.near_beams, 0);
     const bool near = step.near_beams >= spec.min_near_beams;
     if (near) {
       EXPECT_EQ(step.source, BearingSource::kTinySlam) << i;
