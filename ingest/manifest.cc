@@ -208,6 +208,291 @@ Rigid3d ReadRigid3(const json& j,
   return Rigid3d(t, q);
 }
 
+// The manifest's text as a JSON object, or nullopt with the reason reported
+// (too deep, not JSON, not an object).
+std::optional<json> ParseJsonObject(std::string_view text,
+                                    ValidationReport& report) {
+  if (JsonNestingDepth(text, kMaxJsonDepth) > kMaxJsonDepth) {
+    report.AddError(kManifestFile,
+                    0,
+                    "",
+                    "nests arrays and objects deeper than " +
+                        std::to_string(kMaxJsonDepth) + " levels");
+    return std::nullopt;
+  }
+  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) {
+    // Re-parse with exceptions only to get nlohmann's byte position for the
+    // message (without the library's own "[json.exception...]" tag).
+    std::string where = "not valid JSON";
+    try {
+      const json ignored = json::parse(text);
+      (void)ignored;
+    } catch (const json::parse_error& e) {
+      std::string what = e.what();
+      if (const size_t tag = what.find("] ");
+          what.starts_with("[json.") && tag != std::string::npos) {
+        what.erase(0, tag + 2);
+      }
+      where = "not valid JSON: " + what;
+    }
+    report.AddError(kManifestFile, 0, "", where);
+    return std::nullopt;
+  }
+  if (!j.is_object()) {
+    report.AddError(kManifestFile, 0, "", "must be a JSON object");
+    return std::nullopt;
+  }
+  return j;
+}
+
+// The top level's scalar keys: format, survey, robot, building, start time.
+void ReadIdentity(ObjectReader& r, Manifest& m) {
+  m.format = r.String("format", true).value_or("");
+  if (!m.format.empty() && m.format != kBundleFormatName) {
+    r.Fail(
+        "format",
+        "'" + m.format + "' is not '" + std::string(kBundleFormatName) + "'");
+  }
+  if (auto v = r.Integer("format_version", true, 1, 1000)) {
+    m.format_version = static_cast<int>(*v);
+    if (*v != kBundleFormatVersion) {
+      r.Fail("format_version",
+             "version " + std::to_string(*v) +
+                 " is not supported (this build reads version " +
+                 std::to_string(kBundleFormatVersion) + ")");
+    }
+  }
+  if (auto id = r.String("survey_id", true)) {
+    Status s = ValidateSurveyId(*id);
+    if (!s.ok()) r.Fail("survey_id", s.message());
+    m.survey_id = SurveyId(*id);
+  }
+  m.robot_id = r.String("robot_id", false).value_or("");
+  m.building = r.String("building", false).value_or("");
+  m.floor = r.String("floor", false).value_or("");
+  m.created_by = r.String("created_by", false).value_or("");
+  m.start_time =
+      Time::FromNs(r.Integer("start_time_ns", true, 0, INT64_MAX).value_or(0));
+  if (r.Has("wifi_noise_floor_dbm")) {
+    m.wifi_noise_floor_dbm = r.Number("wifi_noise_floor_dbm", false, -150, 0);
+  }
+}
+
+RgbdSensor ReadRgbdSensor(const json& j, ValidationReport& report) {
+  ObjectReader c(j, "sensors.rgbd", report);
+  RgbdSensor sensor;
+  if (const json* rgb = c.Object("rgb", true))
+    sensor.rgb = ReadCamera(*rgb, "sensors.rgbd.rgb", report);
+  sensor.depth_registered = c.Bool("depth_registered", true).value_or(true);
+  if (const json* depth = c.Object("depth", !sensor.depth_registered)) {
+    sensor.depth = ReadCamera(*depth, "sensors.rgbd.depth", report);
+  } else {
+    sensor.depth = sensor.rgb;
+  }
+  sensor.depth_scale_m_per_unit =
+      c.Number("depth_scale_m_per_unit", true, 1e-6, 1.0).value_or(0.001);
+  if (const json* t = c.Object("camera_T_depth", false)) {
+    sensor.camera_T_depth =
+        ReadRigid3(*t, "sensors.rgbd.camera_T_depth", report);
+  }
+  if (const json* t = c.Object("base_T_camera", false)) {
+    sensor.base_T_camera = ReadRigid3(*t, "sensors.rgbd.base_T_camera", report);
+  }
+  sensor.min_range_m =
+      c.Number("min_range_m", false, 0, 100).value_or(sensor.min_range_m);
+  sensor.max_range_m =
+      c.Number("max_range_m", false, 0, 100).value_or(sensor.max_range_m);
+  if (sensor.max_range_m <= sensor.min_range_m) {
+    c.Fail("max_range_m", "must be larger than min_range_m");
+  }
+  c.Finish();
+  return sensor;
+}
+
+MotionSensor ReadMotionSensor(const json& j, ValidationReport& report) {
+  ObjectReader c(j, "sensors.motion", report);
+  MotionSensor ms;
+  ms.encoder_resolution_m = c.Number("encoder_resolution_m", false, 1e-9, 1.0)
+                                .value_or(ms.encoder_resolution_m);
+  ms.forward_speed_mps = c.Number("forward_speed_mps", false, 0, 10)
+                             .value_or(ms.forward_speed_mps);
+  ms.backward_speed_mps = c.Number("backward_speed_mps", false, 0, 10)
+                              .value_or(ms.backward_speed_mps);
+  ms.turn_speed_radps =
+      c.Number("turn_speed_radps", false, 0, 10).value_or(ms.turn_speed_radps);
+  c.Finish();
+  return ms;
+}
+
+WheelSensor ReadWheelSensor(const json& j, ValidationReport& report) {
+  ObjectReader c(j, "sensors.wheels", report);
+  WheelSensor w;
+  w.ticks_per_turn =
+      c.Number("ticks_per_turn", true, 1, 1e9).value_or(w.ticks_per_turn);
+  w.wheel_radius_m =
+      c.Number("wheel_radius_m", true, 1e-3, 10).value_or(w.wheel_radius_m);
+  w.half_axle_m =
+      c.Number("half_axle_m", true, 1e-3, 10).value_or(w.half_axle_m);
+  w.left_right_ratio =
+      c.Number("left_right_ratio", false, 0.5, 2).value_or(w.left_right_ratio);
+  c.Finish();
+  return w;
+}
+
+LaserSensor ReadLaserSensor(const json& j, ValidationReport& report) {
+  ObjectReader c(j, "sensors.laser", report);
+  LaserSensor ls;
+  const double x = c.Number("x_m", false, -100, 100).value_or(0);
+  const double y = c.Number("y_m", false, -100, 100).value_or(0);
+  const double th = c.Number("theta_rad", false, -10, 10).value_or(0);
+  ls.base_T_laser = Rigid2d(x, y, th);
+  c.Finish();
+  return ls;
+}
+
+void ReadSensors(const json& j, ValidationReport& report, Manifest& m) {
+  ObjectReader s(j, "sensors", report);
+  if (const json* rgbd = s.Object("rgbd", false))
+    m.rgbd = ReadRgbdSensor(*rgbd, report);
+  if (const json* motion = s.Object("motion", false))
+    m.motion = ReadMotionSensor(*motion, report);
+  if (const json* wheels = s.Object("wheels", false))
+    m.wheels = ReadWheelSensor(*wheels, report);
+  if (const json* laser = s.Object("laser", false))
+    m.laser = ReadLaserSensor(*laser, report);
+  s.Finish();
+}
+
+Georeference ReadGeoreference(const json& j, ValidationReport& report) {
+  ObjectReader c(j, "georeference", report);
+  Georeference g;
+  g.latitude_deg = c.Number("latitude_deg", true, -90, 90).value_or(0);
+  g.longitude_deg = c.Number("longitude_deg", true, -180, 180).value_or(0);
+  g.height_m = c.Number("height_m", false, -1000, 10000).value_or(0);
+  g.heading_deg = c.Number("heading_deg", false, -360, 360).value_or(0);
+  c.Finish();
+  return g;
+}
+
+StartPose ReadStartPose(const json& j, ValidationReport& report) {
+  ObjectReader c(j, "start_pose", report);
+  StartPose p;
+  const double x = c.Number("x_m", true, -1e5, 1e5).value_or(0);
+  const double y = c.Number("y_m", true, -1e5, 1e5).value_or(0);
+  const double theta = c.Number("theta_deg", true, -360, 360).value_or(0);
+  p.building_T_base = Rigid2d(x, y, theta * std::numbers::pi / 180.0);
+  p.position_std_m =
+      c.Number("position_std_m", false, 1e-4, 100).value_or(p.position_std_m);
+  p.heading_std_deg =
+      c.Number("heading_std_deg", false, 1e-3, 180).value_or(p.heading_std_deg);
+  c.Finish();
+  return p;
+}
+
+GroundTruthInfo ReadGroundTruth(const json& j, ValidationReport& report) {
+  ObjectReader c(j, "groundtruth", report);
+  GroundTruthInfo g;
+  g.frame = c.String("frame", true).value_or("building");
+  g.body = c.String("body", true).value_or("base");
+  g.source = c.String("source", false).value_or("");
+  if (g.body != "base" && g.body != "camera")
+    c.Fail("body", "must be 'base' or 'camera'");
+  c.Finish();
+  return g;
+}
+
+CampusLevels::Building ReadLevelBuilding(const json& j,
+                                         const std::string& path,
+                                         ValidationReport& report) {
+  ObjectReader b(j, path, report);
+  CampusLevels::Building x;
+  x.name = b.String("name", true).value_or("");
+  x.min_x_m = b.Number("min_x_m", true, -1e5, 1e5).value_or(0);
+  x.min_y_m = b.Number("min_y_m", true, -1e5, 1e5).value_or(0);
+  x.max_x_m = b.Number("max_x_m", true, -1e5, 1e5).value_or(0);
+  x.max_y_m = b.Number("max_y_m", true, -1e5, 1e5).value_or(0);
+  x.floors = static_cast<int>(b.Integer("floors", true, 1, 200).value_or(1));
+  if (x.name.empty()) b.Fail("name", "must not be empty");
+  if (!(x.min_x_m < x.max_x_m) || !(x.min_y_m < x.max_y_m))
+    b.Fail("max_x_m", "the footprint needs min < max on both axes");
+  b.Finish();
+  return x;
+}
+
+CampusLevels ReadLevels(const json& j, ValidationReport& report) {
+  ObjectReader c(j, "levels", report);
+  CampusLevels l;
+  l.floor_height_m =
+      c.Number("floor_height_m", true, 1, 20).value_or(l.floor_height_m);
+  if (const json* buildings = c.Array("buildings", true)) {
+    for (size_t i = 0; i < buildings->size(); ++i) {
+      const std::string path = "levels.buildings[" + std::to_string(i) + "]";
+      if (!(*buildings)[i].is_object()) {
+        report.AddError(kManifestFile, 0, path, "must be an object");
+        continue;
+      }
+      l.buildings.push_back(ReadLevelBuilding((*buildings)[i], path, report));
+    }
+  }
+  c.Finish();
+  return l;
+}
+
+// One entry of the file list; `seen` holds the paths of the entries before
+// it, so that a path listed twice is reported at its second place.
+ManifestFile ReadFileEntry(const json& entry,
+                           const std::string& path,
+                           std::set<std::string>& seen,
+                           ValidationReport& report) {
+  ObjectReader f(entry, path, report);
+  ManifestFile mf;
+  mf.path = f.String("path", true).value_or("");
+  if (auto size = f.Integer("size_bytes", true, 0, INT64_MAX))
+    mf.size_bytes = static_cast<uint64_t>(*size);
+  mf.sha256 = f.String("sha256", true).value_or("");
+  f.Finish();
+  if (!mf.path.empty()) {
+    Status s = ValidateMemberPath(mf.path);
+    if (!s.ok()) report.AddError(kManifestFile, 0, path + ".path", s.message());
+    if (mf.path == kManifestFile) {
+      report.AddError(
+          kManifestFile, 0, path + ".path", "the manifest cannot list itself");
+    }
+    if (!seen.insert(mf.path).second) {
+      report.AddError(kManifestFile,
+                      0,
+                      path + ".path",
+                      "'" + mf.path + "' is listed twice");
+    }
+  }
+  bool hex = mf.sha256.size() == 64;
+  for (char ch : mf.sha256)
+    hex = hex && ((ch >= '0' && ch <= '9') || (ch >= 'a' && ch <= 'f'));
+  if (!mf.sha256.empty() && !hex) {
+    report.AddError(
+        kManifestFile, 0, path + ".sha256", "must be 64 lower-case hex digits");
+  }
+  return mf;
+}
+
+std::vector<ManifestFile> ReadFiles(const json& files,
+                                    ValidationReport& report) {
+  std::set<std::string> seen;
+  std::vector<ManifestFile> out;
+  out.reserve(files.size());
+  for (size_t i = 0; i < files.size(); ++i) {
+    const std::string path = "files[" + std::to_string(i) + "]";
+    const json& entry = files[i];
+    if (!entry.is_object()) {
+      report.AddError(kManifestFile, 0, path, "must be an object");
+      continue;
+    }
+    out.push_back(ReadFileEntry(entry, path, seen, report));
+  }
+  return out;
+}
+
 ordered_json Rigid3ToJson(const Rigid3d& p) {
   const auto& t = p.translation();
   const auto& q = p.rotation();
@@ -275,261 +560,24 @@ Status ValidateMemberPath(std::string_view path) {
 StatusOr<Manifest> ParseManifest(std::string_view text,
                                  ValidationReport& report) {
   const int64_t errors_before = report.error_count();
-  if (JsonNestingDepth(text, kMaxJsonDepth) > kMaxJsonDepth) {
-    report.AddError(kManifestFile,
-                    0,
-                    "",
-                    "nests arrays and objects deeper than " +
-                        std::to_string(kMaxJsonDepth) + " levels");
-    return report.ToStatus();
-  }
-  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) {
-    // Re-parse with exceptions only to get nlohmann's byte position for the
-    // message (without the library's own "[json.exception...]" tag).
-    std::string where = "not valid JSON";
-    try {
-      const json ignored = json::parse(text);
-      (void)ignored;
-    } catch (const json::parse_error& e) {
-      std::string what = e.what();
-      if (const size_t tag = what.find("] ");
-          what.starts_with("[json.") && tag != std::string::npos) {
-        what.erase(0, tag + 2);
-      }
-      where = "not valid JSON: " + what;
-    }
-    report.AddError(kManifestFile, 0, "", where);
-    return report.ToStatus();
-  }
-  if (!j.is_object()) {
-    report.AddError(kManifestFile, 0, "", "must be a JSON object");
-    return report.ToStatus();
-  }
-
+  const std::optional<json> j = ParseJsonObject(text, report);
+  if (!j) return report.ToStatus();
   Manifest m;
-  ObjectReader r(j, "", report);
-  m.format = r.String("format", true).value_or("");
-  if (!m.format.empty() && m.format != kBundleFormatName) {
-    r.Fail(
-        "format",
-        "'" + m.format + "' is not '" + std::string(kBundleFormatName) + "'");
-  }
-  if (auto v = r.Integer("format_version", true, 1, 1000)) {
-    m.format_version = static_cast<int>(*v);
-    if (*v != kBundleFormatVersion) {
-      r.Fail("format_version",
-             "version " + std::to_string(*v) +
-                 " is not supported (this build reads version " +
-                 std::to_string(kBundleFormatVersion) + ")");
-    }
-  }
-  if (auto id = r.String("survey_id", true)) {
-    Status s = ValidateSurveyId(*id);
-    if (!s.ok()) r.Fail("survey_id", s.message());
-    m.survey_id = SurveyId(*id);
-  }
-  m.robot_id = r.String("robot_id", false).value_or("");
-  m.building = r.String("building", false).value_or("");
-  m.floor = r.String("floor", false).value_or("");
-  m.created_by = r.String("created_by", false).value_or("");
-  m.start_time =
-      Time::FromNs(r.Integer("start_time_ns", true, 0, INT64_MAX).value_or(0));
-  if (r.Has("wifi_noise_floor_dbm")) {
-    m.wifi_noise_floor_dbm = r.Number("wifi_noise_floor_dbm", false, -150, 0);
-  }
-
-  if (const json* sensors = r.Object("sensors", false)) {
-    ObjectReader s(*sensors, "sensors", report);
-    if (const json* rgbd = s.Object("rgbd", false)) {
-      ObjectReader c(*rgbd, "sensors.rgbd", report);
-      RgbdSensor sensor;
-      if (const json* rgb = c.Object("rgb", true))
-        sensor.rgb = ReadCamera(*rgb, "sensors.rgbd.rgb", report);
-      sensor.depth_registered = c.Bool("depth_registered", true).value_or(true);
-      if (const json* depth = c.Object("depth", !sensor.depth_registered)) {
-        sensor.depth = ReadCamera(*depth, "sensors.rgbd.depth", report);
-      } else {
-        sensor.depth = sensor.rgb;
-      }
-      sensor.depth_scale_m_per_unit =
-          c.Number("depth_scale_m_per_unit", true, 1e-6, 1.0).value_or(0.001);
-      if (const json* t = c.Object("camera_T_depth", false)) {
-        sensor.camera_T_depth =
-            ReadRigid3(*t, "sensors.rgbd.camera_T_depth", report);
-      }
-      if (const json* t = c.Object("base_T_camera", false)) {
-        sensor.base_T_camera =
-            ReadRigid3(*t, "sensors.rgbd.base_T_camera", report);
-      }
-      sensor.min_range_m =
-          c.Number("min_range_m", false, 0, 100).value_or(sensor.min_range_m);
-      sensor.max_range_m =
-          c.Number("max_range_m", false, 0, 100).value_or(sensor.max_range_m);
-      if (sensor.max_range_m <= sensor.min_range_m) {
-        c.Fail("max_range_m", "must be larger than min_range_m");
-      }
-      c.Finish();
-      m.rgbd = sensor;
-    }
-    if (const json* motion = s.Object("motion", false)) {
-      ObjectReader c(*motion, "sensors.motion", report);
-      MotionSensor ms;
-      ms.encoder_resolution_m =
-          c.Number("encoder_resolution_m", false, 1e-9, 1.0)
-              .value_or(ms.encoder_resolution_m);
-      ms.forward_speed_mps = c.Number("forward_speed_mps", false, 0, 10)
-                                 .value_or(ms.forward_speed_mps);
-      ms.backward_speed_mps = c.Number("backward_speed_mps", false, 0, 10)
-                                  .value_or(ms.backward_speed_mps);
-      ms.turn_speed_radps = c.Number("turn_speed_radps", false, 0, 10)
-                                .value_or(ms.turn_speed_radps);
-      c.Finish();
-      m.motion = ms;
-    }
-    if (const json* wheels = s.Object("wheels", false)) {
-      ObjectReader c(*wheels, "sensors.wheels", report);
-      WheelSensor w;
-      w.ticks_per_turn =
-          c.Number("ticks_per_turn", true, 1, 1e9).value_or(w.ticks_per_turn);
-      w.wheel_radius_m =
-          c.Number("wheel_radius_m", true, 1e-3, 10).value_or(w.wheel_radius_m);
-      w.half_axle_m =
-          c.Number("half_axle_m", true, 1e-3, 10).value_or(w.half_axle_m);
-      w.left_right_ratio = c.Number("left_right_ratio", false, 0.5, 2)
-                               .value_or(w.left_right_ratio);
-      c.Finish();
-      m.wheels = w;
-    }
-    if (const json* laser = s.Object("laser", false)) {
-      ObjectReader c(*laser, "sensors.laser", report);
-      LaserSensor ls;
-      const double x = c.Number("x_m", false, -100, 100).value_or(0);
-      const double y = c.Number("y_m", false, -100, 100).value_or(0);
-      const double th = c.Number("theta_rad", false, -10, 10).value_or(0);
-      ls.base_T_laser = Rigid2d(x, y, th);
-      c.Finish();
-      m.laser = ls;
-    }
-    s.Finish();
-  }
-
-  if (const json* geo = r.Object("georeference", false)) {
-    ObjectReader c(*geo, "georeference", report);
-    Georeference g;
-    g.latitude_deg = c.Number("latitude_deg", true, -90, 90).value_or(0);
-    g.longitude_deg = c.Number("longitude_deg", true, -180, 180).value_or(0);
-    g.height_m = c.Number("height_m", false, -1000, 10000).value_or(0);
-    g.heading_deg = c.Number("heading_deg", false, -360, 360).value_or(0);
-    c.Finish();
-    m.georeference = g;
-  }
-  if (const json* start = r.Object("start_pose", false)) {
-    ObjectReader c(*start, "start_pose", report);
-    StartPose p;
-    const double x = c.Number("x_m", true, -1e5, 1e5).value_or(0);
-    const double y = c.Number("y_m", true, -1e5, 1e5).value_or(0);
-    const double theta = c.Number("theta_deg", true, -360, 360).value_or(0);
-    p.building_T_base = Rigid2d(x, y, theta * std::numbers::pi / 180.0);
-    p.position_std_m =
-        c.Number("position_std_m", false, 1e-4, 100).value_or(p.position_std_m);
-    p.heading_std_deg = c.Number("heading_std_deg", false, 1e-3, 180)
-                            .value_or(p.heading_std_deg);
-    c.Finish();
-    m.start_pose = p;
-  }
-  if (const json* gt = r.Object("groundtruth", false)) {
-    ObjectReader c(*gt, "groundtruth", report);
-    GroundTruthInfo g;
-    g.frame = c.String("frame", true).value_or("building");
-    g.body = c.String("body", true).value_or("base");
-    g.source = c.String("source", false).value_or("");
-    if (g.body != "base" && g.body != "camera")
-      c.Fail("body", "must be 'base' or 'camera'");
-    c.Finish();
-    m.groundtruth = g;
-  }
-
-  if (const json* levels = r.Object("levels", false)) {
-    ObjectReader c(*levels, "levels", report);
-    CampusLevels l;
-    l.floor_height_m =
-        c.Number("floor_height_m", true, 1, 20).value_or(l.floor_height_m);
-    if (const json* buildings = c.Array("buildings", true)) {
-      for (size_t i = 0; i < buildings->size(); ++i) {
-        const std::string path = "levels.buildings[" + std::to_string(i) + "]";
-        if (!(*buildings)[i].is_object()) {
-          report.AddError(kManifestFile, 0, path, "must be an object");
-          continue;
-        }
-        ObjectReader b((*buildings)[i], path, report);
-        CampusLevels::Building x;
-        x.name = b.String("name", true).value_or("");
-        x.min_x_m = b.Number("min_x_m", true, -1e5, 1e5).value_or(0);
-        x.min_y_m = b.Number("min_y_m", true, -1e5, 1e5).value_or(0);
-        x.max_x_m = b.Number("max_x_m", true, -1e5, 1e5).value_or(0);
-        x.max_y_m = b.Number("max_y_m", true, -1e5, 1e5).value_or(0);
-        x.floors =
-            static_cast<int>(b.Integer("floors", true, 1, 200).value_or(1));
-        if (x.name.empty()) b.Fail("name", "must not be empty");
-        if (!(x.min_x_m < x.max_x_m) || !(x.min_y_m < x.max_y_m))
-          b.Fail("max_x_m", "the footprint needs min < max on both axes");
-        b.Finish();
-        l.buildings.push_back(std::move(x));
-      }
-    }
-    c.Finish();
-    m.levels = l;
-  }
-
-  if (const json* files = r.Array("files", true)) {
-    std::set<std::string> seen;
-    m.files.reserve(files->size());
-    for (size_t i = 0; i < files->size(); ++i) {
-      const std::string path = "files[" + std::to_string(i) + "]";
-      const json& entry = (*files)[i];
-      if (!entry.is_object()) {
-        report.AddError(kManifestFile, 0, path, "must be an object");
-        continue;
-      }
-      ObjectReader f(entry, path, report);
-      ManifestFile mf;
-      mf.path = f.String("path", true).value_or("");
-      if (auto size = f.Integer("size_bytes", true, 0, INT64_MAX))
-        mf.size_bytes = static_cast<uint64_t>(*size);
-      mf.sha256 = f.String("sha256", true).value_or("");
-      f.Finish();
-      if (!mf.path.empty()) {
-        Status s = ValidateMemberPath(mf.path);
-        if (!s.ok())
-          report.AddError(kManifestFile, 0, path + ".path", s.message());
-        if (mf.path == kManifestFile) {
-          report.AddError(kManifestFile,
-                          0,
-                          path + ".path",
-                          "the manifest cannot list itself");
-        }
-        if (!seen.insert(mf.path).second) {
-          report.AddError(kManifestFile,
-                          0,
-                          path + ".path",
-                          "'" + mf.path + "' is listed twice");
-        }
-      }
-      bool hex = mf.sha256.size() == 64;
-      for (char ch : mf.sha256)
-        hex = hex && ((ch >= '0' && ch <= '9') || (ch >= 'a' && ch <= 'f'));
-      if (!mf.sha256.empty() && !hex) {
-        report.AddError(kManifestFile,
-                        0,
-                        path + ".sha256",
-                        "must be 64 lower-case hex digits");
-      }
-      m.files.push_back(std::move(mf));
-    }
-  }
+  ObjectReader r(*j, "", report);
+  ReadIdentity(r, m);
+  if (const json* sensors = r.Object("sensors", false))
+    ReadSensors(*sensors, report, m);
+  if (const json* geo = r.Object("georeference", false))
+    m.georeference = ReadGeoreference(*geo, report);
+  if (const json* start = r.Object("start_pose", false))
+    m.start_pose = ReadStartPose(*start, report);
+  if (const json* gt = r.Object("groundtruth", false))
+    m.groundtruth = ReadGroundTruth(*gt, report);
+  if (const json* levels = r.Object("levels", false))
+    m.levels = ReadLevels(*levels, report);
+  if (const json* files = r.Array("files", true))
+    m.files = ReadFiles(*files, report);
   r.Finish();
-
   if (report.error_count() > errors_before) return report.ToStatus();
   return m;
 }
