@@ -494,6 +494,213 @@ std::vector<std::optional<Time>> TimeOdometry(const LogSurvey& survey,
   return out;
 }
 
+Status ValidateImportOptions(const CarmenImportOptions& options) {
+  if (!(options.max_range_m > 0) || options.max_range_m > streams::kMaxRangeM) {
+    return InvalidArgumentError("must be within (0, 100] m",
+                                "CARMEN import max_range_m");
+  }
+  if (!(options.rate_hz > 0) || options.rate_hz > 10000) {
+    return InvalidArgumentError("must be within (0, 10000] Hz",
+                                "CARMEN import rate_hz");
+  }
+  return options.noise.Validate();
+}
+
+// What the first reading decided for the second: the laser to import, its
+// clock, the time of every scan and ODOM message, and what to write.
+struct ImportPlan {
+  std::string laser_type;
+  Layout layout = Layout::kFlaser;
+  ClockChoice clock;
+  ScanTimes scan_times;
+  std::vector<std::optional<Time>> odom_times;  // For lasers without a pose.
+  bool has_pose = false;
+  bool perturb = false;
+  bool reference = false;  // Write the laser's poses as ground truth.
+  bool rear = false;
+  std::string clock_note;  // Every scan's adjustment when timed by the file.
+};
+
+StatusOr<ImportPlan> PlanImport(const LogSurvey& survey,
+                                const CarmenImportOptions& options,
+                                const std::string& name) {
+  ImportPlan plan;
+  RFS_ASSIGN_OR_RETURN(plan.laser_type, ChooseLaser(survey, options, name));
+  const LogSurvey::Laser& laser = survey.lasers.at(plan.laser_type);
+  RFS_RETURN_IF_ERROR(laser.error);
+  RFS_ASSIGN_OR_RETURN(plan.clock,
+                       ChooseClock(laser, options, plan.laser_type));
+  plan.scan_times = TimeScans(laser, plan.clock.clock, options);
+  plan.layout = *LayoutOf(plan.laser_type);
+  plan.has_pose =
+      plan.layout == Layout::kFlaser || plan.layout == Layout::kRobotLaser;
+  plan.perturb = options.perturb_odometry_seed.has_value();
+  plan.reference = options.reference_poses || plan.perturb;
+  if (plan.reference && !plan.has_pose) {
+    return FailedPreconditionError(
+        plan.laser_type +
+            " messages carry no pose: no reference poses to write or perturb",
+        name);
+  }
+  if (!plan.has_pose) {
+    plan.odom_times =
+        TimeOdometry(survey, laser, plan.scan_times, plan.clock.clock);
+  }
+  plan.rear = plan.laser_type == "RLASER" || plan.laser_type == "ROBOTLASER2";
+  if (plan.clock.clock == CarmenClock::kFileOrder) {
+    plan.clock_note =
+        plan.laser_type + " times from the order of the file at " +
+        std::to_string(options.rate_hz) + " Hz (" + plan.clock.why + ")";
+  }
+  return plan;
+}
+
+Manifest PlanManifest(const ImportPlan& plan, const SurveyId& survey_id) {
+  Manifest manifest;
+  manifest.survey_id = survey_id;
+  manifest.created_by = "rfsurvey import carmen";
+  manifest.laser =
+      LaserSensor{plan.rear ? Rigid2d(0, 0, kPi) : Rigid2d::Identity()};
+  if (plan.reference) {
+    manifest.groundtruth = GroundTruthInfo{"world", "base", "log reference"};
+  }
+  return manifest;
+}
+
+// The second reading of the log, one message at a time, into the writer.
+class LogReplay {
+ public:
+  LogReplay(const ImportPlan& plan,
+            const CarmenImportOptions& options,
+            internal::ImportWriter& writer,
+            ImportSummary& summary)
+      : plan_(plan), options_(options), writer_(writer), summary_(summary) {
+    if (plan.perturb)
+      perturber_.emplace(options.noise, *options.perturb_odometry_seed);
+  }
+
+  Status Message(const TextPlace& at, const std::vector<std::string_view>& f) {
+    const std::string where = at.ToString();
+    const std::string_view type = f[0];
+    if (type == "PARAM") return Param(at, where, f);
+    if (type == "ODOM") return Odom(at, where, f);
+    if (type != plan_.laser_type) {
+      summary_.AddSkipped(std::string(type) + " messages (not imported)",
+                          where);
+      return Status::Ok();
+    }
+    return Laser(at, where, f);
+  }
+
+ private:
+  // The laser's mounting, as long as no scan has fixed the manifest yet.
+  Status Param(const TextPlace& at,
+               const std::string& where,
+               const std::vector<std::string_view>& f) {
+    if (f.size() < 3) {
+      return internal::LineError(
+          at, "PARAM needs a name and a value ('PARAM name value ...')");
+    }
+    const std::string_view wanted =
+        plan_.rear ? "robot_rearlaser_offset" : "robot_frontlaser_offset";
+    if (f[1] != wanted) {
+      summary_.AddSkipped(
+          "PARAM messages other than " + std::string(wanted) + " (not used)",
+          where);
+      return Status::Ok();
+    }
+    RFS_ASSIGN_OR_RETURN(double offset_m, ParseDoubleAt(at, "value", f[2]));
+    if (std::abs(offset_m) > 100) {
+      return FieldError(
+          at, "value", "laser offset beyond 100 m: not a robot's");
+    }
+    if (writer_.started()) {
+      summary_.AddSkipped(
+          "PARAM " + std::string(wanted) +
+              " after the first scan (the manifest was already written "
+              "with the earlier mounting)",
+          where);
+      return Status::Ok();
+    }
+    writer_.manifest().laser->base_T_laser =
+        plan_.rear ? Rigid2d(-offset_m, 0, kPi) : Rigid2d(offset_m, 0, 0);
+    return Status::Ok();
+  }
+
+  Status Odom(const TextPlace& at,
+              const std::string& where,
+              const std::vector<std::string_view>& f) {
+    if (plan_.has_pose) {
+      summary_.AddSkipped(
+          "ODOM messages (not used: corrected logs rewrite them; the "
+          "odometry comes from the laser messages' poses, see "
+          "docs/importers.md)",
+          where);
+      ++odom_index_;
+      return Status::Ok();
+    }
+    RFS_ASSIGN_OR_RETURN(OdomMessage m, ParseOdom(at, f));
+    const std::optional<Time>& t = plan_.odom_times[odom_index_++];
+    if (!t) {
+      summary_.AddSkipped(
+          plan_.clock.clock == CarmenClock::kFileOrder
+              ? "ODOM messages before the first scan (no time to give "
+                "them in the file's order)"
+              : "ODOM messages stamped at or before the one before",
+          where);
+      return Status::Ok();
+    }
+    return writer_.AddOdometryPose({*t, m.odom_T_base});
+  }
+
+  Status Laser(const TextPlace& at,
+               const std::string& where,
+               const std::vector<std::string_view>& f) {
+    RFS_ASSIGN_OR_RETURN(LaserMessage m, ParseLaser(at, f, plan_.layout));
+    const size_t k = scan_index_++;
+    if (!plan_.scan_times.times[k]) {
+      summary_.AddSkipped(
+          plan_.laser_type +
+              " messages whose time is not after the previous scan's",
+          where);
+      return Status::Ok();
+    }
+    if (plan_.scan_times.retimed[k]) {
+      summary_.AddAdjusted(
+          plan_.laser_type +
+              " times not after the previous scan's, moved to 1 us after it",
+          where);
+    }
+    if (!plan_.clock_note.empty())
+      summary_.AddAdjusted(plan_.clock_note, where);
+    const Time t = *plan_.scan_times.times[k];
+    Scan2d scan = std::move(m.scan);
+    scan.t = t;
+    scan.max_range_m = scan.max_range_m > 0
+                           ? std::min(scan.max_range_m, options_.max_range_m)
+                           : options_.max_range_m;
+    RFS_RETURN_IF_ERROR(writer_.AddScan(std::move(scan)).WithContext(where));
+    if (!plan_.has_pose) return Status::Ok();
+    // The message's first pose is the laser's; the ground truth body is the
+    // base.
+    const Rigid2d world_T_base =
+        *m.world_T_laser * writer_.manifest().laser->base_T_laser.inverse();
+    const Rigid2d odom_T_base =
+        plan_.perturb ? perturber_->Next(world_T_base) : *m.odom_T_base;
+    RFS_RETURN_IF_ERROR(writer_.AddOdometryPose({t, odom_T_base}));
+    if (!plan_.reference) return Status::Ok();
+    return writer_.AddGroundTruth({t, Rigid3d::FromRigid2(world_T_base)});
+  }
+
+  const ImportPlan& plan_;
+  const CarmenImportOptions& options_;
+  internal::ImportWriter& writer_;
+  ImportSummary& summary_;
+  std::optional<OdometryPerturber> perturber_;
+  size_t scan_index_ = 0;
+  size_t odom_index_ = 0;
+};
+
 }  // namespace
 
 std::string_view CarmenClockName(CarmenClock clock) {
@@ -532,171 +739,34 @@ double CarmenAngleIncrementRad(int beams) {
 StatusOr<ImportSummary> ImportCarmen(const std::filesystem::path& log,
                                      const std::filesystem::path& out_bundle,
                                      const CarmenImportOptions& options) {
-  if (!(options.max_range_m > 0) || options.max_range_m > streams::kMaxRangeM) {
-    return InvalidArgumentError("must be within (0, 100] m",
-                                "CARMEN import max_range_m");
-  }
-  if (!(options.rate_hz > 0) || options.rate_hz > 10000) {
-    return InvalidArgumentError("must be within (0, 10000] Hz",
-                                "CARMEN import rate_hz");
-  }
-  RFS_RETURN_IF_ERROR(options.noise.Validate());
+  RFS_RETURN_IF_ERROR(ValidateImportOptions(options));
   RFS_ASSIGN_OR_RETURN(SurveyId survey_id,
                        internal::ChooseSurveyId(options.survey_id, log, true));
   RFS_ASSIGN_OR_RETURN(const LogSurvey survey, SurveyLog(log));
   const std::string name = log.filename().string();
-  RFS_ASSIGN_OR_RETURN(const std::string laser_type,
-                       ChooseLaser(survey, options, name));
-  const LogSurvey::Laser& laser = survey.lasers.at(laser_type);
-  RFS_RETURN_IF_ERROR(laser.error);
-  RFS_ASSIGN_OR_RETURN(const ClockChoice clock,
-                       ChooseClock(laser, options, laser_type));
-  const ScanTimes scan_times = TimeScans(laser, clock.clock, options);
-  const Layout layout = *LayoutOf(laser_type);
-  const bool has_pose =
-      layout == Layout::kFlaser || layout == Layout::kRobotLaser;
-  const bool perturb = options.perturb_odometry_seed.has_value();
-  const bool reference = options.reference_poses || perturb;
-  if (reference && !has_pose) {
-    return FailedPreconditionError(
-        laser_type +
-            " messages carry no pose: no reference poses to write or perturb",
-        name);
-  }
-  const std::vector<std::optional<Time>> odom_times =
-      has_pose ? std::vector<std::optional<Time>>()
-               : TimeOdometry(survey, laser, scan_times, clock.clock);
-  const bool rear = laser_type == "RLASER" || laser_type == "ROBOTLASER2";
+  RFS_ASSIGN_OR_RETURN(const ImportPlan plan,
+                       PlanImport(survey, options, name));
 
   RFS_ASSIGN_OR_RETURN(auto reader, LineReader::Open(log));
   ImportSummary summary;
   summary.kind = "carmen";
   summary.input = log;
-  Manifest manifest;
-  manifest.survey_id = survey_id;
-  manifest.created_by = "rfsurvey import carmen";
-  manifest.laser = LaserSensor{rear ? Rigid2d(0, 0, kPi) : Rigid2d::Identity()};
-  if (reference) {
-    manifest.groundtruth = GroundTruthInfo{"world", "base", "log reference"};
-  }
   internal::ImportWriter writer(
-      out_bundle, std::move(manifest), options.bundle, summary);
-  std::optional<OdometryPerturber> perturber;
-  if (perturb) perturber.emplace(options.noise, *options.perturb_odometry_seed);
-  const std::string clock_note =
-      clock.clock == CarmenClock::kFileOrder
-          ? laser_type + " times from the order of the file at " +
-                std::to_string(options.rate_hz) + " Hz (" + clock.why + ")"
-          : "";
-
-  size_t scan_index = 0, odom_index = 0;
+      out_bundle, PlanManifest(plan, survey_id), options.bundle, summary);
+  LogReplay replay(plan, options, writer, summary);
   while (true) {
     RFS_ASSIGN_OR_RETURN(std::optional<std::string_view> line, reader->Next());
     if (!line) break;
     ++summary.lines_read;
-    const TextPlace at{reader->name(), reader->line_number()};
-    const std::string where = at.ToString();
     const auto f = internal::SplitBlanks(*line);
     if (f.empty() || f[0].starts_with('#')) continue;
-    const std::string_view type = f[0];
-
-    if (type == "PARAM") {
-      if (f.size() < 3) {
-        return internal::LineError(
-            at, "PARAM needs a name and a value ('PARAM name value ...')");
-      }
-      const std::string_view wanted =
-          rear ? "robot_rearlaser_offset" : "robot_frontlaser_offset";
-      if (f[1] != wanted) {
-        summary.AddSkipped(
-            "PARAM messages other than " + std::string(wanted) + " (not used)",
-            where);
-        continue;
-      }
-      RFS_ASSIGN_OR_RETURN(double offset_m, ParseDoubleAt(at, "value", f[2]));
-      if (std::abs(offset_m) > 100) {
-        return FieldError(
-            at, "value", "laser offset beyond 100 m: not a robot's");
-      }
-      if (writer.started()) {
-        summary.AddSkipped(
-            "PARAM " + std::string(wanted) +
-                " after the first scan (the manifest was already written "
-                "with the earlier mounting)",
-            where);
-        continue;
-      }
-      writer.manifest().laser->base_T_laser =
-          rear ? Rigid2d(-offset_m, 0, kPi) : Rigid2d(offset_m, 0, 0);
-      continue;
-    }
-    if (type == "ODOM") {
-      if (has_pose) {
-        summary.AddSkipped(
-            "ODOM messages (not used: corrected logs rewrite them; the "
-            "odometry comes from the laser messages' poses, see "
-            "docs/importers.md)",
-            where);
-        ++odom_index;
-        continue;
-      }
-      RFS_ASSIGN_OR_RETURN(OdomMessage m, ParseOdom(at, f));
-      const std::optional<Time>& t = odom_times[odom_index++];
-      if (!t) {
-        summary.AddSkipped(
-            clock.clock == CarmenClock::kFileOrder
-                ? "ODOM messages before the first scan (no time to give "
-                  "them in the file's order)"
-                : "ODOM messages stamped at or before the one before",
-            where);
-        continue;
-      }
-      RFS_RETURN_IF_ERROR(writer.AddOdometryPose({*t, m.odom_T_base}));
-      continue;
-    }
-    if (type != laser_type) {
-      summary.AddSkipped(std::string(type) + " messages (not imported)", where);
-      continue;
-    }
-
-    RFS_ASSIGN_OR_RETURN(LaserMessage m, ParseLaser(at, f, layout));
-    const size_t k = scan_index++;
-    if (!scan_times.times[k]) {
-      summary.AddSkipped(
-          laser_type + " messages whose time is not after the previous scan's",
-          where);
-      continue;
-    }
-    if (scan_times.retimed[k]) {
-      summary.AddAdjusted(
-          laser_type +
-              " times not after the previous scan's, moved to 1 us after it",
-          where);
-    }
-    if (!clock_note.empty()) summary.AddAdjusted(clock_note, where);
-    const Time t = *scan_times.times[k];
-    Scan2d scan = std::move(m.scan);
-    scan.t = t;
-    scan.max_range_m = scan.max_range_m > 0
-                           ? std::min(scan.max_range_m, options.max_range_m)
-                           : options.max_range_m;
-    RFS_RETURN_IF_ERROR(writer.AddScan(std::move(scan)).WithContext(where));
-    if (!has_pose) continue;
-    // The message's first pose is the laser's; the ground truth body is the
-    // base.
-    const Rigid2d world_T_base =
-        *m.world_T_laser * writer.manifest().laser->base_T_laser.inverse();
-    const Rigid2d odom_T_base =
-        perturb ? perturber->Next(world_T_base) : *m.odom_T_base;
-    RFS_RETURN_IF_ERROR(writer.AddOdometryPose({t, odom_T_base}));
-    if (reference) {
-      RFS_RETURN_IF_ERROR(
-          writer.AddGroundTruth({t, Rigid3d::FromRigid2(world_T_base)}));
-    }
+    RFS_RETURN_IF_ERROR(
+        replay.Message({reader->name(), reader->line_number()}, f));
   }
   if (summary.scans == 0) {
     return InvalidArgumentError(
-        "the log holds no " + laser_type + " message with a usable time", name);
+        "the log holds no " + plan.laser_type + " message with a usable time",
+        name);
   }
   RFS_RETURN_IF_ERROR(writer.Finish());
   return summary;
