@@ -154,6 +154,190 @@ std::optional<std::pair<int64_t, std::string>> ParseFrameFileName(
   return std::make_pair(index, name.substr(i + 1));
 }
 
+Status CheckInput(const std::filesystem::path& dir,
+                  const SevenScenesImportOptions& options) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    return NotFoundError("not a 7-Scenes sequence folder", dir.string());
+  if (!std::isfinite(options.frame_rate_hz) || options.frame_rate_hz <= 0 ||
+      options.frame_rate_hz > 1e6) {
+    return InvalidArgumentError("must be within (0, 1e6] Hz",
+                                "7-Scenes import frame_rate_hz");
+  }
+  if (options.start_time.ns() < 0)
+    return InvalidArgumentError("must not be negative",
+                                "7-Scenes import start_time");
+  return Status::Ok();
+}
+
+struct SequenceFiles {
+  std::map<int64_t, FrameFiles> frames;  // By frame index.
+  bool have_intrinsics = false;
+};
+
+// Directory order is arbitrary: the frame files are collected by index
+// before any is read.
+StatusOr<SequenceFiles> ListSequence(const std::filesystem::path& dir,
+                                     ImportSummary& summary) {
+  SequenceFiles out;
+  std::error_code ec;
+  // Incremented with an error code: the throwing ++ of a range-for would let
+  // a filesystem error escape as an exception.
+  std::filesystem::directory_iterator it(dir, ec);
+  for (; !ec && it != std::filesystem::directory_iterator(); it.increment(ec)) {
+    const std::filesystem::directory_entry& entry = *it;
+    const std::string name = entry.path().filename().string();
+    std::error_code type_ec;
+    if (!entry.is_regular_file(type_ec)) continue;
+    if (name == "camera-intrinsics.txt") {
+      out.have_intrinsics = true;
+      continue;
+    }
+    if (name == "gravity-direction.txt") {
+      summary.AddSkipped(
+          "gravity-direction.txt not imported (no bundle field for it)", name);
+      continue;
+    }
+    const auto parsed = ParseFrameFileName(name);
+    if (parsed &&
+        (parsed->second == "color.png" || parsed->second == "color.jpg")) {
+      out.frames[parsed->first].color = entry.path();
+    } else if (parsed && parsed->second == "depth.png") {
+      out.frames[parsed->first].depth = entry.path();
+    } else if (parsed && parsed->second == "pose.txt") {
+      out.frames[parsed->first].pose = entry.path();
+    } else {
+      summary.AddSkipped("files that are not part of a 7-Scenes frame", name);
+    }
+  }
+  if (ec) return IoError("cannot list: " + ec.message(), dir.string());
+  return out;
+}
+
+StatusOr<RgbdSensor> ReadSensor(const std::filesystem::path& dir,
+                                bool have_intrinsics,
+                                ImportSummary& summary) {
+  RgbdSensor sensor;
+  sensor.rgb = SevenScenesRgbCamera();
+  if (have_intrinsics) {
+    // Read in place: moving the matrix out of the StatusOr makes GCC 12 warn
+    // (-Wmaybe-uninitialized, a false positive) once these steps inline.
+    const StatusOr<MatrixFile> k =
+        ReadMatrixFile(dir / "camera-intrinsics.txt", 3, 3);
+    if (!k.ok()) return k.status();
+    summary.lines_read += k->lines;
+    RFS_ASSIGN_OR_RETURN(sensor.depth,
+                         IntrinsicsFromMatrix("camera-intrinsics.txt", *k));
+  } else {
+    sensor.depth = SevenScenesDepthCamera();
+    summary.AddAdjusted(
+        "camera-intrinsics.txt absent: depth intrinsics are 7-Scenes' "
+        "documented defaults (585, 585, 320, 240)",
+        dir.string());
+  }
+  sensor.depth_registered = false;
+  // The depth-to-colour extrinsics are unknown (7-Scenes is uncalibrated).
+  // Identity stands for "unknown" (docs/importers.md); the two Kinect lenses
+  // are about 2.5 cm apart, so it is off by about that much.
+  sensor.camera_T_depth = Rigid3d::Identity();
+  sensor.base_T_camera = Rigid3d::Identity();
+  sensor.depth_scale_m_per_unit = 0.001;
+  return sensor;
+}
+
+// Poses are a few hundred bytes each: reading and checking them all before
+// any image is copied makes a bad pose fail the import early, and tells
+// whether the bundle will hold ground truth at all.
+StatusOr<std::map<int64_t, Rigid3d>> ReadPoses(
+    const std::map<int64_t, FrameFiles>& frames, ImportSummary& summary) {
+  std::map<int64_t, Rigid3d> poses;
+  for (const auto& [index, files] : frames) {
+    if (files.pose.empty() || files.color.empty() || files.depth.empty())
+      continue;
+    // In place, as in ReadSensor.
+    const StatusOr<MatrixFile> pose = ReadMatrixFile(files.pose, 4, 4);
+    if (!pose.ok()) return pose.status();
+    summary.lines_read += pose->lines;
+    const std::string pose_name = files.pose.filename().string();
+    if (!pose->value) {
+      summary.AddSkipped("poses marked invalid (non-finite values)", pose_name);
+      continue;
+    }
+    RFS_ASSIGN_OR_RETURN(poses[index], PoseFromMatrix(pose_name, *pose->value));
+  }
+  return poses;
+}
+
+// The first frame's image sizes go into the manifest, before the writer
+// opens with it; every later depth image must have the first one's size.
+Status CheckImageSizes(const FrameFiles& files,
+                       bool first,
+                       internal::ImportWriter& writer) {
+  const std::string depth_name = files.depth.filename().string();
+  RFS_ASSIGN_OR_RETURN(internal::PngInfo depth_png,
+                       internal::ReadPngInfo(files.depth));
+  if (depth_png.bit_depth != 16 || depth_png.color_type != 0) {
+    return InvalidArgumentError("not a 16-bit grey PNG (depth in mm)",
+                                depth_name);
+  }
+  RgbdSensor& s = *writer.manifest().rgbd;
+  if (!first) {
+    if (depth_png.width_px == s.depth.width_px &&
+        depth_png.height_px == s.depth.height_px) {
+      return Status::Ok();
+    }
+    return InvalidArgumentError("is " + std::to_string(depth_png.width_px) +
+                                    "x" + std::to_string(depth_png.height_px) +
+                                    ", unlike the first depth image",
+                                depth_name);
+  }
+  internal::ImageSize rgb_size;
+  if (files.color.extension() == ".png") {
+    RFS_ASSIGN_OR_RETURN(internal::PngInfo png,
+                         internal::ReadPngInfo(files.color));
+    rgb_size = {png.width_px, png.height_px};
+  } else {
+    RFS_ASSIGN_OR_RETURN(rgb_size, internal::ReadJpegSize(files.color));
+  }
+  s.rgb.width_px = rgb_size.width_px;
+  s.rgb.height_px = rgb_size.height_px;
+  s.depth.width_px = depth_png.width_px;
+  s.depth.height_px = depth_png.height_px;
+  return Status::Ok();
+}
+
+Status WriteFrames(const std::map<int64_t, FrameFiles>& frames,
+                   const std::map<int64_t, Rigid3d>& poses,
+                   const SevenScenesImportOptions& options,
+                   internal::ImportWriter& writer,
+                   ImportSummary& summary) {
+  bool sized = false;
+  for (const auto& [index, files] : frames) {
+    char stem[32];
+    std::snprintf(
+        stem, sizeof(stem), "frame-%06lld", static_cast<long long>(index));
+    if (files.color.empty() || files.depth.empty()) {
+      summary.AddSkipped("frames without both a colour and a depth image",
+                         stem);
+      continue;
+    }
+    RFS_RETURN_IF_ERROR(CheckImageSizes(files, !sized, writer));
+    sized = true;
+    const Time t =
+        options.start_time + Duration::FromSeconds(static_cast<double>(index) /
+                                                   options.frame_rate_hz);
+    RFS_RETURN_IF_ERROR(writer.AddFrameFiles(t, files.color, files.depth));
+    if (files.pose.empty()) {
+      summary.AddSkipped("frames without a pose.txt (no ground truth)", stem);
+      continue;
+    }
+    const auto pose = poses.find(index);
+    if (pose != poses.end())
+      RFS_RETURN_IF_ERROR(writer.AddGroundTruth({t, pose->second}));
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 PinholeCamera SevenScenesDepthCamera() {
@@ -192,160 +376,25 @@ StatusOr<ImportSummary> ImportSevenScenes(
     const std::filesystem::path& dir,
     const std::filesystem::path& out_bundle,
     const SevenScenesImportOptions& options) {
-  std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec))
-    return NotFoundError("not a 7-Scenes sequence folder", dir.string());
-  if (!std::isfinite(options.frame_rate_hz) || options.frame_rate_hz <= 0 ||
-      options.frame_rate_hz > 1e6) {
-    return InvalidArgumentError("must be within (0, 1e6] Hz",
-                                "7-Scenes import frame_rate_hz");
-  }
-  if (options.start_time.ns() < 0)
-    return InvalidArgumentError("must not be negative",
-                                "7-Scenes import start_time");
+  RFS_RETURN_IF_ERROR(CheckInput(dir, options));
   RFS_ASSIGN_OR_RETURN(SurveyId survey_id,
                        internal::ChooseSurveyId(options.survey_id, dir, false));
-
   ImportSummary summary;
   summary.kind = "7scenes";
   summary.input = dir;
-
-  // Directory order is arbitrary: collect the frame files by index first.
-  std::map<int64_t, FrameFiles> frames;
-  bool have_intrinsics = false;
-  // Incremented with an error code: the throwing ++ of a range-for would let
-  // a filesystem error escape as an exception.
-  std::filesystem::directory_iterator it(dir, ec);
-  for (; !ec && it != std::filesystem::directory_iterator(); it.increment(ec)) {
-    const std::filesystem::directory_entry& entry = *it;
-    const std::string name = entry.path().filename().string();
-    std::error_code type_ec;
-    if (!entry.is_regular_file(type_ec)) continue;
-    if (name == "camera-intrinsics.txt") {
-      have_intrinsics = true;
-      continue;
-    }
-    if (name == "gravity-direction.txt") {
-      summary.AddSkipped(
-          "gravity-direction.txt not imported (no bundle field for it)", name);
-      continue;
-    }
-    const auto parsed = ParseFrameFileName(name);
-    if (parsed &&
-        (parsed->second == "color.png" || parsed->second == "color.jpg")) {
-      frames[parsed->first].color = entry.path();
-    } else if (parsed && parsed->second == "depth.png") {
-      frames[parsed->first].depth = entry.path();
-    } else if (parsed && parsed->second == "pose.txt") {
-      frames[parsed->first].pose = entry.path();
-    } else {
-      summary.AddSkipped("files that are not part of a 7-Scenes frame", name);
-    }
-  }
-  if (ec) return IoError("cannot list: " + ec.message(), dir.string());
-
+  RFS_ASSIGN_OR_RETURN(const SequenceFiles files, ListSequence(dir, summary));
   Manifest manifest;
   manifest.survey_id = survey_id;
   manifest.created_by = "rfsurvey import 7scenes";
-  RgbdSensor sensor;
-  sensor.rgb = SevenScenesRgbCamera();
-  if (have_intrinsics) {
-    RFS_ASSIGN_OR_RETURN(MatrixFile k,
-                         ReadMatrixFile(dir / "camera-intrinsics.txt", 3, 3));
-    summary.lines_read += k.lines;
-    RFS_ASSIGN_OR_RETURN(sensor.depth,
-                         IntrinsicsFromMatrix("camera-intrinsics.txt", k));
-  } else {
-    sensor.depth = SevenScenesDepthCamera();
-    summary.AddAdjusted(
-        "camera-intrinsics.txt absent: depth intrinsics are 7-Scenes' "
-        "documented defaults (585, 585, 320, 240)",
-        dir.string());
-  }
-  sensor.depth_registered = false;
-  // The depth-to-colour extrinsics are unknown (7-Scenes is uncalibrated).
-  // Identity stands for "unknown" (docs/importers.md); the two Kinect lenses
-  // are about 2.5 cm apart, so it is off by about that much.
-  sensor.camera_T_depth = Rigid3d::Identity();
-  sensor.base_T_camera = Rigid3d::Identity();
-  sensor.depth_scale_m_per_unit = 0.001;
-  manifest.rgbd = sensor;
-
-  // Poses are a few hundred bytes each: reading and checking them all before
-  // any image is copied makes a bad pose fail the import early, and tells
-  // whether the bundle will hold ground truth at all.
-  std::map<int64_t, Rigid3d> poses;
-  for (const auto& [index, files] : frames) {
-    if (files.pose.empty() || files.color.empty() || files.depth.empty())
-      continue;
-    RFS_ASSIGN_OR_RETURN(MatrixFile pose, ReadMatrixFile(files.pose, 4, 4));
-    summary.lines_read += pose.lines;
-    const std::string pose_name = files.pose.filename().string();
-    if (!pose.value) {
-      summary.AddSkipped("poses marked invalid (non-finite values)", pose_name);
-      continue;
-    }
-    RFS_ASSIGN_OR_RETURN(poses[index], PoseFromMatrix(pose_name, *pose.value));
-  }
+  RFS_ASSIGN_OR_RETURN(manifest.rgbd,
+                       ReadSensor(dir, files.have_intrinsics, summary));
+  RFS_ASSIGN_OR_RETURN(const auto poses, ReadPoses(files.frames, summary));
   if (!poses.empty())
     manifest.groundtruth = GroundTruthInfo{"world", "camera", "KinectFusion"};
-
-  bool sized = false;
   internal::ImportWriter writer(
       out_bundle, std::move(manifest), options.bundle, summary);
-  for (const auto& [index, files] : frames) {
-    char stem[32];
-    std::snprintf(
-        stem, sizeof(stem), "frame-%06lld", static_cast<long long>(index));
-    if (files.color.empty() || files.depth.empty()) {
-      summary.AddSkipped("frames without both a colour and a depth image",
-                         stem);
-      continue;
-    }
-    const std::string depth_name = files.depth.filename().string();
-    RFS_ASSIGN_OR_RETURN(internal::PngInfo depth_png,
-                         internal::ReadPngInfo(files.depth));
-    if (depth_png.bit_depth != 16 || depth_png.color_type != 0) {
-      return InvalidArgumentError("not a 16-bit grey PNG (depth in mm)",
-                                  depth_name);
-    }
-    if (!sized) {
-      // The sizes of the first frame go into the manifest, before the writer
-      // opens with it.
-      internal::ImageSize rgb_size;
-      if (files.color.extension() == ".png") {
-        RFS_ASSIGN_OR_RETURN(internal::PngInfo png,
-                             internal::ReadPngInfo(files.color));
-        rgb_size = {png.width_px, png.height_px};
-      } else {
-        RFS_ASSIGN_OR_RETURN(rgb_size, internal::ReadJpegSize(files.color));
-      }
-      RgbdSensor& s = *writer.manifest().rgbd;
-      s.rgb.width_px = rgb_size.width_px;
-      s.rgb.height_px = rgb_size.height_px;
-      s.depth.width_px = depth_png.width_px;
-      s.depth.height_px = depth_png.height_px;
-      sized = true;
-    } else if (depth_png.width_px != writer.manifest().rgbd->depth.width_px ||
-               depth_png.height_px != writer.manifest().rgbd->depth.height_px) {
-      return InvalidArgumentError("is " + std::to_string(depth_png.width_px) +
-                                      "x" +
-                                      std::to_string(depth_png.height_px) +
-                                      ", unlike the first depth image",
-                                  depth_name);
-    }
-    const Time t =
-        options.start_time + Duration::FromSeconds(static_cast<double>(index) /
-                                                   options.frame_rate_hz);
-    RFS_RETURN_IF_ERROR(writer.AddFrameFiles(t, files.color, files.depth));
-    if (files.pose.empty()) {
-      summary.AddSkipped("frames without a pose.txt (no ground truth)", stem);
-      continue;
-    }
-    const auto pose = poses.find(index);
-    if (pose != poses.end())
-      RFS_RETURN_IF_ERROR(writer.AddGroundTruth({t, pose->second}));
-  }
+  RFS_RETURN_IF_ERROR(
+      WriteFrames(files.frames, poses, options, writer, summary));
   if (summary.frames == 0) {
     return InvalidArgumentError(
         "no frame-NNNNNN.color.png|jpg with its depth.png found", dir.string());
