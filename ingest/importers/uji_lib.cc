@@ -293,6 +293,146 @@ std::string Coordinates(double x, double y, int floor) {
   return text;
 }
 
+// Every set of the month folders, all with the same AP columns.
+StatusOr<std::vector<RawSet>> ReadSets(
+    const std::vector<std::pair<std::string, fs::path>>& months,
+    const UjiLibImportOptions& options,
+    FingerprintImportSummary& summary) {
+  static const std::regex kRss("(trn|tst)([0-9][0-9])rss\\.csv(\\.gz)?");
+  std::vector<RawSet> sets;
+  for (const auto& [month, folder] : months) {
+    std::set<std::string> stems;
+    std::error_code ec;
+    for (const auto& entry : fs::directory_iterator(folder, ec)) {
+      std::smatch m;
+      const std::string name = entry.path().filename().string();
+      if (entry.is_regular_file() && std::regex_match(name, m, kRss))
+        stems.insert(m[1].str() + m[2].str());
+    }
+    if (ec) return IoError("cannot list: " + ec.message(), folder.string());
+    // Training sets first, then tests, each by number ("trn" < "tst").
+    for (const std::string& stem : stems) {
+      RFS_ASSIGN_OR_RETURN(RawSet set,
+                           ReadSet(folder, stem, month, options, summary));
+      if (!sets.empty() && set.columns != sets.front().columns) {
+        return InvalidArgumentError("has " + std::to_string(set.columns) +
+                                        " AP columns, " + sets.front().name +
+                                        " has " +
+                                        std::to_string(sets.front().columns),
+                                    set.name);
+      }
+      sets.push_back(std::move(set));
+    }
+  }
+  return sets;
+}
+
+// The floors that exist: the option's, or those that two sets or more
+// record (any floor when there are fewer than three sets).
+std::set<int> ExistingFloors(const std::vector<RawSet>& sets,
+                             const UjiLibImportOptions& options) {
+  std::set<int> floors(options.floors.begin(), options.floors.end());
+  if (!floors.empty()) return floors;
+  std::map<int, std::set<std::string>> sets_per_floor;
+  for (const RawSet& s : sets) {
+    for (const RawRow& r : s.rows) sets_per_floor[r.floor].insert(s.name);
+  }
+  for (const auto& [floor, names] : sets_per_floor) {
+    if (sets.size() < 3 || names.size() >= 2) floors.insert(floor);
+  }
+  return floors;
+}
+
+using Position = std::tuple<double, double, int>;  // x_m, y_m, floor.
+
+// Where a block's scans were taken: its own position, or, when that is on a
+// floor that does not exist, the one position every other set of the month
+// gives its point id (when options allow). nullopt drops the block.
+std::optional<Position> PlaceBlock(const RawSet& set,
+                                   const Block& b,
+                                   const std::vector<RawSet>& sets,
+                                   const std::set<int>& floors,
+                                   const UjiLibImportOptions& options,
+                                   FingerprintImportSummary& summary) {
+  const RawRow& first = set.rows[b.begin];
+  const double x = first.x_m, y = first.y_m;
+  const int floor = first.floor;
+  if (floors.contains(floor)) return Position{x, y, floor};
+  const std::string where = set.name + " rows " + std::to_string(b.begin + 1) +
+                            "-" + std::to_string(b.end);
+  std::set<Position> elsewhere;
+  const int64_t point = PointOf(first.id);
+  bool one_point = true;
+  for (size_t i = b.begin; i < b.end; ++i)
+    one_point = one_point && PointOf(set.rows[i].id) == point;
+  for (const RawSet& other : sets) {
+    if (&other == &set || other.month != set.month) continue;
+    for (const RawRow& r : other.rows) {
+      if (PointOf(r.id) == point && floors.contains(r.floor))
+        elsewhere.insert({r.x_m, r.y_m, r.floor});
+    }
+  }
+  if (options.correct_bad_floors && one_point && elsewhere.size() == 1) {
+    const auto& [cx, cy, cf] = *elsewhere.begin();
+    summary.AddAdjusted(
+        "scan blocks on a floor that does not exist, moved to the "
+        "position every other set of the month records for their "
+        "point id",
+        where + ": " + Coordinates(x, y, floor) + " -> " +
+            Coordinates(cx, cy, cf) + " (point id " + std::to_string(point) +
+            ")");
+    return *elsewhere.begin();
+  }
+  summary.AddSkipped(
+      options.correct_bad_floors
+          ? "scan blocks on a floor that does not exist, without one "
+            "agreeing position for their point id in the other sets"
+          : "scan blocks on a floor that does not exist",
+      where + ": " + Coordinates(x, y, floor));
+  return std::nullopt;
+}
+
+// A set's scans, one window per block; `sets` are all the sets, for
+// PlaceBlock.
+DatasetSet ConvertSet(const RawSet& set,
+                      const std::vector<RawSet>& sets,
+                      const std::set<int>& floors,
+                      const UjiLibImportOptions& options,
+                      FingerprintImportSummary& summary) {
+  DatasetSet out;
+  out.name = set.name;
+  int64_t window = 0;
+  std::map<Position, int> visits;
+  for (const Block& b : SplitBlocks(set, options.window_gap_s)) {
+    const std::optional<Position> position =
+        PlaceBlock(set, b, sets, floors, options, summary);
+    if (!position) continue;
+    const auto& [x, y, floor] = *position;
+    const int visit = visits[*position]++;
+    for (size_t i = b.begin; i < b.end; ++i) {
+      const RawRow& r = set.rows[i];
+      DatasetScan s;
+      s.scan.t = r.t;
+      s.window = window;
+      s.visit = visit;
+      s.x_m = x;
+      s.y_m = y;
+      s.floor = floor;
+      s.device = set.device;
+      s.scan.readings.reserve(r.readings.size());
+      for (const auto& [column, rss] : r.readings) {
+        WifiReading reading;
+        reading.bssid = SyntheticBssid(column);
+        reading.rssi_dbm = rss;
+        s.scan.readings.push_back(std::move(reading));
+      }
+      out.scans.push_back(std::move(s));
+    }
+    ++window;
+  }
+  return out;
+}
+
 }  // namespace
 
 Status UjiLibImportOptions::Validate() const {
@@ -347,122 +487,17 @@ StatusOr<FingerprintImportSummary> ImportUjiLib(
   summary.input = dir;
   summary.output = out_dir;
   RFS_ASSIGN_OR_RETURN(auto months, MonthFolders(dir, options.months));
-
-  static const std::regex kRss("(trn|tst)([0-9][0-9])rss\\.csv(\\.gz)?");
-  std::vector<RawSet> sets;
-  for (const auto& [month, folder] : months) {
-    std::set<std::string> stems;
-    std::error_code ec;
-    for (const auto& entry : fs::directory_iterator(folder, ec)) {
-      std::smatch m;
-      const std::string name = entry.path().filename().string();
-      if (entry.is_regular_file() && std::regex_match(name, m, kRss))
-        stems.insert(m[1].str() + m[2].str());
-    }
-    if (ec) return IoError("cannot list: " + ec.message(), folder.string());
-    // Training sets first, then tests, each by number ("trn" < "tst").
-    for (const std::string& stem : stems) {
-      RFS_ASSIGN_OR_RETURN(RawSet set,
-                           ReadSet(folder, stem, month, options, summary));
-      if (!sets.empty() && set.columns != sets.front().columns) {
-        return InvalidArgumentError("has " + std::to_string(set.columns) +
-                                        " AP columns, " + sets.front().name +
-                                        " has " +
-                                        std::to_string(sets.front().columns),
-                                    set.name);
-      }
-      sets.push_back(std::move(set));
-    }
-  }
+  RFS_ASSIGN_OR_RETURN(const std::vector<RawSet> sets,
+                       ReadSets(months, options, summary));
   if (sets.empty()) return NotFoundError("no sets found", dir.string());
   summary.access_points = sets.front().columns;
-
-  // Which floors exist.
-  std::set<int> floors(options.floors.begin(), options.floors.end());
-  if (floors.empty()) {
-    std::map<int, std::set<std::string>> sets_per_floor;
-    for (const RawSet& s : sets) {
-      for (const RawRow& r : s.rows) sets_per_floor[r.floor].insert(s.name);
-    }
-    for (const auto& [floor, names] : sets_per_floor) {
-      if (sets.size() < 3 || names.size() >= 2) floors.insert(floor);
-    }
-  }
+  const std::set<int> floors = ExistingFloors(sets, options);
 
   FingerprintDataset dataset;
   dataset.kind = "uji-lib";
   dataset.source = dir.string();
   for (const RawSet& set : sets) {
-    DatasetSet out;
-    out.name = set.name;
-    const std::vector<Block> blocks = SplitBlocks(set, options.window_gap_s);
-    int64_t window = 0;
-    std::map<std::tuple<double, double, int>, int> visits;  // Per position.
-    for (const Block& b : blocks) {
-      const RawRow& first = set.rows[b.begin];
-      double x = first.x_m, y = first.y_m;
-      int floor = first.floor;
-      const std::string where = set.name + " rows " +
-                                std::to_string(b.begin + 1) + "-" +
-                                std::to_string(b.end);
-      if (!floors.contains(floor)) {
-        // The position every other set of the month gives this point id.
-        std::set<std::tuple<double, double, int>> elsewhere;
-        const int64_t point = PointOf(first.id);
-        bool one_point = true;
-        for (size_t i = b.begin; i < b.end; ++i)
-          one_point = one_point && PointOf(set.rows[i].id) == point;
-        for (const RawSet& other : sets) {
-          if (&other == &set || other.month != set.month) continue;
-          for (const RawRow& r : other.rows) {
-            if (PointOf(r.id) == point && floors.contains(r.floor))
-              elsewhere.insert({r.x_m, r.y_m, r.floor});
-          }
-        }
-        if (options.correct_bad_floors && one_point && elsewhere.size() == 1) {
-          const auto& [cx, cy, cf] = *elsewhere.begin();
-          summary.AddAdjusted(
-              "scan blocks on a floor that does not exist, moved to the "
-              "position every other set of the month records for their "
-              "point id",
-              where + ": " + Coordinates(x, y, floor) + " -> " +
-                  Coordinates(cx, cy, cf) + " (point id " +
-                  std::to_string(point) + ")");
-          x = cx;
-          y = cy;
-          floor = cf;
-        } else {
-          summary.AddSkipped(
-              options.correct_bad_floors
-                  ? "scan blocks on a floor that does not exist, without one "
-                    "agreeing position for their point id in the other sets"
-                  : "scan blocks on a floor that does not exist",
-              where + ": " + Coordinates(x, y, floor));
-          continue;
-        }
-      }
-      const int visit = visits[{x, y, floor}]++;
-      for (size_t i = b.begin; i < b.end; ++i) {
-        const RawRow& r = set.rows[i];
-        DatasetScan s;
-        s.scan.t = r.t;
-        s.window = window;
-        s.visit = visit;
-        s.x_m = x;
-        s.y_m = y;
-        s.floor = floor;
-        s.device = set.device;
-        s.scan.readings.reserve(r.readings.size());
-        for (const auto& [column, rss] : r.readings) {
-          WifiReading reading;
-          reading.bssid = SyntheticBssid(column);
-          reading.rssi_dbm = rss;
-          s.scan.readings.push_back(std::move(reading));
-        }
-        out.scans.push_back(std::move(s));
-      }
-      ++window;
-    }
+    DatasetSet out = ConvertSet(set, sets, floors, options, summary);
     if (out.scans.empty()) {
       summary.AddSkipped("sets left without scans", set.name);
       continue;
