@@ -220,6 +220,268 @@ StatusOr<ScanSource> MakeScanSource(const World& world,
   return source;
 }
 
+void Report(const ProgressFn& progress, double fraction) {
+  if (progress) progress(std::clamp(fraction, 0.0, 1.0));
+}
+
+// The floor plan a survey runs on, and the campus around it when there is
+// one.
+struct SurveyWorld {
+  std::optional<Campus> campus;
+  int campus_building = -1;  // The robot's, on a campus.
+  World world;
+};
+
+StatusOr<SurveyWorld> MakeSurveyWorld(const SimulationOptions& o, bool robot) {
+  SurveyWorld w;
+  if (IsCampus(o.world)) {
+    RFS_ASSIGN_OR_RETURN(w.campus, MakeCampus(o.world));
+    RFS_ASSIGN_OR_RETURN(w.world,
+                         CampusFloor(*w.campus, o, robot, w.campus_building));
+  } else {
+    RFS_ASSIGN_OR_RETURN(w.world, MakeWorld(o.world));
+  }
+  if (!o.building_T_start && o.poster_texts.empty()) return w;
+  if (o.building_T_start) w.world.building_T_start = *o.building_T_start;
+  for (const auto& [poster_id, text] : o.poster_texts) {
+    // A copy: clang 14 cannot capture a structured binding.
+    const auto id = poster_id;
+    auto it = std::find_if(
+        w.world.posters.begin(), w.world.posters.end(), [&](const Poster& p) {
+          return p.landmark.id.value() == id;
+        });
+    if (it == w.world.posters.end()) {
+      return InvalidArgumentError(
+          "world '" + w.world.name + "' has no landmark " + std::to_string(id),
+          "poster_texts");
+    }
+    it->printed_text = text;
+  }
+  RFS_ASSIGN_OR_RETURN(w.world, CompleteWorld(std::move(w.world)));
+  return w;
+}
+
+// How the survey moved: the robot's drive, with the renderer its frames
+// need, or the person's walk (its truth only, in the result).
+struct Motion {
+  std::unique_ptr<RgbdRenderer> renderer;  // Robot surveys.
+  DriveResult drive;                       // Without its truth.
+};
+
+StatusOr<Motion> SimulateMotion(const SimulationOptions& o,
+                                const SurveyWorld& w,
+                                Time t0,
+                                const ProgressFn& progress,
+                                SimulationResult& result) {
+  const bool robot = o.kind == SurveyKind::kRobot;
+  SimulationSummary& s = result.summary;
+  Motion motion;
+  if (robot) {
+    RFS_ASSIGN_OR_RETURN(motion.renderer,
+                         RgbdRenderer::Create(w.world, o.rgbd));
+    Report(progress, 0.02);
+    RFS_ASSIGN_OR_RETURN(
+        motion.drive,
+        SimulateDrive(
+            w.world, *motion.renderer, o.drive, o.duration_s, t0, o.seed));
+    const DriveResult& drive = motion.drive;
+    result.truth = std::move(motion.drive.truth);
+    s.distance_m = drive.distance_m;
+    s.encoder_distance_m =
+        drive.odometry.empty() ? 0 : drive.odometry.back().distance_m;
+    s.collisions = drive.collisions;
+    s.corner_turns = drive.corner_turns;
+    s.avoidance_turns = drive.avoidance_turns;
+  } else if (w.campus) {
+    RFS_ASSIGN_OR_RETURN(
+        result.truth,
+        SimulateRouteWalk(
+            w.campus->walk_route_m, o.walk, o.duration_s, t0, o.seed));
+    s.distance_m = result.truth.back().distance_m;
+  } else {
+    RFS_ASSIGN_OR_RETURN(
+        result.truth, SimulateWalk(w.world, o.walk, o.duration_s, t0, o.seed));
+    s.distance_m = result.truth.back().distance_m;
+  }
+  if (w.campus && robot) {
+    for (TruthSample& t : result.truth)
+      t.z_m = o.campus_floor * w.campus->floor_height_m;
+  }
+  Report(progress, robot ? 0.06 : 0.3);
+  return motion;
+}
+
+// The WiFi scans along the true path, one per scan period with jitter.
+StatusOr<std::vector<WifiScan>> SimulateScans(const SimulationOptions& o,
+                                              const SurveyWorld& w,
+                                              Time t0,
+                                              SimulationResult& result) {
+  const bool robot = o.kind == SurveyKind::kRobot;
+  SimulationSummary& s = result.summary;
+  RFS_ASSIGN_OR_RETURN(
+      const ScanSource radio,
+      MakeScanSource(w.world, w.campus ? &*w.campus : nullptr, o));
+  s.changed_bssid = radio.env.changed_bssid;
+  s.change_description = radio.env.change_description;
+  result.access_points = radio.env.access_points;
+  s.access_points = static_cast<int>(radio.env.access_points.size());
+  const double antenna_m =
+      robot ? o.robot_antenna_height_m : o.walk.laptop_height_m;
+  const PhoneModel* phone = o.phone ? &*o.phone : nullptr;
+  std::vector<WifiScan> scans;
+  internal::Rng timing(
+      StreamSeed(o.seed, robot ? "scan-times" : "walk-scan-times"));
+  std::set<Bssid> heard;
+  for (int64_t k = 0;; ++k) {
+    const double ts = 0.5 * o.scan_period_s + k * o.scan_period_s +
+                      timing.Uniform(-o.scan_jitter_s, o.scan_jitter_s);
+    if (ts > o.duration_s) break;
+    const Time t = t0 + Duration::FromSeconds(ts);
+    const Rigid2d pose = InterpolatePose(result.truth, t);
+    const Eigen::Vector3d rx(
+        pose.x(), pose.y(), InterpolateHeight(result.truth, t) + antenna_m);
+    WifiScan scan = radio.Scan(
+        t,
+        rx,
+        StreamSeed(
+            o.seed, robot ? "wifi" : "walk-wifi", static_cast<uint64_t>(k)),
+        phone);
+    for (const WifiReading& r : scan.readings) heard.insert(r.bssid);
+    s.wifi_readings += static_cast<int64_t>(scan.readings.size());
+    scans.push_back(std::move(scan));
+  }
+  s.wifi_scans = static_cast<int64_t>(scans.size());
+  s.access_points_heard = static_cast<int>(heard.size());
+  return scans;
+}
+
+std::vector<GroundTruthPose> SampleGroundTruth(
+    const SimulationOptions& o,
+    const std::vector<TruthSample>& truth,
+    Time t0) {
+  std::vector<GroundTruthPose> groundtruth;
+  const double period = 1.0 / o.groundtruth_rate_hz;
+  for (int64_t k = 0; k * period <= o.duration_s + 1e-9; ++k) {
+    const Time t = t0 + Duration::FromSeconds(k * period);
+    Rigid3d pose = Rigid3d::FromRigid2(InterpolatePose(truth, t));
+    const double z = InterpolateHeight(truth, t);
+    if (z != 0) {
+      pose = Rigid3d(
+          Eigen::Vector3d(pose.translation().x(), pose.translation().y(), z),
+          pose.rotation());
+    }
+    groundtruth.push_back({t, pose});
+  }
+  return groundtruth;
+}
+
+// `renderer` is null for a walk.
+ingest::Manifest SurveyManifest(const SimulationOptions& o,
+                                const SurveyWorld& w,
+                                const RgbdRenderer* renderer,
+                                Time t0,
+                                const SimulationSummary& s) {
+  const bool robot = o.kind == SurveyKind::kRobot;
+  const uint64_t env_seed = o.environment_seed.value_or(o.seed);
+  ingest::Manifest m;
+  m.survey_id = SurveyId(s.survey_id);
+  m.robot_id = robot ? "sim-wheelchair"
+                     : (o.phone ? "sim-" + o.phone->name : "sim-laptop");
+  m.building = "sim-" + w.world.name;
+  m.floor = "3";
+  if (w.campus) {
+    m.levels = LevelsOf(*w.campus);
+    m.building = robot ? w.campus->buildings[w.campus_building].name : "";
+    m.floor = robot ? std::to_string(o.campus_floor) : "";
+  }
+  m.start_time = t0;
+  m.created_by = "rfsurvey simulate " + std::string(VersionString()) +
+                 " (world " + w.world.name + ", " +
+                 std::string(SurveyKindName(o.kind)) + ", seed " +
+                 std::to_string(o.seed) + ", environment seed " +
+                 std::to_string(env_seed) +
+                 (o.ap_change == ApChange::kNone
+                      ? std::string()
+                      : ", AP " + std::string(ApChangeName(o.ap_change))) +
+                 (o.phone ? ", phone " + o.phone->name : std::string()) + ")";
+  if (robot) {
+    ingest::RgbdSensor rgbd;
+    rgbd.rgb = o.rgbd.rgb;
+    rgbd.depth = o.rgbd.depth;
+    rgbd.depth_scale_m_per_unit = 0.001;
+    rgbd.depth_registered = false;
+    rgbd.camera_T_depth = renderer->camera_T_depth();
+    rgbd.base_T_camera = renderer->base_T_camera();
+    rgbd.min_range_m = o.rgbd.depth_noise.min_range_m;
+    rgbd.max_range_m = o.rgbd.depth_noise.max_range_m;
+    m.rgbd = rgbd;
+    ingest::MotionSensor motion;
+    motion.encoder_resolution_m = o.drive.encoder.resolution_m;
+    motion.forward_speed_mps = o.drive.robot.forward_speed_mps;
+    motion.backward_speed_mps = o.drive.robot.backward_speed_mps;
+    motion.turn_speed_radps = o.drive.robot.turn_speed_radps;
+    m.motion = motion;
+    // The robot leaves a known place, as a real one leaves its dock.
+    ingest::StartPose start;
+    start.building_T_base = w.world.building_T_start;
+    m.start_pose = start;
+  }
+  m.groundtruth = ingest::GroundTruthInfo{"building", "base", "simulation"};
+  m.georeference = o.georeference;
+  return m;
+}
+
+// Every stream but the frames: the robot's landmarks, commands and
+// odometry, then the WiFi scans and the ground truth.
+Status WriteRecords(const SimulationOptions& o,
+                    const World& world,
+                    const Motion& motion,
+                    const std::vector<WifiScan>& scans,
+                    const std::vector<GroundTruthPose>& groundtruth,
+                    ingest::BundleWriter& writer,
+                    SimulationSummary& s) {
+  if (o.kind == SurveyKind::kRobot) {
+    std::vector<ingest::LandmarkEntry> landmarks;
+    // The registry lists the survey's landmarks; a code of another use
+    // (poster_texts with text that is no landmark) is not one of them.
+    for (const Poster& p : world.posters) {
+      if (!ParseQrLandmark(p.Text()).ok()) continue;
+      landmarks.push_back({p.Text(), p.code_side_m});
+    }
+    RFS_RETURN_IF_ERROR(writer.WriteLandmarks(landmarks));
+    s.landmarks = static_cast<int>(landmarks.size());
+    RFS_RETURN_IF_ERROR(writer.Write<streams::Commands>(motion.drive.commands));
+    RFS_RETURN_IF_ERROR(writer.Write<streams::Odometry>(motion.drive.odometry));
+  }
+  RFS_RETURN_IF_ERROR(writer.Write<streams::Wifi>(scans));
+  return writer.Write<streams::GroundTruth>(groundtruth);
+}
+
+// The RGB-D frames, rendered on o.threads threads and written in order;
+// returns how many.
+StatusOr<int64_t> WriteFrames(const SimulationOptions& o,
+                              const RgbdRenderer& renderer,
+                              const std::vector<TruthSample>& truth,
+                              Time t0,
+                              const ProgressFn& progress,
+                              ingest::BundleWriter& writer) {
+  std::vector<Time> times;
+  std::vector<Rigid2d> poses;
+  const double period = 1.0 / o.frame_rate_hz;
+  for (int64_t k = 0; k * period <= o.duration_s + 1e-9; ++k) {
+    times.push_back(t0 + Duration::FromSeconds(k * period));
+    poses.push_back(InterpolatePose(truth, times.back()));
+  }
+  FramePipeline pipeline(renderer, times, poses, o);
+  for (size_t i = 0; i < times.size(); ++i) {
+    EncodedFrame f = pipeline.Take(i);
+    RFS_RETURN_IF_ERROR(f.status);
+    RFS_RETURN_IF_ERROR(writer.AddFrame(f.t, f.rgb_jpg, "jpg", f.depth_png));
+    Report(progress, 0.06 + 0.92 * static_cast<double>(i + 1) / times.size());
+  }
+  return static_cast<int64_t>(times.size());
+}
+
 }  // namespace
 
 std::string_view SurveyKindName(SurveyKind kind) {
@@ -338,224 +600,42 @@ StatusOr<SimulationResult> Simulate(const SimulationOptions& o,
   const auto wall_start = std::chrono::steady_clock::now();
   RFS_RETURN_IF_ERROR(o.Validate());
   const bool robot = o.kind == SurveyKind::kRobot;
-  std::optional<Campus> campus;
-  int campus_building = -1;
-  World world;
-  if (IsCampus(o.world)) {
-    RFS_ASSIGN_OR_RETURN(campus, MakeCampus(o.world));
-    RFS_ASSIGN_OR_RETURN(world,
-                         CampusFloor(*campus, o, robot, campus_building));
-  } else {
-    RFS_ASSIGN_OR_RETURN(world, MakeWorld(o.world));
-  }
-  if (o.building_T_start || !o.poster_texts.empty()) {
-    if (o.building_T_start) world.building_T_start = *o.building_T_start;
-    for (const auto& [poster_id, text] : o.poster_texts) {
-      // A copy: clang 14 cannot capture a structured binding.
-      const auto id = poster_id;
-      auto it = std::find_if(
-          world.posters.begin(), world.posters.end(), [&](const Poster& p) {
-            return p.landmark.id.value() == id;
-          });
-      if (it == world.posters.end()) {
-        return InvalidArgumentError(
-            "world '" + world.name + "' has no landmark " + std::to_string(id),
-            "poster_texts");
-      }
-      it->printed_text = text;
-    }
-    RFS_ASSIGN_OR_RETURN(world, CompleteWorld(std::move(world)));
-  }
-  auto report = [&](double f) {
-    if (progress) progress(std::clamp(f, 0.0, 1.0));
-  };
-  const uint64_t env_seed = o.environment_seed.value_or(o.seed);
+  RFS_ASSIGN_OR_RETURN(const SurveyWorld w, MakeSurveyWorld(o, robot));
   const Time t0 =
       robot ? o.start_time : o.start_time + Duration::FromNs(kDayNs);
 
   SimulationResult result;
   SimulationSummary& s = result.summary;
-  s.world = campus && !robot ? campus->name : world.name;
+  s.world = w.campus && !robot ? w.campus->name : w.world.name;
   s.kind = o.kind;
   s.duration_s = o.duration_s;
   s.survey_id = !o.survey_id.empty() ? o.survey_id : DefaultSurveyId(o);
-
-  // Motion: the robot's drive or the person's walk.
-  std::unique_ptr<RgbdRenderer> renderer;
-  DriveResult drive;
-  if (robot) {
-    RFS_ASSIGN_OR_RETURN(renderer, RgbdRenderer::Create(world, o.rgbd));
-    report(0.02);
-    RFS_ASSIGN_OR_RETURN(
-        drive,
-        SimulateDrive(world, *renderer, o.drive, o.duration_s, t0, o.seed));
-    result.truth = std::move(drive.truth);
-    s.distance_m = drive.distance_m;
-    s.encoder_distance_m =
-        drive.odometry.empty() ? 0 : drive.odometry.back().distance_m;
-    s.collisions = drive.collisions;
-    s.corner_turns = drive.corner_turns;
-    s.avoidance_turns = drive.avoidance_turns;
-  } else if (campus) {
-    RFS_ASSIGN_OR_RETURN(
-        result.truth,
-        SimulateRouteWalk(
-            campus->walk_route_m, o.walk, o.duration_s, t0, o.seed));
-    s.distance_m = result.truth.back().distance_m;
-  } else {
-    RFS_ASSIGN_OR_RETURN(result.truth,
-                         SimulateWalk(world, o.walk, o.duration_s, t0, o.seed));
-    s.distance_m = result.truth.back().distance_m;
-  }
-  if (campus && robot) {
-    for (TruthSample& t : result.truth)
-      t.z_m = o.campus_floor * campus->floor_height_m;
-  }
-  report(robot ? 0.06 : 0.3);
-
-  // Radio.
-  RFS_ASSIGN_OR_RETURN(const ScanSource radio,
-                       MakeScanSource(world, campus ? &*campus : nullptr, o));
-  s.changed_bssid = radio.env.changed_bssid;
-  s.change_description = radio.env.change_description;
-  result.access_points = radio.env.access_points;
-  s.access_points = static_cast<int>(radio.env.access_points.size());
-  const double antenna_m =
-      robot ? o.robot_antenna_height_m : o.walk.laptop_height_m;
-  const PhoneModel* phone = o.phone ? &*o.phone : nullptr;
-  std::vector<WifiScan> scans;
-  {
-    internal::Rng timing(
-        StreamSeed(o.seed, robot ? "scan-times" : "walk-scan-times"));
-    std::set<Bssid> heard;
-    for (int64_t k = 0;; ++k) {
-      const double ts = 0.5 * o.scan_period_s + k * o.scan_period_s +
-                        timing.Uniform(-o.scan_jitter_s, o.scan_jitter_s);
-      if (ts > o.duration_s) break;
-      const Time t = t0 + Duration::FromSeconds(ts);
-      const Rigid2d pose = InterpolatePose(result.truth, t);
-      const Eigen::Vector3d rx(
-          pose.x(), pose.y(), InterpolateHeight(result.truth, t) + antenna_m);
-      WifiScan scan = radio.Scan(
-          t,
-          rx,
-          StreamSeed(
-              o.seed, robot ? "wifi" : "walk-wifi", static_cast<uint64_t>(k)),
-          phone);
-      for (const WifiReading& r : scan.readings) heard.insert(r.bssid);
-      s.wifi_readings += static_cast<int64_t>(scan.readings.size());
-      scans.push_back(std::move(scan));
-    }
-    s.wifi_scans = static_cast<int64_t>(scans.size());
-    s.access_points_heard = static_cast<int>(heard.size());
-  }
-
-  std::vector<GroundTruthPose> groundtruth;
-  {
-    const double period = 1.0 / o.groundtruth_rate_hz;
-    for (int64_t k = 0; k * period <= o.duration_s + 1e-9; ++k) {
-      const Time t = t0 + Duration::FromSeconds(k * period);
-      Rigid3d pose = Rigid3d::FromRigid2(InterpolatePose(result.truth, t));
-      const double z = InterpolateHeight(result.truth, t);
-      if (z != 0) {
-        pose = Rigid3d(
-            Eigen::Vector3d(pose.translation().x(), pose.translation().y(), z),
-            pose.rotation());
-      }
-      groundtruth.push_back({t, pose});
-    }
-  }
-
-  // The manifest.
-  ingest::Manifest m;
-  m.survey_id = SurveyId(s.survey_id);
-  m.robot_id = robot ? "sim-wheelchair"
-                     : (o.phone ? "sim-" + o.phone->name : "sim-laptop");
-  m.building = "sim-" + world.name;
-  m.floor = "3";
-  if (campus) {
-    m.levels = LevelsOf(*campus);
-    m.building = robot ? campus->buildings[campus_building].name : "";
-    m.floor = robot ? std::to_string(o.campus_floor) : "";
-  }
-  m.start_time = t0;
-  m.created_by = "rfsurvey simulate " + std::string(VersionString()) +
-                 " (world " + world.name + ", " +
-                 std::string(SurveyKindName(o.kind)) + ", seed " +
-                 std::to_string(o.seed) + ", environment seed " +
-                 std::to_string(env_seed) +
-                 (o.ap_change == ApChange::kNone
-                      ? std::string()
-                      : ", AP " + std::string(ApChangeName(o.ap_change))) +
-                 (o.phone ? ", phone " + o.phone->name : std::string()) + ")";
-  if (robot) {
-    ingest::RgbdSensor rgbd;
-    rgbd.rgb = o.rgbd.rgb;
-    rgbd.depth = o.rgbd.depth;
-    rgbd.depth_scale_m_per_unit = 0.001;
-    rgbd.depth_registered = false;
-    rgbd.camera_T_depth = renderer->camera_T_depth();
-    rgbd.base_T_camera = renderer->base_T_camera();
-    rgbd.min_range_m = o.rgbd.depth_noise.min_range_m;
-    rgbd.max_range_m = o.rgbd.depth_noise.max_range_m;
-    m.rgbd = rgbd;
-    ingest::MotionSensor motion;
-    motion.encoder_resolution_m = o.drive.encoder.resolution_m;
-    motion.forward_speed_mps = o.drive.robot.forward_speed_mps;
-    motion.backward_speed_mps = o.drive.robot.backward_speed_mps;
-    motion.turn_speed_radps = o.drive.robot.turn_speed_radps;
-    m.motion = motion;
-    // The robot leaves a known place, as a real one leaves its dock.
-    ingest::StartPose start;
-    start.building_T_base = world.building_T_start;
-    m.start_pose = start;
-  }
-  m.groundtruth = ingest::GroundTruthInfo{"building", "base", "simulation"};
-  m.georeference = o.georeference;
+  RFS_ASSIGN_OR_RETURN(const Motion motion,
+                       SimulateMotion(o, w, t0, progress, result));
+  RFS_ASSIGN_OR_RETURN(const std::vector<WifiScan> scans,
+                       SimulateScans(o, w, t0, result));
+  const std::vector<GroundTruthPose> groundtruth =
+      SampleGroundTruth(o, result.truth, t0);
 
   ingest::BundleWriterOptions wo;
   wo.zstd = o.zstd;
-  RFS_ASSIGN_OR_RETURN(auto writer,
-                       ingest::BundleWriter::Create(output, m, wo));
+  RFS_ASSIGN_OR_RETURN(
+      auto writer,
+      ingest::BundleWriter::Create(
+          output, SurveyManifest(o, w, motion.renderer.get(), t0, s), wo));
+  RFS_RETURN_IF_ERROR(
+      WriteRecords(o, w.world, motion, scans, groundtruth, *writer, s));
   if (robot) {
-    std::vector<ingest::LandmarkEntry> landmarks;
-    // The registry lists the survey's landmarks; a code of another use
-    // (poster_texts with text that is no landmark) is not one of them.
-    for (const Poster& p : world.posters) {
-      if (!ParseQrLandmark(p.Text()).ok()) continue;
-      landmarks.push_back({p.Text(), p.code_side_m});
-    }
-    RFS_RETURN_IF_ERROR(writer->WriteLandmarks(landmarks));
-    s.landmarks = static_cast<int>(landmarks.size());
-    RFS_RETURN_IF_ERROR(writer->Write<streams::Commands>(drive.commands));
-    RFS_RETURN_IF_ERROR(writer->Write<streams::Odometry>(drive.odometry));
-  }
-  RFS_RETURN_IF_ERROR(writer->Write<streams::Wifi>(scans));
-  RFS_RETURN_IF_ERROR(writer->Write<streams::GroundTruth>(groundtruth));
-
-  if (robot) {
-    std::vector<Time> times;
-    std::vector<Rigid2d> poses;
-    const double period = 1.0 / o.frame_rate_hz;
-    for (int64_t k = 0; k * period <= o.duration_s + 1e-9; ++k) {
-      times.push_back(t0 + Duration::FromSeconds(k * period));
-      poses.push_back(InterpolatePose(result.truth, times.back()));
-    }
-    FramePipeline pipeline(*renderer, times, poses, o);
-    for (size_t i = 0; i < times.size(); ++i) {
-      EncodedFrame f = pipeline.Take(i);
-      RFS_RETURN_IF_ERROR(f.status);
-      RFS_RETURN_IF_ERROR(writer->AddFrame(f.t, f.rgb_jpg, "jpg", f.depth_png));
-      report(0.06 + 0.92 * static_cast<double>(i + 1) / times.size());
-    }
-    s.frames = static_cast<int64_t>(times.size());
+    RFS_ASSIGN_OR_RETURN(
+        s.frames,
+        WriteFrames(o, *motion.renderer, result.truth, t0, progress, *writer));
   }
   RFS_ASSIGN_OR_RETURN(result.manifest, writer->Finish());
   std::error_code ec;
   s.output_bytes = std::filesystem::file_size(output, ec);
   if (ec)
     return IoError("cannot stat the bundle: " + ec.message(), output.string());
-  report(1.0);
+  Report(progress, 1.0);
   s.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() -
                                               wall_start)
                     .count();
