@@ -82,18 +82,9 @@ constexpr WallLook kPoor = WallLook::kFeaturePoor;
 constexpr double kDrywallDb = 3.5;
 constexpr double kConcreteDb = 8.0;
 
-// The office floor, modelled on the paper's: a 56 m main corridor M along +x
-// (y 0..2.4), two dead-end side corridors (S going south, Nw going north), a
-// ring M -> E -> N -> W around a block of rooms on its eastern half, and an
-// 18 m x 14.4 m hall on the ring's north leg, wider than the depth camera's
-// range. The robot starts in M just west of the ring and drives it
-// counter-clockwise.
-World MakeOffice() {
-  World w;
-  w.name = "office";
-  w.wall_height_m = 2.5;
-  w.texture_seed = 20120514;
-  Builder b(w);
+// The office's main corridor M, its two dead-end side corridors and the
+// rooms south of it.
+void AddOfficeCorridorWalls(Builder& b) {
   // Main corridor M: south wall with doorways into rooms A, B, C and the
   // opening of side corridor S.
   b.Wall(0, 0, 6, 0, 1, 1, kRich, kDrywallDb);
@@ -124,6 +115,10 @@ World MakeOffice() {
     b.Wall(x0, -4, x1, -4, cx, -2, kRich, kDrywallDb);
     b.Wall(x1, -4, x1, 0, cx, -2, kRich, kDrywallDb);
   }
+}
+
+// The ring's legs W, N and E (M is its south leg) and the hall on N.
+void AddOfficeRingWalls(Builder& b) {
   // West leg W of the ring (x 26..28.4) with a doorway into the west block.
   b.Wall(26, 2.4, 26, 11.2, 27, 5, kRich, kDrywallDb);
   b.Wall(28.4, 2.4, 28.4, 5, 27, 4, kRich, kDrywallDb);
@@ -146,9 +141,11 @@ World MakeOffice() {
   b.Wall(31, 18, 49, 18, 40, 10, kRich, kConcreteDb);
   b.Wall(31, 8.8, 34, 5.8, 40, 10, kPoor, kDrywallDb);
   b.Wall(31, 11.2, 34, 14.2, 40, 10, kPoor, kDrywallDb);
+}
 
-  // QR posters: on the end walls the robot drives at before each turn of the
-  // ring, about every 20 m along the corridors, and at the dead ends.
+void AddOfficePosters(Builder& b) {
+  // On the end walls the robot drives at before each turn of the ring, about
+  // every 20 m along the corridors, and at the dead ends.
   b.Poster(1, 0, 1.2, 0);        // M, west end.
   b.Poster(2, 20, 2.4, -90);     // M, north wall.
   b.Poster(3, 56, 1.2, 180);     // M, east end: the ring's first turn.
@@ -161,8 +158,10 @@ World MakeOffice() {
   b.Poster(10, 15.2, -9, 90);    // S, dead end.
   b.Poster(11, 9.2, 9, -90);     // Nw, dead end.
   b.Poster(12, 52, 8.8, 90);     // N, south wall east of the hall.
+}
 
-  // 22 access points: ceiling-mounted corporate ones, a few on desks, and
+void AddOfficeAccessPoints(Builder& b) {
+  // 22 of them: ceiling-mounted corporate ones, a few on desks, and
   // neighbours outside the floor.
   const uint64_t corp = 0x001a1e3c0000ULL;  // Aruba OUI.
   b.Ap(corp | 0x0110, "BL-Corp", 2412, 2.5, 1.2, 2.4, 17);
@@ -187,7 +186,25 @@ World MakeOffice() {
   b.Ap(0x00146c7e4401ULL, "neighbour-wifi", 2462, -5, 1, 2.4, 18);
   b.Ap(0x001e58a1b2c3ULL, "cafe-free", 2412, 60, 6, 2.4, 18);
   b.Ap(corp | 0x1218, "BL-Corp-5G", 5745, 40, -8, 2.4, 20);
+}
 
+// The office floor, modelled on the paper's: a 56 m main corridor M along +x
+// (y 0..2.4), two dead-end side corridors (S going south, Nw going north), a
+// ring M -> E -> N -> W around a block of rooms on its eastern half, and an
+// 18 m x 14.4 m hall on the ring's north leg, wider than the depth camera's
+// range. The robot starts in M just west of the ring and drives it
+// counter-clockwise.
+World MakeOffice() {
+  World w;
+  w.name = "office";
+  w.wall_height_m = 2.5;
+  w.texture_seed = 20120514;
+  Builder b(w);
+  // In this order: a wall's texture is seeded by its index.
+  AddOfficeCorridorWalls(b);
+  AddOfficeRingWalls(b);
+  AddOfficePosters(b);
+  AddOfficeAccessPoints(b);
   b.Corridor("M", 0, 1.2, 56, 1.2);
   b.Corridor("W", 27.2, 1.2, 27.2, 10);
   b.Corridor("N", 27.2, 10, 54.8, 10);
@@ -288,6 +305,129 @@ std::string Index(std::string_view what, size_t i) {
   return std::string(what) + "[" + std::to_string(i) + "]";
 }
 
+// Also fills the bounding box.
+Status CheckWalls(World& w) {
+  if (w.walls.empty()) return InvalidArgumentError("no walls", "world.walls");
+  w.min_m = Vector2d::Constant(std::numeric_limits<double>::infinity());
+  w.max_m = -w.min_m;
+  for (size_t i = 0; i < w.walls.size(); ++i) {
+    const Wall& wall = w.walls[i];
+    if (!Finite(wall.a_m) || !Finite(wall.b_m) ||
+        (wall.b_m - wall.a_m).norm() < 0.01) {
+      return InvalidArgumentError("needs finite ends at least 1 cm apart",
+                                  "world." + Index("walls", i));
+    }
+    if (!(wall.attenuation_db >= 0 && wall.attenuation_db <= 60)) {
+      return InvalidArgumentError("attenuation_db must be within [0, 60]",
+                                  "world." + Index("walls", i));
+    }
+    w.min_m = w.min_m.cwiseMin(wall.a_m).cwiseMin(wall.b_m);
+    w.max_m = w.max_m.cwiseMax(wall.a_m).cwiseMax(wall.b_m);
+  }
+  return Status::Ok();
+}
+
+// Finds the wall face `p` hangs on (centre within 1 cm, normal within 1 deg)
+// and fills its wall_index, along_m and on_front.
+Status HangPoster(const World& w, Poster& p, const std::string& where) {
+  const Vector2d c(p.landmark.x_m, p.landmark.y_m);
+  const Vector2d normal(std::cos(p.landmark.theta_rad),
+                        std::sin(p.landmark.theta_rad));
+  p.wall_index = -1;
+  for (size_t j = 0; j < w.walls.size(); ++j) {
+    const Wall& wall = w.walls[j];
+    const Vector2d e = wall.b_m - wall.a_m;
+    const double len = e.norm();
+    const Vector2d dir = e / len;
+    const Vector2d front_normal(-dir.y(), dir.x());
+    const double along = (c - wall.a_m).dot(dir);
+    const double off = (c - wall.a_m).dot(front_normal);
+    if (std::abs(off) > 0.01 || along < 0 || along > len) continue;
+    const double cos_n = normal.dot(front_normal);
+    if (std::abs(cos_n) < std::cos(DegToRad(1.0))) continue;
+    const double half_sheet = 0.75 * p.code_side_m;
+    if (along - half_sheet < 0 || along + half_sheet > len) {
+      return InvalidArgumentError(
+          "the poster sheet sticks out of wall " + std::to_string(j), where);
+    }
+    p.wall_index = static_cast<int>(j);
+    p.along_m = along;
+    p.on_front = cos_n > 0;
+    return Status::Ok();
+  }
+  return InvalidArgumentError(
+      "not on a wall face (centre within 1 cm, normal within 1 deg)", where);
+}
+
+Status PlacePosters(World& w) {
+  std::set<int> ids;
+  for (size_t i = 0; i < w.posters.size(); ++i) {
+    Poster& p = w.posters[i];
+    const std::string where = "world." + Index("posters", i);
+    const Vector2d c(p.landmark.x_m, p.landmark.y_m);
+    if (!Finite(c) || !std::isfinite(p.landmark.theta_rad))
+      return InvalidArgumentError("pose is not finite", where);
+    if (!(p.code_side_m >= 0.05 && p.code_side_m <= 2.0))
+      return InvalidArgumentError("code_side_m must be within [0.05, 2]",
+                                  where);
+    if (!ids.insert(p.landmark.id.value()).second)
+      return InvalidArgumentError("duplicate landmark id", where);
+    // Validate the text round trip so that the poster prints what it means.
+    RFS_RETURN_IF_ERROR(ParseQrLandmark(FormatQrLandmark(p.landmark))
+                            .status()
+                            .WithContext(where));
+    RFS_RETURN_IF_ERROR(HangPoster(w, p, where));
+    const double half_h = 0.85 * p.code_side_m;
+    if (p.center_height_m - half_h < 0 ||
+        p.center_height_m + half_h > w.wall_height_m) {
+      return InvalidArgumentError("center_height_m puts the sheet off the wall",
+                                  where);
+    }
+  }
+  return Status::Ok();
+}
+
+Status CheckAccessPoints(const World& w) {
+  std::set<Bssid> bssids;
+  for (size_t i = 0; i < w.access_points.size(); ++i) {
+    const AccessPoint& ap = w.access_points[i];
+    const std::string where = "world." + Index("access_points", i);
+    if (!ap.position_m.allFinite() || !std::isfinite(ap.tx_power_dbm) ||
+        ap.tx_power_dbm < -10 || ap.tx_power_dbm > 36) {
+      return InvalidArgumentError(
+          "position must be finite and tx_power_dbm within [-10, 36]", where);
+    }
+    if (ap.freq_mhz < 2400 || ap.freq_mhz > 7125)
+      return InvalidArgumentError("freq_mhz is not a WiFi channel", where);
+    if (!bssids.insert(ap.bssid).second)
+      return InvalidArgumentError("duplicate BSSID " + ap.bssid.ToString(),
+                                  where);
+  }
+  return Status::Ok();
+}
+
+Status CheckRoute(const World& w,
+                  const std::vector<Vector2d>& route,
+                  const std::string& name) {
+  for (size_t i = 0; i < route.size(); ++i) {
+    if (!Finite(route[i]) || ClearanceM(w, route[i]) < 0.4) {
+      return InvalidArgumentError(
+          "waypoint is not finite or within 0.4 m of a wall",
+          "world." + Index(name, i));
+    }
+    if (i > 0 && (route[i] - route[i - 1]).norm() < 0.1) {
+      return InvalidArgumentError("less than 0.1 m from the previous waypoint",
+                                  "world." + Index(name, i));
+    }
+    if (i > 0 && !WallsCrossed(w, route[i - 1], route[i]).empty()) {
+      return InvalidArgumentError(
+          "leg from the previous waypoint crosses a wall",
+          "world." + Index(name, i));
+    }
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 std::vector<std::string> WorldNames() { return {"office", "loop", "corridor"}; }
@@ -306,117 +446,15 @@ StatusOr<World> CompleteWorld(World w) {
     return InvalidArgumentError("must be within (0.5, 20) m",
                                 "world.wall_height_m");
   }
-  if (w.walls.empty()) return InvalidArgumentError("no walls", "world.walls");
-  w.min_m = Vector2d::Constant(std::numeric_limits<double>::infinity());
-  w.max_m = -w.min_m;
-  for (size_t i = 0; i < w.walls.size(); ++i) {
-    const Wall& wall = w.walls[i];
-    if (!Finite(wall.a_m) || !Finite(wall.b_m) ||
-        (wall.b_m - wall.a_m).norm() < 0.01) {
-      return InvalidArgumentError("needs finite ends at least 1 cm apart",
-                                  "world." + Index("walls", i));
-    }
-    if (!(wall.attenuation_db >= 0 && wall.attenuation_db <= 60)) {
-      return InvalidArgumentError("attenuation_db must be within [0, 60]",
-                                  "world." + Index("walls", i));
-    }
-    w.min_m = w.min_m.cwiseMin(wall.a_m).cwiseMin(wall.b_m);
-    w.max_m = w.max_m.cwiseMax(wall.a_m).cwiseMax(wall.b_m);
-  }
-  std::set<int> ids;
-  for (size_t i = 0; i < w.posters.size(); ++i) {
-    Poster& p = w.posters[i];
-    const std::string where = "world." + Index("posters", i);
-    const Vector2d c(p.landmark.x_m, p.landmark.y_m);
-    if (!Finite(c) || !std::isfinite(p.landmark.theta_rad))
-      return InvalidArgumentError("pose is not finite", where);
-    if (!(p.code_side_m >= 0.05 && p.code_side_m <= 2.0))
-      return InvalidArgumentError("code_side_m must be within [0.05, 2]",
-                                  where);
-    if (!ids.insert(p.landmark.id.value()).second)
-      return InvalidArgumentError("duplicate landmark id", where);
-    // Validate the text round trip so that the poster prints what it means.
-    RFS_RETURN_IF_ERROR(ParseQrLandmark(FormatQrLandmark(p.landmark))
-                            .status()
-                            .WithContext(where));
-    const Vector2d normal(std::cos(p.landmark.theta_rad),
-                          std::sin(p.landmark.theta_rad));
-    p.wall_index = -1;
-    for (size_t j = 0; j < w.walls.size(); ++j) {
-      const Wall& wall = w.walls[j];
-      const Vector2d e = wall.b_m - wall.a_m;
-      const double len = e.norm();
-      const Vector2d dir = e / len;
-      const Vector2d front_normal(-dir.y(), dir.x());
-      const double along = (c - wall.a_m).dot(dir);
-      const double off = (c - wall.a_m).dot(front_normal);
-      if (std::abs(off) > 0.01 || along < 0 || along > len) continue;
-      const double cos_n = normal.dot(front_normal);
-      if (std::abs(cos_n) < std::cos(DegToRad(1.0))) continue;
-      const double half_sheet = 0.75 * p.code_side_m;
-      if (along - half_sheet < 0 || along + half_sheet > len) {
-        return InvalidArgumentError(
-            "the poster sheet sticks out of wall " + std::to_string(j), where);
-      }
-      p.wall_index = static_cast<int>(j);
-      p.along_m = along;
-      p.on_front = cos_n > 0;
-      break;
-    }
-    if (p.wall_index < 0) {
-      return InvalidArgumentError(
-          "not on a wall face (centre within 1 cm, normal within 1 deg)",
-          where);
-    }
-    const double half_h = 0.85 * p.code_side_m;
-    if (p.center_height_m - half_h < 0 ||
-        p.center_height_m + half_h > w.wall_height_m) {
-      return InvalidArgumentError("center_height_m puts the sheet off the wall",
-                                  where);
-    }
-  }
-  std::set<Bssid> bssids;
-  for (size_t i = 0; i < w.access_points.size(); ++i) {
-    const AccessPoint& ap = w.access_points[i];
-    const std::string where = "world." + Index("access_points", i);
-    if (!ap.position_m.allFinite() || !std::isfinite(ap.tx_power_dbm) ||
-        ap.tx_power_dbm < -10 || ap.tx_power_dbm > 36) {
-      return InvalidArgumentError(
-          "position must be finite and tx_power_dbm within [-10, 36]", where);
-    }
-    if (ap.freq_mhz < 2400 || ap.freq_mhz > 7125)
-      return InvalidArgumentError("freq_mhz is not a WiFi channel", where);
-    if (!bssids.insert(ap.bssid).second)
-      return InvalidArgumentError("duplicate BSSID " + ap.bssid.ToString(),
-                                  where);
-  }
+  RFS_RETURN_IF_ERROR(CheckWalls(w));
+  RFS_RETURN_IF_ERROR(PlacePosters(w));
+  RFS_RETURN_IF_ERROR(CheckAccessPoints(w));
   const Vector2d start = w.building_T_start.translation();
   if (!Finite(start) || ClearanceM(w, start) < 0.5)
     return InvalidArgumentError("must be at least 0.5 m from every wall",
                                 "world.building_T_start");
-  auto check_route = [&w](const std::vector<Vector2d>& route,
-                          const std::string& name) -> Status {
-    for (size_t i = 0; i < route.size(); ++i) {
-      if (!Finite(route[i]) || ClearanceM(w, route[i]) < 0.4) {
-        return InvalidArgumentError(
-            "waypoint is not finite or within 0.4 m of a wall",
-            "world." + Index(name, i));
-      }
-      if (i > 0 && (route[i] - route[i - 1]).norm() < 0.1) {
-        return InvalidArgumentError(
-            "less than 0.1 m from the previous waypoint",
-            "world." + Index(name, i));
-      }
-      if (i > 0 && !WallsCrossed(w, route[i - 1], route[i]).empty()) {
-        return InvalidArgumentError(
-            "leg from the previous waypoint crosses a wall",
-            "world." + Index(name, i));
-      }
-    }
-    return Status::Ok();
-  };
-  RFS_RETURN_IF_ERROR(check_route(w.robot_route_m, "robot_route_m"));
-  RFS_RETURN_IF_ERROR(check_route(w.walk_route_m, "walk_route_m"));
+  RFS_RETURN_IF_ERROR(CheckRoute(w, w.robot_route_m, "robot_route_m"));
+  RFS_RETURN_IF_ERROR(CheckRoute(w, w.walk_route_m, "walk_route_m"));
   for (const std::string& name : w.loop_corridors) {
     if (FindCorridor(w, name) == nullptr)
       return InvalidArgumentError("names no corridor: " + name,
