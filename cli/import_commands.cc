@@ -61,6 +61,162 @@ StatusOr<std::optional<Time>> StartTime(const std::string& text) {
   return std::optional<Time>(*t);
 }
 
+// `import tum`.
+void RegisterTumImport(CommandRegistry& registry, CLI::App* group) {
+  auto args = std::make_shared<CommonArgs>();
+  auto preset = std::make_shared<std::string>("auto");
+  CLI::App* c = registry.Add(
+      group,
+      "tum",
+      "Import a TUM RGB-D sequence folder (rgb.txt, depth.txt, "
+      "groundtruth.txt)",
+      [args, preset] {
+        auto parsed = ingest::ParseTumPreset(*preset);
+        if (!parsed.ok()) return ReportError(parsed.status());
+        ingest::TumImportOptions options;
+        options.survey_id = args->survey_id;
+        options.preset = *parsed;
+        options.bundle = args->bundle();
+        return Report(ingest::ImportTum(args->input, args->output, options));
+      });
+  AddCommonArgs(c, *args, "The sequence folder");
+  c->add_option("--preset",
+                *preset,
+                "Camera calibration: fr1, fr2, fr3 or auto (from "
+                "'freiburgN' or 'frN' in the folder name or list comments)");
+}
+
+// `import 7scenes`.
+void RegisterSevenScenesImport(CommandRegistry& registry, CLI::App* group) {
+  auto args = std::make_shared<CommonArgs>();
+  auto start = std::make_shared<std::string>();
+  auto rate_hz = std::make_shared<double>(30.0);
+  CLI::App* c = registry.Add(
+      group,
+      "7scenes",
+      "Import a Microsoft 7-Scenes sequence folder (frame-NNNNNN.color, "
+      ".depth, .pose)",
+      [args, start, rate_hz] {
+        auto t = StartTime(*start);
+        if (!t.ok()) return ReportError(t.status());
+        ingest::SevenScenesImportOptions options;
+        options.survey_id = args->survey_id;
+        if (*t) options.start_time = **t;
+        options.frame_rate_hz = *rate_hz;
+        options.bundle = args->bundle();
+        return Report(
+            ingest::ImportSevenScenes(args->input, args->output, options));
+      });
+  AddCommonArgs(c, *args, "The sequence folder");
+  c->add_option("--start-time",
+                *start,
+                "Time of frame 0, seconds since the epoch (default 0)");
+  c->add_option(
+      "--frame-rate", *rate_hz, "Frames per second (default 30, Kinect)");
+}
+
+// `import carmen`.
+void RegisterCarmenImport(CommandRegistry& registry, CLI::App* group) {
+  auto args = std::make_shared<CommonArgs>();
+  auto reference = std::make_shared<bool>(false);
+  auto seed = std::make_shared<std::optional<uint64_t>>();
+  auto laser = std::make_shared<std::string>();
+  auto clock = std::make_shared<std::string>("auto");
+  auto rate_hz =
+      std::make_shared<double>(ingest::CarmenImportOptions().rate_hz);
+  CLI::App* c = registry.Add(
+      group,
+      "carmen",
+      "Import a CARMEN laser log (FLASER, RLASER, ROBOTLASER, RAWLASER or "
+      "LASER scans with their odometry; .gz accepted)",
+      [args, reference, seed, laser, clock, rate_hz] {
+        ingest::CarmenImportOptions options;
+        options.survey_id = args->survey_id;
+        options.reference_poses = *reference;
+        options.perturb_odometry_seed = *seed;
+        options.laser = *laser;
+        auto parsed = ingest::ParseCarmenClock(*clock);
+        if (!parsed.ok()) return ReportError(parsed.status());
+        options.clock = *parsed;
+        options.rate_hz = *rate_hz;
+        options.bundle = args->bundle();
+        return Report(ingest::ImportCarmen(args->input, args->output, options));
+      });
+  AddCommonArgs(c, *args, "The log file");
+  c->add_flag("--reference-poses",
+              *reference,
+              "Also write the laser messages' poses as ground truth ('log "
+              "reference')");
+  c->add_option_function<uint64_t>(
+      "--perturb-odometry",
+      [seed](const uint64_t& value) { *seed = value; },
+      "Replace the odometry by the reference poses plus seeded noise "
+      "(docs/importers.md); implies --reference-poses");
+  c->add_option("--laser",
+                *laser,
+                "The laser messages to import (FLASER, RLASER, ROBOTLASER1, "
+                "RAWLASER2, ...; default: the front laser the log carries)");
+  c->add_option("--clock",
+                *clock,
+                "The time stamps that order the scans: auto (default: "
+                "ipc_timestamp, else logger_timestamp, else the file's "
+                "order), ipc, logger or file-order");
+  c->add_option("--rate",
+                *rate_hz,
+                "Scans per second when the file's order times them "
+                "(default 5)");
+}
+
+// `import dpslam`.
+void RegisterDpSlamImport(CommandRegistry& registry, CLI::App* group) {
+  auto args = std::make_shared<CommonArgs>();
+  auto start = std::make_shared<std::string>();
+  auto rate_hz = std::make_shared<double>(5.0);
+  CLI::App* c = registry.Add(
+      group,
+      "dpslam",
+      "Import a DP-SLAM log (Odometry / Laser lines, e.g. loop5.log; .gz "
+      "accepted)",
+      [args, start, rate_hz] {
+        auto t = StartTime(*start);
+        if (!t.ok()) return ReportError(t.status());
+        ingest::DpSlamImportOptions options;
+        options.survey_id = args->survey_id;
+        if (*t) options.start_time = **t;
+        options.scan_rate_hz = *rate_hz;
+        options.bundle = args->bundle();
+        return Report(
+            ingest::ImportDpSlamLog(args->input, args->output, options));
+      });
+  AddCommonArgs(c, *args, "The log file");
+  c->add_option("--start-time",
+                *start,
+                "Time of the first reading, seconds since the epoch "
+                "(default 0)");
+  c->add_option("--scan-rate",
+                *rate_hz,
+                "Readings per second to synthesize times with (default 5; "
+                "the log has no times)");
+}
+
+// `import tinyslam`.
+void RegisterTinySlamImport(CommandRegistry& registry, CLI::App* group) {
+  auto args = std::make_shared<CommonArgs>();
+  CLI::App* c = registry.Add(
+      group,
+      "tinyslam",
+      "Import a tinySLAM log (exp*.dat: wheel encoders and Hokuyo scans; "
+      ".gz accepted)",
+      [args] {
+        ingest::TinySlamImportOptions options;
+        options.survey_id = args->survey_id;
+        options.bundle = args->bundle();
+        return Report(
+            ingest::ImportTinySlamLog(args->input, args->output, options));
+      });
+  AddCommonArgs(c, *args, "The log file");
+}
+
 }  // namespace
 
 void RegisterImportCommands(CommandRegistry& registry) {
@@ -70,153 +226,11 @@ void RegisterImportCommands(CommandRegistry& registry) {
       "into a survey bundle, or a WiFi fingerprinting dataset (UJI) into a "
       "fingerprint dataset");
 
-  {
-    auto args = std::make_shared<CommonArgs>();
-    auto preset = std::make_shared<std::string>("auto");
-    CLI::App* c = registry.Add(
-        group,
-        "tum",
-        "Import a TUM RGB-D sequence folder (rgb.txt, depth.txt, "
-        "groundtruth.txt)",
-        [args, preset] {
-          auto parsed = ingest::ParseTumPreset(*preset);
-          if (!parsed.ok()) return ReportError(parsed.status());
-          ingest::TumImportOptions options;
-          options.survey_id = args->survey_id;
-          options.preset = *parsed;
-          options.bundle = args->bundle();
-          return Report(ingest::ImportTum(args->input, args->output, options));
-        });
-    AddCommonArgs(c, *args, "The sequence folder");
-    c->add_option("--preset",
-                  *preset,
-                  "Camera calibration: fr1, fr2, fr3 or auto (from "
-                  "'freiburgN' or 'frN' in the folder name or list comments)");
-  }
-  {
-    auto args = std::make_shared<CommonArgs>();
-    auto start = std::make_shared<std::string>();
-    auto rate_hz = std::make_shared<double>(30.0);
-    CLI::App* c = registry.Add(
-        group,
-        "7scenes",
-        "Import a Microsoft 7-Scenes sequence folder (frame-NNNNNN.color, "
-        ".depth, .pose)",
-        [args, start, rate_hz] {
-          auto t = StartTime(*start);
-          if (!t.ok()) return ReportError(t.status());
-          ingest::SevenScenesImportOptions options;
-          options.survey_id = args->survey_id;
-          if (*t) options.start_time = **t;
-          options.frame_rate_hz = *rate_hz;
-          options.bundle = args->bundle();
-          return Report(
-              ingest::ImportSevenScenes(args->input, args->output, options));
-        });
-    AddCommonArgs(c, *args, "The sequence folder");
-    c->add_option("--start-time",
-                  *start,
-                  "Time of frame 0, seconds since the epoch (default 0)");
-    c->add_option(
-        "--frame-rate", *rate_hz, "Frames per second (default 30, Kinect)");
-  }
-  {
-    auto args = std::make_shared<CommonArgs>();
-    auto reference = std::make_shared<bool>(false);
-    auto seed = std::make_shared<std::optional<uint64_t>>();
-    auto laser = std::make_shared<std::string>();
-    auto clock = std::make_shared<std::string>("auto");
-    auto rate_hz =
-        std::make_shared<double>(ingest::CarmenImportOptions().rate_hz);
-    CLI::App* c = registry.Add(
-        group,
-        "carmen",
-        "Import a CARMEN laser log (FLASER, RLASER, ROBOTLASER, RAWLASER or "
-        "LASER scans with their odometry; .gz accepted)",
-        [args, reference, seed, laser, clock, rate_hz] {
-          ingest::CarmenImportOptions options;
-          options.survey_id = args->survey_id;
-          options.reference_poses = *reference;
-          options.perturb_odometry_seed = *seed;
-          options.laser = *laser;
-          auto parsed = ingest::ParseCarmenClock(*clock);
-          if (!parsed.ok()) return ReportError(parsed.status());
-          options.clock = *parsed;
-          options.rate_hz = *rate_hz;
-          options.bundle = args->bundle();
-          return Report(
-              ingest::ImportCarmen(args->input, args->output, options));
-        });
-    AddCommonArgs(c, *args, "The log file");
-    c->add_flag("--reference-poses",
-                *reference,
-                "Also write the laser messages' poses as ground truth ('log "
-                "reference')");
-    c->add_option_function<uint64_t>(
-        "--perturb-odometry",
-        [seed](const uint64_t& value) { *seed = value; },
-        "Replace the odometry by the reference poses plus seeded noise "
-        "(docs/importers.md); implies --reference-poses");
-    c->add_option("--laser",
-                  *laser,
-                  "The laser messages to import (FLASER, RLASER, ROBOTLASER1, "
-                  "RAWLASER2, ...; default: the front laser the log carries)");
-    c->add_option("--clock",
-                  *clock,
-                  "The time stamps that order the scans: auto (default: "
-                  "ipc_timestamp, else logger_timestamp, else the file's "
-                  "order), ipc, logger or file-order");
-    c->add_option("--rate",
-                  *rate_hz,
-                  "Scans per second when the file's order times them "
-                  "(default 5)");
-  }
-  {
-    auto args = std::make_shared<CommonArgs>();
-    auto start = std::make_shared<std::string>();
-    auto rate_hz = std::make_shared<double>(5.0);
-    CLI::App* c = registry.Add(
-        group,
-        "dpslam",
-        "Import a DP-SLAM log (Odometry / Laser lines, e.g. loop5.log; .gz "
-        "accepted)",
-        [args, start, rate_hz] {
-          auto t = StartTime(*start);
-          if (!t.ok()) return ReportError(t.status());
-          ingest::DpSlamImportOptions options;
-          options.survey_id = args->survey_id;
-          if (*t) options.start_time = **t;
-          options.scan_rate_hz = *rate_hz;
-          options.bundle = args->bundle();
-          return Report(
-              ingest::ImportDpSlamLog(args->input, args->output, options));
-        });
-    AddCommonArgs(c, *args, "The log file");
-    c->add_option("--start-time",
-                  *start,
-                  "Time of the first reading, seconds since the epoch "
-                  "(default 0)");
-    c->add_option("--scan-rate",
-                  *rate_hz,
-                  "Readings per second to synthesize times with (default 5; "
-                  "the log has no times)");
-  }
-  {
-    auto args = std::make_shared<CommonArgs>();
-    CLI::App* c = registry.Add(
-        group,
-        "tinyslam",
-        "Import a tinySLAM log (exp*.dat: wheel encoders and Hokuyo scans; "
-        ".gz accepted)",
-        [args] {
-          ingest::TinySlamImportOptions options;
-          options.survey_id = args->survey_id;
-          options.bundle = args->bundle();
-          return Report(
-              ingest::ImportTinySlamLog(args->input, args->output, options));
-        });
-    AddCommonArgs(c, *args, "The log file");
-  }
+  RegisterTumImport(registry, group);
+  RegisterSevenScenesImport(registry, group);
+  RegisterCarmenImport(registry, group);
+  RegisterDpSlamImport(registry, group);
+  RegisterTinySlamImport(registry, group);
 }
 
 }  // namespace rfs::cli
