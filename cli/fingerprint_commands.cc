@@ -447,6 +447,166 @@ int RunLocate(const LocateArgs& args) {
   return kExitOk;
 }
 
+// `import uji-lib`.
+void RegisterUjiLibImport(CommandRegistry& registry, CLI::App* import) {
+  auto dir = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>();
+  auto options = std::make_shared<ingest::UjiLibImportOptions>();
+  auto drop = std::make_shared<bool>(false);
+  CLI::App* c = registry.Add(
+      import,
+      "uji-lib",
+      "Import the UJI long-term WiFi fingerprinting dataset "
+      "(db/MM/{trn,tst}NN{rss,crd,tms,ids}.csv[.gz]) into a fingerprint "
+      "dataset directory",
+      [dir, out, options, drop] {
+        ingest::UjiLibImportOptions o = *options;
+        o.correct_bad_floors = !*drop;
+        return Report(ingest::ImportUjiLib(*dir, *out, o));
+      });
+  c->add_option("input", *dir, "The dataset folder (with db/), db/ or a month")
+      ->required();
+  c->add_option(
+       "-o,--output", *out, "The fingerprint dataset directory to write")
+      ->required();
+  c->add_option("--month",
+                options->months,
+                "Month folder to import (repeatable; default every one)");
+  c->add_option("--floors",
+                options->floors,
+                "The floors that exist (default: inferred, a floor of one "
+                "set only is not one)")
+      ->delimiter(',');
+  c->add_flag("--drop-bad-floors",
+              *drop,
+              "Drop blocks on a floor that does not exist instead of moving "
+              "them to where the other sets put their point");
+  c->add_option("--window-gap",
+                options->window_gap_s,
+                "Largest gap within one visit, seconds (default 10)");
+}
+
+// `import ujiindoorloc`.
+void RegisterUjiIndoorLocImport(CommandRegistry& registry, CLI::App* import) {
+  auto inputs = std::make_shared<std::vector<std::string>>();
+  auto out = std::make_shared<std::string>();
+  auto options = std::make_shared<ingest::UjiIndoorLocImportOptions>();
+  CLI::App* c = registry.Add(
+      import,
+      "ujiindoorloc",
+      "Import UJIIndoorLoc CSV files (trainingData.csv -> set trn, "
+      "validationData.csv -> set tst) into a fingerprint dataset directory",
+      [inputs, out, options] {
+        std::vector<std::filesystem::path> paths(inputs->begin(),
+                                                 inputs->end());
+        return Report(ingest::ImportUjiIndoorLoc(paths, *out, *options));
+      });
+  c->add_option("input", *inputs, "CSV files, or a folder with both")
+      ->required();
+  c->add_option(
+       "-o,--output", *out, "The fingerprint dataset directory to write")
+      ->required();
+  c->add_option("--window-gap",
+                options->window_gap_s,
+                "Group consecutive rows of one place, user and phone at most "
+                "this many seconds apart into one query window (default 0: "
+                "single scans)");
+}
+
+// What `eval locate` answers: a dataset's query sets, or walks against a
+// map.
+void AddLocateInputOptions(CLI::App* c, LocateArgs& args) {
+  c->add_option("--dataset",
+                args.dataset,
+                "A fingerprint dataset directory (rfsurvey import uji-lib / "
+                "ujiindoorloc)");
+  c->add_option("--map",
+                args.map,
+                "Or a fingerprint map: a file from `rfsurvey fingerprint "
+                "export`, or a map id with --data");
+  c->add_option("--data", args.data, "Data directory (for map and survey ids)");
+  c->add_option("--window-s",
+                args.window_s,
+                "With --map: query windows of this many seconds (default 3)");
+  c->add_option("--step-s",
+                args.step_s,
+                "With --map: a window every this many seconds (default 2)");
+  c->add_option("--near-sites",
+                args.near_sites_m,
+                "With --map: only the windows whose true position is "
+                "within this many metres of a site (default 0: all)")
+      ->check(CLI::Range(0.0, 1000.0));
+  c->add_option("--train",
+                args.train,
+                "Sets that make the fingerprints: comma-separated shell "
+                "patterns (default 'trn*')");
+  c->add_option("--queries",
+                args.queries,
+                "With --dataset: sets whose windows are the queries "
+                "(default 'tst*'); with --map: bundles or survey ids "
+                "(with --data), comma-separated, whose ground truth labels "
+                "the windows (its building and floor too when the manifest "
+                "describes a campus)");
+}
+
+// How `eval locate` answers: the methods and their options.
+void AddLocateMethodOptions(CLI::App* c, LocateArgs& args) {
+  c->add_flag("--leave-one-out",
+              args.leave_one_out,
+              "Answer each query without the sites of its own point");
+  c->add_flag("--single-scans",
+              args.single_scans,
+              "Each scan of a window is its own query");
+  c->add_flag("--pool-visits",
+              args.pool_visits,
+              "One site per point instead of one per point and visit");
+  c->add_option("--methods",
+                args.methods,
+                "Comma-separated: kl, knn, wknn, horus, sorensen (default "
+                "all)");
+  c->add_option(
+      "--kl-sigma", args.kl_sigma, "KL kernel width, nats (default 3)");
+  c->add_option("--kl-k", args.kl_k, "Places in KL's regression (default 3)");
+  c->add_option("--knn-k", args.knn_k, "Neighbours of kNN (default 3)");
+  c->add_option("--sorensen-k",
+                args.sorensen_k,
+                "Neighbours (fingerprints) of the Sorensen kNN (default 5)");
+  c->add_option("--levels",
+                args.levels,
+                "hierarchical (building, then floor, then position) or "
+                "flat (default hierarchical)");
+  c->add_flag("--calibrate",
+              args.calibrate,
+              "Learn each device's levels online from its queries, in "
+              "order (the walk's phone; a dataset scan's device), as "
+              "/locate does for a query naming its device");
+  c->add_flag("--align",
+              args.align,
+              "Remove each query's own offset (a level-independent "
+              "alignment)");
+  c->add_option("--after",
+                args.after,
+                "Also print the figures over each device's queries after "
+                "its first N")
+      ->check(CLI::Range(0, 1000000));
+  c->add_option("--plot", args.plot, "Write the error CDFs to this PNG");
+}
+
+// `eval locate`.
+void RegisterEvalLocate(CommandRegistry& registry, CLI::App* eval) {
+  auto args = std::make_shared<LocateArgs>();
+  CLI::App* c = registry.Add(
+      eval,
+      "locate",
+      "Localisation error of every method (KL divergence, kNN, weighted "
+      "kNN, Horus, Sorensen kNN), with building and floor hit rates, on a "
+      "fingerprint dataset (fingerprints from the training sets, queries "
+      "from the others) or on walks with ground truth against a map",
+      [args] { return RunLocate(*args); });
+  AddLocateInputOptions(c, *args);
+  AddLocateMethodOptions(c, *args);
+}
+
 }  // namespace
 
 void RegisterFingerprintCommands(CommandRegistry& registry) {
@@ -455,154 +615,11 @@ void RegisterFingerprintCommands(CommandRegistry& registry) {
     import = registry.AddGroup("import",
                                "Turn a public dataset into rfsurvey's formats");
   }
-  {
-    auto dir = std::make_shared<std::string>();
-    auto out = std::make_shared<std::string>();
-    auto options = std::make_shared<ingest::UjiLibImportOptions>();
-    auto drop = std::make_shared<bool>(false);
-    CLI::App* c = registry.Add(
-        import,
-        "uji-lib",
-        "Import the UJI long-term WiFi fingerprinting dataset "
-        "(db/MM/{trn,tst}NN{rss,crd,tms,ids}.csv[.gz]) into a fingerprint "
-        "dataset directory",
-        [dir, out, options, drop] {
-          ingest::UjiLibImportOptions o = *options;
-          o.correct_bad_floors = !*drop;
-          return Report(ingest::ImportUjiLib(*dir, *out, o));
-        });
-    c->add_option(
-         "input", *dir, "The dataset folder (with db/), db/ or a month")
-        ->required();
-    c->add_option(
-         "-o,--output", *out, "The fingerprint dataset directory to write")
-        ->required();
-    c->add_option("--month",
-                  options->months,
-                  "Month folder to import (repeatable; default every one)");
-    c->add_option("--floors",
-                  options->floors,
-                  "The floors that exist (default: inferred, a floor of one "
-                  "set only is not one)")
-        ->delimiter(',');
-    c->add_flag("--drop-bad-floors",
-                *drop,
-                "Drop blocks on a floor that does not exist instead of moving "
-                "them to where the other sets put their point");
-    c->add_option("--window-gap",
-                  options->window_gap_s,
-                  "Largest gap within one visit, seconds (default 10)");
-  }
-  {
-    auto inputs = std::make_shared<std::vector<std::string>>();
-    auto out = std::make_shared<std::string>();
-    auto options = std::make_shared<ingest::UjiIndoorLocImportOptions>();
-    CLI::App* c = registry.Add(
-        import,
-        "ujiindoorloc",
-        "Import UJIIndoorLoc CSV files (trainingData.csv -> set trn, "
-        "validationData.csv -> set tst) into a fingerprint dataset directory",
-        [inputs, out, options] {
-          std::vector<std::filesystem::path> paths(inputs->begin(),
-                                                   inputs->end());
-          return Report(ingest::ImportUjiIndoorLoc(paths, *out, *options));
-        });
-    c->add_option("input", *inputs, "CSV files, or a folder with both")
-        ->required();
-    c->add_option(
-         "-o,--output", *out, "The fingerprint dataset directory to write")
-        ->required();
-    c->add_option("--window-gap",
-                  options->window_gap_s,
-                  "Group consecutive rows of one place, user and phone at most "
-                  "this many seconds apart into one query window (default 0: "
-                  "single scans)");
-  }
+  RegisterUjiLibImport(registry, import);
+  RegisterUjiIndoorLocImport(registry, import);
   CLI::App* eval = registry.FindGroup("eval");
   if (eval == nullptr) eval = registry.AddGroup("eval", "Evaluate results");
-  {
-    auto args = std::make_shared<LocateArgs>();
-    CLI::App* c = registry.Add(
-        eval,
-        "locate",
-        "Localisation error of every method (KL divergence, kNN, weighted "
-        "kNN, Horus, Sorensen kNN), with building and floor hit rates, on a "
-        "fingerprint dataset (fingerprints from the training sets, queries "
-        "from the others) or on walks with ground truth against a map",
-        [args] { return RunLocate(*args); });
-    c->add_option("--dataset",
-                  args->dataset,
-                  "A fingerprint dataset directory (rfsurvey import uji-lib / "
-                  "ujiindoorloc)");
-    c->add_option("--map",
-                  args->map,
-                  "Or a fingerprint map: a file from `rfsurvey fingerprint "
-                  "export`, or a map id with --data");
-    c->add_option(
-        "--data", args->data, "Data directory (for map and survey ids)");
-    c->add_option("--window-s",
-                  args->window_s,
-                  "With --map: query windows of this many seconds (default 3)");
-    c->add_option("--step-s",
-                  args->step_s,
-                  "With --map: a window every this many seconds (default 2)");
-    c->add_option("--near-sites",
-                  args->near_sites_m,
-                  "With --map: only the windows whose true position is "
-                  "within this many metres of a site (default 0: all)")
-        ->check(CLI::Range(0.0, 1000.0));
-    c->add_option("--train",
-                  args->train,
-                  "Sets that make the fingerprints: comma-separated shell "
-                  "patterns (default 'trn*')");
-    c->add_option("--queries",
-                  args->queries,
-                  "With --dataset: sets whose windows are the queries "
-                  "(default 'tst*'); with --map: bundles or survey ids "
-                  "(with --data), comma-separated, whose ground truth labels "
-                  "the windows (its building and floor too when the manifest "
-                  "describes a campus)");
-    c->add_flag("--leave-one-out",
-                args->leave_one_out,
-                "Answer each query without the sites of its own point");
-    c->add_flag("--single-scans",
-                args->single_scans,
-                "Each scan of a window is its own query");
-    c->add_flag("--pool-visits",
-                args->pool_visits,
-                "One site per point instead of one per point and visit");
-    c->add_option("--methods",
-                  args->methods,
-                  "Comma-separated: kl, knn, wknn, horus, sorensen (default "
-                  "all)");
-    c->add_option(
-        "--kl-sigma", args->kl_sigma, "KL kernel width, nats (default 3)");
-    c->add_option(
-        "--kl-k", args->kl_k, "Places in KL's regression (default 3)");
-    c->add_option("--knn-k", args->knn_k, "Neighbours of kNN (default 3)");
-    c->add_option("--sorensen-k",
-                  args->sorensen_k,
-                  "Neighbours (fingerprints) of the Sorensen kNN (default 5)");
-    c->add_option("--levels",
-                  args->levels,
-                  "hierarchical (building, then floor, then position) or "
-                  "flat (default hierarchical)");
-    c->add_flag("--calibrate",
-                args->calibrate,
-                "Learn each device's levels online from its queries, in "
-                "order (the walk's phone; a dataset scan's device), as "
-                "/locate does for a query naming its device");
-    c->add_flag("--align",
-                args->align,
-                "Remove each query's own offset (a level-independent "
-                "alignment)");
-    c->add_option("--after",
-                  args->after,
-                  "Also print the figures over each device's queries after "
-                  "its first N")
-        ->check(CLI::Range(0, 1000000));
-    c->add_option("--plot", args->plot, "Write the error CDFs to this PNG");
-  }
+  RegisterEvalLocate(registry, eval);
 }
 
 }  // namespace rfs::cli
