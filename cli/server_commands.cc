@@ -238,111 +238,121 @@ std::string Megabytes(uint64_t bytes) {
   return buf;
 }
 
-void RegisterUpload(CommandRegistry& registry) {
-  struct Args {
-    std::string bundle;
-    server::upload::UploadClientOptions options;
-    bool no_wait = false;
-    bool insecure = false;
-    bool quiet = false;
-  };
-  auto a = std::make_shared<Args>();
-  CLI::App* c = registry.Add(
-      nullptr,
-      "upload",
-      "Upload a survey bundle to rfsurvey serve (resumable: survives dropped "
-      "links and server restarts) and wait until it is ingested",
-      [a]() -> int {
-        server::upload::UploadClientOptions o = a->options;
-        if (o.token.empty()) {
-          if (const char* env = std::getenv("RFSURVEY_TOKEN")) o.token = env;
-        }
-        if (o.token.empty()) {
-          return ReportError(InvalidArgumentError(
-              "give a token with --token or $RFSURVEY_TOKEN", "--token"));
-        }
-        if (o.min_chunk_bytes > o.chunk_bytes)
-          o.min_chunk_bytes = o.chunk_bytes;
-        o.wait_for_ingest = !a->no_wait;
-        o.verify_tls = !a->insecure;
-        ::signal(SIGPIPE, SIG_IGN);
-        auto last = std::chrono::steady_clock::now() - std::chrono::seconds(1);
-        std::string last_phase;
-        if (!a->quiet) {
-          o.on_progress = [&](const server::upload::UploadProgress& p) {
-            const auto now = std::chrono::steady_clock::now();
-            const bool done = p.acknowledged_bytes == p.total_bytes;
-            if (p.phase == last_phase && !done &&
-                now - last < std::chrono::milliseconds(500)) {
-              return;
-            }
-            if (p.phase == last_phase && p.phase == "ingesting" &&
-                now - last < std::chrono::seconds(2)) {
-              return;
-            }
-            last = now;
-            last_phase = p.phase;
-            if (p.phase == "uploading" || p.phase == "retrying") {
-              std::fprintf(
-                  stderr,
-                  "upload: %s/%s MB (%3.0f%%) %6.1f MB/s ETA %s%s%s\n",
-                  Megabytes(p.acknowledged_bytes).c_str(),
-                  Megabytes(p.total_bytes).c_str(),
-                  100.0 * static_cast<double>(p.acknowledged_bytes) /
-                      static_cast<double>(std::max<uint64_t>(1, p.total_bytes)),
-                  p.rate_bytes_per_s / 1e6,
-                  p.eta_s < 0
-                      ? "?"
+struct UploadArgs {
+  std::string bundle;
+  server::upload::UploadClientOptions options;
+  bool no_wait = false;
+  bool insecure = false;
+  bool quiet = false;
+};
+
+// Progress on stderr, at most one line per 500 ms of one phase (2 s while
+// the server ingests) so that a slow link does not flood the terminal; the
+// line that completes the upload always shows.
+class UploadProgressPrinter {
+ public:
+  void Print(const server::upload::UploadProgress& p) {
+    const auto now = std::chrono::steady_clock::now();
+    const bool done = p.acknowledged_bytes == p.total_bytes;
+    if (p.phase == last_phase_ && !done &&
+        now - last_ < std::chrono::milliseconds(500)) {
+      return;
+    }
+    if (p.phase == last_phase_ && p.phase == "ingesting" &&
+        now - last_ < std::chrono::seconds(2)) {
+      return;
+    }
+    last_ = now;
+    last_phase_ = p.phase;
+    if (p.phase == "uploading" || p.phase == "retrying") {
+      std::fprintf(
+          stderr,
+          "upload: %s/%s MB (%3.0f%%) %6.1f MB/s ETA %s%s%s\n",
+          Megabytes(p.acknowledged_bytes).c_str(),
+          Megabytes(p.total_bytes).c_str(),
+          100.0 * static_cast<double>(p.acknowledged_bytes) /
+              static_cast<double>(std::max<uint64_t>(1, p.total_bytes)),
+          p.rate_bytes_per_s / 1e6,
+          p.eta_s < 0 ? "?"
                       : (std::to_string(static_cast<int>(p.eta_s + 0.5)) + " s")
                             .c_str(),
-                  p.note.empty() ? "" : "; retrying after: ",
-                  p.note.c_str());
-            } else {
-              std::fprintf(stderr,
-                           "upload: %s%s%s\n",
-                           p.phase.c_str(),
-                           p.note.empty() ? "" : " ",
-                           p.note.c_str());
-            }
-          };
-        }
-        const server::upload::UploadResult r =
-            server::upload::UploadBundle(a->bundle, o);
-        if (!r.status.ok()) {
-          const int code = ReportError(r.status);
-          if (!r.upload_url.empty()) {
-            std::fprintf(
-                stderr, "rfsurvey: upload URL %s\n", r.upload_url.c_str());
-          }
-          return r.unavailable ? kExitUnavailable : code;
-        }
-        std::fprintf(stderr,
-                     "upload: %s MB in %.1f s (%s MB sent, %d retries, %d "
-                     "restarts%s)\n",
-                     Megabytes(r.length_bytes).c_str(),
-                     r.upload_seconds,
-                     Megabytes(r.sent_bytes).c_str(),
-                     r.failures,
-                     r.restarts,
-                     r.resumed ? ", resumed an earlier upload" : "");
-        if (!o.wait_for_ingest) {
-          std::printf("uploaded %s (job %lld)\n",
-                      r.upload_url.c_str(),
-                      static_cast<long long>(r.job_id.value_or(0)));
-        } else if (r.already_present) {
-          std::printf(
-              "survey %s was already stored from this bundle (job %lld)\n",
-              r.survey_id.c_str(),
-              static_cast<long long>(r.job_id.value_or(0)));
-        } else {
-          std::printf("ingested survey %s (job %lld)\n",
-                      r.survey_id.c_str(),
-                      static_cast<long long>(r.job_id.value_or(0)));
-        }
-        return kExitOk;
-      });
-  server::upload::UploadClientOptions& o = a->options;
-  c->add_option("bundle", a->bundle, "The bundle (.tar or .tar.zst)")
+          p.note.empty() ? "" : "; retrying after: ",
+          p.note.c_str());
+    } else {
+      std::fprintf(stderr,
+                   "upload: %s%s%s\n",
+                   p.phase.c_str(),
+                   p.note.empty() ? "" : " ",
+                   p.note.c_str());
+    }
+  }
+
+ private:
+  std::chrono::steady_clock::time_point last_ =
+      std::chrono::steady_clock::now() - std::chrono::seconds(1);
+  std::string last_phase_;
+};
+
+int ReportUpload(const server::upload::UploadResult& r, bool waited) {
+  if (!r.status.ok()) {
+    const int code = ReportError(r.status);
+    if (!r.upload_url.empty()) {
+      std::fprintf(stderr, "rfsurvey: upload URL %s\n", r.upload_url.c_str());
+    }
+    return r.unavailable ? kExitUnavailable : code;
+  }
+  std::fprintf(stderr,
+               "upload: %s MB in %.1f s (%s MB sent, %d retries, %d "
+               "restarts%s)\n",
+               Megabytes(r.length_bytes).c_str(),
+               r.upload_seconds,
+               Megabytes(r.sent_bytes).c_str(),
+               r.failures,
+               r.restarts,
+               r.resumed ? ", resumed an earlier upload" : "");
+  if (!waited) {
+    std::printf("uploaded %s (job %lld)\n",
+                r.upload_url.c_str(),
+                static_cast<long long>(r.job_id.value_or(0)));
+  } else if (r.already_present) {
+    std::printf("survey %s was already stored from this bundle (job %lld)\n",
+                r.survey_id.c_str(),
+                static_cast<long long>(r.job_id.value_or(0)));
+  } else {
+    std::printf("ingested survey %s (job %lld)\n",
+                r.survey_id.c_str(),
+                static_cast<long long>(r.job_id.value_or(0)));
+  }
+  return kExitOk;
+}
+
+int RunUpload(const UploadArgs& a) {
+  server::upload::UploadClientOptions o = a.options;
+  if (o.token.empty()) {
+    if (const char* env = std::getenv("RFSURVEY_TOKEN")) o.token = env;
+  }
+  if (o.token.empty()) {
+    return ReportError(InvalidArgumentError(
+        "give a token with --token or $RFSURVEY_TOKEN", "--token"));
+  }
+  if (o.min_chunk_bytes > o.chunk_bytes) o.min_chunk_bytes = o.chunk_bytes;
+  o.wait_for_ingest = !a.no_wait;
+  o.verify_tls = !a.insecure;
+  ::signal(SIGPIPE, SIG_IGN);
+  UploadProgressPrinter printer;
+  if (!a.quiet) {
+    o.on_progress = [&printer](const server::upload::UploadProgress& p) {
+      printer.Print(p);
+    };
+  }
+  return ReportUpload(server::upload::UploadBundle(a.bundle, o),
+                      o.wait_for_ingest);
+}
+
+// `upload`'s options: the link, its retries and timeouts, TLS.
+void AddUploadOptions(CLI::App* c, UploadArgs& a) {
+  server::upload::UploadClientOptions& o = a.options;
+  c->add_option("bundle", a.bundle, "The bundle (.tar or .tar.zst)")
       ->required();
   c->add_option(
        "--server", o.server_url, "http(s)://HOST:PORT of rfsurvey serve")
@@ -380,13 +390,24 @@ void RegisterUpload(CommandRegistry& registry) {
       ->check(CLI::Range(0.0, 1e7))
       ->capture_default_str();
   c->add_flag("--no-wait",
-              a->no_wait,
+              a.no_wait,
               "Return once uploaded; do not wait for the ingest");
   c->add_option(
       "--ca-cert", o.ca_cert_file, "CA bundle (PEM) to trust for https");
   c->add_flag(
-      "--insecure", a->insecure, "Do not verify the server's TLS certificate");
-  c->add_flag("-q,--quiet", a->quiet, "No progress lines");
+      "--insecure", a.insecure, "Do not verify the server's TLS certificate");
+  c->add_flag("-q,--quiet", a.quiet, "No progress lines");
+}
+
+void RegisterUpload(CommandRegistry& registry) {
+  auto a = std::make_shared<UploadArgs>();
+  CLI::App* c = registry.Add(
+      nullptr,
+      "upload",
+      "Upload a survey bundle to rfsurvey serve (resumable: survives dropped "
+      "links and server restarts) and wait until it is ingested",
+      [a]() -> int { return RunUpload(*a); });
+  AddUploadOptions(c, *a);
 }
 
 }  // namespace
