@@ -199,6 +199,168 @@ double OverlapOf(const MotionEstimate& e) {
          std::max(1, e.reference_features);
 }
 
+StatusOr<std::vector<FeatureExtractor>> CreateExtractors(
+    const FeatureOptions& options, int count) {
+  std::vector<FeatureExtractor> extractors;
+  for (int w = 0; w < count; ++w) {
+    RFS_ASSIGN_OR_RETURN(FeatureExtractor e, FeatureExtractor::Create(options));
+    extractors.push_back(std::move(e));
+  }
+  return extractors;
+}
+
+// The frames tracking matches against: the keyframe, and the previous frame
+// a failed match is retried against.
+struct References {
+  std::shared_ptr<OdometryFrame> keyframe, previous;
+  size_t keyframe_index = 0, previous_index = 0;
+  Rigid3d map_T_keyframe, map_T_previous;
+
+  // Makes `frame` the previous frame. Only the newest frame keeps its
+  // images: its normals may still be needed (as the next keyframe, or for a
+  // retry against it); every older keyframe has been a reference already.
+  void Advance(const std::shared_ptr<OdometryFrame>& frame,
+               size_t index,
+               const Rigid3d& map_T_camera) {
+    if (keyframe && keyframe != frame) keyframe->ReleaseImages();
+    if (previous && previous != frame) previous->ReleaseImages();
+    previous = frame;
+    previous_index = index;
+    map_T_previous = map_T_camera;
+  }
+};
+
+// Every frame's stage times, for the result's statistics.
+struct StageSamples {
+  std::vector<double> load_ms, register_ms, features_ms, cloud_ms, motion_ms;
+
+  void Add(const RgbdTrackingStep& step) {
+    load_ms.push_back(step.load_ms);
+    register_ms.push_back(step.register_ms);
+    features_ms.push_back(step.features_ms);
+    cloud_ms.push_back(step.cloud_ms);
+    motion_ms.push_back(step.motion_ms);
+  }
+
+  void StoreTimes(RgbdTrackingResult& result) {
+    result.load = TimesOf(std::move(load_ms));
+    result.registration = TimesOf(std::move(register_ms));
+    result.features = TimesOf(std::move(features_ms));
+    result.icp_cloud = TimesOf(std::move(cloud_ms));
+    result.motion = TimesOf(std::move(motion_ms));
+  }
+};
+
+RgbdTrackingStep StepOf(size_t index, const Prepared& p) {
+  RgbdTrackingStep step;
+  step.index = index;
+  step.t = p.frame->t();
+  step.load_ms = p.load_ms;
+  step.register_ms = p.register_ms;
+  step.features_ms = p.features_ms;
+  step.cloud_ms = p.cloud_ms;
+  return step;
+}
+
+// After the keyframe match failed: matches the frame against the previous
+// one when that is another frame; returns whether that placed the frame.
+StatusOr<bool> RetryPrevious(const OdometryFrame& frame,
+                             size_t index,
+                             const References& refs,
+                             const std::optional<Rigid3d>& increment,
+                             const RgbdTrackingOptions& options,
+                             RgbdTrackingStep& step) {
+  if (!options.retry_previous_frame ||
+      refs.previous_index == refs.keyframe_index) {
+    return false;
+  }
+  RFS_ASSIGN_OR_RETURN(
+      MotionEstimate retry,
+      EstimateMotion(*refs.previous,
+                     frame,
+                     options.motion,
+                     increment.value_or(Rigid3d::Identity()),
+                     StepSeed(options.seed, refs.previous_index, index)));
+  const bool recovered = retry.ok();
+  if (recovered) {
+    step.map_T_camera = refs.map_T_previous * retry.reference_T_current;
+    step.source = PoseSource::kPreviousFrame;
+    step.reference_index = refs.previous_index;
+  }
+  step.retry = std::move(retry);
+  return recovered;
+}
+
+// Places a frame vision could not: the fallback's increment from the
+// previous frame, or the previous frame's pose without one.
+void FallBack(const std::optional<Rigid3d>& increment,
+              const References& refs,
+              RgbdTrackingStep& step,
+              RgbdTrackingResult& result) {
+  ++result.failed_steps;
+  ++result.failures_by_reason[static_cast<size_t>(step.failure)];
+  if (increment) {
+    step.map_T_camera = refs.map_T_previous * *increment;
+    step.source = PoseSource::kFallback;
+    ++result.fallback_steps;
+  } else {
+    step.map_T_camera = refs.map_T_previous;
+    step.source = PoseSource::kUnestimated;
+    ++result.unestimated_steps;
+  }
+}
+
+// Places a frame after the first against the keyframe, else the previous
+// frame, else the fallback; returns whether it becomes the next keyframe.
+StatusOr<bool> TrackFrame(const OdometryFrame& frame,
+                          size_t index,
+                          const References& refs,
+                          const MotionFallback& fallback,
+                          const RgbdTrackingOptions& options,
+                          RgbdTrackingStep& step,
+                          RgbdTrackingResult& result) {
+  step.reference_index = refs.keyframe_index;
+  const std::optional<Rigid3d> increment =
+      fallback ? fallback(index - 1, index) : std::nullopt;
+  const Rigid3d keyframe_T_previous =
+      refs.map_T_keyframe.inverse() * refs.map_T_previous;
+  const Rigid3d prior =
+      keyframe_T_previous * increment.value_or(Rigid3d::Identity());
+  RFS_ASSIGN_OR_RETURN(
+      MotionEstimate estimate,
+      EstimateMotion(*refs.keyframe,
+                     frame,
+                     options.motion,
+                     prior,
+                     StepSeed(options.seed, refs.keyframe_index, index)));
+  if (estimate.ok()) {
+    step.map_T_camera = refs.map_T_keyframe * estimate.reference_T_current;
+    step.source = PoseSource::kKeyframe;
+    const Rigid3d& m = estimate.reference_T_current;
+    const bool new_keyframe =
+        m.translation().norm() > options.keyframes.max_translation_m ||
+        m.angle_rad() > options.keyframes.max_rotation_rad ||
+        OverlapOf(estimate) < options.keyframes.min_overlap;
+    step.estimate = std::move(estimate);
+    return new_keyframe;
+  }
+  step.failure = estimate.failure;
+  step.estimate = std::move(estimate);
+  RFS_ASSIGN_OR_RETURN(
+      const bool recovered,
+      RetryPrevious(frame, index, refs, increment, options, step));
+  if (recovered) {
+    ++result.retried_steps;
+  } else {
+    FallBack(increment, refs, step, result);
+  }
+  // Tracking resumes from this frame when it can serve as a reference; a
+  // frame without depth or features (a blank wall) cannot, and the next frame
+  // is matched against the old keyframe again (re-anchoring there when the
+  // view comes back).
+  return recovered || UsableAsReference(frame, options);
+}
+
 }  // namespace
 
 std::string_view PoseSourceName(PoseSource source) {
@@ -300,12 +462,9 @@ StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
       RgbdRegistrar registrar,
       RgbdRegistrar::Create(calibration, options.registration));
   const int workers = options.threads > 1 ? options.threads : 0;
-  std::vector<FeatureExtractor> extractors;
-  for (int w = 0; w < std::max(workers, 1); ++w) {
-    RFS_ASSIGN_OR_RETURN(FeatureExtractor e,
-                         FeatureExtractor::Create(options.features));
-    extractors.push_back(std::move(e));
-  }
+  RFS_ASSIGN_OR_RETURN(
+      std::vector<FeatureExtractor> extractors,
+      CreateExtractors(options.features, std::max(workers, 1)));
   const size_t lookahead = options.lookahead_frames > 0
                                ? static_cast<size_t>(options.lookahead_frames)
                                : static_cast<size_t>(2 * std::max(workers, 1));
@@ -320,11 +479,8 @@ StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
   result.threads = options.threads;
   result.steps.reserve(frame_count);
   result.trajectory.reserve(frame_count);
-  std::vector<double> load_ms, register_ms, features_ms, cloud_ms, motion_ms;
-
-  std::shared_ptr<OdometryFrame> keyframe, previous;
-  size_t keyframe_index = 0, previous_index = 0;
-  Rigid3d map_T_keyframe, map_T_previous;
+  StageSamples samples;
+  References refs;
   {
     Pipeline pipeline(frame_count,
                       workers,
@@ -342,82 +498,14 @@ StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
       if (!p.status.ok())
         return p.status.WithContext("frame " + std::to_string(i));
       const auto motion_start = Clock::now();
-      RgbdTrackingStep step;
-      step.index = i;
-      step.t = p.frame->t();
-      step.load_ms = p.load_ms;
-      step.register_ms = p.register_ms;
-      step.features_ms = p.features_ms;
-      step.cloud_ms = p.cloud_ms;
-      bool new_keyframe = false;
+      RgbdTrackingStep step = StepOf(i, p);
+      bool new_keyframe = true;
       if (i == 0) {
         step.source = PoseSource::kFirstFrame;
-        new_keyframe = true;
       } else {
-        step.reference_index = keyframe_index;
-        const std::optional<Rigid3d> increment =
-            fallback ? fallback(i - 1, i) : std::nullopt;
-        const Rigid3d keyframe_T_previous =
-            map_T_keyframe.inverse() * map_T_previous;
-        const Rigid3d prior =
-            keyframe_T_previous * increment.value_or(Rigid3d::Identity());
         RFS_ASSIGN_OR_RETURN(
-            MotionEstimate estimate,
-            EstimateMotion(*keyframe,
-                           *p.frame,
-                           options.motion,
-                           prior,
-                           StepSeed(options.seed, keyframe_index, i)));
-        if (estimate.ok()) {
-          step.map_T_camera = map_T_keyframe * estimate.reference_T_current;
-          step.source = PoseSource::kKeyframe;
-          const Rigid3d& m = estimate.reference_T_current;
-          new_keyframe =
-              m.translation().norm() > options.keyframes.max_translation_m ||
-              m.angle_rad() > options.keyframes.max_rotation_rad ||
-              OverlapOf(estimate) < options.keyframes.min_overlap;
-          step.estimate = std::move(estimate);
-        } else {
-          step.failure = estimate.failure;
-          step.estimate = std::move(estimate);
-          bool recovered = false;
-          if (options.retry_previous_frame &&
-              previous_index != keyframe_index) {
-            RFS_ASSIGN_OR_RETURN(
-                MotionEstimate retry,
-                EstimateMotion(*previous,
-                               *p.frame,
-                               options.motion,
-                               increment.value_or(Rigid3d::Identity()),
-                               StepSeed(options.seed, previous_index, i)));
-            if (retry.ok()) {
-              step.map_T_camera = map_T_previous * retry.reference_T_current;
-              step.source = PoseSource::kPreviousFrame;
-              step.reference_index = previous_index;
-              recovered = true;
-              ++result.retried_steps;
-            }
-            step.retry = std::move(retry);
-          }
-          if (!recovered) {
-            ++result.failed_steps;
-            ++result.failures_by_reason[static_cast<size_t>(step.failure)];
-            if (increment) {
-              step.map_T_camera = map_T_previous * *increment;
-              step.source = PoseSource::kFallback;
-              ++result.fallback_steps;
-            } else {
-              step.map_T_camera = map_T_previous;
-              step.source = PoseSource::kUnestimated;
-              ++result.unestimated_steps;
-            }
-          }
-          // Tracking resumes from this frame when it can serve as a
-          // reference; a frame without depth or features (a blank wall)
-          // cannot, and the next frame is matched against the old keyframe
-          // again (re-anchoring there when the view comes back).
-          new_keyframe = recovered || UsableAsReference(*p.frame, options);
-        }
+            new_keyframe,
+            TrackFrame(*p.frame, i, refs, fallback, options, step, result));
       }
       if (new_keyframe) {
         step.keyframe = true;
@@ -427,24 +515,13 @@ StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
               cloud->AddFrame(p.frame->frame(), step.map_T_camera)
                   .WithContext("frame " + std::to_string(i)));
         }
-        keyframe = p.frame;
-        keyframe_index = i;
-        map_T_keyframe = step.map_T_camera;
+        refs.keyframe = p.frame;
+        refs.keyframe_index = i;
+        refs.map_T_keyframe = step.map_T_camera;
       }
-      // Only the newest frame keeps its images: its normals may still be
-      // needed (as the next keyframe, or for a retry against it); every
-      // older keyframe has been a reference already.
-      if (keyframe && keyframe != p.frame) keyframe->ReleaseImages();
-      if (previous && previous != p.frame) previous->ReleaseImages();
-      previous = p.frame;
-      previous_index = i;
-      map_T_previous = step.map_T_camera;
+      refs.Advance(p.frame, i, step.map_T_camera);
       step.motion_ms = MsSince(motion_start);
-      load_ms.push_back(step.load_ms);
-      register_ms.push_back(step.register_ms);
-      features_ms.push_back(step.features_ms);
-      cloud_ms.push_back(step.cloud_ms);
-      motion_ms.push_back(step.motion_ms);
+      samples.Add(step);
       result.trajectory.push_back({step.t, step.map_T_camera});
       result.steps.push_back(std::move(step));
       hooks.Report(
@@ -457,11 +534,7 @@ StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
     result.cloud_voxel_size_m = cloud->voxel_size_m();
     result.cloud_memory_bytes = cloud->memory_bytes();
   }
-  result.load = TimesOf(std::move(load_ms));
-  result.registration = TimesOf(std::move(register_ms));
-  result.features = TimesOf(std::move(features_ms));
-  result.icp_cloud = TimesOf(std::move(cloud_ms));
-  result.motion = TimesOf(std::move(motion_ms));
+  samples.StoreTimes(result);
   result.wall_ms_per_frame = MsSince(start) / static_cast<double>(frame_count);
   return result;
 }
