@@ -102,6 +102,198 @@ void Finish(OnlineTrajectory& out) {
   }
 }
 
+// The odometry+bearing stage between frames: its heading sources, and what
+// it keeps of the previous stepped frame: its dead-reckoning pose, its
+// encoded RGB (decoded only if the next step needs visual rotation) and
+// whether the visual estimator's last frame is it (then it streams on).
+struct OdometryBearingState {
+  const OnlineSurvey& survey;
+  const OnlineStageOptions& options;
+  OnlineSummary& summary;
+  HorizonScanner scanner;
+  VisualRotationEstimator visual;
+  TinySlam tinyslam;
+  Rigid2d pose;
+  std::optional<Rigid2d> previous_odom;
+  std::vector<uint8_t> previous_rgb;
+  size_t previous_index = 0;
+  std::optional<size_t> visual_last_index;
+};
+
+StatusOr<OdometryBearingState> CreateOdometryBearing(
+    const OnlineSurvey& survey,
+    const OnlineStageOptions& options,
+    OnlineSummary& summary) {
+  const OnlineSensors& sensors = survey.sensors;
+  RFS_ASSIGN_OR_RETURN(
+      HorizonScanner scanner,
+      HorizonScanner::Create(
+          sensors.depth_camera, sensors.base_T_depth(), options.horizon));
+  RFS_ASSIGN_OR_RETURN(
+      VisualRotationEstimator visual,
+      VisualRotationEstimator::Create(sensors.rgb_camera, options.visual));
+  // Horizon scans are in the base frame already: the "laser" is the base.
+  RFS_ASSIGN_OR_RETURN(
+      TinySlam tinyslam,
+      TinySlam::Create(
+          options.tinyslam, Rigid2d::Identity(), options.initial_map_T_base));
+  return OdometryBearingState{.survey = survey,
+                              .options = options,
+                              .summary = summary,
+                              .scanner = std::move(scanner),
+                              .visual = std::move(visual),
+                              .tinyslam = std::move(tinyslam),
+                              .pose = options.initial_map_T_base};
+}
+
+std::string PreviousRgbContext(const OdometryBearingState& state) {
+  return FrameContext(state.previous_index,
+                      state.survey.frames[state.previous_index].t) +
+         ": rgb";
+}
+
+// Near obstacles: tinySLAM's heading, searched around the odometry's
+// prediction. tinySLAM keeps its whole pose for its own map; the output
+// takes only the heading (its translation is the encoder's). Returns
+// tinySLAM's pose.
+StatusOr<Rigid2d> TinySlamBearing(OdometryBearingState& state,
+                                  const Scan2d& scan,
+                                  const Rigid2d& increment,
+                                  const std::string& context,
+                                  OnlineStep& step) {
+  const TinySlam& tinyslam = state.tinyslam;
+  const auto tinyslam_start = Clock::now();
+  StatusOr<TinySlamStep> match =
+      tinyslam.Match(scan, tinyslam.map_T_base() * increment);
+  if (!match.ok()) return match.status().WithContext(context);
+  state.summary.tinyslam_ms += MsSince(tinyslam_start);
+  step.source = BearingSource::kTinySlam;
+  step.bearing_change_rad =
+      NormalizeAngle(match->map_T_base.theta() - tinyslam.map_T_base().theta());
+  step.tinyslam_points = match->obstacle_points;
+  step.tinyslam_start_distance = match->search.start_distance;
+  step.tinyslam_distance = match->search.distance;
+  return match->map_T_base;
+}
+
+// Open space: the yaw between the previous RGB image and this one.
+Status VisualBearing(OdometryBearingState& state,
+                     size_t index,
+                     const std::vector<uint8_t>& rgb,
+                     const std::string& context,
+                     OnlineStep& step) {
+  OnlineSummary& summary = state.summary;
+  const auto decode_rgb_start = Clock::now();
+  const bool streaming = state.visual_last_index &&
+                         *state.visual_last_index == state.previous_index;
+  std::optional<RgbImage> previous_image;
+  if (!streaming) {
+    StatusOr<RgbImage> decoded = DecodeRgb(state.previous_rgb);
+    if (!decoded.ok()) {
+      return decoded.status().WithContext(PreviousRgbContext(state));
+    }
+    previous_image = std::move(*decoded);
+  }
+  StatusOr<RgbImage> image = DecodeRgb(rgb);
+  if (!image.ok()) return image.status().WithContext(context + ": rgb");
+  summary.decode_ms += MsSince(decode_rgb_start);
+  const auto visual_start = Clock::now();
+  if (previous_image) {
+    state.visual.Reset();
+    StatusOr<VisualRotationResult> first =
+        state.visual.AddFrame(*previous_image);
+    if (!first.ok()) {
+      return first.status().WithContext(PreviousRgbContext(state));
+    }
+  }
+  StatusOr<VisualRotationResult> yaw = state.visual.AddFrame(*image);
+  if (!yaw.ok()) return yaw.status().WithContext(context + ": rgb");
+  state.visual_last_index = index;
+  summary.visual_ms += MsSince(visual_start);
+  step.visual_yaw_rad = yaw->yaw_rad;
+  step.visual_confidence = yaw->confidence;
+  if (yaw->yaw_rad) {
+    step.source = BearingSource::kVisual;
+    step.bearing_change_rad = *yaw->yaw_rad;
+  } else {
+    ++summary.visual_refusals;
+  }
+  return Status::Ok();
+}
+
+// The frame's horizon scan, from its decoded depth image.
+StatusOr<HorizonScan> ScanFrame(OdometryBearingState& state,
+                                const EncodedRgbdFrame& frame,
+                                Time t,
+                                const std::string& context) {
+  const auto decode_start = Clock::now();
+  StatusOr<DepthImage> depth =
+      DecodeDepth(frame.depth, state.survey.sensors.depth_scale_m_per_unit);
+  if (!depth.ok()) return depth.status().WithContext(context + ": depth");
+  state.summary.decode_ms += MsSince(decode_start);
+  const auto scan_start = Clock::now();
+  StatusOr<HorizonScan> horizon = state.scanner.Convert(*depth, t);
+  if (!horizon.ok()) return horizon.status().WithContext(context + ": depth");
+  state.summary.scan_ms += MsSince(scan_start);
+  return horizon;
+}
+
+// Steps frame `index` at its dead-reckoning pose `odom`: the encoder's
+// travel, and the heading from tinySLAM near obstacles, else from visual
+// rotation, else from the encoder.
+StatusOr<OnlineStep> StepOdometryBearing(OdometryBearingState& state,
+                                         size_t index,
+                                         const Rigid2d& odom,
+                                         EncodedRgbdFrame& frame,
+                                         const std::string& context) {
+  const OnlineStageOptions& options = state.options;
+  const Time t = state.survey.frames[index].t;
+  RFS_ASSIGN_OR_RETURN(const HorizonScan horizon,
+                       ScanFrame(state, frame, t, context));
+  const Scan2d& scan = horizon.scan;
+  int near_beams = 0;
+  for (const float r : scan.ranges_m) {
+    if (r > 0 && r < options.open_space_range_m) ++near_beams;
+  }
+  OnlineStep step;
+  step.t = t;
+  step.near_beams = near_beams;
+  Rigid2d tinyslam_pose = state.tinyslam.map_T_base();
+  if (state.previous_odom) {
+    const Rigid2d increment = state.previous_odom->inverse() * odom;
+    step.travel_m = SignedTravel(increment);
+    step.odometry_change_rad = increment.theta();
+    step.bearing_change_rad = increment.theta();
+    step.source = BearingSource::kOdometry;
+    if (near_beams >= options.min_near_beams) {
+      RFS_ASSIGN_OR_RETURN(
+          tinyslam_pose,
+          TinySlamBearing(state, scan, increment, context, step));
+    } else {
+      RFS_RETURN_IF_ERROR(
+          VisualBearing(state, index, frame.rgb, context, step));
+    }
+    state.pose = state.pose * ArcMotion(step.travel_m, step.bearing_change_rad);
+    if (step.source != BearingSource::kTinySlam) {
+      // tinySLAM follows the step the other source steered, so its heading
+      // stays the output's.
+      tinyslam_pose = state.tinyslam.map_T_base() *
+                      ArcMotion(step.travel_m, step.bearing_change_rad);
+    }
+  }
+  step.map_T_base = state.pose;
+  // Every scan goes into tinySLAM's map, whichever source steered, so that
+  // the map is there when the robot comes back near obstacles.
+  const auto integrate_start = Clock::now();
+  RFS_RETURN_IF_ERROR(
+      state.tinyslam.Integrate(scan, tinyslam_pose).WithContext(context));
+  state.summary.tinyslam_ms += MsSince(integrate_start);
+  state.previous_odom = odom;
+  state.previous_rgb = std::move(frame.rgb);
+  state.previous_index = index;
+  return step;
+}
+
 }  // namespace
 
 std::string_view BearingSourceName(BearingSource source) {
@@ -282,44 +474,23 @@ StatusOr<OnlineTrajectory> RunOdometryBearing(const OnlineSurvey& survey,
     return InvalidArgumentError("odometry+bearing needs a frame loader");
   }
   RFS_RETURN_IF_ERROR(CheckFrameOrder(survey.frames));
+  OnlineTrajectory out = NewTrajectory("odometry+bearing");
   const auto setup_start = Clock::now();
   RFS_ASSIGN_OR_RETURN(
       CommandOdometryResult dead_reckoning,
       DeadReckonCommands(survey.encoder, survey.commands, options.odometry));
-  const OnlineSensors& sensors = survey.sensors;
-  RFS_ASSIGN_OR_RETURN(
-      HorizonScanner scanner,
-      HorizonScanner::Create(
-          sensors.depth_camera, sensors.base_T_depth(), options.horizon));
-  RFS_ASSIGN_OR_RETURN(
-      VisualRotationEstimator visual,
-      VisualRotationEstimator::Create(sensors.rgb_camera, options.visual));
-  // Horizon scans are in the base frame already: the "laser" is the base.
-  RFS_ASSIGN_OR_RETURN(
-      TinySlam tinyslam,
-      TinySlam::Create(
-          options.tinyslam, Rigid2d::Identity(), options.initial_map_T_base));
+  RFS_ASSIGN_OR_RETURN(OdometryBearingState state,
+                       CreateOdometryBearing(survey, options, out.summary));
   const double setup_ms = MsSince(setup_start);
 
-  OnlineTrajectory out = NewTrajectory("odometry+bearing");
-  OnlineSummary& summary = out.summary;
   Progress progress(hooks, survey.frames.size(), "odometry+bearing");
-  // The previous stepped frame: its dead-reckoning pose, its encoded RGB
-  // (decoded only if the next step needs visual rotation) and whether the
-  // visual estimator's last frame is it (then it streams on).
-  std::optional<Rigid2d> previous_odom;
-  std::vector<uint8_t> previous_rgb;
-  size_t previous_index = 0;
-  std::optional<size_t> visual_last_index;
-  Rigid2d pose = options.initial_map_T_base;
-
   for (size_t i = 0; i < survey.frames.size(); ++i) {
     RFS_RETURN_IF_ERROR(progress.CheckCancelled());
     const RgbdFrameRef& ref = survey.frames[i];
     const std::optional<Rigid2d> odom =
         InterpolatePose(dead_reckoning.poses, ref.t);
     if (!odom) {
-      ++summary.skipped_frames;
+      ++out.summary.skipped_frames;
       progress.Report(i + 1);
       continue;
     }
@@ -327,111 +498,9 @@ StatusOr<OnlineTrajectory> RunOdometryBearing(const OnlineSurvey& survey,
     const std::string context = FrameContext(i, ref.t);
     StatusOr<EncodedRgbdFrame> loaded = load_frame(i, ref);
     if (!loaded.ok()) return loaded.status().WithContext(context);
-    EncodedRgbdFrame& frame = *loaded;
-
-    const auto decode_start = Clock::now();
-    StatusOr<DepthImage> depth =
-        DecodeDepth(frame.depth, sensors.depth_scale_m_per_unit);
-    if (!depth.ok()) return depth.status().WithContext(context + ": depth");
-    summary.decode_ms += MsSince(decode_start);
-
-    const auto scan_start = Clock::now();
-    StatusOr<HorizonScan> horizon = scanner.Convert(*depth, ref.t);
-    if (!horizon.ok()) return horizon.status().WithContext(context + ": depth");
-    const Scan2d& scan = horizon->scan;
-    int near_beams = 0;
-    for (const float r : scan.ranges_m) {
-      if (r > 0 && r < options.open_space_range_m) ++near_beams;
-    }
-    summary.scan_ms += MsSince(scan_start);
-
-    OnlineStep step;
-    step.t = ref.t;
-    step.near_beams = near_beams;
-    Rigid2d tinyslam_pose = tinyslam.map_T_base();
-    if (previous_odom) {
-      const Rigid2d increment = previous_odom->inverse() * *odom;
-      step.travel_m = SignedTravel(increment);
-      step.odometry_change_rad = increment.theta();
-      step.bearing_change_rad = increment.theta();
-      step.source = BearingSource::kOdometry;
-      if (near_beams >= options.min_near_beams) {
-        // Near obstacles: tinySLAM's heading, searched around the odometry's
-        // prediction. tinySLAM keeps its whole pose for its own map; the
-        // output takes only the heading (its translation is the encoder's).
-        const auto tinyslam_start = Clock::now();
-        StatusOr<TinySlamStep> match =
-            tinyslam.Match(scan, tinyslam.map_T_base() * increment);
-        if (!match.ok()) return match.status().WithContext(context);
-        summary.tinyslam_ms += MsSince(tinyslam_start);
-        step.source = BearingSource::kTinySlam;
-        tinyslam_pose = match->map_T_base;
-        step.bearing_change_rad = NormalizeAngle(match->map_T_base.theta() -
-                                                 tinyslam.map_T_base().theta());
-        step.tinyslam_points = match->obstacle_points;
-        step.tinyslam_start_distance = match->search.start_distance;
-        step.tinyslam_distance = match->search.distance;
-      } else {
-        // Open space: the yaw between the previous RGB image and this one.
-        const auto decode_rgb_start = Clock::now();
-        const bool streaming =
-            visual_last_index && *visual_last_index == previous_index;
-        std::optional<RgbImage> previous_image;
-        if (!streaming) {
-          StatusOr<RgbImage> decoded = DecodeRgb(previous_rgb);
-          if (!decoded.ok()) {
-            return decoded.status().WithContext(
-                FrameContext(previous_index, survey.frames[previous_index].t) +
-                ": rgb");
-          }
-          previous_image = std::move(*decoded);
-        }
-        StatusOr<RgbImage> image = DecodeRgb(frame.rgb);
-        if (!image.ok()) return image.status().WithContext(context + ": rgb");
-        summary.decode_ms += MsSince(decode_rgb_start);
-        const auto visual_start = Clock::now();
-        if (previous_image) {
-          visual.Reset();
-          StatusOr<VisualRotationResult> first =
-              visual.AddFrame(*previous_image);
-          if (!first.ok()) {
-            return first.status().WithContext(
-                FrameContext(previous_index, survey.frames[previous_index].t) +
-                ": rgb");
-          }
-        }
-        StatusOr<VisualRotationResult> yaw = visual.AddFrame(*image);
-        if (!yaw.ok()) return yaw.status().WithContext(context + ": rgb");
-        visual_last_index = i;
-        summary.visual_ms += MsSince(visual_start);
-        step.visual_yaw_rad = yaw->yaw_rad;
-        step.visual_confidence = yaw->confidence;
-        if (yaw->yaw_rad) {
-          step.source = BearingSource::kVisual;
-          step.bearing_change_rad = *yaw->yaw_rad;
-        } else {
-          ++summary.visual_refusals;
-        }
-      }
-      pose = pose * ArcMotion(step.travel_m, step.bearing_change_rad);
-      if (step.source != BearingSource::kTinySlam) {
-        // tinySLAM follows the step the other source steered, so its heading
-        // stays the output's.
-        tinyslam_pose = tinyslam.map_T_base() *
-                        ArcMotion(step.travel_m, step.bearing_change_rad);
-      }
-    }
-    step.map_T_base = pose;
-    // Every scan goes into tinySLAM's map, whichever source steered, so that
-    // the map is there when the robot comes back near obstacles.
-    const auto integrate_start = Clock::now();
-    RFS_RETURN_IF_ERROR(
-        tinyslam.Integrate(scan, tinyslam_pose).WithContext(context));
-    summary.tinyslam_ms += MsSince(integrate_start);
-
-    previous_odom = odom;
-    previous_rgb = std::move(frame.rgb);
-    previous_index = i;
+    RFS_ASSIGN_OR_RETURN(
+        OnlineStep step,
+        StepOdometryBearing(state, i, *odom, *loaded, context));
     step.elapsed_ms = MsSince(step_start);
     out.steps.push_back(std::move(step));
     progress.Report(i + 1);
@@ -440,7 +509,7 @@ StatusOr<OnlineTrajectory> RunOdometryBearing(const OnlineSurvey& survey,
     return InvalidArgumentError("no frame lies inside the encoder's time span");
   }
   out.steps.front().elapsed_ms += setup_ms;
-  out.map = tinyslam.map();
+  out.map = state.tinyslam.map();
   Finish(out);
   return out;
 }
