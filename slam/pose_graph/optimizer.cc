@@ -1,6 +1,7 @@
 #include "slam/pose_graph/optimizer.h"
 
 #include <Eigen/Eigenvalues>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -100,6 +101,177 @@ PriorDiagnostics DiagnosePriors(const PoseGraph2d& graph,
     d.weight.push_back(rho[1]);
   }
   return d;
+}
+
+// Solves from the graph's poses with TORO's tree SGD, in place.
+Status SolveWithSgd(const internal::GraphIndex& g,
+                    const PoseGraphOptions& options,
+                    PoseGraph2d& graph,
+                    PoseGraphSummary& summary) {
+  const auto solve_start = std::chrono::steady_clock::now();
+  auto sgd = internal::RunTreeSgd(
+      graph, g, options.sgd_iterations, [&](double fraction) {
+        if (options.progress) options.progress(fraction, "sgd");
+      });
+  if (!sgd.ok()) return sgd.status();
+  for (size_t i = 0; i < graph.nodes.size(); ++i) {
+    graph.nodes[i].world_T_node = sgd->poses[i];
+  }
+  summary.solve_s = SecondsSince(solve_start);
+  summary.iterations = sgd->sweeps;
+  summary.initial_cost = summary.initialized_cost;
+  RFS_ASSIGN_OR_RETURN(summary.final_cost,
+                       EvaluatePoseGraphCost(graph, options.objective));
+  summary.final_cost_unrobust = summary.final_cost;
+  summary.termination = "SWEEPS";
+  summary.message =
+      std::to_string(sgd->sweeps) + " sweeps, total tree path length " +
+      std::to_string(static_cast<int64_t>(sgd->total_path_length));
+  summary.usable = std::isfinite(summary.final_cost);
+  if (!summary.usable) {
+    return InternalError("SGD ended with a non-finite cost");
+  }
+  return Status::Ok();
+}
+
+using NodeParameters = std::vector<std::array<double, 3>>;  // x, y, theta.
+
+void AddEdgeResiduals(const PoseGraph2d& graph,
+                      const internal::GraphIndex& g,
+                      const PoseGraphOptions& options,
+                      NodeParameters& x,
+                      ceres::Problem& problem) {
+  const bool sesync = options.objective == PoseGraphObjective::kSeSync;
+  const bool g2o = options.objective == PoseGraphObjective::kG2oEdgeSe2;
+  for (size_t k = 0; k < graph.edges.size(); ++k) {
+    const PoseGraphEdge& e = graph.edges[k];
+    ceres::CostFunction* cost = nullptr;
+    if (sesync) {
+      cost = internal::SeSyncEdgeCost::Create(
+          e.from_T_to, Kappa(e.information), Tau(e.information));
+    } else if (g2o) {
+      cost = internal::Chi2EdgeCost::Create(
+          e.from_T_to, SqrtInformation(e.information), true);
+    } else {
+      cost = new internal::AnalyticChi2EdgeCost(e.from_T_to,
+                                                SqrtInformation(e.information));
+    }
+    ceres::LossFunction* loss =
+        options.robust_edges || e.robust
+            ? MakeLoss(options.robust_loss, options.robust_loss_scale).release()
+            : nullptr;
+    problem.AddResidualBlock(
+        cost, loss, x[g.edge_from[k]].data(), x[g.edge_to[k]].data());
+  }
+}
+
+void AddPriorResiduals(const PoseGraph2d& graph,
+                       const internal::GraphIndex& g,
+                       const PoseGraphOptions& options,
+                       NodeParameters& x,
+                       ceres::Problem& problem) {
+  const bool sesync = options.objective == PoseGraphObjective::kSeSync;
+  const bool g2o = options.objective == PoseGraphObjective::kG2oEdgeSe2;
+  for (size_t k = 0; k < graph.priors.size(); ++k) {
+    const PoseGraphPrior& p = graph.priors[k];
+    auto* functor =
+        new internal::InterpolatedPriorCost(p.a_T_observation,
+                                            p.b_T_observation,
+                                            p.fraction,
+                                            p.world_T_observation,
+                                            SqrtInformation(p.information),
+                                            sesync,
+                                            g2o,
+                                            Kappa(p.information),
+                                            Tau(p.information));
+    ceres::LossFunction* loss =
+        p.robust
+            ? MakeLoss(options.robust_loss, options.robust_loss_scale).release()
+            : nullptr;
+    if (g.prior_a[k] == g.prior_b[k]) {
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<internal::InterpolatedPriorCost,
+                                          4,
+                                          3>(functor),
+          loss,
+          x[g.prior_a[k]].data());
+    } else {
+      problem.AddResidualBlock(
+          new ceres::
+              AutoDiffCostFunction<internal::InterpolatedPriorCost, 4, 3, 3>(
+                  functor),
+          loss,
+          x[g.prior_a[k]].data(),
+          x[g.prior_b[k]].data());
+    }
+  }
+}
+
+ceres::Solver::Options SolverOptions(const PoseGraphOptions& options) {
+  ceres::Solver::Options solver_options;
+  solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  solver_options.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  solver_options.max_num_iterations = options.max_iterations;
+  solver_options.function_tolerance = options.function_tolerance;
+  solver_options.gradient_tolerance = options.gradient_tolerance;
+  solver_options.parameter_tolerance = options.parameter_tolerance;
+  solver_options.num_threads = options.num_threads;
+  solver_options.logging_type = ceres::SILENT;
+  solver_options.minimizer_progress_to_stdout = false;
+  return solver_options;
+}
+
+// Solves from the graph's poses with Ceres's Levenberg-Marquardt, in place.
+Status SolveWithCeres(const internal::GraphIndex& g,
+                      const PoseGraphOptions& options,
+                      PoseGraph2d& graph,
+                      PoseGraphSummary& summary) {
+  const auto solve_start = std::chrono::steady_clock::now();
+  NodeParameters x(graph.nodes.size());
+  for (size_t i = 0; i < graph.nodes.size(); ++i) {
+    const Rigid2d& p = graph.nodes[i].world_T_node;
+    x[i] = {p.x(), p.y(), p.theta()};
+  }
+  ceres::Problem::Options problem_options;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  std::unique_ptr<ceres::Manifold> manifold(internal::NewPoseManifold());
+  for (size_t i = 0; i < x.size(); ++i) {
+    problem.AddParameterBlock(x[i].data(), 3, manifold.get());
+  }
+  AddEdgeResiduals(graph, g, options, x, problem);
+  AddPriorResiduals(graph, g, options, x, problem);
+  for (size_t i = 0; i < x.size(); ++i) {
+    if (g.held[i]) problem.SetParameterBlockConstant(x[i].data());
+  }
+
+  ceres::Solver::Options solver_options = SolverOptions(options);
+  ProgressCallback callback(options.progress, options.max_iterations);
+  if (options.progress) solver_options.callbacks.push_back(&callback);
+  std::string why_not;
+  if (!solver_options.IsValid(&why_not)) {
+    return InternalError("Ceres refused the solver options: " + why_not);
+  }
+  ceres::Solver::Summary ceres_summary;
+  ceres::Solve(solver_options, &problem, &ceres_summary);
+  summary.solve_s = SecondsSince(solve_start);
+  summary.iterations =
+      ceres_summary.num_successful_steps + ceres_summary.num_unsuccessful_steps;
+  summary.initial_cost = ceres_summary.initial_cost;
+  summary.final_cost = ceres_summary.final_cost;
+  summary.termination = TerminationName(ceres_summary.termination_type);
+  summary.message = ceres_summary.message;
+  summary.usable = ceres_summary.IsSolutionUsable();
+  if (!summary.usable || !std::isfinite(summary.final_cost)) {
+    return InternalError("pose graph solve failed (" + summary.termination +
+                         "): " + ceres_summary.message);
+  }
+  for (size_t i = 0; i < x.size(); ++i) {
+    graph.nodes[i].world_T_node = Rigid2d(x[i][0], x[i][1], x[i][2]);
+  }
+  RFS_ASSIGN_OR_RETURN(summary.final_cost_unrobust,
+                       EvaluatePoseGraphCost(graph, options.objective));
+  return Status::Ok();
 }
 
 }  // namespace
@@ -220,139 +392,10 @@ StatusOr<PoseGraphResult> OptimizePoseGraph(const PoseGraph2d& input,
   RFS_ASSIGN_OR_RETURN(summary.initialized_cost,
                        EvaluatePoseGraphCost(graph, options.objective));
   const internal::GraphIndex g = internal::BuildGraphIndex(graph);
-
-  const auto solve_start = std::chrono::steady_clock::now();
   if (options.optimizer == PoseGraphOptimizer::kSgd) {
-    auto sgd = internal::RunTreeSgd(
-        graph, g, options.sgd_iterations, [&](double fraction) {
-          if (options.progress) options.progress(fraction, "sgd");
-        });
-    if (!sgd.ok()) return sgd.status();
-    for (size_t i = 0; i < graph.nodes.size(); ++i) {
-      graph.nodes[i].world_T_node = sgd->poses[i];
-    }
-    summary.solve_s = SecondsSince(solve_start);
-    summary.iterations = sgd->sweeps;
-    summary.initial_cost = summary.initialized_cost;
-    RFS_ASSIGN_OR_RETURN(summary.final_cost,
-                         EvaluatePoseGraphCost(graph, options.objective));
-    summary.final_cost_unrobust = summary.final_cost;
-    summary.termination = "SWEEPS";
-    summary.message =
-        std::to_string(sgd->sweeps) + " sweeps, total tree path length " +
-        std::to_string(static_cast<int64_t>(sgd->total_path_length));
-    summary.usable = std::isfinite(summary.final_cost);
-    if (!summary.usable) {
-      return InternalError("SGD ended with a non-finite cost");
-    }
+    RFS_RETURN_IF_ERROR(SolveWithSgd(g, options, graph, summary));
   } else {
-    const bool sesync = options.objective == PoseGraphObjective::kSeSync;
-    const bool g2o = options.objective == PoseGraphObjective::kG2oEdgeSe2;
-    std::vector<std::array<double, 3>> x(graph.nodes.size());
-    for (size_t i = 0; i < graph.nodes.size(); ++i) {
-      const Rigid2d& p = graph.nodes[i].world_T_node;
-      x[i] = {p.x(), p.y(), p.theta()};
-    }
-    ceres::Problem::Options problem_options;
-    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    ceres::Problem problem(problem_options);
-    std::unique_ptr<ceres::Manifold> manifold(internal::NewPoseManifold());
-    for (size_t i = 0; i < x.size(); ++i) {
-      problem.AddParameterBlock(x[i].data(), 3, manifold.get());
-    }
-    for (size_t k = 0; k < graph.edges.size(); ++k) {
-      const PoseGraphEdge& e = graph.edges[k];
-      ceres::CostFunction* cost = nullptr;
-      if (sesync) {
-        cost = internal::SeSyncEdgeCost::Create(
-            e.from_T_to, Kappa(e.information), Tau(e.information));
-      } else if (g2o) {
-        cost = internal::Chi2EdgeCost::Create(
-            e.from_T_to, SqrtInformation(e.information), true);
-      } else {
-        cost = new internal::AnalyticChi2EdgeCost(
-            e.from_T_to, SqrtInformation(e.information));
-      }
-      ceres::LossFunction* loss =
-          options.robust_edges || e.robust
-              ? MakeLoss(options.robust_loss, options.robust_loss_scale)
-                    .release()
-              : nullptr;
-      problem.AddResidualBlock(
-          cost, loss, x[g.edge_from[k]].data(), x[g.edge_to[k]].data());
-    }
-    for (size_t k = 0; k < graph.priors.size(); ++k) {
-      const PoseGraphPrior& p = graph.priors[k];
-      auto* functor =
-          new internal::InterpolatedPriorCost(p.a_T_observation,
-                                              p.b_T_observation,
-                                              p.fraction,
-                                              p.world_T_observation,
-                                              SqrtInformation(p.information),
-                                              sesync,
-                                              g2o,
-                                              Kappa(p.information),
-                                              Tau(p.information));
-      ceres::LossFunction* loss =
-          p.robust ? MakeLoss(options.robust_loss, options.robust_loss_scale)
-                         .release()
-                   : nullptr;
-      if (g.prior_a[k] == g.prior_b[k]) {
-        problem.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<internal::InterpolatedPriorCost,
-                                            4,
-                                            3>(functor),
-            loss,
-            x[g.prior_a[k]].data());
-      } else {
-        problem.AddResidualBlock(
-            new ceres::
-                AutoDiffCostFunction<internal::InterpolatedPriorCost, 4, 3, 3>(
-                    functor),
-            loss,
-            x[g.prior_a[k]].data(),
-            x[g.prior_b[k]].data());
-      }
-    }
-    for (size_t i = 0; i < x.size(); ++i) {
-      if (g.held[i]) problem.SetParameterBlockConstant(x[i].data());
-    }
-
-    ceres::Solver::Options solver_options;
-    solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-    solver_options.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-    solver_options.max_num_iterations = options.max_iterations;
-    solver_options.function_tolerance = options.function_tolerance;
-    solver_options.gradient_tolerance = options.gradient_tolerance;
-    solver_options.parameter_tolerance = options.parameter_tolerance;
-    solver_options.num_threads = options.num_threads;
-    solver_options.logging_type = ceres::SILENT;
-    solver_options.minimizer_progress_to_stdout = false;
-    ProgressCallback callback(options.progress, options.max_iterations);
-    if (options.progress) solver_options.callbacks.push_back(&callback);
-    std::string why_not;
-    if (!solver_options.IsValid(&why_not)) {
-      return InternalError("Ceres refused the solver options: " + why_not);
-    }
-    ceres::Solver::Summary ceres_summary;
-    ceres::Solve(solver_options, &problem, &ceres_summary);
-    summary.solve_s = SecondsSince(solve_start);
-    summary.iterations = ceres_summary.num_successful_steps +
-                         ceres_summary.num_unsuccessful_steps;
-    summary.initial_cost = ceres_summary.initial_cost;
-    summary.final_cost = ceres_summary.final_cost;
-    summary.termination = TerminationName(ceres_summary.termination_type);
-    summary.message = ceres_summary.message;
-    summary.usable = ceres_summary.IsSolutionUsable();
-    if (!summary.usable || !std::isfinite(summary.final_cost)) {
-      return InternalError("pose graph solve failed (" + summary.termination +
-                           "): " + ceres_summary.message);
-    }
-    for (size_t i = 0; i < x.size(); ++i) {
-      graph.nodes[i].world_T_node = Rigid2d(x[i][0], x[i][1], x[i][2]);
-    }
-    RFS_ASSIGN_OR_RETURN(summary.final_cost_unrobust,
-                         EvaluatePoseGraphCost(graph, options.objective));
+    RFS_RETURN_IF_ERROR(SolveWithCeres(g, options, graph, summary));
   }
   if (options.progress) options.progress(1.0, "done");
   PriorDiagnostics d = DiagnosePriors(graph, g, options);
