@@ -488,119 +488,142 @@ StatusOr<RpeResult> ComputeRpe(const Trajectory& estimate,
   return result;
 }
 
-StatusOr<std::vector<uint8_t>> PlotTrajectoriesPng(
-    const Trajectory& ground_truth,
-    const AteResult& ate,
-    const TrajectoryPlotOptions& options) {
-  if (ground_truth.empty()) {
-    return InvalidArgumentError("nothing to plot: empty ground truth");
+namespace {
+
+constexpr int kShift = 4;  // Sub-pixel drawing: coordinates times 16.
+
+// Metres to pixels: both trajectories fitted inside the margins, centred, at
+// one scale for x and y.
+struct PlotView {
+  int width_px = 0;
+  int height_px = 0;
+  double px_per_m = 1;
+  double cx = 0;  // The centre, m.
+  double cy = 0;
+
+  cv::Point2d ToPx(const Eigen::Vector3d& v) const {
+    return cv::Point2d(0.5 * width_px + (v.x() - cx) * px_per_m,
+                       0.5 * height_px - (v.y() - cy) * px_per_m);
   }
-  if (options.width_px < 100 || options.height_px < 100 ||
-      options.margin_px < 0 || 2 * options.margin_px >= options.width_px ||
-      2 * options.margin_px >= options.height_px) {
-    return InvalidArgumentError(
-        "plot size must be at least 100x100 px with "
-        "margins inside it");
+  // For cv drawing with kShift fractional bits.
+  cv::Point Fixed(const Eigen::Vector3d& v) const {
+    const cv::Point2d p = ToPx(v);
+    return cv::Point(static_cast<int>(std::lround(p.x * (1 << kShift))),
+                     static_cast<int>(std::lround(p.y * (1 << kShift))));
   }
+};
+
+PlotView FitView(const Trajectory& ground_truth,
+                 const Trajectory& estimate,
+                 const TrajectoryPlotOptions& options) {
   double min_x = ground_truth[0].frame_T_body.translation().x();
   double max_x = min_x;
   double min_y = ground_truth[0].frame_T_body.translation().y();
   double max_y = min_y;
-  auto extend = [&](const Trajectory& t) {
-    for (const StampedPose& p : t) {
+  for (const Trajectory* t : {&ground_truth, &estimate}) {
+    for (const StampedPose& p : *t) {
       const Eigen::Vector3d& v = p.frame_T_body.translation();
       min_x = std::min(min_x, v.x());
       max_x = std::max(max_x, v.x());
       min_y = std::min(min_y, v.y());
       max_y = std::max(max_y, v.y());
     }
-  };
-  extend(ground_truth);
-  extend(ate.aligned_estimate);
+  }
   const double span_x = std::max(max_x - min_x, 1e-3);
   const double span_y = std::max(max_y - min_y, 1e-3);
   const double usable_w = options.width_px - 2.0 * options.margin_px;
   const double usable_h = options.height_px - 2.0 * options.margin_px;
-  const double px_per_m = std::min(usable_w / span_x, usable_h / span_y);
-  const double cx = 0.5 * (min_x + max_x);
-  const double cy = 0.5 * (min_y + max_y);
-  auto to_px = [&](const Eigen::Vector3d& v) {
-    return cv::Point2d(0.5 * options.width_px + (v.x() - cx) * px_per_m,
-                       0.5 * options.height_px - (v.y() - cy) * px_per_m);
-  };
-  cv::Mat image(
-      options.height_px, options.width_px, CV_8UC3, cv::Scalar(255, 255, 255));
-  // A grid whose step gives at least 25 px between lines: 1, 2, 5, 10... m.
+  PlotView view;
+  view.width_px = options.width_px;
+  view.height_px = options.height_px;
+  view.px_per_m = std::min(usable_w / span_x, usable_h / span_y);
+  view.cx = 0.5 * (min_x + max_x);
+  view.cy = 0.5 * (min_y + max_y);
+  return view;
+}
+
+// A grid whose step gives at least 25 px between lines: 1, 2, 5, 10... m.
+// Returns the step.
+double DrawGrid(const PlotView& view, cv::Mat& image) {
   double step_m = 0.01;
   for (const double candidate :
        {0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0}) {
     step_m = candidate;
-    if (candidate * px_per_m >= 25) break;
+    if (candidate * view.px_per_m >= 25) break;
   }
   const cv::Scalar grid(225, 225, 225);
-  const double half_w_m = 0.5 * options.width_px / px_per_m;
-  const double half_h_m = 0.5 * options.height_px / px_per_m;
-  for (double x = std::floor((cx - half_w_m) / step_m) * step_m;
-       x <= cx + half_w_m;
+  const double half_w_m = 0.5 * view.width_px / view.px_per_m;
+  const double half_h_m = 0.5 * view.height_px / view.px_per_m;
+  for (double x = std::floor((view.cx - half_w_m) / step_m) * step_m;
+       x <= view.cx + half_w_m;
        x += step_m) {
-    const cv::Point2d p = to_px(Eigen::Vector3d(x, cy, 0));
+    const cv::Point2d p = view.ToPx(Eigen::Vector3d(x, view.cy, 0));
     cv::line(image,
              cv::Point(static_cast<int>(p.x), 0),
-             cv::Point(static_cast<int>(p.x), options.height_px - 1),
+             cv::Point(static_cast<int>(p.x), view.height_px - 1),
              grid);
   }
-  for (double y = std::floor((cy - half_h_m) / step_m) * step_m;
-       y <= cy + half_h_m;
+  for (double y = std::floor((view.cy - half_h_m) / step_m) * step_m;
+       y <= view.cy + half_h_m;
        y += step_m) {
-    const cv::Point2d p = to_px(Eigen::Vector3d(cx, y, 0));
+    const cv::Point2d p = view.ToPx(Eigen::Vector3d(view.cx, y, 0));
     cv::line(image,
              cv::Point(0, static_cast<int>(p.y)),
-             cv::Point(options.width_px - 1, static_cast<int>(p.y)),
+             cv::Point(view.width_px - 1, static_cast<int>(p.y)),
              grid);
   }
-  constexpr int kShift = 4;  // Sub-pixel drawing: coordinates times 16.
-  auto fixed = [&](const cv::Point2d& p) {
-    return cv::Point(static_cast<int>(std::lround(p.x * (1 << kShift))),
-                     static_cast<int>(std::lround(p.y * (1 << kShift))));
-  };
-  if (options.draw_residuals) {
-    for (const auto& [e, g] : ate.matches) {
-      if (e >= ate.aligned_estimate.size() || g >= ground_truth.size()) {
-        continue;
-      }
-      cv::line(image,
-               fixed(to_px(ate.aligned_estimate[e].frame_T_body.translation())),
-               fixed(to_px(ground_truth[g].frame_T_body.translation())),
-               cv::Scalar(160, 160, 255),
-               1,
-               cv::LINE_AA,
-               kShift);
+  return step_m;
+}
+
+// The line from each matched estimate pose to its ground truth pose.
+void DrawResiduals(const PlotView& view,
+                   const Trajectory& ground_truth,
+                   const AteResult& ate,
+                   cv::Mat& image) {
+  for (const auto& [e, g] : ate.matches) {
+    if (e >= ate.aligned_estimate.size() || g >= ground_truth.size()) {
+      continue;
     }
+    cv::line(image,
+             view.Fixed(ate.aligned_estimate[e].frame_T_body.translation()),
+             view.Fixed(ground_truth[g].frame_T_body.translation()),
+             cv::Scalar(160, 160, 255),
+             1,
+             cv::LINE_AA,
+             kShift);
   }
-  auto polyline = [&](const Trajectory& t, const cv::Scalar& colour) {
-    for (size_t i = 1; i < t.size(); ++i) {
-      cv::line(image,
-               fixed(to_px(t[i - 1].frame_T_body.translation())),
-               fixed(to_px(t[i].frame_T_body.translation())),
+}
+
+// The path, with a circle at its start.
+void DrawTrajectory(const PlotView& view,
+                    const Trajectory& t,
+                    const cv::Scalar& colour,
+                    cv::Mat& image) {
+  for (size_t i = 1; i < t.size(); ++i) {
+    cv::line(image,
+             view.Fixed(t[i - 1].frame_T_body.translation()),
+             view.Fixed(t[i].frame_T_body.translation()),
+             colour,
+             2,
+             cv::LINE_AA,
+             kShift);
+  }
+  if (!t.empty()) {
+    cv::circle(image,
+               view.Fixed(t.front().frame_T_body.translation()),
+               5 << kShift,
                colour,
                2,
                cv::LINE_AA,
                kShift);
-    }
-    if (!t.empty()) {
-      cv::circle(image,
-                 fixed(to_px(t.front().frame_T_body.translation())),
-                 5 << kShift,
-                 colour,
-                 2,
-                 cv::LINE_AA,
-                 kShift);
-    }
-  };
-  const cv::Scalar gt_colour(40, 40, 40);    // Dark grey (BGR).
-  const cv::Scalar est_colour(200, 90, 20);  // Blue.
-  polyline(ground_truth, gt_colour);
-  polyline(ate.aligned_estimate, est_colour);
+  }
+}
+
+void DrawLegend(const AteResult& ate,
+                double step_m,
+                const cv::Scalar& gt_colour,
+                const cv::Scalar& est_colour,
+                cv::Mat& image) {
   char legend[160];
   std::snprintf(legend,
                 sizeof(legend),
@@ -626,12 +649,40 @@ StatusOr<std::vector<uint8_t>> PlotTrajectoriesPng(
               cv::LINE_AA);
   cv::putText(image,
               legend,
-              cv::Point(10, options.height_px - 10),
+              cv::Point(10, image.rows - 10),
               cv::FONT_HERSHEY_SIMPLEX,
               0.45,
               cv::Scalar(0, 0, 0),
               1,
               cv::LINE_AA);
+}
+
+}  // namespace
+
+StatusOr<std::vector<uint8_t>> PlotTrajectoriesPng(
+    const Trajectory& ground_truth,
+    const AteResult& ate,
+    const TrajectoryPlotOptions& options) {
+  if (ground_truth.empty()) {
+    return InvalidArgumentError("nothing to plot: empty ground truth");
+  }
+  if (options.width_px < 100 || options.height_px < 100 ||
+      options.margin_px < 0 || 2 * options.margin_px >= options.width_px ||
+      2 * options.margin_px >= options.height_px) {
+    return InvalidArgumentError(
+        "plot size must be at least 100x100 px with "
+        "margins inside it");
+  }
+  const PlotView view = FitView(ground_truth, ate.aligned_estimate, options);
+  cv::Mat image(
+      options.height_px, options.width_px, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double step_m = DrawGrid(view, image);
+  if (options.draw_residuals) DrawResiduals(view, ground_truth, ate, image);
+  const cv::Scalar gt_colour(40, 40, 40);    // Dark grey (BGR).
+  const cv::Scalar est_colour(200, 90, 20);  // Blue.
+  DrawTrajectory(view, ground_truth, gt_colour, image);
+  DrawTrajectory(view, ate.aligned_estimate, est_colour, image);
+  DrawLegend(ate, step_m, gt_colour, est_colour, image);
   std::vector<uint8_t> png;
   try {
     if (!cv::imencode(".png", image, png)) {
