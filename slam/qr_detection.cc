@@ -55,6 +55,110 @@ double MeanSide(const std::array<Eigen::Vector2d, 4>& c) {
   return 0.25 * sum;
 }
 
+RawCode ToRawCode(const ZXing::Result& r, double scale, int variant) {
+  RawCode code;
+  code.text = r.text();
+  code.scale = scale;
+  code.variant = variant;
+  const ZXing::Position& p = r.position();
+  for (int i = 0; i < 4; ++i) {
+    // zxing's integer corners of the upscaled image: pixel centres map back
+    // as (x + 0.5) / scale - 0.5.
+    code.corners[static_cast<size_t>(i)] =
+        Eigen::Vector2d((p[static_cast<size_t>(i)].x + 0.5) / scale - 0.5,
+                        (p[static_cast<size_t>(i)].y + 0.5) / scale - 0.5);
+  }
+  return code;
+}
+
+// Decodes one pyramid level (upscaled by `scale`) with every binarizer, each
+// a variant; invalid decodes count as candidates. Throws what zxing throws.
+void DecodeLevel(const cv::Mat& level,
+                 double scale,
+                 const QrDetectionOptions& options,
+                 QrDetectionResult& result,
+                 std::vector<RawCode>& raw) {
+  const ZXing::ImageView view(level.data,
+                              level.cols,
+                              level.rows,
+                              ZXing::ImageFormat::Lum,
+                              static_cast<int>(level.step));
+  for (const QrBinarizer binarizer : options.binarizers) {
+    ZXing::DecodeHints hints;
+    hints.setFormats(ZXing::BarcodeFormat::QRCode);
+    hints.setTryHarder(options.try_harder);
+    hints.setTryRotate(options.try_rotate);
+    // zxing's own downscaling would undo the pyramid's upscaling.
+    hints.setTryDownscale(scale == 1.0);
+    hints.setBinarizer(ToZxing(binarizer));
+    hints.setReturnErrors(true);
+    ++result.variants_run;
+    for (const ZXing::Result& r : ZXing::ReadBarcodes(view, hints)) {
+      if (r.format() != ZXing::BarcodeFormat::QRCode) continue;
+      if (!r.isValid()) {
+        ++result.candidates;
+        continue;
+      }
+      raw.push_back(ToRawCode(r, scale, result.variants_run));
+    }
+  }
+}
+
+// Groups the variants' decodes of the same code: the same text, centres
+// within `merge_distance_fraction` of the larger mean side.
+std::vector<std::vector<size_t>> GroupDecodes(const std::vector<RawCode>& raw,
+                                              double merge_distance_fraction) {
+  std::vector<std::vector<size_t>> groups;
+  for (size_t i = 0; i < raw.size(); ++i) {
+    const Eigen::Vector2d c = DiagonalIntersection(raw[i].corners);
+    const double side = MeanSide(raw[i].corners);
+    bool placed = false;
+    for (std::vector<size_t>& g : groups) {
+      const RawCode& first = raw[g.front()];
+      if (first.text != raw[i].text) continue;
+      if ((DiagonalIntersection(first.corners) - c).norm() <=
+          merge_distance_fraction * std::max(side, MeanSide(first.corners))) {
+        g.push_back(i);
+        placed = true;
+        break;
+      }
+    }
+    if (!placed) groups.push_back({i});
+  }
+  return groups;
+}
+
+// One sighting from a group of decodes: mean corners, the finest scale, and
+// a quality from how many variants decoded it and how large it is.
+QrSighting MergeGroup(const std::vector<RawCode>& raw,
+                      const std::vector<size_t>& g,
+                      int variants_run) {
+  QrSighting s;
+  s.text = raw[g.front()].text;
+  s.scale = raw[g.front()].scale;
+  for (auto& corner : s.corners_px) corner.setZero();
+  for (const size_t i : g) {
+    for (size_t k = 0; k < 4; ++k) s.corners_px[k] += raw[i].corners[k];
+    s.scale = std::min(s.scale, raw[i].scale);
+  }
+  for (auto& corner : s.corners_px) corner /= static_cast<double>(g.size());
+  std::set<int> variants;
+  for (const size_t i : g) variants.insert(raw[i].variant);
+  s.variants_decoded = static_cast<int>(variants.size());
+  s.variants_tried = variants_run;
+  s.quality = static_cast<double>(s.variants_decoded) / s.variants_tried *
+              std::min(1.0, s.MeanSidePx() / 40.0);
+  auto landmark = ParseQrLandmark(s.text);
+  if (landmark.ok()) {
+    s.landmark = *landmark;
+  } else {
+    const Status& why = landmark.status();
+    s.warning = why.context().empty() ? why.message()
+                                      : why.context() + ": " + why.message();
+  }
+  return s;
+}
+
 }  // namespace
 
 StatusOr<QrBinarizer> ParseQrBinarizer(std::string_view text) {
@@ -157,91 +261,15 @@ StatusOr<QrDetectionResult> DetectQrCodes(const RgbImage& image,
       if (scale != 1.0) {
         cv::resize(grey, level, cv::Size(), scale, scale, cv::INTER_CUBIC);
       }
-      const ZXing::ImageView view(level.data,
-                                  level.cols,
-                                  level.rows,
-                                  ZXing::ImageFormat::Lum,
-                                  static_cast<int>(level.step));
-      for (const QrBinarizer binarizer : options.binarizers) {
-        ZXing::DecodeHints hints;
-        hints.setFormats(ZXing::BarcodeFormat::QRCode);
-        hints.setTryHarder(options.try_harder);
-        hints.setTryRotate(options.try_rotate);
-        // zxing's own downscaling would undo the pyramid's upscaling.
-        hints.setTryDownscale(scale == 1.0);
-        hints.setBinarizer(ToZxing(binarizer));
-        hints.setReturnErrors(true);
-        ++result.variants_run;
-        for (const ZXing::Result& r : ZXing::ReadBarcodes(view, hints)) {
-          if (r.format() != ZXing::BarcodeFormat::QRCode) continue;
-          if (!r.isValid()) {
-            ++result.candidates;
-            continue;
-          }
-          RawCode code;
-          code.text = r.text();
-          code.scale = scale;
-          code.variant = result.variants_run;
-          const ZXing::Position& p = r.position();
-          for (int i = 0; i < 4; ++i) {
-            // zxing's integer corners of the upscaled image: pixel centres
-            // map back as (x + 0.5) / scale - 0.5.
-            code.corners[static_cast<size_t>(i)] = Eigen::Vector2d(
-                (p[static_cast<size_t>(i)].x + 0.5) / scale - 0.5,
-                (p[static_cast<size_t>(i)].y + 0.5) / scale - 0.5);
-          }
-          raw.push_back(std::move(code));
-        }
-      }
+      DecodeLevel(level, scale, options, result, raw);
     }
   } catch (const std::exception& e) {
     return InternalError(std::string("QR detection failed: ") + e.what());
   }
 
-  // Merge the variants' decodes of the same code.
-  std::vector<std::vector<size_t>> groups;
-  for (size_t i = 0; i < raw.size(); ++i) {
-    const Eigen::Vector2d c = DiagonalIntersection(raw[i].corners);
-    const double side = MeanSide(raw[i].corners);
-    bool placed = false;
-    for (std::vector<size_t>& g : groups) {
-      const RawCode& first = raw[g.front()];
-      if (first.text != raw[i].text) continue;
-      if ((DiagonalIntersection(first.corners) - c).norm() <=
-          options.merge_distance_fraction *
-              std::max(side, MeanSide(first.corners))) {
-        g.push_back(i);
-        placed = true;
-        break;
-      }
-    }
-    if (!placed) groups.push_back({i});
-  }
-  for (const std::vector<size_t>& g : groups) {
-    QrSighting s;
-    s.text = raw[g.front()].text;
-    s.scale = raw[g.front()].scale;
-    for (auto& corner : s.corners_px) corner.setZero();
-    for (const size_t i : g) {
-      for (size_t k = 0; k < 4; ++k) s.corners_px[k] += raw[i].corners[k];
-      s.scale = std::min(s.scale, raw[i].scale);
-    }
-    for (auto& corner : s.corners_px) corner /= static_cast<double>(g.size());
-    std::set<int> variants;
-    for (const size_t i : g) variants.insert(raw[i].variant);
-    s.variants_decoded = static_cast<int>(variants.size());
-    s.variants_tried = result.variants_run;
-    s.quality = static_cast<double>(s.variants_decoded) / s.variants_tried *
-                std::min(1.0, s.MeanSidePx() / 40.0);
-    auto landmark = ParseQrLandmark(s.text);
-    if (landmark.ok()) {
-      s.landmark = *landmark;
-    } else {
-      const Status& why = landmark.status();
-      s.warning = why.context().empty() ? why.message()
-                                        : why.context() + ": " + why.message();
-    }
-    result.sightings.push_back(std::move(s));
+  for (const std::vector<size_t>& g :
+       GroupDecodes(raw, options.merge_distance_fraction)) {
+    result.sightings.push_back(MergeGroup(raw, g, result.variants_run));
   }
   std::sort(result.sightings.begin(),
             result.sightings.end(),
