@@ -238,6 +238,132 @@ double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b));
 }
 
+Status CheckPoseInputs(const DepthImage* depth,
+                       const RgbdGeometry& geometry,
+                       std::optional<double> code_side_m) {
+  RFS_RETURN_IF_ERROR(geometry.rgb.Validate().WithContext("geometry.rgb"));
+  if (depth != nullptr) {
+    RFS_RETURN_IF_ERROR(
+        geometry.depth.Validate().WithContext("geometry.depth"));
+    if (depth->width_px != geometry.depth.width_px ||
+        depth->height_px != geometry.depth.height_px ||
+        depth->units.size() != static_cast<size_t>(depth->width_px) *
+                                   static_cast<size_t>(depth->height_px) ||
+        !(depth->scale_m_per_unit > 0)) {
+      return InvalidArgumentError(
+          "depth image " + std::to_string(depth->width_px) + "x" +
+          std::to_string(depth->height_px) +
+          " does not match the depth camera or its buffer/scale");
+    }
+  }
+  if (code_side_m && !(*code_side_m > 0 && std::isfinite(*code_side_m))) {
+    return InvalidArgumentError("must be positive", "code_side_m");
+  }
+  return Status::Ok();
+}
+
+// The code in the camera frame, with the sigma along the line of sight and
+// the heading sigma the estimate itself implies (beyond the model).
+struct CameraEstimate {
+  Eigen::Vector3d center;
+  Eigen::Vector3d normal;
+  double along_sigma = 0;
+  double heading_extra = 0;
+};
+
+// `f`: the RGB camera's mean focal length, px.
+CameraEstimate FromDepth(const QrSighting& sighting,
+                         const DepthEstimate& depth,
+                         double f,
+                         const QrPoseOptions& options,
+                         QrRelativePose& out) {
+  CameraEstimate e;
+  e.center = depth.center;
+  e.normal = depth.normal;
+  out.from_depth = true;
+  out.depth_points = depth.points;
+  out.plane_inliers = depth.inliers;
+  out.plane_rms_m = depth.rms_m;
+  const double d = e.center.norm();
+  e.along_sigma = options.range_sigma_m + options.range_sigma_per_m2 * d * d;
+  // The plane's tilt uncertainty: rms / (extent sqrt(n / 12)).
+  const double extent_m = sighting.MeanSidePx() * e.center.z() / f;
+  if (extent_m > 0 && depth.inliers > 0) {
+    e.heading_extra =
+        depth.rms_m / (extent_m * std::sqrt(depth.inliers / 12.0));
+  }
+  return e;
+}
+
+// With a depth estimate, checks PnP against it and fuses the centres when
+// they agree; without one, PnP's estimate is the estimate.
+void AddPnp(const PnpEstimate& pnp,
+            bool have_depth,
+            double f,
+            double code_side_m,
+            const QrPoseOptions& options,
+            CameraEstimate& e,
+            QrRelativePose& out) {
+  out.from_pnp = true;
+  const double d = pnp.center.norm();
+  const double pnp_sigma = d * d * options.corner_sigma_px / (f * code_side_m);
+  if (!have_depth) {
+    e.center = pnp.center;
+    e.normal = pnp.normal;
+    e.along_sigma = pnp_sigma;
+    e.heading_extra = 4.0 * options.corner_sigma_px * d / (f * code_side_m);
+    return;
+  }
+  out.pnp_disagreement_m = (pnp.center - e.center).norm();
+  out.pnp_disagreement_rad = AngleBetween(pnp.normal, e.normal);
+  out.consistent = out.pnp_disagreement_m <= options.max_pnp_disagreement_m &&
+                   out.pnp_disagreement_rad <= options.max_pnp_disagreement_rad;
+  if (out.consistent) {
+    // Inverse-variance fusion of the centres; the plane's normal stays (a
+    // 4-corner homography's normal is far noisier than thousands of depth
+    // points').
+    const double wd = 1.0 / (e.along_sigma * e.along_sigma);
+    const double wp = 1.0 / (pnp_sigma * pnp_sigma);
+    e.center = (wd * e.center + wp * pnp.center) / (wd + wp);
+    e.along_sigma = 1.0 / std::sqrt(wd + wp);
+  }
+}
+
+// The code's pose in the base frame, onto the floor, and its covariance:
+// the sigmas along and across the line of sight, grown with obliquity.
+void PlaceOnFloor(const CameraEstimate& e,
+                  const RgbdGeometry& geometry,
+                  const QrPoseOptions& options,
+                  QrRelativePose& out) {
+  const Eigen::Vector3d c_base = geometry.base_T_camera * e.center;
+  const Eigen::Vector3d n_base = geometry.base_T_camera.rotation() * e.normal;
+  out.base_T_qr =
+      Rigid2d(c_base.x(), c_base.y(), std::atan2(n_base.y(), n_base.x()));
+
+  const double d = out.distance_m;
+  const double gain =
+      1.0 + options.obliquity_gain *
+                std::tan(std::min(out.obliquity_rad, DegToRad(80.0)));
+  const double s_along = e.along_sigma * gain;
+  const double s_across =
+      (options.lateral_sigma_m + options.lateral_sigma_per_m * d) * gain;
+  const double s_heading = std::max(
+      (options.heading_sigma_rad + options.heading_sigma_per_m * d) * gain,
+      e.heading_extra);
+  // Along and across the line of sight, in the floor plane of the base.
+  const Eigen::Vector3d eye = geometry.base_T_camera.translation();
+  Eigen::Vector2d los(c_base.x() - eye.x(), c_base.y() - eye.y());
+  if (los.norm() < 1e-9) los = Eigen::Vector2d::UnitX();
+  los.normalize();
+  Eigen::Matrix2d r;
+  r << los.x(), -los.y(), los.y(), los.x();
+  out.covariance.setZero();
+  out.covariance.topLeftCorner<2, 2>() =
+      r * Eigen::Vector2d(s_along * s_along, s_across * s_across).asDiagonal() *
+      r.transpose();
+  out.covariance(2, 2) = s_heading * s_heading;
+}
+
 }  // namespace
 
 Status QrPoseOptions::Validate() const {
@@ -309,24 +435,7 @@ StatusOr<QrRelativePose> EstimateQrRelativePose(
     std::optional<double> code_side_m,
     const QrPoseOptions& options) {
   RFS_RETURN_IF_ERROR(options.Validate());
-  RFS_RETURN_IF_ERROR(geometry.rgb.Validate().WithContext("geometry.rgb"));
-  if (depth != nullptr) {
-    RFS_RETURN_IF_ERROR(
-        geometry.depth.Validate().WithContext("geometry.depth"));
-    if (depth->width_px != geometry.depth.width_px ||
-        depth->height_px != geometry.depth.height_px ||
-        depth->units.size() != static_cast<size_t>(depth->width_px) *
-                                   static_cast<size_t>(depth->height_px) ||
-        !(depth->scale_m_per_unit > 0)) {
-      return InvalidArgumentError(
-          "depth image " + std::to_string(depth->width_px) + "x" +
-          std::to_string(depth->height_px) +
-          " does not match the depth camera or its buffer/scale");
-    }
-  }
-  if (code_side_m && !(*code_side_m > 0 && std::isfinite(*code_side_m))) {
-    return InvalidArgumentError("must be positive", "code_side_m");
-  }
+  RFS_RETURN_IF_ERROR(CheckPoseInputs(depth, geometry, code_side_m));
 
   QrRelativePose out;
   std::string why_no_depth = "no depth image";
@@ -348,88 +457,24 @@ StatusOr<QrRelativePose> EstimateQrRelativePose(
   }
 
   const double f = 0.5 * (geometry.rgb.fx + geometry.rgb.fy);
-  auto range_sigma = [&](double d) {
-    return options.range_sigma_m + options.range_sigma_per_m2 * d * d;
-  };
-  Eigen::Vector3d center, normal;
-  double along_sigma = 0;
-  double heading_extra = 0;  // Beyond the model, from the estimate itself.
+  CameraEstimate estimate;
   if (from_depth) {
-    center = from_depth->center;
-    normal = from_depth->normal;
-    out.from_depth = true;
-    out.depth_points = from_depth->points;
-    out.plane_inliers = from_depth->inliers;
-    out.plane_rms_m = from_depth->rms_m;
-    along_sigma = range_sigma(center.norm());
-    // The plane's tilt uncertainty: rms / (extent sqrt(n / 12)).
-    const double extent_m = sighting.MeanSidePx() * center.z() / f;
-    if (extent_m > 0 && from_depth->inliers > 0) {
-      heading_extra = from_depth->rms_m /
-                      (extent_m * std::sqrt(from_depth->inliers / 12.0));
-    }
+    estimate = FromDepth(sighting, *from_depth, f, options, out);
   }
   if (from_pnp) {
-    out.from_pnp = true;
-    const double d = from_pnp->center.norm();
-    const double pnp_sigma =
-        d * d * options.corner_sigma_px / (f * *code_side_m);
-    if (from_depth) {
-      out.pnp_disagreement_m = (from_pnp->center - center).norm();
-      out.pnp_disagreement_rad = AngleBetween(from_pnp->normal, normal);
-      out.consistent =
-          out.pnp_disagreement_m <= options.max_pnp_disagreement_m &&
-          out.pnp_disagreement_rad <= options.max_pnp_disagreement_rad;
-      if (out.consistent) {
-        // Inverse-variance fusion of the centres; the plane's normal stays
-        // (a 4-corner homography's normal is far noisier than thousands of
-        // depth points').
-        const double wd = 1.0 / (along_sigma * along_sigma);
-        const double wp = 1.0 / (pnp_sigma * pnp_sigma);
-        center = (wd * center + wp * from_pnp->center) / (wd + wp);
-        along_sigma = 1.0 / std::sqrt(wd + wp);
-      }
-    } else {
-      center = from_pnp->center;
-      normal = from_pnp->normal;
-      along_sigma = pnp_sigma;
-      heading_extra = 4.0 * options.corner_sigma_px * d / (f * *code_side_m);
-    }
+    AddPnp(*from_pnp,
+           from_depth.has_value(),
+           f,
+           *code_side_m,
+           options,
+           estimate,
+           out);
   }
-
-  out.camera_center_m = center;
-  out.camera_normal = normal;
-  out.distance_m = center.norm();
-  out.obliquity_rad = AngleBetween(normal, -center);
-
-  // Into the base frame, onto the floor.
-  const Eigen::Vector3d c_base = geometry.base_T_camera * center;
-  const Eigen::Vector3d n_base = geometry.base_T_camera.rotation() * normal;
-  out.base_T_qr =
-      Rigid2d(c_base.x(), c_base.y(), std::atan2(n_base.y(), n_base.x()));
-
-  const double d = out.distance_m;
-  const double gain =
-      1.0 + options.obliquity_gain *
-                std::tan(std::min(out.obliquity_rad, DegToRad(80.0)));
-  const double s_along = along_sigma * gain;
-  const double s_across =
-      (options.lateral_sigma_m + options.lateral_sigma_per_m * d) * gain;
-  const double s_heading = std::max(
-      (options.heading_sigma_rad + options.heading_sigma_per_m * d) * gain,
-      heading_extra);
-  // Along and across the line of sight, in the floor plane of the base.
-  const Eigen::Vector3d eye = geometry.base_T_camera.translation();
-  Eigen::Vector2d los(c_base.x() - eye.x(), c_base.y() - eye.y());
-  if (los.norm() < 1e-9) los = Eigen::Vector2d::UnitX();
-  los.normalize();
-  Eigen::Matrix2d r;
-  r << los.x(), -los.y(), los.y(), los.x();
-  out.covariance.setZero();
-  out.covariance.topLeftCorner<2, 2>() =
-      r * Eigen::Vector2d(s_along * s_along, s_across * s_across).asDiagonal() *
-      r.transpose();
-  out.covariance(2, 2) = s_heading * s_heading;
+  out.camera_center_m = estimate.center;
+  out.camera_normal = estimate.normal;
+  out.distance_m = estimate.center.norm();
+  out.obliquity_rad = AngleBetween(estimate.normal, -estimate.center);
+  PlaceOnFloor(estimate, geometry, options, out);
   return out;
 }
 
