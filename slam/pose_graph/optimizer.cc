@@ -136,40 +136,43 @@ Status SolveWithSgd(const internal::GraphIndex& g,
 
 using NodeParameters = std::vector<std::array<double, 3>>;  // x, y, theta.
 
-void AddEdgeResiduals(const PoseGraph2d& graph,
-                      const internal::GraphIndex& g,
-                      const PoseGraphOptions& options,
-                      NodeParameters& x,
-                      ceres::Problem& problem) {
-  const bool sesync = options.objective == PoseGraphObjective::kSeSync;
-  const bool g2o = options.objective == PoseGraphObjective::kG2oEdgeSe2;
+ceres::CostFunction* NewEdgeCost(const PoseGraphEdge& e,
+                                 PoseGraphObjective objective) {
+  if (objective == PoseGraphObjective::kSeSync) {
+    return internal::SeSyncEdgeCost::Create(
+        e.from_T_to, Kappa(e.information), Tau(e.information));
+  }
+  if (objective == PoseGraphObjective::kG2oEdgeSe2) {
+    return internal::Chi2EdgeCost::Create(
+        e.from_T_to, SqrtInformation(e.information), true);
+  }
+  return new internal::AnalyticChi2EdgeCost(e.from_T_to,
+                                            SqrtInformation(e.information));
+}
+
+// The options' robust loss for a robust factor, none for another; the
+// problem owns it.
+ceres::LossFunction* NewLoss(bool robust, const PoseGraphOptions& options) {
+  return robust ? MakeLoss(options.robust_loss, options.robust_loss_scale)
+                      .release()
+                : nullptr;
+}
+
+// The edges' residuals, then the priors' (on one node, or interpolated
+// between two).
+void AddResiduals(const PoseGraph2d& graph,
+                  const internal::GraphIndex& g,
+                  const PoseGraphOptions& options,
+                  NodeParameters& x,
+                  ceres::Problem& problem) {
   for (size_t k = 0; k < graph.edges.size(); ++k) {
     const PoseGraphEdge& e = graph.edges[k];
-    ceres::CostFunction* cost = nullptr;
-    if (sesync) {
-      cost = internal::SeSyncEdgeCost::Create(
-          e.from_T_to, Kappa(e.information), Tau(e.information));
-    } else if (g2o) {
-      cost = internal::Chi2EdgeCost::Create(
-          e.from_T_to, SqrtInformation(e.information), true);
-    } else {
-      cost = new internal::AnalyticChi2EdgeCost(e.from_T_to,
-                                                SqrtInformation(e.information));
-    }
+    ceres::CostFunction* cost = NewEdgeCost(e, options.objective);
     ceres::LossFunction* loss =
-        options.robust_edges || e.robust
-            ? MakeLoss(options.robust_loss, options.robust_loss_scale).release()
-            : nullptr;
+        NewLoss(options.robust_edges || e.robust, options);
     problem.AddResidualBlock(
         cost, loss, x[g.edge_from[k]].data(), x[g.edge_to[k]].data());
   }
-}
-
-void AddPriorResiduals(const PoseGraph2d& graph,
-                       const internal::GraphIndex& g,
-                       const PoseGraphOptions& options,
-                       NodeParameters& x,
-                       ceres::Problem& problem) {
   const bool sesync = options.objective == PoseGraphObjective::kSeSync;
   const bool g2o = options.objective == PoseGraphObjective::kG2oEdgeSe2;
   for (size_t k = 0; k < graph.priors.size(); ++k) {
@@ -184,10 +187,7 @@ void AddPriorResiduals(const PoseGraph2d& graph,
                                             g2o,
                                             Kappa(p.information),
                                             Tau(p.information));
-    ceres::LossFunction* loss =
-        p.robust
-            ? MakeLoss(options.robust_loss, options.robust_loss_scale).release()
-            : nullptr;
+    ceres::LossFunction* loss = NewLoss(p.robust, options);
     if (g.prior_a[k] == g.prior_b[k]) {
       problem.AddResidualBlock(
           new ceres::AutoDiffCostFunction<internal::InterpolatedPriorCost,
@@ -239,8 +239,7 @@ Status SolveWithCeres(const internal::GraphIndex& g,
   for (size_t i = 0; i < x.size(); ++i) {
     problem.AddParameterBlock(x[i].data(), 3, manifold.get());
   }
-  AddEdgeResiduals(graph, g, options, x, problem);
-  AddPriorResiduals(graph, g, options, x, problem);
+  AddResiduals(graph, g, options, x, problem);
   for (size_t i = 0; i < x.size(); ++i) {
     if (g.held[i]) problem.SetParameterBlockConstant(x[i].data());
   }
