@@ -1,7 +1,8 @@
 // Tiles (issue 11): milliseconds to render and encode an occupancy tile of
 // the simulated office floor (a 60 x 32 m grid of 5 cm cells) and an AP
 // heatmap tile, cold over HTTP (a fresh server, an empty cache: every tile
-// rendered) and cached (wrk, 50 connections, one tile from the memory cache).
+// rendered) and cached (wrk, 50 connections, one tile from the memory cache);
+// in process also the CPU time a tile costs and its PNG size.
 //   rfs_tiles_bench [WORK_DIR] [SECONDS] [CONNECTIONS]
 // Targets: cold occupancy tiles under 20 ms, cached tiles p99 under 5 ms.
 #include <chrono>
@@ -52,6 +53,47 @@ double Mean(const std::vector<double>& v) {
   return v.empty() ? -1 : s / v.size();
 }
 
+// What rendering and encoding tiles cost: wall time (the targets), this
+// thread's CPU time (what the shared machine's load does not move) and the
+// PNG bytes a client fetches.
+struct TileCosts {
+  std::vector<double> wall_ms, cpu_ms, encode_cpu_ms;
+  size_t png_bytes = 0;
+
+  template <typename Renderer>
+  void Measure(const Renderer& r, const tiles::TileKey& k) {
+    const auto t0 = Clock::now();
+    const double cpu0 = rfs::bench::ThreadCpuSeconds();
+    const tiles::RgbaImage image = r.Render(k);
+    const double cpu1 = rfs::bench::ThreadCpuSeconds();
+    auto png = tiles::EncodePng(image, 6);
+    const double cpu2 = rfs::bench::ThreadCpuSeconds();
+    wall_ms.push_back(Ms(Clock::now() - t0));
+    cpu_ms.push_back((cpu2 - cpu0) * 1e3);
+    encode_cpu_ms.push_back((cpu2 - cpu1) * 1e3);
+    png_bytes += png.ok() ? png->size() : 0;
+  }
+
+  // The CPU and size rows, named `what`_...
+  void EmitCpuAndSize(const std::string& what) const {
+    Emit({"tiles", what + "_cpu_mean", Mean(cpu_ms), "ms", "", -1, ""});
+    Emit({"tiles",
+          what + "_encode_cpu_mean",
+          Mean(encode_cpu_ms),
+          "ms",
+          "",
+          -1,
+          ""});
+    Emit({"tiles",
+          what + "_png_mean",
+          static_cast<double>(png_bytes) / cpu_ms.size(),
+          "bytes",
+          "",
+          -1,
+          ""});
+  }
+};
+
 // Every tile of zoom z that intersects the renderer's bounds.
 template <typename Renderer>
 std::vector<tiles::TileKey> TilesOver(const Renderer& r,
@@ -95,23 +137,19 @@ int main(int argc, char** argv) {
   // In-process render + encode, every tile over the floor at zooms 2-7.
   {
     const tiles::OccupancyTileRenderer r(grid, rfs::Rigid2d());
-    std::vector<double> ms;
-    size_t bytes = 0;
+    TileCosts costs;
     for (int z = 2; z <= 7; ++z) {
-      for (const auto& k : TilesOver(r, r.bounds(), z)) {
-        const auto t0 = Clock::now();
-        auto png = tiles::EncodePng(r.Render(k), 6);
-        ms.push_back(Ms(Clock::now() - t0));
-        bytes += png.ok() ? png->size() : 0;
-      }
+      for (const auto& k : TilesOver(r, r.bounds(), z)) costs.Measure(r, k);
     }
+    const std::vector<double>& ms = costs.wall_ms;
     std::fprintf(stderr,
                  "tiles_bench: %zu occupancy tiles, %.1f KB each\n",
                  ms.size(),
-                 bytes / 1024.0 / ms.size());
+                 costs.png_bytes / 1024.0 / ms.size());
     Emit({"tiles", "occupancy_render_mean", Mean(ms), "ms", "", -1, ""});
     const double p99 = Percentile(ms, 0.99);
     Emit({"tiles", "occupancy_render_p99", p99, "ms", "< 20", p99 < 20, ""});
+    costs.EmitCpuAndSize("occupancy");
   }
   {
     // A fingerprint map's sites every 2 m along the corridors.
@@ -139,14 +177,11 @@ int main(int argc, char** argv) {
       b.min_y_m = std::min(b.min_y_m, s.y_m - 3);
       b.max_y_m = std::max(b.max_y_m, s.y_m + 3);
     }
-    std::vector<double> ms;
+    TileCosts costs;
     for (int z = 2; z <= 6; ++z) {
-      for (const auto& k : TilesOver(r, b, z)) {
-        const auto t0 = Clock::now();
-        auto png = tiles::EncodePng(r.Render(k), 6);
-        ms.push_back(Ms(Clock::now() - t0));
-      }
+      for (const auto& k : TilesOver(r, b, z)) costs.Measure(r, k);
     }
+    const std::vector<double>& ms = costs.wall_ms;
     std::fprintf(stderr,
                  "tiles_bench: %zu heatmap tiles over %zu sites\n",
                  ms.size(),
@@ -159,6 +194,7 @@ int main(int argc, char** argv) {
           "",
           -1,
           ""});
+    costs.EmitCpuAndSize("heatmap");
   }
 
   // Over HTTP: a data directory with one survey and a run holding the grid.
