@@ -68,6 +68,245 @@ void AddSite(PooledSite& out,
   }
 }
 
+// Checks that `maps` can be combined under `options`: the time ages are
+// counted back from.
+StatusOr<Time> CheckCombinable(const std::vector<FingerprintMap>& maps,
+                               const CombineOptions& options) {
+  RFS_RETURN_IF_ERROR(options.Validate());
+  if (maps.empty()) return InvalidArgumentError("no maps", "maps");
+  if (options.weighting == CombineWeighting::kChosen &&
+      options.weights.size() != maps.size()) {
+    return InvalidArgumentError("needs one weight per map (" +
+                                    std::to_string(maps.size()) + "), got " +
+                                    std::to_string(options.weights.size()),
+                                "weights");
+  }
+  const HistogramOptions& h = maps.front().histogram;
+  std::optional<Time> newest;
+  for (size_t m = 0; m < maps.size(); ++m) {
+    Status s = maps[m].Validate();
+    if (!s.ok()) return s.WithContext("maps[" + std::to_string(m) + "]");
+    const HistogramOptions& o = maps[m].histogram;
+    if (o.bin_width_db != h.bin_width_db || o.max_snr_db != h.max_snr_db ||
+        o.default_noise_floor_dbm != h.default_noise_floor_dbm) {
+      return InvalidArgumentError("histogram options differ from maps[0]'s",
+                                  "maps[" + std::to_string(m) + "].histogram");
+    }
+    for (const Site& s2 : maps[m].sites) {
+      if (!newest || s2.t > *newest) newest = s2.t;
+    }
+  }
+  return options.reference_time.value_or(newest.value_or(Time()));
+}
+
+double SiteWeight(const CombineOptions& options,
+                  size_t map_index,
+                  const Site& site,
+                  Time reference) {
+  if (options.weighting == CombineWeighting::kChosen)
+    return options.weights[map_index];
+  const double age_days =
+      std::max(0.0, (reference - site.t).seconds() / kSecondsPerDay);
+  return std::pow(0.5, age_days / options.half_life_days);
+}
+
+struct Pooling {
+  std::vector<PooledSite> sites;
+  // Which input maps already feed each pooled site (one site per map each).
+  std::vector<std::vector<char>> fed;
+  // Per input map and site, the pooled site it went to (-1: dropped).
+  std::vector<std::vector<int>> site_of;
+};
+
+// The pooled site `site` of maps[map_index] joins: the nearest within
+// `merge_radius_m` on its building and floor that no other site of its map
+// feeds, or pooled.sites.size() for a new one.
+size_t JoinedSite(const Pooling& pooled,
+                  const FingerprintMap& map,
+                  size_t map_index,
+                  const Site& site,
+                  double merge_radius_m) {
+  size_t target = pooled.sites.size();
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < pooled.sites.size(); ++k) {
+    const PooledSite& p = pooled.sites[k];
+    if (p.floor != site.floor || pooled.fed[k][map_index] ||
+        p.building != BuildingName(map, site))
+      continue;
+    const double d = (p.position() - site.position_m).norm();
+    if (d <= merge_radius_m && d < best) {
+      best = d;
+      target = k;
+    }
+  }
+  return target;
+}
+
+// Every input site weighed and pooled, greedily in input order: the maps'
+// order decides which site a contested one joins.
+Pooling PoolSites(const std::vector<FingerprintMap>& maps,
+                  const CombineOptions& options,
+                  Time reference,
+                  int bins,
+                  CombineSummary& summary) {
+  summary.mean_site_weight.assign(maps.size(), 0.0);
+  Pooling pooled;
+  pooled.site_of.resize(maps.size());
+  for (size_t m = 0; m < maps.size(); ++m) {
+    const FingerprintMap& map = maps[m];
+    double weight_sum = 0;
+    pooled.site_of[m].assign(map.sites.size(), -1);
+    for (size_t si = 0; si < map.sites.size(); ++si) {
+      const Site& site = map.sites[si];
+      ++summary.input_sites;
+      const double w = SiteWeight(options, m, site, reference);
+      weight_sum += w;
+      if (!(w > 0)) {
+        ++summary.dropped_sites;
+        continue;
+      }
+      const size_t target =
+          JoinedSite(pooled, map, m, site, options.merge_radius_m);
+      if (target == pooled.sites.size()) {
+        pooled.sites.emplace_back();
+        pooled.sites.back().weight_per_map.assign(maps.size(), 0.0);
+        pooled.fed.emplace_back(maps.size(), 0);
+      }
+      AddSite(pooled.sites[target], site, map, w, reference, m, bins);
+      pooled.fed[target][m] = 1;
+      pooled.site_of[m][si] = static_cast<int>(target);
+    }
+    if (!map.sites.empty())
+      summary.mean_site_weight[m] = weight_sum / map.sites.size();
+  }
+  return pooled;
+}
+
+// The combined access points: those of the pooled sites, and those only
+// scan fingerprints heard (a scan outside every kept site's window).
+std::map<Bssid, AccessPointInfo> CombinedAccessPoints(
+    const std::vector<PooledSite>& pooled,
+    const std::vector<FingerprintMap>& maps) {
+  std::map<Bssid, AccessPointInfo> aps;
+  for (const PooledSite& p : pooled) {
+    for (const auto& [bssid, ap] : p.aps) {
+      AccessPointInfo& info = aps[bssid];
+      info.bssid = bssid;
+      if (info.ssid.empty()) info.ssid = ap.info.ssid;
+      if (info.freq_mhz == 0) info.freq_mhz = ap.info.freq_mhz;
+    }
+  }
+  for (const FingerprintMap& in : maps) {
+    for (const ScanFingerprint& f : in.scans) {
+      for (const ScanFingerprint::Reading& r : f.readings) {
+        const AccessPointInfo& ap = in.access_points[r.ap];
+        if (!aps.contains(ap.bssid)) aps[ap.bssid] = ap;
+      }
+    }
+  }
+  return aps;
+}
+
+int Contributors(const PooledSite& p) {
+  int contributors = 0;
+  for (double w : p.weight_per_map) {
+    if (w > 0) ++contributors;
+  }
+  return contributors;
+}
+
+ApFingerprint OutputFingerprint(const PooledAp& ap,
+                                uint32_t index,
+                                double site_scans,
+                                int bins) {
+  ApFingerprint fp;
+  fp.ap = index;
+  fp.heard = std::min(ap.heard, site_scans);
+  fp.snr_counts.resize(static_cast<size_t>(bins));
+  double total = 0;
+  for (int b = 0; b < bins; ++b) total += ap.counts[b];
+  // Keep the counts summing to `heard` exactly despite rounding.
+  for (int b = 0; b < bins; ++b)
+    fp.snr_counts[b] = static_cast<float>(ap.counts[b] * fp.heard / total);
+  fp.mean_rssi_dbm = ap.rssi / ap.heard;
+  fp.std_rssi_db = std::sqrt(
+      std::max(0.0, ap.rssi2 / ap.heard - fp.mean_rssi_dbm * fp.mean_rssi_dbm));
+  fp.mean_snr_db = ap.snr / ap.heard;
+  fp.std_snr_db = std::sqrt(
+      std::max(0.0, ap.snr2 / ap.heard - fp.mean_snr_db * fp.mean_snr_db));
+  return fp;
+}
+
+// A pooled site as a site of `map` (whose access points and buildings are
+// the combined ones); its source is the input map that weighed most.
+Site OutputSite(const PooledSite& p,
+                const FingerprintMap& map,
+                Time reference,
+                int bins) {
+  Site site;
+  site.position_m = p.position();
+  if (p.building) site.building = map.FindBuilding(*p.building);
+  site.floor = p.floor;
+  site.t = reference + Duration::FromSeconds(p.t_sum_s / p.position_weight);
+  site.scans = p.scans;
+  double top = -1;
+  for (size_t m = 0; m < p.weight_per_map.size(); ++m) {
+    if (p.weight_per_map[m] > top) {
+      top = p.weight_per_map[m];
+      site.source = static_cast<int>(m);
+    }
+  }
+  for (const auto& [bssid, ap] : p.aps) {
+    if (!(ap.heard > 0)) continue;
+    site.aps.push_back(
+        OutputFingerprint(ap,
+                          static_cast<uint32_t>(map.FindAccessPoint(bssid)),
+                          site.scans,
+                          bins));
+  }
+  std::sort(site.aps.begin(),
+            site.aps.end(),
+            [](const ApFingerprint& a, const ApFingerprint& b) {
+              return a.ap < b.ap;
+            });
+  return site;
+}
+
+// The scan fingerprints of every site kept (and those tied to none, of maps
+// that keep any weight), with their sites, APs and buildings renumbered
+// into `map`.
+std::vector<ScanFingerprint> RenumberedScans(
+    const std::vector<FingerprintMap>& maps,
+    const CombineOptions& options,
+    const std::vector<std::vector<int>>& site_of,
+    const FingerprintMap& map) {
+  std::vector<ScanFingerprint> out;
+  for (size_t m = 0; m < maps.size(); ++m) {
+    const FingerprintMap& in = maps[m];
+    const bool map_kept = options.weighting != CombineWeighting::kChosen ||
+                          options.weights[m] > 0;
+    for (const ScanFingerprint& f : in.scans) {
+      ScanFingerprint g = f;
+      g.site = f.site >= 0 ? site_of[m][static_cast<size_t>(f.site)] : -1;
+      if (f.site >= 0 ? g.site < 0 : !map_kept) continue;
+      if (f.building) {
+        g.building =
+            map.FindBuilding(in.buildings[static_cast<size_t>(*f.building)]);
+      }
+      for (ScanFingerprint::Reading& r : g.readings) {
+        r.ap = static_cast<uint32_t>(
+            map.FindAccessPoint(in.access_points[r.ap].bssid));
+      }
+      std::sort(g.readings.begin(),
+                g.readings.end(),
+                [](const ScanFingerprint::Reading& a,
+                   const ScanFingerprint::Reading& b) { return a.ap < b.ap; });
+      out.push_back(std::move(g));
+    }
+  }
+  return out;
+}
+
 double HeardFraction(const Site& site,
                      const FingerprintMap& map,
                      const Bssid& bssid,
@@ -101,186 +340,31 @@ Status CombineOptions::Validate() const {
 
 StatusOr<CombinedMap> CombineMaps(const std::vector<FingerprintMap>& maps,
                                   const CombineOptions& options) {
-  RFS_RETURN_IF_ERROR(options.Validate());
-  if (maps.empty()) return InvalidArgumentError("no maps", "maps");
-  if (options.weighting == CombineWeighting::kChosen &&
-      options.weights.size() != maps.size()) {
-    return InvalidArgumentError("needs one weight per map (" +
-                                    std::to_string(maps.size()) + "), got " +
-                                    std::to_string(options.weights.size()),
-                                "weights");
-  }
+  RFS_ASSIGN_OR_RETURN(const Time reference, CheckCombinable(maps, options));
   const HistogramOptions& h = maps.front().histogram;
-  std::optional<Time> newest;
-  for (size_t m = 0; m < maps.size(); ++m) {
-    Status s = maps[m].Validate();
-    if (!s.ok()) return s.WithContext("maps[" + std::to_string(m) + "]");
-    const HistogramOptions& o = maps[m].histogram;
-    if (o.bin_width_db != h.bin_width_db || o.max_snr_db != h.max_snr_db ||
-        o.default_noise_floor_dbm != h.default_noise_floor_dbm) {
-      return InvalidArgumentError("histogram options differ from maps[0]'s",
-                                  "maps[" + std::to_string(m) + "].histogram");
-    }
-    for (const Site& s2 : maps[m].sites) {
-      if (!newest || s2.t > *newest) newest = s2.t;
-    }
-  }
-  const Time reference =
-      options.reference_time.value_or(newest.value_or(Time()));
   const int bins = h.bins();
   CombinedMap out;
   CombineSummary& summary = out.summary;
-  summary.mean_site_weight.assign(maps.size(), 0.0);
-  std::vector<PooledSite> pooled;
-  // Which input maps already feed each pooled site (one site per map each).
-  std::vector<std::vector<char>> fed;
-  // Per input map and site, the pooled site it went to (-1: dropped).
-  std::vector<std::vector<int>> pooled_of(maps.size());
-  for (size_t m = 0; m < maps.size(); ++m) {
-    const FingerprintMap& map = maps[m];
-    double weight_sum = 0;
-    pooled_of[m].assign(map.sites.size(), -1);
-    for (size_t si = 0; si < map.sites.size(); ++si) {
-      const Site& site = map.sites[si];
-      ++summary.input_sites;
-      double w = 1;
-      if (options.weighting == CombineWeighting::kChosen) {
-        w = options.weights[m];
-      } else {
-        const double age_days =
-            std::max(0.0, (reference - site.t).seconds() / kSecondsPerDay);
-        w = std::pow(0.5, age_days / options.half_life_days);
-      }
-      weight_sum += w;
-      if (!(w > 0)) {
-        ++summary.dropped_sites;
-        continue;
-      }
-      size_t target = pooled.size();
-      double best = std::numeric_limits<double>::infinity();
-      for (size_t k = 0; k < pooled.size(); ++k) {
-        if (pooled[k].floor != site.floor || fed[k][m] ||
-            pooled[k].building != BuildingName(map, site))
-          continue;
-        const double d = (pooled[k].position() - site.position_m).norm();
-        if (d <= options.merge_radius_m && d < best) {
-          best = d;
-          target = k;
-        }
-      }
-      if (target == pooled.size()) {
-        pooled.emplace_back();
-        pooled.back().weight_per_map.assign(maps.size(), 0.0);
-        fed.emplace_back(maps.size(), 0);
-      }
-      AddSite(pooled[target], site, map, w, reference, m, bins);
-      fed[target][m] = 1;
-      pooled_of[m][si] = static_cast<int>(target);
-    }
-    if (!map.sites.empty())
-      summary.mean_site_weight[m] = weight_sum / map.sites.size();
-  }
-  if (pooled.empty()) {
+  const Pooling pooling = PoolSites(maps, options, reference, bins, summary);
+  if (pooling.sites.empty()) {
     return FailedPreconditionError("every site has weight 0", "weights");
-  }
-  // The combined access points.
-  std::map<Bssid, AccessPointInfo> aps;
-  for (const PooledSite& p : pooled) {
-    for (const auto& [bssid, ap] : p.aps) {
-      AccessPointInfo& info = aps[bssid];
-      info.bssid = bssid;
-      if (info.ssid.empty()) info.ssid = ap.info.ssid;
-      if (info.freq_mhz == 0) info.freq_mhz = ap.info.freq_mhz;
-    }
-  }
-  // And those only scan fingerprints heard (a scan outside every kept
-  // site's window).
-  for (const FingerprintMap& in : maps) {
-    for (const ScanFingerprint& f : in.scans) {
-      for (const ScanFingerprint::Reading& r : f.readings) {
-        const AccessPointInfo& ap = in.access_points[r.ap];
-        if (!aps.contains(ap.bssid)) aps[ap.bssid] = ap;
-      }
-    }
   }
   FingerprintMap& map = out.map;
   map.histogram = h;
-  for (auto& [bssid, info] : aps) map.access_points.push_back(info);
+  for (auto& [bssid, info] : CombinedAccessPoints(pooling.sites, maps))
+    map.access_points.push_back(info);
   // Every input's buildings, in order of first appearance.
   for (const FingerprintMap& in : maps) {
     for (const std::string& name : in.buildings) {
       if (map.FindBuilding(name) < 0) map.buildings.push_back(name);
     }
   }
-  for (const PooledSite& p : pooled) {
-    Site site;
-    site.position_m = p.position();
-    if (p.building) site.building = map.FindBuilding(*p.building);
-    site.floor = p.floor;
-    site.t = reference + Duration::FromSeconds(p.t_sum_s / p.position_weight);
-    site.scans = p.scans;
-    int contributors = 0;
-    double top = -1;
-    for (size_t m = 0; m < p.weight_per_map.size(); ++m) {
-      if (p.weight_per_map[m] > 0) ++contributors;
-      if (p.weight_per_map[m] > top) {
-        top = p.weight_per_map[m];
-        site.source = static_cast<int>(m);
-      }
-    }
-    if (contributors > 1) ++summary.pooled_sites;
-    for (const auto& [bssid, ap] : p.aps) {
-      if (!(ap.heard > 0)) continue;
-      ApFingerprint fp;
-      fp.ap = static_cast<uint32_t>(map.FindAccessPoint(bssid));
-      fp.heard = std::min(ap.heard, site.scans);
-      fp.snr_counts.resize(static_cast<size_t>(bins));
-      double total = 0;
-      for (int b = 0; b < bins; ++b) total += ap.counts[b];
-      // Keep the counts summing to `heard` exactly despite rounding.
-      for (int b = 0; b < bins; ++b)
-        fp.snr_counts[b] = static_cast<float>(ap.counts[b] * fp.heard / total);
-      fp.mean_rssi_dbm = ap.rssi / ap.heard;
-      fp.std_rssi_db = std::sqrt(std::max(
-          0.0, ap.rssi2 / ap.heard - fp.mean_rssi_dbm * fp.mean_rssi_dbm));
-      fp.mean_snr_db = ap.snr / ap.heard;
-      fp.std_snr_db = std::sqrt(
-          std::max(0.0, ap.snr2 / ap.heard - fp.mean_snr_db * fp.mean_snr_db));
-      site.aps.push_back(std::move(fp));
-    }
-    std::sort(site.aps.begin(),
-              site.aps.end(),
-              [](const ApFingerprint& a, const ApFingerprint& b) {
-                return a.ap < b.ap;
-              });
-    map.sites.push_back(std::move(site));
+  for (const PooledSite& p : pooling.sites) {
+    if (Contributors(p) > 1) ++summary.pooled_sites;
+    map.sites.push_back(OutputSite(p, map, reference, bins));
   }
   summary.output_sites = static_cast<int>(map.sites.size());
-  // The scan fingerprints of every site kept (and those tied to none, of
-  // maps that keep any weight), with their APs and buildings renumbered.
-  for (size_t m = 0; m < maps.size(); ++m) {
-    const FingerprintMap& in = maps[m];
-    const bool map_kept = options.weighting != CombineWeighting::kChosen ||
-                          options.weights[m] > 0;
-    for (const ScanFingerprint& f : in.scans) {
-      ScanFingerprint g = f;
-      g.site = f.site >= 0 ? pooled_of[m][static_cast<size_t>(f.site)] : -1;
-      if (f.site >= 0 ? g.site < 0 : !map_kept) continue;
-      if (f.building) {
-        g.building =
-            map.FindBuilding(in.buildings[static_cast<size_t>(*f.building)]);
-      }
-      for (ScanFingerprint::Reading& r : g.readings) {
-        r.ap = static_cast<uint32_t>(
-            map.FindAccessPoint(in.access_points[r.ap].bssid));
-      }
-      std::sort(g.readings.begin(),
-                g.readings.end(),
-                [](const ScanFingerprint::Reading& a,
-                   const ScanFingerprint::Reading& b) { return a.ap < b.ap; });
-      map.scans.push_back(std::move(g));
-    }
-  }
+  map.scans = RenumberedScans(maps, options, pooling.site_of, map);
   RFS_RETURN_IF_ERROR(map.Validate());
   return out;
 }
