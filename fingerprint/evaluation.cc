@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <optional>
+#include <string>
 
 namespace rfs::fingerprint {
 
@@ -111,6 +113,97 @@ std::string Evaluation::ToString() const {
   return out;
 }
 
+namespace {
+
+// A site's or an answer's building by name, as the queries give it.
+std::optional<std::string> BuildingName(const FingerprintMap& map,
+                                        const std::optional<int>& b) {
+  return b ? std::optional<std::string>(map.buildings[*b])
+           : std::optional<std::string>();
+}
+
+std::string QueryName(const LabelledQuery& query, size_t index) {
+  return query.label.empty() ? "queries[" + std::to_string(index) + "]"
+                             : query.label;
+}
+
+// The calibrator of `device`, made on its first query.
+StatusOr<DeviceCalibrator*> CalibratorOf(
+    std::map<std::string, DeviceCalibrator>& calibrators,
+    const std::string& device,
+    const CalibrationOptions& options) {
+  auto it = calibrators.find(device);
+  if (it == calibrators.end()) {
+    RFS_ASSIGN_OR_RETURN(DeviceCalibrator created,
+                         DeviceCalibrator::Create(options));
+    it = calibrators.emplace(device, std::move(created)).first;
+  }
+  return &it->second;
+}
+
+// The sites leave-one-out hides from `query`: those on its building and
+// floor within `radius_m` of its true position.
+std::vector<int> SitesNear(const FingerprintMap& map,
+                           const LabelledQuery& query,
+                           double radius_m) {
+  const std::vector<Site>& sites = map.sites;
+  const double r2 = radius_m * radius_m;
+  std::vector<int> out;
+  for (size_t s = 0; s < sites.size(); ++s) {
+    if (sites[s].floor == query.floor &&
+        (!query.building ||
+         BuildingName(map, sites[s].building) == query.building) &&
+        (sites[s].position_m - query.position_m).squaredNorm() <= r2)
+      out.push_back(static_cast<int>(s));
+  }
+  return out;
+}
+
+// Whether `loc`, `error_m` from the truth and on the right building and
+// floor (`level_ok`), counts as an exact point (EvaluationOptions).
+bool IsExactPoint(const EvaluationOptions& options,
+                  const LabelledQuery& query,
+                  const Location& loc,
+                  double error_m,
+                  bool level_ok) {
+  bool exact = level_ok;
+  if (options.reference_points.empty()) {
+    return exact && error_m <= options.exact_radius_m;
+  }
+  // The truth must be the nearest reference point to the estimate.
+  for (const auto& p : options.reference_points) {
+    if (!exact) break;
+    if (p.floor != query.floor || p.building != query.building) continue;
+    if ((p.position_m - query.position_m).norm() < 1e-6) continue;
+    if ((p.position_m - loc.position_m).norm() < error_m) exact = false;
+  }
+  return exact;
+}
+
+// One method's answer to `query`, scored into `r`.
+void RecordAnswer(const FingerprintMap& map,
+                  const EvaluationOptions& options,
+                  const LabelledQuery& query,
+                  Location loc,
+                  MethodResult& r) {
+  const double error = (loc.position_m - query.position_m).norm();
+  r.errors_m.push_back(error);
+  r.query_errors_m.push_back(error);
+  // Queries without a building (one-building data) are not asked one.
+  const bool building_ok =
+      !query.building || BuildingName(map, loc.building) == query.building;
+  const int floor_ok =
+      query.floor ? (building_ok && loc.floor == query.floor ? 1 : 0) : -1;
+  r.floor_correct.push_back(floor_ok);
+  r.building_correct.push_back(query.building ? (building_ok ? 1 : 0) : -1);
+  const bool exact =
+      IsExactPoint(options, query, loc, error, floor_ok != 0 && building_ok);
+  r.exact.push_back(exact ? 1 : 0);
+  r.locations.push_back(std::move(loc));
+}
+
+}  // namespace
+
 StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
                                      const std::vector<LabelledQuery>& queries,
                                      const EvaluationOptions& options,
@@ -119,12 +212,6 @@ StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
   RFS_RETURN_IF_ERROR(options.Validate());
   if (queries.empty()) return InvalidArgumentError("no queries", "queries");
   const FingerprintMap& map = localizer.map();
-  const std::vector<Site>& sites = map.sites;
-  // A site's or an answer's building by name, as the queries give it.
-  auto building_name = [&](const std::optional<int>& b) {
-    return b ? std::optional<std::string>(map.buildings[*b])
-             : std::optional<std::string>();
-  };
   Evaluation eval;
   for (Method m : options.methods) {
     MethodResult r;
@@ -132,7 +219,6 @@ StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
     eval.methods.push_back(std::move(r));
   }
   std::vector<int64_t> failed(options.methods.size(), 0);
-  const double r2 = options.leave_out_radius_m * options.leave_out_radius_m;
   using DeviceLevels = EvaluationOptions::DeviceLevels;
   std::map<std::string, DeviceCalibrator> calibrators;
   for (size_t qi = 0; qi < queries.size(); ++qi) {
@@ -141,24 +227,14 @@ StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
     locate.align_offset = options.device_levels == DeviceLevels::kAlignEach;
     DeviceCalibrator* calibrator = nullptr;
     if (options.device_levels == DeviceLevels::kCalibrate) {
-      auto it = calibrators.find(query.device);
-      if (it == calibrators.end()) {
-        RFS_ASSIGN_OR_RETURN(DeviceCalibrator created,
-                             DeviceCalibrator::Create(options.calibration));
-        it = calibrators.emplace(query.device, std::move(created)).first;
-      }
-      calibrator = &it->second;
+      RFS_ASSIGN_OR_RETURN(
+          calibrator,
+          CalibratorOf(calibrators, query.device, options.calibration));
       locate.correction = calibrator->state().correction;
       locate.align_offset = !calibrator->state().calibrated;
     }
     if (options.leave_one_out) {
-      for (size_t s = 0; s < sites.size(); ++s) {
-        if (sites[s].floor == query.floor &&
-            (!query.building ||
-             building_name(sites[s].building) == query.building) &&
-            (sites[s].position_m - query.position_m).squaredNorm() <= r2)
-          locate.excluded_sites.push_back(static_cast<int>(s));
-      }
+      locate.excluded_sites = SitesNear(map, query, options.leave_out_radius_m);
     }
     // Building and floor once for every method.
     if (options.methods.size() > 1) {
@@ -169,51 +245,22 @@ StatusOr<Evaluation> EvaluateQueries(const Localizer& localizer,
     for (size_t mi = 0; mi < options.methods.size(); ++mi) {
       MethodResult& r = eval.methods[mi];
       StatusOr<Location> loc = localizer.Locate(query.scans, r.method, locate);
-      if (!loc.ok()) {
-        if (loc.status().code() == StatusCode::kFailedPrecondition) {
-          ++failed[mi];
-          r.locations.push_back(std::nullopt);
-          r.query_errors_m.push_back(std::nan(""));
-          continue;
-        }
-        return loc.status().WithContext(
-            query.label.empty() ? "queries[" + std::to_string(qi) + "]"
-                                : query.label);
-      }
-      const double error = (loc->position_m - query.position_m).norm();
-      r.errors_m.push_back(error);
-      r.query_errors_m.push_back(error);
-      // Queries without a building (one-building data) are not asked one.
-      const bool building_ok =
-          !query.building || building_name(loc->building) == query.building;
-      const int floor_ok =
-          query.floor ? (building_ok && loc->floor == query.floor ? 1 : 0) : -1;
-      r.floor_correct.push_back(floor_ok);
-      r.building_correct.push_back(query.building ? (building_ok ? 1 : 0) : -1);
-      bool exact = floor_ok != 0 && building_ok;
-      if (options.reference_points.empty()) {
-        exact = exact && error <= options.exact_radius_m;
+      if (loc.ok()) {
+        RecordAnswer(map, options, query, std::move(*loc), r);
+      } else if (loc.status().code() == StatusCode::kFailedPrecondition) {
+        ++failed[mi];
+        r.locations.push_back(std::nullopt);
+        r.query_errors_m.push_back(std::nan(""));
       } else {
-        // The truth must be the nearest reference point to the estimate.
-        for (const auto& p : options.reference_points) {
-          if (!exact) break;
-          if (p.floor != query.floor || p.building != query.building) continue;
-          if ((p.position_m - query.position_m).norm() < 1e-6) continue;
-          if ((p.position_m - loc->position_m).norm() < error) exact = false;
-        }
+        return loc.status().WithContext(QueryName(query, qi));
       }
-      r.exact.push_back(exact ? 1 : 0);
-      r.locations.push_back(std::move(*loc));
     }
     // The device learns from the query once it was answered, as the
     // server's calibration does.
     if (calibrator != nullptr) {
-      RFS_RETURN_IF_ERROR(
-          calibrator->Observe(localizer, query.scans)
-              .status()
-              .WithContext(query.label.empty()
-                               ? "queries[" + std::to_string(qi) + "]"
-                               : query.label));
+      RFS_RETURN_IF_ERROR(calibrator->Observe(localizer, query.scans)
+                              .status()
+                              .WithContext(QueryName(query, qi)));
     }
     if (progress && (qi % 32 == 0 || qi + 1 == queries.size()))
       progress(static_cast<double>(qi + 1) / queries.size(), "queries");
