@@ -35,11 +35,12 @@ std::optional<double> ParseNumber(std::string_view s) {
   return v;
 }
 
+using FlatYaml = std::map<std::string, std::string, std::less<>>;
+
 // The top-level `key: value` pairs of a nav2 map.yaml (flat, with flow
 // lists such as `origin: [-1.0, -2.5, 0.0]`).
-StatusOr<std::map<std::string, std::string, std::less<>>> ParseFlatYaml(
-    std::string_view text) {
-  std::map<std::string, std::string, std::less<>> out;
+StatusOr<FlatYaml> ParseFlatYaml(std::string_view text) {
+  FlatYaml out;
   int line_no = 0;
   size_t pos = 0;
   while (pos < text.size()) {
@@ -109,96 +110,147 @@ std::optional<int64_t> PgmToken(std::string_view pgm, size_t& pos) {
   return v;
 }
 
-}  // namespace
+StatusOr<double> YamlNumber(const FlatYaml& kv,
+                            std::string_view key,
+                            std::optional<double> fallback) {
+  auto it = kv.find(key);
+  if (it == kv.end()) {
+    if (fallback) return *fallback;
+    return YamlError(key, "missing");
+  }
+  const auto v = ParseNumber(it->second);
+  if (!v) return YamlError(key, "'" + it->second + "' is not a number");
+  return *v;
+}
 
-StatusOr<OccupancyGrid> ParseNav2Map(std::string_view yaml,
-                                     std::string_view pgm) {
-  RFS_ASSIGN_OR_RETURN(auto kv, ParseFlatYaml(yaml));
-  auto number = [&](std::string_view key,
-                    std::optional<double> fallback) -> StatusOr<double> {
-    auto it = kv.find(key);
-    if (it == kv.end()) {
-      if (fallback) return *fallback;
-      return YamlError(key, "missing");
+// The flow list `[x, y, yaw]` of map.yaml's origin.
+StatusOr<Rigid2d> ParseOrigin(std::string_view text) {
+  std::string_view o = Trim(text);
+  if (o.size() < 2 || o.front() != '[' || o.back() != ']') {
+    return YamlError("origin", "must be a list [x, y, yaw]");
+  }
+  o = o.substr(1, o.size() - 2);
+  double v[3];
+  for (int i = 0; i < 3; ++i) {
+    const size_t comma = o.find(',');
+    if ((i < 2) != (comma != std::string_view::npos)) {
+      return YamlError("origin", "must hold three numbers [x, y, yaw]");
     }
-    const auto v = ParseNumber(it->second);
-    if (!v) return YamlError(key, "'" + it->second + "' is not a number");
-    return *v;
-  };
+    const auto n = ParseNumber(o.substr(0, comma));
+    if (!n) return YamlError("origin", "must hold three numbers [x, y, yaw]");
+    v[i] = *n;
+    o = comma == std::string_view::npos ? std::string_view()
+                                        : o.substr(comma + 1);
+  }
+  return Rigid2d(v[0], v[1], v[2]);
+}
+
+// How map.yaml turns a pixel into a cell (nav2's map_server rules).
+struct ShadeRule {
+  std::string mode = "trinary";
+  bool negate = false;
+  double occupied_thresh = 0.65;
+  double free_thresh = 0.196;
+
+  int8_t Cell(int64_t value, double maxval) const {
+    if (mode == "raw")
+      return value > 100 ? int8_t{-1} : static_cast<int8_t>(value);
+    const double shade = static_cast<double>(value) / maxval;
+    const double occ = negate ? shade : 1.0 - shade;
+    if (occ > occupied_thresh) return 100;
+    if (occ < free_thresh) return 0;
+    if (mode == "scale") {
+      return static_cast<int8_t>(1 +
+                                 std::lround(98 * (occ - free_thresh) /
+                                             (occupied_thresh - free_thresh)));
+    }
+    return -1;
+  }
+};
+
+// map.yaml: the grid without its cells, and the rule for them.
+struct Nav2Yaml {
   OccupancyGrid grid;
-  RFS_ASSIGN_OR_RETURN(grid.resolution_m, number("resolution", std::nullopt));
+  ShadeRule rule;
+};
+
+StatusOr<Nav2Yaml> ParseMapYaml(std::string_view yaml) {
+  RFS_ASSIGN_OR_RETURN(const FlatYaml kv, ParseFlatYaml(yaml));
+  Nav2Yaml out;
+  OccupancyGrid& grid = out.grid;
+  RFS_ASSIGN_OR_RETURN(grid.resolution_m,
+                       YamlNumber(kv, "resolution", std::nullopt));
   if (!(grid.resolution_m > 0)) {
     return YamlError("resolution", "must be above 0 (metres a cell)");
   }
   auto origin_it = kv.find("origin");
   if (origin_it == kv.end()) return YamlError("origin", "missing");
-  {
-    std::string_view o = Trim(origin_it->second);
-    if (o.size() < 2 || o.front() != '[' || o.back() != ']') {
-      return YamlError("origin", "must be a list [x, y, yaw]");
-    }
-    o = o.substr(1, o.size() - 2);
-    double v[3];
-    for (int i = 0; i < 3; ++i) {
-      const size_t comma = o.find(',');
-      if ((i < 2) != (comma != std::string_view::npos)) {
-        return YamlError("origin", "must hold three numbers [x, y, yaw]");
-      }
-      const auto n = ParseNumber(o.substr(0, comma));
-      if (!n) return YamlError("origin", "must hold three numbers [x, y, yaw]");
-      v[i] = *n;
-      o = comma == std::string_view::npos ? std::string_view()
-                                          : o.substr(comma + 1);
-    }
-    grid.frame_T_origin = Rigid2d(v[0], v[1], v[2]);
-  }
-  RFS_ASSIGN_OR_RETURN(const double negate, number("negate", 0.0));
+  RFS_ASSIGN_OR_RETURN(grid.frame_T_origin, ParseOrigin(origin_it->second));
+  RFS_ASSIGN_OR_RETURN(const double negate, YamlNumber(kv, "negate", 0.0));
   if (negate != 0 && negate != 1) return YamlError("negate", "must be 0 or 1");
-  RFS_ASSIGN_OR_RETURN(const double occupied_thresh,
-                       number("occupied_thresh", 0.65));
-  RFS_ASSIGN_OR_RETURN(const double free_thresh, number("free_thresh", 0.196));
-  if (occupied_thresh < 0 || occupied_thresh > 1) {
+  ShadeRule& rule = out.rule;
+  rule.negate = negate != 0;
+  RFS_ASSIGN_OR_RETURN(rule.occupied_thresh,
+                       YamlNumber(kv, "occupied_thresh", 0.65));
+  RFS_ASSIGN_OR_RETURN(rule.free_thresh, YamlNumber(kv, "free_thresh", 0.196));
+  if (rule.occupied_thresh < 0 || rule.occupied_thresh > 1) {
     return YamlError("occupied_thresh", "must be in [0, 1]");
   }
-  if (free_thresh < 0 || free_thresh > 1 || free_thresh >= occupied_thresh) {
+  if (rule.free_thresh < 0 || rule.free_thresh > 1 ||
+      rule.free_thresh >= rule.occupied_thresh) {
     return YamlError("free_thresh",
                      "must be in [0, 1] and below occupied_thresh");
   }
-  std::string mode = "trinary";
-  if (auto it = kv.find("mode"); it != kv.end()) mode = it->second;
-  if (mode != "trinary" && mode != "scale" && mode != "raw") {
-    return YamlError("mode", "'" + mode + "' is not trinary, scale or raw");
+  if (auto it = kv.find("mode"); it != kv.end()) rule.mode = it->second;
+  if (rule.mode != "trinary" && rule.mode != "scale" && rule.mode != "raw") {
+    return YamlError("mode",
+                     "'" + rule.mode + "' is not trinary, scale or raw");
   }
   if (auto it = kv.find("frame"); it != kv.end()) grid.frame = it->second;
   if (grid.frame != "map" && grid.frame != "building") {
     return YamlError("frame", "'" + grid.frame + "' is not map or building");
   }
+  return out;
+}
 
+struct PgmHeader {
+  bool ascii = false;  // P2 (else P5).
+  int64_t width = 0;
+  int64_t height = 0;
+  int64_t maxval = 0;
+  size_t data_pos = 0;  // Where the pixels start.
+};
+
+// A PGM's header, checked against kMaxCells and, for binary ones, against
+// the bytes that follow it.
+StatusOr<PgmHeader> ReadPgmHeader(std::string_view pgm) {
   const std::string where = kGridImageArtifact;
   if (pgm.size() < 2 || pgm[0] != 'P' || (pgm[1] != '5' && pgm[1] != '2')) {
     return InvalidArgumentError("not a PGM image (P5 or P2)", where);
   }
-  const bool ascii = pgm[1] == '2';
+  PgmHeader h;
+  h.ascii = pgm[1] == '2';
   size_t pos = 2;
   const auto w = PgmToken(pgm, pos);
-  const auto h = PgmToken(pgm, pos);
+  const auto ht = PgmToken(pgm, pos);
   const auto maxval = PgmToken(pgm, pos);
-  if (!w || !h || !maxval || *w <= 0 || *h <= 0 || *maxval <= 0 ||
+  if (!w || !ht || !maxval || *w <= 0 || *ht <= 0 || *maxval <= 0 ||
       *maxval > 65535) {
     return InvalidArgumentError("malformed PGM header", where);
   }
-  if (*w * *h > kMaxCells) {
+  if (*w * *ht > kMaxCells) {
     return InvalidArgumentError("image of " + std::to_string(*w) + "x" +
-                                    std::to_string(*h) +
+                                    std::to_string(*ht) +
                                     " cells is larger than the " +
                                     std::to_string(kMaxCells) + " accepted",
                                 where);
   }
-  grid.width = static_cast<int>(*w);
-  grid.height = static_cast<int>(*h);
-  const int64_t n = *w * *h;
-  const int bytes_per = *maxval > 255 ? 2 : 1;
-  if (!ascii) {
+  h.width = *w;
+  h.height = *ht;
+  h.maxval = *maxval;
+  const int64_t n = h.width * h.height;
+  const int bytes_per = h.maxval > 255 ? 2 : 1;
+  if (!h.ascii) {
     ++pos;  // The single blank after maxval.
     if (pos > pgm.size() ||
         static_cast<int64_t>(pgm.size() - pos) < n * bytes_per) {
@@ -207,16 +259,28 @@ StatusOr<OccupancyGrid> ParseNav2Map(std::string_view yaml,
           where);
     }
   }
-  grid.cells.resize(static_cast<size_t>(n));
-  const double max = static_cast<double>(*maxval);
+  h.data_pos = pos;
+  return h;
+}
+
+// The cells of the PGM's pixels, bottom row first (image row 0 is the top
+// of the map).
+StatusOr<std::vector<int8_t>> PgmCells(std::string_view pgm,
+                                       const PgmHeader& h,
+                                       const ShadeRule& rule) {
+  const int64_t n = h.width * h.height;
+  const int bytes_per = h.maxval > 255 ? 2 : 1;
+  const double max = static_cast<double>(h.maxval);
+  std::vector<int8_t> cells(static_cast<size_t>(n));
+  size_t pos = h.data_pos;
   for (int64_t k = 0; k < n; ++k) {
     int64_t value = 0;
-    if (ascii) {
+    if (h.ascii) {
       const auto t = PgmToken(pgm, pos);
-      if (!t || *t > *maxval) {
+      if (!t || *t > h.maxval) {
         return InvalidArgumentError(
             "pixel " + std::to_string(k) + " is missing or above maxval",
-            where);
+            kGridImageArtifact);
       }
       value = *t;
     } else if (bytes_per == 1) {
@@ -225,28 +289,25 @@ StatusOr<OccupancyGrid> ParseNav2Map(std::string_view yaml,
       value = (int64_t{static_cast<uint8_t>(pgm[pos + 2 * k])} << 8) |
               static_cast<uint8_t>(pgm[pos + 2 * k + 1]);
     }
-    int8_t cell = -1;
-    if (mode == "raw") {
-      cell = value > 100 ? int8_t{-1} : static_cast<int8_t>(value);
-    } else {
-      const double shade = static_cast<double>(value) / max;
-      const double occ = negate != 0 ? shade : 1.0 - shade;
-      if (occ > occupied_thresh) {
-        cell = 100;
-      } else if (occ < free_thresh) {
-        cell = 0;
-      } else if (mode == "scale") {
-        cell = static_cast<int8_t>(
-            1 + std::lround(98 * (occ - free_thresh) /
-                            (occupied_thresh - free_thresh)));
-      }
-    }
-    // Image row 0 is the top of the map.
-    const int64_t row = k / *w;
-    const int64_t col = k % *w;
-    grid.cells[static_cast<size_t>((*h - 1 - row) * *w + col)] = cell;
+    const int64_t row = k / h.width;
+    const int64_t col = k % h.width;
+    cells[static_cast<size_t>((h.height - 1 - row) * h.width + col)] =
+        rule.Cell(value, max);
   }
-  return grid;
+  return cells;
+}
+
+}  // namespace
+
+StatusOr<OccupancyGrid> ParseNav2Map(std::string_view yaml,
+                                     std::string_view pgm) {
+  RFS_ASSIGN_OR_RETURN(Nav2Yaml parsed, ParseMapYaml(yaml));
+  RFS_ASSIGN_OR_RETURN(const PgmHeader header, ReadPgmHeader(pgm));
+  OccupancyGrid& grid = parsed.grid;
+  grid.width = static_cast<int>(header.width);
+  grid.height = static_cast<int>(header.height);
+  RFS_ASSIGN_OR_RETURN(grid.cells, PgmCells(pgm, header, parsed.rule));
+  return std::move(grid);
 }
 
 Nav2MapFiles FormatNav2Map(const OccupancyGrid& grid) {
