@@ -96,8 +96,8 @@ Status Read(const json& j,
   return Status::Ok();
 }
 
-StatusOr<fingerprint::FingerprintMap> FromJson(const json& j) {
-  if (!j.is_object()) return InvalidArgumentError("not an object", "map");
+// The format, version and histogram options of a map document.
+StatusOr<fingerprint::HistogramOptions> ReadHeader(const json& j) {
   std::string format;
   RFS_RETURN_IF_ERROR(Read(j, "format", "", format));
   if (format != kFormat) {
@@ -112,35 +112,127 @@ StatusOr<fingerprint::FingerprintMap> FromJson(const json& j) {
                                     std::to_string(kVersion) + ")",
                                 "version");
   }
-  fingerprint::FingerprintMap map;
   if (!j.contains("histogram") || !j["histogram"].is_object()) {
     return InvalidArgumentError("is missing", "histogram");
   }
   const json& h = j["histogram"];
+  fingerprint::HistogramOptions histogram;
   RFS_RETURN_IF_ERROR(
-      Read(h, "bin_width_db", "histogram", map.histogram.bin_width_db));
-  RFS_RETURN_IF_ERROR(
-      Read(h, "max_snr_db", "histogram", map.histogram.max_snr_db));
+      Read(h, "bin_width_db", "histogram", histogram.bin_width_db));
+  RFS_RETURN_IF_ERROR(Read(h, "max_snr_db", "histogram", histogram.max_snr_db));
   RFS_RETURN_IF_ERROR(Read(h,
                            "default_noise_floor_dbm",
                            "histogram",
-                           map.histogram.default_noise_floor_dbm));
+                           histogram.default_noise_floor_dbm));
+  return histogram;
+}
+
+StatusOr<fingerprint::AccessPointInfo> ReadAccessPoint(
+    const json& a, const std::string& where) {
+  if (!a.is_object()) return InvalidArgumentError("not an object", where);
+  std::string bssid;
+  fingerprint::AccessPointInfo ap;
+  RFS_RETURN_IF_ERROR(Read(a, "bssid", where, bssid));
+  auto parsed = Bssid::Parse(bssid);
+  if (!parsed.ok())
+    return InvalidArgumentError("not a BSSID", where + ".bssid");
+  ap.bssid = *parsed;
+  RFS_RETURN_IF_ERROR(Read(a, "ssid", where, ap.ssid));
+  RFS_RETURN_IF_ERROR(Read(a, "freq_mhz", where, ap.freq_mhz));
+  return ap;
+}
+
+StatusOr<fingerprint::ApFingerprint> ReadApFingerprint(const json& f,
+                                                       const std::string& at) {
+  if (!f.is_object()) return InvalidArgumentError("not an object", at);
+  fingerprint::ApFingerprint fp;
+  RFS_RETURN_IF_ERROR(Read(f, "ap", at, fp.ap));
+  RFS_RETURN_IF_ERROR(Read(f, "heard", at, fp.heard));
+  RFS_RETURN_IF_ERROR(Read(f, "snr_counts", at, fp.snr_counts));
+  RFS_RETURN_IF_ERROR(Read(f, "mean_rssi_dbm", at, fp.mean_rssi_dbm));
+  RFS_RETURN_IF_ERROR(Read(f, "std_rssi_db", at, fp.std_rssi_db));
+  RFS_RETURN_IF_ERROR(Read(f, "mean_snr_db", at, fp.mean_snr_db));
+  RFS_RETURN_IF_ERROR(Read(f, "std_snr_db", at, fp.std_snr_db));
+  return fp;
+}
+
+StatusOr<fingerprint::Site> ReadSite(const json& s, const std::string& where) {
+  if (!s.is_object()) return InvalidArgumentError("not an object", where);
+  fingerprint::Site site;
+  double x = 0, y = 0;
+  int64_t t_ns = 0;
+  RFS_RETURN_IF_ERROR(Read(s, "x_m", where, x));
+  RFS_RETURN_IF_ERROR(Read(s, "y_m", where, y));
+  RFS_RETURN_IF_ERROR(Read(s, "t_ns", where, t_ns));
+  RFS_RETURN_IF_ERROR(Read(s, "scans", where, site.scans));
+  RFS_RETURN_IF_ERROR(Read(s, "source", where, site.source));
+  site.position_m = {x, y};
+  site.t = Time::FromNs(t_ns);
+  if (s.contains("building")) {
+    int building = 0;
+    RFS_RETURN_IF_ERROR(Read(s, "building", where, building));
+    site.building = building;
+  }
+  if (s.contains("floor")) {
+    int floor = 0;
+    RFS_RETURN_IF_ERROR(Read(s, "floor", where, floor));
+    site.floor = floor;
+  }
+  if (!s.contains("aps") || !s["aps"].is_array()) {
+    return InvalidArgumentError("must be an array", where + ".aps");
+  }
+  for (size_t k = 0; k < s["aps"].size(); ++k) {
+    RFS_ASSIGN_OR_RETURN(
+        fingerprint::ApFingerprint fp,
+        ReadApFingerprint(s["aps"][k],
+                          where + ".aps[" + std::to_string(k) + "]"));
+    site.aps.push_back(std::move(fp));
+  }
+  return site;
+}
+
+StatusOr<fingerprint::ScanFingerprint> ReadScan(const json& s,
+                                                const std::string& where) {
+  if (!s.is_object()) return InvalidArgumentError("not an object", where);
+  fingerprint::ScanFingerprint f;
+  double x = 0, y = 0;
+  int64_t t_ns = 0;
+  std::vector<uint32_t> ap;
+  std::vector<float> rssi;
+  RFS_RETURN_IF_ERROR(Read(s, "x_m", where, x));
+  RFS_RETURN_IF_ERROR(Read(s, "y_m", where, y));
+  RFS_RETURN_IF_ERROR(Read(s, "t_ns", where, t_ns));
+  RFS_RETURN_IF_ERROR(Read(s, "site", where, f.site));
+  RFS_RETURN_IF_ERROR(Read(s, "ap", where, ap));
+  RFS_RETURN_IF_ERROR(Read(s, "rssi_dbm", where, rssi));
+  if (ap.size() != rssi.size()) {
+    return InvalidArgumentError("must have as many entries as ap",
+                                where + ".rssi_dbm");
+  }
+  for (const char* key : {"building", "floor"}) {
+    if (!s.contains(key)) continue;
+    int value = 0;
+    RFS_RETURN_IF_ERROR(Read(s, key, where, value));
+    (std::string_view(key) == "floor" ? f.floor : f.building) = value;
+  }
+  f.position_m = {x, y};
+  f.t = Time::FromNs(t_ns);
+  for (size_t r = 0; r < ap.size(); ++r) f.readings.push_back({ap[r], rssi[r]});
+  return f;
+}
+
+StatusOr<fingerprint::FingerprintMap> FromJson(const json& j) {
+  if (!j.is_object()) return InvalidArgumentError("not an object", "map");
+  fingerprint::FingerprintMap map;
+  RFS_ASSIGN_OR_RETURN(map.histogram, ReadHeader(j));
   if (!j.contains("access_points") || !j["access_points"].is_array()) {
     return InvalidArgumentError("must be an array", "access_points");
   }
   for (size_t i = 0; i < j["access_points"].size(); ++i) {
-    const json& a = j["access_points"][i];
-    const std::string where = "access_points[" + std::to_string(i) + "]";
-    if (!a.is_object()) return InvalidArgumentError("not an object", where);
-    std::string bssid;
-    fingerprint::AccessPointInfo ap;
-    RFS_RETURN_IF_ERROR(Read(a, "bssid", where, bssid));
-    auto parsed = Bssid::Parse(bssid);
-    if (!parsed.ok())
-      return InvalidArgumentError("not a BSSID", where + ".bssid");
-    ap.bssid = *parsed;
-    RFS_RETURN_IF_ERROR(Read(a, "ssid", where, ap.ssid));
-    RFS_RETURN_IF_ERROR(Read(a, "freq_mhz", where, ap.freq_mhz));
+    RFS_ASSIGN_OR_RETURN(
+        fingerprint::AccessPointInfo ap,
+        ReadAccessPoint(j["access_points"][i],
+                        "access_points[" + std::to_string(i) + "]"));
     map.access_points.push_back(std::move(ap));
   }
   if (j.contains("buildings")) {
@@ -150,46 +242,9 @@ StatusOr<fingerprint::FingerprintMap> FromJson(const json& j) {
     return InvalidArgumentError("must be an array", "sites");
   }
   for (size_t i = 0; i < j["sites"].size(); ++i) {
-    const json& s = j["sites"][i];
-    const std::string where = "sites[" + std::to_string(i) + "]";
-    if (!s.is_object()) return InvalidArgumentError("not an object", where);
-    fingerprint::Site site;
-    double x = 0, y = 0;
-    int64_t t_ns = 0;
-    RFS_RETURN_IF_ERROR(Read(s, "x_m", where, x));
-    RFS_RETURN_IF_ERROR(Read(s, "y_m", where, y));
-    RFS_RETURN_IF_ERROR(Read(s, "t_ns", where, t_ns));
-    RFS_RETURN_IF_ERROR(Read(s, "scans", where, site.scans));
-    RFS_RETURN_IF_ERROR(Read(s, "source", where, site.source));
-    site.position_m = {x, y};
-    site.t = Time::FromNs(t_ns);
-    if (s.contains("building")) {
-      int building = 0;
-      RFS_RETURN_IF_ERROR(Read(s, "building", where, building));
-      site.building = building;
-    }
-    if (s.contains("floor")) {
-      int floor = 0;
-      RFS_RETURN_IF_ERROR(Read(s, "floor", where, floor));
-      site.floor = floor;
-    }
-    if (!s.contains("aps") || !s["aps"].is_array()) {
-      return InvalidArgumentError("must be an array", where + ".aps");
-    }
-    for (size_t k = 0; k < s["aps"].size(); ++k) {
-      const json& f = s["aps"][k];
-      const std::string at = where + ".aps[" + std::to_string(k) + "]";
-      if (!f.is_object()) return InvalidArgumentError("not an object", at);
-      fingerprint::ApFingerprint fp;
-      RFS_RETURN_IF_ERROR(Read(f, "ap", at, fp.ap));
-      RFS_RETURN_IF_ERROR(Read(f, "heard", at, fp.heard));
-      RFS_RETURN_IF_ERROR(Read(f, "snr_counts", at, fp.snr_counts));
-      RFS_RETURN_IF_ERROR(Read(f, "mean_rssi_dbm", at, fp.mean_rssi_dbm));
-      RFS_RETURN_IF_ERROR(Read(f, "std_rssi_db", at, fp.std_rssi_db));
-      RFS_RETURN_IF_ERROR(Read(f, "mean_snr_db", at, fp.mean_snr_db));
-      RFS_RETURN_IF_ERROR(Read(f, "std_snr_db", at, fp.std_snr_db));
-      site.aps.push_back(std::move(fp));
-    }
+    RFS_ASSIGN_OR_RETURN(
+        fingerprint::Site site,
+        ReadSite(j["sites"][i], "sites[" + std::to_string(i) + "]"));
     map.sites.push_back(std::move(site));
   }
   if (j.contains("scans")) {
@@ -197,34 +252,9 @@ StatusOr<fingerprint::FingerprintMap> FromJson(const json& j) {
       return InvalidArgumentError("must be an array", "scans");
     }
     for (size_t i = 0; i < j["scans"].size(); ++i) {
-      const json& s = j["scans"][i];
-      const std::string where = "scans[" + std::to_string(i) + "]";
-      if (!s.is_object()) return InvalidArgumentError("not an object", where);
-      fingerprint::ScanFingerprint f;
-      double x = 0, y = 0;
-      int64_t t_ns = 0;
-      std::vector<uint32_t> ap;
-      std::vector<float> rssi;
-      RFS_RETURN_IF_ERROR(Read(s, "x_m", where, x));
-      RFS_RETURN_IF_ERROR(Read(s, "y_m", where, y));
-      RFS_RETURN_IF_ERROR(Read(s, "t_ns", where, t_ns));
-      RFS_RETURN_IF_ERROR(Read(s, "site", where, f.site));
-      RFS_RETURN_IF_ERROR(Read(s, "ap", where, ap));
-      RFS_RETURN_IF_ERROR(Read(s, "rssi_dbm", where, rssi));
-      if (ap.size() != rssi.size()) {
-        return InvalidArgumentError("must have as many entries as ap",
-                                    where + ".rssi_dbm");
-      }
-      for (const char* key : {"building", "floor"}) {
-        if (!s.contains(key)) continue;
-        int value = 0;
-        RFS_RETURN_IF_ERROR(Read(s, key, where, value));
-        (std::string_view(key) == "floor" ? f.floor : f.building) = value;
-      }
-      f.position_m = {x, y};
-      f.t = Time::FromNs(t_ns);
-      for (size_t r = 0; r < ap.size(); ++r)
-        f.readings.push_back({ap[r], rssi[r]});
+      RFS_ASSIGN_OR_RETURN(
+          fingerprint::ScanFingerprint f,
+          ReadScan(j["scans"][i], "scans[" + std::to_string(i) + "]"));
       map.scans.push_back(std::move(f));
     }
   }
