@@ -277,42 +277,38 @@ bool LevelOf(simdjson::dom::element e, double& out) {
   return true;
 }
 
-// Reads {"map": ..., "method": ..., "readings": [{...}, ...]} with simdjson
-// (a tenth of nlohmann's time on a 300-reading body). False on anything
-// outside that common, valid form: the caller then takes the document path,
-// which reports the precise error, so this path only has to be right for
-// valid bodies, and gives the same query there.
-bool ParseCommonLocateBody(std::string_view body,
-                           fingerprints::LocateQuery& q) {
-  thread_local simdjson::dom::parser parser;
-  simdjson::dom::element doc;
-  if (parser.parse(body.data(), body.size()).get(doc) != simdjson::SUCCESS) {
-    return false;
+// A map id as the document path takes it: a non-empty string or an
+// integer within int64.
+std::optional<std::string> CommonMapId(simdjson::dom::element value) {
+  std::string_view text;
+  int64_t id = 0;
+  uint64_t uid = 0;
+  if (value.get_string().get(text) == simdjson::SUCCESS) {
+    if (text.empty()) return std::nullopt;
+    return std::string(text);
   }
-  simdjson::dom::object top;
-  if (doc.get_object().get(top) != simdjson::SUCCESS) return false;
-  bool have_map = false, have_method = false;
-  simdjson::dom::array readings;
-  bool have_readings = false;
+  if (value.get_int64().get(id) == simdjson::SUCCESS) return std::to_string(id);
+  if (value.get_uint64().get(uid) == simdjson::SUCCESS &&
+      uid <= static_cast<uint64_t>(INT64_MAX)) {
+    return std::to_string(uid);
+  }
+  return std::nullopt;
+}
+
+// The top-level fields of a common body: map (or map_id), method and
+// device into `q`, and the readings array. False on any other field, a
+// field twice or a value the document path would refuse.
+bool CommonTopFields(simdjson::dom::object top,
+                     fingerprints::LocateQuery& q,
+                     simdjson::dom::array& readings) {
+  bool have_map = false, have_method = false, have_readings = false;
   for (auto field : top) {
     if (field.key == "map" || field.key == "map_id") {
       // Both, or one twice: the document's rules decide.
       if (have_map) return false;
       have_map = true;
-      std::string_view text;
-      int64_t id = 0;
-      uint64_t uid = 0;
-      if (field.value.get_string().get(text) == simdjson::SUCCESS) {
-        if (text.empty()) return false;
-        q.map_id = std::string(text);
-      } else if (field.value.get_int64().get(id) == simdjson::SUCCESS) {
-        q.map_id = std::to_string(id);
-      } else if (field.value.get_uint64().get(uid) == simdjson::SUCCESS &&
-                 uid <= static_cast<uint64_t>(INT64_MAX)) {
-        q.map_id = std::to_string(uid);
-      } else {
-        return false;
-      }
+      q.map_id = CommonMapId(field.value);
+      if (!q.map_id) return false;
     } else if (field.key == "method") {
       if (have_method) return false;
       have_method = true;
@@ -339,59 +335,90 @@ bool ParseCommonLocateBody(std::string_view body,
       return false;
     }
   }
-  if (!have_readings || readings.size() == 0 ||
+  return have_readings;
+}
+
+struct TimedReading {
+  int64_t t_ns = 0;
+  fingerprints::LocateReading reading;
+};
+
+// One reading of a common body; nullopt for anything outside the valid
+// form, and for a key twice (the document keeps the last: leave that to
+// it).
+std::optional<TimedReading> CommonReading(simdjson::dom::element r) {
+  simdjson::dom::object o;
+  if (r.get_object().get(o) != simdjson::SUCCESS) return std::nullopt;
+  TimedReading out;
+  fingerprints::LocateReading& reading = out.reading;
+  int seen = 0;
+  for (auto field : o) {
+    int bit = 0;
+    if (field.key == "bssid") {
+      bit = 1;
+      std::string_view text;
+      if (field.value.get_string().get(text) != simdjson::SUCCESS) {
+        return std::nullopt;
+      }
+      auto bssid = Bssid::Parse(text);
+      if (!bssid.ok()) return std::nullopt;
+      reading.bssid = bssid->ToString();
+    } else if (field.key == "rssi_dbm") {
+      bit = 2;
+      if (!LevelOf(field.value, reading.rssi_dbm)) return std::nullopt;
+    } else if (field.key == "t") {
+      bit = 4;
+      double v = 0;
+      if (!NumberOf(field.value, v) || !std::isfinite(v) ||
+          std::abs(v) > 1e10) {
+        return std::nullopt;
+      }
+      out.t_ns = std::llround(v * 1e9);
+    } else if (field.key == "noise_dbm") {
+      bit = 8;
+      double v = 0;
+      if (!LevelOf(field.value, v)) return std::nullopt;
+      reading.noise_dbm = v;
+    } else if (field.key == "ssid") {
+      bit = 16;  // Any value, as the document path takes it.
+    } else if (field.key == "freq_mhz") {
+      bit = 32;
+    } else {
+      return std::nullopt;
+    }
+    if (seen & bit) return std::nullopt;
+    seen |= bit;
+  }
+  if ((seen & 3) != 3) return std::nullopt;  // bssid and rssi_dbm required.
+  return out;
+}
+
+// Reads {"map": ..., "method": ..., "readings": [{...}, ...]} with simdjson
+// (a tenth of nlohmann's time on a 300-reading body). False on anything
+// outside that common, valid form: the caller then takes the document path,
+// which reports the precise error, so this path only has to be right for
+// valid bodies, and gives the same query there.
+bool ParseCommonLocateBody(std::string_view body,
+                           fingerprints::LocateQuery& q) {
+  thread_local simdjson::dom::parser parser;
+  simdjson::dom::element doc;
+  if (parser.parse(body.data(), body.size()).get(doc) != simdjson::SUCCESS) {
+    return false;
+  }
+  simdjson::dom::object top;
+  if (doc.get_object().get(top) != simdjson::SUCCESS) return false;
+  simdjson::dom::array readings;
+  if (!CommonTopFields(top, q, readings) || readings.size() == 0 ||
       readings.size() > kMaxReadings) {
     return false;
   }
   std::map<int64_t, fingerprints::LocateScan> by_time;
   for (simdjson::dom::element r : readings) {
-    simdjson::dom::object o;
-    if (r.get_object().get(o) != simdjson::SUCCESS) return false;
-    fingerprints::LocateReading reading;
-    int64_t t_ns = 0;
-    int seen = 0;
-    for (auto field : o) {
-      int bit = 0;
-      if (field.key == "bssid") {
-        bit = 1;
-        std::string_view text;
-        if (field.value.get_string().get(text) != simdjson::SUCCESS) {
-          return false;
-        }
-        auto bssid = Bssid::Parse(text);
-        if (!bssid.ok()) return false;
-        reading.bssid = bssid->ToString();
-      } else if (field.key == "rssi_dbm") {
-        bit = 2;
-        if (!LevelOf(field.value, reading.rssi_dbm)) return false;
-      } else if (field.key == "t") {
-        bit = 4;
-        double v = 0;
-        if (!NumberOf(field.value, v) || !std::isfinite(v) ||
-            std::abs(v) > 1e10) {
-          return false;
-        }
-        t_ns = std::llround(v * 1e9);
-      } else if (field.key == "noise_dbm") {
-        bit = 8;
-        double v = 0;
-        if (!LevelOf(field.value, v)) return false;
-        reading.noise_dbm = v;
-      } else if (field.key == "ssid") {
-        bit = 16;  // Any value, as the document path takes it.
-      } else if (field.key == "freq_mhz") {
-        bit = 32;
-      } else {
-        return false;
-      }
-      // A repeated key: the document keeps the last; leave that to it.
-      if (seen & bit) return false;
-      seen |= bit;
-    }
-    if ((seen & 3) != 3) return false;  // bssid and rssi_dbm are required.
-    auto& scan = by_time[t_ns];
-    scan.t_ns = t_ns;
-    scan.readings.push_back(std::move(reading));
+    std::optional<TimedReading> timed = CommonReading(r);
+    if (!timed) return false;
+    auto& scan = by_time[timed->t_ns];
+    scan.t_ns = timed->t_ns;
+    scan.readings.push_back(std::move(timed->reading));
   }
   for (auto& [t, scan] : by_time) q.scans.push_back(std::move(scan));
   return true;
