@@ -74,6 +74,141 @@ bool AnswerGone(http::Exchange& ex, const UploadRecord& r) {
   return false;
 }
 
+// A creation request's Upload-Length, checked: 400 without one, 413 above
+// the server's limit; nullopt once the error is answered.
+std::optional<int64_t> ReadUploadLength(http::Exchange& ex,
+                                        uint64_t max_upload_bytes) {
+  if (ex.req.has_header("Upload-Defer-Length")) {
+    ex.Error(400,
+             http::code::kInvalidArgument,
+             "Upload-Defer-Length is not supported: declare Upload-Length",
+             {{"header", "Upload-Defer-Length"}});
+    return std::nullopt;
+  }
+  const auto length =
+      ParseNonNegative(ex.req.get_header_value("Upload-Length"));
+  if (!length || *length < 1) {
+    ex.Error(400,
+             http::code::kInvalidArgument,
+             "Upload-Length must be a positive integer",
+             {{"header", "Upload-Length"}});
+    return std::nullopt;
+  }
+  if (static_cast<uint64_t>(*length) > max_upload_bytes) {
+    ex.Error(413,
+             http::code::kPayloadTooLarge,
+             "Upload-Length " + std::to_string(*length) +
+                 " is more than the server accepts",
+             {{"limit_bytes", max_upload_bytes}});
+    return std::nullopt;
+  }
+  return length;
+}
+
+// 400 unless the metadata carries a filename and the bundle's SHA-256, all
+// in UTF-8.
+bool CheckUploadMetadata(http::Exchange& ex,
+                         const std::map<std::string, std::string>& metadata) {
+  for (const char* key : {"filename", "sha256"}) {
+    if (!metadata.contains(key) || metadata.at(key).empty()) {
+      ex.Error(400,
+               http::code::kInvalidArgument,
+               std::string("Upload-Metadata must carry '") + key + "'",
+               {{"header", "Upload-Metadata"}, {"key", key}});
+      return false;
+    }
+  }
+  // Stored text is UTF-8 by construction: listings print it as JSON.
+  for (const auto& [key, value] : metadata) {
+    if (!IsValidUtf8(value)) {
+      ex.Error(400,
+               http::code::kInvalidArgument,
+               "the Upload-Metadata value of '" + EscapeBytes(key) +
+                   "' is not UTF-8: '" + EscapeBytes(value) + "'",
+               {{"header", "Upload-Metadata"}, {"key", EscapeBytes(key)}});
+      return false;
+    }
+  }
+  if (!storage::IsSha256Hex(Lower(metadata.at("sha256")))) {
+    ex.Error(400,
+             http::code::kInvalidArgument,
+             "the 'sha256' metadata must be 64 hex digits (the SHA-256 of "
+             "the whole bundle)",
+             {{"header", "Upload-Metadata"}, {"key", "sha256"}});
+    return false;
+  }
+  return true;
+}
+
+// What a creation request declares.
+struct CreateRequest {
+  int64_t length_bytes = 0;
+  std::string raw_metadata;
+  std::map<std::string, std::string> metadata;
+};
+
+// A creation request's headers and body, checked; nullopt once the error
+// is answered.
+std::optional<CreateRequest> ReadCreateRequest(http::Exchange& ex,
+                                               uint64_t max_upload_bytes) {
+  const std::optional<int64_t> length = ReadUploadLength(ex, max_upload_bytes);
+  if (!length) return std::nullopt;
+  CreateRequest out;
+  out.length_bytes = *length;
+  out.raw_metadata = ex.req.get_header_value("Upload-Metadata");
+  auto metadata = ParseUploadMetadata(out.raw_metadata);
+  if (!metadata) {
+    ex.Error(400,
+             http::code::kInvalidArgument,
+             "Upload-Metadata is malformed: 'key base64value' pairs "
+             "separated by commas",
+             {{"header", "Upload-Metadata"}});
+    return std::nullopt;
+  }
+  if (!CheckUploadMetadata(ex, *metadata)) return std::nullopt;
+  if (!ex.body.empty()) {
+    ex.Error(400,
+             http::code::kInvalidArgument,
+             "creation-with-upload is not supported: send the bytes with "
+             "PATCH",
+             {{"header", "Content-Length"}});
+    return std::nullopt;
+  }
+  out.metadata = std::move(*metadata);
+  return out;
+}
+
+UploadRecord NewUploadRecord(const std::string& id,
+                             const CreateRequest& request,
+                             const auth::Principal& owner,
+                             Time now,
+                             double lifetime_s) {
+  UploadRecord r;
+  r.id = id;
+  r.length_bytes = request.length_bytes;
+  r.sha256 = Lower(request.metadata.at("sha256"));
+  r.filename = std::string(TruncateUtf8(request.metadata.at("filename"), 255));
+  r.metadata = request.raw_metadata;
+  r.owner_token = owner.token_key;
+  r.created_at = now;
+  r.updated_at = now;
+  r.expires_at = now + Duration::FromSeconds(lifetime_s);
+  return r;
+}
+
+// The upload's empty spool file; O_EXCL, so two uploads never share one.
+Status CreateSpoolFile(const std::filesystem::path& path) {
+  std::error_code ec;
+  std::filesystem::create_directories(path.parent_path(), ec);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+  if (fd < 0) {
+    return IoError(std::string("cannot create the spool file: ") +
+                   std::strerror(errno));
+  }
+  ::close(fd);
+  return Status::Ok();
+}
+
 }  // namespace
 
 std::shared_ptr<TusService::Upload> TusService::Resolve(http::Exchange& ex,
@@ -108,102 +243,19 @@ void TusService::HandleOptions(http::Exchange& ex) {
 
 void TusService::HandleCreate(http::Exchange& ex) {
   if (!CheckTusVersion(ex)) return;
-  if (ex.req.has_header("Upload-Defer-Length")) {
-    ex.Error(400,
-             http::code::kInvalidArgument,
-             "Upload-Defer-Length is not supported: declare Upload-Length",
-             {{"header", "Upload-Defer-Length"}});
-    return;
-  }
-  const auto length =
-      ParseNonNegative(ex.req.get_header_value("Upload-Length"));
-  if (!length || *length < 1) {
-    ex.Error(400,
-             http::code::kInvalidArgument,
-             "Upload-Length must be a positive integer",
-             {{"header", "Upload-Length"}});
-    return;
-  }
-  if (static_cast<uint64_t>(*length) > options_.max_upload_bytes) {
-    ex.Error(413,
-             http::code::kPayloadTooLarge,
-             "Upload-Length " + std::to_string(*length) +
-                 " is more than the server accepts",
-             {{"limit_bytes", options_.max_upload_bytes}});
-    return;
-  }
-  const std::string raw_metadata = ex.req.get_header_value("Upload-Metadata");
-  const auto metadata = ParseUploadMetadata(raw_metadata);
-  if (!metadata) {
-    ex.Error(400,
-             http::code::kInvalidArgument,
-             "Upload-Metadata is malformed: 'key base64value' pairs "
-             "separated by commas",
-             {{"header", "Upload-Metadata"}});
-    return;
-  }
-  for (const char* key : {"filename", "sha256"}) {
-    if (!metadata->contains(key) || metadata->at(key).empty()) {
-      ex.Error(400,
-               http::code::kInvalidArgument,
-               std::string("Upload-Metadata must carry '") + key + "'",
-               {{"header", "Upload-Metadata"}, {"key", key}});
-      return;
-    }
-  }
-  // Stored text is UTF-8 by construction: listings print it as JSON.
-  for (const auto& [key, value] : *metadata) {
-    if (!IsValidUtf8(value)) {
-      ex.Error(400,
-               http::code::kInvalidArgument,
-               "the Upload-Metadata value of '" + EscapeBytes(key) +
-                   "' is not UTF-8: '" + EscapeBytes(value) + "'",
-               {{"header", "Upload-Metadata"}, {"key", EscapeBytes(key)}});
-      return;
-    }
-  }
-  const std::string sha256 = Lower(metadata->at("sha256"));
-  if (!storage::IsSha256Hex(sha256)) {
-    ex.Error(400,
-             http::code::kInvalidArgument,
-             "the 'sha256' metadata must be 64 hex digits (the SHA-256 of "
-             "the whole bundle)",
-             {{"header", "Upload-Metadata"}, {"key", "sha256"}});
-    return;
-  }
-  if (!ex.body.empty()) {
-    ex.Error(400,
-             http::code::kInvalidArgument,
-             "creation-with-upload is not supported: send the bytes with "
-             "PATCH",
-             {{"header", "Content-Length"}});
-    return;
-  }
+  const std::optional<CreateRequest> request =
+      ReadCreateRequest(ex, options_.max_upload_bytes);
+  if (!request) return;
   auto id = RandomHex(16);
   if (!id.ok()) return ex.StatusError(id.status());
-  const Time now = Now();
-  UploadRecord r;
-  r.id = *id;
-  r.length_bytes = *length;
-  r.sha256 = sha256;
-  r.filename = std::string(TruncateUtf8(metadata->at("filename"), 255));
-  r.metadata = raw_metadata;
-  r.owner_token = ex.principal.token_key;
-  r.created_at = now;
-  r.updated_at = now;
-  r.expires_at = now + Duration::FromSeconds(options_.upload_lifetime_s);
+  const UploadRecord r = NewUploadRecord(
+      *id, *request, ex.principal, Now(), options_.upload_lifetime_s);
   const auto path = SpoolFile(r.id);
-  std::error_code ec;
-  std::filesystem::create_directories(path.parent_path(), ec);
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
-  if (fd < 0) {
-    return ex.StatusError(IoError(
-        std::string("cannot create the spool file: ") + std::strerror(errno)));
-  }
-  ::close(fd);
+  if (Status s = CreateSpoolFile(path); !s.ok()) return ex.StatusError(s);
   auto lease = pool_.Acquire();
   if (!lease.ok()) return ex.StatusError(lease.status());
   if (Status s = UploadStore(lease->db()).Insert(r); !s.ok()) {
+    std::error_code ec;
     std::filesystem::remove(path, ec);
     return ex.StatusError(s);
   }
