@@ -1,5 +1,5 @@
-# zlib: the tiles' PNG encoder.
-find_package(ZLIB REQUIRED)
+# libpng: the tiles' PNG codec (its simplified API).
+find_package(PNG REQUIRED)
 
 rfs_add_module(server
   SOURCES
@@ -43,7 +43,7 @@ rfs_add_module(server
     upload/upload_client.cc
   PUBLIC_DEPS rfs::core rfs::storage rfs::ingest rfs::slam rfs::fingerprint
               httplib::httplib nlohmann_json::nlohmann_json spdlog::spdlog
-  PRIVATE_DEPS fmt::fmt OpenSSL::SSL OpenSSL::Crypto ZLIB::ZLIB simdjson::simdjson
+  PRIVATE_DEPS fmt::fmt OpenSSL::SSL OpenSSL::Crypto PNG::PNG simdjson::simdjson
                LibArchive::LibArchive)
 
 # Where `rfsurvey serve` finds the web viewer unless --web-dir says otherwise: beside an installed

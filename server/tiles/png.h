@@ -29,17 +29,23 @@ struct RgbaImage {
   }
 };
 
-// A PNG (colour type 6, 8 bits, not interlaced) of `image`. Every row is
-// filtered with the Sub filter (tiles are mostly flat, so differences to the
-// left compress best) and deflated at zlib `level` (1 fastest .. 9
-// smallest). kInvalidArgument for an empty image or a pixel buffer of the
-// wrong size, kInternal when zlib fails.
+// A PNG (colour type 6, 8 bits, not interlaced, marked sRGB) of `image`,
+// written by libpng's simplified API. That API offers two modes, chosen by
+// `level`: 1-3 its fast mode (no filtering, zlib level 3: on map tiles a
+// sixth of the default's CPU time and 1.4-2 times its bytes; libpng advises
+// it only for files that are not distributed), 4-9 its default (adaptive
+// filtering, zlib's default level). kInvalidArgument for an empty image or a
+// pixel buffer of the wrong size, kInternal when libpng fails.
 StatusOr<std::string> EncodePng(const RgbaImage& image, int level = 6);
 
-// Decodes a non-interlaced 8-bit PNG of colour type 0 (grey), 2 (RGB), 4
-// (grey + alpha) or 6 (RGBA) into RGBA: what the tile tests need to read
-// back pixels (and what EncodePng writes). Checks chunk CRCs. kInvalidArgument
-// for anything else or malformed bytes.
+// Decodes a PNG into 8-bit RGBA with libpng's simplified API: any colour
+// type, bit depth or interlacing (grey is copied to R, G and B; alpha is 255
+// where the file has none), colours converted to sRGB when the file says
+// they are in another space (a gAMA chunk), so EncodePng's pixels come back
+// exactly. kInvalidArgument, with libpng's reason, for malformed bytes:
+// whatever libpng refuses or warns of (it only warns of a damaged ancillary
+// chunk, and drops it), data cut before IEND, a side over 16384 pixels or
+// more pixels than the bytes can hold.
 StatusOr<RgbaImage> DecodePng(std::string_view bytes);
 
 }  // namespace rfs::server::tiles
