@@ -23,6 +23,7 @@
 #include "server/tiles/occupancy_tiles.h"
 #include "server/tiles/png.h"
 #include "server/tiles/testing/floor_plan.h"
+#include "server/tiles/tile_http.h"
 #include "sim/world.h"
 #include "storage/data_dir.h"
 #include "storage/run_store.h"
@@ -66,7 +67,7 @@ struct TileCosts {
     const double cpu0 = rfs::bench::ThreadCpuSeconds();
     const tiles::RgbaImage image = r.Render(k);
     const double cpu1 = rfs::bench::ThreadCpuSeconds();
-    auto png = tiles::EncodePng(image, 6);
+    auto png = tiles::EncodePng(image, tiles::kTilePngLevel);
     const double cpu2 = rfs::bench::ThreadCpuSeconds();
     wall_ms.push_back(Ms(Clock::now() - t0));
     cpu_ms.push_back((cpu2 - cpu0) * 1e3);

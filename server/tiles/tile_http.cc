@@ -74,7 +74,7 @@ nlohmann::json LegendJson(const HeatmapOptions& o) {
 
 TileResponder::TileResponder(TileCacheOptions options)
     : cache_(std::move(options)) {
-  auto png = EncodePng(RgbaImage(kTileSizePx, kTileSizePx));
+  auto png = EncodePng(RgbaImage(kTileSizePx, kTileSizePx), kTilePngLevel);
   if (png.ok()) empty_tile_ = std::move(*png);
 }
 
@@ -90,7 +90,7 @@ void TileResponder::Answer(http::Exchange& ex,
   if (AnswerNotModified(ex, etag, kTileCacheControl)) return;
   auto tile = cache_.Get(cache_key, [&]() -> StatusOr<std::string> {
     if (!inside) return empty_tile_;
-    return EncodePng(render(), 6);
+    return EncodePng(render(), kTilePngLevel);
   });
   if (!tile.ok()) return ex.StatusError(tile.status());
   ex.res.status = 200;
