@@ -17,14 +17,14 @@ target_link_libraries(rfs_sim_bench PRIVATE rfs_bench_util rfs::sim rfs_warnings
 add_executable(rfs_frame_store_bench frame_store_bench.cc)
 target_link_libraries(rfs_frame_store_bench PRIVATE rfs_bench_util rfs::storage rfs_warnings)
 
-# Online stage (issue 6): ms per step of visual rotation (TUM fr1 frames), tinySLAM (one scan of
+# Online stage: ms per step of visual rotation (TUM fr1 frames), tinySLAM (one scan of
 # the Mines exp1 log) and the combined stage (a simulated office minute); docs/algorithms.md records
 # its figures.
 add_executable(rfs_online_bench online_bench.cc)
 target_link_libraries(rfs_online_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing
                                                rfs_slam_sim_testing opencv_core rfs_warnings)
 
-# The server (issue 4): upload throughput on loopback and request rate and
+# The server: upload throughput on loopback and request rate and
 # latency under wrk.
 add_executable(rfs_upload_bench upload_bench.cc)
 target_link_libraries(rfs_upload_bench PRIVATE rfs_bench_util rfs::server rfs_warnings)
@@ -33,40 +33,40 @@ add_executable(rfs_http_bench http_bench.cc)
 target_link_libraries(rfs_http_bench PRIVATE rfs_bench_util rfs::server rfs_ingest_testing
                                              rfs_warnings)
 
-# Pose graphs and QR landmarks (issue 9): solve times and costs on intel, manhattan, w10000 (Ceres,
+# Pose graphs and QR landmarks: solve times and costs on intel, manhattan, w10000 (Ceres,
 # chordal vs given starts, SGD), QR detection ms per frame and decode rates; docs/algorithms.md
 # records its figures.
 add_executable(rfs_pose_graph_bench pose_graph_bench.cc)
 target_link_libraries(rfs_pose_graph_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs::sim
                                                    opencv_core rfs_warnings)
 
-# Tiles (issue 11): render ms of occupancy and heatmap tiles, cold tiles over
+# Tiles: render ms of occupancy and heatmap tiles, cold tiles over
 # HTTP and cached tiles under wrk.
 add_executable(rfs_tiles_bench tiles_bench.cc)
 target_link_libraries(rfs_tiles_bench PRIVATE rfs_bench_util rfs::server rfs_tiles_testing
                                               rfs_warnings)
 
-# Fingerprint localisation (issue 10): library latency per query for 50 / 500 / 5000 sites and
+# Fingerprint localisation: library latency per query for 50 / 500 / 5000 sites and
 # the UJI protocol figures; docs/algorithms.md records them.
 add_executable(rfs_fingerprint_bench fingerprint_bench.cc)
 target_link_libraries(rfs_fingerprint_bench PRIVATE rfs_bench_util rfs::fingerprint
                                                     rfs_fingerprint_testing rfs_testing GTest::gtest
                                                     rfs_warnings)
 
-# Localisation over HTTP (issue 10): /locate latency for 50 / 500 / 5,000
+# Localisation over HTTP: /locate latency for 50 / 500 / 5,000
 # sites beside the library's, and requests/s under wrk with 50 connections.
 add_executable(rfs_locate_bench locate_bench.cc)
 target_link_libraries(rfs_locate_bench PRIVATE rfs_bench_util rfs::server rfs_server_seed
                                                rfs_warnings)
 
-# RGB-D odometry (issue 7): ATE, RPE and ms per frame (SIFT and ORB, one and two threads) on TUM
+# RGB-D odometry: ATE, RPE and ms per frame (SIFT and ORB, one and two threads) on TUM
 # fr1_xyz and 7-Scenes, beside Open3D's RGB-D odometry (open3d_rgbd_odometry.py); docs/algorithms.md
 # records its figures.
 add_executable(rfs_rgbd_bench rgbd_bench.cc)
 target_link_libraries(rfs_rgbd_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs_warnings)
 target_compile_definitions(rfs_rgbd_bench PRIVATE RFS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-# DP-SLAM (issue 8): loop5 and Intel at 100, 300 and 1000 particles, each in a child process (peak
+# DP-SLAM: loop5 and Intel at 100, 300 and 1000 particles, each in a child process (peak
 # RSS); docs/algorithms.md records its figures.
 add_executable(rfs_dpslam_bench dpslam_bench.cc)
 target_link_libraries(rfs_dpslam_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs_warnings)

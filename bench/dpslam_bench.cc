@@ -1,4 +1,4 @@
-// DP-SLAM (issue 8) on the real laser logs, for 100, 300 and 1000
+// DP-SLAM on the real laser logs, for 100, 300 and 1000
 // particles: accuracy, seconds of processing per second of data (one core)
 // and peak RSS. Each run is its own child process (this program re-executed
 // with --child), so that wait4 measures the peak RSS of that run alone; the

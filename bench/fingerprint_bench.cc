@@ -1,4 +1,4 @@
-// Fingerprint localisation (issue 10):
+// Fingerprint localisation:
 //  - latency of one query in the library (Localizer::Locate, one thread),
 //    p50 and p99 over 400 queries of 6 scans, for maps of 50, 500 and 5,000
 //    sites of 20 scans each where every site and every query hears all 100

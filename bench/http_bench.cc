@@ -1,4 +1,4 @@
-// HTTP request rate and latency under load (issue 4): wrk (50 connections,
+// HTTP request rate and latency under load: wrk (50 connections,
 // 2 threads, 30 s each) against GET /api/v1/health and a survey list page
 // (GET /api/v1/surveys?limit=50 over 200 stored surveys), the real server in
 // this process with its access log written to a file. Reports requests/s

@@ -1,4 +1,4 @@
-// Localisation over HTTP (issue 10): POST /api/v1/locate against the real
+// Localisation over HTTP: POST /api/v1/locate against the real
 // server in this process holding synthetic fingerprint maps of 50, 500 and
 // 5,000 sites with 100 APs each. Per map: latency of one client's requests
 // (p50/p99, each request timed end to end), beside the library's own time

@@ -1,4 +1,4 @@
-// Online stage timing (issue 6): milliseconds per step of the two bearing
+// Online stage timing: milliseconds per step of the two bearing
 // correctors the paper runs on the robot at about 10 Hz (a 1.66 GHz Atom):
 //  - visual rotation on real 640x480 TUM fr1_xyz frames, streaming (each new
 //    frame: grey, pyramid, tracking, corners for the next) and pair mode;

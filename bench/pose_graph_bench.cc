@@ -1,4 +1,4 @@
-// Pose graphs and QR landmarks (issue 9), JSON rows for scripts/bench:
+// Pose graphs and QR landmarks, JSON rows for scripts/bench:
 //  - solve time, iterations and final cost on intel, manhattan (SE-Sync's
 //    g2o files) and w10000 (TORO), for Ceres from the chordal start and from
 //    the files' own guess (intel: VERTEX lines; manhattan, w10000: chained

@@ -1,4 +1,4 @@
-// RGB-D odometry (issue 7) on the two real sequences, TUM fr1_xyz (32
+// RGB-D odometry on the two real sequences, TUM fr1_xyz (32
 // associated frames) and 7-Scenes redkitchen (120 frames):
 //  - ATE RMSE (SE(3) alignment) and RPE per frame of slam::TrackRgbd with
 //    SIFT (the default, no doubled octave), ORB and SIFT with Lowe's doubled

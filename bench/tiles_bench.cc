@@ -1,4 +1,4 @@
-// Tiles (issue 11): milliseconds to render and encode an occupancy tile of
+// Tiles: milliseconds to render and encode an occupancy tile of
 // the simulated office floor (a 60 x 32 m grid of 5 cm cells) and an AP
 // heatmap tile, cold over HTTP (a fresh server, an empty cache: every tile
 // rendered) and cached (wrk, 50 connections, one tile from the memory cache);

@@ -1,4 +1,4 @@
-// Upload throughput on loopback (issue 4): `rfsurvey upload`'s client library
+// Upload throughput on loopback: `rfsurvey upload`'s client library
 // against the real server in this process, 1 MiB and 8 MiB chunks, each with
 // a SHA-256 Upload-Checksum, fsync before every acknowledgement, and the
 // server's whole-file SHA-256 check on the last chunk. The file is random

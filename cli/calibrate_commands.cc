@@ -1,4 +1,4 @@
-// rfsurvey calibrate camera (issue 7): Zhang's chessboard calibration of the
+// rfsurvey calibrate camera: Zhang's chessboard calibration of the
 // RGB camera, written as the sensors block of a bundle manifest.
 #include <cstdio>
 #include <filesystem>

@@ -1,4 +1,4 @@
-// rfsurvey commands of the fingerprint maps (issue 10): importers of public
+// rfsurvey commands of the fingerprint maps: importers of public
 // WiFi fingerprint datasets, and the localisation evaluation of every method
 // side by side.
 #include <algorithm>

@@ -1,4 +1,4 @@
-// rfsurvey commands of the online stage (issue 6): drift calibration on a
+// rfsurvey commands of the online stage: drift calibration on a
 // bundle with ground truth, and trajectory evaluation (ATE, RPE) of TUM-format
 // files.
 #include <algorithm>

@@ -1,4 +1,4 @@
-# WiFi fingerprint maps and localisation (issue 10; paper section IV-B and Mirowski et al., IPIN
+# WiFi fingerprint maps and localisation (paper section IV-B and Mirowski et al., IPIN
 # 2011). Pure functions on core types: no SQLite, HTTP or file I/O.
 rfs_add_module(fingerprint
   SOURCES

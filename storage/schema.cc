@@ -171,7 +171,7 @@ CREATE TABLE blobs (
 ) STRICT;
 )sql";
 
-// Version 2: what the server keeps (issue 4): API tokens, the job queue,
+// Version 2: what the server keeps: API tokens, the job queue,
 // resumable uploads and the runs that SLAM variants will fill.
 // - tokens hold only the SHA-256 of the secret; a name is unique among the
 //   tokens that are not revoked;
@@ -293,7 +293,7 @@ CREATE TABLE run_artifacts (
 ) STRICT, WITHOUT ROWID;
 )sql";
 
-// Version 4: fingerprint maps (issue 10).
+// Version 4: fingerprint maps.
 // - A map is built from one run's trajectory by a `fingerprint-map` job, or
 //   combined from other maps; `state` follows its job (a combined map is
 //   ready at once). The map itself is one CBOR blob (sites, per-AP SNR

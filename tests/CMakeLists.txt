@@ -34,7 +34,7 @@ if(RFS_BUILD_TESTS)
   add_dependencies(qr_variants_test rfsurvey)
 endif()
 
-# The rgbd variant (issue 7) through the run job on a simulated survey.
+# The rgbd variant through the run job on a simulated survey.
 rfs_add_tests(run_rgbd_test
   SOURCES run_rgbd_test.cc
   DEPS rfs_cli_testing rfs::sim rfs::storage)
@@ -55,7 +55,7 @@ rfs_add_tests(manifest_schema_test
   SOURCES manifest_schema_test.cc
   DEPS rfs_cli_testing rfs::ingest rfs_ingest_testing)
 
-# The server (issue 4): the API and the tus protocol in this process, uploads
+# The server: the API and the tus protocol in this process, uploads
 # through a cutting proxy, a killed and restarted server, and the stock
 # tus-js-client. Helpers in testing/ start servers and proxies.
 add_library(rfs_server_testing STATIC
@@ -125,7 +125,7 @@ rfs_add_tests(tus_js_test
   SOURCES tus_js_test.cc
   DEPS rfs_server_testing)
 
-# The web viewer's routes (issue 11): tiles, GeoJSON, frames, fingerprint
+# The web viewer's routes: tiles, GeoJSON, frames, fingerprint
 # and locate routes, the viewer's files.
 rfs_add_tests(viewer_api_test
   SOURCES viewer_api_test.cc
@@ -168,7 +168,7 @@ else()
            COMMAND http_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/http_seeds 1000)
 endif()
 
-# Variant dpslam through the binary on a short simulated survey (issue 8).
+# Variant dpslam through the binary on a short simulated survey.
 rfs_add_tests(dpslam_cli_test
   SOURCES dpslam_cli_test.cc
   DEPS rfs_cli_testing rfs::sim)

@@ -1,4 +1,4 @@
-// The web viewer in a real browser (issue 11): a simulated survey ingested
+// The web viewer in a real browser: a simulated survey ingested
 // with `rfsurvey ingest`, two odometry runs computed with `rfsurvey run`, a
 // third run holding an occupancy grid (the simulated floor plan, stored
 // through RunStore::SaveResults as a SLAM variant would), `rfsurvey serve`

@@ -1,4 +1,4 @@
-// Variant dpslam end to end through the binary (issue 8): a short simulated
+// Variant dpslam end to end through the binary: a short simulated
 // office survey ingested, `rfsurvey run --variant dpslam` (motion input:
 // odometry+bearing), the run done with an ATE under its bound, the map
 // exported as a nav2 map_server YAML + PGM that parse, and the run

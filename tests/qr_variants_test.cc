@@ -1,4 +1,4 @@
-// The `*+qr` variants end to end (issue 9): simulated office surveys with QR
+// The `*+qr` variants end to end: simulated office surveys with QR
 // posters ingested and run through the rfsurvey binary (the server's job
 // code), then their results read back from the data directory; `export
 // graph` and `export geojson` on them.

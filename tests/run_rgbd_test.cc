@@ -1,4 +1,4 @@
-// The rgbd variant through the run job (issue 7): a short simulated survey
+// The rgbd variant through the run job: a short simulated survey
 // ingested, `rfsurvey run --variant rgbd`, its trajectory checked against
 // the ground truth, its summary's failure accounting, and the fused model
 // read back with `rfsurvey export cloud`.
