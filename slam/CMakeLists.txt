@@ -42,6 +42,7 @@ rfs_add_module(slam
     rgbd_motion_features.cc
     rgbd_motion_icp.cc
     rgbd_odometry.cc
+    rgbd_options.cc
     rgbd_ransac.cc
     rgbd_tracking.cc
     relations.cc

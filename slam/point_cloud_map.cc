@@ -56,26 +56,6 @@ void AppendFloat(std::string& out, float v) {
 
 }  // namespace
 
-Status PointCloudMapOptions::Validate() const {
-  if (!(voxel_size_m >= 0.001 && voxel_size_m <= 10))
-    return InvalidArgumentError(
-        "must be within [0.001, 10] m, not " + std::to_string(voxel_size_m),
-        "PointCloudMapOptions.voxel_size_m");
-  if (max_voxels < 1000)
-    return InvalidArgumentError(
-        "must be at least 1000, not " + std::to_string(max_voxels),
-        "PointCloudMapOptions.max_voxels");
-  if (pixel_stride < 1 || pixel_stride > 64)
-    return InvalidArgumentError(
-        "must be within [1, 64], not " + std::to_string(pixel_stride),
-        "PointCloudMapOptions.pixel_stride");
-  if (!(max_depth_m > 0) || !std::isfinite(max_depth_m))
-    return InvalidArgumentError(
-        "must be positive, not " + std::to_string(max_depth_m),
-        "PointCloudMapOptions.max_depth_m");
-  return Status::Ok();
-}
-
 struct PointCloudMap::Impl {
   PointCloudMapOptions options;
   double voxel_m = 0;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/options.h"
 #include "core/rigid.h"
 #include "core/status.h"
 #include "slam/rgbd_frame.h"
@@ -40,6 +41,9 @@ struct PointCloudMapOptions {
   // with z^2 (2.5 cm at 4 m) and far points would blur near surfaces.
   double max_depth_m = 4.0;
 
+  // The options a run spec sets, with their ranges (rgbd_options.cc).
+  static const OptionSchema<PointCloudMapOptions>& Schema();
+  // InvalidArgument naming the field ("PointCloudMapOptions.voxel_size_m").
   Status Validate() const;
 };
 

@@ -77,18 +77,6 @@ Status RgbdCalibration::Validate() const {
   return Status::Ok();
 }
 
-Status RgbdRegistrationOptions::Validate() const {
-  if (!(min_depth_m >= 0) || !std::isfinite(min_depth_m))
-    return InvalidArgumentError(
-        "must be non-negative and finite, not " + std::to_string(min_depth_m),
-        "RgbdRegistrationOptions.min_depth_m");
-  if (!(max_depth_m > min_depth_m) || !std::isfinite(max_depth_m))
-    return InvalidArgumentError("must be finite and above min_depth_m, not " +
-                                    std::to_string(max_depth_m),
-                                "RgbdRegistrationOptions.max_depth_m");
-  return Status::Ok();
-}
-
 struct RgbdRegistrar::Impl {
   RgbdCalibration calibration;
   RgbdRegistrationOptions options;

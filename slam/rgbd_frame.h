@@ -6,6 +6,7 @@
 
 #include "core/camera.h"
 #include "core/image.h"
+#include "core/options.h"
 #include "core/rigid.h"
 #include "core/status.h"
 #include "core/time.h"
@@ -41,6 +42,9 @@ struct RgbdRegistrationOptions {
   double min_depth_m = 0.4;
   double max_depth_m = 5.5;
 
+  // The options a run spec sets, with their ranges (rgbd_options.cc).
+  static const OptionSchema<RgbdRegistrationOptions>& Schema();
+  // InvalidArgument naming the field ("RgbdRegistrationOptions.max_depth_m").
   Status Validate() const;
 };
 

@@ -161,6 +161,9 @@ TEST(RgbdRegistrarTest, RefusesBadInput) {
   options.max_depth_m = 0.1;
   EXPECT_EQ(RgbdRegistrar::Create(calibration, options).status().context(),
             "RgbdRegistrationOptions.max_depth_m");
+  options = {.min_depth_m = 3, .max_depth_m = 2};
+  EXPECT_EQ(RgbdRegistrar::Create(calibration, options).status().context(),
+            "RgbdRegistrationOptions.max_depth_m");
   auto registrar = RgbdRegistrar::Create(calibration);
   ASSERT_TRUE(registrar.ok());
   RgbImage small{320, 240, std::vector<uint8_t>(320 * 240 * 3)};

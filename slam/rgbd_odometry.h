@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/options.h"
 #include "core/rigid.h"
 #include "core/status.h"
 #include "slam/rgbd_frame.h"
@@ -37,7 +38,6 @@ enum class FeatureType {
   kOrb,   // Rublee et al. 2011 (cv::ORB): about ten times faster, binary.
 };
 std::string_view FeatureTypeName(FeatureType type);  // "sift", "orb".
-StatusOr<FeatureType> ParseFeatureType(std::string_view text);
 
 struct FeatureOptions {
   FeatureType type = FeatureType::kSift;
@@ -73,6 +73,9 @@ struct FeatureOptions {
   // silhouettes at the risk of 3D points on the wrong surface.
   double max_depth_spread_fraction = 0.03;
 
+  // The options a run spec sets, with their ranges (rgbd_options.cc).
+  static const OptionSchema<FeatureOptions>& Schema();
+  // InvalidArgument naming the field ("FeatureOptions.max_features").
   Status Validate() const;
 };
 
@@ -163,6 +166,7 @@ struct RansacOptions {
   // distances), which skips most outlier samples cheaply.
   double min_sample_side_m = 0.05;
 
+  static const OptionSchema<RansacOptions>& Schema();
   Status Validate() const;
 };
 
@@ -196,6 +200,7 @@ struct MatchingOptions {
   // current frame is the keypoint that chose it.
   bool mutual = true;
 
+  static const OptionSchema<MatchingOptions>& Schema();
   Status Validate() const;
 };
 
@@ -226,7 +231,6 @@ enum class IcpMethod {
   kGeneralized,
 };
 std::string_view IcpMethodName(IcpMethod method);  // "none", "rgbd-icp", ...
-StatusOr<IcpMethod> ParseIcpMethod(std::string_view text);
 
 struct IcpOptions {
   IcpMethod method = IcpMethod::kRgbdIcp;
@@ -295,6 +299,7 @@ struct IcpOptions {
   // alone cannot fix the motion.
   double min_constraint_ratio = 0.02;
 
+  static const OptionSchema<IcpOptions>& Schema();
   Status Validate() const;
 };
 
@@ -312,6 +317,7 @@ struct SensorNoiseModel {
   double depth_noise_floor_m = 0.0005;
   double depth_noise_per_m2 = 0.0015;
 
+  static const OptionSchema<SensorNoiseModel>& Schema();
   Status Validate() const;
 };
 
@@ -335,6 +341,11 @@ struct MotionOptions {
   // Frames with fewer valid depth pixels than this share are unusable.
   double min_valid_depth_fraction = 0.05;
 
+  // Its own options and its parts' under "noise.", "matching.", "ransac.",
+  // "icp." (rgbd_options.cc).
+  static const OptionSchema<MotionOptions>& Schema();
+  // InvalidArgument naming the field ("RansacOptions.min_inliers"), or
+  // "MotionOptions.use_features" when features and ICP are both off.
   Status Validate() const;
 };
 

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
 #include <random>
@@ -415,10 +416,52 @@ TEST(RgbdOdometryTest, OptionsAreValidated) {
   f.max_features = 0;
   EXPECT_EQ(FeatureExtractor::Create(f).status().context(),
             "FeatureOptions.max_features");
-  EXPECT_EQ(*ParseFeatureType("orb"), FeatureType::kOrb);
-  EXPECT_FALSE(ParseFeatureType("surf").ok());
-  EXPECT_EQ(*ParseIcpMethod("gicp"), IcpMethod::kGeneralized);
-  EXPECT_FALSE(ParseIcpMethod("ndt").ok());
+  o = {};
+  o.icp.min_correspondence_distance_m = 0.1;
+  EXPECT_EQ(o.Validate().context(), "IcpOptions.max_correspondence_distance_m")
+      << "the pairing distance cannot grow over the iterations";
+  o = {};
+  o.max_rotation_rad = 4;
+  const Status rotation = o.Validate();
+  EXPECT_EQ(rotation.context(), "MotionOptions.max_rotation_rad");
+  EXPECT_NE(rotation.message().find(": 4"), std::string::npos) << rotation;
+}
+
+// The run spec's side of the one description: enums by their names, the
+// parts nested under their prefixes, what is not described refused by name.
+TEST(RgbdOdometryTest, OptionsReadByNameNested) {
+  auto read = MotionOptions::Schema().Read(nlohmann::json::parse(
+      R"({"icp": {"method": "gicp", "max_iterations": 30},
+          "ransac": {"min_inliers": 20}, "matching": {"mutual": false}})"));
+  ASSERT_TRUE(read.ok()) << read.status();
+  EXPECT_EQ(read->icp.method, IcpMethod::kGeneralized);
+  EXPECT_EQ(read->icp.max_iterations, 30);
+  EXPECT_EQ(read->ransac.min_inliers, 20);
+  EXPECT_FALSE(read->matching.mutual);
+  EXPECT_EQ(read->icp.feature_weight, IcpOptions{}.feature_weight);
+  const Status ndt =
+      MotionOptions::Schema()
+          .Read(nlohmann::json::parse(R"({"icp": {"method": "ndt"}})"))
+          .status();
+  EXPECT_EQ(ndt.context(), "icp.method");
+  EXPECT_NE(ndt.message().find("none, rgbd-icp, point-to-plane, gicp"),
+            std::string::npos)
+      << ndt;
+  EXPECT_EQ(FeatureOptions::Schema()
+                .Read(nlohmann::json::parse(R"({"type": "surf"})"))
+                .status()
+                .context(),
+            "type");
+  EXPECT_EQ(FeatureOptions::Schema()
+                .Read(nlohmann::json::parse(R"({"octaves": 4})"))
+                .status()
+                .context(),
+            "octaves");
+  auto orb = FeatureOptions::Schema().Read(
+      nlohmann::json::parse(R"({"type": "orb", "orb_levels": 4})"));
+  ASSERT_TRUE(orb.ok()) << orb.status();
+  EXPECT_EQ(orb->type, FeatureType::kOrb);
+  EXPECT_EQ(orb->orb_levels, 4);
 }
 
 }  // namespace

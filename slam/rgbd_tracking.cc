@@ -217,39 +217,6 @@ std::string_view PoseSourceName(PoseSource source) {
   return "unestimated";
 }
 
-Status KeyframeOptions::Validate() const {
-  if (!(max_translation_m > 0) || !std::isfinite(max_translation_m))
-    return InvalidArgumentError(
-        "must be positive, not " + std::to_string(max_translation_m),
-        "KeyframeOptions.max_translation_m");
-  if (!(max_rotation_rad > 0 && max_rotation_rad <= std::numbers::pi))
-    return InvalidArgumentError(
-        "must be within (0, pi], not " + std::to_string(max_rotation_rad),
-        "KeyframeOptions.max_rotation_rad");
-  if (!(min_overlap >= 0 && min_overlap <= 1))
-    return InvalidArgumentError(
-        "must be within [0, 1], not " + std::to_string(min_overlap),
-        "KeyframeOptions.min_overlap");
-  return Status::Ok();
-}
-
-Status RgbdTrackingOptions::Validate() const {
-  RFS_RETURN_IF_ERROR(registration.Validate());
-  RFS_RETURN_IF_ERROR(features.Validate());
-  RFS_RETURN_IF_ERROR(motion.Validate());
-  RFS_RETURN_IF_ERROR(keyframes.Validate());
-  if (threads < 1 || threads > 64)
-    return InvalidArgumentError(
-        "must be within [1, 64], not " + std::to_string(threads),
-        "RgbdTrackingOptions.threads");
-  if (lookahead_frames < 0 || lookahead_frames > 256)
-    return InvalidArgumentError(
-        "must be within [0, 256], not " + std::to_string(lookahead_frames),
-        "RgbdTrackingOptions.lookahead_frames");
-  if (build_cloud) RFS_RETURN_IF_ERROR(cloud.Validate());
-  return Status::Ok();
-}
-
 std::string RgbdTrackingResult::Summary() const {
   std::string reasons;
   for (size_t r = 1; r < failures_by_reason.size(); ++r) {

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/image.h"
+#include "core/options.h"
 #include "core/progress.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -64,6 +65,8 @@ struct KeyframeOptions {
   double max_rotation_rad = 10 * std::numbers::pi / 180;
   double min_overlap = 0.25;
 
+  // The options a run spec sets, with their ranges (rgbd_options.cc).
+  static const OptionSchema<KeyframeOptions>& Schema();
   Status Validate() const;
 };
 
@@ -89,6 +92,12 @@ struct RgbdTrackingOptions {
   bool build_cloud = false;
   PointCloudMapOptions cloud;
 
+  // Every option but the seed, with their ranges (rgbd_options.cc): the
+  // registration's and the motion's at the top ("max_depth_m",
+  // "icp.method"), the others under "features.", "keyframes.", "cloud.".
+  static const OptionSchema<RgbdTrackingOptions>& Schema();
+  // InvalidArgument naming the field ("RgbdTrackingOptions.threads",
+  // "IcpOptions.feature_weight").
   Status Validate() const;
 };
 

@@ -7,7 +7,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
+#include <string>
 #include <thread>
 
 #include "core/testing/test_env.h"
@@ -327,6 +330,52 @@ TEST(RgbdTrackingTest, LoaderAndInputErrorsStopTheRunWithTheFrame) {
                 .status()
                 .context(),
             "RgbdTrackingOptions.threads");
+}
+
+// The one description of the options: the rgbd variant's names, defaults
+// within their ranges that read back unchanged, bad values named.
+TEST(RgbdTrackingTest, OptionsAreDescribedOnce) {
+  const OptionSchema<RgbdTrackingOptions>& schema =
+      RgbdTrackingOptions::Schema();
+  std::set<std::string> names;
+  for (const OptionInfo& info : schema.info()) names.insert(info.name);
+  EXPECT_EQ(names.size(), schema.size()) << "every name once";
+  for (const char* name : {"features.type",
+                           "features.max_features",
+                           "icp.method",
+                           "icp.feature_weight",
+                           "ransac.min_inliers",
+                           "keyframes.max_rotation_rad",
+                           "max_depth_m",
+                           "threads",
+                           "cloud.max_voxels"}) {
+    EXPECT_TRUE(names.contains(name)) << name;
+  }
+  EXPECT_FALSE(names.contains("seed"));
+  const RgbdTrackingOptions defaults;
+  EXPECT_TRUE(defaults.Validate().ok()) << defaults.Validate();
+  auto values = schema.Parse(schema.Write(schema.ValuesOf(defaults)));
+  ASSERT_TRUE(values.ok()) << values.status();
+  EXPECT_EQ(*values, schema.ValuesOf(defaults));
+
+  RgbdTrackingOptions bad;
+  bad.keyframes.max_rotation_rad = 2;
+  EXPECT_EQ(bad.Validate().context(), "KeyframeOptions.max_rotation_rad");
+  bad = {};
+  bad.cloud.max_voxels = 10;
+  EXPECT_EQ(bad.Validate().context(), "PointCloudMapOptions.max_voxels");
+  bad = {};
+  bad.registration.min_depth_m = 6;
+  EXPECT_EQ(bad.Validate().context(), "RgbdRegistrationOptions.max_depth_m");
+  bad = {};
+  bad.lookahead_frames = -1;
+  EXPECT_EQ(bad.Validate().context(), "RgbdTrackingOptions.lookahead_frames");
+  const Status spec = schema
+                          .Read(nlohmann::json::parse(
+                              R"({"keyframes": {"max_rotation_rad": 2}})"))
+                          .status();
+  EXPECT_EQ(spec.context(), "keyframes.max_rotation_rad");
+  EXPECT_NE(spec.message().find("[0.01, 1.5]"), std::string::npos) << spec;
 }
 
 // The model of a run: the keyframes fused on the voxel grid, within its

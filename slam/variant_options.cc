@@ -204,92 +204,14 @@ const OptionSchema<OnlineStageOptions>& OnlineStageOptionSchema() {
 const OptionSchema<RgbdVariantOptions>& RgbdOptionSchema() {
   static const auto* schema = [] {
     auto* s = new OptionSchema<RgbdVariantOptions>();
-    s->AddEnum("features.type",
-               RFS_OPTION_FIELD(tracking.features.type),
-               std::vector<std::pair<std::string, FeatureType>>{
-                   {"sift", FeatureType::kSift}, {"orb", FeatureType::kOrb}},
-               "Keypoints and descriptors: SIFT (the paper's, Henry et "
-               "al.'s) or ORB (about 4x faster to extract, slightly less "
-               "accurate).")
-        .Add("features.max_features",
-             RFS_OPTION_FIELD(tracking.features.max_features),
-             {.min = 50,
-              .max = 20000,
-              .doc = "Keypoints kept per frame (the strongest); more costs "
-                     "matching time."})
-        .Add("features.sift_double_image",
-             RFS_OPTION_FIELD(tracking.features.sift_double_image),
-             {.doc = "SIFT: double the image before the first octave, as "
-                     "Lowe does (more fine-scale keypoints for weak texture, "
-                     "three times the extraction time)."})
-        .AddEnum("icp.method",
-                 RFS_OPTION_FIELD(tracking.motion.icp.method),
-                 std::vector<std::pair<std::string, IcpMethod>>{
-                     {"none", IcpMethod::kNone},
-                     {"rgbd-icp", IcpMethod::kRgbdIcp},
-                     {"point-to-plane", IcpMethod::kPointToPlane},
-                     {"gicp", IcpMethod::kGeneralized}},
-                 "Refinement after RANSAC: Henry's joint feature + "
-                 "point-to-plane RGBD-ICP, PCL's point-to-plane ICP or GICP "
-                 "(dense only), or none.")
-        .Add("icp.feature_weight",
-             RFS_OPTION_FIELD(tracking.motion.icp.feature_weight),
-             {.min = 0,
-              .max = 1,
-              .doc = "RGBD-ICP's alpha: weight of the keypoint term against "
-                     "the dense term (low for a Kinect, whose colour and "
-                     "depth are not taken at the same instant)."})
-        .Add("keyframes.max_translation_m",
-             RFS_OPTION_FIELD(tracking.keyframes.max_translation_m),
-             {.unit = "m",
-              .min = 0.01,
-              .max = 2,
-              .doc = "A new keyframe when the camera moved this far from the "
-                     "current one."})
-        .Add("keyframes.max_rotation_rad",
-             RFS_OPTION_FIELD(tracking.keyframes.max_rotation_rad),
-             {.unit = "rad",
-              .min = 0.01,
-              .max = 1.5,
-              .doc = "... or turned "
-                     "this much."})
-        .Add("keyframes.min_overlap",
-             RFS_OPTION_FIELD(tracking.keyframes.min_overlap),
-             {.min = 0,
-              .max = 1,
-              .doc = "... or the share of the keyframe's features still "
-                     "matched fell below this."})
-        .Add("max_depth_m",
-             RFS_OPTION_FIELD(tracking.registration.max_depth_m),
-             {.unit = "m",
-              .min = 0.5,
-              .max = 10,
-              .doc = "Depth beyond this is dropped (the Kinect's error grows "
-                     "with the square of the range)."})
+    // The variant always fuses the keyframes (model.ply).
+    s->Include(RFS_OPTION_FIELD(tracking), RgbdTrackingOptions::Schema())
+        .Exclude({"build_cloud"})
         .Add("odometry_fallback",
              RFS_OPTION_FIELD(odometry_fallback),
              {.doc = "A step whose vision fails takes the wheel odometry's "
                      "increment (marked odometry-fallback); off keeps the "
-                     "previous pose (marked unestimated)."})
-        .Add("threads",
-             RFS_OPTION_FIELD(tracking.threads),
-             {.min = 1,
-              .max = 16,
-              .doc = "Threads preparing frames (decoding, features) ahead of "
-                     "the matching; the result does not depend on it."})
-        .Add("cloud.voxel_size_m",
-             RFS_OPTION_FIELD(tracking.cloud.voxel_size_m),
-             {.unit = "m",
-              .min = 0.005,
-              .max = 1,
-              .doc = "Voxel edge of the fused model (model.ply)."})
-        .Add("cloud.max_voxels",
-             RFS_OPTION_FIELD(tracking.cloud.max_voxels),
-             {.min = 1000,
-              .max = 20000000,
-              .doc = "Memory bound of the model: past it the grid coarsens "
-                     "(voxels double) so a long survey's model stays within "
-                     "it (about 64 bytes a voxel)."});
+                     "previous pose (marked unestimated)."});
     return s;
   }();
   return *schema;
