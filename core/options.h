@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/status.h"
+#include "core/time.h"
 
 namespace rfs {
 
@@ -221,6 +222,15 @@ void OptionSchema<T>::Bind(OptionInfo info,
     getters_.push_back([field](const T& o) { return OptionValue(field(o)); });
     setters_.push_back(
         [field](T& o, const OptionValue& v) { field(o) = std::get<bool>(v); });
+  } else if constexpr (std::is_same_v<F, Duration>) {
+    // A span of time is offered in seconds (name the option "..._s").
+    info.type = OptionType::kNumber;
+    getters_.push_back([field, to](const T& o) {
+      return OptionValue(static_cast<double>(field(o).ns()) / 1e9 * to);
+    });
+    setters_.push_back([field, from](T& o, const OptionValue& v) {
+      field(o) = Duration::FromSeconds(std::get<double>(v) * from);
+    });
   } else if constexpr (std::is_integral_v<F>) {
     info.type = OptionType::kInteger;
     getters_.push_back([field](const T& o) {
@@ -241,8 +251,8 @@ void OptionSchema<T>::Bind(OptionInfo info,
     });
   } else {
     static_assert(std::is_same_v<F, std::string>,
-                  "an option is a bool, an integer, a number or a string "
-                  "(AddEnum for enums)");
+                  "an option is a bool, an integer, a number, a Duration or "
+                  "a string (AddEnum for enums)");
     info.type = OptionType::kString;
     getters_.push_back([field](const T& o) { return OptionValue(field(o)); });
     setters_.push_back([field](T& o, const OptionValue& v) {

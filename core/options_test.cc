@@ -160,5 +160,23 @@ TEST(OptionSchemaTest, ConcatenatedListsParseBothParts) {
   EXPECT_EQ(std::get<double>((*values)[0]), 3.0);
 }
 
+TEST(OptionSchemaTest, OffersADurationInSeconds) {
+  struct Timing {
+    Duration max_gap = Duration::FromMilliseconds(20);
+  };
+  OptionSchema<Timing> schema;
+  schema.Add("max_gap_s",
+             RFS_OPTION_FIELD(max_gap),
+             {.unit = "s", .min = 0, .max = 10, .doc = "Gap."});
+  EXPECT_EQ(schema.Describe()[0]["type"], "number");
+  EXPECT_EQ(schema.Describe()[0]["default"], 0.02);
+  auto t = schema.Read(nlohmann::json::parse(R"({"max_gap_s": 1.5})"));
+  ASSERT_TRUE(t.ok()) << t.status();
+  EXPECT_EQ(t->max_gap.ns(), 1'500'000'000);
+  EXPECT_EQ(schema.Write(schema.ValuesOf(*t))["max_gap_s"], 1.5);
+  t->max_gap = Duration::FromSeconds(-1);
+  EXPECT_EQ(schema.Validate(*t, "Timing").context(), "Timing.max_gap_s");
+}
+
 }  // namespace
 }  // namespace rfs
