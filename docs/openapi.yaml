@@ -495,7 +495,7 @@ paths:
                 name: {type: string, maxLength: 200}
                 options:
                   type: object
-                  description: "site_spacing_m (2), window_s (20), min_scans_per_site (3), max_pose_gap_s (2), histogram.bin_width_db (2), histogram.default_noise_floor_dbm (-100), frame (auto|building|map)"
+                  description: "site_spacing_m (1), window_s (10), min_scans_per_site (3), max_pose_gap_s (2), histogram.bin_width_db (2), histogram.max_snr_db (80), histogram.default_noise_floor_dbm (-100), frame (auto|building|map)"
       responses:
         "202":
           description: The map row (state queued) and its job

@@ -12,9 +12,11 @@ rfs_add_module(fingerprint
     localizer_kl.cc
     localizer_levels.cc
     localizer_offset.cc
+    localizer_options.cc
     localizer_query.cc
     map_builder.cc
     map_change.cc
+    map_options.cc
     tracker.cc
   PUBLIC_DEPS rfs::core)
 
@@ -31,9 +33,11 @@ rfs_add_tests(fingerprint_test
     device_calibration_test.cc
     evaluation_test.cc
     histogram_test.cc
+    localizer_options_test.cc
     localizer_test.cc
     map_builder_test.cc
     map_change_test.cc
+    map_options_test.cc
     simulated_survey_test.cc
     tracker_test.cc
     uji_test.cc

@@ -5,26 +5,6 @@
 
 namespace rfs::fingerprint {
 
-Status CalibrationOptions::Validate() const {
-  if (history_queries < 1 || history_queries > 10000)
-    return InvalidArgumentError("must be within [1, 10000]", "history_queries");
-  if (min_queries < 1 || min_queries > history_queries)
-    return InvalidArgumentError("must be within [1, history_queries]",
-                                "min_queries");
-  if (!(max_offset_db >= 0 && max_offset_db <= 60))
-    return InvalidArgumentError("must be within [0, 60] dB", "max_offset_db");
-  if (!(min_gain > 0 && min_gain <= 1 && max_gain >= 1 && max_gain <= 10))
-    return InvalidArgumentError("need 0 < min_gain <= 1 <= max_gain <= 10",
-                                "min_gain");
-  if (!(prior_offset_std_db > 0))
-    return InvalidArgumentError("must be positive", "prior_offset_std_db");
-  if (!(prior_gain_std > 0))
-    return InvalidArgumentError("must be positive", "prior_gain_std");
-  if (!(max_match_cost_db2 > 0))
-    return InvalidArgumentError("must be positive", "max_match_cost_db2");
-  return Status::Ok();
-}
-
 StatusOr<DeviceCalibrator> DeviceCalibrator::Create(
     const CalibrationOptions& options) {
   RFS_RETURN_IF_ERROR(options.Validate());

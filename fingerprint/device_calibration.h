@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/status.h"
 #include "fingerprint/localizer.h"
@@ -46,7 +47,10 @@ struct CalibrationOptions {
   // dB^2) teaches nothing: it is off the map or hears too little.
   double max_match_cost_db2 = 40;
 
-  // InvalidArgument naming the field.
+  // The options' one description (fingerprint/localizer_options.cc).
+  static const OptionSchema<CalibrationOptions>& Schema();
+  // InvalidArgument naming the field ("history_queries"): the schema's
+  // ranges, then min_queries against history_queries.
   Status Validate() const;
 };
 

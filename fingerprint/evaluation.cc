@@ -70,16 +70,6 @@ std::vector<CdfPoint> EmpiricalCdf(std::vector<double> errors_m) {
   return out;
 }
 
-Status EvaluationOptions::Validate() const {
-  if (methods.empty())
-    return InvalidArgumentError("no method to evaluate", "methods");
-  if (!(exact_radius_m >= 0) || !std::isfinite(exact_radius_m))
-    return InvalidArgumentError("must be 0 or positive", "exact_radius_m");
-  if (!(leave_out_radius_m >= 0) || !std::isfinite(leave_out_radius_m))
-    return InvalidArgumentError("must be 0 or positive", "leave_out_radius_m");
-  return calibration.Validate().WithContext("calibration");
-}
-
 std::string Evaluation::ToString() const {
   std::string out =
       "method      mean_m  median_m     p75_m     p90_m   exact building  "

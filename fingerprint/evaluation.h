@@ -5,8 +5,10 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/status.h"
 #include "fingerprint/device_calibration.h"
@@ -123,8 +125,15 @@ struct EvaluationOptions {
   DeviceLevels device_levels = DeviceLevels::kAsIs;
   CalibrationOptions calibration;
 
+  // Every option but the methods and the reference points (lists), the
+  // calibration's under "calibration." (fingerprint/localizer_options.cc).
+  static const OptionSchema<EvaluationOptions>& Schema();
+  // InvalidArgument naming the field: the calibration's (context
+  // "calibration: field"), the schema's ranges, then an empty method list.
   Status Validate() const;
 };
+// "as-is", "align-each", "calibrate".
+std::string_view DeviceLevelsName(EvaluationOptions::DeviceLevels levels);
 
 struct MethodResult {
   Method method = Method::kKl;

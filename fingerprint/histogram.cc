@@ -5,13 +5,6 @@
 #include <string>
 
 namespace rfs::fingerprint {
-namespace {
-
-Status Bad(const char* field, const std::string& message) {
-  return InvalidArgumentError(message, field);
-}
-
-}  // namespace
 
 int HistogramOptions::bins() const {
   return std::max(
@@ -23,35 +16,10 @@ int HistogramOptions::BinOf(double snr_db) const {
   return std::clamp(b, 0, bins() - 1);
 }
 
-Status HistogramOptions::Validate() const {
-  if (!(bin_width_db >= 0.1 && bin_width_db <= 40))
-    return Bad("histogram.bin_width_db", "must be within [0.1, 40] dB");
-  if (!(max_snr_db >= bin_width_db && max_snr_db <= 200))
-    return Bad("histogram.max_snr_db", "must be within [bin_width_db, 200] dB");
-  if (bins() > 256)
-    return Bad("histogram.bin_width_db", "gives more than 256 bins");
-  if (!(default_noise_floor_dbm >= -150 && default_noise_floor_dbm <= 0))
-    return Bad("histogram.default_noise_floor_dbm",
-               "must be within [-150, 0] dBm");
-  return Status::Ok();
-}
-
 double SnrDb(const WifiReading& reading, const HistogramOptions& options) {
   const double noise =
       reading.noise_dbm.value_or(options.default_noise_floor_dbm);
   return reading.rssi_dbm - noise;
-}
-
-Status SmoothingOptions::Validate() const {
-  if (!(not_heard_prior > 0 && not_heard_prior <= 100))
-    return Bad("smoothing.not_heard_prior", "must be within (0, 100]");
-  if (!(heard_prior > 0 && heard_prior <= 100))
-    return Bad("smoothing.heard_prior", "must be within (0, 100]");
-  if (!(kde_bandwidth_db >= 0 && kde_bandwidth_db <= 40))
-    return Bad("smoothing.kde_bandwidth_db", "must be within [0, 40] dB");
-  if (!(floor_fraction > 0 && floor_fraction < 1))
-    return Bad("smoothing.floor_fraction", "must be within (0, 1)");
-  return Status::Ok();
 }
 
 SmoothedSupport SmoothedDistribution(std::span<const float> counts,

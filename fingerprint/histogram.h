@@ -4,6 +4,7 @@
 #include <span>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/status.h"
 
@@ -26,7 +27,11 @@ struct HistogramOptions {
   int bins() const;
   // The bin of an SNR value.
   int BinOf(double snr_db) const;
-  // InvalidArgument naming the field ("histogram.bin_width_db").
+  // The options' one description (fingerprint/map_options.cc).
+  static const OptionSchema<HistogramOptions>& Schema();
+  // InvalidArgument naming the field ("histogram.bin_width_db"): the
+  // schema's ranges, then max_snr_db against the bin width and at most 256
+  // bins.
   Status Validate() const;
 };
 
@@ -63,6 +68,8 @@ struct SmoothingOptions {
   // forgives outliers but blunts the histograms (0.01 beat 0.03-0.2).
   double floor_fraction = 0.01;
 
+  static const OptionSchema<SmoothingOptions>& Schema();
+  // InvalidArgument naming the field ("smoothing.floor_fraction").
   Status Validate() const;
 };
 

@@ -25,14 +25,6 @@ using internal::MakeUnheard;
 using internal::MeanPowed;
 using internal::Summarise;
 
-namespace {
-
-Status Bad(const char* field, const std::string& message) {
-  return InvalidArgumentError(message, field);
-}
-
-}  // namespace
-
 std::string_view MethodName(Method method) {
   switch (method) {
     case Method::kKl:
@@ -63,79 +55,6 @@ std::vector<Method> AllMethods() {
           Method::kWeightedKnn,
           Method::kHorus,
           Method::kSorensen};
-}
-
-Status LocalizerOptions::Validate() const {
-  Status s = kl.smoothing.Validate();
-  if (!s.ok()) return InvalidArgumentError(s.message(), "kl." + s.context());
-  if (kl.single_scan_smoothing) {
-    s = kl.single_scan_smoothing->Validate();
-    if (!s.ok()) {
-      return InvalidArgumentError(
-          s.message(),
-          "kl.single_scan_smoothing." +
-              s.context().substr(s.context().find('.') + 1));
-    }
-  }
-  auto weight_ok = [](double w) { return w >= 0 && w <= 100; };
-  if (!weight_ok(kl.query_only_weight))
-    return Bad("kl.query_only_weight", "must be within [0, 100]");
-  if (!weight_ok(kl.site_only_weight))
-    return Bad("kl.site_only_weight", "must be within [0, 100]");
-  if (!(kl.max_ap_divergence >= 0) || !std::isfinite(kl.max_ap_divergence))
-    return Bad("kl.max_ap_divergence", "must be 0 (none) or positive");
-  if (!(kl.site_only_cap >= 0) || !std::isfinite(kl.site_only_cap))
-    return Bad("kl.site_only_cap", "must be 0 (none) or positive");
-  if (!(kl.kernel_sigma > 0) || !std::isfinite(kl.kernel_sigma))
-    return Bad("kl.kernel_sigma", "must be positive");
-  if (kl.k < 1 || kl.k > 1000) return Bad("kl.k", "must be within [1, 1000]");
-  if (knn.k < 1 || knn.k > 1000)
-    return Bad("knn.k", "must be within [1, 1000]");
-  if (!(knn.not_heard_rssi_dbm >= -200 && knn.not_heard_rssi_dbm <= 0))
-    return Bad("knn.not_heard_rssi_dbm", "must be within [-200, 0] dBm");
-  if (!(horus.min_std_db >= 0.1 && horus.min_std_db <= 50))
-    return Bad("horus.min_std_db", "must be within [0.1, 50] dB");
-  if (!(horus.unheard_density_per_db > 0 && horus.unheard_density_per_db < 1))
-    return Bad("horus.unheard_density_per_db", "must be within (0, 1)");
-  if (!(horus.not_heard_rssi_dbm >= -200 && horus.not_heard_rssi_dbm <= 0))
-    return Bad("horus.not_heard_rssi_dbm", "must be within [-200, 0] dBm");
-  if (horus.k < 1 || horus.k > 1000)
-    return Bad("horus.k", "must be within [1, 1000]");
-  if (sorensen.k < 1 || sorensen.k > 1000)
-    return Bad("sorensen.k", "must be within [1, 1000]");
-  if (sorensen.min_rssi_dbm &&
-      !(*sorensen.min_rssi_dbm >= -200 && *sorensen.min_rssi_dbm <= -20))
-    return Bad("sorensen.min_rssi_dbm", "must be within [-200, -20] dBm");
-  if (!(sorensen.exponent >= 0.1 && sorensen.exponent <= 10))
-    return Bad("sorensen.exponent", "must be within [0.1, 10]");
-  if (!(offset.max_offset_db >= 0 && offset.max_offset_db <= 60))
-    return Bad("offset.max_offset_db", "must be within [0, 60] dB");
-  if (!(offset.miss_penalty_db >= 0 && offset.miss_penalty_db <= 100))
-    return Bad("offset.miss_penalty_db", "must be within [0, 100] dB");
-  if (offset.min_common_aps < 1 || offset.min_common_aps > 1000)
-    return Bad("offset.min_common_aps", "must be within [1, 1000]");
-  if (!(offset.min_heard_fraction >= 0 && offset.min_heard_fraction <= 1))
-    return Bad("offset.min_heard_fraction", "must be within [0, 1]");
-  if (!(offset.threshold_margin_db >= 0 && offset.threshold_margin_db <= 50))
-    return Bad("offset.threshold_margin_db", "must be within [0, 50] dB");
-  if (offset.likelihood_sites < 1 || offset.likelihood_sites > 1000)
-    return Bad("offset.likelihood_sites", "must be within [1, 1000]");
-  if (!(offset.min_gain > 0 && offset.min_gain <= 1 && offset.max_gain >= 1 &&
-        offset.max_gain <= 10))
-    return Bad("offset.min_gain", "need 0 < min_gain <= 1 <= max_gain <= 10");
-  if (!(offset.gain_step > 0 &&
-        (offset.max_gain - offset.min_gain) / offset.gain_step <= 200))
-    return Bad("offset.gain_step",
-               "must be positive, at most 200 steps from min_gain to max_gain");
-  if (!(offset.extra_std_db > 0 && offset.extra_std_db <= 20))
-    return Bad("offset.extra_std_db", "must be within (0, 20] dB");
-  if (!(offset.unheard_density_per_db > 0 && offset.unheard_density_per_db < 1))
-    return Bad("offset.unheard_density_per_db", "must be within (0, 1)");
-  if (levels.vote_sites < 1 || levels.vote_sites > 1000)
-    return Bad("levels.vote_sites", "must be within [1, 1000]");
-  if (top_matches < 0 || top_matches > 1000)
-    return Bad("top_matches", "must be within [0, 1000]");
-  return Status::Ok();
 }
 
 StatusOr<Localizer> Localizer::Create(FingerprintMap map,

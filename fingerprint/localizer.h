@@ -8,6 +8,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/status.h"
 #include "fingerprint/fingerprint_map.h"
@@ -55,6 +56,8 @@ enum class Divergence {
   kQueryToSite,  // KL(q||s) only: how badly the site explains the query.
   kSiteToQuery,  // KL(s||q) only.
 };
+// "symmetric", "query-to-site", "site-to-query".
+std::string_view DivergenceName(Divergence divergence);
 
 // How an AP heard by only one side (the query or the site) enters the
 // divergence.
@@ -74,6 +77,8 @@ enum class OneSidedAps {
   // query's APs from one that hears them all).
   kIgnore,
 };
+// "not-heard-outcome", "presence-only", "ignore".
+std::string_view OneSidedApsName(OneSidedAps one_sided);
 
 struct KlOptions {
   // Defaults chosen on a development split of UJI month 01 (fingerprints
@@ -133,12 +138,18 @@ struct KlOptions {
                        .heard_prior = 0.1,
                        .kde_bandwidth_db = 3.0,
                        .floor_fraction = 0.01};
+
+  // Every option but single_scan_smoothing (an optional struct; Validate
+  // checks it against SmoothingOptions::Schema()).
+  static const OptionSchema<KlOptions>& Schema();
 };
 
 struct KnnOptions {
   int k = 3;  // RADAR averaged k = 3 neighbours.
   // The RSSI a scan that did not hear an AP counts as (below every reading).
   double not_heard_rssi_dbm = -100;
+
+  static const OptionSchema<KnnOptions>& Schema();
 };
 
 // How Horus models an AP at a site.
@@ -153,6 +164,8 @@ enum class HorusModel {
   // for how the two compare).
   kNotHeardAsValue,
 };
+// "heard-only", "not-heard-as-value".
+std::string_view HorusModelName(HorusModel model);
 
 struct HorusOptions {
   HorusModel model = HorusModel::kHeardOnly;
@@ -165,6 +178,8 @@ struct HorusOptions {
   // kNotHeardAsValue: the RSSI a scan that did not hear an AP counts as.
   double not_heard_rssi_dbm = -100;
   int k = 1;  // Centre of mass of the k most likely places.
+
+  static const OptionSchema<HorusOptions>& Schema();
 };
 
 struct SorensenOptions {
@@ -179,6 +194,9 @@ struct SorensenOptions {
   std::optional<double> min_rssi_dbm;
   // The paper's beta = e: raising it weighs strong readings more.
   double exponent = 2.718281828459045;
+
+  // Every option but min_rssi_dbm (optional; Validate checks it).
+  static const OptionSchema<SorensenOptions>& Schema();
 };
 
 // How building and floor are chosen in a map of several.
@@ -194,6 +212,8 @@ enum class LevelSelection {
   // the sites of that floor (the rest are pruned), and regresses there.
   kHierarchical,
 };
+// "flat", "hierarchical".
+std::string_view LevelSelectionName(LevelSelection selection);
 
 // The evidence that decides building and floor in kHierarchical.
 enum class LevelEvidence {
@@ -205,6 +225,8 @@ enum class LevelEvidence {
   // costs as much as kFlat).
   kMethod,
 };
+// "sorensen", "method".
+std::string_view LevelEvidenceName(LevelEvidence evidence);
 
 struct LevelOptions {
   LevelSelection selection = LevelSelection::kHierarchical;
@@ -216,6 +238,8 @@ struct LevelOptions {
   // kSorensen: the voters are the map's scan fingerprints (when it keeps
   // them) rather than its sites.
   bool vote_scans = true;
+
+  static const OptionSchema<LevelOptions>& Schema();
 };
 
 // The level-independent comparison behind EstimateOffset: a phone that
@@ -253,6 +277,8 @@ struct OffsetOptions {
   double extra_std_db = 2;
   // The density of a reading of an AP the site never heard, per dB.
   double unheard_density_per_db = 1e-3;
+
+  static const OptionSchema<OffsetOptions>& Schema();
 };
 
 struct LocalizerOptions {
@@ -266,7 +292,12 @@ struct LocalizerOptions {
   // Sites listed in Location::top_matches.
   int top_matches = 5;
 
-  // InvalidArgument naming the field ("kl.kernel_sigma").
+  // The options' one description, each sub-struct's under its member's
+  // name ("kl.kernel_sigma"; fingerprint/localizer_options.cc).
+  static const OptionSchema<LocalizerOptions>& Schema();
+  // InvalidArgument naming the field ("kl.kernel_sigma"): the schema's
+  // ranges, then kl.single_scan_smoothing, sorensen.min_rssi_dbm and the
+  // offset grid's size.
   Status Validate() const;
 };
 

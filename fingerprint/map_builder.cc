@@ -12,10 +12,6 @@
 namespace rfs::fingerprint {
 namespace {
 
-Status Bad(const char* field, const std::string& message) {
-  return InvalidArgumentError(message, field);
-}
-
 // The map's access points: every BSSID heard, sorted, with the SSID and
 // frequency of its last reading.
 std::vector<AccessPointInfo> CollectAccessPoints(
@@ -48,68 +44,6 @@ double Seconds(std::chrono::steady_clock::time_point start) {
 }
 
 }  // namespace
-
-Status MapBuilderOptions::Validate() const {
-  RFS_RETURN_IF_ERROR(histogram.Validate());
-  RFS_RETURN_IF_ERROR(MapBuilderOptionSchema().Validate(*this));
-  if (building && building->empty())
-    return Bad("building", "must be a non-empty name");
-  return Status::Ok();
-}
-
-const OptionSchema<MapBuilderOptions>& MapBuilderOptionSchema() {
-  static const auto* schema = [] {
-    auto* s = new OptionSchema<MapBuilderOptions>();
-    s->Add("site_spacing_m",
-           RFS_OPTION_FIELD(site_spacing_m),
-           {.unit = "m",
-            .min = 0.25,
-            .max = 50,
-            .doc = "Distance between fingerprint sites along the path (the "
-                   "paper: 2 m; 1 m by development walks)."})
-        .Add("window_s",
-             RFS_OPTION_FIELD(window_s),
-             {.unit = "s",
-              .min = 1,
-              .max = 600,
-              .doc = "Each site uses the scans of this window around the "
-                     "robot's passage (the paper: 20 s; 10 s by development "
-                     "walks)."})
-        .Add("min_scans_per_site",
-             RFS_OPTION_FIELD(min_scans_per_site),
-             {.min = 1,
-              .max = 10000,
-              .doc = "Sites with fewer scans in their window are dropped."})
-        .Add("max_pose_gap_s",
-             RFS_OPTION_FIELD(max_pose_gap_s),
-             {.unit = "s",
-              .min = 0.05,
-              .max = 600,
-              .doc = "A scan between poses further apart than this is "
-                     "dropped."})
-        .Add("histogram.bin_width_db",
-             RFS_OPTION_FIELD(histogram.bin_width_db),
-             {.unit = "dB",
-              .min = 0.5,
-              .max = 20,
-              .doc = "SNR histogram bin width (2 dB over 0-80 dB)."})
-        .Add("histogram.default_noise_floor_dbm",
-             RFS_OPTION_FIELD(histogram.default_noise_floor_dbm),
-             {.unit = "dBm",
-              .min = -130,
-              .max = -50,
-              .doc = "Noise floor for readings that report none."});
-    return s;
-  }();
-  return *schema;
-}
-
-Status ReferenceMapOptions::Validate() const {
-  RFS_RETURN_IF_ERROR(histogram.Validate());
-  if (!(merge_radius_m >= 0 && merge_radius_m <= 100))
-    return Bad("merge_radius_m", "must be within [0, 100] m");
-  return Status::Ok();
-}
 
 std::string MapBuildSummary::ToString() const {
   char text[512];

@@ -48,15 +48,13 @@ struct MapBuilderOptions {
   std::optional<std::string> building;
   std::optional<int> floor;
 
-  // InvalidArgument naming the field: the described options against
-  // MapBuilderOptionSchema's ranges, and a non-empty building.
+  // The options a map build offers, described once: every option but the
+  // building and floor (the survey's; fingerprint/map_options.cc).
+  static const OptionSchema<MapBuilderOptions>& Schema();
+  // InvalidArgument naming the field: the histogram's, the described
+  // options against the schema's ranges, and a non-empty building.
   Status Validate() const;
 };
-
-// The options a map build offers (site_spacing_m, window_s,
-// min_scans_per_site, max_pose_gap_s, histogram.bin_width_db,
-// histogram.default_noise_floor_dbm), described once.
-const OptionSchema<MapBuilderOptions>& MapBuilderOptionSchema();
 
 // A scan placed on the trajectory.
 struct PositionedScan {
@@ -125,6 +123,8 @@ struct ReferenceMapOptions {
   // form one site.
   double merge_radius_m = 0.01;
 
+  static const OptionSchema<ReferenceMapOptions>& Schema();
+  // InvalidArgument naming the field: the histogram's, then the schema's.
   Status Validate() const;
 };
 

@@ -86,19 +86,6 @@ double HeardFraction(const Site& site,
 
 }  // namespace
 
-Status CombineOptions::Validate() const {
-  if (!(half_life_days > 0) || !std::isfinite(half_life_days))
-    return InvalidArgumentError("must be positive", "half_life_days");
-  if (!(merge_radius_m >= 0 && merge_radius_m <= 100))
-    return InvalidArgumentError("must be within [0, 100] m", "merge_radius_m");
-  for (size_t i = 0; i < weights.size(); ++i) {
-    if (!(weights[i] >= 0) || !std::isfinite(weights[i]))
-      return InvalidArgumentError("must be 0 or positive",
-                                  "weights[" + std::to_string(i) + "]");
-  }
-  return Status::Ok();
-}
-
 StatusOr<CombinedMap> CombineMaps(const std::vector<FingerprintMap>& maps,
                                   const CombineOptions& options) {
   RFS_RETURN_IF_ERROR(options.Validate());
@@ -283,18 +270,6 @@ StatusOr<CombinedMap> CombineMaps(const std::vector<FingerprintMap>& maps,
   }
   RFS_RETURN_IF_ERROR(map.Validate());
   return out;
-}
-
-Status ChangeOptions::Validate() const {
-  if (!(match_radius_m > 0 && match_radius_m <= 100))
-    return InvalidArgumentError("must be within (0, 100] m", "match_radius_m");
-  if (!(min_heard_fraction > 0 && min_heard_fraction <= 1))
-    return InvalidArgumentError("must be within (0, 1]", "min_heard_fraction");
-  if (!(shift_threshold_db > 0) || !std::isfinite(shift_threshold_db))
-    return InvalidArgumentError("must be positive", "shift_threshold_db");
-  if (min_site_pairs < 1)
-    return InvalidArgumentError("must be at least 1", "min_site_pairs");
-  return Status::Ok();
 }
 
 std::string_view ApChangeKindName(ApChangeKind kind) {

@@ -3,9 +3,11 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/ids.h"
+#include "core/options.h"
 #include "core/status.h"
 #include "core/time.h"
 #include "fingerprint/fingerprint_map.h"
@@ -20,6 +22,8 @@ enum class CombineWeighting {
   kAge,  // Each site weighs 0.5^(age / half_life) (newer surveys count more).
   kChosen,  // One weight per input map, chosen by the analyst.
 };
+// "age", "chosen".
+std::string_view CombineWeightingName(CombineWeighting weighting);
 
 struct CombineOptions {
   CombineWeighting weighting = CombineWeighting::kAge;
@@ -36,6 +40,11 @@ struct CombineOptions {
   // scaled-down site is smoothed more (its evidence counts for less).
   double merge_radius_m = 1.0;
 
+  // Every option but the weights (a list) and the reference time
+  // (fingerprint/map_options.cc).
+  static const OptionSchema<CombineOptions>& Schema();
+  // InvalidArgument naming the field: the schema's ranges, then each
+  // weight ("weights[2]").
   Status Validate() const;
 };
 
@@ -77,6 +86,8 @@ struct ChangeOptions {
   // before; shifted: both).
   int min_site_pairs = 2;
 
+  static const OptionSchema<ChangeOptions>& Schema();
+  // InvalidArgument naming the field ("shift_threshold_db").
   Status Validate() const;
 };
 

@@ -11,20 +11,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 }  // namespace
 
-Status TrackerOptions::Validate() const {
-  if (!(speed_mps >= 0 && speed_mps <= 100))
-    return InvalidArgumentError("must be within [0, 100] m/s", "speed_mps");
-  if (!(min_motion_m > 0 && min_motion_m <= 1000))
-    return InvalidArgumentError("must be within (0, 1000] m", "min_motion_m");
-  if (!(reset_fraction > 0 && reset_fraction < 1))
-    return InvalidArgumentError("must be within (0, 1)", "reset_fraction");
-  if (!(prune_fraction >= 0 && prune_fraction < 1))
-    return InvalidArgumentError("must be within [0, 1)", "prune_fraction");
-  if (!(temperature >= 1 && temperature <= 1000))
-    return InvalidArgumentError("must be within [1, 1000]", "temperature");
-  return Status::Ok();
-}
-
 StatusOr<Tracker> Tracker::Create(Localizer localizer,
                                   const TrackerOptions& options) {
   RFS_RETURN_IF_ERROR(options.Validate());

@@ -4,6 +4,7 @@
 #include <optional>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/status.h"
 #include "core/time.h"
@@ -40,6 +41,9 @@ struct TrackerOptions {
   // say. 1 trusts each window as the localiser does; raising it smooths more.
   double temperature = 1.0;
 
+  // The options' one description (fingerprint/localizer_options.cc).
+  static const OptionSchema<TrackerOptions>& Schema();
+  // InvalidArgument naming the field ("reset_fraction").
   Status Validate() const;
 };
 

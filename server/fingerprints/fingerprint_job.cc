@@ -128,7 +128,8 @@ StatusOr<nlohmann::json> BuildOne(DbPool& pool,
 const OptionSchema<MapBuildOptions>& MapBuildOptionSchema() {
   static const auto* schema = [] {
     auto* s = new OptionSchema<MapBuildOptions>();
-    s->Include(RFS_OPTION_FIELD(builder), fingerprint::MapBuilderOptionSchema())
+    s->Include(RFS_OPTION_FIELD(builder),
+               fingerprint::MapBuilderOptions::Schema())
         .AddChoice("frame",
                    RFS_OPTION_FIELD(frame),
                    {"auto", "building", "map"},
@@ -233,14 +234,10 @@ StatusOr<int64_t> CombineStoredMaps(storage::Database& db,
   m.survey_id = newest.record.survey_id;
   m.name = name.value_or(default_name);
   m.frame = newest.record.frame;
-  m
-      .options_json = nlohmann::json{
-      {"weighting",
-       o.weighting == fingerprint::CombineWeighting::kAge ? "age" : "chosen"},
-      {"weights", o.weights},
-      {"half_life_days", o.half_life_days},
-      {"merge_radius_m",
-       o.merge_radius_m}}.dump();
+  const auto& schema = fingerprint::CombineOptions::Schema();
+  nlohmann::json options = schema.Write(schema.ValuesOf(o));
+  options["weights"] = o.weights;  // A list, outside the schema.
+  m.options_json = options.dump();
   storage::FingerprintMapContent content;
   content.cbor = EncodeMapCbor(combined.map);
   content.site_count = static_cast<int64_t>(combined.map.sites.size());

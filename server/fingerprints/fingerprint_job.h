@@ -24,7 +24,7 @@ namespace rfs::server::fingerprints {
 // Fingerprint maps are built by jobs of this kind; params {"map_id": N}.
 inline constexpr char kFingerprintMapJobKind[] = "fingerprint-map";
 
-// The options of a map build: the builder's (MapBuilderOptionSchema) and
+// The options of a map build: the builder's (MapBuilderOptions::Schema) and
 // the trajectory that places the sites, `frame` ("auto": building when the
 // run is registered, else map).
 struct MapBuildOptions {
