@@ -6,6 +6,7 @@ find_package(ZLIB REQUIRED)
 rfs_add_module(slam
   SOURCES
     camera_calibration.cc
+    camera_calibration_options.cc
     dpslam.cc
     dpslam_map.cc
     dpslam_options.cc
@@ -26,6 +27,7 @@ rfs_add_module(slam
     internal/text_fields.cc
     occupancy.cc
     occupancy_grid.cc
+    occupancy_options.cc
     online_stage.cc
     point_cloud_map.cc
     pose_graph/chordal.cc
@@ -45,6 +47,7 @@ rfs_add_module(slam
     rgbd_ransac.cc
     rgbd_tracking.cc
     relations.cc
+    relations_options.cc
     tinyslam.cc
     variant.cc
     variant_options.cc

@@ -20,32 +20,6 @@ double Median(std::vector<double> v) {
 
 }  // namespace
 
-Status ChessboardSpec::Validate() const {
-  if (inner_corners_x < 2 || inner_corners_x > 100 || inner_corners_y < 2 ||
-      inner_corners_y > 100) {
-    return InvalidArgumentError(
-        "inner corners must be within [2, 100] each, not " +
-            std::to_string(inner_corners_x) + "x" +
-            std::to_string(inner_corners_y),
-        "ChessboardSpec");
-  }
-  if (inner_corners_x == inner_corners_y) {
-    // A square board's orientation is ambiguous: the corner order could
-    // turn by 90 degrees between views.
-    return InvalidArgumentError(
-        "a board with as many inner corners along x as along y is ambiguous "
-        "(use e.g. 9x6)",
-        "ChessboardSpec");
-  }
-  if (!(square_size_m > 0) || !std::isfinite(square_size_m) ||
-      square_size_m > 10) {
-    return InvalidArgumentError("must be positive and at most 10 m, not " +
-                                    std::to_string(square_size_m),
-                                "ChessboardSpec.square_size_m");
-  }
-  return Status::Ok();
-}
-
 StatusOr<ChessboardSpec> ParseBoardSize(std::string_view text,
                                         double square_size_m) {
   const size_t x = text.find_first_of("xX");
@@ -71,37 +45,6 @@ StatusOr<ChessboardSpec> ParseBoardSize(std::string_view text,
   }
   RFS_RETURN_IF_ERROR(spec.Validate());
   return spec;
-}
-
-Status CameraCalibrationOptions::Validate() const {
-  RFS_RETURN_IF_ERROR(board.Validate());
-  if (subpixel_half_window_px < 1 || subpixel_half_window_px > 50)
-    return InvalidArgumentError(
-        "must be within [1, 50], not " +
-            std::to_string(subpixel_half_window_px),
-        "CameraCalibrationOptions.subpixel_half_window_px");
-  if (subpixel_max_iterations < 1 || subpixel_max_iterations > 1000)
-    return InvalidArgumentError(
-        "must be within [1, 1000], not " +
-            std::to_string(subpixel_max_iterations),
-        "CameraCalibrationOptions.subpixel_max_iterations");
-  if (!(subpixel_epsilon_px > 0) || !std::isfinite(subpixel_epsilon_px))
-    return InvalidArgumentError(
-        "must be positive, not " + std::to_string(subpixel_epsilon_px),
-        "CameraCalibrationOptions.subpixel_epsilon_px");
-  if (!(max_view_error_px > 0) || !std::isfinite(max_view_error_px))
-    return InvalidArgumentError(
-        "must be positive, not " + std::to_string(max_view_error_px),
-        "CameraCalibrationOptions.max_view_error_px");
-  if (!(max_view_error_factor >= 1) || !std::isfinite(max_view_error_factor))
-    return InvalidArgumentError(
-        "must be at least 1, not " + std::to_string(max_view_error_factor),
-        "CameraCalibrationOptions.max_view_error_factor");
-  if (min_views < 3)
-    return InvalidArgumentError(
-        "must be at least 3 (Zhang's method), not " + std::to_string(min_views),
-        "CameraCalibrationOptions.min_views");
-  return Status::Ok();
 }
 
 std::string CameraCalibrationResult::Summary() const {

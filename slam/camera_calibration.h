@@ -9,6 +9,7 @@
 
 #include "core/camera.h"
 #include "core/image.h"
+#include "core/options.h"
 #include "core/rigid.h"
 #include "core/status.h"
 
@@ -21,6 +22,11 @@ struct ChessboardSpec {
   int inner_corners_y = 6;
   double square_size_m = 0.025;
 
+  // The board's one description (camera_calibration_options.cc).
+  static const OptionSchema<ChessboardSpec>& Schema();
+  // InvalidArgument naming the field ("ChessboardSpec.square_size_m"): the
+  // schema's ranges, then a board with as many corners along x as along y
+  // (context "ChessboardSpec": its orientation would be ambiguous).
   Status Validate() const;
 };
 
@@ -56,6 +62,11 @@ struct CameraCalibrationOptions {
   // Fewer usable views than this is an error (Zhang needs at least 3).
   int min_views = 3;
 
+  // The options' one description, the board's under "board."
+  // (camera_calibration_options.cc).
+  static const OptionSchema<CameraCalibrationOptions>& Schema();
+  // InvalidArgument naming the field: the board's, then
+  // "CameraCalibrationOptions.min_views" and the like.
   Status Validate() const;
 };
 

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iterator>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -176,6 +177,27 @@ TEST(CameraCalibrationTest, ParsesBoardSizes) {
   for (const char* bad : {"9", "9x", "x6", "9x6x2", "nine", "6x6", "1x6"})
     EXPECT_FALSE(ParseBoardSize(bad, 0.025).ok()) << bad;
   EXPECT_FALSE(ParseBoardSize("9x6", 0).ok());
+}
+
+TEST(CameraCalibrationTest, OptionsNameTheFieldAndTheBadValue) {
+  EXPECT_TRUE(CameraCalibrationOptions().Validate().ok());
+  CameraCalibrationOptions o;
+  o.board.inner_corners_y = 1;
+  Status s = o.Validate();
+  EXPECT_EQ(s.context(), "ChessboardSpec.inner_corners_y");
+  EXPECT_NE(s.message().find("[2.0, 100.0]: 1"), std::string::npos) << s;
+  o = CameraCalibrationOptions();
+  o.board.inner_corners_y = o.board.inner_corners_x;
+  EXPECT_EQ(o.Validate().context(), "ChessboardSpec");
+  o = CameraCalibrationOptions();
+  o.min_views = 2;
+  EXPECT_EQ(o.Validate().context(), "CameraCalibrationOptions.min_views");
+  auto read = CameraCalibrationOptions::Schema().Read(nlohmann::json::parse(
+      R"({"board": {"inner_corners_x": 7, "inner_corners_y": 5},
+          "fix_k3": true})"));
+  ASSERT_TRUE(read.ok()) << read.status();
+  EXPECT_EQ(read->board.inner_corners_x, 7);
+  EXPECT_TRUE(read->fix_k3);
 }
 
 }  // namespace

@@ -20,30 +20,6 @@ bool IsReturn(const Scan2d& scan, float range, double min_range_m) {
 
 }  // namespace
 
-Status OccupancyStatsOptions::Validate() const {
-  if (!(cell_size_m > 0) || !std::isfinite(cell_size_m)) {
-    return InvalidArgumentError(
-        "OccupancyStatsOptions.cell_size_m must be positive");
-  }
-  if (min_observations < 1) {
-    return InvalidArgumentError(
-        "OccupancyStatsOptions.min_observations must be at least 1");
-  }
-  if (!(free_max_hit_fraction >= 0) ||
-      !(wall_min_hit_fraction > free_max_hit_fraction) ||
-      !(wall_min_hit_fraction <= 1)) {
-    return InvalidArgumentError(
-        "OccupancyStatsOptions needs 0 <= free_max_hit_fraction < "
-        "wall_min_hit_fraction <= 1");
-  }
-  if (!(min_range_m >= 0) || max_cells < 1) {
-    return InvalidArgumentError(
-        "OccupancyStatsOptions: min_range_m must not be negative and "
-        "max_cells positive");
-  }
-  return Status::Ok();
-}
-
 double OccupancyStats::wall_fraction() const {
   return Fraction(wall_cells, observed_cells);
 }

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -33,6 +34,11 @@ struct OccupancyStatsOptions {
   // Bound on the grid (cells), against runaway trajectories.
   int64_t max_cells = 64'000'000;
 
+  // The options' one description (occupancy_options.cc).
+  static const OptionSchema<OccupancyStatsOptions>& Schema();
+  // InvalidArgument naming the field ("OccupancyStatsOptions.cell_size_m"):
+  // the schema's ranges, then free_max_hit_fraction <
+  // wall_min_hit_fraction.
   Status Validate() const;
 };
 

@@ -48,22 +48,6 @@ std::string_view Nav2MapModeName(Nav2MapMode mode) {
   return mode == Nav2MapMode::kScale ? "scale" : "trinary";
 }
 
-Status Nav2MapOptions::Validate() const {
-  if (image_file_name.empty() ||
-      image_file_name.find_first_of("\n\r\"'#:") != std::string::npos) {
-    return InvalidArgumentError(
-        "must be a non-empty file name without quotes, '#', ':' or line "
-        "breaks (it is written unquoted into the YAML)",
-        "Nav2MapOptions.image_file_name");
-  }
-  if (!(free_thresh >= 0) || !(occupied_thresh <= 1) ||
-      !(free_thresh < occupied_thresh)) {
-    return InvalidArgumentError("needs 0 <= free_thresh < occupied_thresh <= 1",
-                                "Nav2MapOptions.free_thresh");
-  }
-  return Status::Ok();
-}
-
 StatusOr<Nav2MapFiles> EncodeNav2Map(const OccupancyGrid& grid,
                                      const Nav2MapOptions& options) {
   RFS_RETURN_IF_ERROR(grid.Validate());

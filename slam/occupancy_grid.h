@@ -6,6 +6,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/options.h"
 #include "core/status.h"
 
 namespace rfs::slam {
@@ -57,6 +58,11 @@ struct Nav2MapOptions {
   double occupied_thresh = 0.65;
   double free_thresh = 0.196;
 
+  // The options' one description (occupancy_options.cc).
+  static const OptionSchema<Nav2MapOptions>& Schema();
+  // InvalidArgument naming the field ("Nav2MapOptions.free_thresh"): the
+  // schema's ranges, then the image file name's characters and
+  // free_thresh < occupied_thresh.
   Status Validate() const;
 };
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
 #include <string>
 
 namespace rfs::slam {
@@ -89,6 +90,19 @@ TEST(Nav2MapTest, RefusesBadGridsAndOptions) {
   EXPECT_EQ(EncodeNav2Map(SmallGrid(), options).status().context(),
             "Nav2MapOptions.image_file_name");
   EXPECT_EQ(SmallGrid().KnownCells(), 5);
+}
+
+TEST(Nav2MapOptionsTest, TheModeIsOfferedByNameAndTheThresholdsOrdered) {
+  auto o = Nav2MapOptions::Schema().Read(nlohmann::json::parse(
+      R"({"mode": "scale", "image_file_name": "floor.pgm"})"));
+  ASSERT_TRUE(o.ok()) << o.status();
+  EXPECT_EQ(o->mode, Nav2MapMode::kScale);
+  EXPECT_EQ(o->image_file_name, "floor.pgm");
+  EXPECT_TRUE(o->Validate().ok());
+  o->occupied_thresh = 1.5;
+  EXPECT_EQ(o->Validate().context(), "Nav2MapOptions.occupied_thresh");
+  o->occupied_thresh = 0.1;  // Within [0, 1], but below free_thresh.
+  EXPECT_EQ(o->Validate().context(), "Nav2MapOptions.free_thresh");
 }
 
 }  // namespace

@@ -70,5 +70,19 @@ TEST(OccupancyStatsTest, RefusesMismatchedInput) {
       ComputeOccupancyStats(loop.scans, loop.truth, Rigid2d(), bad).ok());
 }
 
+TEST(OccupancyStatsOptionsTest, ValidateNamesTheField) {
+  EXPECT_TRUE(OccupancyStatsOptions().Validate().ok());
+  OccupancyStatsOptions o;
+  o.cell_size_m = 0;
+  EXPECT_EQ(o.Validate().context(), "OccupancyStatsOptions.cell_size_m");
+  o = OccupancyStatsOptions();
+  o.max_cells = 0;
+  EXPECT_EQ(o.Validate().context(), "OccupancyStatsOptions.max_cells");
+  o = OccupancyStatsOptions();
+  o.wall_min_hit_fraction = 0.05;  // Below free_max_hit_fraction (0.1).
+  EXPECT_EQ(o.Validate().context(),
+            "OccupancyStatsOptions.free_max_hit_fraction");
+}
+
 }  // namespace
 }  // namespace rfs::slam

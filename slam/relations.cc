@@ -136,23 +136,6 @@ std::string FormatRelations(const std::vector<Relation>& relations) {
   return out;
 }
 
-Status RelationGeneratorOptions::Validate() const {
-  if (!(max_distance_m > 0) || !std::isfinite(max_distance_m)) {
-    return InvalidArgumentError("must be positive and finite",
-                                "RelationGeneratorOptions.max_distance_m");
-  }
-  if (min_separation.ns() < 0) {
-    return InvalidArgumentError("must not be negative",
-                                "RelationGeneratorOptions.min_separation");
-  }
-  if (max_relations_per_pose < 0) {
-    return InvalidArgumentError(
-        "must not be negative",
-        "RelationGeneratorOptions.max_relations_per_pose");
-  }
-  return Status::Ok();
-}
-
 StatusOr<std::vector<Relation>> GenerateRelations(
     const Trajectory& reference, const RelationGeneratorOptions& options) {
   RFS_RETURN_IF_ERROR(options.Validate());
@@ -219,18 +202,6 @@ std::string RelationErrorResult::Summary() const {
                 revisit_rotation_rad.mean * kDeg,
                 revisit_rotation_rad.max * kDeg);
   return out + buffer;
-}
-
-Status RelationErrorOptions::Validate() const {
-  if (max_time_difference.ns() < 0) {
-    return InvalidArgumentError("must not be negative",
-                                "RelationErrorOptions.max_time_difference");
-  }
-  if (!(revisit_min_path_m >= 0) || !std::isfinite(revisit_min_path_m)) {
-    return InvalidArgumentError("must be non-negative and finite",
-                                "RelationErrorOptions.revisit_min_path_m");
-  }
-  return Status::Ok();
 }
 
 StatusOr<RelationErrorResult> ComputeRelationErrors(

@@ -6,6 +6,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/options.h"
 #include "core/rigid.h"
 #include "core/status.h"
 #include "core/time.h"
@@ -61,6 +62,11 @@ struct RelationGeneratorOptions {
   // quadratic growth of a robot standing still; 0: no cap.
   int max_relations_per_pose = 0;
 
+  // The options' one description, min_separation in seconds
+  // (relations_options.cc).
+  static const OptionSchema<RelationGeneratorOptions>& Schema();
+  // InvalidArgument naming the field
+  // ("RelationGeneratorOptions.max_distance_m").
   Status Validate() const;
 };
 // Errors: InvalidArgument for bad options or a trajectory out of time order.
@@ -79,6 +85,11 @@ struct RelationErrorOptions {
   // also reported apart. Raising it keeps only the longer loops.
   double revisit_min_path_m = 10.0;
 
+  // The options' one description, max_time_difference in seconds
+  // (relations_options.cc).
+  static const OptionSchema<RelationErrorOptions>& Schema();
+  // InvalidArgument naming the field
+  // ("RelationErrorOptions.revisit_min_path_m").
   Status Validate() const;
 };
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <numbers>
 
 namespace rfs::slam {
@@ -161,6 +162,25 @@ TEST(RelationsTest, FileRoundTripAndErrors) {
   EXPECT_EQ(short_line.status().context(), "intel.relations:1");
   auto bad = ParseRelations("1 2 0 0 0 0 nan 0\n", "r");
   EXPECT_EQ(bad.status().context(), "r:1: pitch");
+}
+
+TEST(RelationOptionsTest, SpansOfTimeAreOfferedInSeconds) {
+  auto g = RelationGeneratorOptions::Schema().Read(nlohmann::json::parse(
+      R"({"min_separation_s": 2.5, "max_relations_per_pose": 4})"));
+  ASSERT_TRUE(g.ok()) << g.status();
+  EXPECT_EQ(g->min_separation.ns(), 2'500'000'000);
+  EXPECT_EQ(g->max_relations_per_pose, 4);
+  EXPECT_EQ(g->max_distance_m, RelationGeneratorOptions().max_distance_m);
+  const nlohmann::json table = RelationErrorOptions::Schema().Describe();
+  ASSERT_EQ(table.size(), 2u);
+  EXPECT_EQ(table[0]["name"], "max_time_difference_s");
+  EXPECT_EQ(table[0]["default"], 0.02);
+  RelationErrorOptions e;
+  e.max_time_difference = Duration::FromSeconds(-0.5);
+  const Status s = e.Validate();
+  EXPECT_EQ(s.context(), "RelationErrorOptions.max_time_difference_s");
+  EXPECT_NE(s.message().find("-0.5"), std::string::npos) << s;
+  EXPECT_TRUE(RelationGeneratorOptions().Validate().ok());
 }
 
 }  // namespace
