@@ -31,6 +31,7 @@ rfs_add_module(server
     runs/run_job.cc
     runs/survey_inputs.cc
     server.cc
+    tiles/heatmap_options.cc
     tiles/heatmap_tiles.cc
     tiles/occupancy_tiles.cc
     tiles/png.cc

@@ -6,19 +6,6 @@
 
 namespace rfs::server::tiles {
 
-Status HeatmapOptions::Validate() const {
-  if (!(radius_m > 0) || !std::isfinite(radius_m)) {
-    return InvalidArgumentError("must be above 0", "radius_m");
-  }
-  if (!(power > 0) || power > 16) {
-    return InvalidArgumentError("must be in (0, 16]", "power");
-  }
-  if (!(min_dbm < max_dbm)) {
-    return InvalidArgumentError("must be below max_dbm", "min_dbm");
-  }
-  return Status::Ok();
-}
-
 const std::vector<ColourStop>& HeatmapRamp() {
   // Viridis at five stops: perceptually even and readable by colour-blind
   // people; dark is weak, yellow strong.

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/options.h"
 #include "core/status.h"
 #include "server/tiles/png.h"
 #include "server/tiles/tile_grid.h"
@@ -35,6 +36,10 @@ struct HeatmapOptions {
   double max_dbm = -35;
   uint8_t alpha = 190;  // Of painted pixels, so the floor plan shows through.
 
+  // The options' one description (heatmap_options.cc).
+  static const OptionSchema<HeatmapOptions>& Schema();
+  // InvalidArgument naming the field ("radius_m"): the schema's ranges,
+  // then min_dbm < max_dbm.
   Status Validate() const;
 };
 

@@ -5,7 +5,9 @@
 
 #include <atomic>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <numbers>
+#include <string>
 
 #include "core/testing/test_env.h"
 #include "server/tiles/heatmap_tiles.h"
@@ -341,6 +343,17 @@ TEST(HeatmapTilesTest, RampEndsAndLegendOrder) {
   EXPECT_TRUE(o.Validate().ok());
   o.radius_m = 0;
   EXPECT_EQ(o.Validate().context(), "radius_m");
+  o = HeatmapOptions();
+  o.power = 20;
+  EXPECT_NE(
+      o.Validate().ToString().find("power: out of range [0.1, 16.0]: 20.0"),
+      std::string::npos)
+      << o.Validate();
+  o = HeatmapOptions();
+  o.min_dbm = o.max_dbm;  // Each in range; the scale would be empty.
+  EXPECT_EQ(o.Validate().context(), "min_dbm");
+  EXPECT_EQ(HeatmapOptions::Schema().Describe()[4]["name"], "alpha");
+  EXPECT_EQ(HeatmapOptions::Schema().Describe()[4]["default"], 190);
 }
 
 TEST(TileCacheTest, HitsReturnTheSameBytesAndETagAndRenderOnce) {
