@@ -56,6 +56,7 @@ rfs_add_module(slam
     variants/scan_inputs.cc
     visual_rotation.cc
     wheel_odometry.cc
+    wheel_odometry_options.cc
   PUBLIC_DEPS rfs::core
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_video opencv_features2d
                opencv_calib3d pcl_common pcl_kdtree pcl_search pcl_filters pcl_features

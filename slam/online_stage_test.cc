@@ -30,7 +30,8 @@ TEST(OnlineStageOptionsTest, NamesBadFields) {
   EXPECT_EQ(options.Validate().context(), "visual");
   options = OnlineStageOptions();
   options.odometry.turn_speed_radps = 0;
-  EXPECT_EQ(options.Validate().context(), "odometry");
+  EXPECT_EQ(options.Validate().context(),
+            "odometry: CommandOdometryOptions.turn_speed_radps");
   options = OnlineStageOptions();
   options.min_near_beams = 0;
   EXPECT_NE(options.Validate().message().find("min_near_beams"),

@@ -46,6 +46,11 @@ void AddScanInputs(OptionSchema<T>& s, const char* motion_doc) {
 
 const OptionSchema<DeadReckoningVariantOptions>& DeadReckoningOptionSchema() {
   static const auto* schema = [] {
+    // The turn rate is offered with 0, "the manifest's", which the variant
+    // replaces before dead reckoning.
+    OptionSchema<CommandOdometryOptions> commands =
+        CommandOdometryOptions::Schema();
+    commands.Exclude({"turn_speed_radps"});
     auto* s = new OptionSchema<DeadReckoningVariantOptions>();
     s->AddChoice("source",
                  RFS_OPTION_FIELD(source),
@@ -54,14 +59,6 @@ const OptionSchema<DeadReckoningVariantOptions>& DeadReckoningOptionSchema() {
                  "motor commands (the paper's robot), a stream of planar "
                  "odometry poses, or two wheel encoders; auto takes the "
                  "first the survey has in that order.")
-        .Add("drift_rad_per_m",
-             RFS_OPTION_FIELD(commands.drift_rad_per_m),
-             {.unit = "rad/m",
-              .min = -1,
-              .max = 1,
-              .doc = "Heading change per metre of travel, counter-clockwise "
-                     "positive (the paper's circular drift term; rfsurvey "
-                     "calibrate-drift fits it)."})
         .Add("turn_speed_radps",
              RFS_OPTION_FIELD(commands.turn_speed_radps),
              {.unit = "rad/s",
@@ -69,29 +66,7 @@ const OptionSchema<DeadReckoningVariantOptions>& DeadReckoningOptionSchema() {
               .max = 10,
               .doc = "Commanded on-the-spot turn rate; 0 takes the "
                      "manifest's (the paper's robot: 0.46 rad/s)."})
-        .Add("left_turn_scale",
-             RFS_OPTION_FIELD(commands.left_turn_scale),
-             {.min = 0.1,
-              .max = 10,
-              .doc = "True over commanded left-turn "
-                     "rate."})
-        .Add("right_turn_scale",
-             RFS_OPTION_FIELD(commands.right_turn_scale),
-             {.min = 0.1,
-              .max = 10,
-              .doc = "True over commanded right-turn "
-                     "rate."})
-        .Add("command_latency_s",
-             RFS_OPTION_FIELD(commands.command_latency_s),
-             {.unit = "s",
-              .min = 0,
-              .max = 5,
-              .doc = "Delay between a command's time stamp and the motion "
-                     "it starts."})
-        .Add("coast_after_stop",
-             RFS_OPTION_FIELD(commands.coast_after_stop),
-             {.doc = "Encoder distance under stop continues the preceding "
-                     "forward or backward motion."});
+        .Include(RFS_OPTION_FIELD(commands), commands);
     return s;
   }();
   return *schema;

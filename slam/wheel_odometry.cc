@@ -9,22 +9,6 @@
 namespace rfs::slam {
 namespace {
 
-Status CheckFinite(double value, const char* field) {
-  if (!std::isfinite(value)) {
-    return InvalidArgumentError(std::string(field) + " must be finite");
-  }
-  return Status::Ok();
-}
-
-Status CheckPositive(double value, const char* field) {
-  if (!(value > 0) || !std::isfinite(value)) {
-    return InvalidArgumentError(std::string(field) +
-                                " must be positive and finite, not " +
-                                std::to_string(value));
-  }
-  return Status::Ok();
-}
-
 // The state of the command walk at one instant: the pose and the cumulative
 // quantities that the drift calibration regresses on.
 struct WalkState {
@@ -223,19 +207,6 @@ Rigid2d ArcMotion(double distance_m, double dtheta_rad) {
   return Rigid2d(distance_m * sin_term, distance_m * cos_term, dtheta_rad);
 }
 
-Status CommandOdometryOptions::Validate() const {
-  RFS_RETURN_IF_ERROR(CheckPositive(turn_speed_radps, "turn_speed_radps"));
-  RFS_RETURN_IF_ERROR(CheckPositive(left_turn_scale, "left_turn_scale"));
-  RFS_RETURN_IF_ERROR(CheckPositive(right_turn_scale, "right_turn_scale"));
-  RFS_RETURN_IF_ERROR(CheckFinite(drift_rad_per_m, "drift_rad_per_m"));
-  if (!(command_latency_s >= 0) || !std::isfinite(command_latency_s)) {
-    return InvalidArgumentError(
-        "command_latency_s must be finite and not negative, not " +
-        std::to_string(command_latency_s));
-  }
-  return Status::Ok();
-}
-
 std::string CommandOdometryResult::Summary() const {
   char buffer[256];
   std::snprintf(buffer,
@@ -272,12 +243,6 @@ StatusOr<CommandOdometryResult> DeadReckonCommands(
   result.commanded_rotation_rad = totals.rotation_rad;
   result.commands_used = totals.commands_used;
   return result;
-}
-
-Status DriftCalibrationOptions::Validate() const {
-  RFS_RETURN_IF_ERROR(odometry.Validate());
-  RFS_RETURN_IF_ERROR(CheckPositive(window_s, "window_s"));
-  return Status::Ok();
 }
 
 std::string DriftCalibrationResult::Summary() const {
@@ -420,10 +385,6 @@ StatusOr<DriftCalibrationResult> CalibrateDrift(
   return result;
 }
 
-Status PoseStreamOptions::Validate() const {
-  return CheckFinite(drift_rad_per_m, "drift_rad_per_m");
-}
-
 StatusOr<std::vector<OdometryPose>> DeadReckonPoseStream(
     const std::vector<OdometryPose>& stream, const PoseStreamOptions& options) {
   RFS_RETURN_IF_ERROR(options.Validate());
@@ -447,14 +408,6 @@ StatusOr<std::vector<OdometryPose>> DeadReckonPoseStream(
     out.push_back({stream[i].t, out.back().odom_T_base * corrected});
   }
   return out;
-}
-
-Status DifferentialDriveOptions::Validate() const {
-  RFS_RETURN_IF_ERROR(CheckPositive(ticks_per_turn, "ticks_per_turn"));
-  RFS_RETURN_IF_ERROR(CheckPositive(wheel_radius_m, "wheel_radius_m"));
-  RFS_RETURN_IF_ERROR(CheckPositive(half_axle_m, "half_axle_m"));
-  RFS_RETURN_IF_ERROR(CheckPositive(left_right_ratio, "left_right_ratio"));
-  return Status::Ok();
 }
 
 StatusOr<std::vector<OdometryPose>> DeadReckonDifferentialDrive(

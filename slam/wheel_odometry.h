@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -56,8 +57,10 @@ struct CommandOdometryOptions {
   // backward motion (coasting). Off: it is discarded.
   bool coast_after_stop = true;
 
-  // InvalidArgument naming the field for a non-finite value, a turn speed or
-  // scale that is not positive, or a negative latency.
+  // The options with their ranges (wheel_odometry_options.cc).
+  static const OptionSchema<CommandOdometryOptions>& Schema();
+  // InvalidArgument naming the field and the bad value
+  // ("CommandOdometryOptions.turn_speed_radps").
   Status Validate() const;
 };
 
@@ -110,6 +113,8 @@ struct DriftCalibrationOptions {
   // turns allow up to 6 s).
   double window_s = 1.0;
 
+  // Every option, the odometry's under "odometry.".
+  static const OptionSchema<DriftCalibrationOptions>& Schema();
   Status Validate() const;
 };
 
@@ -144,6 +149,7 @@ StatusOr<DriftCalibrationResult> CalibrateDrift(
 // the stream's shape unchanged and only re-bases it).
 struct PoseStreamOptions {
   double drift_rad_per_m = 0.0;
+  static const OptionSchema<PoseStreamOptions>& Schema();
   Status Validate() const;
 };
 // Errors: InvalidArgument for an empty stream, times that do not increase, or
@@ -165,6 +171,8 @@ struct DifferentialDriveOptions {
   // Left wheel radius over right (the manifest's left_right_ratio): the left
   // wheel's radius is wheel_radius_m times this.
   double left_right_ratio = 1.0;
+  // The ranges of the manifest's sensors.wheels block.
+  static const OptionSchema<DifferentialDriveOptions>& Schema();
   Status Validate() const;
 };
 // Poses odom_T_base at every sample, from the identity. Errors:
