@@ -26,6 +26,7 @@ rfs_add_module(slam
     internal/text_fields.cc
     occupancy.cc
     occupancy_grid.cc
+    online_options.cc
     online_stage.cc
     point_cloud_map.cc
     pose_graph/chordal.cc
@@ -46,6 +47,7 @@ rfs_add_module(slam
     rgbd_tracking.cc
     relations.cc
     tinyslam.cc
+    tinyslam_options.cc
     variant.cc
     variant_options.cc
     variants/dpslam_variant.cc
@@ -55,6 +57,7 @@ rfs_add_module(slam
     variants/rgbd_variant.cc
     variants/scan_inputs.cc
     visual_rotation.cc
+    visual_rotation_options.cc
     wheel_odometry.cc
     wheel_odometry_options.cc
   PUBLIC_DEPS rfs::core

@@ -8,27 +8,56 @@
 
 namespace rfs::slam {
 
+const OptionSchema<HorizonScanOptions>& HorizonScanOptions::Schema() {
+  // The height band's defaults are unbounded (keep everything), which a
+  // range cannot describe: it is checked by hand below.
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<HorizonScanOptions>();
+    s->Add("band_half_height_px",
+           RFS_OPTION_FIELD(band_half_height_px),
+           {.unit = "px",
+            .min = 0,
+            .max = 200,
+            .doc = "Rows above and below the horizon whose nearest return "
+                   "makes the scan; more fill holes and may reach the "
+                   "floor."})
+        .Add("bearing_step_rad",
+             RFS_OPTION_FIELD(bearing_step_rad),
+             {.unit = "rad",
+              .min = 0.0001,
+              .max = 0.1,
+              .doc = "Bearing step of the scan (0.25 degrees: about 3 depth "
+                     "columns a beam)."})
+        .Add("min_range_m",
+             RFS_OPTION_FIELD(min_range_m),
+             {.unit = "m",
+              .min = 0,
+              .max = 100,
+              .doc = "Nearer returns count as missing (the Kinect's: 0.5 "
+                     "m)."})
+        .Add("max_range_m",
+             RFS_OPTION_FIELD(max_range_m),
+             {.unit = "m",
+              .min = 0.1,
+              .max = 100,
+              .doc = "A beam with no nearer return reads this, 'nothing "
+                     "within reach'; raising it keeps farther, noisier "
+                     "walls."});
+    return s;
+  }();
+  return *schema;
+}
+
 Status HorizonScanOptions::Validate() const {
-  if (band_half_height_px < 0) {
-    return InvalidArgumentError(
-        "HorizonScanOptions.band_half_height_px must not be negative, not " +
-        std::to_string(band_half_height_px));
+  RFS_RETURN_IF_ERROR(Schema().Validate(*this, "HorizonScanOptions"));
+  if (!(max_range_m > min_range_m)) {
+    return InvalidArgumentError("must be above min_range_m",
+                                "HorizonScanOptions.max_range_m");
   }
-  if (!(bearing_step_rad > 0) || !(bearing_step_rad < 0.1)) {
-    return InvalidArgumentError(
-        "HorizonScanOptions.bearing_step_rad must be in (0, 0.1), not " +
-        std::to_string(bearing_step_rad));
-  }
-  if (!(min_range_m >= 0) || !(max_range_m > min_range_m) ||
-      !std::isfinite(max_range_m)) {
-    return InvalidArgumentError(
-        "HorizonScanOptions needs 0 <= min_range_m < max_range_m (finite), "
-        "not " +
-        std::to_string(min_range_m) + " and " + std::to_string(max_range_m));
-  }
-  if (!(max_height_m > min_height_m)) {
-    return InvalidArgumentError(
-        "HorizonScanOptions.max_height_m must be above min_height_m");
+  if (std::isnan(min_height_m) || std::isnan(max_height_m) ||
+      !(max_height_m > min_height_m)) {
+    return InvalidArgumentError("must be above min_height_m",
+                                "HorizonScanOptions.max_height_m");
   }
   return Status::Ok();
 }

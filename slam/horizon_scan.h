@@ -8,6 +8,7 @@
 
 #include "core/camera.h"
 #include "core/image.h"
+#include "core/options.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -48,6 +49,10 @@ struct HorizonScanOptions {
   double min_height_m = -std::numeric_limits<double>::infinity();
   double max_height_m = std::numeric_limits<double>::infinity();
 
+  // Every option but the band's centre row and the height band, with their
+  // ranges.
+  static const OptionSchema<HorizonScanOptions>& Schema();
+  // InvalidArgument naming the field ("HorizonScanOptions.max_range_m").
   Status Validate() const;
 };
 

@@ -157,30 +157,6 @@ VisualRotationOptions OnlineVisualDefaults() {
   return options;
 }
 
-Status OnlineStageOptions::Validate() const {
-  RFS_RETURN_IF_ERROR(odometry.Validate().WithContext("odometry"));
-  RFS_RETURN_IF_ERROR(visual.Validate().WithContext("visual"));
-  RFS_RETURN_IF_ERROR(horizon.Validate().WithContext("horizon"));
-  RFS_RETURN_IF_ERROR(tinyslam.Validate().WithContext("tinyslam"));
-  if (!(open_space_range_m > 0) || !std::isfinite(open_space_range_m)) {
-    return InvalidArgumentError(
-        "OnlineStageOptions.open_space_range_m must be positive and finite, "
-        "not " +
-        std::to_string(open_space_range_m));
-  }
-  if (min_near_beams < 1) {
-    return InvalidArgumentError(
-        "OnlineStageOptions.min_near_beams must be at least 1, not " +
-        std::to_string(min_near_beams));
-  }
-  if (!initial_map_T_base.translation().allFinite() ||
-      !std::isfinite(initial_map_T_base.theta())) {
-    return InvalidArgumentError(
-        "OnlineStageOptions.initial_map_T_base must be finite");
-  }
-  return Status::Ok();
-}
-
 std::string OnlineSummary::ToString() const {
   char buffer[512];
   std::snprintf(buffer,

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/camera.h"
+#include "core/options.h"
 #include "core/progress.h"
 #include "core/records.h"
 #include "core/rigid.h"
@@ -120,8 +121,12 @@ struct OnlineStageOptions {
   // at the robot's first pose).
   Rigid2d initial_map_T_base;
 
-  // InvalidArgument whose context names the sub-options ("tinyslam",
-  // "visual", ...) and whose message names the field.
+  // Every option but the start pose and tinyslam.seed, each algorithm's
+  // nested under its name ("tinyslam.search.stop_count"; online_options.cc).
+  static const OptionSchema<OnlineStageOptions>& Schema();
+  // InvalidArgument whose context names the sub-options and the field
+  // ("tinyslam: TinySlamOptions.cell_size_m",
+  // "OnlineStageOptions.min_near_beams").
   Status Validate() const;
 };
 

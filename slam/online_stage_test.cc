@@ -23,23 +23,30 @@ TEST(OnlineStageOptionsTest, NamesBadFields) {
   options.tinyslam.cell_size_m = -1;
   Status bad = options.Validate();
   EXPECT_EQ(bad.code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(bad.context(), "tinyslam");
-  EXPECT_NE(bad.message().find("cell_size_m"), std::string::npos) << bad;
+  EXPECT_EQ(bad.context(), "tinyslam: TinySlamOptions.cell_size_m");
+  EXPECT_EQ(bad.message(), "out of range [0.005, 0.5]: -1.0") << bad;
   options = OnlineStageOptions();
   options.visual.max_features = 0;
-  EXPECT_EQ(options.Validate().context(), "visual");
+  EXPECT_EQ(options.Validate().context(),
+            "visual: VisualRotationOptions.max_features");
   options = OnlineStageOptions();
   options.odometry.turn_speed_radps = 0;
   EXPECT_EQ(options.Validate().context(),
             "odometry: CommandOdometryOptions.turn_speed_radps");
   options = OnlineStageOptions();
   options.min_near_beams = 0;
-  EXPECT_NE(options.Validate().message().find("min_near_beams"),
-            std::string::npos);
+  EXPECT_EQ(options.Validate().context(), "OnlineStageOptions.min_near_beams");
   options = OnlineStageOptions();
   options.open_space_range_m = std::nan("");
-  EXPECT_NE(options.Validate().message().find("open_space_range_m"),
-            std::string::npos);
+  EXPECT_EQ(options.Validate().context(),
+            "OnlineStageOptions.open_space_range_m");
+  options = OnlineStageOptions();
+  options.horizon.min_range_m = options.horizon.max_range_m;
+  EXPECT_EQ(options.Validate().context(),
+            "horizon: HorizonScanOptions.max_range_m");
+  options = OnlineStageOptions();
+  options.visual.lk_window_px = 16;
+  EXPECT_EQ(options.Validate().message(), "must be odd, not 16");
 
   OnlineSensors sensors;
   EXPECT_TRUE(sensors.Validate().ok());

@@ -211,98 +211,12 @@ StatusOr<std::vector<uint8_t>> EncodeHoleMapPng(
   return png;
 }
 
-Status MonteCarloSearchOptions::Validate() const {
-  if (!(sigma_xy_m >= 0) || !std::isfinite(sigma_xy_m) ||
-      !(sigma_theta_rad >= 0) || !std::isfinite(sigma_theta_rad)) {
-    return InvalidArgumentError(
-        "MonteCarloSearchOptions: sigma_xy_m and sigma_theta_rad must be "
-        "finite and not negative");
-  }
-  if (stop_count < 1) {
-    return InvalidArgumentError(
-        "MonteCarloSearchOptions.stop_count must be at least 1, not " +
-        std::to_string(stop_count));
-  }
-  if (refine_levels < 0 || refine_levels > 16) {
-    return InvalidArgumentError(
-        "MonteCarloSearchOptions.refine_levels must be in [0, 16], not " +
-        std::to_string(refine_levels));
-  }
-  if (fit_iterations < 0 || fit_iterations > 16) {
-    return InvalidArgumentError(
-        "MonteCarloSearchOptions.fit_iterations must be in [0, 16], not " +
-        std::to_string(fit_iterations));
-  }
-  if (!(fit_xy_m > 0) || !std::isfinite(fit_xy_m) || !(fit_theta_rad > 0) ||
-      !std::isfinite(fit_theta_rad)) {
-    return InvalidArgumentError(
-        "MonteCarloSearchOptions: fit_xy_m and fit_theta_rad must be positive "
-        "and finite");
-  }
-  if (!(refine_xy_m > 0) || !std::isfinite(refine_xy_m) ||
-      !(refine_theta_rad > 0) || !std::isfinite(refine_theta_rad)) {
-    return InvalidArgumentError(
-        "MonteCarloSearchOptions: refine_xy_m and refine_theta_rad must be "
-        "positive and finite");
-  }
-  return Status::Ok();
-}
-
 MonteCarloSearchOptions LoopClosingSearchOptions() {
   MonteCarloSearchOptions options;
   options.sigma_xy_m = 0.6;
   options.sigma_theta_rad = 20.0 * std::numbers::pi / 180.0;
   options.stop_count = 100000;
   return options;
-}
-
-Status TinySlamOptions::Validate() const {
-  if (map_size_cells < 16 || map_size_cells > 16384) {
-    return InvalidArgumentError(
-        "TinySlamOptions.map_size_cells must be in [16, 16384], not " +
-        std::to_string(map_size_cells));
-  }
-  if (!(cell_size_m > 0) || !std::isfinite(cell_size_m)) {
-    return InvalidArgumentError(
-        "TinySlamOptions.cell_size_m must be positive, not " +
-        std::to_string(cell_size_m));
-  }
-  if (!(origin_fraction_x >= 0 && origin_fraction_x <= 1) ||
-      !(origin_fraction_y >= 0 && origin_fraction_y <= 1)) {
-    return InvalidArgumentError(
-        "TinySlamOptions.origin_fraction_x/y must be in [0, 1]");
-  }
-  if (!(hole_width_m > 0) || !std::isfinite(hole_width_m)) {
-    return InvalidArgumentError(
-        "TinySlamOptions.hole_width_m must be positive, not " +
-        std::to_string(hole_width_m));
-  }
-  if (map_quality < 1 || map_quality > 255) {
-    return InvalidArgumentError(
-        "TinySlamOptions.map_quality must be in [1, 255], not " +
-        std::to_string(map_quality));
-  }
-  if (!(no_return_range_m >= 0) || !std::isfinite(no_return_range_m) ||
-      !(max_range_m >= 0) || !std::isfinite(max_range_m)) {
-    return InvalidArgumentError(
-        "TinySlamOptions.no_return_range_m and max_range_m must be finite and "
-        "not negative");
-  }
-  if (margin_beams < 0) {
-    return InvalidArgumentError(
-        "TinySlamOptions.margin_beams must not be negative");
-  }
-  if (!(sweep_time_s_per_rad >= 0) || !(sweep_time_s_per_rad < 1)) {
-    return InvalidArgumentError(
-        "TinySlamOptions.sweep_time_s_per_rad must be in [0, 1), not " +
-        std::to_string(sweep_time_s_per_rad));
-  }
-  if (map_update_span < 1 || map_update_span > 16) {
-    return InvalidArgumentError(
-        "TinySlamOptions.map_update_span must be in [1, 16], not " +
-        std::to_string(map_update_span));
-  }
-  return search.Validate();
 }
 
 TinySlamScan BuildTinySlamScan(const Scan2d& scan,

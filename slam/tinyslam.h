@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -120,6 +121,9 @@ struct MonteCarloSearchOptions {
   double fit_xy_m = 0.02;
   double fit_theta_rad = 0.004;
 
+  // The options with their ranges (tinyslam_options.cc).
+  static const OptionSchema<MonteCarloSearchOptions>& Schema();
+  // InvalidArgument naming the field ("MonteCarloSearchOptions.stop_count").
   Status Validate() const;
 };
 
@@ -182,6 +186,9 @@ struct TinySlamOptions {
   // odometry-only map, for comparison).
   bool search_enabled = true;
 
+  // Every option but the seed, the search's under "search.".
+  static const OptionSchema<TinySlamOptions>& Schema();
+  // InvalidArgument naming the field ("TinySlamOptions.cell_size_m").
   Status Validate() const;
 };
 

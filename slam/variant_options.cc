@@ -73,104 +73,13 @@ const OptionSchema<DeadReckoningVariantOptions>& DeadReckoningOptionSchema() {
 }
 
 const OptionSchema<OnlineStageOptions>& OnlineStageOptionSchema() {
+  // The variant takes the turn rate and the depth range from the manifest.
   static const auto* schema = [] {
-    auto* s = new OptionSchema<OnlineStageOptions>();
-    s->Add("open_space_range_m",
-           RFS_OPTION_FIELD(open_space_range_m),
-           {.unit = "m",
-            .min = 0.5,
-            .max = 20,
-            .doc = "The paper's switch: tinySLAM when an obstacle is nearer "
-                   "than this in the horizon scan, visual rotation "
-                   "otherwise (5 m)."})
-        .Add("min_near_beams",
-             RFS_OPTION_FIELD(min_near_beams),
-             {.min = 1,
-              .max = 2000,
-              .doc = "Beams that must see such an obstacle; more ignores a "
-                     "lone return."})
-        .Add("odometry.drift_rad_per_m",
-             RFS_OPTION_FIELD(odometry.drift_rad_per_m),
-             {.unit = "rad/m",
-              .min = -1,
-              .max = 1,
-              .doc = "The paper's circular drift term, counter-clockwise "
-                     "positive (rfsurvey calibrate-drift fits it)."})
-        .Add("odometry.left_turn_scale",
-             RFS_OPTION_FIELD(odometry.left_turn_scale),
-             {.min = 0.1,
-              .max = 10,
-              .doc = "True over commanded left-turn "
-                     "rate."})
-        .Add("odometry.right_turn_scale",
-             RFS_OPTION_FIELD(odometry.right_turn_scale),
-             {.min = 0.1,
-              .max = 10,
-              .doc = "True over commanded right-turn "
-                     "rate."})
-        .Add("odometry.command_latency_s",
-             RFS_OPTION_FIELD(odometry.command_latency_s),
-             {.unit = "s",
-              .min = 0,
-              .max = 5,
-              .doc = "Delay between a command's time stamp and its motion."})
-        .Add("visual.max_features",
-             RFS_OPTION_FIELD(visual.max_features),
-             {.min = 10,
-              .max = 5000,
-              .doc = "Shi-Tomasi corners tracked between frames."})
-        .Add("visual.max_abs_yaw_rad",
-             RFS_OPTION_FIELD(visual.max_abs_yaw_rad),
-             {.unit = "rad",
-              .min = 0.01,
-              .max = 1.5,
-              .doc = "Largest yaw change a frame pair may show."})
-        .Add("horizon.band_half_height_px",
-             RFS_OPTION_FIELD(horizon.band_half_height_px),
-             {.unit = "px",
-              .min = 0,
-              .max = 200,
-              .doc = "Rows above and below the horizon whose nearest return "
-                     "makes the scan."})
-        .Add("tinyslam.cell_size_m",
-             RFS_OPTION_FIELD(tinyslam.cell_size_m),
-             {.unit = "m",
-              .min = 0.005,
-              .max = 0.5,
-              .doc = "Hole-map resolution (the map spans map_size_cells "
-                     "cells)."})
-        .Add("tinyslam.hole_width_m",
-             RFS_OPTION_FIELD(tinyslam.hole_width_m),
-             {.unit = "m",
-              .min = 0.05,
-              .max = 2,
-              .doc = "Width of the hole drawn behind each obstacle point."})
-        .Add("tinyslam.map_quality",
-             RFS_OPTION_FIELD(tinyslam.map_quality),
-             {.min = 1,
-              .max = 255,
-              .doc = "How fast the map follows new scans (tinySLAM's "
-                     "quality)."})
-        .Add("tinyslam.search.sigma_xy_m",
-             RFS_OPTION_FIELD(tinyslam.search.sigma_xy_m),
-             {.unit = "m",
-              .min = 0.001,
-              .max = 2,
-              .doc = "Monte-Carlo search spread in position (tinySLAM: 0.1 "
-                     "m)."})
-        .Add("tinyslam.search.sigma_theta_rad",
-             RFS_OPTION_FIELD(tinyslam.search.sigma_theta_rad),
-             {.unit = "rad",
-              .min = 0.001,
-              .max = 1.5,
-              .doc = "Monte-Carlo search spread in heading (tinySLAM: 20 "
-                     "deg)."})
-        .Add("tinyslam.search.stop_count",
-             RFS_OPTION_FIELD(tinyslam.search.stop_count),
-             {.min = 10,
-              .max = 100000,
-              .doc = "Draws without improvement before the search stops "
-                     "(tinySLAM: 1000)."});
+    auto* s =
+        new OptionSchema<OnlineStageOptions>(OnlineStageOptions::Schema());
+    s->Exclude({"odometry.turn_speed_radps",
+                "horizon.min_range_m",
+                "horizon.max_range_m"});
     return s;
   }();
   return *schema;

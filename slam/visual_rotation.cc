@@ -13,12 +13,6 @@
 namespace rfs::slam {
 namespace {
 
-Status Check(bool ok, const char* field, double value) {
-  if (ok) return Status::Ok();
-  return InvalidArgumentError(std::string("VisualRotationOptions.") + field +
-                              " is out of range: " + std::to_string(value));
-}
-
 // The median; reorders v.
 double Median(std::vector<double>& v) {
   const size_t m = v.size() / 2;
@@ -38,52 +32,6 @@ double NormalizedX(const PinholeCamera& camera, const cv::Point2f& pixel) {
 }
 
 }  // namespace
-
-Status VisualRotationOptions::Validate() const {
-  RFS_RETURN_IF_ERROR(Check(max_features >= 1, "max_features", max_features));
-  RFS_RETURN_IF_ERROR(Check(feature_quality > 0 && feature_quality < 1,
-                            "feature_quality",
-                            feature_quality));
-  RFS_RETURN_IF_ERROR(Check(
-      min_feature_distance_px >= 0 && std::isfinite(min_feature_distance_px),
-      "min_feature_distance_px",
-      min_feature_distance_px));
-  RFS_RETURN_IF_ERROR(
-      Check(feature_block_size_px >= 3 && feature_block_size_px % 2 == 1,
-            "feature_block_size_px",
-            feature_block_size_px));
-  RFS_RETURN_IF_ERROR(Check(lk_window_px >= 5 && lk_window_px % 2 == 1,
-                            "lk_window_px",
-                            lk_window_px));
-  RFS_RETURN_IF_ERROR(Check(lk_pyramid_levels >= 0 && lk_pyramid_levels <= 8,
-                            "lk_pyramid_levels",
-                            lk_pyramid_levels));
-  RFS_RETURN_IF_ERROR(
-      Check(lk_max_iterations >= 1, "lk_max_iterations", lk_max_iterations));
-  RFS_RETURN_IF_ERROR(Check(lk_epsilon_px > 0 && std::isfinite(lk_epsilon_px),
-                            "lk_epsilon_px",
-                            lk_epsilon_px));
-  RFS_RETURN_IF_ERROR(Check(
-      max_forward_backward_px >= 0 && std::isfinite(max_forward_backward_px),
-      "max_forward_backward_px",
-      max_forward_backward_px));
-  RFS_RETURN_IF_ERROR(
-      Check(max_abs_yaw_rad > 0 && max_abs_yaw_rad < std::numbers::pi / 2,
-            "max_abs_yaw_rad",
-            max_abs_yaw_rad));
-  RFS_RETURN_IF_ERROR(
-      Check(bin_width_rad > 0 && bin_width_rad < max_abs_yaw_rad,
-            "bin_width_rad",
-            bin_width_rad));
-  RFS_RETURN_IF_ERROR(Check(window_bins >= 1, "window_bins", window_bins));
-  RFS_RETURN_IF_ERROR(Check(min_agreeing_features >= 1,
-                            "min_agreeing_features",
-                            min_agreeing_features));
-  RFS_RETURN_IF_ERROR(Check(min_confidence >= 0 && min_confidence <= 1,
-                            "min_confidence",
-                            min_confidence));
-  return Status::Ok();
-}
 
 std::string VisualRotationResult::Summary() const {
   char buffer[256];

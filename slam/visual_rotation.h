@@ -8,6 +8,7 @@
 
 #include "core/camera.h"
 #include "core/image.h"
+#include "core/options.h"
 #include "core/rigid.h"
 #include "core/status.h"
 
@@ -67,7 +68,10 @@ struct VisualRotationOptions {
   int min_agreeing_features = 12;
   double min_confidence = 0.25;
 
-  // InvalidArgument naming the field for out-of-range values.
+  // The options with their ranges (visual_rotation_options.cc).
+  static const OptionSchema<VisualRotationOptions>& Schema();
+  // InvalidArgument naming the field and the bad value
+  // ("VisualRotationOptions.max_features").
   Status Validate() const;
 };
 
