@@ -15,6 +15,7 @@ rfs_add_module(slam
     evaluation.cc
     georeference.cc
     graph_slam.cc
+    graph_slam_options.cc
     horizon_scan.cc
     image_io.cc
     internal/ancestry_map.cc

@@ -7,6 +7,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/options.h"
 #include "core/progress.h"
 #include "core/records.h"
 #include "core/rigid.h"
@@ -103,6 +104,10 @@ struct GraphSlamLocalOptions {
   double hit_probability = 0.7;
   double miss_probability = 0.4;
 
+  // The options with their ranges (graph_slam_options.cc); max_iterations
+  // is offered as match_max_iterations, beside the pose graph's own.
+  static const OptionSchema<GraphSlamLocalOptions>& Schema();
+  // InvalidArgument naming the field ("GraphSlamOptions.local.voxel_m").
   Status Validate() const;
 };
 
@@ -157,6 +162,8 @@ struct GraphSlamLoopOptions {
   double max_residual_m = 0.5;
   double max_residual_rad = 0.1;
 
+  static const OptionSchema<GraphSlamLoopOptions>& Schema();
+  // InvalidArgument naming the field ("GraphSlamOptions.loop.min_score").
   Status Validate() const;
 };
 
@@ -198,6 +205,9 @@ struct GraphSlamOptions {
   // options like every variant's and does not change the result.
   uint64_t seed = 1;
 
+  // Every option but the start pose and the seed: the local options by
+  // their names, the loop options under "loop.".
+  static const OptionSchema<GraphSlamOptions>& Schema();
   // InvalidArgument naming the field ("GraphSlamOptions.local.resolution_m").
   Status Validate() const;
 };

@@ -199,132 +199,15 @@ const OptionSchema<DpSlamVariantOptions>& DpSlamOptionSchema() {
 
 const OptionSchema<GraphVariantOptions>& GraphOptionSchema() {
   static const auto* schema = [] {
-    const GraphSlamOptions d;
-    const GraphSlamOptions depth = DepthSurveyGraphSlamOptions();
     auto* s = new OptionSchema<GraphVariantOptions>();
     AddScanInputs(*s,
                   "The variant whose trajectory (with its default options) "
                   "predicts each scan's pose: the online stage (default) or "
                   "dead reckoning; a laser log's is its odometry.");
-    s->Add("resolution_m",
-           RFS_OPTION_FIELD(graph.local.resolution_m),
-           {.unit = "m",
-            .min = 0.01,
-            .max = 0.5,
-            .doc = "Submap cell size; finer sharpens the match and slows "
-                   "every search."})
-        .Add("scans_per_submap",
-             RFS_OPTION_FIELD(graph.local.scans_per_submap),
-             {.min = 1,
-              .max = 10000,
-              .doc = "Nodes a submap takes while it is the newest (it gets "
-                     "as many again as the older one); fewer keep its drift "
-                     "small."})
-        .Add("max_range_m",
-             RFS_OPTION_FIELD(graph.local.max_range_m),
-             {.unit = "m",
-              .min = 0.5,
-              .max = 100,
-              .doc = "Returns at or beyond this (or the scanner's maximum) "
-                     "free space instead of marking a wall."})
-        .Add("min_travel_m",
-             RFS_OPTION_FIELD(graph.local.min_travel_m),
-             {.unit = "m",
-              .min = 0,
-              .max = 10,
-              .doc = "A scan becomes a node after this much travel..."})
-        .Add("min_turn_deg",
-             RFS_OPTION_FIELD(graph.local.min_turn_rad),
-             {.unit = "deg",
-              .min = 0,
-              .max = 180,
-              .doc = "...or this much turning since the last node.",
-              .to_option = kDegPerRad,
-              .from_option = kRadPerDeg})
-        .Add("real_time_search",
-             RFS_OPTION_FIELD(graph.local.real_time_search),
-             {.doc = "The correlative search before the Ceres refinement "
-                     "(off: Ceres starts at the prediction)."})
-        .Add("search_linear_window_m",
-             RFS_OPTION_FIELD(graph.local.search_linear_window_m),
-             {.unit = "m",
-              .min = 0,
-              .max = 2,
-              .doc = "Its window in position around the prediction."})
-        .Add("search_angular_window_deg",
-             RFS_OPTION_FIELD(graph.local.search_angular_window_rad),
-             {.unit = "deg",
-              .min = 0,
-              .max = 90,
-              .doc = "Its window in heading.",
-              .to_option = kDegPerRad,
-              .from_option = kRadPerDeg})
-        .Add("translation_weight",
-             RFS_OPTION_FIELD(graph.local.translation_weight),
-             {.unit = "1/m",
-              .min = 0,
-              .max = 1000,
-              .doc = "Ceres's pull towards the predicted position (per "
-                     "metre); raising it trusts the motion input over the "
-                     "map." +
-                     BySource(d.local.translation_weight,
-                              depth.local.translation_weight),
-              .input_default = true})
-        .Add("rotation_weight",
-             RFS_OPTION_FIELD(graph.local.rotation_weight),
-             {.unit = "1/rad",
-              .min = 0,
-              .max = 1000,
-              .doc = "Ceres's pull towards the predicted heading (per "
-                     "radian)." +
-                     BySource(d.local.rotation_weight,
-                              depth.local.rotation_weight),
-              .input_default = true})
-        .Add("loop.sampling_ratio",
-             RFS_OPTION_FIELD(graph.loop.sampling_ratio),
-             {.min = 0,
-              .max = 1,
-              .doc = "Share of the (node, finished submap) pairs searched for "
-                     "loop closures; 0 turns loop closure off."})
-        .Add("loop.max_distance_m",
-             RFS_OPTION_FIELD(graph.loop.max_distance_m),
-             {.unit = "m",
-              .min = 0,
-              .max = 100,
-              .doc = "Only submaps this near the node's current estimate are "
-                     "searched."})
-        .Add("loop.linear_window_m",
-             RFS_OPTION_FIELD(graph.loop.linear_window_m),
-             {.unit = "m",
-              .min = 0,
-              .max = 50,
-              .doc =
-                  "The branch-and-bound window in position." +
-                  BySource(d.loop.linear_window_m, depth.loop.linear_window_m),
-              .input_default = true})
-        .Add("loop.angular_window_deg",
-             RFS_OPTION_FIELD(graph.loop.angular_window_rad),
-             {.unit = "deg",
-              .min = 0,
-              .max = 180,
-              .doc = "The branch-and-bound window in heading." +
-                     BySource(d.loop.angular_window_rad * kDegPerRad,
-                              depth.loop.angular_window_rad * kDegPerRad),
-              .input_default = true,
-              .to_option = kDegPerRad,
-              .from_option = kRadPerDeg})
-        .Add("loop.min_score",
-             RFS_OPTION_FIELD(graph.loop.min_score),
-             {.min = 0.1,
-              .max = 0.9,
-              .doc = "A match must score this (mean probability of its "
-                     "points) to become a constraint."})
-        .Add("optimize_every_nodes",
-             RFS_OPTION_FIELD(graph.optimize_every_nodes),
-             {.min = 1,
-              .max = 100000,
-              .doc = "The pose graph is solved after this many new nodes "
-                     "(and at the end)."});
+    GraphVariantOptions depth;
+    depth.graph = DepthSurveyGraphSlamOptions();
+    s->Include(RFS_OPTION_FIELD(graph), GraphSlamOptions::Schema())
+        .MarkInputDefaults(s->defaults(), depth, BySource);
     return s;
   }();
   return *schema;
