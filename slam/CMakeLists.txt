@@ -35,9 +35,12 @@ rfs_add_module(slam
     pose_graph/internal/graph_index.cc
     pose_graph/internal/tree_sgd.cc
     pose_graph/optimizer.cc
+    pose_graph/optimizer_options.cc
     pose_graph/pose_graph.cc
     pose_graph/qr_registration.cc
+    pose_graph/qr_registration_options.cc
     qr_detection.cc
+    qr_options.cc
     qr_pose.cc
     rgbd_frame.cc
     rgbd_features.cc

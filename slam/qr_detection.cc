@@ -77,27 +77,6 @@ std::string_view QrBinarizerName(QrBinarizer binarizer) {
   return "?";
 }
 
-Status QrDetectionOptions::Validate() const {
-  if (binarizers.empty()) {
-    return InvalidArgumentError("needs at least one binarizer", "binarizers");
-  }
-  double previous = 1.0;
-  for (size_t i = 0; i < upscale_factors.size(); ++i) {
-    const double f = upscale_factors[i];
-    if (!(f > previous) || f > 8) {
-      return InvalidArgumentError(
-          "must increase, above 1 and at most 8 (found " + std::to_string(f) +
-              ")",
-          "upscale_factors[" + std::to_string(i) + "]");
-    }
-    previous = f;
-  }
-  if (!(merge_distance_fraction > 0 && merge_distance_fraction <= 2)) {
-    return InvalidArgumentError("must be in (0, 2]", "merge_distance_fraction");
-  }
-  return Status::Ok();
-}
-
 Eigen::Vector2d QrSighting::Center() const {
   return DiagonalIntersection(corners_px);
 }
@@ -253,16 +232,6 @@ StatusOr<QrDetectionResult> DetectQrCodes(const RgbImage& image,
                           std::chrono::steady_clock::now() - start)
                           .count();
   return result;
-}
-
-Status QrScheduleOptions::Validate() const {
-  if (every_k_frames < 1) {
-    return InvalidArgumentError("must be at least 1", "every_k_frames");
-  }
-  if (dense_radius_frames < 0) {
-    return InvalidArgumentError("must not be negative", "dense_radius_frames");
-  }
-  return Status::Ok();
 }
 
 std::string QrScanResult::Summary(size_t frame_count) const {

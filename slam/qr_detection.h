@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/image.h"
+#include "core/options.h"
 #include "core/qr_landmark.h"
 #include "core/status.h"
 
@@ -63,7 +64,11 @@ struct QrDetectionOptions {
   // their side are the same code seen by several variants.
   double merge_distance_fraction = 0.5;
 
-  // InvalidArgument naming the field.
+  // Every option but the binarisers and upscale factors, with their ranges
+  // (qr_options.cc).
+  static const OptionSchema<QrDetectionOptions>& Schema();
+  // InvalidArgument naming the field
+  // ("QrDetectionOptions.upscale_factors[1]").
   Status Validate() const;
 };
 
@@ -126,6 +131,7 @@ struct QrScheduleOptions {
   // Lowering it saves time; 0 examines only the sparse frames.
   int dense_radius_frames = 4;
 
+  static const OptionSchema<QrScheduleOptions>& Schema();
   Status Validate() const;
 };
 

@@ -143,7 +143,7 @@ TEST(QrDetectionTest, BlankImageAndBadInput) {
   blank.bgr.push_back(0);
   const Status s = DetectQrCodes(blank, bad).status();
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(s.context(), "upscale_factors[1]");
+  EXPECT_EQ(s.context(), "QrDetectionOptions.upscale_factors[1]");
 }
 
 // zxing's blackbox photos (../shared/data/qrcode-photos): per folder and

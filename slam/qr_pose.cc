@@ -240,46 +240,6 @@ double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 
 }  // namespace
 
-Status QrPoseOptions::Validate() const {
-  if (!(quad_shrink_fraction >= 0 && quad_shrink_fraction < 0.9)) {
-    return InvalidArgumentError("must be in [0, 0.9)", "quad_shrink_fraction");
-  }
-  if (min_depth_points < 3) {
-    return InvalidArgumentError("must be at least 3", "min_depth_points");
-  }
-  if (ransac_iterations < 1) {
-    return InvalidArgumentError("must be at least 1", "ransac_iterations");
-  }
-  if (!(min_inlier_fraction > 0 && min_inlier_fraction <= 1)) {
-    return InvalidArgumentError("must be in (0, 1]", "min_inlier_fraction");
-  }
-  for (const auto& [v, name] :
-       {std::pair{plane_inlier_m, "plane_inlier_m"},
-        std::pair{plane_inlier_per_m2, "plane_inlier_per_m2"},
-        std::pair{max_pnp_disagreement_m, "max_pnp_disagreement_m"},
-        std::pair{max_pnp_disagreement_rad, "max_pnp_disagreement_rad"},
-        std::pair{corner_sigma_px, "corner_sigma_px"},
-        std::pair{range_sigma_m, "range_sigma_m"},
-        std::pair{range_sigma_per_m2, "range_sigma_per_m2"},
-        std::pair{lateral_sigma_m, "lateral_sigma_m"},
-        std::pair{lateral_sigma_per_m, "lateral_sigma_per_m"},
-        std::pair{heading_sigma_rad, "heading_sigma_rad"},
-        std::pair{heading_sigma_per_m, "heading_sigma_per_m"},
-        std::pair{obliquity_gain, "obliquity_gain"},
-        std::pair{landmark_sigma_m, "landmark_sigma_m"},
-        std::pair{landmark_sigma_rad, "landmark_sigma_rad"}}) {
-    if (!(v >= 0) || !std::isfinite(v)) {
-      return InvalidArgumentError("must be non-negative and finite", name);
-    }
-  }
-  if (!(range_sigma_m > 0 && lateral_sigma_m > 0 && heading_sigma_rad > 0)) {
-    return InvalidArgumentError(
-        "the base sigmas must be positive (a zero covariance has no inverse)",
-        "range_sigma_m");
-  }
-  return Status::Ok();
-}
-
 std::string QrRelativePose::Summary() const {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(
       covariance.topLeftCorner<2, 2>());

@@ -9,6 +9,7 @@
 #include "core/camera.h"
 #include "core/ids.h"
 #include "core/image.h"
+#include "core/options.h"
 #include "core/qr_landmark.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -77,7 +78,9 @@ struct QrPoseOptions {
   double landmark_sigma_m = 0.02;
   double landmark_sigma_rad = 0.017;  // 1 degree.
 
-  // InvalidArgument naming the field.
+  // Every option but the seed, with their ranges (qr_options.cc).
+  static const OptionSchema<QrPoseOptions>& Schema();
+  // InvalidArgument naming the field ("QrPoseOptions.range_sigma_m").
   Status Validate() const;
 };
 

@@ -224,105 +224,25 @@ const OptionSchema<QrVariantOptions>& QrOptionSchema() {
                    "of the base variant of this survey; the new run links "
                    "to it). 0 runs the base variant first, in this job, "
                    "with these options and seed."})
-        .Add("qr.every_k_frames",
-             RFS_OPTION_FIELD(schedule.every_k_frames),
-             {.min = 1,
-              .max = 1000,
-              .doc = "Frames examined for codes: every k-th, plus the dense "
-                     "passes around sightings. Raising it saves detection "
-                     "time and risks missing short passes (5 at 5 Hz: one "
-                     "frame a second)."})
-        .Add("qr.dense_radius_frames",
-             RFS_OPTION_FIELD(schedule.dense_radius_frames),
-             {.min = 0,
-              .max = 100,
-              .doc = "Every frame within this many of a frame with a "
-                     "sighting or a candidate is examined too (0: only the "
-                     "sparse frames)."})
+        .Include("qr", RFS_OPTION_FIELD(schedule), QrScheduleOptions::Schema())
         .Add("qr.upscale",
              RFS_OPTION_FIELD(upscale),
              {.doc = "Try a 2x upscaled frame when nothing decodes at native "
                      "resolution (reads codes from 4-7 m, about 10 times the "
                      "cost on such frames)."})
-        .Add("qr.max_sighting_distance_m",
-             RFS_OPTION_FIELD(registration.max_sighting_distance_m),
-             {.unit = "m",
-              .min = 0.5,
-              .max = 20,
-              .doc = "Sightings of codes farther than this are not used "
-                     "(their pose is too uncertain)."})
-        .Add("qr.keyframe_distance_m",
-             RFS_OPTION_FIELD(registration.keyframe_distance_m),
-             {.unit = "m",
-              .min = 0.01,
-              .max = 100,
-              .doc = "A pose-graph node after this much travel (0.5 m); "
-                     "lower gives a finer correction and a slower solve."})
-        .Add("qr.keyframe_angle_deg",
-             RFS_OPTION_FIELD(registration.keyframe_angle_rad),
-             {.unit = "deg",
-              .min = 0.1,
-              .max = 180,
-              .doc = "A node after this much turning (10 degrees).",
-              .to_option = kDegPerRad,
-              .from_option = kRadPerDeg})
-        .Add("qr.translation_sigma_per_sqrt_m",
-             RFS_OPTION_FIELD(registration.translation_sigma_per_sqrt_m),
-             {.unit = "m/sqrt(m)",
-              .min = 1e-4,
-              .max = 10,
-              .doc = "The source trajectory's position noise per sqrt(metre) "
-                     "travelled; raising it lets the sightings bend the run "
-                     "more."})
-        .Add("qr.heading_sigma_per_sqrt_m",
-             RFS_OPTION_FIELD(registration.heading_sigma_per_sqrt_m),
-             {.unit = "rad/sqrt(m)",
-              .min = 1e-5,
-              .max = 10,
-              .doc = "Its heading noise (radians) per sqrt(metre) "
-                     "travelled."})
-        .Add("qr.heading_sigma_per_sqrt_rad",
-             RFS_OPTION_FIELD(registration.heading_sigma_per_sqrt_rad),
-             {.unit = "rad/sqrt(rad)",
-              .min = 1e-5,
-              .max = 10,
-              .doc = "Its heading noise (radians) per sqrt(radian) turned."})
-        .AddEnum("qr.robust_loss",
-                 RFS_OPTION_FIELD(registration.solver.robust_loss),
-                 std::vector<std::pair<std::string, RobustLoss>>{
-                     {"cauchy", RobustLoss::kCauchy},
-                     {"huber", RobustLoss::kHuber},
-                     {"none", RobustLoss::kNone}},
-                 "Robust loss on the sightings: a code posted at the wrong "
-                 "place is down-weighted once the other codes and the run "
-                 "disagree with it.")
-        .Add("qr.robust_loss_scale",
-             RFS_OPTION_FIELD(registration.solver.robust_loss_scale),
-             {.min = 0.1,
-              .max = 100,
-              .doc = "Where the loss starts to discount, in whitened units "
-                     "(sigmas); lowering it discounts good sightings too."})
-        .Add("qr.reject_weight_below",
-             RFS_OPTION_FIELD(registration.reject_weight_below),
-             {.min = 0,
-              .max = 1,
-              .doc = "Sightings the loss weighs below this are removed and "
-                     "the graph solved again (0 keeps every one)."})
+        .Include(
+            "qr", RFS_OPTION_FIELD(detection), QrDetectionOptions::Schema())
+        .Include("qr", RFS_OPTION_FIELD(pose), QrPoseOptions::Schema())
+        .Include("qr",
+                 RFS_OPTION_FIELD(registration),
+                 QrRegistrationOptions::Schema())
         .Add("qr.use_start_pose",
              RFS_OPTION_FIELD(use_start_pose),
              {.doc = "Hold the run's first pose at the manifest's start_pose "
                      "(where the robot left, with its stated std) beside the "
                      "codes, when the bundle gives one: the stretch before "
                      "the first code is then fixed at both ends instead of "
-                     "extrapolated."})
-        .AddEnum("qr.optimizer",
-                 RFS_OPTION_FIELD(registration.solver.optimizer),
-                 std::vector<std::pair<std::string, PoseGraphOptimizer>>{
-                     {"ceres", PoseGraphOptimizer::kCeres},
-                     {"sgd", PoseGraphOptimizer::kSgd}},
-                 "Ceres Levenberg-Marquardt, or the stochastic gradient "
-                 "descent of Olson 2006 / Grisetti 2007 (TORO), as the "
-                 "paper compared.");
+                     "extrapolated."});
     return s;
   }();
   return *schema;

@@ -10,6 +10,7 @@
 #include "slam/online_stage.h"
 #include "slam/pose_graph/qr_registration.h"
 #include "slam/qr_detection.h"
+#include "slam/qr_pose.h"
 #include "slam/rgbd_tracking.h"
 #include "slam/wheel_odometry.h"
 
@@ -17,8 +18,9 @@ namespace rfs::slam {
 
 // The options each SLAM variant offers, described once (core/options.h): a
 // run spec's "options" are read into these structs, the API's option tables
-// and the stored effective options are written from them. Adding an option is
-// one Add() line in variant_options.cc beside the field it sets.
+// and the stored effective options are written from them. Most Include their
+// algorithms' own descriptions (X::Schema(), slam/*_options.cc): adding an
+// option to an algorithm is one Add() line there.
 
 // `odometry`: dead reckoning from the first odometry the survey has.
 struct DeadReckoningVariantOptions {
@@ -77,8 +79,12 @@ struct QrVariantOptions {
   // The run whose trajectory is registered; 0 runs the base variant first.
   int64_t source_run = 0;
   QrScheduleOptions schedule;
-  // Off: no 2x upscaled retry when nothing decodes.
+  // Off: no 2x upscaled retry when nothing decodes (detection's
+  // upscale_factors emptied).
   bool upscale = true;
+  QrDetectionOptions detection;
+  // The variant seeds it from the run's seed.
+  QrPoseOptions pose;
   QrRegistrationOptions registration;
   bool use_start_pose = true;
 };

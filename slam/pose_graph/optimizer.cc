@@ -149,31 +149,6 @@ std::string_view RobustLossName(RobustLoss loss) {
   return "?";
 }
 
-Status PoseGraphOptions::Validate() const {
-  if (!(robust_loss_scale > 0) || !std::isfinite(robust_loss_scale)) {
-    return InvalidArgumentError("must be positive and finite",
-                                "robust_loss_scale");
-  }
-  if (max_iterations < 1) {
-    return InvalidArgumentError("must be at least 1", "max_iterations");
-  }
-  for (const auto& [value, name] :
-       {std::pair{function_tolerance, "function_tolerance"},
-        std::pair{gradient_tolerance, "gradient_tolerance"},
-        std::pair{parameter_tolerance, "parameter_tolerance"}}) {
-    if (!(value >= 0) || !std::isfinite(value)) {
-      return InvalidArgumentError("must be non-negative and finite", name);
-    }
-  }
-  if (num_threads < 1) {
-    return InvalidArgumentError("must be at least 1", "num_threads");
-  }
-  if (sgd_iterations < 1) {
-    return InvalidArgumentError("must be at least 1", "sgd_iterations");
-  }
-  return Status::Ok();
-}
-
 std::string PoseGraphSummary::Summary() const {
   char buf[512];
   std::snprintf(

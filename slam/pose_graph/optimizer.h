@@ -6,6 +6,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/options.h"
 #include "core/status.h"
 #include "slam/pose_graph/pose_graph.h"
 
@@ -94,7 +95,10 @@ struct PoseGraphOptions {
   // "sgd"); may be empty.
   PoseGraphProgressFn progress;
 
-  // InvalidArgument naming the field.
+  // Every option but the progress callback, with their ranges
+  // (optimizer_options.cc).
+  static const OptionSchema<PoseGraphOptions>& Schema();
+  // InvalidArgument naming the field ("PoseGraphOptions.max_iterations").
   Status Validate() const;
 };
 

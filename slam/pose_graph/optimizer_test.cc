@@ -319,11 +319,12 @@ TEST(PoseGraphOptimizerTest, BadInputIsAStatus) {
   PoseGraph2d g = SyntheticLoop(1, 3, 0.05, 1);
   PoseGraphOptions options;
   options.max_iterations = 0;
-  EXPECT_EQ(OptimizePoseGraph(g, options).status().context(), "max_iterations");
+  EXPECT_EQ(OptimizePoseGraph(g, options).status().context(),
+            "PoseGraphOptions.max_iterations");
   options = {};
   options.robust_loss_scale = -1;
   EXPECT_EQ(OptimizePoseGraph(g, options).status().context(),
-            "robust_loss_scale");
+            "PoseGraphOptions.robust_loss_scale");
   g.edges[2].to = 99;
   const Status missing = OptimizePoseGraph(g).status();
   EXPECT_EQ(missing.code(), StatusCode::kInvalidArgument);

@@ -88,30 +88,6 @@ Rigid2d AlignMapToBuilding(const std::vector<Rigid2d>& map_T_base,
 
 }  // namespace
 
-Status QrRegistrationOptions::Validate() const {
-  for (const auto& [v, name] :
-       {std::pair{keyframe_distance_m, "keyframe_distance_m"},
-        std::pair{keyframe_angle_rad, "keyframe_angle_rad"},
-        std::pair{translation_sigma_per_sqrt_m, "translation_sigma_per_sqrt_m"},
-        std::pair{heading_sigma_per_sqrt_m, "heading_sigma_per_sqrt_m"},
-        std::pair{heading_sigma_per_sqrt_rad, "heading_sigma_per_sqrt_rad"},
-        std::pair{min_translation_sigma_m, "min_translation_sigma_m"},
-        std::pair{min_heading_sigma_rad, "min_heading_sigma_rad"},
-        std::pair{max_sighting_distance_m, "max_sighting_distance_m"}}) {
-    if (!(v > 0) || !std::isfinite(v)) {
-      return InvalidArgumentError("must be positive and finite", name);
-    }
-  }
-  if (!(reject_weight_below >= 0 && reject_weight_below < 1)) {
-    return InvalidArgumentError("must be in [0, 1)", "reject_weight_below");
-  }
-  if (!(keyframe_interval_s >= 0) || !std::isfinite(keyframe_interval_s)) {
-    return InvalidArgumentError("must be non-negative and finite",
-                                "keyframe_interval_s");
-  }
-  return solver.Validate().WithContext("solver");
-}
-
 std::string QrRegistration::Summary() const {
   char buf[160];
   std::snprintf(buf,

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -64,7 +65,11 @@ struct QrRegistrationOptions {
   // last good sighting). 0 keeps every factor.
   double reject_weight_below = 0.1;
 
-  // InvalidArgument naming the field.
+  // Every option, the solver's by their own names (qr_registration_options.cc).
+  static const OptionSchema<QrRegistrationOptions>& Schema();
+  // InvalidArgument naming the field
+  // ("QrRegistrationOptions.keyframe_distance_m", "solver:
+  // PoseGraphOptions.max_iterations").
   Status Validate() const;
 };
 

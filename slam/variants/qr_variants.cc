@@ -69,9 +69,9 @@ StatusOr<QrScan> ScanSurvey(
   geometry.camera_T_depth = sensor.camera_T_depth;
   geometry.base_T_camera = sensor.base_T_camera;
   const std::map<int64_t, double>& printed_side_m = in.landmark_side_m;
-  slam::QrDetectionOptions detection;
+  slam::QrDetectionOptions detection = qr.detection;
   if (!qr.upscale) detection.upscale_factors.clear();
-  slam::QrPoseOptions pose_options;
+  slam::QrPoseOptions pose_options = qr.pose;
   pose_options.seed = static_cast<uint64_t>(rc.seed) + 1;
   const slam::QrScheduleOptions& schedule = qr.schedule;
 
