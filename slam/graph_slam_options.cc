@@ -4,6 +4,7 @@
 // is (Cartographer's, or measured).
 
 #include <cmath>
+#include <string>
 
 #include "core/angle.h"
 #include "slam/graph_slam.h"

@@ -251,6 +251,17 @@ TEST(GraphSlamTest, RefusesBadOptionsAndInput) {
   bad = GraphSlamOptions();
   bad.local.hit_probability = 1.0;
   EXPECT_EQ(bad.Validate().context(), "GraphSlamOptions.local.hit_probability");
+  bad = GraphSlamOptions();
+  bad.local.max_iterations = 0;
+  EXPECT_EQ(bad.Validate().context(),
+            "GraphSlamOptions.local.match_max_iterations");
+  bad = GraphSlamOptions();
+  bad.local.min_range_m = bad.local.max_range_m;
+  EXPECT_EQ(bad.Validate().message(), "must be below max_range_m");
+  bad = GraphSlamOptions();
+  bad.max_grid_cells = 100;
+  EXPECT_EQ(bad.Validate().context(), "GraphSlamOptions.max_grid_cells");
+  EXPECT_TRUE(DepthSurveyGraphSlamOptions().Validate().ok());
   const testing::RoomLoop laps = MakeTwoLaps();
   EXPECT_EQ(RunGraphSlam(laps.scans, {}, Rigid2d()).status().code(),
             StatusCode::kInvalidArgument);

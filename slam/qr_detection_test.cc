@@ -144,6 +144,14 @@ TEST(QrDetectionTest, BlankImageAndBadInput) {
   const Status s = DetectQrCodes(blank, bad).status();
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(s.context(), "QrDetectionOptions.upscale_factors[1]");
+  bad = QrDetectionOptions();
+  bad.merge_distance_fraction = 0;
+  EXPECT_EQ(DetectQrCodes(blank, bad).status().context(),
+            "QrDetectionOptions.merge_distance_fraction");
+  QrScheduleOptions schedule;
+  EXPECT_TRUE(schedule.Validate().ok());
+  schedule.every_k_frames = 0;
+  EXPECT_EQ(schedule.Validate().context(), "QrScheduleOptions.every_k_frames");
 }
 
 // zxing's blackbox photos (../shared/data/qrcode-photos): per folder and

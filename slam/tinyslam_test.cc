@@ -229,7 +229,9 @@ TEST(TinySlamTest, RefusesBadOptionsAndScans) {
             StatusCode::kInvalidArgument);
   bad = TinySlamOptions();
   bad.search.stop_count = 0;
-  EXPECT_FALSE(TinySlam::Create(bad, Rigid2d()).ok());
+  EXPECT_EQ(TinySlam::Create(bad, Rigid2d()).status().context(),
+            "MonteCarloSearchOptions.stop_count");
+  EXPECT_TRUE(LoopClosingSearchOptions().Validate().ok());
   auto slam = TinySlam::Create(TinySlamOptions(), Rigid2d());
   ASSERT_TRUE(slam.ok());
   EXPECT_EQ(slam->AddScan(Scan2d(), Rigid2d()).status().code(),

@@ -2,6 +2,8 @@
 // ranges Validate() checks, and the names, units and docs a run spec and the
 // API's option tables use. The header says why each default is what it is.
 
+#include <string>
+
 #include "slam/visual_rotation.h"
 
 namespace rfs::slam {

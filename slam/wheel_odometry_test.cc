@@ -131,6 +131,30 @@ TEST(CommandOdometryTest, RefusesBadInput) {
             StatusCode::kInvalidArgument);
 }
 
+// The defaults lie inside the schemas' ranges; a bad value is named by its
+// struct and field, with the range.
+TEST(WheelOdometryOptionsTest, DefaultsValidateAndBadValuesNameTheField) {
+  EXPECT_TRUE(CommandOdometryOptions().Validate().ok());
+  EXPECT_TRUE(PoseStreamOptions().Validate().ok());
+  EXPECT_TRUE(DifferentialDriveOptions().Validate().ok());
+  DriftCalibrationOptions drift;
+  EXPECT_TRUE(drift.Validate().ok());
+  drift.window_s = 0;
+  EXPECT_EQ(drift.Validate().context(), "DriftCalibrationOptions.window_s");
+  EXPECT_EQ(drift.Validate().message(), "out of range [0.1, 60.0]: 0.0");
+  drift = DriftCalibrationOptions();
+  drift.odometry.left_turn_scale = -1;
+  EXPECT_EQ(drift.Validate().context(),
+            "CommandOdometryOptions.left_turn_scale");
+  PoseStreamOptions stream;
+  stream.drift_rad_per_m = std::nan("");
+  EXPECT_EQ(stream.Validate().context(), "PoseStreamOptions.drift_rad_per_m");
+  DifferentialDriveOptions wheels;
+  wheels.left_right_ratio = 3;
+  EXPECT_EQ(wheels.Validate().context(),
+            "DifferentialDriveOptions.left_right_ratio");
+}
+
 // A fine-step simulation of a base with a known drift and known turn-rate
 // errors (independent of DeadReckonCommands): the truth, the encoder (1 mm
 // ticks, the front wheel also rolling 0.3 m per radian of turn) and the

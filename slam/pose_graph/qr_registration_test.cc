@@ -302,6 +302,26 @@ TEST(QrRegistrationTest, AKnownStartHoldsTheStretchBeforeTheFirstCode) {
   EXPECT_EQ(refused.status().context(), "start");
 }
 
+// The defaults lie inside the schemas' ranges; a bad value is named by its
+// struct and field (the solver's under "solver"), an angle by its option in
+// degrees.
+TEST(QrRegistrationTest, OptionsNameTheirBadField) {
+  QrRegistrationOptions options;
+  EXPECT_TRUE(options.Validate().ok());
+  options.keyframe_angle_rad = 0;
+  EXPECT_EQ(options.Validate().context(),
+            "QrRegistrationOptions.keyframe_angle_deg");
+  EXPECT_EQ(options.Validate().message(), "out of range [0.1, 180.0]: 0.0");
+  options = QrRegistrationOptions();
+  options.solver.sgd_iterations = 0;
+  EXPECT_EQ(options.Validate().context(),
+            "solver: PoseGraphOptions.sgd_iterations");
+  QrPoseOptions pose;
+  EXPECT_TRUE(pose.Validate().ok());
+  pose.range_sigma_m = 0;  // A zero covariance has no inverse.
+  EXPECT_EQ(pose.Validate().context(), "QrPoseOptions.range_sigma_m");
+}
+
 TEST(QrRegistrationTest, SameInputsSameResult) {
   const Survey& s = OfficeSurvey();
   const std::vector<OdometryPose> input = DriftingEstimate(s, 3);
