@@ -16,6 +16,7 @@ rfs_add_module(slam
     evaluation.cc
     georeference.cc
     graph_slam.cc
+    graph_slam_options.cc
     horizon_scan.cc
     image_io.cc
     internal/ancestry_map.cc
@@ -28,6 +29,7 @@ rfs_add_module(slam
     occupancy.cc
     occupancy_grid.cc
     occupancy_options.cc
+    online_options.cc
     online_stage.cc
     point_cloud_map.cc
     pose_graph/chordal.cc
@@ -35,9 +37,12 @@ rfs_add_module(slam
     pose_graph/internal/graph_index.cc
     pose_graph/internal/tree_sgd.cc
     pose_graph/optimizer.cc
+    pose_graph/optimizer_options.cc
     pose_graph/pose_graph.cc
     pose_graph/qr_registration.cc
+    pose_graph/qr_registration_options.cc
     qr_detection.cc
+    qr_options.cc
     qr_pose.cc
     rgbd_frame.cc
     rgbd_features.cc
@@ -50,6 +55,7 @@ rfs_add_module(slam
     relations.cc
     relations_options.cc
     tinyslam.cc
+    tinyslam_options.cc
     variant.cc
     variant_options.cc
     variants/dpslam_variant.cc
@@ -59,7 +65,9 @@ rfs_add_module(slam
     variants/rgbd_variant.cc
     variants/scan_inputs.cc
     visual_rotation.cc
+    visual_rotation_options.cc
     wheel_odometry.cc
+    wheel_odometry_options.cc
   PUBLIC_DEPS rfs::core
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_video opencv_features2d
                opencv_calib3d pcl_common pcl_kdtree pcl_search pcl_filters pcl_features

@@ -46,6 +46,11 @@ void AddScanInputs(OptionSchema<T>& s, const char* motion_doc) {
 
 const OptionSchema<DeadReckoningVariantOptions>& DeadReckoningOptionSchema() {
   static const auto* schema = [] {
+    // The turn rate is offered with 0, "the manifest's", which the variant
+    // replaces before dead reckoning.
+    OptionSchema<CommandOdometryOptions> commands =
+        CommandOdometryOptions::Schema();
+    commands.Exclude({"turn_speed_radps"});
     auto* s = new OptionSchema<DeadReckoningVariantOptions>();
     s->AddChoice("source",
                  RFS_OPTION_FIELD(source),
@@ -54,14 +59,6 @@ const OptionSchema<DeadReckoningVariantOptions>& DeadReckoningOptionSchema() {
                  "motor commands (the paper's robot), a stream of planar "
                  "odometry poses, or two wheel encoders; auto takes the "
                  "first the survey has in that order.")
-        .Add("drift_rad_per_m",
-             RFS_OPTION_FIELD(commands.drift_rad_per_m),
-             {.unit = "rad/m",
-              .min = -1,
-              .max = 1,
-              .doc = "Heading change per metre of travel, counter-clockwise "
-                     "positive (the paper's circular drift term; rfsurvey "
-                     "calibrate-drift fits it)."})
         .Add("turn_speed_radps",
              RFS_OPTION_FIELD(commands.turn_speed_radps),
              {.unit = "rad/s",
@@ -69,133 +66,20 @@ const OptionSchema<DeadReckoningVariantOptions>& DeadReckoningOptionSchema() {
               .max = 10,
               .doc = "Commanded on-the-spot turn rate; 0 takes the "
                      "manifest's (the paper's robot: 0.46 rad/s)."})
-        .Add("left_turn_scale",
-             RFS_OPTION_FIELD(commands.left_turn_scale),
-             {.min = 0.1,
-              .max = 10,
-              .doc = "True over commanded left-turn "
-                     "rate."})
-        .Add("right_turn_scale",
-             RFS_OPTION_FIELD(commands.right_turn_scale),
-             {.min = 0.1,
-              .max = 10,
-              .doc = "True over commanded right-turn "
-                     "rate."})
-        .Add("command_latency_s",
-             RFS_OPTION_FIELD(commands.command_latency_s),
-             {.unit = "s",
-              .min = 0,
-              .max = 5,
-              .doc = "Delay between a command's time stamp and the motion "
-                     "it starts."})
-        .Add("coast_after_stop",
-             RFS_OPTION_FIELD(commands.coast_after_stop),
-             {.doc = "Encoder distance under stop continues the preceding "
-                     "forward or backward motion."});
+        .Include(RFS_OPTION_FIELD(commands), commands);
     return s;
   }();
   return *schema;
 }
 
 const OptionSchema<OnlineStageOptions>& OnlineStageOptionSchema() {
+  // The variant takes the turn rate and the depth range from the manifest.
   static const auto* schema = [] {
-    auto* s = new OptionSchema<OnlineStageOptions>();
-    s->Add("open_space_range_m",
-           RFS_OPTION_FIELD(open_space_range_m),
-           {.unit = "m",
-            .min = 0.5,
-            .max = 20,
-            .doc = "The paper's switch: tinySLAM when an obstacle is nearer "
-                   "than this in the horizon scan, visual rotation "
-                   "otherwise (5 m)."})
-        .Add("min_near_beams",
-             RFS_OPTION_FIELD(min_near_beams),
-             {.min = 1,
-              .max = 2000,
-              .doc = "Beams that must see such an obstacle; more ignores a "
-                     "lone return."})
-        .Add("odometry.drift_rad_per_m",
-             RFS_OPTION_FIELD(odometry.drift_rad_per_m),
-             {.unit = "rad/m",
-              .min = -1,
-              .max = 1,
-              .doc = "The paper's circular drift term, counter-clockwise "
-                     "positive (rfsurvey calibrate-drift fits it)."})
-        .Add("odometry.left_turn_scale",
-             RFS_OPTION_FIELD(odometry.left_turn_scale),
-             {.min = 0.1,
-              .max = 10,
-              .doc = "True over commanded left-turn "
-                     "rate."})
-        .Add("odometry.right_turn_scale",
-             RFS_OPTION_FIELD(odometry.right_turn_scale),
-             {.min = 0.1,
-              .max = 10,
-              .doc = "True over commanded right-turn "
-                     "rate."})
-        .Add("odometry.command_latency_s",
-             RFS_OPTION_FIELD(odometry.command_latency_s),
-             {.unit = "s",
-              .min = 0,
-              .max = 5,
-              .doc = "Delay between a command's time stamp and its motion."})
-        .Add("visual.max_features",
-             RFS_OPTION_FIELD(visual.max_features),
-             {.min = 10,
-              .max = 5000,
-              .doc = "Shi-Tomasi corners tracked between frames."})
-        .Add("visual.max_abs_yaw_rad",
-             RFS_OPTION_FIELD(visual.max_abs_yaw_rad),
-             {.unit = "rad",
-              .min = 0.01,
-              .max = 1.5,
-              .doc = "Largest yaw change a frame pair may show."})
-        .Add("horizon.band_half_height_px",
-             RFS_OPTION_FIELD(horizon.band_half_height_px),
-             {.unit = "px",
-              .min = 0,
-              .max = 200,
-              .doc = "Rows above and below the horizon whose nearest return "
-                     "makes the scan."})
-        .Add("tinyslam.cell_size_m",
-             RFS_OPTION_FIELD(tinyslam.cell_size_m),
-             {.unit = "m",
-              .min = 0.005,
-              .max = 0.5,
-              .doc = "Hole-map resolution (the map spans map_size_cells "
-                     "cells)."})
-        .Add("tinyslam.hole_width_m",
-             RFS_OPTION_FIELD(tinyslam.hole_width_m),
-             {.unit = "m",
-              .min = 0.05,
-              .max = 2,
-              .doc = "Width of the hole drawn behind each obstacle point."})
-        .Add("tinyslam.map_quality",
-             RFS_OPTION_FIELD(tinyslam.map_quality),
-             {.min = 1,
-              .max = 255,
-              .doc = "How fast the map follows new scans (tinySLAM's "
-                     "quality)."})
-        .Add("tinyslam.search.sigma_xy_m",
-             RFS_OPTION_FIELD(tinyslam.search.sigma_xy_m),
-             {.unit = "m",
-              .min = 0.001,
-              .max = 2,
-              .doc = "Monte-Carlo search spread in position (tinySLAM: 0.1 "
-                     "m)."})
-        .Add("tinyslam.search.sigma_theta_rad",
-             RFS_OPTION_FIELD(tinyslam.search.sigma_theta_rad),
-             {.unit = "rad",
-              .min = 0.001,
-              .max = 1.5,
-              .doc = "Monte-Carlo search spread in heading (tinySLAM: 20 "
-                     "deg)."})
-        .Add("tinyslam.search.stop_count",
-             RFS_OPTION_FIELD(tinyslam.search.stop_count),
-             {.min = 10,
-              .max = 100000,
-              .doc = "Draws without improvement before the search stops "
-                     "(tinySLAM: 1000)."});
+    auto* s =
+        new OptionSchema<OnlineStageOptions>(OnlineStageOptions::Schema());
+    s->Exclude({"odometry.turn_speed_radps",
+                "horizon.min_range_m",
+                "horizon.max_range_m"});
     return s;
   }();
   return *schema;
@@ -237,132 +121,15 @@ const OptionSchema<DpSlamVariantOptions>& DpSlamOptionSchema() {
 
 const OptionSchema<GraphVariantOptions>& GraphOptionSchema() {
   static const auto* schema = [] {
-    const GraphSlamOptions d;
-    const GraphSlamOptions depth = DepthSurveyGraphSlamOptions();
     auto* s = new OptionSchema<GraphVariantOptions>();
     AddScanInputs(*s,
                   "The variant whose trajectory (with its default options) "
                   "predicts each scan's pose: the online stage (default) or "
                   "dead reckoning; a laser log's is its odometry.");
-    s->Add("resolution_m",
-           RFS_OPTION_FIELD(graph.local.resolution_m),
-           {.unit = "m",
-            .min = 0.01,
-            .max = 0.5,
-            .doc = "Submap cell size; finer sharpens the match and slows "
-                   "every search."})
-        .Add("scans_per_submap",
-             RFS_OPTION_FIELD(graph.local.scans_per_submap),
-             {.min = 1,
-              .max = 10000,
-              .doc = "Nodes a submap takes while it is the newest (it gets "
-                     "as many again as the older one); fewer keep its drift "
-                     "small."})
-        .Add("max_range_m",
-             RFS_OPTION_FIELD(graph.local.max_range_m),
-             {.unit = "m",
-              .min = 0.5,
-              .max = 100,
-              .doc = "Returns at or beyond this (or the scanner's maximum) "
-                     "free space instead of marking a wall."})
-        .Add("min_travel_m",
-             RFS_OPTION_FIELD(graph.local.min_travel_m),
-             {.unit = "m",
-              .min = 0,
-              .max = 10,
-              .doc = "A scan becomes a node after this much travel..."})
-        .Add("min_turn_deg",
-             RFS_OPTION_FIELD(graph.local.min_turn_rad),
-             {.unit = "deg",
-              .min = 0,
-              .max = 180,
-              .doc = "...or this much turning since the last node.",
-              .to_option = kDegPerRad,
-              .from_option = kRadPerDeg})
-        .Add("real_time_search",
-             RFS_OPTION_FIELD(graph.local.real_time_search),
-             {.doc = "The correlative search before the Ceres refinement "
-                     "(off: Ceres starts at the prediction)."})
-        .Add("search_linear_window_m",
-             RFS_OPTION_FIELD(graph.local.search_linear_window_m),
-             {.unit = "m",
-              .min = 0,
-              .max = 2,
-              .doc = "Its window in position around the prediction."})
-        .Add("search_angular_window_deg",
-             RFS_OPTION_FIELD(graph.local.search_angular_window_rad),
-             {.unit = "deg",
-              .min = 0,
-              .max = 90,
-              .doc = "Its window in heading.",
-              .to_option = kDegPerRad,
-              .from_option = kRadPerDeg})
-        .Add("translation_weight",
-             RFS_OPTION_FIELD(graph.local.translation_weight),
-             {.unit = "1/m",
-              .min = 0,
-              .max = 1000,
-              .doc = "Ceres's pull towards the predicted position (per "
-                     "metre); raising it trusts the motion input over the "
-                     "map." +
-                     BySource(d.local.translation_weight,
-                              depth.local.translation_weight),
-              .input_default = true})
-        .Add("rotation_weight",
-             RFS_OPTION_FIELD(graph.local.rotation_weight),
-             {.unit = "1/rad",
-              .min = 0,
-              .max = 1000,
-              .doc = "Ceres's pull towards the predicted heading (per "
-                     "radian)." +
-                     BySource(d.local.rotation_weight,
-                              depth.local.rotation_weight),
-              .input_default = true})
-        .Add("loop.sampling_ratio",
-             RFS_OPTION_FIELD(graph.loop.sampling_ratio),
-             {.min = 0,
-              .max = 1,
-              .doc = "Share of the (node, finished submap) pairs searched for "
-                     "loop closures; 0 turns loop closure off."})
-        .Add("loop.max_distance_m",
-             RFS_OPTION_FIELD(graph.loop.max_distance_m),
-             {.unit = "m",
-              .min = 0,
-              .max = 100,
-              .doc = "Only submaps this near the node's current estimate are "
-                     "searched."})
-        .Add("loop.linear_window_m",
-             RFS_OPTION_FIELD(graph.loop.linear_window_m),
-             {.unit = "m",
-              .min = 0,
-              .max = 50,
-              .doc =
-                  "The branch-and-bound window in position." +
-                  BySource(d.loop.linear_window_m, depth.loop.linear_window_m),
-              .input_default = true})
-        .Add("loop.angular_window_deg",
-             RFS_OPTION_FIELD(graph.loop.angular_window_rad),
-             {.unit = "deg",
-              .min = 0,
-              .max = 180,
-              .doc = "The branch-and-bound window in heading." +
-                     BySource(d.loop.angular_window_rad * kDegPerRad,
-                              depth.loop.angular_window_rad * kDegPerRad),
-              .input_default = true,
-              .to_option = kDegPerRad,
-              .from_option = kRadPerDeg})
-        .Add("loop.min_score",
-             RFS_OPTION_FIELD(graph.loop.min_score),
-             {.min = 0.1,
-              .max = 0.9,
-              .doc = "A match must score this (mean probability of its "
-                     "points) to become a constraint."})
-        .Add("optimize_every_nodes",
-             RFS_OPTION_FIELD(graph.optimize_every_nodes),
-             {.min = 1,
-              .max = 100000,
-              .doc = "The pose graph is solved after this many new nodes "
-                     "(and at the end)."});
+    GraphVariantOptions depth;
+    depth.graph = DepthSurveyGraphSlamOptions();
+    s->Include(RFS_OPTION_FIELD(graph), GraphSlamOptions::Schema())
+        .MarkInputDefaults(s->defaults(), depth, BySource);
     return s;
   }();
   return *schema;
@@ -379,105 +146,25 @@ const OptionSchema<QrVariantOptions>& QrOptionSchema() {
                    "of the base variant of this survey; the new run links "
                    "to it). 0 runs the base variant first, in this job, "
                    "with these options and seed."})
-        .Add("qr.every_k_frames",
-             RFS_OPTION_FIELD(schedule.every_k_frames),
-             {.min = 1,
-              .max = 1000,
-              .doc = "Frames examined for codes: every k-th, plus the dense "
-                     "passes around sightings. Raising it saves detection "
-                     "time and risks missing short passes (5 at 5 Hz: one "
-                     "frame a second)."})
-        .Add("qr.dense_radius_frames",
-             RFS_OPTION_FIELD(schedule.dense_radius_frames),
-             {.min = 0,
-              .max = 100,
-              .doc = "Every frame within this many of a frame with a "
-                     "sighting or a candidate is examined too (0: only the "
-                     "sparse frames)."})
+        .Include("qr", RFS_OPTION_FIELD(schedule), QrScheduleOptions::Schema())
         .Add("qr.upscale",
              RFS_OPTION_FIELD(upscale),
              {.doc = "Try a 2x upscaled frame when nothing decodes at native "
                      "resolution (reads codes from 4-7 m, about 10 times the "
                      "cost on such frames)."})
-        .Add("qr.max_sighting_distance_m",
-             RFS_OPTION_FIELD(registration.max_sighting_distance_m),
-             {.unit = "m",
-              .min = 0.5,
-              .max = 20,
-              .doc = "Sightings of codes farther than this are not used "
-                     "(their pose is too uncertain)."})
-        .Add("qr.keyframe_distance_m",
-             RFS_OPTION_FIELD(registration.keyframe_distance_m),
-             {.unit = "m",
-              .min = 0.01,
-              .max = 100,
-              .doc = "A pose-graph node after this much travel (0.5 m); "
-                     "lower gives a finer correction and a slower solve."})
-        .Add("qr.keyframe_angle_deg",
-             RFS_OPTION_FIELD(registration.keyframe_angle_rad),
-             {.unit = "deg",
-              .min = 0.1,
-              .max = 180,
-              .doc = "A node after this much turning (10 degrees).",
-              .to_option = kDegPerRad,
-              .from_option = kRadPerDeg})
-        .Add("qr.translation_sigma_per_sqrt_m",
-             RFS_OPTION_FIELD(registration.translation_sigma_per_sqrt_m),
-             {.unit = "m/sqrt(m)",
-              .min = 1e-4,
-              .max = 10,
-              .doc = "The source trajectory's position noise per sqrt(metre) "
-                     "travelled; raising it lets the sightings bend the run "
-                     "more."})
-        .Add("qr.heading_sigma_per_sqrt_m",
-             RFS_OPTION_FIELD(registration.heading_sigma_per_sqrt_m),
-             {.unit = "rad/sqrt(m)",
-              .min = 1e-5,
-              .max = 10,
-              .doc = "Its heading noise (radians) per sqrt(metre) "
-                     "travelled."})
-        .Add("qr.heading_sigma_per_sqrt_rad",
-             RFS_OPTION_FIELD(registration.heading_sigma_per_sqrt_rad),
-             {.unit = "rad/sqrt(rad)",
-              .min = 1e-5,
-              .max = 10,
-              .doc = "Its heading noise (radians) per sqrt(radian) turned."})
-        .AddEnum("qr.robust_loss",
-                 RFS_OPTION_FIELD(registration.solver.robust_loss),
-                 std::vector<std::pair<std::string, RobustLoss>>{
-                     {"cauchy", RobustLoss::kCauchy},
-                     {"huber", RobustLoss::kHuber},
-                     {"none", RobustLoss::kNone}},
-                 "Robust loss on the sightings: a code posted at the wrong "
-                 "place is down-weighted once the other codes and the run "
-                 "disagree with it.")
-        .Add("qr.robust_loss_scale",
-             RFS_OPTION_FIELD(registration.solver.robust_loss_scale),
-             {.min = 0.1,
-              .max = 100,
-              .doc = "Where the loss starts to discount, in whitened units "
-                     "(sigmas); lowering it discounts good sightings too."})
-        .Add("qr.reject_weight_below",
-             RFS_OPTION_FIELD(registration.reject_weight_below),
-             {.min = 0,
-              .max = 1,
-              .doc = "Sightings the loss weighs below this are removed and "
-                     "the graph solved again (0 keeps every one)."})
+        .Include(
+            "qr", RFS_OPTION_FIELD(detection), QrDetectionOptions::Schema())
+        .Include("qr", RFS_OPTION_FIELD(pose), QrPoseOptions::Schema())
+        .Include("qr",
+                 RFS_OPTION_FIELD(registration),
+                 QrRegistrationOptions::Schema())
         .Add("qr.use_start_pose",
              RFS_OPTION_FIELD(use_start_pose),
              {.doc = "Hold the run's first pose at the manifest's start_pose "
                      "(where the robot left, with its stated std) beside the "
                      "codes, when the bundle gives one: the stretch before "
                      "the first code is then fixed at both ends instead of "
-                     "extrapolated."})
-        .AddEnum("qr.optimizer",
-                 RFS_OPTION_FIELD(registration.solver.optimizer),
-                 std::vector<std::pair<std::string, PoseGraphOptimizer>>{
-                     {"ceres", PoseGraphOptimizer::kCeres},
-                     {"sgd", PoseGraphOptimizer::kSgd}},
-                 "Ceres Levenberg-Marquardt, or the stochastic gradient "
-                 "descent of Olson 2006 / Grisetti 2007 (TORO), as the "
-                 "paper compared.");
+                     "extrapolated."});
     return s;
   }();
   return *schema;
