@@ -57,7 +57,6 @@ rfs_add_module(slam
     tinyslam.cc
     tinyslam_options.cc
     variant.cc
-    variant_options.cc
     variants/dpslam_variant.cc
     variants/graph_variant.cc
     variants/online_variants.cc

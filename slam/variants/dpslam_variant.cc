@@ -13,6 +13,35 @@
 #include "slam/variants/scan_inputs.h"
 
 namespace rfs::slam {
+namespace {
+
+// Options marked input_default take the scan source's value
+// (LaserLogDpSlamOptions or DepthSurveyDpSlamOptions) at kInputDefault; the
+// run applies the values over that source's defaults.
+struct DpSlamVariantOptions {
+  ScanInputOptions input;
+  DpSlamOptions dpslam = DepthSurveyDpSlamOptions();
+};
+
+const OptionSchema<DpSlamVariantOptions>& DpSlamVariantSchema() {
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<DpSlamVariantOptions>();
+    AddScanInputs(*s,
+                  "The variant whose trajectory (with its default options) "
+                  "is the filter's motion input: the online stage (default) "
+                  "or dead reckoning.");
+    DpSlamVariantOptions laser;
+    laser.dpslam = LaserLogDpSlamOptions();
+    // The variant draws survivors as the release does: one per sample.
+    s->Include(RFS_OPTION_FIELD(dpslam), DpSlamOptions::Schema())
+        .Exclude({"survivor_draws_per_particle"})
+        .MarkInputDefaults(laser, s->defaults(), DefaultBySource);
+    return s;
+  }();
+  return *schema;
+}
+
+}  // namespace
 
 Variant DpSlamVariant() {
   Variant v;
@@ -23,9 +52,9 @@ Variant DpSlamVariant() {
       "tree, on the depth horizon scans with odometry+bearing as motion "
       "input; stores the best particle's trajectory and its map.";
   v.inputs = ScanVariantInputs();
-  v.options = slam::DpSlamOptionSchema();
+  v.options = DpSlamVariantSchema();
   v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
-    const auto& schema = slam::DpSlamOptionSchema();
+    const auto& schema = DpSlamVariantSchema();
     auto options = schema.defaults();
     schema.Apply(rc.options, options);
     RFS_ASSIGN_OR_RETURN(ScanInputs inputs, LoadScanInputs(rc, options.input));

@@ -12,6 +12,33 @@
 #include "slam/variants/scan_inputs.h"
 
 namespace rfs::slam {
+namespace {
+
+// Options marked input_default take the scan source's value
+// (GraphSlamOptions for laser, DepthSurveyGraphSlamOptions) at
+// kInputDefault; the run applies the values over that source's defaults.
+struct GraphVariantOptions {
+  ScanInputOptions input;
+  GraphSlamOptions graph;
+};
+
+const OptionSchema<GraphVariantOptions>& GraphVariantSchema() {
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<GraphVariantOptions>();
+    AddScanInputs(*s,
+                  "The variant whose trajectory (with its default options) "
+                  "predicts each scan's pose: the online stage (default) or "
+                  "dead reckoning; a laser log's is its odometry.");
+    GraphVariantOptions depth;
+    depth.graph = DepthSurveyGraphSlamOptions();
+    s->Include(RFS_OPTION_FIELD(graph), GraphSlamOptions::Schema())
+        .MarkInputDefaults(s->defaults(), depth, DefaultBySource);
+    return s;
+  }();
+  return *schema;
+}
+
+}  // namespace
 
 Variant GraphVariant() {
   Variant v;
@@ -22,9 +49,9 @@ Variant GraphVariant() {
       "branch-and-bound loop closure, a sparse pose graph on Ceres with a "
       "Huber loss; on the depth horizon scans or a log's laser scans.";
   v.inputs = ScanVariantInputs();
-  v.options = slam::GraphOptionSchema();
+  v.options = GraphVariantSchema();
   v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
-    const auto& schema = slam::GraphOptionSchema();
+    const auto& schema = GraphVariantSchema();
     auto options = schema.defaults();
     schema.Apply(rc.options, options);
     RFS_ASSIGN_OR_RETURN(ScanInputs inputs, LoadScanInputs(rc, options.input));

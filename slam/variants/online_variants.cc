@@ -7,20 +7,73 @@
 
 #include "slam/online_stage.h"
 #include "slam/tinyslam.h"
-#include "slam/variant_options.h"
 #include "slam/variants/variants.h"
 #include "slam/wheel_odometry.h"
 
 namespace rfs::slam {
 namespace {
 
+// `odometry`: dead reckoning from the first odometry the survey has.
+struct DeadReckoningVariantOptions {
+  // "auto", "commands", "odometry_pose" or "wheel_encoders".
+  std::string source = "auto";
+  // turn_speed_radps 0 takes the manifest's; drift_rad_per_m also corrects a
+  // pose stream.
+  CommandOdometryOptions commands = [] {
+    CommandOdometryOptions o;
+    o.turn_speed_radps = 0;
+    return o;
+  }();
+};
+
+const OptionSchema<DeadReckoningVariantOptions>& DeadReckoningVariantSchema() {
+  static const auto* schema = [] {
+    // The turn rate is offered with 0, "the manifest's", which the variant
+    // replaces before dead reckoning.
+    OptionSchema<CommandOdometryOptions> commands =
+        CommandOdometryOptions::Schema();
+    commands.Exclude({"turn_speed_radps"});
+    auto* s = new OptionSchema<DeadReckoningVariantOptions>();
+    s->AddChoice("source",
+                 RFS_OPTION_FIELD(source),
+                 {"auto", "commands", "odometry_pose", "wheel_encoders"},
+                 "Which odometry to dead-reckon: the front encoder with the "
+                 "motor commands (the paper's robot), a stream of planar "
+                 "odometry poses, or two wheel encoders; auto takes the "
+                 "first the survey has in that order.")
+        .Add("turn_speed_radps",
+             RFS_OPTION_FIELD(commands.turn_speed_radps),
+             {.unit = "rad/s",
+              .min = 0,
+              .max = 10,
+              .doc = "Commanded on-the-spot turn rate; 0 takes the "
+                     "manifest's (the paper's robot: 0.46 rad/s)."})
+        .Include(RFS_OPTION_FIELD(commands), commands);
+    return s;
+  }();
+  return *schema;
+}
+
+// `odometry+bearing`: the online stage's own options, but for the turn rate
+// and the depth range it takes from the manifest.
+const OptionSchema<OnlineStageOptions>& OnlineStageVariantSchema() {
+  static const auto* schema = [] {
+    auto* s =
+        new OptionSchema<OnlineStageOptions>(OnlineStageOptions::Schema());
+    s->Exclude({"odometry.turn_speed_radps",
+                "horizon.min_range_m",
+                "horizon.max_range_m"});
+    return s;
+  }();
+  return *schema;
+}
+
 StatusOr<std::vector<OdometryPose>> DeadReckon(const VariantInput& rc,
                                                std::string* summary,
                                                std::string* used) {
   const SurveyData& in = rc.survey;
-  slam::DeadReckoningVariantOptions options =
-      slam::DeadReckoningOptionSchema().defaults();
-  slam::DeadReckoningOptionSchema().Apply(rc.options, options);
+  DeadReckoningVariantOptions options = DeadReckoningVariantSchema().defaults();
+  DeadReckoningVariantSchema().Apply(rc.options, options);
   std::string source = options.source;
   const double drift = options.commands.drift_rad_per_m;
   if (source == "auto") {
@@ -107,7 +160,7 @@ Variant OdometryVariant() {
       "Dead reckoning: encoder translation with the rotation of the motor "
       "commands and the paper's drift term (Fig. 3a).";
   v.inputs = WithOdometryStreams({});
-  v.options = slam::DeadReckoningOptionSchema();
+  v.options = DeadReckoningVariantSchema();
   v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
     rc.hooks.Report(0, "dead reckoning");
     std::string summary, used;
@@ -148,7 +201,7 @@ Variant OdometryBearingVariant() {
       "rotation in open space (command timing when it refuses).";
   v.inputs = VariantInputs::
       Of<streams::Commands, streams::Odometry, streams::Frames>();
-  v.options = slam::OnlineStageOptionSchema();
+  v.options = OnlineStageVariantSchema();
   v.run = [](const VariantInput& rc) -> StatusOr<VariantResult> {
     const SurveyData& in = rc.survey;
     if (!in.rgbd) {
@@ -156,7 +209,7 @@ Variant OdometryBearingVariant() {
                                      "' has no RGB-D sensor in its manifest");
     }
     slam::OnlineStageOptions o;
-    slam::OnlineStageOptionSchema().Apply(rc.options, o);
+    OnlineStageVariantSchema().Apply(rc.options, o);
     o.tinyslam.seed = static_cast<uint64_t>(rc.seed);
     o.odometry.turn_speed_radps =
         in.motion ? in.motion->turn_speed_radps : 0.46;

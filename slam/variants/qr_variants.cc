@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -18,11 +19,60 @@
 #include "slam/pose_graph/qr_registration.h"
 #include "slam/qr_detection.h"
 #include "slam/qr_pose.h"
-#include "slam/variant_options.h"
 #include "slam/variants/variants.h"
 
 namespace rfs::slam {
 namespace {
+
+// What every `+qr` variant adds to its base's options.
+struct QrVariantOptions {
+  // The run whose trajectory is registered; 0 runs the base variant first.
+  int64_t source_run = 0;
+  QrScheduleOptions schedule;
+  // Off: no 2x upscaled retry when nothing decodes (detection's
+  // upscale_factors emptied).
+  bool upscale = true;
+  QrDetectionOptions detection;
+  // The variant seeds it from the run's seed.
+  QrPoseOptions pose;
+  QrRegistrationOptions registration;
+  bool use_start_pose = true;
+};
+
+const OptionSchema<QrVariantOptions>& QrVariantSchema() {
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<QrVariantOptions>();
+    s->Add("source_run",
+           RFS_OPTION_FIELD(source_run),
+           {.min = 0,
+            .max = 9.2e18,
+            .doc = "The run whose map-frame trajectory is registered (a run "
+                   "of the base variant of this survey; the new run links "
+                   "to it). 0 runs the base variant first, in this job, "
+                   "with these options and seed."})
+        .Include("qr", RFS_OPTION_FIELD(schedule), QrScheduleOptions::Schema())
+        .Add("qr.upscale",
+             RFS_OPTION_FIELD(upscale),
+             {.doc = "Try a 2x upscaled frame when nothing decodes at native "
+                     "resolution (reads codes from 4-7 m, about 10 times the "
+                     "cost on such frames)."})
+        .Include(
+            "qr", RFS_OPTION_FIELD(detection), QrDetectionOptions::Schema())
+        .Include("qr", RFS_OPTION_FIELD(pose), QrPoseOptions::Schema())
+        .Include("qr",
+                 RFS_OPTION_FIELD(registration),
+                 QrRegistrationOptions::Schema())
+        .Add("qr.use_start_pose",
+             RFS_OPTION_FIELD(use_start_pose),
+             {.doc = "Hold the run's first pose at the manifest's start_pose "
+                     "(where the robot left, with its stated std) beside the "
+                     "codes, when the bundle gives one: the stretch before "
+                     "the first code is then fixed at both ends instead of "
+                     "extrapolated."});
+    return s;
+  }();
+  return *schema;
+}
 
 // The registered pose at t, interpolated between the poses around it
 // (clamped at the ends).
@@ -59,7 +109,7 @@ struct QrScan {
 
 StatusOr<QrScan> ScanSurvey(
     const VariantInput& rc,
-    const slam::QrVariantOptions& qr,
+    const QrVariantOptions& qr,
     const std::function<void(double, std::string_view)>& progress) {
   const SurveyData& in = rc.survey;
   const RgbdSensor& sensor = *in.rgbd;
@@ -226,10 +276,9 @@ struct SourceTrajectory {
   double progress_after = 0;
 };
 
-StatusOr<SourceTrajectory> TrajectoryToRegister(
-    const Variant& base,
-    const VariantInput& rc,
-    const slam::QrVariantOptions& qr) {
+StatusOr<SourceTrajectory> TrajectoryToRegister(const Variant& base,
+                                                const VariantInput& rc,
+                                                const QrVariantOptions& qr) {
   SourceTrajectory out;
   out.poses = rc.source_map_poses;
   if (out.poses.empty()) {
@@ -257,7 +306,7 @@ StatusOr<SourceTrajectory> TrajectoryToRegister(
 
 // The manifest's start pose as a prior on the first pose, when asked for.
 std::optional<slam::KnownStart> StartPrior(const SurveyData& in,
-                                           const slam::QrVariantOptions& qr) {
+                                           const QrVariantOptions& qr) {
   if (!in.start_pose || !qr.use_start_pose) return std::nullopt;
   const StartPose& p = *in.start_pose;
   const double sp = p.position_std_m;
@@ -332,8 +381,8 @@ StatusOr<VariantResult> RunQr(const Variant& base, const VariantInput& rc) {
                                    "no frames to read QR codes from");
   }
   // The base's options come first, then the QR ones.
-  slam::QrVariantOptions qr = slam::QrOptionSchema().defaults();
-  slam::QrOptionSchema().Apply(rc.options, qr, base.options.size());
+  QrVariantOptions qr = QrVariantSchema().defaults();
+  QrVariantSchema().Apply(rc.options, qr, base.options.size());
   RFS_RETURN_IF_ERROR(qr.registration.Validate().WithContext("qr"));
   RFS_ASSIGN_OR_RETURN(const SourceTrajectory source,
                        TrajectoryToRegister(base, rc, qr));
@@ -395,7 +444,7 @@ Variant MakeQrVariant(const Variant& base) {
                   base.name + " variant run first.";
   v.inputs = base.inputs;
   v.inputs.Add(VariantInputs::Of<streams::Frames>()).WithLandmarks();
-  v.options = base.options.Concat(slam::QrOptionSchema());
+  v.options = base.options.Concat(QrVariantSchema());
   v.run = [base](const VariantInput& rc) { return RunQr(base, rc); };
   return v;
 }

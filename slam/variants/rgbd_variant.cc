@@ -11,12 +11,37 @@
 
 #include "slam/image_io.h"
 #include "slam/rgbd_tracking.h"
-#include "slam/variant_options.h"
 #include "slam/variants/variants.h"
 #include "slam/wheel_odometry.h"
 
 namespace rfs::slam {
 namespace {
+
+struct RgbdVariantOptions {
+  RgbdTrackingOptions tracking = [] {
+    RgbdTrackingOptions o;
+    o.cloud.max_voxels = 200000;
+    return o;
+  }();
+  // A step whose vision fails takes the wheel odometry's increment.
+  bool odometry_fallback = true;
+};
+
+const OptionSchema<RgbdVariantOptions>& RgbdVariantSchema() {
+  static const auto* schema = [] {
+    auto* s = new OptionSchema<RgbdVariantOptions>();
+    // The variant always fuses the keyframes (model.ply).
+    s->Include(RFS_OPTION_FIELD(tracking), RgbdTrackingOptions::Schema())
+        .Exclude({"build_cloud"})
+        .Add("odometry_fallback",
+             RFS_OPTION_FIELD(odometry_fallback),
+             {.doc = "A step whose vision fails takes the wheel odometry's "
+                     "increment (marked odometry-fallback); off keeps the "
+                     "previous pose (marked unestimated)."});
+    return s;
+  }();
+  return *schema;
+}
 
 // The wheel odometry's poses odom_T_base: the front encoder with the motor
 // commands (the paper's robot), a planar pose stream, or two wheel encoders,
@@ -198,8 +223,8 @@ StatusOr<VariantResult> ExecuteRgbd(const VariantInput& rc) {
   calibration.depth_registered = sensor.depth_registered;
   calibration.camera_T_depth = sensor.camera_T_depth;
 
-  slam::RgbdVariantOptions options = slam::RgbdOptionSchema().defaults();
-  slam::RgbdOptionSchema().Apply(rc.options, options);
+  RgbdVariantOptions options = RgbdVariantSchema().defaults();
+  RgbdVariantSchema().Apply(rc.options, options);
   slam::RgbdTrackingOptions& o = options.tracking;
   o.seed = static_cast<uint64_t>(rc.seed);
   o.build_cloud = true;
@@ -255,7 +280,7 @@ Variant RgbdVariant() {
       "refinement against keyframes; failed steps take the wheel odometry's "
       "increment; the keyframes fused into a voxel model (model.ply).";
   v.inputs = WithOdometryStreams(VariantInputs::Of<streams::Frames>());
-  v.options = slam::RgbdOptionSchema();
+  v.options = RgbdVariantSchema();
   v.run = ExecuteRgbd;
   return v;
 }

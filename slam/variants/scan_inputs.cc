@@ -8,12 +8,31 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <span>
+#include <variant>
 
 #include "core/image.h"
 #include "slam/horizon_scan.h"
 #include "slam/image_io.h"
 
 namespace rfs::slam {
+
+std::string DefaultBySource(const OptionValue& laser,
+                            const OptionValue& depth) {
+  const auto number = [](const OptionValue& v) {
+    return std::holds_alternative<double>(v)
+               ? std::get<double>(v)
+               : static_cast<double>(std::get<int64_t>(v));
+  };
+  char buffer[128];
+  std::snprintf(buffer,
+                sizeof(buffer),
+                " -1 (default): %g for laser scans, %g for depth horizon "
+                "scans.",
+                number(laser),
+                number(depth));
+  return buffer;
+}
+
 namespace {
 
 // The motion input: the named variant run with its default options on the

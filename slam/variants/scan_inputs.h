@@ -4,14 +4,39 @@
 #include <string>
 #include <vector>
 
+#include "core/options.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
 #include "slam/occupancy_grid.h"
-#include "slam/variant_options.h"
 #include "slam/variants/variants.h"
 
 namespace rfs::slam {
+
+// What a scan-matching variant's `motion` and `scans` options choose.
+struct ScanInputOptions {
+  std::string motion = "odometry+bearing";  // Or "odometry".
+  std::string scans = "auto";               // "depth" or "laser".
+};
+
+// Adds `motion` and `scans` over T::input to a scan variant's options.
+template <typename T>
+void AddScanInputs(OptionSchema<T>& s, const char* motion_doc) {
+  s.AddChoice("motion",
+              RFS_OPTION_FIELD(input.motion),
+              {"odometry+bearing", "odometry"},
+              motion_doc)
+      .AddChoice("scans",
+                 RFS_OPTION_FIELD(input.scans),
+                 {"auto", "depth", "laser"},
+                 "Horizon scans from the depth frames, or an imported log's "
+                 "laser scans; auto takes depth when the survey has RGB-D "
+                 "frames.");
+}
+
+// " -1 (default): L for laser scans, D for depth horizon scans.": the doc
+// MarkInputDefaults appends to an option whose default depends on the scans.
+std::string DefaultBySource(const OptionValue& laser, const OptionValue& depth);
 
 // What the scan-matching variants (dpslam, graph) run on: 2D scans (depth
 // horizon scans or an imported log's laser scans) with another variant's
