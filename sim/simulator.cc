@@ -1,16 +1,12 @@
 #include "sim/simulator.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
-#include <map>
-#include <mutex>
 #include <set>
-#include <thread>
 
+#include "core/ordered_prefetch.h"
 #include "core/qr_landmark.h"
 #include "core/version.h"
 #include "ingest/bundle_writer.h"
@@ -30,95 +26,31 @@ struct EncodedFrame {
   Status status;
 };
 
-// Renders and encodes frames on `threads` threads while the caller writes
-// them in order; at most `window` frames wait in memory. Frame i's noise
-// depends on (seed, i) only, so the thread count never changes a byte.
-class FramePipeline {
- public:
-  FramePipeline(const RgbdRenderer& renderer,
-                const std::vector<Time>& times,
-                const std::vector<Rigid2d>& poses,
-                const SimulationOptions& o)
-      : renderer_(renderer), times_(times), poses_(poses), o_(o) {
-    window_ = static_cast<size_t>(2 * o.threads + 2);
-    for (int i = 0; i < o.threads; ++i)
-      workers_.emplace_back([this] { Work(); });
+// Frame i rendered and encoded; its noise depends on (seed, i) only, so the
+// thread count that renders it never changes a byte.
+EncodedFrame RenderFrame(const RgbdRenderer& renderer,
+                         Time t,
+                         const Rigid2d& pose,
+                         size_t i,
+                         const SimulationOptions& o) {
+  EncodedFrame f;
+  f.t = t;
+  const RgbImage rgb =
+      renderer.RenderRgb(pose, StreamSeed(o.seed, "rgb-frame", i));
+  const DepthImage depth =
+      renderer.RenderDepth(pose, StreamSeed(o.seed, "depth-frame", i));
+  auto jpg = EncodeJpeg(rgb, o.jpeg_quality);
+  auto png = EncodeDepthPng(depth, o.png_compression_level);
+  if (!jpg.ok()) {
+    f.status = jpg.status();
+  } else if (!png.ok()) {
+    f.status = png.status();
+  } else {
+    f.rgb_jpg = std::move(*jpg);
+    f.depth_png = std::move(*png);
   }
-  ~FramePipeline() {
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      stop_ = true;
-    }
-    space_.notify_all();
-    for (std::thread& t : workers_) t.join();
-  }
-
-  // Blocks until frame `i` (taken in order 0, 1, ...) is ready.
-  EncodedFrame Take(size_t i) {
-    std::unique_lock<std::mutex> lock(mu_);
-    ready_.wait(lock, [&] { return done_.count(i) > 0; });
-    EncodedFrame f = std::move(done_[i]);
-    done_.erase(i);
-    taken_ = i + 1;
-    space_.notify_all();
-    return f;
-  }
-
- private:
-  void Work() {
-    while (true) {
-      size_t i = 0;
-      {
-        std::unique_lock<std::mutex> lock(mu_);
-        space_.wait(lock, [&] {
-          return stop_ || (next_ < times_.size() && next_ < taken_ + window_);
-        });
-        if (stop_ || next_ >= times_.size()) return;
-        i = next_++;
-      }
-      EncodedFrame f = Render(i);
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        done_[i] = std::move(f);
-      }
-      ready_.notify_all();
-    }
-  }
-
-  EncodedFrame Render(size_t i) const {
-    EncodedFrame f;
-    f.t = times_[i];
-    const RgbImage rgb =
-        renderer_.RenderRgb(poses_[i], StreamSeed(o_.seed, "rgb-frame", i));
-    const DepthImage depth =
-        renderer_.RenderDepth(poses_[i], StreamSeed(o_.seed, "depth-frame", i));
-    auto jpg = EncodeJpeg(rgb, o_.jpeg_quality);
-    auto png = EncodeDepthPng(depth, o_.png_compression_level);
-    if (!jpg.ok()) {
-      f.status = jpg.status();
-    } else if (!png.ok()) {
-      f.status = png.status();
-    } else {
-      f.rgb_jpg = std::move(*jpg);
-      f.depth_png = std::move(*png);
-    }
-    return f;
-  }
-
-  const RgbdRenderer& renderer_;
-  const std::vector<Time>& times_;
-  const std::vector<Rigid2d>& poses_;
-  const SimulationOptions& o_;
-  size_t window_ = 4;
-  std::mutex mu_;
-  std::condition_variable ready_;
-  std::condition_variable space_;
-  std::map<size_t, EncodedFrame> done_;
-  size_t next_ = 0;
-  size_t taken_ = 0;
-  bool stop_ = false;
-  std::vector<std::thread> workers_;
-};
+  return f;
+}
 
 std::string FormatXy(const Eigen::Vector3d& p) {
   char buf[64];
@@ -472,7 +404,14 @@ StatusOr<int64_t> WriteFrames(const SimulationOptions& o,
     times.push_back(t0 + Duration::FromSeconds(k * period));
     poses.push_back(InterpolatePose(truth, times.back()));
   }
-  FramePipeline pipeline(renderer, times, poses, o);
+  // Rendered on o.threads threads while this one writes them in order.
+  OrderedPrefetch<EncodedFrame> pipeline(
+      times.size(),
+      o.threads,
+      static_cast<size_t>(2 * o.threads + 2),
+      [&](size_t i, int) {
+        return RenderFrame(renderer, times[i], poses[i], i, o);
+      });
   for (size_t i = 0; i < times.size(); ++i) {
     EncodedFrame f = pipeline.Take(i);
     RFS_RETURN_IF_ERROR(f.status);

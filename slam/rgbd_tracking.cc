@@ -2,13 +2,11 @@
 
 #include <algorithm>
 #include <chrono>
-#include <condition_variable>
 #include <cstdio>
-#include <map>
 #include <memory>
-#include <mutex>
-#include <thread>
 #include <utility>
+
+#include "core/ordered_prefetch.h"
 
 namespace rfs::slam {
 namespace {
@@ -93,90 +91,6 @@ Prepared Prepare(size_t index,
   p.frame = std::make_shared<OdometryFrame>(std::move(*prepared));
   return p;
 }
-
-// Prepares frames on worker threads, at most `lookahead` ahead of the one
-// taken last; Take hands them out in order. With no workers, Take prepares
-// on the calling thread.
-class Pipeline {
- public:
-  Pipeline(size_t count,
-           int workers,
-           size_t lookahead,
-           const RgbdFrameLoader& loader,
-           const RgbdRegistrar& registrar,
-           std::vector<FeatureExtractor> extractors,
-           const IcpOptions& icp)
-      : count_(count),
-        lookahead_(lookahead),
-        loader_(loader),
-        registrar_(registrar),
-        extractors_(std::move(extractors)),
-        icp_(icp) {
-    if (workers > 0) {
-      for (int w = 0; w < workers; ++w)
-        threads_.emplace_back([this, w] { Work(static_cast<size_t>(w)); });
-    }
-  }
-
-  ~Pipeline() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    changed_.notify_all();
-    for (std::thread& t : threads_) t.join();
-  }
-
-  Prepared Take(size_t index) {
-    if (threads_.empty()) {
-      return Prepare(index, loader_, registrar_, extractors_[0], icp_);
-    }
-    std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait(lock, [&] { return ready_.count(index) > 0; });
-    Prepared p = std::move(ready_[index]);
-    ready_.erase(index);
-    taken_ = index + 1;
-    lock.unlock();
-    changed_.notify_all();
-    return p;
-  }
-
- private:
-  void Work(size_t worker) {
-    while (true) {
-      size_t index = 0;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        changed_.wait(lock, [&] {
-          return stop_ || next_ >= count_ || next_ < taken_ + lookahead_;
-        });
-        if (stop_ || next_ >= count_) return;
-        index = next_++;
-      }
-      Prepared p =
-          Prepare(index, loader_, registrar_, extractors_[worker], icp_);
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        ready_[index] = std::move(p);
-      }
-      changed_.notify_all();
-    }
-  }
-
-  const size_t count_;
-  const size_t lookahead_;
-  const RgbdFrameLoader& loader_;
-  const RgbdRegistrar& registrar_;
-  std::vector<FeatureExtractor> extractors_;
-  const IcpOptions icp_;
-  std::mutex mutex_;
-  std::condition_variable changed_;
-  std::map<size_t, Prepared> ready_;
-  size_t next_ = 0;
-  size_t taken_ = 0;
-  bool stop_ = false;
-  std::vector<std::thread> threads_;
-};
 
 // Whether a frame can be a keyframe after a failure: enough depth and
 // features to be matched against.
@@ -449,13 +363,16 @@ StatusOr<RgbdTrackingResult> TrackRgbd(size_t frame_count,
   StageSamples samples;
   References refs;
   {
-    Pipeline pipeline(frame_count,
-                      workers,
-                      lookahead,
-                      loader,
-                      registrar,
-                      std::move(extractors),
-                      options.motion.icp);
+    // Frames are prepared on `workers` threads (each with its own feature
+    // extractor) while this one tracks them in order.
+    OrderedPrefetch<Prepared> pipeline(
+        frame_count, workers, lookahead, [&](size_t index, int worker) {
+          return Prepare(index,
+                         loader,
+                         registrar,
+                         extractors[static_cast<size_t>(worker)],
+                         options.motion.icp);
+        });
     for (size_t i = 0; i < frame_count; ++i) {
       if (hooks.Cancelled()) {
         return CancelledError("RGB-D tracking cancelled at frame " +
