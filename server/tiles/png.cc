@@ -16,9 +16,6 @@ constexpr png_uint_32 kMaxSidePx = 16384;
 // 1032 n.
 constexpr uint64_t kMaxDeflateRatio = 1032;
 
-// EncodePng levels up to this one take libpng's fast mode.
-constexpr int kFastestLevel = 3;
-
 png_image NewImage() {
   png_image image;
   std::memset(&image, 0, sizeof(image));
@@ -54,6 +51,60 @@ bool EndsWithIend(std::string_view bytes) {
   return false;
 }
 
+void AppendToString(png_structp png, png_bytep data, png_size_t n) {
+  static_cast<std::string*>(png_get_io_ptr(png))
+      ->append(reinterpret_cast<const char*>(data), n);
+}
+
+void NoFlush(png_structp) {}
+
+// libpng's errors end in a longjmp back to WriteRgba's setjmp.
+[[noreturn]] void KeepErrorAndJump(png_structp png, png_const_charp message) {
+  std::strncpy(static_cast<char*>(png_get_error_ptr(png)), message, 255);
+  png_longjmp(png, 1);
+}
+
+void IgnoreWarning(png_structp, png_const_charp) {}
+
+// Writes `image` to `out` with the Sub filter (the one that suits tiles'
+// flat runs of colour: each byte minus its left neighbour) and zlib `level`.
+// libpng reports errors by longjmp, which skips destructors: only trivially
+// destructible locals live here. On failure `error` (256 bytes) says why.
+bool WriteRgba(const RgbaImage& image,
+               int level,
+               std::string& out,
+               char* error) {
+  png_structp png = png_create_write_struct(
+      PNG_LIBPNG_VER_STRING, error, KeepErrorAndJump, IgnoreWarning);
+  if (png == nullptr) return false;
+  png_infop info = png_create_info_struct(png);
+  if (info == nullptr || setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    return false;
+  }
+  png_set_write_fn(png, &out, AppendToString, NoFlush);
+  png_set_IHDR(png,
+               info,
+               static_cast<png_uint_32>(image.width),
+               static_cast<png_uint_32>(image.height),
+               8,
+               PNG_COLOR_TYPE_RGBA,
+               PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT,
+               PNG_FILTER_TYPE_DEFAULT);
+  png_set_sRGB(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
+  png_set_compression_level(png, level);
+  png_write_info(png, info);
+  const size_t stride = static_cast<size_t>(image.width) * 4;
+  for (int y = 0; y < image.height; ++y) {
+    png_write_row(png, image.pixels.data() + stride * static_cast<size_t>(y));
+  }
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+  return true;
+}
+
 Status NotReadable(const std::string& what) {
   return InvalidArgumentError("not a PNG this decoder reads: " + what, "png");
 }
@@ -67,23 +118,14 @@ StatusOr<std::string> EncodePng(const RgbaImage& image, int level) {
     return InvalidArgumentError("an RGBA image needs width * height * 4 bytes",
                                 "png");
   }
-  png_image png = NewImage();
-  png.width = static_cast<png_uint_32>(image.width);
-  png.height = static_cast<png_uint_32>(image.height);
-  png.format = PNG_FORMAT_RGBA;
-  if (level <= kFastestLevel) png.flags |= PNG_IMAGE_FLAG_FAST;
-  png_alloc_size_t size = PNG_IMAGE_PNG_SIZE_MAX(png);
-  std::string out(size, '\0');
-  if (!png_image_write_to_memory(&png,
-                                 out.data(),
-                                 &size,
-                                 /*convert_to_8_bit=*/0,
-                                 image.pixels.data(),
-                                 /*row_stride=*/0,
-                                 /*colormap=*/nullptr)) {
-    return InternalError(std::string("libpng: ") + png.message, "png");
+  if (level < 0 || level > 9) {
+    return InvalidArgumentError("level must be within [0, 9]", "png");
   }
-  out.resize(size);
+  std::string out;
+  char error[256] = "out of memory";
+  if (!WriteRgba(image, level, out, error)) {
+    return InternalError(std::string("libpng: ") + error, "png");
+  }
   return out;
 }
 

@@ -30,12 +30,11 @@ struct RgbaImage {
 };
 
 // A PNG (colour type 6, 8 bits, not interlaced, marked sRGB) of `image`,
-// written by libpng's simplified API. That API offers two modes, chosen by
-// `level`: 1-3 its fast mode (no filtering, zlib level 3: on map tiles a
-// sixth of the default's CPU time and 1.4-2 times its bytes; libpng advises
-// it only for files that are not distributed), 4-9 its default (adaptive
-// filtering, zlib's default level). kInvalidArgument for an empty image or a
-// pixel buffer of the wrong size, kInternal when libpng fails.
+// written by libpng with the Sub filter and zlib compression `level` (0-9:
+// on map tiles level 1 takes a third to a half of level 6's CPU time for
+// twice its bytes; docs/api.md has the table). kInvalidArgument for an
+// empty image, a pixel buffer of the wrong size or a level outside [0, 9],
+// kInternal when libpng fails.
 StatusOr<std::string> EncodePng(const RgbaImage& image, int level = 6);
 
 // Decodes a PNG into 8-bit RGBA with libpng's simplified API: any colour

@@ -23,11 +23,9 @@ namespace rfs::server::tiles {
 // ETag names the bytes, so a 304 is cheap).
 inline constexpr const char* kTileCacheControl = "private, no-cache";
 
-// The EncodePng level of served tiles: libpng's fast mode, which costs a
-// sixth of its default mode's CPU time for 1.4-2 times the bytes of a tile
-// of a few KB. A cold tile has a latency target; its bytes have none, and
-// browsers keep them.
-inline constexpr int kTilePngLevel = 1;
+// The EncodePng level of served tiles: zlib's default, half the bytes of
+// level 1 on an occupancy tile for about 0.3 ms more (docs/api.md's table).
+inline constexpr int kTilePngLevel = 6;
 
 // A 404 not_found with `message` and `details`.
 void NotFound(http::Exchange& ex,

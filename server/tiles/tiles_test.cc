@@ -35,7 +35,7 @@ TEST(PngTest, RoundTripsRgbaExactly) {
   for (size_t i = 0; i < img.pixels.size(); ++i) {
     img.pixels[i] = static_cast<uint8_t>((i * 131) ^ (i >> 3));
   }
-  for (int level : {1, 6, 9}) {
+  for (int level : {0, 1, 6, 9}) {
     auto png = EncodePng(img, level);
     ASSERT_TRUE(png.ok()) << png.status();
     EXPECT_EQ(png->substr(1, 3), "PNG");
@@ -53,6 +53,8 @@ TEST(PngTest, RefusesBadInput) {
   wrong.height = 2;
   wrong.pixels.resize(3);
   EXPECT_EQ(EncodePng(wrong).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(EncodePng(RgbaImage(2, 2), 10).status().code(),
+            StatusCode::kInvalidArgument);
   EXPECT_EQ(DecodePng("not a png").status().code(),
             StatusCode::kInvalidArgument);
   auto png = EncodePng(RgbaImage(4, 4));
