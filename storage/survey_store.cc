@@ -72,6 +72,26 @@ StatusOr<std::vector<SurveyRecord>> ReadSurveys(Statement& stmt) {
   return out;
 }
 
+// A page of `columns` (kSurveyColumns or a stand-in list of the same arity)
+// of the surveys ordered by ingest time, then id.
+StatusOr<std::vector<SurveyRecord>> ListPage(Database& db,
+                                             std::string_view columns,
+                                             int limit,
+                                             int offset) {
+  if (limit < 0 || offset < 0) {
+    return InvalidArgumentError("limit and offset must be >= 0, got " +
+                                std::to_string(limit) + " and " +
+                                std::to_string(offset));
+  }
+  RFS_ASSIGN_OR_RETURN(
+      Statement stmt,
+      db.Prepare("SELECT " + std::string(columns) +
+                 " FROM surveys ORDER BY ingested_at_ns, survey_id"
+                 " LIMIT ? OFFSET ?"));
+  RFS_RETURN_IF_ERROR(stmt.BindAll(limit, offset));
+  return ReadSurveys(stmt);
+}
+
 // Prepares `sql` once and runs it for every element, binding with `bind`;
 // errors name the element's position.
 template <typename T, typename BindFn>
@@ -148,18 +168,17 @@ StatusOr<std::vector<SurveyRecord>> SurveyStore::FindByBundle(
 }
 
 StatusOr<std::vector<SurveyRecord>> SurveyStore::List(int limit, int offset) {
-  if (limit < 0 || offset < 0) {
-    return InvalidArgumentError("limit and offset must be >= 0, got " +
-                                std::to_string(limit) + " and " +
-                                std::to_string(offset));
-  }
-  RFS_ASSIGN_OR_RETURN(
-      Statement stmt,
-      db_.Prepare("SELECT " + std::string(kSurveyColumns) +
-                  " FROM surveys ORDER BY ingested_at_ns, survey_id"
-                  " LIMIT ? OFFSET ?"));
-  RFS_RETURN_IF_ERROR(stmt.BindAll(limit, offset));
-  return ReadSurveys(stmt);
+  return ListPage(db_, kSurveyColumns, limit, offset);
+}
+
+StatusOr<std::vector<SurveyRecord>> SurveyStore::ListSummaries(int limit,
+                                                               int offset) {
+  // kSurveyColumns with manifest_json read as '', so that ReadSurvey's column
+  // numbers still hold.
+  std::string columns(kSurveyColumns);
+  constexpr std::string_view kManifest = "manifest_json";
+  columns.replace(columns.find(kManifest), kManifest.size(), "''");
+  return ListPage(db_, columns, limit, offset);
 }
 
 StatusOr<int64_t> SurveyStore::CountSurveys() {

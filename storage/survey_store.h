@@ -112,6 +112,10 @@ class SurveyStore {
   // Surveys ordered by ingest time, then id. kInvalidArgument for a negative
   // limit or offset.
   StatusOr<std::vector<SurveyRecord>> List(int limit, int offset);
+  // List without manifest_json (left empty): what a survey list shows, since
+  // a manifest runs to hundreds of kilobytes for a survey with thousands of
+  // frames (its file list).
+  StatusOr<std::vector<SurveyRecord>> ListSummaries(int limit, int offset);
   StatusOr<int64_t> CountSurveys();
   // Deletes the survey and every stream row (ON DELETE CASCADE). Frame store
   // objects are not touched: they are shared by content. kNotFound when

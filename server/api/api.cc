@@ -39,48 +39,6 @@ StatusOr<std::optional<int64_t>> SurveyKey(storage::Database& db,
   return std::optional<int64_t>(stmt.ColumnInt64(0));
 }
 
-// The surveys in SurveyStore::List's order without manifest_json, which a
-// list never shows and which runs to hundreds of kilobytes for a survey with
-// thousands of frames (its file list).
-StatusOr<std::vector<storage::SurveyRecord>> ListSurveySummaries(
-    storage::Database& db, int limit, int offset) {
-  RFS_ASSIGN_OR_RETURN(
-      storage::Statement stmt,
-      db.Prepare("SELECT survey_id, bundle_sha256, robot_id, building, floor, "
-                 "start_time_ns, end_time_ns, duration_s, frame_count, "
-                 "odometry_count, wifi_scan_count, distinct_bssids, "
-                 "landmark_count, scan_count, distance_m, has_groundtruth, "
-                 "bundle_bytes, ingested_at_ns FROM surveys ORDER BY "
-                 "ingested_at_ns, survey_id LIMIT ? OFFSET ?"));
-  RFS_RETURN_IF_ERROR(stmt.BindAll(limit, offset));
-  std::vector<storage::SurveyRecord> out;
-  while (true) {
-    RFS_ASSIGN_OR_RETURN(const bool row, stmt.Step());
-    if (!row) break;
-    storage::SurveyRecord r;
-    r.id = SurveyId(std::string(stmt.ColumnText(0)));
-    r.bundle_sha256 = std::string(stmt.ColumnText(1));
-    r.robot_id = std::string(stmt.ColumnText(2));
-    r.building = std::string(stmt.ColumnText(3));
-    r.floor = std::string(stmt.ColumnText(4));
-    r.start_time = Time::FromNs(stmt.ColumnInt64(5));
-    r.end_time = Time::FromNs(stmt.ColumnInt64(6));
-    r.duration_s = stmt.ColumnDouble(7);
-    r.frame_count = stmt.ColumnInt64(8);
-    r.odometry_count = stmt.ColumnInt64(9);
-    r.wifi_scan_count = stmt.ColumnInt64(10);
-    r.distinct_bssids = stmt.ColumnInt64(11);
-    r.landmark_count = stmt.ColumnInt64(12);
-    r.scan_count = stmt.ColumnInt64(13);
-    r.distance_m = stmt.ColumnDouble(14);
-    r.has_groundtruth = stmt.ColumnInt64(15) != 0;
-    r.bundle_bytes = stmt.ColumnInt64(16);
-    r.ingested_at = Time::FromNs(stmt.ColumnInt64(17));
-    out.push_back(std::move(r));
-  }
-  return out;
-}
-
 void SurveyNotFound(http::Exchange& ex, const std::string& id) {
   ex.Error(404, http::code::kNotFound, "no survey '" + id + "'");
 }
@@ -232,7 +190,8 @@ void Api::ListSurveys(http::Exchange& ex) {
   auto tx = storage::Transaction::Begin(lease->db(),
                                         storage::Transaction::Mode::kDeferred);
   if (!tx.ok()) return ex.StatusError(tx.status());
-  auto list = ListSurveySummaries(lease->db(), paging->limit, paging->offset);
+  auto list = storage::SurveyStore(lease->db())
+                  .ListSummaries(paging->limit, paging->offset);
   if (!list.ok()) return ex.StatusError(list.status());
   auto total = storage::SurveyStore(lease->db()).CountSurveys();
   if (!total.ok()) return ex.StatusError(total.status());
