@@ -495,10 +495,7 @@ std::vector<std::optional<Time>> TimeOdometry(const LogSurvey& survey,
 }
 
 Status ValidateImportOptions(const CarmenImportOptions& options) {
-  if (!(options.max_range_m > 0) || options.max_range_m > streams::kMaxRangeM) {
-    return InvalidArgumentError("must be within (0, 100] m",
-                                "CARMEN import max_range_m");
-  }
+  RFS_RETURN_IF_ERROR(internal::CheckMaxRangeM(options.max_range_m, "CARMEN"));
   if (!(options.rate_hz > 0) || options.rate_hz > 10000) {
     return InvalidArgumentError("must be within (0, 10000] Hz",
                                 "CARMEN import rate_hz");

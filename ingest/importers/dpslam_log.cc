@@ -39,10 +39,7 @@ StatusOr<ImportSummary> ImportDpSlamLog(const std::filesystem::path& log,
     return InvalidArgumentError("must be within (0, 1e6] Hz",
                                 "DP-SLAM import scan_rate_hz");
   }
-  if (!(options.max_range_m > 0) || options.max_range_m > streams::kMaxRangeM) {
-    return InvalidArgumentError("must be within (0, 100] m",
-                                "DP-SLAM import max_range_m");
-  }
+  RFS_RETURN_IF_ERROR(internal::CheckMaxRangeM(options.max_range_m, "DP-SLAM"));
   if (options.start_time.ns() < 0)
     return InvalidArgumentError("must not be negative",
                                 "DP-SLAM import start_time");

@@ -58,46 +58,6 @@ Status ValidateSetName(std::string_view name) {
   return Status::Ok();
 }
 
-void AddNote(std::vector<ImportNote>& notes,
-             std::string_view reason,
-             std::string where) {
-  for (ImportNote& n : notes) {
-    if (n.reason == reason) {
-      ++n.count;
-      if (n.examples.size() < ImportNote::kMaxExamples && !where.empty())
-        n.examples.push_back(std::move(where));
-      return;
-    }
-  }
-  ImportNote n;
-  n.reason = std::string(reason);
-  n.count = 1;
-  if (!where.empty()) n.examples.push_back(std::move(where));
-  notes.push_back(std::move(n));
-}
-
-std::string Describe(const std::vector<ImportNote>& notes) {
-  std::string out;
-  for (size_t i = 0; i < notes.size(); ++i) {
-    const ImportNote& n = notes[i];
-    out += (i == 0 ? "" : "; ") + std::to_string(n.count) + " x " + n.reason;
-    if (!n.examples.empty()) {
-      out += " (";
-      for (size_t k = 0; k < n.examples.size(); ++k)
-        out += (k == 0 ? "" : ", ") + n.examples[k];
-      if (n.count > static_cast<int64_t>(n.examples.size())) out += ", ...";
-      out += ")";
-    }
-  }
-  return out;
-}
-
-int64_t Total(const std::vector<ImportNote>& notes) {
-  int64_t total = 0;
-  for (const ImportNote& n : notes) total += n.count;
-  return total;
-}
-
 int64_t CountPoints(const DatasetSet& set) {
   std::set<std::tuple<double, double, int, int>> points;
   for (const DatasetScan& s : set.scans)
@@ -195,20 +155,6 @@ struct CsvRow {
   std::vector<std::string_view> fields;
 };
 
-std::vector<std::string_view> SplitCommas(std::string_view line) {
-  std::vector<std::string_view> fields;
-  size_t start = 0;
-  while (true) {
-    const size_t comma = line.find(',', start);
-    if (comma == std::string_view::npos) {
-      fields.push_back(line.substr(start));
-      return fields;
-    }
-    fields.push_back(line.substr(start, comma - start));
-    start = comma + 1;
-  }
-}
-
 // Calls `row` for every data line of `path` after checking its header.
 template <typename RowFn>
 Status ForEachRow(const fs::path& path,
@@ -220,7 +166,7 @@ Status ForEachRow(const fs::path& path,
     return NotFoundError("no such file", path.string());
   RFS_ASSIGN_OR_RETURN(auto reader, LineReader::Open(path));
   bool first = true;
-  const size_t columns = SplitCommas(header).size();
+  const size_t columns = internal::SplitCommas(header).size();
   while (true) {
     RFS_ASSIGN_OR_RETURN(std::optional<std::string_view> line, reader->Next());
     if (!line) break;
@@ -234,7 +180,7 @@ Status ForEachRow(const fs::path& path,
       continue;
     }
     if (line->empty()) continue;
-    const auto fields = SplitCommas(*line);
+    const auto fields = internal::SplitCommas(*line);
     RFS_RETURN_IF_ERROR(
         internal::ExpectFieldCount(at, fields.size(), columns, header));
     RFS_RETURN_IF_ERROR(row(at, fields));
@@ -492,12 +438,12 @@ StatusOr<FingerprintDataset> ReadFingerprintDataset(
 
 void FingerprintImportSummary::AddSkipped(std::string_view reason,
                                           std::string where) {
-  AddNote(skipped, reason, std::move(where));
+  AddImportNote(skipped, reason, std::move(where));
 }
 
 void FingerprintImportSummary::AddAdjusted(std::string_view reason,
                                            std::string where) {
-  AddNote(adjusted, reason, std::move(where));
+  AddImportNote(adjusted, reason, std::move(where));
 }
 
 void FingerprintImportSummary::CountSets(const FingerprintDataset& dataset) {
@@ -532,16 +478,7 @@ std::string FingerprintImportSummary::ToString() const {
     }
     out += ".";
   }
-  if (skipped.empty()) {
-    out += " Nothing was skipped.";
-  } else {
-    out += " Skipped " + std::to_string(Total(skipped)) +
-           " items: " + Describe(skipped) + ".";
-  }
-  if (!adjusted.empty()) {
-    out += " Adjusted " + std::to_string(Total(adjusted)) +
-           " items: " + Describe(adjusted) + ".";
-  }
+  out += DescribeSkippedAndAdjusted(skipped, adjusted);
   return out;
 }
 

@@ -5,24 +5,6 @@
 namespace rfs::ingest {
 namespace {
 
-void AddNote(std::vector<ImportNote>& notes,
-             std::string_view reason,
-             std::string where) {
-  for (ImportNote& n : notes) {
-    if (n.reason == reason) {
-      ++n.count;
-      if (n.examples.size() < ImportNote::kMaxExamples && !where.empty())
-        n.examples.push_back(std::move(where));
-      return;
-    }
-  }
-  ImportNote n;
-  n.reason = std::string(reason);
-  n.count = 1;
-  if (!where.empty()) n.examples.push_back(std::move(where));
-  notes.push_back(std::move(n));
-}
-
 int64_t Total(const std::vector<ImportNote>& notes) {
   int64_t total = 0;
   for (const ImportNote& n : notes) total += n.count;
@@ -47,12 +29,47 @@ std::string Describe(const std::vector<ImportNote>& notes) {
 
 }  // namespace
 
+void AddImportNote(std::vector<ImportNote>& notes,
+                   std::string_view reason,
+                   std::string where) {
+  for (ImportNote& n : notes) {
+    if (n.reason == reason) {
+      ++n.count;
+      if (n.examples.size() < ImportNote::kMaxExamples && !where.empty())
+        n.examples.push_back(std::move(where));
+      return;
+    }
+  }
+  ImportNote n;
+  n.reason = std::string(reason);
+  n.count = 1;
+  if (!where.empty()) n.examples.push_back(std::move(where));
+  notes.push_back(std::move(n));
+}
+
+std::string DescribeSkippedAndAdjusted(
+    const std::vector<ImportNote>& skipped,
+    const std::vector<ImportNote>& adjusted) {
+  std::string out;
+  if (skipped.empty()) {
+    out += " Nothing was skipped.";
+  } else {
+    out += " Skipped " + std::to_string(Total(skipped)) +
+           " items: " + Describe(skipped) + ".";
+  }
+  if (!adjusted.empty()) {
+    out += " Adjusted " + std::to_string(Total(adjusted)) +
+           " items: " + Describe(adjusted) + ".";
+  }
+  return out;
+}
+
 void ImportSummary::AddSkipped(std::string_view reason, std::string where) {
-  AddNote(skipped, reason, std::move(where));
+  AddImportNote(skipped, reason, std::move(where));
 }
 
 void ImportSummary::AddAdjusted(std::string_view reason, std::string where) {
-  AddNote(adjusted, reason, std::move(where));
+  AddImportNote(adjusted, reason, std::move(where));
 }
 
 int64_t ImportSummary::skipped_count() const { return Total(skipped); }
@@ -92,16 +109,7 @@ std::string ImportSummary::ToString() const {
     out += " from t = " + FormatSeconds(*first_time) + " s";
   }
   out += ".";
-  if (skipped.empty()) {
-    out += " Nothing was skipped.";
-  } else {
-    out += " Skipped " + std::to_string(skipped_count()) +
-           " items: " + Describe(skipped) + ".";
-  }
-  if (!adjusted.empty()) {
-    out += " Adjusted " + std::to_string(adjusted_count()) +
-           " items: " + Describe(adjusted) + ".";
-  }
+  out += DescribeSkippedAndAdjusted(skipped, adjusted);
   return out;
 }
 

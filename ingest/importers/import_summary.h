@@ -23,6 +23,18 @@ struct ImportNote {
   std::vector<std::string> examples;  // Up to kMaxExamples: "rgb.txt:40".
 };
 
+// Counts one more item under `reason` in `notes` (a new note, in the order
+// first seen, when no note has that reason yet) and keeps `where` as an
+// example while the note has fewer than kMaxExamples.
+void AddImportNote(std::vector<ImportNote>& notes,
+                   std::string_view reason,
+                   std::string where);
+
+// The end of an importer's paragraph: " Nothing was skipped." or " Skipped N
+// items: <notes>.", then " Adjusted N items: <notes>." when any were.
+std::string DescribeSkippedAndAdjusted(const std::vector<ImportNote>& skipped,
+                                       const std::vector<ImportNote>& adjusted);
+
 // What an importer wrote into its bundle and what it did not. Every input
 // line or file is either written, skipped with a reason, or refused with an
 // error, so the counts here plus the notes account for the whole input.

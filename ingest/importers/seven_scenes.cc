@@ -338,20 +338,26 @@ Status WriteFrames(const std::map<int64_t, FrameFiles>& frames,
   return Status::Ok();
 }
 
+// A 640 x 480 camera of 7-Scenes: principal point (320, 240), square pixels
+// of `focal_px`, no distortion.
+PinholeCamera SevenScenesCamera(double focal_px) {
+  PinholeCamera c;
+  c.width_px = 640;
+  c.height_px = 480;
+  c.fx = c.fy = focal_px;
+  c.cx = 320.0;
+  c.cy = 240.0;
+  c.distortion = {};
+  return c;
+}
+
 }  // namespace
 
 PinholeCamera SevenScenesDepthCamera() {
   // The 7-Scenes page (Microsoft Research, "RGB-D Dataset 7-Scenes"): "In the
   // KinectFusion pipeline we used the following default intrinsics for the
   // depth camera: Principle point (320,240), Focal length (585,585)."
-  PinholeCamera c;
-  c.width_px = 640;
-  c.height_px = 480;
-  c.fx = c.fy = 585.0;
-  c.cx = 320.0;
-  c.cy = 240.0;
-  c.distortion = {};
-  return c;
+  return SevenScenesCamera(585.0);
 }
 
 PinholeCamera SevenScenesRgbCamera() {
@@ -362,14 +368,7 @@ PinholeCamera SevenScenesRgbCamera() {
   // script of DSAC* (vislearn/dsacstar, datasets/setup_7scenes.py) and of
   // Sattler et al.'s visloc_pseudo_gt_limitations; it is also the "ROS
   // default" focal length the TUM benchmark lists for uncalibrated Kinects.
-  PinholeCamera c;
-  c.width_px = 640;
-  c.height_px = 480;
-  c.fx = c.fy = 525.0;
-  c.cx = 320.0;
-  c.cy = 240.0;
-  c.distortion = {};
-  return c;
+  return SevenScenesCamera(525.0);
 }
 
 StatusOr<ImportSummary> ImportSevenScenes(

@@ -34,10 +34,8 @@ StatusOr<ImportSummary> ImportTinySlamLog(
     const std::filesystem::path& log,
     const std::filesystem::path& out_bundle,
     const TinySlamImportOptions& options) {
-  if (!(options.max_range_m > 0) || options.max_range_m > streams::kMaxRangeM) {
-    return InvalidArgumentError("must be within (0, 100] m",
-                                "tinySLAM import max_range_m");
-  }
+  RFS_RETURN_IF_ERROR(
+      internal::CheckMaxRangeM(options.max_range_m, "tinySLAM"));
   RFS_ASSIGN_OR_RETURN(SurveyId survey_id,
                        internal::ChooseSurveyId(options.survey_id, log, true));
   RFS_ASSIGN_OR_RETURN(auto reader, LineReader::Open(log));

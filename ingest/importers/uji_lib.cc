@@ -89,20 +89,6 @@ Status ForEachLine(const fs::path& path,
   return Status::Ok();
 }
 
-std::vector<std::string_view> SplitCommas(std::string_view line) {
-  std::vector<std::string_view> fields;
-  size_t start = 0;
-  while (true) {
-    const size_t comma = line.find(',', start);
-    if (comma == std::string_view::npos) {
-      fields.push_back(line.substr(start));
-      return fields;
-    }
-    fields.push_back(line.substr(start, comma - start));
-    start = comma + 1;
-  }
-}
-
 StatusOr<int> ParseRss(const TextPlace& at, int column, std::string_view text) {
   int v = 0;
   const auto [end, ec] =
@@ -142,7 +128,7 @@ StatusOr<RawSet> ReadSet(const fs::path& folder,
   }
   RFS_RETURN_IF_ERROR(ForEachLine(
       *files[0], summary, [&](const TextPlace& at, std::string_view line) {
-        const auto f = SplitCommas(line);
+        const auto f = internal::SplitCommas(line);
         if (set.columns == 0) set.columns = static_cast<int>(f.size());
         if (static_cast<int>(f.size()) != set.columns) {
           return internal::LineError(
@@ -175,7 +161,7 @@ StatusOr<RawSet> ReadSet(const fs::path& folder,
   RFS_RETURN_IF_ERROR(ForEachLine(
       *files[1], summary, [&](const TextPlace& at, std::string_view line) {
         if (i >= set.rows.size()) return too_many(at);
-        const auto f = SplitCommas(line);
+        const auto f = internal::SplitCommas(line);
         RFS_RETURN_IF_ERROR(
             internal::ExpectFieldCount(at, f.size(), 3, "x,y,floor"));
         RawRow& row = set.rows[i++];

@@ -30,20 +30,6 @@ constexpr const char* kTrailing[] = {"LONGITUDE",
                                      "TIMESTAMP"};
 constexpr size_t kTrailingCount = sizeof(kTrailing) / sizeof(kTrailing[0]);
 
-std::vector<std::string_view> SplitCommas(std::string_view line) {
-  std::vector<std::string_view> fields;
-  size_t start = 0;
-  while (true) {
-    const size_t comma = line.find(',', start);
-    if (comma == std::string_view::npos) {
-      fields.push_back(line.substr(start));
-      return fields;
-    }
-    fields.push_back(line.substr(start, comma - start));
-    start = comma + 1;
-  }
-}
-
 std::string_view Unquote(std::string_view f) {
   if (f.size() >= 2 && f.front() == '"' && f.back() == '"')
     return f.substr(1, f.size() - 2);
@@ -57,14 +43,7 @@ std::string SetName(const fs::path& file) {
     stem.resize(dot);
   if (stem == "trainingData") return "trn";
   if (stem == "validationData") return "tst";
-  for (char& c : stem) {
-    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') ||
-                    (c >= '0' && c <= '9') || c == '.' || c == '_' || c == '-';
-    if (!ok) c = '-';
-  }
-  if (stem.size() > 64) stem.resize(64);
-  if (stem.empty() || stem == "." || stem == "..") stem = "set";
-  return stem;
+  return internal::ToSafeName(std::move(stem), "set");
 }
 
 struct RowKey {
@@ -95,7 +74,7 @@ StatusOr<DatasetSet> ReadCsv(const fs::path& path,
     if (!line->empty() && line->back() == '\r') line->remove_suffix(1);
     if (line->empty()) continue;
     const TextPlace at{reader->name(), reader->line_number()};
-    const auto f = SplitCommas(*line);
+    const auto f = internal::SplitCommas(*line);
     if (header) {
       header = false;
       while (waps < f.size() && Unquote(f[waps]).starts_with("WAP")) ++waps;

@@ -2,6 +2,7 @@
 
 #include <cstdio>
 
+#include "core/streams.h"
 #include "ingest/internal/csv.h"
 
 namespace rfs::ingest::internal {
@@ -20,6 +21,20 @@ std::vector<std::string_view> SplitBlanks(std::string_view line) {
     if (i > start) fields.push_back(line.substr(start, i - start));
   }
   return fields;
+}
+
+std::vector<std::string_view> SplitCommas(std::string_view line) {
+  std::vector<std::string_view> fields;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = line.find(',', start);
+    if (comma == std::string_view::npos) {
+      fields.push_back(line.substr(start));
+      return fields;
+    }
+    fields.push_back(line.substr(start, comma - start));
+    start = comma + 1;
+  }
 }
 
 Status LineError(const TextPlace& at, std::string message) {
@@ -118,6 +133,25 @@ StatusOr<Time> ParseLogSecondsAt(const TextPlace& at,
   return ParseSecondsAt(at, field, plain);
 }
 
+Status CheckMaxRangeM(double max_range_m, std::string_view importer) {
+  if (!(max_range_m > 0) || max_range_m > streams::kMaxRangeM) {
+    return InvalidArgumentError("must be within (0, 100] m",
+                                std::string(importer) + " import max_range_m");
+  }
+  return Status::Ok();
+}
+
+std::string ToSafeName(std::string name, std::string_view fallback) {
+  for (char& c : name) {
+    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') ||
+                    (c >= '0' && c <= '9') || c == '.' || c == '_' || c == '-';
+    if (!ok) c = '-';
+  }
+  if (name.size() > 64) name.resize(64);
+  if (name.empty() || name == "." || name == "..") return std::string(fallback);
+  return name;
+}
+
 StatusOr<SurveyId> ChooseSurveyId(const std::string& requested,
                                   const std::filesystem::path& input,
                                   bool input_is_file) {
@@ -137,13 +171,7 @@ StatusOr<SurveyId> ChooseSurveyId(const std::string& requested,
     const size_t dot = name.rfind('.');
     if (dot != std::string::npos && dot > 0) name.resize(dot);
   }
-  for (char& c : name) {
-    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') ||
-                    (c >= '0' && c <= '9') || c == '.' || c == '_' || c == '-';
-    if (!ok) c = '-';
-  }
-  if (name.size() > 64) name.resize(64);
-  if (name.empty() || name == "." || name == "..") name = "import";
+  name = ToSafeName(std::move(name), "import");
   Status s = ValidateSurveyId(name);
   if (!s.ok()) {
     return InvalidArgumentError("cannot derive a survey id from '" +

@@ -27,6 +27,10 @@ struct TextPlace {
 // read these logs).
 std::vector<std::string_view> SplitBlanks(std::string_view line);
 
+// The comma-separated fields of a CSV line without quoting (the fingerprint
+// datasets' files): n commas give n + 1 fields, empty ones included.
+std::vector<std::string_view> SplitCommas(std::string_view line);
+
 // InvalidArgument with the context "file:line" or "file:line: field".
 Status LineError(const TextPlace& at, std::string message);
 Status FieldError(const TextPlace& at,
@@ -61,6 +65,15 @@ StatusOr<Time> ParseSecondsAt(const TextPlace& at,
 StatusOr<Time> ParseLogSecondsAt(const TextPlace& at,
                                  std::string_view field,
                                  std::string_view text);
+
+// A name derived from an input's file name: `name` with every character
+// outside [A-Za-z0-9._-] replaced by '-' and cut to 64 characters, or
+// `fallback` when that leaves "", "." or "..".
+std::string ToSafeName(std::string name, std::string_view fallback);
+
+// InvalidArgument with the context "<importer> import max_range_m" unless
+// max_range_m is within (0, streams::kMaxRangeM], the ranges a bundle holds.
+Status CheckMaxRangeM(double max_range_m, std::string_view importer);
 
 // The survey id an import writes: `requested` when not empty (checked by the
 // survey id rule), otherwise one derived from the input's name: the folder
