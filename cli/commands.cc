@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <string_view>
 
 #include "cli/app.h"
 
@@ -62,17 +63,31 @@ int ReportError(const Status& status) {
   return ExitCodeFor(status);
 }
 
+namespace {
+
+Status WriteFile(const std::string& path, std::string_view data) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return IoError("cannot open for writing", path);
+  out.write(data.data(), static_cast<std::streamsize>(data.size()));
+  out.close();
+  if (!out) return IoError("write failed", path);
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status WriteText(const std::string& path, const std::string& text) {
   if (path == "-") {
     std::fwrite(text.data(), 1, text.size(), stdout);
     return Status::Ok();
   }
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return IoError("cannot open for writing", path);
-  out << text;
-  out.close();
-  if (!out) return IoError("write failed", path);
-  return Status::Ok();
+  return WriteFile(path, text);
+}
+
+Status WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes) {
+  return WriteFile(path,
+                   std::string_view(reinterpret_cast<const char*>(bytes.data()),
+                                    bytes.size()));
 }
 
 }  // namespace rfs::cli

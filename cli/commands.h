@@ -54,6 +54,9 @@ int ReportError(const Status& status);
 // Writes `text` to the file `path`, or to stdout for "-"; kIoError naming the
 // path when it cannot.
 Status WriteText(const std::string& path, const std::string& text);
+// Writes `bytes` to the file `path` ("-" is a file name here); kIoError naming
+// the path when it cannot.
+Status WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes);
 
 // Each module's commands, in cli/<module>_commands.cc.
 void RegisterCoreCommands(CommandRegistry& registry);

@@ -46,6 +46,35 @@ StatusOr<storage::RunRecord> FindRun(storage::RunStore& store,
   return *run;
 }
 
+// A run named on the command line and the data directory that holds it.
+struct StoredRun {
+  storage::DataDir dir;
+  storage::RunRecord run;
+};
+
+// Opens `data` and finds the run `text` names: kInvalidArgument for a bad id,
+// kNotFound when `data` has no such run.
+StatusOr<StoredRun> OpenRun(const std::string& text, const std::string& data) {
+  RFS_ASSIGN_OR_RETURN(const RunId id, ParseRunId(text, "RUN"));
+  RFS_ASSIGN_OR_RETURN(storage::DataDir dir,
+                       storage::DataDir::Open(data, /*create=*/false));
+  storage::RunStore store(dir.db());
+  RFS_ASSIGN_OR_RETURN(storage::RunRecord run, FindRun(store, id, data));
+  return StoredRun{std::move(dir), std::move(run)};
+}
+
+// Writes `text` to `output` ("-" for stdout) and, for a file, says on stderr
+// that it wrote `what` there.
+int WriteOutput(const std::string& output,
+                const std::string& text,
+                const std::string& what) {
+  if (Status s = WriteText(output, text); !s.ok()) return ReportError(s);
+  if (output != "-") {
+    std::fprintf(stderr, "wrote %s to %s\n", what.c_str(), output.c_str());
+  }
+  return kExitOk;
+}
+
 struct ExportArgs {
   std::string what;  // A run id or a survey id.
   std::string data;
@@ -59,34 +88,24 @@ int RunExportTrajectory(const ExportArgs& a) {
   if (!format.ok()) return ReportError(format.status().WithContext("--format"));
   auto frame = storage::ParsePoseFrame(a.frame);
   if (!frame.ok()) return ReportError(frame.status().WithContext("--frame"));
-  auto parsed = ParseRunId(a.what, "RUN");
-  if (!parsed.ok()) return ReportError(parsed.status());
-  const int64_t id = parsed->value();
-  auto dir = storage::DataDir::Open(a.data, /*create=*/false);
-  if (!dir.ok()) return ReportError(dir.status());
-  storage::RunStore store(dir->db());
-  auto run = FindRun(store, RunId(id), a.data);
-  if (!run.ok()) return ReportError(run.status());
-  auto poses = store.Poses(RunId(id), *frame);
+  auto opened = OpenRun(a.what, a.data);
+  if (!opened.ok()) return ReportError(opened.status());
+  const storage::RunRecord& run = opened->run;
+  storage::RunStore store(opened->dir.db());
+  auto poses = store.Poses(run.id, *frame);
   if (!poses.ok()) return ReportError(poses.status());
   if (poses->empty()) {
-    return ReportError(
-        NotFoundError("run " + a.what + " (" +
-                      std::string(storage::JobStateName(run->state)) +
-                      ") has no trajectory in the " + a.frame + " frame"));
+    return ReportError(NotFoundError(
+        "run " + a.what + " (" + std::string(storage::JobStateName(run.state)) +
+        ") has no trajectory in the " + a.frame + " frame"));
   }
   const std::string text = server::runs::FormatTrajectory(
       *poses,
       *format,
-      {"rfsurvey run " + a.what + ", variant " + run->variant + ", survey " +
-           run->survey_id.value() + ", seed " + std::to_string(run->seed),
+      {"rfsurvey run " + a.what + ", variant " + run.variant + ", survey " +
+           run.survey_id.value() + ", seed " + std::to_string(run.seed),
        "frame: " + a.frame + " (" + a.frame + "_T_base)"});
-  if (Status s = WriteText(a.output, text); !s.ok()) return ReportError(s);
-  if (a.output != "-") {
-    std::fprintf(
-        stderr, "wrote %zu poses to %s\n", poses->size(), a.output.c_str());
-  }
-  return kExitOk;
+  return WriteOutput(a.output, text, std::to_string(poses->size()) + " poses");
 }
 
 int RunExportGroundTruth(const ExportArgs& a) {
@@ -119,25 +138,17 @@ int RunExportGroundTruth(const ExportArgs& a) {
   }
   const std::string text = server::runs::FormatTrajectory(
       poses, *format, {what + " of survey " + a.what, "frame: " + frame});
-  if (Status s = WriteText(a.output, text); !s.ok()) return ReportError(s);
-  if (a.output != "-") {
-    std::fprintf(
-        stderr, "wrote %zu poses to %s\n", poses.size(), a.output.c_str());
-  }
-  return kExitOk;
+  return WriteOutput(a.output, text, std::to_string(poses.size()) + " poses");
 }
 
 int RunExportGraph(const ExportArgs& a) {
-  auto id = ParseRunId(a.what, "RUN");
-  if (!id.ok()) return ReportError(id.status());
-  auto dir = storage::DataDir::Open(a.data, /*create=*/false);
-  if (!dir.ok()) return ReportError(dir.status());
-  storage::RunStore store(dir->db());
-  auto run = FindRun(store, *id, a.data);
-  if (!run.ok()) return ReportError(run.status());
+  auto opened = OpenRun(a.what, a.data);
+  if (!opened.ok()) return ReportError(opened.status());
+  const storage::RunRecord& run = opened->run;
+  storage::RunStore store(opened->dir.db());
   // A +qr run stored the graph it optimised; any other run's graph is its
   // trajectory's keyframes with the motion between them as edges.
-  auto stored = store.FindArtifact(*id, "graph.g2o");
+  auto stored = store.FindArtifact(run.id, "graph.g2o");
   if (!stored.ok()) return ReportError(stored.status());
   std::string text;
   std::string what;
@@ -145,12 +156,12 @@ int RunExportGraph(const ExportArgs& a) {
     text = (*stored)->bytes;
     what = "the optimised pose graph of run " + a.what;
   } else {
-    auto poses = store.Poses(*id, storage::PoseFrame::kMap);
+    auto poses = store.Poses(run.id, storage::PoseFrame::kMap);
     if (!poses.ok()) return ReportError(poses.status());
     if (poses->size() < 2) {
       return ReportError(FailedPreconditionError(
           "run " + a.what + " (" +
-          std::string(storage::JobStateName(run->state)) +
+          std::string(storage::JobStateName(run.state)) +
           ") has no trajectory to build a pose graph from"));
     }
     std::vector<OdometryPose> map_T_base;
@@ -162,16 +173,12 @@ int RunExportGraph(const ExportArgs& a) {
     auto formatted =
         slam::FormatPoseGraph(graph->graph, slam::PoseGraphFormat::kG2o);
     if (!formatted.ok()) return ReportError(formatted.status());
-    text = "# rfsurvey run " + a.what + ", variant " + run->variant +
+    text = "# rfsurvey run " + a.what + ", variant " + run.variant +
            ": keyframes of its map-frame trajectory, odometry edges\n" +
            *formatted;
     what = "the keyframe graph of run " + a.what;
   }
-  if (Status s = WriteText(a.output, text); !s.ok()) return ReportError(s);
-  if (a.output != "-") {
-    std::fprintf(stderr, "wrote %s to %s\n", what.c_str(), a.output.c_str());
-  }
-  return kExitOk;
+  return WriteOutput(a.output, text, what);
 }
 
 struct GeoJsonArgs {
@@ -265,56 +272,37 @@ int RunExportGeoJson(const GeoJsonArgs& a) {
   auto text =
       server::runs::FormatGeoJson(*inputs->manifest.georeference, content);
   if (!text.ok()) return ReportError(text.status());
-  if (Status s = WriteText(a.output, *text); !s.ok()) return ReportError(s);
-  if (a.output != "-") {
-    std::fprintf(stderr,
-                 "wrote %zu trajectories, %zu landmarks and %zu fingerprint "
-                 "sites to %s\n",
-                 content.tracks.size(),
-                 content.landmarks.size(),
-                 content.sites.size(),
-                 a.output.c_str());
-  }
-  return kExitOk;
+  return WriteOutput(
+      a.output,
+      *text,
+      std::to_string(content.tracks.size()) + " trajectories, " +
+          std::to_string(content.landmarks.size()) + " landmarks and " +
+          std::to_string(content.sites.size()) + " fingerprint sites");
 }
 
 // The fused model of an rgbd run, as stored with it.
 int RunExportCloud(const ExportArgs& a) {
-  auto parsed = ParseRunId(a.what, "RUN");
-  if (!parsed.ok()) return ReportError(parsed.status());
-  const int64_t id = parsed->value();
-  auto dir = storage::DataDir::Open(a.data, /*create=*/false);
-  if (!dir.ok()) return ReportError(dir.status());
-  storage::RunStore store(dir->db());
-  auto run = FindRun(store, RunId(id), a.data);
-  if (!run.ok()) return ReportError(run.status());
+  auto opened = OpenRun(a.what, a.data);
+  if (!opened.ok()) return ReportError(opened.status());
+  const storage::RunRecord& run = opened->run;
+  storage::RunStore store(opened->dir.db());
   const std::string name(slam::kRgbdModelArtifact);
-  auto artifact = store.FindArtifact(RunId(id), name);
+  auto artifact = store.FindArtifact(run.id, name);
   if (!artifact.ok()) return ReportError(artifact.status());
   if (!artifact->has_value()) {
     return ReportError(
-        NotFoundError("run " + a.what + " (variant " + run->variant + ", " +
-                      std::string(storage::JobStateName(run->state)) +
+        NotFoundError("run " + a.what + " (variant " + run.variant + ", " +
+                      std::string(storage::JobStateName(run.state)) +
                       ") has no " + name + "; the rgbd variant makes one"));
   }
-  if (Status s = WriteText(a.output, (*artifact)->bytes); !s.ok()) {
-    return ReportError(s);
-  }
-  if (a.output != "-") {
-    std::fprintf(stderr,
-                 "wrote %zu bytes to %s\n",
-                 (*artifact)->bytes.size(),
-                 a.output.c_str());
-  }
-  return kExitOk;
+  return WriteOutput(a.output,
+                     (*artifact)->bytes,
+                     std::to_string((*artifact)->bytes.size()) + " bytes");
 }
 
 // A run's occupancy grid as a nav2 map_server map: the YAML at -o and the
 // PGM beside it (same stem), its `image:` field naming that PGM.
 int RunExportMap(const ExportArgs& a) {
-  auto parsed = ParseRunId(a.what, "RUN");
-  if (!parsed.ok()) return ReportError(parsed.status());
-  const int64_t id = parsed->value();
   const std::filesystem::path yaml_path(a.output);
   if (a.output.empty() || a.output == "-" || yaml_path.extension() != ".yaml") {
     return ReportError(
@@ -322,19 +310,18 @@ int RunExportMap(const ExportArgs& a) {
                              "PGM goes next to it",
                              "-o"));
   }
-  auto dir = storage::DataDir::Open(a.data, /*create=*/false);
-  if (!dir.ok()) return ReportError(dir.status());
-  storage::RunStore store(dir->db());
-  auto run = FindRun(store, RunId(id), a.data);
-  if (!run.ok()) return ReportError(run.status());
-  auto pgm = store.FindArtifact(RunId(id), "occupancy.pgm");
+  auto opened = OpenRun(a.what, a.data);
+  if (!opened.ok()) return ReportError(opened.status());
+  const storage::RunRecord& run = opened->run;
+  storage::RunStore store(opened->dir.db());
+  auto pgm = store.FindArtifact(run.id, "occupancy.pgm");
   if (!pgm.ok()) return ReportError(pgm.status());
-  auto yaml = store.FindArtifact(RunId(id), "occupancy.yaml");
+  auto yaml = store.FindArtifact(run.id, "occupancy.yaml");
   if (!yaml.ok()) return ReportError(yaml.status());
   if (!pgm->has_value() || !yaml->has_value()) {
     return ReportError(
-        NotFoundError("run " + a.what + " (" + run->variant + ", " +
-                      std::string(storage::JobStateName(run->state)) +
+        NotFoundError("run " + a.what + " (" + run.variant + ", " +
+                      std::string(storage::JobStateName(run.state)) +
                       ") has no occupancy grid (variants with a map: dpslam)"));
   }
   std::filesystem::path pgm_path = yaml_path;

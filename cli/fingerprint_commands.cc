@@ -38,16 +38,6 @@ int Report(const StatusOr<ingest::FingerprintImportSummary>& summary) {
   return kExitOk;
 }
 
-Status WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return IoError("cannot open for writing", path);
-  out.write(reinterpret_cast<const char*>(bytes.data()),
-            static_cast<std::streamsize>(bytes.size()));
-  out.close();
-  if (!out) return IoError("write failed", path);
-  return Status::Ok();
-}
-
 struct LocateArgs {
   std::string dataset;
   // Or a built map and a walk with ground truth.

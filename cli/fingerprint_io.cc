@@ -208,27 +208,24 @@ StatusOr<LocateDataset> LoadLocateDataset(const std::filesystem::path& dir,
         out.reference.push_back(std::move(r));
       }
       if (!query) continue;
-      if (options.single_scans) {
+      // The query of the scan's window (each scan its own with
+      // single_scans), before its scans are added.
+      const auto window_query = [&] {
         fp::LabelledQuery q;
-        q.scans = {s.scan};
         q.position_m = p;
         q.building = building;
         q.floor = floor;
         q.device = s.device;
         q.label = set.name + " window " + std::to_string(s.window);
-        out.queries.push_back(std::move(q));
+        return q;
+      };
+      if (options.single_scans) {
+        out.queries.push_back(window_query());
+        out.queries.back().scans = {s.scan};
         continue;
       }
       auto [it, inserted] = window_index.insert({s.window, out.queries.size()});
-      if (inserted) {
-        fp::LabelledQuery q;
-        q.position_m = p;
-        q.building = building;
-        q.floor = floor;
-        q.device = s.device;
-        q.label = set.name + " window " + std::to_string(s.window);
-        out.queries.push_back(std::move(q));
-      }
+      if (inserted) out.queries.push_back(window_query());
       out.queries[it->second].scans.push_back(s.scan);
     }
   }

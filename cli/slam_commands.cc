@@ -40,16 +40,6 @@ StatusOr<slam::Trajectory> ReadTrajectory(const std::string& path) {
   return slam::ParseTumTrajectory(text, path);
 }
 
-Status WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return IoError("cannot open for writing", path);
-  out.write(reinterpret_cast<const char*>(bytes.data()),
-            static_cast<std::streamsize>(bytes.size()));
-  out.close();
-  if (!out) return IoError("write failed", path);
-  return Status::Ok();
-}
-
 void PrintStats(const char* prefix,
                 const slam::ErrorStats& s,
                 double scale,
