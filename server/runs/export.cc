@@ -22,33 +22,26 @@ std::string FormatTrajectory(const std::vector<storage::RunPose>& poses,
   } else {
     out += "# timestamp tx ty tz qx qy qz qw\n";
   }
+  // The two formats' lines differ only in the time (ns or seconds), the
+  // separator and CSV's trailing source.
+  const bool csv = format == TrajectoryFormat::kCsv;
   for (const storage::RunPose& p : poses) {
     const Eigen::Vector3d& t = p.frame_T_base.translation();
     const Eigen::Quaterniond& q = p.frame_T_base.rotation();
-    if (format == TrajectoryFormat::kCsv) {
-      out += fmt::format(
-          "{},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{}\n",
-          p.t.ns(),
-          t.x(),
-          t.y(),
-          t.z(),
-          q.x(),
-          q.y(),
-          q.z(),
-          q.w(),
-          p.source);
-    } else {
-      out +=
-          fmt::format("{} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}\n",
-                      FormatSeconds(p.t),
-                      t.x(),
-                      t.y(),
-                      t.z(),
-                      q.x(),
-                      q.y(),
-                      q.z(),
-                      q.w());
-    }
+    out += csv ? std::to_string(p.t.ns()) : FormatSeconds(p.t);
+    out += fmt::format(
+        "{0}{1:.6f}{0}{2:.6f}{0}{3:.6f}"
+        "{0}{4:.9f}{0}{5:.9f}{0}{6:.9f}{0}{7:.9f}",
+        csv ? ',' : ' ',
+        t.x(),
+        t.y(),
+        t.z(),
+        q.x(),
+        q.y(),
+        q.z(),
+        q.w());
+    if (csv) out += "," + p.source;
+    out += '\n';
   }
   return out;
 }

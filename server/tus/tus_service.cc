@@ -18,13 +18,6 @@
 
 namespace rfs::server::tus {
 
-using internal::Checksum;
-using internal::Digest;
-using internal::FdCloser;
-using internal::kTusVersion;
-using internal::kWriteBuffer;
-using internal::Lower;
-using internal::PWriteAll;
 using storage::UploadRecord;
 using storage::UploadState;
 using storage::UploadStore;
