@@ -30,6 +30,40 @@ StatusOr<std::string> Encode(const char* ext,
   return std::string(buf.begin(), buf.end());
 }
 
+// Decodes with cv::imdecode's `flags`; an empty Mat when OpenCV cannot read
+// the bytes.
+StatusOr<cv::Mat> Decode(std::string_view bytes, int flags) {
+  try {
+    const cv::Mat buf(1,
+                      static_cast<int>(bytes.size()),
+                      CV_8UC1,
+                      const_cast<char*>(bytes.data()));
+    return cv::imdecode(buf, flags);
+  } catch (const std::exception& e) {
+    return InvalidArgumentError(std::string("OpenCV: ") + e.what());
+  }
+}
+
+// The values of `mat` row after row, without its rows' padding.
+template <typename T>
+std::vector<T> Pixels(const cv::Mat& mat) {
+  const size_t row_values = static_cast<size_t>(mat.cols) * mat.channels();
+  std::vector<T> out(row_values * mat.rows);
+  for (int y = 0; y < mat.rows; ++y) {
+    const T* row = mat.ptr<T>(y);
+    std::copy(row, row + row_values, out.data() + y * row_values);
+  }
+  return out;
+}
+
+// A view of the image's pixels for cv::imencode, which does not write them.
+cv::Mat BgrMat(const RgbImage& image) {
+  return cv::Mat(image.height_px,
+                 image.width_px,
+                 CV_8UC3,
+                 const_cast<uint8_t*>(image.bgr.data()));
+}
+
 }  // namespace
 
 StatusOr<std::string> EncodeJpeg(const RgbImage& image, int quality) {
@@ -37,21 +71,13 @@ StatusOr<std::string> EncodeJpeg(const RgbImage& image, int quality) {
       CheckSize(image.width_px, image.height_px, image.bgr.size(), 3));
   if (quality < 1 || quality > 100)
     return InvalidArgumentError("JPEG quality must be within [1, 100]");
-  const cv::Mat mat(image.height_px,
-                    image.width_px,
-                    CV_8UC3,
-                    const_cast<uint8_t*>(image.bgr.data()));
-  return Encode(".jpg", mat, {cv::IMWRITE_JPEG_QUALITY, quality});
+  return Encode(".jpg", BgrMat(image), {cv::IMWRITE_JPEG_QUALITY, quality});
 }
 
 StatusOr<std::string> EncodePng(const RgbImage& image) {
   RFS_RETURN_IF_ERROR(
       CheckSize(image.width_px, image.height_px, image.bgr.size(), 3));
-  const cv::Mat mat(image.height_px,
-                    image.width_px,
-                    CV_8UC3,
-                    const_cast<uint8_t*>(image.bgr.data()));
-  return Encode(".png", mat, {cv::IMWRITE_PNG_COMPRESSION, 6});
+  return Encode(".png", BgrMat(image), {cv::IMWRITE_PNG_COMPRESSION, 6});
 }
 
 StatusOr<std::string> EncodeDepthPng(const DepthImage& image,
@@ -68,56 +94,26 @@ StatusOr<std::string> EncodeDepthPng(const DepthImage& image,
 }
 
 StatusOr<RgbImage> DecodeRgb(std::string_view bytes) {
-  cv::Mat mat;
-  try {
-    const cv::Mat buf(1,
-                      static_cast<int>(bytes.size()),
-                      CV_8UC1,
-                      const_cast<char*>(bytes.data()));
-    mat = cv::imdecode(buf, cv::IMREAD_COLOR);
-  } catch (const std::exception& e) {
-    return InvalidArgumentError(std::string("OpenCV: ") + e.what());
-  }
+  RFS_ASSIGN_OR_RETURN(const cv::Mat mat, Decode(bytes, cv::IMREAD_COLOR));
   if (mat.empty() || mat.type() != CV_8UC3)
     return InvalidArgumentError("not a JPEG or PNG colour image");
   RgbImage out;
   out.width_px = mat.cols;
   out.height_px = mat.rows;
-  out.bgr.resize(static_cast<size_t>(mat.cols) * mat.rows * 3);
-  for (int y = 0; y < mat.rows; ++y) {
-    const uint8_t* row = mat.ptr<uint8_t>(y);
-    std::copy(row,
-              row + mat.cols * 3,
-              out.bgr.data() + static_cast<size_t>(y) * mat.cols * 3);
-  }
+  out.bgr = Pixels<uint8_t>(mat);
   return out;
 }
 
 StatusOr<DepthImage> DecodeDepthPng(std::string_view bytes,
                                     double scale_m_per_unit) {
-  cv::Mat mat;
-  try {
-    const cv::Mat buf(1,
-                      static_cast<int>(bytes.size()),
-                      CV_8UC1,
-                      const_cast<char*>(bytes.data()));
-    mat = cv::imdecode(buf, cv::IMREAD_ANYDEPTH);
-  } catch (const std::exception& e) {
-    return InvalidArgumentError(std::string("OpenCV: ") + e.what());
-  }
+  RFS_ASSIGN_OR_RETURN(const cv::Mat mat, Decode(bytes, cv::IMREAD_ANYDEPTH));
   if (mat.empty() || mat.type() != CV_16UC1)
     return InvalidArgumentError("not a 16-bit single-channel PNG");
   DepthImage out;
   out.width_px = mat.cols;
   out.height_px = mat.rows;
   out.scale_m_per_unit = scale_m_per_unit;
-  out.units.resize(static_cast<size_t>(mat.cols) * mat.rows);
-  for (int y = 0; y < mat.rows; ++y) {
-    const uint16_t* row = mat.ptr<uint16_t>(y);
-    std::copy(row,
-              row + mat.cols,
-              out.units.data() + static_cast<size_t>(y) * mat.cols);
-  }
+  out.units = Pixels<uint16_t>(mat);
   return out;
 }
 
