@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <span>
 #include <tuple>
 
 #include "slam/internal/text_fields.h"
@@ -100,49 +101,38 @@ StatusOr<Trajectory> ParseTumTrajectory(std::string_view text,
   static constexpr const char* kFieldNames[8] = {
       "timestamp", "tx", "ty", "tz", "qx", "qy", "qz", "qw"};
   Trajectory trajectory;
-  int line_number = 0;
-  size_t pos = 0;
-  while (pos < text.size()) {
-    size_t eol = text.find('\n', pos);
-    if (eol == std::string_view::npos) eol = text.size();
-    const std::string_view line = text.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_number;
-    const std::string context =
-        std::string(name) + ":" + std::to_string(line_number);
-    const std::vector<std::string_view> fields =
-        internal::SplitFields(line, /*commas=*/true);
-    if (fields.empty() || fields[0].front() == '#') continue;
-    if (fields.size() != 8) {
-      return InvalidArgumentError(
-          "has " + std::to_string(fields.size()) +
-              " fields, expected 8 (timestamp tx ty tz qx qy qz qw)",
-          context);
-    }
-    StatusOr<Time> t = ParseSeconds(fields[0]);
-    if (!t.ok()) {
-      return InvalidArgumentError(t.status().message(),
-                                  context + ": timestamp");
-    }
-    double v[8] = {};
-    for (int k = 1; k < 8; ++k) {
-      StatusOr<double> value = internal::ParseFinite(fields[k]);
-      if (!value.ok()) {
-        return InvalidArgumentError(value.status().message(),
-                                    context + ": " + kFieldNames[k]);
-      }
-      v[k] = *value;
-    }
-    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
-    if (q.norm() < 1e-9) {
-      return InvalidArgumentError("zero quaternion", context + ": qx..qw");
-    }
-    if (!trajectory.empty() && !(*t > trajectory.back().t)) {
-      return InvalidArgumentError("timestamp is not after the previous line's",
-                                  context + ": timestamp");
-    }
-    trajectory.push_back({*t, Rigid3d(Eigen::Vector3d(v[1], v[2], v[3]), q)});
-  }
+  RFS_RETURN_IF_ERROR(internal::ForEachFieldLine(
+      text,
+      name,
+      /*commas=*/true,
+      [&](const std::string& context,
+          const std::vector<std::string_view>& fields) -> Status {
+        RFS_RETURN_IF_ERROR(internal::CheckFieldCount(
+            fields.size(), 8, "timestamp tx ty tz qx qy qz qw", context));
+        StatusOr<Time> t = ParseSeconds(fields[0]);
+        if (!t.ok()) {
+          return InvalidArgumentError(t.status().message(),
+                                      context + ": timestamp");
+        }
+        // tx ty tz qx qy qz qw.
+        RFS_ASSIGN_OR_RETURN(
+            const std::vector<double> v,
+            internal::ParseFiniteFields(std::span(fields).subspan(1),
+                                        std::span(kFieldNames).subspan(1),
+                                        context));
+        const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
+        if (q.norm() < 1e-9) {
+          return InvalidArgumentError("zero quaternion", context + ": qx..qw");
+        }
+        if (!trajectory.empty() && !(*t > trajectory.back().t)) {
+          return InvalidArgumentError(
+              "timestamp is not after the previous line's",
+              context + ": timestamp");
+        }
+        trajectory.push_back(
+            {*t, Rigid3d(Eigen::Vector3d(v[0], v[1], v[2]), q)});
+        return Status::Ok();
+      }));
   return trajectory;
 }
 

@@ -107,12 +107,7 @@ Status PointCloudMap::AddFrame(const RgbdFrame& frame,
   Impl& m = *impl_;
   const int w = frame.camera.width_px;
   const int h = frame.camera.height_px;
-  if (frame.rgb.width_px != w || frame.rgb.height_px != h ||
-      frame.rgb.bgr.size() != static_cast<size_t>(w) * h * 3 ||
-      frame.depth_m.size() != static_cast<size_t>(w) * h) {
-    return InvalidArgumentError(
-        "the frame's images do not match its camera's size", "point cloud map");
-  }
+  RFS_RETURN_IF_ERROR(frame.CheckSizes("point cloud map"));
   if (!map_T_camera.translation().allFinite() ||
       !map_T_camera.rotation().coeffs().allFinite()) {
     return InvalidArgumentError("the pose is not finite", "point cloud map");

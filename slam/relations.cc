@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <span>
 
 #include "slam/internal/text_fields.h"
 
@@ -69,47 +70,33 @@ StatusOr<std::vector<Relation>> ParseRelations(std::string_view text,
   static constexpr const char* kFields[8] = {
       "t1", "t2", "x", "y", "z", "roll", "pitch", "yaw"};
   std::vector<Relation> relations;
-  int line_number = 0;
-  size_t pos = 0;
-  while (pos < text.size()) {
-    size_t eol = text.find('\n', pos);
-    if (eol == std::string_view::npos) eol = text.size();
-    const std::string_view line = text.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_number;
-    const std::string context =
-        std::string(name) + ":" + std::to_string(line_number);
-    const std::vector<std::string_view> fields =
-        internal::SplitFields(line, /*commas=*/false);
-    if (fields.empty() || fields[0].front() == '#') continue;
-    if (fields.size() != 8) {
-      return InvalidArgumentError(
-          "has " + std::to_string(fields.size()) +
-              " fields, expected 8 (t1 t2 x y z roll pitch yaw)",
-          context);
-    }
-    Relation r;
-    for (int k = 0; k < 2; ++k) {
-      StatusOr<Time> t = ParseSeconds(fields[k]);
-      if (!t.ok()) {
-        return InvalidArgumentError(t.status().message(),
-                                    context + ": " + kFields[k]);
-      }
-      (k == 0 ? r.t1 : r.t2) = *t;
-    }
-    double v[8] = {};
-    for (int k = 2; k < 8; ++k) {
-      StatusOr<double> value = internal::ParseFinite(fields[k]);
-      if (!value.ok()) {
-        return InvalidArgumentError(value.status().message(),
-                                    context + ": " + kFields[k]);
-      }
-      v[k] = *value;
-    }
-    r.first_T_second = Rigid3d(Eigen::Vector3d(v[2], v[3], v[4]),
-                               FromRollPitchYaw(v[5], v[6], v[7]));
-    relations.push_back(r);
-  }
+  RFS_RETURN_IF_ERROR(internal::ForEachFieldLine(
+      text,
+      name,
+      /*commas=*/false,
+      [&](const std::string& context,
+          const std::vector<std::string_view>& fields) -> Status {
+        RFS_RETURN_IF_ERROR(internal::CheckFieldCount(
+            fields.size(), 8, "t1 t2 x y z roll pitch yaw", context));
+        Relation r;
+        for (int k = 0; k < 2; ++k) {
+          StatusOr<Time> t = ParseSeconds(fields[k]);
+          if (!t.ok()) {
+            return InvalidArgumentError(t.status().message(),
+                                        context + ": " + kFields[k]);
+          }
+          (k == 0 ? r.t1 : r.t2) = *t;
+        }
+        RFS_ASSIGN_OR_RETURN(
+            const std::vector<double> v,
+            internal::ParseFiniteFields(std::span(fields).subspan(2),
+                                        std::span(kFields).subspan(2),
+                                        context));
+        r.first_T_second = Rigid3d(Eigen::Vector3d(v[0], v[1], v[2]),
+                                   FromRollPitchYaw(v[3], v[4], v[5]));
+        relations.push_back(r);
+        return Status::Ok();
+      }));
   return relations;
 }
 

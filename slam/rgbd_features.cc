@@ -75,12 +75,7 @@ StatusOr<FrameFeatures> FeatureExtractor::Extract(const RgbdFrame& frame) {
   Impl& m = *impl_;
   const int w = frame.camera.width_px;
   const int h = frame.camera.height_px;
-  if (frame.rgb.width_px != w || frame.rgb.height_px != h ||
-      frame.rgb.bgr.size() != static_cast<size_t>(w) * h * 3 ||
-      frame.depth_m.size() != static_cast<size_t>(w) * h) {
-    return InvalidArgumentError(
-        "the frame's images do not match its camera's size", "features");
-  }
+  RFS_RETURN_IF_ERROR(frame.CheckSizes("features"));
   FrameFeatures out;
   out.type = m.options.type;
   std::vector<cv::KeyPoint> keypoints;

@@ -63,6 +63,19 @@ Status CheckDepth(const DepthImage& image, const PinholeCamera& camera) {
 
 }  // namespace
 
+Status RgbdFrame::CheckSizes(std::string_view context) const {
+  const int w = camera.width_px;
+  const int h = camera.height_px;
+  if (rgb.width_px != w || rgb.height_px != h ||
+      rgb.bgr.size() != static_cast<size_t>(w) * h * 3 ||
+      depth_m.size() != static_cast<size_t>(w) * h) {
+    return InvalidArgumentError(
+        "the frame's images do not match its camera's size",
+        std::string(context));
+  }
+  return Status::Ok();
+}
+
 Status RgbdCalibration::Validate() const {
   Status s = rgb.Validate();
   if (!s.ok()) return s.WithContext("rgbd calibration: rgb");

@@ -2,6 +2,7 @@
 #define RFS_SLAM_RGBD_FRAME_H_
 
 #include <memory>
+#include <string_view>
 #include <vector>
 
 #include "core/camera.h"
@@ -61,6 +62,10 @@ struct RgbdFrame {
   // pixel; 0 where nothing was measured (or out of range).
   std::vector<float> depth_m;
   int valid_depth_pixels = 0;
+
+  // InvalidArgument with `context` unless the colour image and the depth
+  // have the camera's size.
+  Status CheckSizes(std::string_view context) const;
 
   float depth_at(int x, int y) const {
     return depth_m[static_cast<size_t>(y) * camera.width_px + x];

@@ -22,6 +22,17 @@ std::vector<std::string_view> SplitFields(std::string_view line, bool commas) {
   return fields;
 }
 
+Status CheckFieldCount(size_t got,
+                       size_t expected,
+                       std::string_view layout,
+                       const std::string& context) {
+  if (got == expected) return Status::Ok();
+  return InvalidArgumentError(
+      "has " + std::to_string(got) + " fields, expected " +
+          std::to_string(expected) + " (" + std::string(layout) + ")",
+      context);
+}
+
 StatusOr<double> ParseFinite(std::string_view text) {
   double value = 0;
   const char* begin = text.data();
@@ -33,6 +44,23 @@ StatusOr<double> ParseFinite(std::string_view text) {
                                 "'");
   }
   return value;
+}
+
+StatusOr<std::vector<double>> ParseFiniteFields(
+    std::span<const std::string_view> fields,
+    std::span<const char* const> names,
+    const std::string& context) {
+  std::vector<double> values;
+  values.reserve(fields.size());
+  for (size_t k = 0; k < fields.size(); ++k) {
+    StatusOr<double> value = ParseFinite(fields[k]);
+    if (!value.ok()) {
+      return InvalidArgumentError(value.status().message(),
+                                  context + ": " + names[k]);
+    }
+    values.push_back(*value);
+  }
+  return values;
 }
 
 }  // namespace rfs::slam::internal
