@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 namespace rfs::fingerprint {
 namespace {
@@ -215,6 +216,13 @@ void SiteAccumulator::AddScan(const WifiScan& scan,
   }
 }
 
+std::pair<double, double> MeanAndStdFromSums(double sum,
+                                             double sum_squares,
+                                             double n) {
+  const double mean = sum / n;
+  return {mean, std::sqrt(std::max(0.0, sum_squares / n - mean * mean))};
+}
+
 std::vector<ApFingerprint> SiteAccumulator::Finish() const {
   std::vector<ApFingerprint> out;
   out.reserve(sums_.size());
@@ -223,12 +231,10 @@ std::vector<ApFingerprint> SiteAccumulator::Finish() const {
     fp.ap = ap;
     fp.heard = s.heard;
     fp.snr_counts = s.counts;
-    fp.mean_rssi_dbm = s.rssi / s.heard;
-    fp.std_rssi_db = std::sqrt(
-        std::max(0.0, s.rssi2 / s.heard - fp.mean_rssi_dbm * fp.mean_rssi_dbm));
-    fp.mean_snr_db = s.snr / s.heard;
-    fp.std_snr_db = std::sqrt(
-        std::max(0.0, s.snr2 / s.heard - fp.mean_snr_db * fp.mean_snr_db));
+    std::tie(fp.mean_rssi_dbm, fp.std_rssi_db) =
+        MeanAndStdFromSums(s.rssi, s.rssi2, s.heard);
+    std::tie(fp.mean_snr_db, fp.std_snr_db) =
+        MeanAndStdFromSums(s.snr, s.snr2, s.heard);
     out.push_back(std::move(fp));
   }
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) {

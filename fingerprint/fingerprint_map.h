@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "core/ids.h"
@@ -127,6 +128,13 @@ ScanFingerprint FingerprintOfScan(const WifiScan& scan,
 // within [-150, 0] dBm. InvalidArgument naming the reading
 // ("<what>[3].readings[1].rssi_dbm").
 Status ValidateScans(const std::vector<WifiScan>& scans, std::string_view what);
+
+// The mean and the standard deviation, in that order, of `n` (possibly
+// weighted) values from their sum and sum of squares; the variance is
+// clamped at 0 against rounding.
+std::pair<double, double> MeanAndStdFromSums(double sum,
+                                             double sum_squares,
+                                             double n);
 
 // Accumulates readings into ApFingerprints: the map builder, the reference
 // point builder and the localiser's queries share it.

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <tuple>
 
 namespace rfs::fingerprint {
 namespace {
@@ -228,12 +229,10 @@ ApFingerprint OutputFingerprint(const PooledAp& ap,
   // Keep the counts summing to `heard` exactly despite rounding.
   for (int b = 0; b < bins; ++b)
     fp.snr_counts[b] = static_cast<float>(ap.counts[b] * fp.heard / total);
-  fp.mean_rssi_dbm = ap.rssi / ap.heard;
-  fp.std_rssi_db = std::sqrt(
-      std::max(0.0, ap.rssi2 / ap.heard - fp.mean_rssi_dbm * fp.mean_rssi_dbm));
-  fp.mean_snr_db = ap.snr / ap.heard;
-  fp.std_snr_db = std::sqrt(
-      std::max(0.0, ap.snr2 / ap.heard - fp.mean_snr_db * fp.mean_snr_db));
+  std::tie(fp.mean_rssi_dbm, fp.std_rssi_db) =
+      MeanAndStdFromSums(ap.rssi, ap.rssi2, ap.heard);
+  std::tie(fp.mean_snr_db, fp.std_snr_db) =
+      MeanAndStdFromSums(ap.snr, ap.snr2, ap.heard);
   return fp;
 }
 
