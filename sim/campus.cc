@@ -112,13 +112,20 @@ void OuterWalls(FloorBuilder& b,
   b.WallWithGaps({hi.x(), lo.y()}, hi, east, kEntranceWidthM, c, att, true);
 }
 
+// Floor `floor` of building `index` named `name`, before its walls: its
+// world name and a texture seed of its own.
+World EmptyFloor(const std::string& name, int index, int floor) {
+  World w;
+  w.name = "campus-" + name + "-f" + std::to_string(floor);
+  w.texture_seed = 7000 + 100 * index + floor;
+  return w;
+}
+
 // A 60 m x 20 m bar of offices on both sides of a corridor along x, with a
 // stairwell at each end of its north side: floor `floor` of building
 // `index`.
 World BarFloor(const std::string& name, int index, int floor, Vector2d lo) {
-  World w;
-  w.name = "campus-" + name + "-f" + std::to_string(floor);
-  w.texture_seed = 7000 + 100 * index + floor;
+  World w = EmptyFloor(name, index, floor);
   FloorBuilder b(w);
   const Vector2d hi = lo + Vector2d(60, 20);
   const double yc = lo.y() + 10;
@@ -165,9 +172,7 @@ World BarFloor(const std::string& name, int index, int floor, Vector2d lo) {
 // 16 m atrium, a short spur corridor from its west entrance to the ring, and a
 // stairwell off the ring's east side.
 World AtriumFloor(const std::string& name, int index, int floor, Vector2d lo) {
-  World w;
-  w.name = "campus-" + name + "-f" + std::to_string(floor);
-  w.texture_seed = 7000 + 100 * index + floor;
+  World w = EmptyFloor(name, index, floor);
   FloorBuilder b(w);
   const Vector2d hi = lo + Vector2d(40, 40);
   const Vector2d c = 0.5 * (lo + hi);

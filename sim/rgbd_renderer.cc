@@ -192,19 +192,34 @@ struct PlaneSampler {
   bool wrap_v = true;
 };
 
+// The mip levels a level of detail `lod` reads: `level` (floor(lod), within
+// [0, last]) with weight 1 - frac and the next with frac; frac is 0 at or
+// below level 0 and at the last level.
+struct MipBlend {
+  int level = 0;
+  int last = 0;
+  float frac = 0;
+};
+
+MipBlend BlendOf(const Texture& t, float lod) {
+  MipBlend m;
+  m.last = static_cast<int>(t.levels.size()) - 1;
+  m.level = lod <= 0 ? 0 : std::min(static_cast<int>(lod), m.last);
+  m.frac = (lod <= 0 || m.level >= m.last) ? 0.0f
+                                           : lod - static_cast<float>(m.level);
+  return m;
+}
+
 void PreparePlane(const Texture& t, float lod, PlaneSampler& out) {
   out.count = 0;
   out.wrap_u = t.wrap_u;
   out.wrap_v = t.wrap_v;
-  const int last = static_cast<int>(t.levels.size()) - 1;
   const Texture::Level& base = t.levels[0];
-  const int l = lod <= 0 ? 0 : std::min(static_cast<int>(lod), last);
-  const float frac =
-      (lod <= 0 || l >= last) ? 0.0f : lod - static_cast<float>(l);
+  const MipBlend mip = BlendOf(t, lod);
   for (int j = 0; j < 2; ++j) {
-    const float w = j == 0 ? 1 - frac : frac;
+    const float w = j == 0 ? 1 - mip.frac : mip.frac;
     if (w <= 0) continue;
-    const Texture::Level& lv = t.levels[std::min(l + j, last)];
+    const Texture::Level& lv = t.levels[std::min(mip.level + j, mip.last)];
     out.taps[static_cast<size_t>(out.count++)] = {
         &lv,
         static_cast<float>(lv.width) / base.width,
@@ -252,17 +267,14 @@ void PrepareColumn(const Texture& t,
                    ColumnSampler& out) {
   out.count = 0;
   out.wrap_v = t.wrap_v;
-  const int last = static_cast<int>(t.levels.size()) - 1;
   const Texture::Level& base = t.levels[0];
-  const int l = lod <= 0 ? 0 : std::min(static_cast<int>(lod), last);
-  const float frac =
-      (lod <= 0 || l >= last) ? 0.0f : lod - static_cast<float>(l);
+  const MipBlend mip = BlendOf(t, lod);
   for (int k = 0; k < taps; ++k) {
     const float u = u0 + (k - 0.5f * (taps - 1)) * du;
     for (int j = 0; j < 2; ++j) {
-      const float w = (j == 0 ? 1 - frac : frac) / taps;
+      const float w = (j == 0 ? 1 - mip.frac : mip.frac) / taps;
       if (w <= 0) continue;
-      const Texture::Level& lv = t.levels[std::min(l + j, last)];
+      const Texture::Level& lv = t.levels[std::min(mip.level + j, mip.last)];
       const float x = u * static_cast<float>(lv.width) / base.width - 0.5f;
       const float xf = std::floor(x);
       ColumnTap& tap = out.taps[static_cast<size_t>(out.count++)];
