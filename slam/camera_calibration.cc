@@ -9,6 +9,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "slam/internal/cv_image.h"
+
 namespace rfs::slam {
 namespace {
 
@@ -58,12 +60,7 @@ CalibrationView DetectBoard(const RgbImage& image,
         std::to_string(size.width) + "x" + std::to_string(size.height);
     return view;
   }
-  const cv::Mat bgr(image.height_px,
-                    image.width_px,
-                    CV_8UC3,
-                    const_cast<uint8_t*>(image.bgr.data()));
-  cv::Mat grey;
-  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  const cv::Mat grey = internal::GreyOf(image);
   std::vector<cv::Point2f> found;
   view.corners_found = cv::findChessboardCorners(
       grey,

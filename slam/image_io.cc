@@ -6,6 +6,8 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 
+#include "slam/internal/cv_image.h"
+
 namespace rfs::slam {
 namespace {
 
@@ -94,11 +96,7 @@ StatusOr<std::vector<uint8_t>> EncodePng(const RgbImage& image) {
                               static_cast<size_t>(image.height_px) * 3) {
     return InvalidArgumentError("the colour buffer does not match the size");
   }
-  const cv::Mat mat(image.height_px,
-                    image.width_px,
-                    CV_8UC3,
-                    const_cast<uint8_t*>(image.bgr.data()));
-  return EncodeMat(mat);
+  return EncodeMat(internal::BgrView(image));
 }
 
 StatusOr<std::vector<uint8_t>> EncodeJpeg(const RgbImage& image, int quality) {
@@ -110,11 +108,8 @@ StatusOr<std::vector<uint8_t>> EncodeJpeg(const RgbImage& image, int quality) {
   if (quality < 1 || quality > 100) {
     return InvalidArgumentError("JPEG quality must be within [1, 100]");
   }
-  const cv::Mat mat(image.height_px,
-                    image.width_px,
-                    CV_8UC3,
-                    const_cast<uint8_t*>(image.bgr.data()));
-  return EncodeMat(mat, ".jpg", {cv::IMWRITE_JPEG_QUALITY, quality});
+  return EncodeMat(
+      internal::BgrView(image), ".jpg", {cv::IMWRITE_JPEG_QUALITY, quality});
 }
 
 StatusOr<std::vector<uint8_t>> EncodePng(const DepthImage& image) {

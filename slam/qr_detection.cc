@@ -15,6 +15,8 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 
+#include "slam/internal/cv_image.h"
+
 namespace rfs::slam {
 namespace {
 
@@ -224,12 +226,7 @@ StatusOr<QrDetectionResult> DetectQrCodes(const RgbImage& image,
   QrDetectionResult result;
   std::vector<RawCode> raw;
   try {
-    const cv::Mat bgr(image.height_px,
-                      image.width_px,
-                      CV_8UC3,
-                      const_cast<uint8_t*>(image.bgr.data()));
-    cv::Mat grey;
-    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    const cv::Mat grey = internal::GreyOf(image);
     std::vector<double> levels = {1.0};
     levels.insert(levels.end(),
                   options.upscale_factors.begin(),

@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "slam/internal/cv_image.h"
 #include "slam/internal/rgbd_motion.h"
 #include "slam/rgbd_odometry.h"
 
@@ -81,9 +82,7 @@ StatusOr<FrameFeatures> FeatureExtractor::Extract(const RgbdFrame& frame) {
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   try {
-    const cv::Mat bgr(
-        h, w, CV_8UC3, const_cast<uint8_t*>(frame.rgb.bgr.data()));
-    cv::cvtColor(bgr, m.grey, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(internal::BgrView(frame.rgb), m.grey, cv::COLOR_BGR2GRAY);
     if (m.options.type == FeatureType::kSift && !m.options.sift_double_image) {
       cv::resize(m.grey, m.half, cv::Size(w / 2, h / 2), 0, 0, cv::INTER_AREA);
       m.detector->detectAndCompute(

@@ -10,6 +10,8 @@
 #include <opencv2/video/tracking.hpp>
 #include <vector>
 
+#include "slam/internal/cv_image.h"
+
 namespace rfs::slam {
 namespace {
 
@@ -91,11 +93,7 @@ struct VisualRotationEstimator::Impl {
 
   // Grey image and pyramid of `image` into slot k.
   void Prepare(const RgbImage& image, int k) {
-    const cv::Mat bgr(image.height_px,
-                      image.width_px,
-                      CV_8UC3,
-                      const_cast<uint8_t*>(image.bgr.data()));
-    cv::cvtColor(bgr, grey[k], cv::COLOR_BGR2GRAY);
+    cv::cvtColor(internal::BgrView(image), grey[k], cv::COLOR_BGR2GRAY);
     cv::buildOpticalFlowPyramid(
         grey[k],
         pyramid[k],
