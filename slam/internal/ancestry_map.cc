@@ -472,7 +472,7 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
   return index;
 }
 
-AncestryMap::Found AncestryMap::SlowLookup(int ix, int iy, int ordinal) const {
+AncestryMap::Found AncestryMap::LookupFrom(int ix, int iy, int leaf) const {
   const Found prior = {-1, static_cast<float>(options_.prior_density_per_cell)};
   const Tile* tile = FindTile(ix, iy);
   if (tile == nullptr) return prior;
@@ -480,7 +480,7 @@ AncestryMap::Found AncestryMap::SlowLookup(int ix, int iy, int ordinal) const {
       tile->cells[(iy & (kTileSide - 1)) << kTileBits | (ix & (kTileSide - 1))];
   if (cell.size == 0) return prior;
   const Entry* entries = Entries(cell);
-  for (int n = leaf_of_ordinal_[ordinal]; n >= 0; n = nodes_[n].parent) {
+  for (int n = leaf; n >= 0; n = nodes_[n].parent) {
     for (int k = 0; k < cell.size; ++k) {
       if (entries[k].node == static_cast<uint32_t>(n)) {
         return Found{k, DensityOf(entries[k])};
@@ -491,21 +491,7 @@ AncestryMap::Found AncestryMap::SlowLookup(int ix, int iy, int ordinal) const {
 }
 
 float AncestryMap::LeafDensity(int ix, int iy, int leaf) const {
-  const float prior = static_cast<float>(options_.prior_density_per_cell);
-  const Tile* tile = FindTile(ix, iy);
-  if (tile == nullptr) return prior;
-  const Cell& cell =
-      tile->cells[(iy & (kTileSide - 1)) << kTileBits | (ix & (kTileSide - 1))];
-  if (cell.size == 0) return prior;
-  const Entry* entries = Entries(cell);
-  for (int n = leaf; n >= 0; n = nodes_[n].parent) {
-    for (int k = 0; k < cell.size; ++k) {
-      if (entries[k].node == static_cast<uint32_t>(n)) {
-        return DensityOf(entries[k]);
-      }
-    }
-  }
-  return prior;
+  return LookupFrom(ix, iy, leaf).rho;
 }
 
 // ---------------------------------------------------------------- updates

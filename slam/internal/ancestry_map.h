@@ -315,7 +315,12 @@ class AncestryMap {
     }
     return *it;
   }
-  Found SlowLookup(int ix, int iy, int ordinal) const;
+  // The entry of cell (ix, iy) of the deepest ancestor of `leaf` (walking the
+  // ancestry), or the prior; SlowLookup starts at an ordinal's leaf.
+  Found LookupFrom(int ix, int iy, int leaf) const;
+  Found SlowLookup(int ix, int iy, int ordinal) const {
+    return LookupFrom(ix, iy, leaf_of_ordinal_[ordinal]);
+  }
   float SegmentDensity(const Slot& slot, const Segment& segment) const {
     if (segment.pos_plus_one == 0) {
       return static_cast<float>(options_.prior_density_per_cell);
