@@ -101,38 +101,35 @@ StatusOr<Trajectory> ParseTumTrajectory(std::string_view text,
   static constexpr const char* kFieldNames[8] = {
       "timestamp", "tx", "ty", "tz", "qx", "qy", "qz", "qw"};
   Trajectory trajectory;
-  RFS_RETURN_IF_ERROR(internal::ForEachFieldLine(
-      text,
-      name,
-      /*commas=*/true,
+  const auto parse_line =
       [&](const std::string& context,
           const std::vector<std::string_view>& fields) -> Status {
-        RFS_RETURN_IF_ERROR(internal::CheckFieldCount(
-            fields.size(), 8, "timestamp tx ty tz qx qy qz qw", context));
-        StatusOr<Time> t = ParseSeconds(fields[0]);
-        if (!t.ok()) {
-          return InvalidArgumentError(t.status().message(),
-                                      context + ": timestamp");
-        }
-        // tx ty tz qx qy qz qw.
-        RFS_ASSIGN_OR_RETURN(
-            const std::vector<double> v,
-            internal::ParseFiniteFields(std::span(fields).subspan(1),
-                                        std::span(kFieldNames).subspan(1),
-                                        context));
-        const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
-        if (q.norm() < 1e-9) {
-          return InvalidArgumentError("zero quaternion", context + ": qx..qw");
-        }
-        if (!trajectory.empty() && !(*t > trajectory.back().t)) {
-          return InvalidArgumentError(
-              "timestamp is not after the previous line's",
-              context + ": timestamp");
-        }
-        trajectory.push_back(
-            {*t, Rigid3d(Eigen::Vector3d(v[0], v[1], v[2]), q)});
-        return Status::Ok();
-      }));
+    RFS_RETURN_IF_ERROR(internal::CheckFieldCount(
+        fields.size(), 8, "timestamp tx ty tz qx qy qz qw", context));
+    StatusOr<Time> t = ParseSeconds(fields[0]);
+    if (!t.ok()) {
+      return InvalidArgumentError(t.status().message(),
+                                  context + ": timestamp");
+    }
+    // tx ty tz qx qy qz qw.
+    RFS_ASSIGN_OR_RETURN(
+        const std::vector<double> v,
+        internal::ParseFiniteFields(std::span(fields).subspan(1),
+                                    std::span(kFieldNames).subspan(1),
+                                    context));
+    const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
+    if (q.norm() < 1e-9) {
+      return InvalidArgumentError("zero quaternion", context + ": qx..qw");
+    }
+    if (!trajectory.empty() && !(*t > trajectory.back().t)) {
+      return InvalidArgumentError("timestamp is not after the previous line's",
+                                  context + ": timestamp");
+    }
+    trajectory.push_back({*t, Rigid3d(Eigen::Vector3d(v[0], v[1], v[2]), q)});
+    return Status::Ok();
+  };
+  RFS_RETURN_IF_ERROR(
+      internal::ForEachFieldLine(text, name, /*commas=*/true, parse_line));
   return trajectory;
 }
 

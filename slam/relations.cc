@@ -70,33 +70,32 @@ StatusOr<std::vector<Relation>> ParseRelations(std::string_view text,
   static constexpr const char* kFields[8] = {
       "t1", "t2", "x", "y", "z", "roll", "pitch", "yaw"};
   std::vector<Relation> relations;
-  RFS_RETURN_IF_ERROR(internal::ForEachFieldLine(
-      text,
-      name,
-      /*commas=*/false,
+  const auto parse_line =
       [&](const std::string& context,
           const std::vector<std::string_view>& fields) -> Status {
-        RFS_RETURN_IF_ERROR(internal::CheckFieldCount(
-            fields.size(), 8, "t1 t2 x y z roll pitch yaw", context));
-        Relation r;
-        for (int k = 0; k < 2; ++k) {
-          StatusOr<Time> t = ParseSeconds(fields[k]);
-          if (!t.ok()) {
-            return InvalidArgumentError(t.status().message(),
-                                        context + ": " + kFields[k]);
-          }
-          (k == 0 ? r.t1 : r.t2) = *t;
-        }
-        RFS_ASSIGN_OR_RETURN(
-            const std::vector<double> v,
-            internal::ParseFiniteFields(std::span(fields).subspan(2),
-                                        std::span(kFields).subspan(2),
-                                        context));
-        r.first_T_second = Rigid3d(Eigen::Vector3d(v[0], v[1], v[2]),
-                                   FromRollPitchYaw(v[3], v[4], v[5]));
-        relations.push_back(r);
-        return Status::Ok();
-      }));
+    RFS_RETURN_IF_ERROR(internal::CheckFieldCount(
+        fields.size(), 8, "t1 t2 x y z roll pitch yaw", context));
+    Relation r;
+    for (int k = 0; k < 2; ++k) {
+      StatusOr<Time> t = ParseSeconds(fields[k]);
+      if (!t.ok()) {
+        return InvalidArgumentError(t.status().message(),
+                                    context + ": " + kFields[k]);
+      }
+      (k == 0 ? r.t1 : r.t2) = *t;
+    }
+    RFS_ASSIGN_OR_RETURN(
+        const std::vector<double> v,
+        internal::ParseFiniteFields(std::span(fields).subspan(2),
+                                    std::span(kFields).subspan(2),
+                                    context));
+    r.first_T_second = Rigid3d(Eigen::Vector3d(v[0], v[1], v[2]),
+                               FromRollPitchYaw(v[3], v[4], v[5]));
+    relations.push_back(r);
+    return Status::Ok();
+  };
+  RFS_RETURN_IF_ERROR(
+      internal::ForEachFieldLine(text, name, /*commas=*/false, parse_line));
   return relations;
 }
 

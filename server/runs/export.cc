@@ -29,17 +29,16 @@ std::string FormatTrajectory(const std::vector<storage::RunPose>& poses,
     const Eigen::Vector3d& t = p.frame_T_base.translation();
     const Eigen::Quaterniond& q = p.frame_T_base.rotation();
     out += csv ? std::to_string(p.t.ns()) : FormatSeconds(p.t);
-    out += fmt::format(
-        "{0}{1:.6f}{0}{2:.6f}{0}{3:.6f}"
-        "{0}{4:.9f}{0}{5:.9f}{0}{6:.9f}{0}{7:.9f}",
-        csv ? ',' : ' ',
-        t.x(),
-        t.y(),
-        t.z(),
-        q.x(),
-        q.y(),
-        q.z(),
-        q.w());
+    const char sep = csv ? ',' : ' ';
+    // Metres to the micrometre, the unit quaternion to 1e-9.
+    out +=
+        fmt::format("{0}{1:.6f}{0}{2:.6f}{0}{3:.6f}", sep, t.x(), t.y(), t.z());
+    out += fmt::format("{0}{1:.9f}{0}{2:.9f}{0}{3:.9f}{0}{4:.9f}",
+                       sep,
+                       q.x(),
+                       q.y(),
+                       q.z(),
+                       q.w());
     if (csv) out += "," + p.source;
     out += '\n';
   }
