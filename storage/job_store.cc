@@ -91,6 +91,18 @@ Status BindOptionalText(Statement& stmt, int index, std::string_view text) {
   return text.empty() ? stmt.BindNull(index) : stmt.Bind(index, text);
 }
 
+// The job a claiming UPDATE ... RETURNING gave, or nullopt when it claimed
+// none. Steps to the end so that the UPDATE completes before the statement
+// goes.
+StatusOr<std::optional<JobRecord>> ReadClaimed(Statement& stmt) {
+  RFS_ASSIGN_OR_RETURN(const bool claimed, stmt.Step());
+  if (!claimed) return std::optional<JobRecord>();
+  RFS_ASSIGN_OR_RETURN(JobRecord r, ReadJob(stmt));
+  RFS_ASSIGN_OR_RETURN(const bool more, stmt.Step());
+  if (more) return InternalError("claim returned more than one job");
+  return std::optional<JobRecord>(std::move(r));
+}
+
 }  // namespace
 
 std::string_view JobStateName(JobState state) {
@@ -219,13 +231,7 @@ StatusOr<std::optional<JobRecord>> JobStore::Claim(
   for (size_t i = 0; i < kinds.size(); ++i) {
     RFS_RETURN_IF_ERROR(stmt.Bind(static_cast<int>(i) + 3, kinds[i]));
   }
-  RFS_ASSIGN_OR_RETURN(const bool claimed, stmt.Step());
-  if (!claimed) return std::optional<JobRecord>();
-  RFS_ASSIGN_OR_RETURN(JobRecord r, ReadJob(stmt));
-  // Step to the end so that the UPDATE completes before the statement goes.
-  RFS_ASSIGN_OR_RETURN(const bool more, stmt.Step());
-  if (more) return InternalError("claim returned more than one job");
-  return std::optional<JobRecord>(std::move(r));
+  return ReadClaimed(stmt);
 }
 
 StatusOr<std::optional<JobRecord>> JobStore::ClaimById(JobId id,
@@ -239,12 +245,7 @@ StatusOr<std::optional<JobRecord>> JobStore::ClaimById(JobId id,
                   "?3 AND state = 'queued' RETURNING " +
                   std::string(kColumns)));
   RFS_RETURN_IF_ERROR(stmt.BindAll(worker, now.ns(), id.value()));
-  RFS_ASSIGN_OR_RETURN(const bool claimed, stmt.Step());
-  if (!claimed) return std::optional<JobRecord>();
-  RFS_ASSIGN_OR_RETURN(JobRecord r, ReadJob(stmt));
-  RFS_ASSIGN_OR_RETURN(const bool more, stmt.Step());
-  if (more) return InternalError("claim returned more than one job");
-  return std::optional<JobRecord>(std::move(r));
+  return ReadClaimed(stmt);
 }
 
 Status JobStore::ExpectChanged(JobId id, std::string_view what) {

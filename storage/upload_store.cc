@@ -197,11 +197,16 @@ Status UploadStore::Transition(std::string_view id,
   RFS_RETURN_IF_ERROR(stmt.Bind(1, now.ns()));
   RFS_RETURN_IF_ERROR(stmt.Bind(2, id));
   RFS_RETURN_IF_ERROR(stmt.Run());
+  return CheckTransitioned(id, "be " + std::string(what));
+}
+
+Status UploadStore::CheckTransitioned(std::string_view id,
+                                      std::string_view action) {
   if (db_.Changes() > 0) return Status::Ok();
   RFS_ASSIGN_OR_RETURN(std::optional<UploadRecord> r, Find(id));
   if (!r) return NotFoundError("no upload " + std::string(id));
-  return FailedPreconditionError("upload " + std::string(id) + " cannot be " +
-                                 std::string(what) + ": it is " +
+  return FailedPreconditionError("upload " + std::string(id) + " cannot " +
+                                 std::string(action) + ": it is " +
                                  std::string(UploadStateName(r->state)));
 }
 
@@ -225,12 +230,7 @@ Status UploadStore::MarkFailed(std::string_view id,
                   "'receiving'"));
   RFS_RETURN_IF_ERROR(stmt.BindAll(error_json, now.ns(), id));
   RFS_RETURN_IF_ERROR(stmt.Run());
-  if (db_.Changes() > 0) return Status::Ok();
-  RFS_ASSIGN_OR_RETURN(std::optional<UploadRecord> r, Find(id));
-  if (!r) return NotFoundError("no upload " + std::string(id));
-  return FailedPreconditionError("upload " + std::string(id) +
-                                 " cannot fail: it is " +
-                                 std::string(UploadStateName(r->state)));
+  return CheckTransitioned(id, "fail");
 }
 
 Status UploadStore::MarkExpired(std::string_view id, Time now) {

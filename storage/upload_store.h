@@ -93,6 +93,9 @@ class UploadStore {
                     std::string_view sql_set,
                     std::string_view what,
                     Time now);
+  // Ok when the last UPDATE changed the upload; otherwise kNotFound, or
+  // kFailedPrecondition "upload <id> cannot <action>: it is <state>".
+  Status CheckTransitioned(std::string_view id, std::string_view action);
 
   Database& db_;
 };
