@@ -72,17 +72,8 @@ TEST(BrowserTest, ViewerSignsInComparesRunsStartsOneAndLocates) {
 
   rfs::testing::CommandResult r;
   for (const std::string options : {"{}", R"({"drift_rad_per_m":0.004})"}) {
-    r = RunCommand({bin,
-                    "run",
-                    "--data",
-                    data.string(),
-                    "--survey",
-                    survey,
-                    "--variant",
-                    "odometry",
-                    "--options-json",
-                    options},
-                   std::chrono::seconds(60));
+    r = rfs::testing::RunVariant(
+        data, survey, "odometry", {"--options-json", options});
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   r = RunCommand({bin,

@@ -7,7 +7,6 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <fstream>
 #include <sstream>
 
 #include "core/testing/test_env.h"
@@ -20,16 +19,11 @@ namespace rfs {
 namespace {
 
 namespace fs = std::filesystem;
+using ::rfs::testing::ReadFile;
 using ::rfs::testing::RfsurveyBinary;
 using ::rfs::testing::RunCommand;
+using ::rfs::testing::RunVariant;
 using ::testing::HasSubstr;
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // The number after `key` in `text` (-1 when absent).
 double NumberAfter(const std::string& text, const std::string& key) {
@@ -48,18 +42,10 @@ TEST(DpSlamCliTest, RunsExportsTheMapAndEvaluates) {
   ASSERT_TRUE(ingested.ok()) << ingested.status();
   const std::string survey = ingested->survey_id;
 
-  auto r = RunCommand({bin,
-                       "run",
-                       "--data",
-                       data.string(),
-                       "--survey",
-                       survey,
-                       "--variant",
-                       "dpslam",
-                       "--seed",
-                       "3",
-                       "--options-json",
-                       R"({"particles": 30})"},
+  auto r = RunVariant(data,
+                      survey,
+                      "dpslam",
+                      {"--seed", "3", "--options-json", R"({"particles": 30})"},
                       std::chrono::seconds(120));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out, "1\n");
@@ -70,16 +56,10 @@ TEST(DpSlamCliTest, RunsExportsTheMapAndEvaluates) {
   EXPECT_GT(ate, 0.01);
   EXPECT_LT(ate, 0.03);
   // Its motion input alone, the real online stage, as run 2.
-  auto plain = RunCommand({bin,
-                           "run",
-                           "--data",
-                           data.string(),
-                           "--survey",
-                           survey,
-                           "--variant",
-                           "odometry+bearing",
-                           "--seed",
-                           "3"},
+  auto plain = RunVariant(data,
+                          survey,
+                          "odometry+bearing",
+                          {"--seed", "3"},
                           std::chrono::seconds(120));
   ASSERT_EQ(plain.exit_code, 0) << plain.err;
   const double plain_ate = NumberAfter(plain.err, "ate_map (se2): rmse ");
@@ -100,13 +80,13 @@ TEST(DpSlamCliTest, RunsExportsTheMapAndEvaluates) {
                   "-o",
                   yaml.string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::string y = Slurp(yaml);
+  const std::string y = ReadFile(yaml);
   EXPECT_THAT(y, HasSubstr("image: floor.pgm"));
   const double resolution = NumberAfter(y, "resolution: ");
   EXPECT_NEAR(resolution, 1.0 / 35.0, 1e-6);
   EXPECT_THAT(y, HasSubstr("origin: ["));
   EXPECT_THAT(y, HasSubstr("occupied_thresh: 0.65"));
-  const std::string pgm = Slurp(tmp.path() / "floor.pgm");
+  const std::string pgm = ReadFile(tmp.path() / "floor.pgm");
   // P5, comment lines, width height, maxval, one byte a pixel.
   std::istringstream header(pgm);
   std::string magic, line;

@@ -3,7 +3,6 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <fstream>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -19,13 +18,6 @@ namespace {
 using ::rfs::testing::RfsurveyBinary;
 using ::rfs::testing::RunCommand;
 using ::testing::HasSubstr;
-
-std::string Slurp(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // The median column of `method`'s row in eval locate's table.
 double Median(const std::string& table, const std::string& method) {
@@ -81,15 +73,8 @@ TEST(FingerprintCliTest, BuildsExportsAndEvaluatesAMapFromARun) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_THAT(r.err, HasSubstr("no run 1"));
 
-  r = RunCommand({bin,
-                  "run",
-                  "--data",
-                  data,
-                  "--survey",
-                  "sim-office-s1",
-                  "--variant",
-                  "groundtruth",
-                  "--quiet"});
+  r = rfs::testing::RunVariant(
+      data, "sim-office-s1", "groundtruth", {"--quiet"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out, "1\n");
   r = RunCommand({bin,
@@ -118,7 +103,7 @@ TEST(FingerprintCliTest, BuildsExportsAndEvaluatesAMapFromARun) {
   r = RunCommand(
       {bin, "fingerprint", "export", map_id, "--data", data, "-o", file});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  auto map = server::fingerprints::DecodeMap(Slurp(file));
+  auto map = server::fingerprints::DecodeMap(rfs::testing::ReadFile(file));
   ASSERT_TRUE(map.ok()) << map.status();
   EXPECT_GT(map->sites.size(), 30u);
   EXPECT_EQ(map->access_points.size(), 22u);
@@ -140,7 +125,7 @@ TEST(FingerprintCliTest, BuildsExportsAndEvaluatesAMapFromARun) {
   EXPECT_LT(Median(r.out, "kl"), 4.0) << r.out;
   EXPECT_LT(Median(r.out, "horus"), 4.0) << r.out;
   EXPECT_GT(Median(r.out, "knn"), 0);
-  EXPECT_EQ(Slurp(plot).substr(1, 3), "PNG");
+  EXPECT_EQ(rfs::testing::ReadFile(plot).substr(1, 3), "PNG");
   // The same through the stored map's id.
   auto by_id = RunCommand({bin,
                            "eval",

@@ -7,12 +7,10 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <numbers>
-#include <sstream>
 
 #include "core/qr_landmark.h"
 #include "core/testing/test_env.h"
@@ -27,8 +25,10 @@
 namespace rfs {
 namespace {
 
+using ::rfs::testing::ReadFile;
 using ::rfs::testing::RfsurveyBinary;
 using ::rfs::testing::RunCommand;
+using ::rfs::testing::RunVariant;
 using ::testing::HasSubstr;
 
 constexpr double kDurationS = 130;
@@ -39,13 +39,6 @@ constexpr ingest::Georeference kGeo{40.68395, -74.40155, 60.0, 30.0};
 // reads after the code it starts at (i006), between i006 and i003.
 constexpr int kVictim = 7;
 constexpr const char* kForeignText = "WIFI:S:office-guest;T:WPA;P:welcome;;";
-
-std::string Slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // What one `rfsurvey run` left in the data directory.
 struct StoredRun {
@@ -108,16 +101,10 @@ class QrVariantsTest : public ::testing::Test {
   static StoredRun Run(const std::string& survey,
                        const std::string& variant,
                        const std::string& options = "{}") {
-    auto r = RunCommand({Bin(),
-                         "run",
-                         "--data",
-                         Data(),
-                         "--survey",
-                         survey,
-                         "--variant",
-                         variant,
-                         "--options-json",
-                         options},
+    auto r = RunVariant(Data(),
+                        survey,
+                        variant,
+                        {"--options-json", options},
                         std::chrono::seconds(120));
     EXPECT_EQ(r.exit_code, 0) << r.err;
     StoredRun out;
@@ -261,29 +248,19 @@ TEST_F(QrVariantsTest, DeterministicAndChecksItsSource) {
   EXPECT_EQ(again.summary["qr_residuals"],
             runs.bearing_qr.summary["qr_residuals"]);
 
-  auto other = RunCommand(
-      {Bin(),
-       "run",
-       "--data",
-       Data(),
-       "--survey",
-       "office-qr",
-       "--variant",
-       "odometry+qr",
-       "--options-json",
+  auto other = RunVariant(
+      Data(),
+      "office-qr",
+      "odometry+qr",
+      {"--options-json",
        "{\"source_run\": " + std::to_string(runs.wrong_qr.id) + "}"});
   EXPECT_NE(other.exit_code, 0);
   EXPECT_THAT(other.err, HasSubstr("is not a run of survey 'office-qr'"));
-  auto option = RunCommand({Bin(),
-                            "run",
-                            "--data",
-                            Data(),
-                            "--survey",
-                            "office-qr",
-                            "--variant",
-                            "odometry+qr",
-                            "--options-json",
-                            R"({"qr": {"robust_loss": "l1"}})"});
+  auto option =
+      RunVariant(Data(),
+                 "office-qr",
+                 "odometry+qr",
+                 {"--options-json", R"({"qr": {"robust_loss": "l1"}})"});
   EXPECT_NE(option.exit_code, 0);
   EXPECT_THAT(option.err, HasSubstr("qr.robust_loss"));
 }
@@ -362,7 +339,7 @@ TEST_F(QrVariantsTest, ExportGraphReadsBack) {
                          "-o",
                          path});
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    auto graph = slam::ParseG2o(Slurp(path), path);
+    auto graph = slam::ParseG2o(ReadFile(path), path);
     ASSERT_TRUE(graph.ok()) << graph.status();
     EXPECT_GT(graph->nodes.size(), 20u);
     EXPECT_EQ(graph->edges.size() + 1, graph->nodes.size());
@@ -394,7 +371,8 @@ TEST_F(QrVariantsTest, ExportGeoJsonInWgs84) {
                        "-o",
                        path});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const nlohmann::json j = nlohmann::json::parse(Slurp(path), nullptr, false);
+  const nlohmann::json j =
+      nlohmann::json::parse(ReadFile(path), nullptr, false);
   ASSERT_FALSE(j.is_discarded());
   EXPECT_EQ(j["type"], "FeatureCollection");
   std::map<std::string, int> kinds;
@@ -446,7 +424,7 @@ TEST_F(QrVariantsTest, ExportGeoJsonInWgs84) {
                             Out("survey.geojson")});
   ASSERT_EQ(survey.exit_code, 0) << survey.err;
   const nlohmann::json all =
-      nlohmann::json::parse(Slurp(Out("survey.geojson")), nullptr, false);
+      nlohmann::json::parse(ReadFile(Out("survey.geojson")), nullptr, false);
   ASSERT_FALSE(all.is_discarded());
   // Every registered run of the survey (not its odometry+bearing run) and
   // the ground truth.

@@ -7,7 +7,6 @@
 #include <sys/file.h>
 #include <unistd.h>
 
-#include <fstream>
 #include <map>
 #include <sstream>
 
@@ -18,16 +17,11 @@
 namespace rfs {
 namespace {
 
+using ::rfs::testing::ReadFile;
 using ::rfs::testing::RfsurveyBinary;
 using ::rfs::testing::RunCommand;
+using ::rfs::testing::RunVariant;
 using ::testing::HasSubstr;
-
-std::string Slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 class RunCliTest : public ::testing::Test {
  protected:
@@ -55,24 +49,19 @@ class RunCliTest : public ::testing::Test {
 };
 
 TEST_F(RunCliTest, RunsAreDeterministicListedExportedAndEvaluated) {
-  const std::vector<std::string> run = {Bin(),
-                                        "run",
-                                        "--data",
-                                        Data(),
-                                        "--survey",
-                                        "cli-runs",
-                                        "--variant",
-                                        "odometry",
-                                        "--seed",
-                                        "7",
-                                        "--options-json",
-                                        R"({"drift_rad_per_m": 0.01})"};
-  auto first = RunCommand(run);
+  const auto run = [&] {
+    return RunVariant(
+        Data(),
+        "cli-runs",
+        "odometry",
+        {"--seed", "7", "--options-json", R"({"drift_rad_per_m": 0.01})"});
+  };
+  auto first = run();
   ASSERT_EQ(first.exit_code, 0) << first.err;
   EXPECT_EQ(first.out, "1\n");
   EXPECT_THAT(first.err, HasSubstr("dead reckoning"));
   EXPECT_THAT(first.err, HasSubstr("ate_map (se2): rmse"));
-  auto second = RunCommand(run);
+  auto second = run();
   ASSERT_EQ(second.exit_code, 0) << second.err;
   EXPECT_EQ(second.out, "2\n");
 
@@ -89,8 +78,8 @@ TEST_F(RunCliTest, RunsAreDeterministicListedExportedAndEvaluated) {
                          Out(std::string(id) + ".csv")});
     ASSERT_EQ(e.exit_code, 0) << e.err;
   }
-  const std::string a = Slurp(Out("1.csv"));
-  std::string b = Slurp(Out("2.csv"));
+  const std::string a = ReadFile(Out("1.csv"));
+  std::string b = ReadFile(Out("2.csv"));
   EXPECT_THAT(a, HasSubstr("# frame: map"));
   // Same inputs, options and seed: the same trajectory (only the run id in
   // the header differs).
@@ -177,31 +166,22 @@ TEST_F(RunCliTest, RunsAreDeterministicListedExportedAndEvaluated) {
 }
 
 TEST_F(RunCliTest, BadRequestsGetTheirExitCodes) {
-  auto base = [&](std::vector<std::string> extra) {
-    std::vector<std::string> v = {Bin(), "run", "--data", Data()};
-    v.insert(v.end(), extra.begin(), extra.end());
-    return RunCommand(v);
-  };
-  auto variant = base({"--survey", "cli-runs", "--variant", "nope"});
+  auto variant = RunVariant(Data(), "cli-runs", "nope");
   EXPECT_EQ(variant.exit_code, 3);
   EXPECT_THAT(variant.err, HasSubstr("--variant: no variant 'nope'"));
-  auto survey = base({"--survey", "missing", "--variant", "odometry"});
+  auto survey = RunVariant(Data(), "missing", "odometry");
   EXPECT_EQ(survey.exit_code, 4);
   EXPECT_THAT(survey.err, HasSubstr("no survey 'missing'"));
-  auto option = base({"--survey",
-                      "cli-runs",
-                      "--variant",
-                      "odometry",
-                      "--options-json",
-                      R"({"turn_speed": 1})"});
+  auto option = RunVariant(Data(),
+                           "cli-runs",
+                           "odometry",
+                           {"--options-json", R"({"turn_speed": 1})"});
   EXPECT_EQ(option.exit_code, 3);
   EXPECT_THAT(option.err, HasSubstr("options: turn_speed: unknown option"));
-  auto range = base({"--survey",
-                     "cli-runs",
-                     "--variant",
-                     "odometry",
-                     "--options-json",
-                     R"({"drift_rad_per_m": "x"})"});
+  auto range = RunVariant(Data(),
+                          "cli-runs",
+                          "odometry",
+                          {"--options-json", R"({"drift_rad_per_m": "x"})"});
   EXPECT_EQ(range.exit_code, 3);
   EXPECT_THAT(range.err, HasSubstr("drift_rad_per_m: must be a number"));
   auto no_run = RunCommand(
@@ -218,7 +198,7 @@ TEST_F(RunCliTest, BadRequestsGetTheirExitCodes) {
   const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT, 0644);
   ASSERT_GE(fd, 0);
   ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
-  auto locked = base({"--survey", "cli-runs", "--variant", "odometry"});
+  auto locked = RunVariant(Data(), "cli-runs", "odometry");
   ::close(fd);
   EXPECT_NE(locked.exit_code, 0);
   EXPECT_THAT(locked.err, HasSubstr("a server is using"));

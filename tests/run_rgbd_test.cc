@@ -7,9 +7,7 @@
 
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 
 #include "core/testing/test_env.h"
@@ -22,16 +20,11 @@
 namespace rfs {
 namespace {
 
+using ::rfs::testing::ReadFile;
 using ::rfs::testing::RfsurveyBinary;
 using ::rfs::testing::RunCommand;
+using ::rfs::testing::RunVariant;
 using ::testing::HasSubstr;
-
-std::string Slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // A binary little-endian PLY of float x y z and uchar r g b: the vertex
 // count, or -1 when the header or the size is wrong. Checks every
@@ -84,16 +77,10 @@ TEST(RunRgbdTest, SimulatedSurveyTrackedWithModel) {
   ASSERT_TRUE(ingested.ok()) << ingested.status();
   const std::string survey = ingested->survey_id;
 
-  auto r = RunCommand({bin,
-                       "run",
-                       "--data",
-                       data.string(),
-                       "--survey",
-                       survey,
-                       "--variant",
-                       "rgbd",
-                       "--options-json",
-                       R"({"features": {"type": "orb"}})"},
+  auto r = RunVariant(data,
+                      survey,
+                      "rgbd",
+                      {"--options-json", R"({"features": {"type": "orb"}})"},
                       std::chrono::seconds(120));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out, "1\n");
@@ -144,7 +131,7 @@ TEST(RunRgbdTest, SimulatedSurveyTrackedWithModel) {
       {bin, "export", "cloud", "1", "--data", data.string(), "-o", ply});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   // The office floor is 20 m across: the model stays within it.
-  const long points = ParsePly(Slurp(ply), 50);
+  const long points = ParsePly(ReadFile(ply), 50);
   EXPECT_GT(points, 1000);
   EXPECT_EQ(points, summary["model_points"].get<long>());
 

@@ -21,6 +21,7 @@
 #include "storage/schema.h"
 #include "storage/sha256.h"
 #include "storage/token_store.h"
+#include "tests/testing/run_command.h"
 #include "tests/testing/server_fixture.h"
 
 namespace rfs {

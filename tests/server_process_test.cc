@@ -81,6 +81,22 @@ bool WaitUntilRunning(const std::string& url,
   return body.value("state", "") == "running";
 }
 
+// Waits until the job has left the queue and its attempts (done or failed);
+// returns its last body.
+nlohmann::json WaitUntilFinished(const std::string& url,
+                                 const std::string& token,
+                                 int64_t job) {
+  httplib::Client c(url);
+  c.set_bearer_token_auth(token);
+  return testing::WaitForJob(
+      c,
+      job,
+      [](const nlohmann::json& j) {
+        return j["state"] != "queued" && j["state"] != "running";
+      },
+      std::chrono::seconds(60));
+}
+
 class ServerProcessTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -124,22 +140,18 @@ TEST_F(ServerProcessTest, SigkillMidUploadThenRestartAndTheClientResumes) {
   testing::CommandResult upload;
   std::thread client([&] {
     upload =
-        testing::RunCommand({testing::RfsurveyBinary().string(),
-                             "upload",
-                             bundle.string(),
-                             "--server",
-                             "http://127.0.0.1:" + std::to_string(proxy.port()),
-                             "--token",
-                             tokens_.upload,
-                             "--chunk-size",
-                             "1MiB",
-                             "--backoff-initial",
-                             "0.05",
-                             "--backoff-max",
-                             "0.5",
-                             "--give-up-after",
-                             "30"},
-                            std::chrono::seconds(120));
+        testing::RunUpload(bundle,
+                           "http://127.0.0.1:" + std::to_string(proxy.port()),
+                           tokens_.upload,
+                           {"--chunk-size",
+                            "1MiB",
+                            "--backoff-initial",
+                            "0.05",
+                            "--backoff-max",
+                            "0.5",
+                            "--give-up-after",
+                            "30"},
+                           std::chrono::seconds(120));
   });
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::seconds(30);
@@ -182,15 +194,7 @@ TEST_F(ServerProcessTest, SigkillDuringAnIngestRequeuesTheJobAtRestart) {
 
   server = ServerProcess::Start(data_, 0, kServeArgs, log_);
   ASSERT_NE(server, nullptr);
-  httplib::Client c(server->url());
-  c.set_bearer_token_auth(tokens_.analyst);
-  const auto done = testing::WaitForJob(
-      c,
-      job,
-      [](const nlohmann::json& j) {
-        return j["state"] != "queued" && j["state"] != "running";
-      },
-      std::chrono::seconds(60));
+  const auto done = WaitUntilFinished(server->url(), tokens_.analyst, job);
   EXPECT_EQ(done["state"], "done") << done.dump(2);
   EXPECT_EQ(done["attempts"], 2);
   EXPECT_EQ(done["result"]["survey_id"], "ingest-kill");
@@ -219,15 +223,7 @@ TEST_F(ServerProcessTest, SigtermStopsGracefullyAndPutsTheJobBackInTheQueue) {
 
   server = ServerProcess::Start(data_, 0, kServeArgs, log_);
   ASSERT_NE(server, nullptr);
-  httplib::Client c(server->url());
-  c.set_bearer_token_auth(tokens_.analyst);
-  const auto done = testing::WaitForJob(
-      c,
-      job,
-      [](const nlohmann::json& j) {
-        return j["state"] != "queued" && j["state"] != "running";
-      },
-      std::chrono::seconds(60));
+  const auto done = WaitUntilFinished(server->url(), tokens_.analyst, job);
   EXPECT_EQ(done["state"], "done") << done.dump(2);
   EXPECT_EQ(done["attempts"], 1);
   ExpectSameAsDirectIngest(bundle, "ingest-term");

@@ -13,6 +13,7 @@
 
 #include "core/encoding.h"
 #include "storage/sha256.h"
+#include "tests/testing/run_command.h"
 #include "tests/testing/server_fixture.h"
 
 namespace rfs {

@@ -46,22 +46,18 @@ TEST(UploadTest, CliSurvivesALinkThatDropsEveryFewHundredKilobytes) {
   cut.seed = 20260101;
   testing::CuttingProxy proxy(s.port(), cut);
   const auto run =
-      testing::RunCommand({testing::RfsurveyBinary().string(),
-                           "upload",
-                           bundle.string(),
-                           "--server",
-                           "http://127.0.0.1:" + std::to_string(proxy.port()),
-                           "--token",
-                           s.tokens().upload,
-                           "--chunk-size",
-                           "4MiB",
-                           "--backoff-initial",
-                           "0.02",
-                           "--backoff-max",
-                           "0.2",
-                           "--give-up-after",
-                           "30"},
-                          std::chrono::seconds(120));
+      testing::RunUpload(bundle,
+                         "http://127.0.0.1:" + std::to_string(proxy.port()),
+                         s.tokens().upload,
+                         {"--chunk-size",
+                          "4MiB",
+                          "--backoff-initial",
+                          "0.02",
+                          "--backoff-max",
+                          "0.2",
+                          "--give-up-after",
+                          "30"},
+                         std::chrono::seconds(120));
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_THAT(run.out, HasSubstr("ingested survey flaky-1"));
   EXPECT_THAT(run.err, HasSubstr("MB/s"));
@@ -229,7 +225,6 @@ TEST(UploadTest, HttpsWithAPrivateCertificate) {
 TEST(UploadTest, CliExitCodes) {
   TestServer s;
   const auto bundle = testing::MakeBundle(s.tmp(), "codes-1", 0.5);
-  const std::string bin = testing::RfsurveyBinary().string();
   // Nothing listens there: unavailable (5) after the give-up time.
   int closed_port = 0;
   {
@@ -243,38 +238,19 @@ TEST(UploadTest, CliExitCodes) {
     closed_port = ntohs(addr.sin_port);
     ::close(fd);  // Bound, never listening: connections are refused.
   }
-  auto down =
-      testing::RunCommand({bin,
-                           "upload",
-                           bundle.string(),
-                           "--server",
-                           "http://127.0.0.1:" + std::to_string(closed_port),
-                           "--token",
-                           s.tokens().upload,
-                           "--backoff-initial",
-                           "0.05",
-                           "--give-up-after",
-                           "0.5"},
-                          std::chrono::seconds(30));
+  auto down = testing::RunUpload(
+      bundle,
+      "http://127.0.0.1:" + std::to_string(closed_port),
+      s.tokens().upload,
+      {"--backoff-initial", "0.05", "--give-up-after", "0.5"},
+      std::chrono::seconds(30));
   EXPECT_EQ(down.exit_code, 5) << down.err;
   // A token the server does not know.
-  auto bad_token = testing::RunCommand({bin,
-                                        "upload",
-                                        bundle.string(),
-                                        "--server",
-                                        s.url(),
-                                        "--token",
-                                        "rfs_x"});
+  auto bad_token = testing::RunUpload(bundle, s.url(), "rfs_x");
   EXPECT_EQ(bad_token.exit_code, 1);
   EXPECT_THAT(bad_token.err, HasSubstr("401"));
   // A token without the upload scope.
-  auto analyst = testing::RunCommand({bin,
-                                      "upload",
-                                      bundle.string(),
-                                      "--server",
-                                      s.url(),
-                                      "--token",
-                                      s.tokens().analyst});
+  auto analyst = testing::RunUpload(bundle, s.url(), s.tokens().analyst);
   EXPECT_EQ(analyst.exit_code, 1);
   EXPECT_THAT(analyst.err, HasSubstr("forbidden"));
   // Bytes that are not a bundle: uploaded, then refused by the ingest (3).
@@ -283,14 +259,7 @@ TEST(UploadTest, CliExitCodes) {
     std::ofstream out(junk, std::ios::binary);
     out << std::string(10'000, 'j');
   }
-  auto invalid = testing::RunCommand({bin,
-                                      "upload",
-                                      junk.string(),
-                                      "--server",
-                                      s.url(),
-                                      "--token",
-                                      s.tokens().upload},
-                                     std::chrono::seconds(60));
+  auto invalid = testing::RunUpload(junk, s.url(), s.tokens().upload);
   EXPECT_EQ(invalid.exit_code, 3) << invalid.err;
   EXPECT_THAT(invalid.err, HasSubstr("invalid_bundle"));
 }

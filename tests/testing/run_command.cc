@@ -7,6 +7,8 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 
 #include "core/testing/test_env.h"
 
@@ -70,5 +72,52 @@ CommandResult RunCommand(const std::vector<std::string>& argv,
 }
 
 std::filesystem::path RfsurveyBinary() { return BinaryDir() / "rfsurvey"; }
+
+namespace {
+
+// build/rfsurvey with `args`, then `more`.
+CommandResult RunRfsurvey(std::vector<std::string> args,
+                          const std::vector<std::string>& more,
+                          std::chrono::milliseconds timeout) {
+  args.insert(args.begin(), RfsurveyBinary().string());
+  args.insert(args.end(), more.begin(), more.end());
+  return RunCommand(args, timeout);
+}
+
+}  // namespace
+
+CommandResult RunVariant(const std::filesystem::path& data,
+                         const std::string& survey,
+                         const std::string& variant,
+                         const std::vector<std::string>& more,
+                         std::chrono::milliseconds timeout) {
+  return RunRfsurvey({"run",
+                      "--data",
+                      data.string(),
+                      "--survey",
+                      survey,
+                      "--variant",
+                      variant},
+                     more,
+                     timeout);
+}
+
+CommandResult RunUpload(const std::filesystem::path& bundle,
+                        const std::string& server_url,
+                        const std::string& token,
+                        const std::vector<std::string>& more,
+                        std::chrono::milliseconds timeout) {
+  return RunRfsurvey(
+      {"upload", bundle.string(), "--server", server_url, "--token", token},
+      more,
+      timeout);
+}
+
+std::string ReadFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
 
 }  // namespace rfs::testing

@@ -25,6 +25,27 @@ CommandResult RunCommand(
 // build/rfsurvey, from $RFS_BINARY_DIR.
 std::filesystem::path RfsurveyBinary();
 
+// `rfsurvey run --data data --survey survey --variant variant` followed by
+// `more` (--seed, --options-json ...), through RunCommand.
+CommandResult RunVariant(
+    const std::filesystem::path& data,
+    const std::string& survey,
+    const std::string& variant,
+    const std::vector<std::string>& more = {},
+    std::chrono::milliseconds timeout = std::chrono::seconds(60));
+
+// `rfsurvey upload bundle --server server_url --token token` followed by
+// `more` (--chunk-size, --backoff-initial ...), through RunCommand.
+CommandResult RunUpload(
+    const std::filesystem::path& bundle,
+    const std::string& server_url,
+    const std::string& token,
+    const std::vector<std::string>& more = {},
+    std::chrono::milliseconds timeout = std::chrono::seconds(60));
+
+// The whole file's bytes; empty when it cannot be read.
+std::string ReadFile(const std::filesystem::path& path);
+
 }  // namespace rfs::testing
 
 #endif  // RFS_TESTS_TESTING_RUN_COMMAND_H_

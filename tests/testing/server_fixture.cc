@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <fstream>
-#include <sstream>
 #include <thread>
 
 #include "core/encoding.h"
@@ -218,13 +216,6 @@ nlohmann::json WaitForJob(
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   return body;
-}
-
-std::string ReadFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 }  // namespace rfs::testing

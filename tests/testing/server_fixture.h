@@ -109,8 +109,6 @@ nlohmann::json WaitForJob(
     const std::function<bool(const nlohmann::json&)>& done,
     std::chrono::milliseconds timeout);
 
-std::string ReadFile(const std::filesystem::path& path);
-
 }  // namespace rfs::testing
 
 #endif  // RFS_TESTS_TESTING_SERVER_FIXTURE_H_
