@@ -3,41 +3,28 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "core/testing/test_env.h"
 #include "storage/run_store.h"
-#include "storage/survey_store.h"
-#include "storage/testing/scratch_database.h"
+#include "storage/testing/survey_database.h"
 
 namespace rfs::storage {
 namespace {
 
 using ::testing::HasSubstr;
 
-class FingerprintStoreTest : public ::testing::Test {
+// The survey's run 1, which the maps are built from.
+class FingerprintStoreTest : public testing::SurveyDatabaseTest {
  protected:
   void SetUp() override {
-    auto db =
-        Database::Open(dir_.path() / "f.db", testing::ScratchOpenOptions());
-    ASSERT_TRUE(db.ok()) << db.status();
-    db_.emplace(std::move(*db));
-    SurveyRecord s;
-    s.id = SurveyId("s1");
-    s.bundle_sha256 = std::string(64, 'a');
-    s.manifest_json = "{}";
-    auto tx = Transaction::Begin(*db_);
-    ASSERT_TRUE(tx.ok());
-    ASSERT_TRUE(SurveyStore(*db_).InsertSurvey(s).ok());
-    ASSERT_TRUE(tx->Commit().ok());
+    SurveyDatabaseTest::SetUp();
+    if (HasFatalFailure()) return;
     NewRun run;
-    run.survey_id = s.id;
+    run.survey_id = SurveyId("s1");
     run.variant = "odometry";
     run.spec_json = "{}";
     auto id = RunStore(*db_).Insert(run, Time::FromNs(1));
     ASSERT_TRUE(id.ok()) << id.status();
     run_ = *id;
   }
-  rfs::testing::TempDir dir_;
-  std::optional<Database> db_;
   RunId run_;
 };
 

@@ -3,33 +3,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "core/testing/test_env.h"
 #include "storage/survey_store.h"
-#include "storage/testing/scratch_database.h"
+#include "storage/testing/survey_database.h"
 
 namespace rfs::storage {
 namespace {
 
-class RunStoreTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    auto db =
-        Database::Open(dir_.path() / "r.db", testing::ScratchOpenOptions());
-    ASSERT_TRUE(db.ok()) << db.status();
-    db_.emplace(std::move(*db));
-    SurveyRecord s;
-    s.id = SurveyId("s1");
-    s.bundle_sha256 = std::string(64, 'a');
-    s.manifest_json = "{}";
-    auto tx = Transaction::Begin(*db_);
-    ASSERT_TRUE(tx.ok());
-    auto inserted = SurveyStore(*db_).InsertSurvey(s);
-    ASSERT_TRUE(inserted.ok()) << inserted.status();
-    ASSERT_TRUE(tx->Commit().ok());
-  }
-  rfs::testing::TempDir dir_;
-  std::optional<Database> db_;
-};
+class RunStoreTest : public testing::SurveyDatabaseTest {};
 
 TEST_F(RunStoreTest, InsertsFindsListsAndCascadesWithTheSurvey) {
   RunStore store(*db_);
