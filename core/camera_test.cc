@@ -20,6 +20,19 @@ PinholeCamera Freiburg1() {
   return c;
 }
 
+// The camera as OpenCV's projectPoints / undistortPoints take it: the matrix
+// K and the coefficients (k1, k2, p1, p2, k3).
+cv::Matx33d CvIntrinsics(const PinholeCamera& cam) {
+  return cv::Matx33d(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+}
+std::vector<double> CvDistortion(const PinholeCamera& cam) {
+  return {cam.distortion.k1,
+          cam.distortion.k2,
+          cam.distortion.p1,
+          cam.distortion.p2,
+          cam.distortion.k3};
+}
+
 TEST(CameraTest, ProjectMatchesOpenCv) {
   const PinholeCamera cam = Freiburg1();
   std::mt19937 rng(3);
@@ -29,12 +42,8 @@ TEST(CameraTest, ProjectMatchesOpenCv) {
     const double d = z(rng);
     points.emplace_back(xy(rng) * d, xy(rng) * d * 0.75, d);
   }
-  const cv::Matx33d k(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
-  const std::vector<double> dist = {cam.distortion.k1,
-                                    cam.distortion.k2,
-                                    cam.distortion.p1,
-                                    cam.distortion.p2,
-                                    cam.distortion.k3};
+  const cv::Matx33d k = CvIntrinsics(cam);
+  const std::vector<double> dist = CvDistortion(cam);
   std::vector<cv::Point2d> expected;
   cv::projectPoints(
       points, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, dist, expected);
@@ -48,12 +57,8 @@ TEST(CameraTest, ProjectMatchesOpenCv) {
 
 TEST(CameraTest, UnprojectInvertsProjectAndMatchesOpenCv) {
   const PinholeCamera cam = Freiburg1();
-  const cv::Matx33d k(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
-  const std::vector<double> dist = {cam.distortion.k1,
-                                    cam.distortion.k2,
-                                    cam.distortion.p1,
-                                    cam.distortion.p2,
-                                    cam.distortion.k3};
+  const cv::Matx33d k = CvIntrinsics(cam);
+  const std::vector<double> dist = CvDistortion(cam);
   std::vector<cv::Point2d> pixels, normalized;
   for (int v = 20; v < 480; v += 60) {
     for (int u = 20; u < 640; u += 60) pixels.emplace_back(u, v);

@@ -16,10 +16,6 @@
 namespace rfs::slam {
 namespace {
 
-double CpuSince(std::clock_t c0) {
-  return static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
-}
-
 // The Intel options (docs/algorithms.md, DP-SLAM): 5 cm cells and a 5 cm
 // range std (the SICK LMS of the Intel log, with corrected poses, is far
 // more consistent than the loop5 release's 13 cm model assumes).
@@ -48,7 +44,7 @@ TEST(DpSlamIntelTest, RelativeErrorBeatsPerturbedOdometry) {
   auto run = RunDpSlam(
       log->scans, log->odometry_poses, log->base_T_laser, IntelOptions());
   ASSERT_TRUE(run.ok()) << run.status();
-  const double cpu_s = CpuSince(c0);
+  const double cpu_s = rfs::testing::CpuSecondsSince(c0);
   const Trajectory reference = TrajectoryFromGroundTruth(log->ground_truth);
   RelationGeneratorOptions ro;
   ro.max_distance_m = 1.0;

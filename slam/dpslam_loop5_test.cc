@@ -47,7 +47,7 @@ const Loop5* RunLoop5() {
     const std::clock_t c0 = std::clock();
     auto run = RunDpSlam(
         out->log.scans, out->log.odometry_poses, out->base_T_laser, options);
-    out->cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+    out->cpu_s = rfs::testing::CpuSecondsSince(c0);
     if (!run.ok()) {
       ADD_FAILURE() << run.status();
       return nullptr;
@@ -137,25 +137,20 @@ TEST(DpSlamLoop5Test, NoDoubledWalls) {
   const Loop5* r = RunLoop5();
   ASSERT_NE(r, nullptr);
   const int last = static_cast<int>(r->poses.size()) - 1;
-  const testing::WallOffset slam = testing::MeasureWallOffset(r->log.scans,
-                                                              r->poses,
-                                                              r->base_T_laser,
-                                                              0,
-                                                              kEarlyLast,
-                                                              last - 50,
-                                                              last,
-                                                              0.05,
-                                                              0.5);
-  const testing::WallOffset odometry =
-      testing::MeasureWallOffset(r->log.scans,
-                                 r->odometry_poses,
-                                 r->base_T_laser,
-                                 0,
-                                 kEarlyLast,
-                                 last - 50,
-                                 last,
-                                 0.05,
-                                 0.5);
+  // The first kEarlyLast scans against the last 50, at `poses`.
+  const auto late_on_early = [&](const std::vector<Rigid2d>& poses) {
+    return testing::MeasureWallOffset(r->log.scans,
+                                      poses,
+                                      r->base_T_laser,
+                                      0,
+                                      kEarlyLast,
+                                      last - 50,
+                                      last,
+                                      0.05,
+                                      0.5);
+  };
+  const testing::WallOffset slam = late_on_early(r->poses);
+  const testing::WallOffset odometry = late_on_early(r->odometry_poses);
   auto slam_stats =
       ComputeOccupancyStats(r->log.scans, r->poses, r->base_T_laser);
   auto odometry_stats =

@@ -17,10 +17,6 @@
 namespace rfs::slam {
 namespace {
 
-double CpuSince(std::clock_t c0) {
-  return static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
-}
-
 // The Mines logs' Hokuyo URG-04LX: 682 beams over 240 degrees swept in 67
 // ms, 70 masked at either end (tinySLAM's test program), 4 m of range used.
 DpSlamOptions MinesOptions() {
@@ -61,7 +57,7 @@ void RunMines(const std::string& file, int loop_scan, MinesResult& out) {
   auto run =
       RunDpSlam(log->scans, *odometry, log->base_T_laser, MinesOptions());
   ASSERT_TRUE(run.ok()) << run.status();
-  const double cpu_s = CpuSince(c0);
+  const double cpu_s = rfs::testing::CpuSecondsSince(c0);
   out.scans = log->scans.size();
   out.run = std::move(*run);
   std::vector<Rigid2d> poses, plain;

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <ctime>
 
+#include "core/testing/test_env.h"
 #include "slam/dpslam.h"
 #include "slam/evaluation.h"
 #include "slam/testing/sim_survey.h"
@@ -38,7 +39,7 @@ TEST(DpSlamSimTest, DepthSurveyBeatsOdometryPlusBearing) {
   const std::clock_t c0 = std::clock();
   auto run = RunDpSlam(survey->scans, *motion, Rigid2d(), options);
   ASSERT_TRUE(run.ok()) << run.status();
-  const double cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  const double cpu_s = rfs::testing::CpuSecondsSince(c0);
   Trajectory truth;
   for (const auto& p : survey->truth) {
     truth.push_back({p.t, Rigid3d::FromRigid2(p.odom_T_base)});

@@ -33,7 +33,7 @@ LogResult RunOnLog(const std::filesystem::path& file) {
   const std::clock_t c0 = std::clock();
   auto run =
       RunGraphSlam(log->scans, log->odometry_poses, log->base_T_laser, {});
-  out.cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  out.cpu_s = rfs::testing::CpuSecondsSince(c0);
   EXPECT_TRUE(run.ok()) << run.status();
   if (!run.ok()) return out;
   EXPECT_EQ(run->trajectory.size(), log->scans.size());

@@ -37,6 +37,10 @@ TempDir::TempDir() {
   ADD_FAILURE() << "could not create a temporary directory under " << base;
 }
 
+double CpuSecondsSince(std::clock_t start) {
+  return static_cast<double>(std::clock() - start) / CLOCKS_PER_SEC;
+}
+
 TempDir::~TempDir() {
   std::error_code ec;
   if (!path_.empty()) std::filesystem::remove_all(path_, ec);

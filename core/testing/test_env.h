@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <ctime>
 #include <filesystem>
 #include <string>
 
@@ -19,6 +20,11 @@ std::filesystem::path SourceDir();
 
 // The path of one dataset folder, or empty when it is not on this machine.
 std::filesystem::path FindDataset(const std::string& name);
+
+// CPU seconds this process has used since `start` (a std::clock() reading):
+// what the tests print as their cost, since the other jobs of a shared machine
+// inflate wall time.
+double CpuSecondsSince(std::clock_t start);
 
 // A fresh directory under the system temp dir, removed with its contents on
 // destruction.
