@@ -30,7 +30,6 @@
 #include <vector>
 
 #include "bench/bench_util.h"
-#include "core/camera.h"
 #include "slam/image_io.h"
 #include "slam/online_stage.h"
 #include "slam/testing/datasets.h"
@@ -68,16 +67,6 @@ std::vector<rfs::RgbImage> LoadTumFrames(const fs::path& dir) {
   return frames;
 }
 
-rfs::PinholeCamera Freiburg1() {
-  rfs::PinholeCamera camera;
-  camera.fx = 517.3;
-  camera.fy = 516.5;
-  camera.cx = 318.6;
-  camera.cy = 255.3;
-  camera.distortion = {0.2624, -0.9531, -0.0054, 0.0026, 1.1633};
-  return camera;
-}
-
 struct VisualTimes {
   double stream_ms = 0;
   double pair_ms = 0;
@@ -86,7 +75,8 @@ struct VisualTimes {
 // Medians over `repeats` passes through the sequence.
 VisualTimes TimeVisualRotation(const std::vector<rfs::RgbImage>& frames,
                                int repeats) {
-  auto estimator = rfs::slam::VisualRotationEstimator::Create(Freiburg1());
+  auto estimator = rfs::slam::VisualRotationEstimator::Create(
+      rfs::slam::testing::TumFreiburg1Camera());
   if (!estimator.ok()) return {};
   std::vector<double> stream, pair;
   for (int r = 0; r < repeats; ++r) {

@@ -59,13 +59,11 @@ TEST(HoleMapTest, DrawsTheHoleProfile) {
   EXPECT_EQ(once, (kHoleMapUnknown * (256 - 12) + kHoleMapFree * 12) >> 8);
 }
 
-// A map drawn from exact poses in the test room: the score is lowest at the
-// true pose, and the Monte-Carlo search recovers it from a start 10 cm and 4
-// degrees off, to within a centimetre and a quarter degree (measured: under
-// 5 mm and 0.1 degree).
-TEST(MonteCarloSearchTest, RecoversThePoseInAKnownMap) {
-  TinySlamOptions options;
-  HoleMap map(2048, 0.01, Eigen::Vector2d(10.24, 10.24));
+// The test room's map drawn from 16 exact poses along a diagonal, 2048 cells
+// of options.cell_size_m a side, centred on the room.
+HoleMap RoomMap(const TinySlamOptions& options) {
+  const double half_m = 1024 * options.cell_size_m;
+  HoleMap map(2048, options.cell_size_m, Eigen::Vector2d(half_m, half_m));
   for (int k = 0; k < 16; ++k) {
     const Rigid2d pose(-3.0 + 0.4 * k, -2.0 + 0.05 * k, 0.2 * k);
     UpdateHoleMap(map,
@@ -74,6 +72,16 @@ TEST(MonteCarloSearchTest, RecoversThePoseInAKnownMap) {
                   options.map_quality,
                   options.hole_width_m);
   }
+  return map;
+}
+
+// A map drawn from exact poses in the test room: the score is lowest at the
+// true pose, and the Monte-Carlo search recovers it from a start 10 cm and 4
+// degrees off, to within a centimetre and a quarter degree (measured: under
+// 5 mm and 0.1 degree).
+TEST(MonteCarloSearchTest, RecoversThePoseInAKnownMap) {
+  TinySlamOptions options;
+  const HoleMap map = RoomMap(options);
   const Rigid2d truth(0.3, -1.2, 0.7);
   const TinySlamScan scan = BuildTinySlamScan(RoomScan(truth), options, 1);
   EXPECT_GT(scan.obstacles, 300);
@@ -104,15 +112,7 @@ TEST(MonteCarloSearchTest, RecoversThePoseInAKnownMap) {
 TEST(MonteCarloSearchTest, RefinedSearchDoesNotFollowTheStart) {
   TinySlamOptions options;
   options.cell_size_m = 0.02;
-  HoleMap map(2048, 0.02, Eigen::Vector2d(20.48, 20.48));
-  for (int k = 0; k < 16; ++k) {
-    const Rigid2d pose(-3.0 + 0.4 * k, -2.0 + 0.05 * k, 0.2 * k);
-    UpdateHoleMap(map,
-                  BuildTinySlamScan(RoomScan(pose), options, 3),
-                  pose,
-                  options.map_quality,
-                  options.hole_width_m);
-  }
+  const HoleMap map = RoomMap(options);
   const Rigid2d truth(0.31, -1.17, 0.7);
   const TinySlamScan scan = BuildTinySlamScan(RoomScan(truth), options, 1);
   MonteCarloSearchOptions refined = options.search;

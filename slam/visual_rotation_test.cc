@@ -16,6 +16,7 @@
 #include "core/testing/test_env.h"
 #include "slam/evaluation.h"
 #include "slam/image_io.h"
+#include "slam/testing/datasets.h"
 
 namespace rfs::slam {
 namespace {
@@ -127,26 +128,16 @@ TEST(VisualRotationTest, RefusesBlankAndUnrelatedImages) {
             StatusCode::kInvalidArgument);
 }
 
-// TUM fr1 (Freiburg 1 calibration with distortion, as the dataset
-// documents).
-PinholeCamera Freiburg1() {
-  PinholeCamera camera;
-  camera.fx = 517.3;
-  camera.fy = 516.5;
-  camera.cx = 318.6;
-  camera.cy = 255.3;
-  camera.distortion = {0.2624, -0.9531, -0.0054, 0.0026, 1.1633};
-  return camera;
-}
-
 struct TumFrame {
   Time t;
-  std::filesystem::path rgb;
+  std::filesystem::path image;
 };
 
-std::vector<TumFrame> ReadRgbList(const std::filesystem::path& dir) {
+// A TUM folder's image list (`rgb.txt` or `depth.txt`: time and file a line).
+std::vector<TumFrame> ReadTumList(const std::filesystem::path& dir,
+                                  const std::string& list) {
   std::vector<TumFrame> frames;
-  std::istringstream in(ReadText(dir / "rgb.txt"));
+  std::istringstream in(ReadText(dir / list));
   std::string line;
   while (std::getline(in, line)) {
     if (line.empty() || line[0] == '#') continue;
@@ -229,30 +220,18 @@ TEST(VisualRotationTest, TumFr1XyzConsecutiveFrames) {
   auto gt =
       ParseTumTrajectory(ReadText(dir / "groundtruth.txt"), "groundtruth.txt");
   ASSERT_TRUE(gt.ok()) << gt.status();
-  const std::vector<TumFrame> frames = ReadRgbList(dir);
+  const std::vector<TumFrame> frames = ReadTumList(dir, "rgb.txt");
   ASSERT_EQ(frames.size(), 37u);
-  std::vector<TumFrame> depth_frames;
-  {
-    std::istringstream in(ReadText(dir / "depth.txt"));
-    std::string line;
-    while (std::getline(in, line)) {
-      if (line.empty() || line[0] == '#') continue;
-      std::istringstream fields(line);
-      std::string stamp, file;
-      fields >> stamp >> file;
-      auto t = ParseSeconds(stamp);
-      if (t.ok()) depth_frames.push_back({*t, dir / file});
-    }
-  }
+  const std::vector<TumFrame> depth_frames = ReadTumList(dir, "depth.txt");
   ASSERT_FALSE(depth_frames.empty());
-  const PinholeCamera camera = Freiburg1();
+  const PinholeCamera camera = testing::TumFreiburg1Camera();
   auto estimator = VisualRotationEstimator::Create(camera);
   ASSERT_TRUE(estimator.ok()) << estimator.status();
   std::vector<double> abs_errors, abs_vs_predicted;
   double sum_error = 0;
   std::optional<RgbImage> previous;
   for (size_t i = 0; i < frames.size(); ++i) {
-    auto image = DecodeRgb(ReadBytes(frames[i].rgb));
+    auto image = DecodeRgb(ReadBytes(frames[i].image));
     ASSERT_TRUE(image.ok()) << image.status();
     auto result = estimator->AddFrame(*image);
     ASSERT_TRUE(result.ok()) << result.status();
@@ -275,7 +254,7 @@ TEST(VisualRotationTest, TumFr1XyzConsecutiveFrames) {
         nearest = &d;
       }
     }
-    auto depth = DecodeDepth(ReadBytes(nearest->rgb), 1 / 5000.0);
+    auto depth = DecodeDepth(ReadBytes(nearest->image), 1 / 5000.0);
     ASSERT_TRUE(depth.ok()) << depth.status();
     const double predicted =
         PredictedYawDeg(*previous, *depth, camera, g0->inverse() * *g1);

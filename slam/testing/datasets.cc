@@ -181,4 +181,8 @@ StatusOr<LaserLog> LoadCarmenLog(
   return ReadBack(bundle);
 }
 
+PinholeCamera TumFreiburg1Camera() {
+  return ingest::TumRgbdSensor(ingest::TumPreset::kFreiburg1).rgb;
+}
+
 }  // namespace rfs::slam::testing

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/camera.h"
 #include "core/records.h"
 #include "core/rigid.h"
 #include "core/status.h"
@@ -66,6 +67,10 @@ struct RgbdSequence {
     return TrajectoryFromGroundTruth(ground_truth);
   }
 };
+
+// TUM's Freiburg 1 colour camera: intrinsics and distortion as the TUM
+// importer presets them (the dataset's documentation), 640 x 480.
+PinholeCamera TumFreiburg1Camera();
 
 // Imports a TUM RGB-D folder / a 7-Scenes folder into a bundle under
 // `work_dir` and reads it back; reads any bundle (a simulated survey).
