@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "fingerprint/map_change.h"
 
@@ -10,6 +11,22 @@ namespace rfs::fingerprint::testing {
 Bssid SyntheticApBssid(size_t index) {
   return Bssid((uint64_t{0x02} << 40) | static_cast<uint64_t>(index));
 }
+
+namespace {
+
+// AP `ap`'s reading at `rssi_dbm` as the phone reports it, or none below the
+// radio's sensitivity.
+std::optional<WifiReading> Heard(const SyntheticRadio& radio,
+                                 size_t ap,
+                                 double rssi_dbm) {
+  if (rssi_dbm < radio.sensitivity_dbm) return std::nullopt;
+  WifiReading reading;
+  reading.bssid = SyntheticApBssid(ap);
+  reading.rssi_dbm = std::clamp(rssi_dbm, -150.0, 0.0);
+  return reading;
+}
+
+}  // namespace
 
 SyntheticRadio RandomRadio(int aps,
                            double width_m,
@@ -34,11 +51,9 @@ WifiScan SyntheticScan(const SyntheticRadio& radio,
     const double rssi =
         std::round(radio.rssi_at_1m_dbm -
                    10 * radio.path_loss_exponent * std::log10(d) + noise(rng));
-    if (rssi < radio.sensitivity_dbm) continue;
-    WifiReading r;
-    r.bssid = SyntheticApBssid(i);
-    r.rssi_dbm = std::clamp(rssi, -150.0, 0.0);
-    scan.readings.push_back(r);
+    if (auto reading = Heard(radio, i, rssi)) {
+      scan.readings.push_back(*reading);
+    }
   }
   return scan;
 }
@@ -156,11 +171,7 @@ WifiScan CampusScan(const SyntheticCampus& campus,
         campus.floor_loss_db * std::abs(ap_floor - floor) -
         (campus.ap_building[i] != building ? campus.building_loss_db : 0) +
         noise(rng));
-    if (rssi < r.sensitivity_dbm) continue;
-    WifiReading reading;
-    reading.bssid = SyntheticApBssid(i);
-    reading.rssi_dbm = std::clamp(rssi, -150.0, 0.0);
-    scan.readings.push_back(reading);
+    if (auto reading = Heard(r, i, rssi)) scan.readings.push_back(*reading);
   }
   return scan;
 }

@@ -99,35 +99,34 @@ std::string Line(int64_t us, int64_t left, int64_t right, int fields = 707) {
   return s + "\n";
 }
 
-TEST(TinySlamImportTest, TruncatedLineNamesItsLine) {
+// Imports `log` as exp9.dat from a fresh folder; the import's status.
+Status ImportLogText(const std::string& log) {
   rfs::testing::TempDir tmp;
-  WriteFile(tmp.path() / "exp9.dat",
-            Line(1000, 1, 2) + Line(2000, 3, 4, 400) + Line(3000, 5, 6));
-  auto summary =
-      ImportTinySlamLog(tmp.path() / "exp9.dat", tmp.path() / "out.tar");
-  ASSERT_FALSE(summary.ok());
-  EXPECT_EQ(summary.status().context(), "exp9.dat:2");
-  EXPECT_NE(summary.status().message().find("truncated"), std::string::npos);
+  WriteFile(tmp.path() / "exp9.dat", log);
+  return ImportTinySlamLog(tmp.path() / "exp9.dat", tmp.path() / "out.tar")
+      .status();
+}
+
+TEST(TinySlamImportTest, TruncatedLineNamesItsLine) {
+  const Status status = ImportLogText(Line(1000, 1, 2) + Line(2000, 3, 4, 400) +
+                                      Line(3000, 5, 6));
+  ASSERT_FALSE(status.ok());
+  EXPECT_EQ(status.context(), "exp9.dat:2");
+  EXPECT_NE(status.message().find("truncated"), std::string::npos);
 }
 
 TEST(TinySlamImportTest, NonNumericEncoderNamesTheField) {
-  rfs::testing::TempDir tmp;
   std::string bad = Line(2000, 3, 4);
   bad.replace(bad.find(" 3 "), 3, " 3x ");
-  WriteFile(tmp.path() / "exp9.dat", Line(1000, 1, 2) + bad);
-  auto summary =
-      ImportTinySlamLog(tmp.path() / "exp9.dat", tmp.path() / "out.tar");
-  ASSERT_FALSE(summary.ok());
-  EXPECT_EQ(summary.status().context(), "exp9.dat:2: left_count");
+  const Status status = ImportLogText(Line(1000, 1, 2) + bad);
+  ASSERT_FALSE(status.ok());
+  EXPECT_EQ(status.context(), "exp9.dat:2: left_count");
 }
 
 TEST(TinySlamImportTest, TimeGoingBackIsRefused) {
-  rfs::testing::TempDir tmp;
-  WriteFile(tmp.path() / "exp9.dat", Line(2000, 1, 2) + Line(1000, 3, 4));
-  auto summary =
-      ImportTinySlamLog(tmp.path() / "exp9.dat", tmp.path() / "out.tar");
-  ASSERT_FALSE(summary.ok());
-  EXPECT_EQ(summary.status().context(), "exp9.dat:2: timestamp_us");
+  const Status status = ImportLogText(Line(2000, 1, 2) + Line(1000, 3, 4));
+  ASSERT_FALSE(status.ok());
+  EXPECT_EQ(status.context(), "exp9.dat:2: timestamp_us");
 }
 
 TEST(TinySlamImportTest, SmallLogRoundTrips) {

@@ -85,14 +85,19 @@ std::vector<Row> Visits(int set, bool bad_floor) {
   return rows;
 }
 
-TEST(UjiLibImportTest, VisitsWindowsAndABadFloorCorrected) {
-  rfs::testing::TempDir tmp;
-  const auto month = tmp.path() / "uji" / "db" / "01";
+// Training sets trn01-trn03 of month `month` (4 APs), the second with its
+// first block on the bad floor.
+void WriteThreeSets(const std::filesystem::path& month) {
   for (int set = 1; set <= 3; ++set) {
     char stem[16];
     std::snprintf(stem, sizeof(stem), "trn%02d", set);
     WriteSet(month, stem, Visits(set, set == 2), 4);
   }
+}
+
+TEST(UjiLibImportTest, VisitsWindowsAndABadFloorCorrected) {
+  rfs::testing::TempDir tmp;
+  WriteThreeSets(tmp.path() / "uji" / "db" / "01");
   const auto out = tmp.path() / "out";
   auto summary = ImportUjiLib(tmp.path() / "uji", out);
   ASSERT_TRUE(summary.ok()) << summary.status();
@@ -135,12 +140,7 @@ TEST(UjiLibImportTest, VisitsWindowsAndABadFloorCorrected) {
 
 TEST(UjiLibImportTest, WithoutCorrectionTheBadBlockIsDropped) {
   rfs::testing::TempDir tmp;
-  const auto month = tmp.path() / "uji" / "db" / "01";
-  for (int set = 1; set <= 3; ++set) {
-    char stem[16];
-    std::snprintf(stem, sizeof(stem), "trn%02d", set);
-    WriteSet(month, stem, Visits(set, set == 2), 4);
-  }
+  WriteThreeSets(tmp.path() / "uji" / "db" / "01");
   UjiLibImportOptions options;
   options.correct_bad_floors = false;
   auto summary = ImportUjiLib(tmp.path() / "uji", tmp.path() / "out", options);
