@@ -242,6 +242,7 @@ struct S3Client::Request {
   uint64_t length = 0;
   std::string payload_sha256;  // Empty: computed from `memory`.
   std::string content_type;
+  std::string range;  // A byte range to GET, "0-0".
 };
 
 struct S3Client::Response {
@@ -467,6 +468,9 @@ S3Client::Attempted S3Client::Attempt(const Request& request) {
   curl_easy_setopt(curl, CURLOPT_HEADERFUNCTION, OnHeader);
   curl_easy_setopt(curl, CURLOPT_HEADERDATA, &t);
   SetMethod(curl, request.method, length);
+  if (!request.range.empty())
+    curl_easy_setopt(curl, CURLOPT_RANGE, request.range.c_str());
+  ++requests_sent_;
   out.curl_code = curl_easy_perform(curl);
   curl_easy_getinfo(curl, CURLINFO_RESPONSE_CODE, &out.response.status);
   curl_slist_free_all(headers);
@@ -546,11 +550,20 @@ StatusOr<std::string> S3Client::GetObject(const std::string& key) {
 StatusOr<std::optional<S3ObjectInfo>> S3Client::HeadObject(
     const std::string& key) {
   Request request{.method = "HEAD", .key = key};
-  RFS_ASSIGN_OR_RETURN(const Response response, Send(request, {200, 404}));
+  auto head = Send(request, {200, 404});
+  if (!head.ok() && head.status().code() != StatusCode::kIoError) {
+    // A HEAD answer has no body, so no S3 error code: a one-byte GET of the
+    // same key gets the code and message (SignatureDoesNotMatch, ...).
+    Request probe{.method = "GET", .key = key, .range = "0-0"};
+    const auto got = Send(probe, {200, 206, 404, 416});
+    if (!got.ok()) return got.status();
+  }
+  RFS_ASSIGN_OR_RETURN(const Response response, std::move(head));
   if (response.status == 404) return std::optional<S3ObjectInfo>();
   return std::optional(S3ObjectInfo{.key = key,
                                     .size_bytes = response.content_length,
-                                    .last_modified = response.last_modified});
+                                    .last_modified = response.last_modified,
+                                    .etag = response.etag});
 }
 
 Status S3Client::DeleteObject(const std::string& key) {
@@ -576,7 +589,8 @@ Status S3Client::ListObjects(
       RFS_RETURN_IF_ERROR(
           visit(S3ObjectInfo{.key = object.key,
                              .size_bytes = object.size_bytes,
-                             .last_modified = object.last_modified}));
+                             .last_modified = object.last_modified,
+                             .etag = object.etag}));
     }
     token = page->is_truncated ? page->next_continuation_token : "";
   } while (!token.empty());

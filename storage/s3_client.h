@@ -1,6 +1,7 @@
 #ifndef RFS_STORAGE_S3_CLIENT_H_
 #define RFS_STORAGE_S3_CLIENT_H_
 
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -81,6 +82,9 @@ struct S3ObjectInfo {
   std::string key;
   uint64_t size_bytes = 0;
   Time last_modified;
+  // As the server gives it, quotes included. Not an MD5 for a multipart
+  // upload: S3 writes "<md5 of the parts' md5s>-<parts>".
+  std::string etag;
 };
 
 // A client for one bucket of an S3-compatible object store, over libcurl
@@ -132,7 +136,8 @@ class S3Client {
   // The object's bytes; kNotFound when absent.
   StatusOr<std::string> GetObject(const std::string& key);
   // Size and time of the object; nullopt when absent (a 404 to HEAD, which
-  // is also what a missing bucket answers).
+  // is also what a missing bucket answers). When the HEAD is refused, a
+  // one-byte GET fetches the error's S3 code, which HEAD answers lack.
   StatusOr<std::optional<S3ObjectInfo>> HeadObject(const std::string& key);
   // Deletes the object. Ok when it was absent too: S3 answers 204 either way.
   Status DeleteObject(const std::string& key);
@@ -144,6 +149,8 @@ class S3Client {
                      const std::function<Status(const S3ObjectInfo&)>& visit);
 
   const S3ClientOptions& options() const { return options_; }
+  // HTTP requests sent so far, retries included (for tests and metrics).
+  uint64_t requests_sent() const { return requests_sent_.load(); }
 
  private:
   struct Request;
@@ -181,6 +188,7 @@ class S3Client {
   std::mutex mu_;
   std::vector<void*> idle_handles_;  // CURL*; guarded by mu_.
   std::mt19937_64 jitter_;           // Guarded by mu_.
+  std::atomic<uint64_t> requests_sent_{0};
 };
 
 }  // namespace rfs::storage

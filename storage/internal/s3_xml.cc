@@ -117,6 +117,7 @@ StatusOr<S3ListPage> ParseListObjectsV2(std::string_view xml) {
         if (path.size() != 3 || path[1] != "Contents" || !field_error.ok())
           return;
         if (path[2] == "Key") current.key = text;
+        if (path[2] == "ETag") current.etag = text;
         if (path[2] == "Size") {
           auto size = ParseSize(text);
           if (size.ok())

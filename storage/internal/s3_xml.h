@@ -29,6 +29,7 @@ struct S3ListedObject {
   std::string key;
   uint64_t size_bytes = 0;
   Time last_modified;
+  std::string etag;
 };
 
 // One page of ListObjectsV2 (<ListBucketResult>).

@@ -35,6 +35,27 @@ constexpr std::pair<const char*, const char*> kBinaries[] = {
     {"swift-proxy-server", "swift-proxy"},
 };
 
+// The rings of the account, container and object servers (argv: folder and
+// their three ports): swift-ring-builder's create (2^6 partitions, one
+// replica), add (the one device) and rebalance, run by its own main() in one
+// interpreter, since each of its nine runs as a process costs 0.4 s of CPU.
+// Its exit code 1 means "done, with warnings".
+constexpr char kRingScript[] = R"(
+import sys
+from swift.cli.ringbuilder import main
+folder, ports = sys.argv[1], sys.argv[2:]
+for kind, port in zip(("account", "container", "object"), ports):
+    builder = "%s/%s.builder" % (folder, kind)
+    for step in (["create", "6", "1", "1"],
+                 ["add", "r1z1-127.0.0.1:%s/d1" % port, "1"],
+                 ["rebalance"]):
+        try:
+            main(["swift-ring-builder", builder] + step)
+        except SystemExit as e:
+            if e.code not in (None, 0, 1):
+                sys.exit("swift-ring-builder %s %s: exit %s" % (kind, step[0], e.code))
+)";
+
 // The full path of `name` on PATH, or "".
 std::string FindOnPath(const std::string& name) {
   const char* path = std::getenv("PATH");
@@ -117,6 +138,10 @@ void Stop(pid_t& pid) {
 
 // Runs argv to completion; its output goes to `log`.
 int RunToCompletion(const std::vector<std::string>& argv, const fs::path& log) {
+  const std::string exec_failed = "cannot execute " + argv[0] + "\n";
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
   const pid_t pid = ::fork();
   if (pid == 0) {
     const int out = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
@@ -124,10 +149,8 @@ int RunToCompletion(const std::vector<std::string>& argv, const fs::path& log) {
       ::dup2(out, STDOUT_FILENO);
       ::dup2(out, STDERR_FILENO);
     }
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
     ::execv(args[0], args.data());
+    (void)!::write(STDERR_FILENO, exec_failed.data(), exec_failed.size());
     ::_exit(127);
   }
   if (pid < 0) return -1;
@@ -281,37 +304,40 @@ Status SwiftServer::WriteConfiguration() {
                             std::pair{"object", object_port_}}) {
     WriteFile(dir / (std::string(kind) + "-server.conf"),
               ServerConf(kind, port, user_, dir));
-    RFS_RETURN_IF_ERROR(BuildRing(kind, port));
   }
+  RFS_RETURN_IF_ERROR(BuildRings());
   WriteFile(dir / "proxy-server.conf",
             ProxyConf(proxy_port_, memcached_port_, user_, dir));
   return Status::Ok();
 }
 
-Status SwiftServer::BuildRing(const std::string& kind, int port) {
-  const std::string builder = (dir_.path() / (kind + ".builder")).string();
-  const std::string tool = FindOnPath("swift-ring-builder");
+Status SwiftServer::BuildRings() {
+  // swift-ring-builder's own interpreter, from its first line.
+  std::ifstream tool(FindOnPath("swift-ring-builder"));
+  std::string shebang;
+  std::getline(tool, shebang);
+  if (!shebang.starts_with("#!"))
+    return FailedPreconditionError("swift-ring-builder is not a script");
+  const size_t start = shebang.find_first_not_of(' ', 2);
+  const std::string python =
+      shebang.substr(start, shebang.find(' ', start) - start);
   const fs::path log = dir_.path() / "rings.log";
-  // 2^6 partitions, one replica, one device.
-  const std::vector<std::vector<std::string>> steps = {
-      {tool, builder, "create", "6", "1", "1"},
-      {tool,
-       builder,
-       "add",
-       "r1z1-127.0.0.1:" + std::to_string(port) + "/d1",
-       "1"},
-      {tool, builder, "rebalance"}};
-  for (const auto& argv : steps) {
-    // Exit 1 is swift-ring-builder's "done, with warnings".
-    const int code = RunToCompletion(argv, log);
-    if (code != 0 && code != 1)
-      return FailedPreconditionError("swift-ring-builder " + argv[2] +
-                                     " failed for the " + kind +
-                                     " ring: " + LogTail(log));
+  const int code = RunToCompletion({python,
+                                    "-c",
+                                    kRingScript,
+                                    dir_.path().string(),
+                                    std::to_string(account_port_),
+                                    std::to_string(container_port_),
+                                    std::to_string(object_port_)},
+                                   log);
+  if (code != 0)
+    return FailedPreconditionError("building the rings failed (exit " +
+                                   std::to_string(code) + "): " + LogTail(log));
+  for (const char* kind : {"account", "container", "object"}) {
+    if (!fs::exists(dir_.path() / (std::string(kind) + ".ring.gz")))
+      return FailedPreconditionError(std::string("no ") + kind +
+                                     ".ring.gz was written: " + LogTail(log));
   }
-  if (!fs::exists(dir_.path() / (kind + ".ring.gz")))
-    return FailedPreconditionError("swift-ring-builder wrote no " + kind +
-                                   ".ring.gz: " + LogTail(log));
   return Status::Ok();
 }
 
@@ -330,6 +356,7 @@ Status SwiftServer::Launch(const std::string& name,
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
   const pid_t parent = ::getpid();
+  const std::string exec_failed = "cannot execute " + argv[0] + "\n";
   const pid_t pid = ::fork();
   if (pid == 0) {
     // Dies with the thread that started it, even if the test crashes.
@@ -344,6 +371,7 @@ Status SwiftServer::Launch(const std::string& name,
     const int in = ::open("/dev/null", O_RDONLY);
     if (in >= 0) ::dup2(in, STDIN_FILENO);
     ::execv(args[0], args.data());
+    (void)!::write(STDERR_FILENO, exec_failed.data(), exec_failed.size());
     ::_exit(127);
   }
   if (pid < 0) return FailedPreconditionError("fork failed for " + name);

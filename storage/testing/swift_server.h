@@ -67,7 +67,7 @@ class SwiftServer {
 
   SwiftServer() = default;
   Status WriteConfiguration();
-  Status BuildRing(const std::string& kind, int port);
+  Status BuildRings();
   Status Launch(const std::string& name,
                 const std::vector<std::string>& argv,
                 Child& child);
