@@ -88,6 +88,14 @@ StatusOr<uint64_t> ParseSize(const std::string& text) {
   return value;
 }
 
+// Stores a parsed value in `field`, or returns why it could not be parsed.
+template <typename T>
+Status Assign(StatusOr<T> parsed, T& field) {
+  if (!parsed.ok()) return parsed.status();
+  field = *std::move(parsed);
+  return Status::Ok();
+}
+
 }  // namespace
 
 S3ErrorBody ParseS3ErrorBody(std::string_view xml) {
@@ -118,20 +126,10 @@ StatusOr<S3ListPage> ParseListObjectsV2(std::string_view xml) {
           return;
         if (path[2] == "Key") current.key = text;
         if (path[2] == "ETag") current.etag = text;
-        if (path[2] == "Size") {
-          auto size = ParseSize(text);
-          if (size.ok())
-            current.size_bytes = *size;
-          else
-            field_error = size.status();
-        }
-        if (path[2] == "LastModified") {
-          auto time = ParseIso8601Utc(text);
-          if (time.ok())
-            current.last_modified = *time;
-          else
-            field_error = time.status();
-        }
+        if (path[2] == "Size")
+          field_error = Assign(ParseSize(text), current.size_bytes);
+        if (path[2] == "LastModified")
+          field_error = Assign(ParseIso8601Utc(text), current.last_modified);
       });
   if (!root.ok()) return root.status();
   if (*root != "ListBucketResult") return WrongRoot("ListBucketResult", *root);

@@ -163,15 +163,23 @@ void WriteFile(const fs::path& path, const std::string& text) {
   std::ofstream(path) << text;
 }
 
+// The [DEFAULT] section every server shares: loopback, one process (no
+// workers), no syslog.
+std::string DefaultSection(int port,
+                           const std::string& user,
+                           const fs::path& dir) {
+  return "[DEFAULT]\nbind_ip = 127.0.0.1\nbind_port = " + std::to_string(port) +
+         "\nworkers = 0\nuser = " + user + "\nswift_dir = " + dir.string() +
+         "\nlog_address = /dev/null\n";
+}
+
 std::string ServerConf(const std::string& kind,
                        int port,
                        const std::string& user,
                        const fs::path& dir) {
   std::ostringstream c;
-  c << "[DEFAULT]\nbind_ip = 127.0.0.1\nbind_port = " << port
-    << "\nworkers = 0\nuser = " << user << "\nswift_dir = " << dir.string()
-    << "\ndevices = " << (dir / "srv").string()
-    << "\nmount_check = false\nlog_address = /dev/null\n\n"
+  c << DefaultSection(port, user, dir) << "devices = " << (dir / "srv").string()
+    << "\nmount_check = false\n\n"
     << "[pipeline:main]\npipeline = " << kind << "-server\n\n"
     << "[app:" << kind << "-server]\nuse = egg:swift#" << kind << "\n";
   return c.str();
@@ -182,9 +190,7 @@ std::string ProxyConf(int port,
                       const std::string& user,
                       const fs::path& dir) {
   std::ostringstream c;
-  c << "[DEFAULT]\nbind_ip = 127.0.0.1\nbind_port = " << port
-    << "\nworkers = 0\nuser = " << user << "\nswift_dir = " << dir.string()
-    << "\nlog_address = /dev/null\n\n"
+  c << DefaultSection(port, user, dir) << "\n"
     << "[pipeline:main]\npipeline = catch_errors gatekeeper healthcheck "
        "proxy-logging cache listing_formats s3api tempauth copy slo dlo "
        "proxy-logging proxy-server\n\n"
