@@ -398,14 +398,50 @@ void S3Client::ReturnHandle(void* handle) {
   idle_handles_.push_back(handle);
 }
 
+double RetryWaitS(const S3RetryPolicy& policy,
+                  int attempt,
+                  std::mt19937_64& rng) {
+  const double wait_s =
+      std::min(policy.max_backoff_s,
+               policy.initial_backoff_s *
+                   std::pow(policy.backoff_multiplier, attempt - 2));
+  return std::uniform_real_distribution<double>(wait_s / 2, wait_s)(rng);
+}
+
 Duration S3Client::Backoff(int attempt) {
-  const S3RetryPolicy& p = options_.retry;
-  const double wait_s = std::min(
-      p.max_backoff_s,
-      p.initial_backoff_s * std::pow(p.backoff_multiplier, attempt - 2));
   std::lock_guard lock(mu_);
-  std::uniform_real_distribution<double> jitter(wait_s / 2, wait_s);
-  return Duration::FromSeconds(jitter(jitter_));
+  return Duration::FromSeconds(RetryWaitS(options_.retry, attempt, jitter_));
+}
+
+std::string S3Client::Url(const Request& request) const {
+  std::string url = options_.endpoint_url + "/" + options_.bucket;
+  if (!request.key.empty()) url += "/" + UriEncode(request.key, true);
+  for (size_t i = 0; i < request.query.size(); ++i) {
+    const auto& [name, value] = request.query[i];
+    url += (i == 0 ? "?" : "&") + UriEncode(name, false) + "=" +
+           UriEncode(value, false);
+  }
+  return url;
+}
+
+void S3Client::SetConnectionOptions(void* curl) const {
+  curl_easy_setopt(curl, CURLOPT_AWS_SIGV4, sigv4_.c_str());
+  // Not CURLOPT_USERPWD: access keys may hold a colon.
+  curl_easy_setopt(
+      curl, CURLOPT_USERNAME, options_.credentials.access_key_id.c_str());
+  curl_easy_setopt(
+      curl, CURLOPT_PASSWORD, options_.credentials.secret_access_key.c_str());
+  curl_easy_setopt(curl, CURLOPT_NOSIGNAL, 1L);
+  curl_easy_setopt(
+      curl,
+      CURLOPT_CONNECTTIMEOUT_MS,
+      static_cast<long>(std::ceil(options_.connect_timeout_s * 1000)));
+  curl_easy_setopt(curl,
+                   CURLOPT_LOW_SPEED_LIMIT,
+                   static_cast<long>(options_.low_speed_limit_bytes_per_s));
+  curl_easy_setopt(curl,
+                   CURLOPT_LOW_SPEED_TIME,
+                   static_cast<long>(std::ceil(options_.low_speed_time_s)));
 }
 
 S3Client::Attempted S3Client::Attempt(const Request& request) {
@@ -416,13 +452,7 @@ S3Client::Attempted S3Client::Attempt(const Request& request) {
     return out;
   }
   curl_easy_reset(curl);  // Keeps the handle's connections.
-  std::string url = options_.endpoint_url + "/" + options_.bucket;
-  if (!request.key.empty()) url += "/" + UriEncode(request.key, true);
-  for (size_t i = 0; i < request.query.size(); ++i) {
-    const auto& [name, value] = request.query[i];
-    url += (i == 0 ? "?" : "&") + UriEncode(name, false) + "=" +
-           UriEncode(value, false);
-  }
+  const std::string url = Url(request);
   const uint64_t length =
       request.fd >= 0 ? request.length : request.memory.size();
   Transfer t{request.memory, request.fd, request.offset, length};
@@ -439,26 +469,10 @@ S3Client::Attempted S3Client::Attempt(const Request& request) {
     headers = curl_slist_append(
         headers, ("Content-Type: " + request.content_type).c_str());
   char error[CURL_ERROR_SIZE] = {};
+  SetConnectionOptions(curl);
   curl_easy_setopt(curl, CURLOPT_URL, url.c_str());
-  curl_easy_setopt(curl, CURLOPT_AWS_SIGV4, sigv4_.c_str());
-  // Not CURLOPT_USERPWD: access keys may hold a colon.
-  curl_easy_setopt(
-      curl, CURLOPT_USERNAME, options_.credentials.access_key_id.c_str());
-  curl_easy_setopt(
-      curl, CURLOPT_PASSWORD, options_.credentials.secret_access_key.c_str());
   curl_easy_setopt(curl, CURLOPT_HTTPHEADER, headers);
-  curl_easy_setopt(curl, CURLOPT_NOSIGNAL, 1L);
   curl_easy_setopt(curl, CURLOPT_ERRORBUFFER, error);
-  curl_easy_setopt(
-      curl,
-      CURLOPT_CONNECTTIMEOUT_MS,
-      static_cast<long>(std::ceil(options_.connect_timeout_s * 1000)));
-  curl_easy_setopt(curl,
-                   CURLOPT_LOW_SPEED_LIMIT,
-                   static_cast<long>(options_.low_speed_limit_bytes_per_s));
-  curl_easy_setopt(curl,
-                   CURLOPT_LOW_SPEED_TIME,
-                   static_cast<long>(std::ceil(options_.low_speed_time_s)));
   curl_easy_setopt(curl, CURLOPT_READFUNCTION, ReadBody);
   curl_easy_setopt(curl, CURLOPT_READDATA, &t);
   curl_easy_setopt(curl, CURLOPT_SEEKFUNCTION, SeekBody);

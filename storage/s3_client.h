@@ -47,6 +47,13 @@ struct S3RetryPolicy {
   uint64_t seed = 1;
 };
 
+// The wait in seconds before attempt `attempt` (2 for the first retry, 3,
+// ...) under `policy`, its jitter drawn from `rng`. S3Client draws from one
+// generator seeded with policy.seed.
+double RetryWaitS(const S3RetryPolicy& policy,
+                  int attempt,
+                  std::mt19937_64& rng);
+
 struct S3ClientOptions {
   // Scheme, host and optional port, no path: "http://127.0.0.1:8080",
   // "https://s3.eu-west-1.amazonaws.com". Requests are path-style
@@ -167,6 +174,10 @@ class S3Client {
   Attempted Attempt(const Request& request);
   // The next jittered wait before attempt `attempt` (2, 3, ...).
   Duration Backoff(int attempt);
+  // endpoint/bucket/key?query, the query in canonical form.
+  std::string Url(const Request& request) const;
+  // Signing, credentials and timeouts on a CURL handle.
+  void SetConnectionOptions(void* curl) const;
 
   Status PutMultipart(const std::string& key, int fd, uint64_t size_bytes);
   StatusOr<std::string> UploadPart(const std::string& key,

@@ -62,6 +62,25 @@ TEST(S3ClientOptionsTest, CredentialsComeFromTheAwsVariables) {
   ::unsetenv("AWS_ACCESS_KEY_ID");
 }
 
+TEST(S3RetryPolicyTest, WaitsGrowAreCappedAndRepeatWithTheSeed) {
+  const S3RetryPolicy policy{.max_attempts = 8,
+                             .initial_backoff_s = 0.1,
+                             .backoff_multiplier = 2,
+                             .max_backoff_s = 0.5,
+                             .seed = 11};
+  std::mt19937_64 a(policy.seed), b(policy.seed), other(policy.seed + 1);
+  const double nominal_s[] = {0.1, 0.2, 0.4, 0.5, 0.5};
+  bool differs = false;
+  for (int attempt = 2; attempt <= 6; ++attempt) {
+    const double wait_s = RetryWaitS(policy, attempt, a);
+    EXPECT_EQ(wait_s, RetryWaitS(policy, attempt, b)) << attempt;
+    EXPECT_GE(wait_s, nominal_s[attempt - 2] / 2) << attempt;
+    EXPECT_LE(wait_s, nominal_s[attempt - 2]) << attempt;
+    differs |= wait_s != RetryWaitS(policy, attempt, other);
+  }
+  EXPECT_TRUE(differs) << "another seed, other waits";
+}
+
 // A loopback port nothing listens on: bound, read back and closed.
 int ClosedPort() {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);

@@ -247,6 +247,36 @@ TEST_F(S3FrameStoreTest, ListingFollowsContinuationTokens) {
   EXPECT_EQ(in_folder, expected);
 }
 
+TEST_F(S3FrameStoreTest, OneStoreServesManyThreads) {
+  constexpr int kThreads = 4, kPerThread = 6;
+  std::vector<std::thread> threads;
+  std::vector<Status> failures(kThreads);
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < kPerThread && failures[t].ok(); ++i) {
+        const std::string bytes = std::to_string(t) + "/" + std::to_string(i);
+        auto put = store_->PutBytes(Sha256Hex(bytes), bytes);
+        if (put.ok())
+          put = store_->Get(Sha256Hex(bytes)).status().ok()
+                    ? put
+                    : StatusOr<bool>(DataLossError("reread"));
+        if (!put.ok()) failures[t] = put.status();
+      }
+    });
+  }
+  for (auto& thread : threads) thread.join();
+  for (const Status& failure : failures) EXPECT_TRUE(failure.ok()) << failure;
+  int listed = 0;
+  ASSERT_TRUE(store_
+                  ->List("",
+                         [&](const S3StoredObject&) {
+                           ++listed;
+                           return Status::Ok();
+                         })
+                  .ok());
+  EXPECT_EQ(listed, kThreads * kPerThread);
+}
+
 TEST_F(S3FrameStoreTest, PutRidesOutAnObjectServerOutage) {
   const std::string bytes = "frame taken while the store was down";
   const std::string key = Sha256Hex(bytes);
@@ -265,7 +295,7 @@ TEST_F(S3FrameStoreTest, PutRidesOutAnObjectServerOutage) {
   // With retries the put waits for the object server, which comes back
   // after a second (started on this thread: see SwiftServer).
   S3FrameStoreOptions patient = options_;
-  patient.s3.retry = {.max_attempts = 30,
+  patient.s3.retry = {.max_attempts = 60,
                       .initial_backoff_s = 0.1,
                       .backoff_multiplier = 2,
                       .max_backoff_s = 0.5,

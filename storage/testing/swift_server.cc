@@ -194,8 +194,10 @@ std::string ProxyConf(int port,
     << "[pipeline:main]\npipeline = catch_errors gatekeeper healthcheck "
        "proxy-logging cache listing_formats s3api tempauth copy slo dlo "
        "proxy-logging proxy-server\n\n"
+    // A node that failed 10 times is otherwise skipped for 60 s: the
+    // restarted object server would stay unused after an outage test.
     << "[app:proxy-server]\nuse = egg:swift#proxy\naccount_autocreate = "
-       "true\n\n"
+       "true\nerror_suppression_limit = 1000000\n\n"
     << "[filter:cache]\nuse = egg:swift#memcache\nmemcache_servers = "
        "127.0.0.1:"
     << memcached_port << "\n\n"
