@@ -18,6 +18,8 @@
 //          graph) with option overrides, for exploring; OUT gets "key value"
 //          lines.
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -33,6 +35,7 @@
 #include "slam/relations.h"
 #include "slam/testing/datasets.h"
 #include "slam/tinyslam.h"
+#include "slam/wheel_odometry.h"
 
 namespace {
 
@@ -162,6 +165,8 @@ rfs::slam::GraphSlamOptions GraphOptionsFor(const Overrides& o) {
   g.loop.angular_window_rad =
       Take(o, "loop_angular_window_rad", g.loop.angular_window_rad);
   g.loop.sampling_ratio = Take(o, "loop_sampling_ratio", g.loop.sampling_ratio);
+  g.loop.min_search_spacing_m =
+      Take(o, "loop_spacing_m", g.loop.min_search_spacing_m);
   g.loop.max_distance_m = Take(o, "loop_max_distance_m", g.loop.max_distance_m);
   g.loop.max_range_m = Take(o, "loop_max_range_m", g.loop.max_range_m);
   g.loop.branch_and_bound_depth =
@@ -178,6 +183,204 @@ rfs::slam::TinySlamOptions TinySlamOptionsForSick() {
   t.no_return_range_m = 8.0;
   t.max_range_m = 30.0;
   return t;
+}
+
+// A scan's returns in the base frame.
+std::vector<Eigen::Vector2d> ScanPoints(const rfs::Scan2d& scan,
+                                        const rfs::Rigid2d& base_T_laser) {
+  std::vector<Eigen::Vector2d> out;
+  for (size_t i = 0; i < scan.ranges_m.size(); ++i) {
+    const double r = scan.ranges_m[i];
+    if (!(r > 0.05) || (scan.max_range_m > 0 && r >= scan.max_range_m)) {
+      continue;
+    }
+    const double a = scan.angle_min_rad + i * scan.angle_increment_rad;
+    out.push_back(base_T_laser *
+                  Eigen::Vector2d(r * std::cos(a), r * std::sin(a)));
+  }
+  return out;
+}
+
+// Point-to-line ICP (Censi, ICRA 2008) of `moving` onto `fixed` from
+// a_T_b: each moving point against the line through its two nearest fixed
+// points, the worst 20 % and pairs over 0.2 m left out, Gauss-Newton.
+rfs::Rigid2d PointToLineIcp(const std::vector<Eigen::Vector2d>& fixed,
+                            const std::vector<Eigen::Vector2d>& moving,
+                            rfs::Rigid2d a_T_b) {
+  for (int iteration = 0; iteration < 30; ++iteration) {
+    struct Pair {
+      Eigen::Vector2d p, q, n;
+      double r;
+    };
+    std::vector<Pair> pairs;
+    for (const Eigen::Vector2d& m : moving) {
+      const Eigen::Vector2d p = a_T_b * m;
+      int best = -1, second = -1;
+      double d1 = 1e18, d2 = 1e18;
+      for (size_t k = 0; k < fixed.size(); ++k) {
+        const double d = (fixed[k] - p).squaredNorm();
+        if (d < d1) {
+          d2 = d1, second = best, d1 = d, best = static_cast<int>(k);
+        } else if (d < d2) {
+          d2 = d, second = static_cast<int>(k);
+        }
+      }
+      if (second < 0 || d2 > 0.04) continue;
+      const Eigen::Vector2d dir = fixed[second] - fixed[best];
+      if (dir.norm() < 1e-6) continue;
+      const Eigen::Vector2d n = Eigen::Vector2d(-dir.y(), dir.x()).normalized();
+      pairs.push_back({m, fixed[best], n, n.dot(p - fixed[best])});
+    }
+    if (pairs.size() < 20) return a_T_b;
+    std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
+      return std::abs(a.r) < std::abs(b.r);
+    });
+    pairs.resize(pairs.size() * 8 / 10);
+    Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    const double c = std::cos(a_T_b.theta()), s = std::sin(a_T_b.theta());
+    for (const Pair& pr : pairs) {
+      const Eigen::Vector2d dp(-s * pr.p.x() - c * pr.p.y(),
+                               c * pr.p.x() - s * pr.p.y());
+      const Eigen::Vector3d j(pr.n.x(), pr.n.y(), pr.n.dot(dp));
+      h += j * j.transpose();
+      g += j * pr.r;
+    }
+    const Eigen::Vector3d step = -h.ldlt().solve(g);
+    a_T_b = rfs::Rigid2d(
+        a_T_b.x() + step.x(), a_T_b.y() + step.y(), a_T_b.theta() + step.z());
+    if (step.head<2>().norm() < 1e-5 && std::abs(step.z()) < 1e-6) break;
+  }
+  return a_T_b;
+}
+
+// For diagnosis: how far the steps between consecutive scans of the
+// reference, of point-to-line ICP started from the reference, and of the
+// run are from one another (mean translation and rotation of the
+// difference).
+void CompareSteps(const rfs::slam::testing::LaserLog& log,
+                  const std::vector<rfs::OdometryPose>& trajectory) {
+  std::vector<rfs::OdometryPose> reference;
+  for (const rfs::GroundTruthPose& p : log.ground_truth) {
+    reference.push_back({p.t, p.reference_T_body.ToRigid2()});
+  }
+  double sums[3][2] = {};
+  int n = 0;
+  for (size_t i = 1; i < log.scans.size(); ++i) {
+    const auto a = rfs::slam::InterpolatePose(reference, log.scans[i - 1].t);
+    const auto b = rfs::slam::InterpolatePose(reference, log.scans[i].t);
+    const auto ra = rfs::slam::InterpolatePose(trajectory, log.scans[i - 1].t);
+    const auto rb = rfs::slam::InterpolatePose(trajectory, log.scans[i].t);
+    if (!a || !b || !ra || !rb) continue;
+    const rfs::Rigid2d ref = a->inverse() * *b;
+    const rfs::Rigid2d icp =
+        PointToLineIcp(ScanPoints(log.scans[i - 1], log.base_T_laser),
+                       ScanPoints(log.scans[i], log.base_T_laser),
+                       ref);
+    const rfs::Rigid2d run = ra->inverse() * *rb;
+    const rfs::Rigid2d d[3] = {
+        icp.inverse() * ref, run.inverse() * ref, run.inverse() * icp};
+    for (int k = 0; k < 3; ++k) {
+      sums[k][0] += d[k].translation().norm();
+      sums[k][1] += std::abs(d[k].theta()) * 180 / 3.14159265358979;
+    }
+    ++n;
+  }
+  if (n == 0) return;
+  const char* names[3] = {"icp-reference", "run-reference", "run-icp"};
+  for (int k = 0; k < 3; ++k) {
+    std::fprintf(stderr,
+                 "consecutive steps %s: %d, mean %.4f m, %.3f deg\n",
+                 names[k],
+                 n,
+                 sums[k][0] / n,
+                 sums[k][1] / n);
+  }
+}
+
+// For diagnosis: how far point-to-line ICP, started from the reference's
+// relative pose of each relation (scan to scan), moves it: how much the
+// reference itself disagrees with the scans' alignment, by travel bin.
+void CheckReferenceByIcp(const rfs::slam::testing::LaserLog& log,
+                         const std::vector<rfs::slam::Relation>& relations) {
+  std::map<int64_t, size_t> scan_at;
+  for (size_t i = 0; i < log.scans.size(); ++i) {
+    scan_at[log.scans[i].t.ns()] = i;
+  }
+  const double edges[] = {0, 0.3, 0.6, 1.0, 2.0, 5.0, 10.0, 1e9};
+  double sum[8] = {}, rot[8] = {};
+  int count[8] = {};
+  std::vector<double> all;
+  // Every pair of a small log, an even sample of at most 20,000 of a large.
+  const size_t stride = relations.size() / 20000 + 1;
+  for (size_t k = 0; k < relations.size(); k += stride) {
+    const rfs::slam::Relation& r = relations[k];
+    const auto a = scan_at.find(r.t1.ns());
+    const auto b = scan_at.find(r.t2.ns());
+    if (a == scan_at.end() || b == scan_at.end()) continue;
+    const rfs::Rigid2d ref = r.first_T_second.ToRigid2();
+    const rfs::Rigid2d icp =
+        PointToLineIcp(ScanPoints(log.scans[a->second], log.base_T_laser),
+                       ScanPoints(log.scans[b->second], log.base_T_laser),
+                       ref);
+    const rfs::Rigid2d d = icp.inverse() * ref;
+    size_t bin = 0;
+    while (bin + 2 < std::size(edges) && r.reference_path_m >= edges[bin + 1]) {
+      ++bin;
+    }
+    sum[bin] += d.translation().norm();
+    rot[bin] += std::abs(d.theta()) * 180 / 3.14159265358979;
+    ++count[bin];
+    all.push_back(d.translation().norm());
+  }
+  for (size_t b = 0; b + 1 < std::size(edges); ++b) {
+    if (count[b] == 0) continue;
+    std::fprintf(stderr,
+                 "icp-reference, pairs %.1f-%.1f m of path: %d, mean %.4f m, "
+                 "%.3f deg\n",
+                 edges[b],
+                 edges[b + 1],
+                 count[b],
+                 sum[b] / count[b],
+                 rot[b] / count[b]);
+  }
+  if (all.empty()) return;
+  std::sort(all.begin(), all.end());
+  double total = 0;
+  for (double v : all) total += v;
+  std::fprintf(stderr,
+               "icp-reference, all %zu pairs: mean %.4f m, median %.4f m\n",
+               all.size(),
+               total / all.size(),
+               all[all.size() / 2]);
+}
+
+// The errors of the pairs by how far the reference travelled between them:
+// the first bins are what local matching alone decides, the last the loop
+// revisits, for diagnosis.
+void PrintErrorsByTravel(const std::vector<rfs::OdometryPose>& trajectory,
+                         const std::vector<rfs::slam::Relation>& relations) {
+  const double edges[] = {0, 0.3, 0.6, 1.0, 2.0, 5.0, 10.0, 1e9};
+  for (size_t b = 0; b + 1 < std::size(edges); ++b) {
+    std::vector<rfs::slam::Relation> bin;
+    for (const rfs::slam::Relation& r : relations) {
+      if (r.reference_path_m >= edges[b] && r.reference_path_m < edges[b + 1]) {
+        bin.push_back(r);
+      }
+    }
+    auto e = rfs::slam::ComputeRelationErrors(
+        rfs::slam::TrajectoryFromPoses2d(trajectory), bin);
+    if (!e.ok() || e->used == 0) continue;
+    std::fprintf(stderr,
+                 "pairs %.1f-%.1f m of path: %lld, translation mean %.4f m "
+                 "(median %.4f), rotation mean %.3f deg\n",
+                 edges[b],
+                 edges[b + 1],
+                 static_cast<long long>(e->used),
+                 e->translation_m.mean,
+                 e->translation_m.median,
+                 e->rotation_rad.mean * 180 / 3.14159265358979);
+  }
 }
 
 // One run: writes "key value" lines into `out`.
@@ -207,6 +410,14 @@ int Child(const std::string& log_name,
     const rfs::Time end = log->scans.back().t;
     std::erase_if(log->ground_truth,
                   [&](const rfs::GroundTruthPose& p) { return p.t > end; });
+  }
+  // For diagnosis: the reference poses as the motion input (what the
+  // matching makes of perfect odometry).
+  if (Take(overrides, "odometry_reference", 0) > 0) {
+    log->odometry_poses.clear();
+    for (const rfs::GroundTruthPose& p : log->ground_truth) {
+      log->odometry_poses.push_back({p.t, p.reference_T_body.ToRigid2()});
+    }
   }
   std::ofstream o(out);
   std::vector<rfs::OdometryPose> trajectory;
@@ -294,22 +505,10 @@ int Child(const std::string& log_name,
     std::fprintf(stderr, "%s\n", errors.status().ToString().c_str());
     return 1;
   }
-  // Neighbours along the path (under 2 m of travel apart): what local
-  // matching alone decides, for diagnosis.
-  std::vector<rfs::slam::Relation> near;
-  for (const rfs::slam::Relation& r : *relations) {
-    if (r.reference_path_m < 2.0) near.push_back(r);
-  }
-  auto near_errors = rfs::slam::ComputeRelationErrors(
-      rfs::slam::TrajectoryFromPoses2d(trajectory), near);
-  if (near_errors.ok()) {
-    std::fprintf(stderr,
-                 "neighbours (under 2 m of path): %lld pairs, translation "
-                 "mean %.4f m (median %.4f), rotation mean %.3f deg\n",
-                 static_cast<long long>(near_errors->used),
-                 near_errors->translation_m.mean,
-                 near_errors->translation_m.median,
-                 near_errors->rotation_rad.mean * 180 / 3.14159265358979);
+  PrintErrorsByTravel(trajectory, *relations);
+  if (Take(overrides, "compare_steps", 0) > 0) CompareSteps(*log, trajectory);
+  if (Take(overrides, "check_reference", 0) > 0) {
+    CheckReferenceByIcp(*log, *relations);
   }
   std::fprintf(stderr,
                "%s %s: %.1f s CPU; %s\n",

@@ -108,6 +108,8 @@ struct Submap {
   ProbabilityGrid grid;  // In the local frame.
   int insertions = 0;
   bool finished = false;
+  // The path length at the last node searched against this submap.
+  double last_search_travel_m = -std::numeric_limits<double>::infinity();
   std::unique_ptr<internal::PrecomputedGridStack> stack;
   FixedRatioSampler sampler;
 };
@@ -117,7 +119,8 @@ struct Node {
   Rigid2d local_pose;
   Rigid2d global_pose;
   Rigid2d odom;
-  Points hits;  // Base frame.
+  double travel_m = 0;  // Path length of the local poses up to this node.
+  Points hits;          // Base frame.
   Points misses;
   Points loop_points;
   std::vector<int> submaps;  // Inserted into.
@@ -293,7 +296,14 @@ Status GraphSlamBuilder::SearchLoop(int n, int s) {
   if (submap_T_node.translation().norm() > o_.loop.max_distance_m) {
     return Status::Ok();
   }
+  // Dense nodes (a scanner at many scans a metre) are spaced out, sparse
+  // ones all searched: the spacing in travel, then the fixed ratio.
+  if (node.travel_m - submap.last_search_travel_m <
+      o_.loop.min_search_spacing_m) {
+    return Status::Ok();
+  }
   if (!submap.sampler.Pulse()) return Status::Ok();
+  submap.last_search_travel_m = node.travel_m;
   if (!submap.stack) {
     submap.stack = std::make_unique<internal::PrecomputedGridStack>(
         submap.grid, o_.loop.branch_and_bound_depth);
@@ -378,6 +388,11 @@ Status GraphSlamBuilder::InsertNode(Time t,
   node.hits = std::move(hits);
   node.misses = std::move(misses);
   node.global_pose = LocalToGlobal() * local_pose;
+  if (!nodes_.empty()) {
+    node.travel_m =
+        nodes_.back().travel_m +
+        (nodes_.back().local_pose.inverse() * local_pose).translation().norm();
+  }
   const int n = static_cast<int>(nodes_.size());
   nodes_.push_back(std::move(node));
   ++summary_.nodes;
@@ -651,6 +666,10 @@ GraphSlamOptions DepthSurveyGraphSlamOptions() {
   o.local.rotation_weight = 40;
   o.loop.linear_window_m = 1.5;
   o.loop.angular_window_rad = 10 * std::numbers::pi / 180;
+  o.local.voxel_m = 0.025;
+  o.loop.sampling_ratio = 0.3;
+  o.loop.min_search_spacing_m = 0.0;
+  o.loop.huber_scale = 3.0;
   return o;
 }
 

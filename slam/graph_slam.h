@@ -28,7 +28,8 @@ namespace rfs::slam {
 //    the free space of their rays, odds updates); a submap is finished after
 //    2 x scans_per_submap insertions;
 //  - loop closure: nodes are matched against finished submaps near their
-//    current global estimate (a fixed share of the pairs, sampling_ratio) by
+//    current global estimate (a fixed share of the pairs, sampling_ratio,
+//    spaced min_search_spacing_m apart in travel) by
 //    the branch-and-bound correlative search over a large window on the
 //    submap's precomputed grids, refined by Ceres; a match above min_score
 //    becomes a constraint;
@@ -60,8 +61,10 @@ struct GraphSlamLocalOptions {
   double max_range_m = 30.0;
   double missing_ray_m = 5.0;
   // Returns are thinned to one per voxel_m square before insertion
-  // (Cartographer's voxel_filter_size: 2.5 cm).
-  double voxel_m = 0.025;
+  // (Cartographer's voxel_filter_size: 2.5 cm; 0 keeps every return: a
+  // 180-beam scan has few enough, and on Intel all of them took the mean
+  // relative error from 0.0408 to 0.0386 m, docs/algorithms.md).
+  double voxel_m = 0.0;
   // Matching uses fewer points: the adaptive voxel filter grows its voxel up
   // to max_voxel_m while at least min_points remain (Cartographer: 0.5 m,
   // 200 points). More points cost time linearly.
@@ -115,9 +118,19 @@ struct GraphSlamLoopOptions {
   // Share of the (node, finished submap) pairs within max_distance_m that
   // are searched (Cartographer's sampling_ratio 0.3 and
   // max_constraint_distance 15 m). Raising either finds more closures at a
-  // cost linear in the searches.
-  double sampling_ratio = 0.3;
+  // cost linear in the searches. 1 with min_search_spacing_m below: the
+  // shared logs' scans are sparse (Intel's 0.55 m apart), and a third of
+  // them left Intel's loops loosely tied (0.0429 against 0.0369 m).
+  double sampling_ratio = 1.0;
   double max_distance_m = 15.0;
+  // A submap is searched with a node only when the node lies at least this
+  // much travel after the last node searched against it (0: every node the
+  // ratio samples). It spaces the searches by distance rather than by
+  // count, so a log of sparse scans has each searched and a dense one does
+  // not pay for near-duplicates; raising it searches fewer.
+  // 0.5 m: Intel's every node, Freiburg 079's 2700 nodes (many 0.2 m apart)
+  // in 55,600 searches instead of the ratio's 67,500.
+  double min_search_spacing_m = 0.5;
   // The branch-and-bound window around the current estimate and its depth
   // (Cartographer: 7 m, 30 degrees, 7 levels); a match must score at least
   // min_score (mean probability of the scan's points, Cartographer 0.55).
@@ -147,7 +160,9 @@ struct GraphSlamLoopOptions {
   // weights below by measurement (docs/algorithms.md).
   double constraint_translation_weight = 50.0;
   double constraint_rotation_weight = 100.0;
-  double huber_scale = 3.0;
+  // Huber 1 rather than 3: on Intel, with every node searched, 0.0359 ->
+  // 0.0334 m; on Freiburg 079 no change.
+  double huber_scale = 1.0;
   // A match is ambiguous, and not used, when the scan placed
   // ambiguity_shift_m to either side along x or y of the submap (or turned
   // by ambiguity_turn_rad) still scores at least ambiguity_ratio of the
@@ -219,7 +234,10 @@ struct GraphSlamOptions {
 // simulated survey's ATE is 0.75 m instead of 0.09 m without loop closure),
 // and loop closure searches 1.5 m and 10 degrees around the estimate (a
 // narrow scan of a corridor fits in many places: with 7 m and 30 degrees
-// false closures brought it to 0.67 m).
+// false closures brought it to 0.67 m). The voxel filter, the loop sampling
+// and the Huber scale keep the values they were measured with on the
+// simulator's surveys (2.5 cm, 0.3 of the pairs unspaced, 3), not the laser
+// logs' defaults.
 GraphSlamOptions DepthSurveyGraphSlamOptions();
 
 struct GraphSlamSummary {

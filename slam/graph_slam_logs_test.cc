@@ -1,8 +1,8 @@
 // The submap graph SLAM on the shared CARMEN logs (GMapping-corrected
 // reference poses, odometry made from them with the importer's noise model,
 // seed 7): Kümmerle-style relative errors over the reference pose pairs
-// within 1 m. About 11 s of CPU for Intel's run and 83 s for Freiburg 079's
-// (95 s with the logs' loading): ctest label `long`.
+// within 1 m. About 20 s of CPU for Intel's run and 70 s for Freiburg 079's
+// (85 s with the logs' loading): ctest label `long`.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -60,28 +60,30 @@ LogResult RunOnLog(const std::filesystem::path& file) {
   return out;
 }
 
-// Intel (910 scans, 2651 s): measured mean 0.043 m, max 0.23 m, the loop
-// revisits 0.053 m; perturbed odometry 4.06 m. Cartographer reports 0.0229
-// m on Kümmerle's relations (docs/algorithms.md says why ours are higher).
+// Intel (910 scans, 2651 s): measured mean 0.0369 m, max 0.19 m, the loop
+// revisits 0.042 m, 1248 closures; perturbed odometry 4.06 m. Cartographer
+// reports 0.0229 m on Kümmerle's relations; point-to-line ICP started from
+// the reference moves Intel's pairs by 0.027 m on average, so the reference
+// itself is about that far from the scans' alignment (docs/algorithms.md).
 TEST(GraphSlamLogsTest, IntelHoldsItsLoops) {
   RFS_REQUIRE_DATASET(dir, "laser2d-carmen-corrected");
   const LogResult r = RunOnLog(dir / "intel-corrected.log.gz");
-  EXPECT_LT(r.errors.translation_m.mean, 0.05);
-  EXPECT_LT(r.errors.translation_m.max, 0.3);
-  EXPECT_LT(r.errors.revisit_translation_m.mean, 0.065);
-  EXPECT_GT(r.summary.loop_closures, 300);
+  EXPECT_LT(r.errors.translation_m.mean, 0.040);
+  EXPECT_LT(r.errors.translation_m.max, 0.25);
+  EXPECT_LT(r.errors.revisit_translation_m.mean, 0.046);
+  EXPECT_GT(r.summary.loop_closures, 1000);
   EXPECT_LT(20 * r.errors.translation_m.mean, r.odometry.translation_m.mean);
 }
 
-// Freiburg 079 (4791 scans, 1061 s): measured mean 0.0338 m, max 0.23 m,
+// Freiburg 079 (4791 scans, 1061 s): measured mean 0.0337 m, max 0.20 m,
 // the loop revisits 0.038 m.
 // Cartographer: 0.0452 m.
 TEST(GraphSlamLogsTest, Freiburg079BeatsCartographersFigure) {
   RFS_REQUIRE_DATASET(dir, "laser2d-carmen-corrected");
   const LogResult r = RunOnLog(dir / "freiburg-079-corrected.log.gz");
   EXPECT_LT(r.errors.translation_m.mean, 0.0452);
-  EXPECT_LT(r.errors.translation_m.max, 0.3);
-  EXPECT_LT(r.errors.revisit_translation_m.mean, 0.045);
+  EXPECT_LT(r.errors.translation_m.max, 0.25);
+  EXPECT_LT(r.errors.revisit_translation_m.mean, 0.042);
 }
 
 }  // namespace

@@ -174,6 +174,14 @@ void AddLoopSearch(OptionSchema<GraphSlamLoopOptions>& s) {
          .max = 1,
          .doc = "Share of the (node, finished submap) pairs searched for "
                 "loop closures; 0 turns loop closure off."})
+      .Add("min_search_spacing_m",
+           RFS_OPTION_FIELD(min_search_spacing_m),
+           {.unit = "m",
+            .min = 0,
+            .max = 100,
+            .doc = "A submap is searched with a node only this much travel "
+                   "after the last node searched against it (0: no "
+                   "spacing); raising it searches fewer."})
       .Add("max_distance_m",
            RFS_OPTION_FIELD(max_distance_m),
            {.unit = "m",
