@@ -5,15 +5,19 @@ rfs_add_module(storage
     fingerprint_store.cc
     frame_store.cc
     job_store.cc
+    postgres_database.cc
+    postgres_error.cc
     run_store.cc
     schema.cc
     sha256.cc
+    sql_dialect.cc
+    sqlite_database.cc
     stream_tables.cc
     survey_store.cc
     token_store.cc
     upload_store.cc
   PUBLIC_DEPS rfs::core
-  PRIVATE_DEPS OpenSSL::Crypto SQLite::SQLite3)
+  PRIVATE_DEPS OpenSSL::Crypto PostgreSQL::PostgreSQL SQLite::SQLite3)
 
 rfs_add_tests(storage_test
   SOURCES
@@ -29,4 +33,5 @@ rfs_add_tests(storage_test
     survey_store_test.cc
     token_store_test.cc
     upload_store_test.cc
-  DEPS rfs::storage SQLite::SQLite3)
+    testing/postgres_server.cc
+  DEPS rfs::storage PostgreSQL::PostgreSQL SQLite::SQLite3)

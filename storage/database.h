@@ -12,6 +12,15 @@
 
 namespace rfs::storage {
 
+namespace internal {
+class DatabaseImpl;
+class StatementImpl;
+}  // namespace internal
+
+// The engine behind a Database. Both run the same schema and statements;
+// docs/storage.md says where they differ.
+enum class SqlBackend { kSqlite, kPostgres };
+
 // How SQLite result codes become Status codes, for every call in this file:
 //   SQLITE_CONSTRAINT_UNIQUE / _PRIMARYKEY   -> kAlreadyExists
 //   SQLITE_CONSTRAINT_FOREIGNKEY (and other constraint kinds not listed)
@@ -32,6 +41,14 @@ namespace rfs::storage {
 //   anything else (SQL errors, misuse, range) -> kInternal (a bug here)
 // Messages hold sqlite3_errmsg, the extended result code name and the SQL
 // (truncated to 160 characters). No SQLite error aborts the process.
+//
+// PostgreSQL errors map by SQLSTATE (storage/internal/postgres_error.h has
+// the whole table): 23505 -> kAlreadyExists; 23503 -> kFailedPrecondition;
+// 23502, 23514, class 22 -> kInvalidArgument; 40001, 40P01, 55P03 ->
+// kFailedPrecondition "database is busy"; class 08 and a lost connection ->
+// kIoError; class 53 -> kResourceExhausted; 57014 -> kCancelled; class 42
+// and anything else -> kInternal. Messages hold the server's message, the
+// SQLSTATE and the SQL.
 
 // A BLOB parameter, so that bytes are not bound as TEXT by accident. The bytes
 // are copied by Bind.
@@ -91,6 +108,11 @@ class Statement {
   // INSERT/UPDATE/DELETE.
   Status Run();
 
+  // Runs a statement that returns one row whose first column is an integer
+  // (an INSERT ... RETURNING key: the one way to learn a new row's key on
+  // every backend) to completion, and returns that integer.
+  StatusOr<int64_t> RunReturningInt64();
+
   // Makes the statement ready to run again; bindings are kept. SQLite's return
   // value here repeats the last Step's error, which Step already reported, so
   // there is nothing to return.
@@ -116,9 +138,8 @@ class Statement {
 
  private:
   friend class Database;
-  struct Impl;
-  explicit Statement(std::unique_ptr<Impl> impl);
-  std::unique_ptr<Impl> impl_;
+  explicit Statement(std::unique_ptr<internal::StatementImpl> impl);
+  std::unique_ptr<internal::StatementImpl> impl_;
 };
 
 struct OpenOptions {
@@ -172,6 +193,18 @@ class Database {
   static StatusOr<Database> Open(const std::filesystem::path& path,
                                  const OpenOptions& options = {});
 
+  // Opens a database by URL: `sqlite:PATH` is Open(PATH, options);
+  // `postgresql://USER@HOST:PORT/DB` (any libpq connection URI, also
+  // `postgres://`) connects to an existing PostgreSQL database and migrates
+  // it. On PostgreSQL `synchronous` sets synchronous_commit (kFull: on,
+  // otherwise off, which like SQLite's NORMAL may lose the last commits on a
+  // crash of the server's machine but never corrupts), busy_timeout_ms sets
+  // lock_timeout, and create_if_missing is ignored (the database must exist).
+  // kInvalidArgument for another scheme; kIoError when the server cannot be
+  // reached or refuses the connection.
+  static StatusOr<Database> OpenUrl(std::string_view url,
+                                    const OpenOptions& options = {});
+
   // Runs one or more ';'-separated statements, discarding any rows they
   // return.
   Status Exec(std::string_view sql);
@@ -188,7 +221,8 @@ class Database {
   // through SQLite's incremental blob I/O: one copy straight into the result
   // instead of two, several times faster for values of hundreds of KB.
   // kNotFound when no row has that rowid; kInvalidArgument when the value is
-  // not a BLOB or TEXT.
+  // not a BLOB or TEXT. SQLite only (PostgreSQL has no rowid): kUnimplemented
+  // there.
   StatusOr<std::string> ReadBlob(std::string_view table,
                                  std::string_view column,
                                  int64_t rowid);
@@ -199,22 +233,25 @@ class Database {
   // copy is in rollback-journal mode, one self-contained file, synced.
   // kAlreadyExists when `dest` exists; kIoError when it cannot be written;
   // kFailedPrecondition when the source stays locked past the busy timeout.
+  // SQLite only: kUnimplemented on PostgreSQL (back it up with pg_dump).
   Status BackupTo(const std::filesystem::path& dest);
 
-  // The rowid of the last successful INSERT on this connection.
-  int64_t LastInsertRowId() const;
   // Rows changed by the last INSERT, UPDATE or DELETE on this connection.
   int64_t Changes() const;
-  // True while a transaction is open on this connection.
+  // True while a transaction is open on this connection (on PostgreSQL also
+  // one that an error aborted and that awaits its rollback).
   bool InTransaction() const;
 
+  SqlBackend backend() const;
+  // The file of a SQLite database; empty for PostgreSQL.
   const std::filesystem::path& path() const;
+  // `sqlite:PATH` or the PostgreSQL URL it was opened with.
+  const std::string& url() const;
 
  private:
-  friend class Statement;
-  struct Impl;
-  explicit Database(std::unique_ptr<Impl> impl);
-  std::unique_ptr<Impl> impl_;
+  friend class Transaction;
+  explicit Database(std::unique_ptr<internal::DatabaseImpl> impl);
+  std::unique_ptr<internal::DatabaseImpl> impl_;
 };
 
 // A transaction on one Database, rolled back on destruction unless Commit()
@@ -237,6 +274,10 @@ class Transaction {
     // As kImmediate; in WAL mode SQLite treats the two alike.
     kExclusive,
   };
+  // On PostgreSQL every mode is BEGIN ISOLATION LEVEL SERIALIZABLE: the
+  // stores were written for SQLite's one writer at a time, and SERIALIZABLE
+  // keeps that meaning; a conflict fails with "database is busy"
+  // (kFailedPrecondition), which callers already retry.
 
   static StatusOr<Transaction> Begin(Database& db,
                                      Mode mode = Mode::kImmediate);

@@ -70,7 +70,7 @@ StatusOr<int64_t> FingerprintStore::Insert(const NewFingerprintMap& map,
       Statement stmt,
       db_.Prepare("INSERT INTO fingerprint_maps (survey, run, name, frame, "
                   "state, job, options_json, created_at_ns) VALUES (?, ?, ?, "
-                  "?, 'queued', ?, ?, ?)"));
+                  "?, 'queued', ?, ?, ?) RETURNING key"));
   RFS_RETURN_IF_ERROR(stmt.Bind(1, survey_key));
   RFS_RETURN_IF_ERROR(map.run ? stmt.Bind(2, map.run->value())
                               : stmt.BindNull(2));
@@ -80,8 +80,7 @@ StatusOr<int64_t> FingerprintStore::Insert(const NewFingerprintMap& map,
                               : stmt.BindNull(5));
   RFS_RETURN_IF_ERROR(stmt.Bind(6, map.options_json));
   RFS_RETURN_IF_ERROR(stmt.Bind(7, now.ns()));
-  RFS_RETURN_IF_ERROR(stmt.Run());
-  return db_.LastInsertRowId();
+  return stmt.RunReturningInt64();
 }
 
 StatusOr<std::optional<FingerprintMapRecord>> FingerprintStore::Find(

@@ -134,14 +134,14 @@ StatusOr<JobId> JobStore::Enqueue(const NewJob& job, Time now) {
       Statement stmt,
       db_.Prepare("INSERT INTO jobs (kind, params_json, state, max_attempts, "
                   "owner_token, created_at_ns) VALUES (?, ?, 'queued', ?, ?, "
-                  "?)"));
+                  "?) RETURNING key"));
   RFS_RETURN_IF_ERROR(
       stmt.BindAll(job.kind, job.params_json, job.max_attempts));
   RFS_RETURN_IF_ERROR(job.owner_token ? stmt.Bind(4, *job.owner_token)
                                       : stmt.BindNull(4));
   RFS_RETURN_IF_ERROR(stmt.Bind(5, now.ns()));
-  RFS_RETURN_IF_ERROR(stmt.Run());
-  return JobId(db_.LastInsertRowId());
+  RFS_ASSIGN_OR_RETURN(const int64_t key, stmt.RunReturningInt64());
+  return JobId(key);
 }
 
 StatusOr<std::optional<JobRecord>> JobStore::Find(JobId id) {

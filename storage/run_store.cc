@@ -88,7 +88,7 @@ StatusOr<RunId> RunStore::Insert(const NewRun& run, Time now) {
       Statement stmt,
       db_.Prepare("INSERT INTO runs (survey, variant, spec_json, seed, state, "
                   "job, created_at_ns, source_run) VALUES (?, ?, ?, ?, "
-                  "'queued', ?, ?, ?)"));
+                  "'queued', ?, ?, ?) RETURNING key"));
   RFS_RETURN_IF_ERROR(
       stmt.BindAll(survey, run.variant, run.spec_json, run.seed));
   RFS_RETURN_IF_ERROR(run.job ? stmt.Bind(5, run.job->value())
@@ -96,8 +96,8 @@ StatusOr<RunId> RunStore::Insert(const NewRun& run, Time now) {
   RFS_RETURN_IF_ERROR(stmt.Bind(6, now.ns()));
   RFS_RETURN_IF_ERROR(run.source_run ? stmt.Bind(7, run.source_run->value())
                                      : stmt.BindNull(7));
-  RFS_RETURN_IF_ERROR(stmt.Run());
-  return RunId(db_.LastInsertRowId());
+  RFS_ASSIGN_OR_RETURN(const int64_t key, stmt.RunReturningInt64());
+  return RunId(key);
 }
 
 StatusOr<std::optional<RunRecord>> RunStore::Find(RunId id) {

@@ -1,8 +1,10 @@
 #include "storage/schema.h"
 
 #include <string>
+#include <utility>
 
 #include "core/streams.h"
+#include "storage/sql_dialect.h"
 #include "storage/stream_tables.h"
 
 namespace rfs::storage {
@@ -337,10 +339,70 @@ std::span<const Migration> SchemaMigrations() { return kMigrations; }
 
 int LatestSchemaVersion() { return SchemaMigrations().back().version; }
 
+namespace {
+
+// Any number will do, as long as nothing else in the database uses it.
+constexpr int64_t kSchemaLockId = 0x7266'7375'7276;  // "rfsurv"
+
+bool IsPostgres(const Database& db) {
+  return db.backend() == SqlBackend::kPostgres;
+}
+
+}  // namespace
+
+StatusOr<bool> TableExists(Database& db, std::string_view table) {
+  RFS_ASSIGN_OR_RETURN(
+      Statement stmt,
+      db.Prepare(IsPostgres(db)
+                     ? "SELECT COUNT(*) FROM pg_catalog.pg_tables WHERE "
+                       "schemaname = current_schema() AND tablename = ?"
+                     : "SELECT COUNT(*) FROM sqlite_schema WHERE type = "
+                       "'table' AND name = ?"));
+  RFS_RETURN_IF_ERROR(stmt.Bind(1, table));
+  RFS_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+  return row && stmt.ColumnInt64(0) > 0;
+}
+
 StatusOr<int> SchemaVersion(Database& db) {
-  RFS_ASSIGN_OR_RETURN(const int64_t version,
-                       db.QueryInt64("PRAGMA user_version"));
+  if (!IsPostgres(db)) {
+    RFS_ASSIGN_OR_RETURN(const int64_t version,
+                         db.QueryInt64("PRAGMA user_version"));
+    return static_cast<int>(version);
+  }
+  RFS_ASSIGN_OR_RETURN(const bool exists, TableExists(db, "schema_version"));
+  if (!exists) return 0;
+  RFS_ASSIGN_OR_RETURN(
+      const int64_t version,
+      db.QueryInt64("SELECT COALESCE(MAX(version), 0) FROM schema_version"));
   return static_cast<int>(version);
+}
+
+Status SetSchemaVersion(Database& db, int version) {
+  const std::string n = std::to_string(version);
+  if (!IsPostgres(db)) return db.Exec("PRAGMA user_version = " + n);
+  return db.Exec(
+      "CREATE TABLE IF NOT EXISTS schema_version (version BIGINT NOT NULL);"
+      "DELETE FROM schema_version;"
+      "INSERT INTO schema_version (version) VALUES (" +
+      n + ")");
+}
+
+StatusOr<SchemaLock> SchemaLock::Acquire(Database& db) {
+  if (!IsPostgres(db)) return SchemaLock(nullptr);
+  RFS_RETURN_IF_ERROR(db.Exec("SELECT pg_advisory_lock(" +
+                              std::to_string(kSchemaLockId) + ")"));
+  return SchemaLock(&db);
+}
+
+SchemaLock::SchemaLock(SchemaLock&& other) noexcept
+    : db_(std::exchange(other.db_, nullptr)) {}
+
+SchemaLock::~SchemaLock() {
+  // A lost connection releases the lock on the server by itself.
+  if (db_ != nullptr) {
+    (void)db_->Exec("SELECT pg_advisory_unlock(" +
+                    std::to_string(kSchemaLockId) + ")");
+  }
 }
 
 Status Migrate(Database& db) {
@@ -350,8 +412,10 @@ Status Migrate(Database& db) {
 
 namespace {
 
-// The first row that PRAGMA foreign_key_check reports, as an error.
+// The first row that PRAGMA foreign_key_check reports, as an error. SQLite
+// only: PostgreSQL enforces foreign keys during the step already.
 Status CheckForeignKeys(Database& db) {
+  if (IsPostgres(db)) return Status::Ok();
   RFS_ASSIGN_OR_RETURN(Statement check, db.Prepare("PRAGMA foreign_key_check"));
   RFS_ASSIGN_OR_RETURN(const bool dangling, check.Step());
   if (!dangling) return Status::Ok();
@@ -361,26 +425,50 @@ Status CheckForeignKeys(Database& db) {
       std::string(check.ColumnText(2)));
 }
 
+Status ApplyStep(Database& db, const Migration& step) {
+  RFS_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db));
+  // Another connection may have applied the step while this one waited
+  // for the write lock.
+  RFS_ASSIGN_OR_RETURN(const int now, SchemaVersion(db));
+  if (now >= step.version) return Status::Ok();
+  const std::string sql = IsPostgres(db) ? RenderDdl(step.sql, kPostgresDialect)
+                                         : std::string(step.sql);
+  RFS_RETURN_IF_ERROR(db.Exec(sql));
+  RFS_RETURN_IF_ERROR(CheckForeignKeys(db));
+  RFS_RETURN_IF_ERROR(SetSchemaVersion(db, step.version));
+  return tx.Commit();
+}
+
 Status ApplySteps(Database& db, std::span<const Migration> steps, int current) {
   for (const Migration& step : steps) {
     if (step.version <= current) continue;
-    RFS_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db));
-    // Another connection may have applied the step while this one waited
-    // for the write lock.
-    RFS_ASSIGN_OR_RETURN(const int now, SchemaVersion(db));
-    if (now >= step.version) continue;
-    const std::string context = "schema migration to version " +
-                                std::to_string(step.version) + " (" +
-                                std::string(step.description) + ")";
-    if (Status s = db.Exec(step.sql); !s.ok()) return s.WithContext(context);
-    if (Status s = CheckForeignKeys(db); !s.ok()) return s.WithContext(context);
-    if (Status s =
-            db.Exec("PRAGMA user_version = " + std::to_string(step.version));
-        !s.ok())
-      return s.WithContext(context);
-    if (Status s = tx.Commit(); !s.ok()) return s.WithContext(context);
+    if (Status s = ApplyStep(db, step); !s.ok()) {
+      return s.WithContext("schema migration to version " +
+                           std::to_string(step.version) + " (" +
+                           std::string(step.description) + ")");
+    }
   }
   return Status::Ok();
+}
+
+// SQLite's procedure for schema changes: with foreign keys enforced, a step
+// that rebuilds a parent table (create new, copy, drop old, rename) would
+// cascade the DROP into every child row. Enforcement is off while steps run
+// (the pragma cannot change inside a transaction) and each step must leave
+// no dangling reference before it commits. PostgreSQL alters tables in
+// place and checks every reference as it is made.
+Status ApplyStepsWithoutForeignKeys(Database& db,
+                                    std::span<const Migration> steps,
+                                    int current) {
+  if (IsPostgres(db)) return ApplySteps(db, steps, current);
+  RFS_ASSIGN_OR_RETURN(const int64_t enforced,
+                       db.QueryInt64("PRAGMA foreign_keys"));
+  RFS_RETURN_IF_ERROR(db.Exec("PRAGMA foreign_keys=OFF"));
+  const Status applied = ApplySteps(db, steps, current);
+  const Status restored = db.Exec(enforced != 0 ? "PRAGMA foreign_keys=ON"
+                                                : "PRAGMA foreign_keys=OFF");
+  RFS_RETURN_IF_ERROR(applied);
+  return restored;
 }
 
 }  // namespace
@@ -408,19 +496,8 @@ Status Migrate(Database& db, std::span<const Migration> steps) {
         "downgrade the database");
   }
   if (current == known) return Status::Ok();
-  // SQLite's procedure for schema changes: with foreign keys enforced, a step
-  // that rebuilds a parent table (create new, copy, drop old, rename) would
-  // cascade the DROP into every child row. Enforcement is off while steps
-  // run (the pragma cannot change inside a transaction) and each step must
-  // leave no dangling reference before it commits.
-  RFS_ASSIGN_OR_RETURN(const int64_t enforced,
-                       db.QueryInt64("PRAGMA foreign_keys"));
-  RFS_RETURN_IF_ERROR(db.Exec("PRAGMA foreign_keys=OFF"));
-  const Status applied = ApplySteps(db, steps, current);
-  const Status restored = db.Exec(enforced != 0 ? "PRAGMA foreign_keys=ON"
-                                                : "PRAGMA foreign_keys=OFF");
-  RFS_RETURN_IF_ERROR(applied);
-  return restored;
+  RFS_ASSIGN_OR_RETURN(SchemaLock lock, SchemaLock::Acquire(db));
+  return ApplyStepsWithoutForeignKeys(db, steps, current);
 }
 
 }  // namespace rfs::storage

@@ -3,11 +3,15 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <mutex>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/testing/test_env.h"
+#include "storage/sql_dialect.h"
+#include "storage/testing/postgres_server.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::storage {
@@ -18,8 +22,11 @@ using ::testing::HasSubstr;
 std::set<std::string> Tables(Database& db) {
   std::set<std::string> names;
   auto stmt = db.Prepare(
-      "SELECT name FROM sqlite_schema WHERE type = 'table'"
-      " AND name NOT LIKE 'sqlite_%'");
+      db.backend() == SqlBackend::kPostgres
+          ? "SELECT tablename FROM pg_catalog.pg_tables WHERE schemaname ="
+            " current_schema() AND tablename <> 'schema_version'"
+          : "SELECT name FROM sqlite_schema WHERE type = 'table'"
+            " AND name NOT LIKE 'sqlite_%'");
   EXPECT_TRUE(stmt.ok()) << stmt.status();
   while (*stmt->Step()) names.insert(std::string(stmt->ColumnText(0)));
   return names;
@@ -36,14 +43,35 @@ std::vector<Migration> WithExtraSteps(std::vector<Migration> extra) {
   return steps;
 }
 
-class DatabaseSchemaTest : public ::testing::Test {
+// Every test runs on a fresh SQLite file and a fresh PostgreSQL database.
+class DatabaseSchemaTest : public ::testing::TestWithParam<SqlBackend> {
  protected:
-  std::filesystem::path path() const { return dir_.path() / "s.db"; }
+  void SetUp() override {
+    auto url = testing::ScratchDatabaseUrl(
+        GetParam(),
+        dir_.path(),
+        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    ASSERT_TRUE(url.ok()) << url.status();
+    url_ = *url;
+  }
+  StatusOr<Database> Open() const {
+    return Database::OpenUrl(url_, testing::ScratchOpenOptions());
+  }
+
   rfs::testing::TempDir dir_;
+  std::string url_;
 };
 
-TEST_F(DatabaseSchemaTest, NewDatabaseHasEveryTableAtTheLatestVersion) {
-  auto db = Database::Open(path(), testing::ScratchOpenOptions());
+INSTANTIATE_TEST_SUITE_P(Backends,
+                         DatabaseSchemaTest,
+                         ::testing::Values(SqlBackend::kSqlite,
+                                           SqlBackend::kPostgres),
+                         [](const auto& info) {
+                           return testing::BackendName(info.param);
+                         });
+
+TEST_P(DatabaseSchemaTest, NewDatabaseHasEveryTableAtTheLatestVersion) {
+  auto db = Open();
   ASSERT_TRUE(db.ok()) << db.status();
   EXPECT_EQ(LatestSchemaVersion(), 4);
   EXPECT_EQ(*SchemaVersion(*db), LatestSchemaVersion());
@@ -56,12 +84,15 @@ TEST_F(DatabaseSchemaTest, NewDatabaseHasEveryTableAtTheLatestVersion) {
                              "scans",         "sonar",       "surveys",
                              "tokens",        "uploads",     "wheel_encoders",
                              "wifi_readings", "wifi_scans"}));
+  EXPECT_TRUE(*TableExists(*db, "surveys"));
+  EXPECT_FALSE(*TableExists(*db, "no_such_table"));
 }
 
 // The stream tables are read by (survey, t_ns) in time then insertion order:
-// every such query must search the index and never sort.
-TEST_F(DatabaseSchemaTest, StreamReadsUseTheTimeIndexWithoutSorting) {
-  auto db = Database::Open(path(), testing::ScratchOpenOptions());
+// every such query must search the index and never sort (SQLite's planner;
+// PostgreSQL's picks by statistics, so there the index itself is checked).
+TEST_P(DatabaseSchemaTest, StreamReadsUseTheTimeIndexWithoutSorting) {
+  auto db = Open();
   ASSERT_TRUE(db.ok());
   for (const std::string table : {"odometry",
                                   "odometry_poses",
@@ -72,6 +103,17 @@ TEST_F(DatabaseSchemaTest, StreamReadsUseTheTimeIndexWithoutSorting) {
                                   "sonar",
                                   "scans",
                                   "groundtruth"}) {
+    if (GetParam() == SqlBackend::kPostgres) {
+      auto def =
+          db->Prepare("SELECT indexdef FROM pg_indexes WHERE indexname = ?");
+      ASSERT_TRUE(def.ok()) << def.status();
+      ASSERT_TRUE(def->Bind(1, table + "_by_time").ok());
+      ASSERT_TRUE(*def->Step()) << table;
+      EXPECT_THAT(
+          std::string(def->ColumnText(0)),
+          HasSubstr("ON public." + table + " USING btree (survey, t_ns)"));
+      continue;
+    }
     auto plan = db->Prepare("EXPLAIN QUERY PLAN SELECT * FROM " + table +
                             " WHERE survey = 1 AND t_ns BETWEEN 0 AND 10"
                             " ORDER BY t_ns, key");
@@ -85,8 +127,9 @@ TEST_F(DatabaseSchemaTest, StreamReadsUseTheTimeIndexWithoutSorting) {
   }
 }
 
-TEST_F(DatabaseSchemaTest, WifiJoinReadsInIndexOrderWithoutSorting) {
-  auto db = Database::Open(path(), testing::ScratchOpenOptions());
+TEST(SqliteSchemaTest, WifiJoinReadsInIndexOrderWithoutSorting) {
+  rfs::testing::TempDir dir;
+  auto db = Database::Open(dir.path() / "s.db", testing::ScratchOpenOptions());
   ASSERT_TRUE(db.ok());
   auto plan = db->Prepare(
       "EXPLAIN QUERY PLAN SELECT s.key, r.key FROM wifi_scans s"
@@ -100,27 +143,29 @@ TEST_F(DatabaseSchemaTest, WifiJoinReadsInIndexOrderWithoutSorting) {
   EXPECT_THAT(details, ::testing::Not(HasSubstr("TEMP B-TREE"))) << details;
 }
 
-TEST_F(DatabaseSchemaTest, ReopeningKeepsDataAndVersion) {
+TEST_P(DatabaseSchemaTest, ReopeningKeepsDataAndVersion) {
   {
-    auto db = Database::Open(path(), testing::ScratchOpenOptions());
+    auto db = Open();
     ASSERT_TRUE(db.ok());
-    ASSERT_TRUE(db->Exec("INSERT INTO blobs VALUES ('" + std::string(64, 'a') +
-                         "', 1, x'00')")
-                    .ok());
+    auto insert = db->Prepare("INSERT INTO blobs VALUES (?, 1, ?)");
+    ASSERT_TRUE(insert.ok()) << insert.status();
+    ASSERT_TRUE(
+        insert->BindAll(std::string(64, 'a'), Blob{std::string(1, '\0')}).ok());
+    ASSERT_TRUE(insert->Run().ok());
   }
-  auto db = Database::Open(path(), testing::ScratchOpenOptions());
+  auto db = Open();
   ASSERT_TRUE(db.ok()) << db.status();
   EXPECT_EQ(*SchemaVersion(*db), LatestSchemaVersion());
   EXPECT_EQ(*db->QueryInt64("SELECT COUNT(*) FROM blobs"), 1);
 }
 
-TEST_F(DatabaseSchemaTest, NewerDatabaseIsRefused) {
+TEST_P(DatabaseSchemaTest, NewerDatabaseIsRefused) {
   {
-    auto db = Database::Open(path(), testing::ScratchOpenOptions());
+    auto db = Open();
     ASSERT_TRUE(db.ok());
-    ASSERT_TRUE(db->Exec("PRAGMA user_version = 42").ok());
+    ASSERT_TRUE(SetSchemaVersion(*db, 42).ok());
   }
-  auto db = Database::Open(path(), testing::ScratchOpenOptions());
+  auto db = Open();
   ASSERT_FALSE(db.ok());
   EXPECT_EQ(db.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_THAT(db.status().message(), HasSubstr("version 42 is newer"));
@@ -129,8 +174,8 @@ TEST_F(DatabaseSchemaTest, NewerDatabaseIsRefused) {
       HasSubstr("knows (" + std::to_string(LatestSchemaVersion()) + ")"));
 }
 
-TEST_F(DatabaseSchemaTest, AppendedStepIsAppliedOnceAndThenRequiredByOpen) {
-  auto db = Database::Open(path(), testing::ScratchOpenOptions());
+TEST_P(DatabaseSchemaTest, AppendedStepIsAppliedOnceAndThenRequiredByOpen) {
+  auto db = Open();
   ASSERT_TRUE(db.ok());
   const auto steps = WithExtraSteps(
       {{0,
@@ -145,13 +190,11 @@ TEST_F(DatabaseSchemaTest, AppendedStepIsAppliedOnceAndThenRequiredByOpen) {
   ASSERT_TRUE(Migrate(*db, steps).ok());
   EXPECT_EQ(*SchemaVersion(*db), next);
   // This build knows only the built-in versions.
-  EXPECT_EQ(
-      Database::Open(path(), testing::ScratchOpenOptions()).status().code(),
-      StatusCode::kFailedPrecondition);
+  EXPECT_EQ(Open().status().code(), StatusCode::kFailedPrecondition);
 }
 
-TEST_F(DatabaseSchemaTest, FailingStepLeavesThePreviousVersionUntouched) {
-  auto db = Database::Open(path(), testing::ScratchOpenOptions());
+TEST_P(DatabaseSchemaTest, FailingStepLeavesThePreviousVersionUntouched) {
+  auto db = Open();
   ASSERT_TRUE(db.ok());
   const auto steps = WithExtraSteps(
       {{0, "broken", "CREATE TABLE half (x INTEGER); CREATE TABLE oops ("}});
@@ -165,8 +208,32 @@ TEST_F(DatabaseSchemaTest, FailingStepLeavesThePreviousVersionUntouched) {
   EXPECT_FALSE(db->InTransaction());
 }
 
-TEST_F(DatabaseSchemaTest, StepMayRebuildAParentTableWithoutCascading) {
-  auto db = Database::Open(path(), testing::ScratchOpenOptions());
+// SQLite finds the dangling row with foreign_key_check before the commit,
+// PostgreSQL at the INSERT; either way the step is rolled back.
+TEST_P(DatabaseSchemaTest, StepThatLeavesADanglingReferenceIsRolledBack) {
+  auto db = Open();
+  ASSERT_TRUE(db.ok());
+  std::vector<Migration> steps = WithExtraSteps(
+      {{0,
+        "parent and child",
+        "CREATE TABLE p (key INTEGER PRIMARY KEY, name TEXT) STRICT;"
+        "CREATE TABLE c (key INTEGER PRIMARY KEY, p INTEGER NOT NULL"
+        " REFERENCES p (key) ON DELETE CASCADE) STRICT;"
+        "INSERT INTO p VALUES (1, 'a'); INSERT INTO c VALUES (1, 1);"},
+       {0, "orphan a child", "INSERT INTO c VALUES (2, 99)"}});
+  const Status orphaned = Migrate(*db, steps);
+  EXPECT_EQ(orphaned.code(), StatusCode::kFailedPrecondition) << orphaned;
+  EXPECT_THAT(orphaned.message(),
+              HasSubstr(GetParam() == SqlBackend::kPostgres
+                            ? "violates foreign key constraint"
+                            : "of table c refers"));
+  EXPECT_EQ(*SchemaVersion(*db), LatestSchemaVersion() + 1);
+  EXPECT_EQ(*db->QueryInt64("SELECT COUNT(*) FROM c"), 1) << "rolled back";
+}
+
+TEST(SqliteSchemaTest, StepMayRebuildAParentTableWithoutCascading) {
+  rfs::testing::TempDir dir;
+  auto db = Database::Open(dir.path() / "s.db", testing::ScratchOpenOptions());
   ASSERT_TRUE(db.ok());
   std::vector<Migration> steps = WithExtraSteps(
       {{0,
@@ -201,8 +268,8 @@ TEST_F(DatabaseSchemaTest, StepMayRebuildAParentTableWithoutCascading) {
   EXPECT_EQ(*db->QueryInt64("PRAGMA foreign_keys"), 1) << "restored";
 }
 
-TEST_F(DatabaseSchemaTest, MisnumberedStepsAndOpenTransactionsAreRefused) {
-  auto db = Database::Open(path(), testing::ScratchOpenOptions());
+TEST_P(DatabaseSchemaTest, MisnumberedStepsAndOpenTransactionsAreRefused) {
+  auto db = Open();
   ASSERT_TRUE(db.ok());
   const Migration gap[] = {{1, "a", "SELECT 1"}, {3, "b", "SELECT 1"}};
   EXPECT_EQ(Migrate(*db, gap).code(), StatusCode::kInternal);
@@ -211,13 +278,54 @@ TEST_F(DatabaseSchemaTest, MisnumberedStepsAndOpenTransactionsAreRefused) {
   EXPECT_EQ(Migrate(*db).code(), StatusCode::kFailedPrecondition);
 }
 
-TEST_F(DatabaseSchemaTest, EveryBuiltInStepIsNumberedAndDescribed) {
+// Two connections open a new database at once: each step is applied once.
+TEST_P(DatabaseSchemaTest, ConcurrentOpensMigrateOnce) {
+  std::vector<StatusOr<Database>> opened;
+  std::vector<std::thread> threads;
+  std::mutex mu;
+  for (int i = 0; i < 3; ++i) {
+    threads.emplace_back([&] {
+      auto db = Open();
+      std::lock_guard lock(mu);
+      opened.push_back(std::move(db));
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (auto& db : opened) {
+    ASSERT_TRUE(db.ok()) << db.status();
+    EXPECT_EQ(*SchemaVersion(*db), LatestSchemaVersion());
+  }
+}
+
+TEST(SchemaStepsTest, EveryBuiltInStepIsNumberedAndDescribed) {
   int expected = 1;
   for (const Migration& m : SchemaMigrations()) {
     EXPECT_EQ(m.version, expected++);
     EXPECT_FALSE(m.description.empty());
     EXPECT_FALSE(m.sql.empty());
   }
+}
+
+// SQLite runs the steps as released, byte for byte (the schema of existing
+// files must not move); PostgreSQL gets them in its words.
+TEST(SchemaStepsTest, StepsRenderUnchangedForSqliteAndTranslatedForPostgres) {
+  for (const Migration& m : SchemaMigrations()) {
+    EXPECT_EQ(RenderDdl(m.sql, kSqliteDialect), m.sql) << m.version;
+    const std::string pg = RenderDdl(m.sql, kPostgresDialect);
+    for (const char* sqlite_only :
+         {"STRICT", "ROWID", " INTEGER", " REAL", " BLOB"}) {
+      EXPECT_THAT(pg, ::testing::Not(HasSubstr(sqlite_only)))
+          << m.version << ":\n"
+          << pg;
+    }
+  }
+  EXPECT_EQ(RenderDdl("CREATE TABLE t (key INTEGER PRIMARY KEY, text TEXT,"
+                      " r REAL CHECK (r > 0), b BLOB, 'INTEGER' TEXT) STRICT,"
+                      " WITHOUT ROWID; -- REAL\n",
+                      kPostgresDialect),
+            "CREATE TABLE t (key BIGINT GENERATED BY DEFAULT AS IDENTITY"
+            " PRIMARY KEY, text TEXT, r DOUBLE PRECISION CHECK (r > 0),"
+            " b BYTEA, 'INTEGER' TEXT); -- REAL\n");
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 #include "storage/stream_tables.h"
 
+#include "storage/schema.h"
+
 namespace rfs::storage {
 namespace {
 
@@ -74,9 +76,9 @@ std::string CreateStreamTablesSql(const StreamTableSpec& spec,
                                   const SqlDialect& dialect) {
   const std::string table(spec.table);
   std::string out = "CREATE TABLE " + table + " (\n  " +
-                    std::string(dialect.key_column) +
-                    ",\n  survey INTEGER NOT NULL REFERENCES surveys (key)"
-                    " ON DELETE CASCADE";
+                    std::string(dialect.key_column) + ",\n  survey " +
+                    std::string(dialect.integer) +
+                    " NOT NULL REFERENCES surveys (key) ON DELETE CASCADE";
   AppendColumns(spec.columns, dialect, out);
   if (!spec.unique.empty())
     out += ",\n  UNIQUE (survey, " + std::string(spec.unique) + ")";
@@ -90,8 +92,8 @@ std::string CreateStreamTablesSql(const StreamTableSpec& spec,
   if (spec.item_table.empty()) return out;
   const std::string items(spec.item_table), parent(spec.item_parent);
   out += "CREATE TABLE " + items + " (\n  " + std::string(dialect.key_column) +
-         ",\n  " + parent + " INTEGER NOT NULL REFERENCES " + table +
-         " (key) ON DELETE CASCADE";
+         ",\n  " + parent + " " + std::string(dialect.integer) +
+         " NOT NULL REFERENCES " + table + " (key) ON DELETE CASCADE";
   AppendColumns(spec.item_columns, dialect, out);
   out += "\n)" + std::string(dialect.table_options) + ";\n";
   out += "CREATE INDEX " + items + "_by_" + parent + " ON " + items + " (" +
@@ -100,9 +102,11 @@ std::string CreateStreamTablesSql(const StreamTableSpec& spec,
 }
 
 std::string InsertRowSql(const StreamTableSpec& spec) {
+  // A grouped stream's items need their record's key.
   return "INSERT INTO " + std::string(spec.table) + " (survey, " +
          Names(spec.columns, "") + ") VALUES (" +
-         Parameters(spec.columns.size() + 1) + ")";
+         Parameters(spec.columns.size() + 1) + ")" +
+         (spec.item_table.empty() ? "" : " RETURNING key");
 }
 
 std::string InsertItemSql(const StreamTableSpec& spec) {
@@ -125,18 +129,17 @@ std::string SelectRowsSql(const StreamTableSpec& spec) {
 }
 
 Status CreateStreamTablesIfMissing(Database& db, const StreamTableSpec& spec) {
-  const std::string exists =
-      "SELECT COUNT(*) FROM sqlite_schema WHERE type = 'table' AND name = '" +
-      std::string(spec.table) + "'";
-  RFS_ASSIGN_OR_RETURN(const int64_t found, db.QueryInt64(exists));
-  if (found != 0) return Status::Ok();
+  RFS_ASSIGN_OR_RETURN(const bool found, TableExists(db, spec.table));
+  if (found) return Status::Ok();
+  RFS_ASSIGN_OR_RETURN(SchemaLock lock, SchemaLock::Acquire(db));
   RFS_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db));
   // Another connection may have created it while this one waited.
-  RFS_ASSIGN_OR_RETURN(const int64_t again, db.QueryInt64(exists));
-  if (again != 0) return Status::Ok();
-  RFS_RETURN_IF_ERROR(db.Exec(CreateStreamTablesSql(spec))
-                          .WithContext("creating the tables of stream table " +
-                                       std::string(spec.table)));
+  RFS_ASSIGN_OR_RETURN(const bool again, TableExists(db, spec.table));
+  if (again) return Status::Ok();
+  RFS_RETURN_IF_ERROR(
+      db.Exec(CreateStreamTablesSql(spec, DialectOf(db.backend())))
+          .WithContext("creating the tables of stream table " +
+                       std::string(spec.table)));
   return tx.Commit();
 }
 

@@ -18,39 +18,14 @@
 #include "core/stream_traits.h"
 #include "core/time.h"
 #include "storage/database.h"
+#include "storage/sql_dialect.h"
 
 // The SQL side of the record streams (core/streams.h): each column value
 // type's SQL type, binding and decoding, and the tables and statements of a
 // stream, generated once from its traits. Statements use only standard SQL
-// with ? parameters; what a dialect spells differently is in SqlDialect.
+// with ? parameters; what a dialect spells differently is in SqlDialect
+// (storage/sql_dialect.h).
 namespace rfs::storage {
-
-enum class SqlType { kInteger, kReal, kText, kBlob };
-
-// What differs between SQL engines in a stream's DDL.
-struct SqlDialect {
-  std::string_view integer = "INTEGER";
-  std::string_view real = "REAL";
-  std::string_view text = "TEXT";
-  std::string_view blob = "BLOB";
-  std::string_view key_column = "key INTEGER PRIMARY KEY";
-  std::string_view table_options = " STRICT";
-
-  std::string_view Name(SqlType t) const {
-    switch (t) {
-      case SqlType::kInteger:
-        return integer;
-      case SqlType::kReal:
-        return real;
-      case SqlType::kText:
-        return text;
-      case SqlType::kBlob:
-        return blob;
-    }
-    return text;
-  }
-};
-inline constexpr SqlDialect kSqliteDialect{};
 
 StatusOr<int> IntFromSql(int64_t value, std::string_view what);
 std::string EncodeFloats(const std::vector<float>& values);
@@ -229,8 +204,8 @@ StreamTableSpec TableSpecOf() {
 // at their survey (ON DELETE CASCADE) and are indexed on (survey, t_ns).
 std::string CreateStreamTablesSql(const StreamTableSpec& spec,
                                   const SqlDialect& dialect = kSqliteDialect);
-// INSERT of one record row (survey first), and of one item row (parent
-// first).
+// INSERT of one record row (survey first; a grouped stream's returns the
+// new row's key), and of one item row (parent first).
 std::string InsertRowSql(const StreamTableSpec& spec);
 std::string InsertItemSql(const StreamTableSpec& spec);
 // SELECT of a survey's rows in [from, to] in time order, the columns in

@@ -183,16 +183,15 @@ StatusOr<int64_t> SurveyStore::InsertSurvey(const SurveyRecord& record) {
       Statement stmt,
       db_.Prepare("INSERT INTO surveys (" + std::string(kSurveyColumns) +
                   ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11,"
-                  " ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19)"));
+                  " ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19) RETURNING key"));
   RFS_RETURN_IF_ERROR(BindSurvey(stmt, record));
-  if (Status s = stmt.Run(); !s.ok()) {
-    if (s.code() == StatusCode::kAlreadyExists) {
-      return AlreadyExistsError("survey '" + record.id.value() +
-                                "' already exists (" + s.message() + ")");
-    }
-    return s;
+  auto key = stmt.RunReturningInt64();
+  if (!key.ok() && key.status().code() == StatusCode::kAlreadyExists) {
+    return AlreadyExistsError("survey '" + record.id.value() +
+                              "' already exists (" + key.status().message() +
+                              ")");
   }
-  return db_.LastInsertRowId();
+  return key;
 }
 
 Status SurveyStore::UpdateSurvey(int64_t survey_key,

@@ -224,17 +224,21 @@ Status SurveyStore::Append(
     const std::string where =
         std::string(S::kTable) + "[" + std::to_string(i) + "]";
     Status s = stmt.Bind(1, survey_key);
+    [[maybe_unused]] int64_t parent = 0;
     if constexpr (streams::GroupedStream<S>) {
       if (s.ok()) s = stmt.Bind(2, records[i].t.ns());
+      // The record's key, for its items (InsertRowSql returns it).
+      StatusOr<int64_t> key = s.ok() ? stmt.RunReturningInt64() : s;
+      if (key.ok()) parent = *key;
+      s = key.status();
     } else {
       using Form = streams::StoredFormOf<S>;
       if (s.ok()) s = BindRow(stmt, 2, Form::ToRow(records[i]));
+      if (s.ok()) s = stmt.Run();
     }
-    if (s.ok()) s = stmt.Run();
     stmt.Reset();
     if (!s.ok()) return s.WithContext(where);
     if constexpr (streams::GroupedStream<S>) {
-      const int64_t parent = db_.LastInsertRowId();
       const auto& items = S::Items(records[i]);
       for (size_t j = 0; j < items.size(); ++j) {
         s = item_stmt->Bind(1, parent);

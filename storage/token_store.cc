@@ -77,17 +77,15 @@ StatusOr<int64_t> TokenStore::Insert(std::string_view name,
   RFS_ASSIGN_OR_RETURN(
       Statement stmt,
       db_.Prepare("INSERT INTO tokens (name, scope, token_sha256, "
-                  "created_at_ns) VALUES (?, ?, ?, ?)"));
+                  "created_at_ns) VALUES (?, ?, ?, ?) RETURNING key"));
   RFS_RETURN_IF_ERROR(
       stmt.BindAll(name, TokenScopeName(scope), token_sha256, now.ns()));
-  if (Status s = stmt.Run(); !s.ok()) {
-    if (s.code() == StatusCode::kAlreadyExists) {
-      return AlreadyExistsError("a token named '" + std::string(name) +
-                                "' exists and is not revoked");
-    }
-    return s;
+  auto key = stmt.RunReturningInt64();
+  if (!key.ok() && key.status().code() == StatusCode::kAlreadyExists) {
+    return AlreadyExistsError("a token named '" + std::string(name) +
+                              "' exists and is not revoked");
   }
-  return db_.LastInsertRowId();
+  return key;
 }
 
 StatusOr<std::optional<TokenRecord>> TokenStore::FindActiveByHash(
