@@ -13,6 +13,7 @@
 #include "storage/internal/postgres_error.h"
 #include "storage/internal/sqlite_error.h"
 #include "storage/sql_dialect.h"
+#include "storage/testing/backend_test.h"
 #include "storage/testing/postgres_server.h"
 #include "storage/testing/scratch_database.h"
 
@@ -32,49 +33,32 @@ constexpr std::string_view kTables =
     " value REAL CHECK (value IS NULL OR value >= 0))"
     " STRICT;";
 
-// Every test runs on SQLite and on PostgreSQL (a database of its own on the
-// test binary's server, storage/testing/postgres_server.h).
-class DatabaseTest : public ::testing::TestWithParam<SqlBackend> {
+class DatabaseTest : public testing::BackendTest {
  protected:
   void SetUp() override {
-    auto url = testing::ScratchDatabaseUrl(
-        GetParam(),
-        dir_.path(),
-        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    ASSERT_TRUE(url.ok()) << url.status();
-    url_ = *url;
-    auto db = Database::OpenUrl(url_, testing::ScratchOpenOptions());
+    auto db = OpenScratchDatabase();
     ASSERT_TRUE(db.ok()) << db.status();
     db_.emplace(std::move(*db));
     ASSERT_TRUE(db_->Exec(Ddl(kTables)).ok());
   }
 
-  bool pg() const { return GetParam() == SqlBackend::kPostgres; }
   std::string Ddl(std::string_view sqlite_ddl) const {
     return RenderDdl(sqlite_ddl, DialectOf(GetParam()));
   }
   // Another connection to the same database.
   StatusOr<Database> Connect(
-      const OpenOptions& options = testing::ScratchOpenOptions()) const {
-    return Database::OpenUrl(url_, options);
+      const OpenOptions& options = testing::ScratchOpenOptions()) {
+    return Database::OpenUrl(url(), options);
   }
-  std::filesystem::path path() const {
-    return std::filesystem::path(url_.substr(7));
+  std::filesystem::path path() {
+    return std::filesystem::path(url().substr(7));
   }
   Database& db() { return *db_; }
 
-  rfs::testing::TempDir dir_;
-  std::string url_;
   std::optional<Database> db_;
 };
 
-INSTANTIATE_TEST_SUITE_P(Backends,
-                         DatabaseTest,
-                         ::testing::Values(SqlBackend::kSqlite,
-                                           SqlBackend::kPostgres),
-                         [](const auto& info) {
-                           return testing::BackendName(info.param);
-                         });
+RFS_INSTANTIATE_BACKEND_TESTS(DatabaseTest);
 
 TEST_P(DatabaseTest, OpenAppliesTheSessionSettings) {
   if (pg()) {
@@ -88,7 +72,7 @@ TEST_P(DatabaseTest, OpenAppliesTheSessionSettings) {
     EXPECT_EQ(show(*defaults, "synchronous_commit"), "off");
     EXPECT_EQ(show(*defaults, "lock_timeout"), "5s");
     EXPECT_EQ(defaults->backend(), SqlBackend::kPostgres);
-    EXPECT_EQ(defaults->url(), url_);
+    EXPECT_EQ(defaults->url(), url());
     EXPECT_TRUE(defaults->path().empty());
     OpenOptions full;
     full.synchronous = OpenOptions::Synchronous::kFull;
@@ -124,7 +108,7 @@ TEST_P(DatabaseTest, OpenAppliesTheSessionSettings) {
 TEST_P(DatabaseTest, UnreachableDatabaseIsIoErrorAndCreatesNothing) {
   OpenOptions negative;
   negative.busy_timeout_ms = -1;
-  EXPECT_EQ(Database::OpenUrl(url_, negative).status().code(),
+  EXPECT_EQ(Database::OpenUrl(url(), negative).status().code(),
             StatusCode::kInvalidArgument);
   EXPECT_EQ(Database::OpenUrl("mysql://x/y").status().code(),
             StatusCode::kInvalidArgument);

@@ -6,6 +6,7 @@
 #include "core/testing/test_env.h"
 #include "storage/run_store.h"
 #include "storage/survey_store.h"
+#include "storage/testing/backend_test.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::storage {
@@ -13,11 +14,10 @@ namespace {
 
 using ::testing::HasSubstr;
 
-class FingerprintStoreTest : public ::testing::Test {
+class FingerprintStoreTest : public testing::BackendTest {
  protected:
   void SetUp() override {
-    auto db =
-        Database::Open(dir_.path() / "f.db", testing::ScratchOpenOptions());
+    auto db = OpenScratchDatabase();
     ASSERT_TRUE(db.ok()) << db.status();
     db_.emplace(std::move(*db));
     SurveyRecord s;
@@ -36,12 +36,13 @@ class FingerprintStoreTest : public ::testing::Test {
     ASSERT_TRUE(id.ok()) << id.status();
     run_ = *id;
   }
-  rfs::testing::TempDir dir_;
   std::optional<Database> db_;
   RunId run_;
 };
 
-TEST_F(FingerprintStoreTest, InsertsSavesLoadsAndBumpsVersions) {
+RFS_INSTANTIATE_BACKEND_TESTS(FingerprintStoreTest);
+
+TEST_P(FingerprintStoreTest, InsertsSavesLoadsAndBumpsVersions) {
   FingerprintStore store(*db_);
   NewFingerprintMap m;
   m.survey_id = SurveyId("s1");
@@ -84,7 +85,7 @@ TEST_F(FingerprintStoreTest, InsertsSavesLoadsAndBumpsVersions) {
   EXPECT_EQ(store.List(JobState::kQueued)->size(), 0u);
 }
 
-TEST_F(FingerprintStoreTest, RefusesBadInputNamingTheField) {
+TEST_P(FingerprintStoreTest, RefusesBadInputNamingTheField) {
   FingerprintStore store(*db_);
   NewFingerprintMap m;
   m.survey_id = SurveyId("s1");
@@ -106,7 +107,7 @@ TEST_F(FingerprintStoreTest, RefusesBadInputNamingTheField) {
   EXPECT_EQ(store.SaveContent(99, {}, {}).code(), StatusCode::kInvalidArgument);
 }
 
-TEST_F(FingerprintStoreTest, MapsGoWithTheirSurvey) {
+TEST_P(FingerprintStoreTest, MapsGoWithTheirSurvey) {
   FingerprintStore store(*db_);
   NewFingerprintMap m;
   m.survey_id = SurveyId("s1");

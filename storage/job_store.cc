@@ -209,9 +209,9 @@ StatusOr<std::optional<JobRecord>> JobStore::Claim(
       db_.Prepare(
           "UPDATE jobs SET state = 'running', worker = ?1, attempts = "
           "attempts + 1, started_at_ns = ?2, heartbeat_at_ns = ?2, progress "
-          "= 0, stage = '', finished_at_ns = NULL WHERE key = (SELECT key "
-          "FROM jobs WHERE state = 'queued' AND not_before_ns <= ?2 AND kind "
-          "IN (" +
+          "= 0, stage = '', finished_at_ns = NULL WHERE state = 'queued' AND "
+          "key = (SELECT key FROM jobs WHERE state = 'queued' AND "
+          "not_before_ns <= ?2 AND kind IN (" +
           placeholders + ") ORDER BY key LIMIT 1) RETURNING " +
           std::string(kColumns)));
   RFS_RETURN_IF_ERROR(stmt.Bind(1, worker));
@@ -317,8 +317,9 @@ Status JobStore::Release(JobId id, std::string_view worker) {
   RFS_ASSIGN_OR_RETURN(
       Statement stmt,
       db_.Prepare("UPDATE jobs SET state = 'queued', worker = NULL, attempts "
-                  "= max(attempts - 1, 0), progress = 0, stage = '' WHERE key "
-                  "= ? AND worker = ? AND state = 'running'"));
+                  "= CASE WHEN attempts > 0 THEN attempts - 1 ELSE 0 END, "
+                  "progress = 0, stage = '' WHERE key = ? AND worker = ? AND "
+                  "state = 'running'"));
   RFS_RETURN_IF_ERROR(stmt.BindAll(id.value(), worker));
   RFS_RETURN_IF_ERROR(stmt.Run());
   return ExpectChanged(id, "be released");
@@ -381,8 +382,8 @@ StatusOr<RequeueSummary> JobStore::RequeueOrphans(
       Statement select,
       db_.Prepare("SELECT key, attempts, max_attempts, cancel_requested FROM "
                   "jobs WHERE state = 'running' AND coalesce(worker, '') != ? "
-                  "AND (? IS NULL OR coalesce(heartbeat_at_ns, 0) < ?) ORDER "
-                  "BY key"));
+                  "AND (CAST(? AS BIGINT) IS NULL OR coalesce(heartbeat_at_ns, "
+                  "0) < ?) ORDER BY key"));
   RFS_RETURN_IF_ERROR(select.Bind(1, except_worker));
   if (heartbeat_before) {
     RFS_RETURN_IF_ERROR(select.Bind(2, heartbeat_before->ns()));

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "core/testing/test_env.h"
+#include "storage/testing/backend_test.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::storage {
@@ -14,12 +15,11 @@ namespace {
 
 Time T(int64_t s) { return Time::FromNs(s * 1'000'000'000); }
 
-class JobStoreTest : public ::testing::Test {
+class JobStoreTest : public testing::BackendTest {
  protected:
   void SetUp() override { db_.emplace(Open()); }
   Database Open() {
-    auto db =
-        Database::Open(dir_.path() / "j.db", testing::ScratchOpenOptions());
+    auto db = OpenScratchDatabase();
     EXPECT_TRUE(db.ok()) << db.status();
     return std::move(*db);
   }
@@ -33,13 +33,14 @@ class JobStoreTest : public ::testing::Test {
     EXPECT_TRUE(id.ok()) << id.status();
     return *id;
   }
-  rfs::testing::TempDir dir_;
   std::optional<Database> db_;
 };
 
+RFS_INSTANTIATE_BACKEND_TESTS(JobStoreTest);
+
 const std::vector<std::string> kIngest = {"ingest"};
 
-TEST_F(JobStoreTest, ClaimTakesTheOldestQueuedJobOfTheGivenKinds) {
+TEST_P(JobStoreTest, ClaimTakesTheOldestQueuedJobOfTheGivenKinds) {
   const JobId a = Enqueue("ingest");
   const JobId b = Enqueue("run");
   const JobId c = Enqueue("ingest");
@@ -61,7 +62,7 @@ TEST_F(JobStoreTest, ClaimTakesTheOldestQueuedJobOfTheGivenKinds) {
   EXPECT_FALSE(store.Claim({}, "w3", T(2))->has_value());
 }
 
-TEST_F(JobStoreTest, ConcurrentClaimsFromManyConnectionsNeverShareAJob) {
+TEST_P(JobStoreTest, ConcurrentClaimsFromManyConnectionsNeverShareAJob) {
   constexpr int kJobs = 40;
   for (int i = 0; i < kJobs; ++i) Enqueue("ingest");
   std::vector<std::vector<JobId>> claimed(4);
@@ -89,7 +90,7 @@ TEST_F(JobStoreTest, ConcurrentClaimsFromManyConnectionsNeverShareAJob) {
   EXPECT_EQ(all.size(), static_cast<size_t>(kJobs));
 }
 
-TEST_F(JobStoreTest, FinishHeartbeatAndRetryAreGuardedByTheWorker) {
+TEST_P(JobStoreTest, FinishHeartbeatAndRetryAreGuardedByTheWorker) {
   const JobId id = Enqueue("ingest");
   JobStore store(*db_);
   ASSERT_TRUE(store.Claim(kIngest, "w1", T(2))->has_value());
@@ -127,7 +128,7 @@ TEST_F(JobStoreTest, FinishHeartbeatAndRetryAreGuardedByTheWorker) {
             StatusCode::kFailedPrecondition);
 }
 
-TEST_F(JobStoreTest, ReleaseDoesNotCountTheAttempt) {
+TEST_P(JobStoreTest, ReleaseDoesNotCountTheAttempt) {
   const JobId id = Enqueue("ingest");
   JobStore store(*db_);
   ASSERT_TRUE(store.Claim(kIngest, "w1", T(2))->has_value());
@@ -137,7 +138,7 @@ TEST_F(JobStoreTest, ReleaseDoesNotCountTheAttempt) {
   EXPECT_EQ(job.attempts, 0);
 }
 
-TEST_F(JobStoreTest, CancelQueuedIsImmediateRunningIsRequested) {
+TEST_P(JobStoreTest, CancelQueuedIsImmediateRunningIsRequested) {
   const JobId queued = Enqueue("ingest");
   const JobId running = Enqueue("run");
   JobStore store(*db_);
@@ -158,7 +159,7 @@ TEST_F(JobStoreTest, CancelQueuedIsImmediateRunningIsRequested) {
             StatusCode::kNotFound);
 }
 
-TEST_F(JobStoreTest, OrphansAreRequeuedFailedOrCancelled) {
+TEST_P(JobStoreTest, OrphansAreRequeuedFailedOrCancelled) {
   const JobId stale = Enqueue("ingest");
   const JobId fresh = Enqueue("ingest");
   const JobId mine = Enqueue("ingest");
@@ -192,7 +193,7 @@ TEST_F(JobStoreTest, OrphansAreRequeuedFailedOrCancelled) {
   EXPECT_THAT(all->requeued, ::testing::ElementsAre(fresh, mine));
 }
 
-TEST_F(JobStoreTest, ListsAndCountsWithFilters) {
+TEST_P(JobStoreTest, ListsAndCountsWithFilters) {
   Enqueue("ingest");
   Enqueue("run");
   const JobId third = Enqueue("ingest");

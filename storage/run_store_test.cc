@@ -5,16 +5,16 @@
 
 #include "core/testing/test_env.h"
 #include "storage/survey_store.h"
+#include "storage/testing/backend_test.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::storage {
 namespace {
 
-class RunStoreTest : public ::testing::Test {
+class RunStoreTest : public testing::BackendTest {
  protected:
   void SetUp() override {
-    auto db =
-        Database::Open(dir_.path() / "r.db", testing::ScratchOpenOptions());
+    auto db = OpenScratchDatabase();
     ASSERT_TRUE(db.ok()) << db.status();
     db_.emplace(std::move(*db));
     SurveyRecord s;
@@ -27,11 +27,12 @@ class RunStoreTest : public ::testing::Test {
     ASSERT_TRUE(inserted.ok()) << inserted.status();
     ASSERT_TRUE(tx->Commit().ok());
   }
-  rfs::testing::TempDir dir_;
   std::optional<Database> db_;
 };
 
-TEST_F(RunStoreTest, InsertsFindsListsAndCascadesWithTheSurvey) {
+RFS_INSTANTIATE_BACKEND_TESTS(RunStoreTest);
+
+TEST_P(RunStoreTest, InsertsFindsListsAndCascadesWithTheSurvey) {
   RunStore store(*db_);
   NewRun run;
   run.survey_id = SurveyId("s1");
@@ -63,7 +64,7 @@ TEST_F(RunStoreTest, InsertsFindsListsAndCascadesWithTheSurvey) {
   EXPECT_FALSE(store.Find(*id)->has_value());
 }
 
-TEST_F(RunStoreTest, ResultsRoundTripAreReplacedAndCascade) {
+TEST_P(RunStoreTest, ResultsRoundTripAreReplacedAndCascade) {
   RunStore store(*db_);
   NewRun run;
   run.survey_id = SurveyId("s1");

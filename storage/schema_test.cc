@@ -11,7 +11,7 @@
 
 #include "core/testing/test_env.h"
 #include "storage/sql_dialect.h"
-#include "storage/testing/postgres_server.h"
+#include "storage/testing/backend_test.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::storage {
@@ -43,32 +43,12 @@ std::vector<Migration> WithExtraSteps(std::vector<Migration> extra) {
   return steps;
 }
 
-// Every test runs on a fresh SQLite file and a fresh PostgreSQL database.
-class DatabaseSchemaTest : public ::testing::TestWithParam<SqlBackend> {
+class DatabaseSchemaTest : public testing::BackendTest {
  protected:
-  void SetUp() override {
-    auto url = testing::ScratchDatabaseUrl(
-        GetParam(),
-        dir_.path(),
-        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    ASSERT_TRUE(url.ok()) << url.status();
-    url_ = *url;
-  }
-  StatusOr<Database> Open() const {
-    return Database::OpenUrl(url_, testing::ScratchOpenOptions());
-  }
-
-  rfs::testing::TempDir dir_;
-  std::string url_;
+  StatusOr<Database> Open() { return OpenScratchDatabase(); }
 };
 
-INSTANTIATE_TEST_SUITE_P(Backends,
-                         DatabaseSchemaTest,
-                         ::testing::Values(SqlBackend::kSqlite,
-                                           SqlBackend::kPostgres),
-                         [](const auto& info) {
-                           return testing::BackendName(info.param);
-                         });
+RFS_INSTANTIATE_BACKEND_TESTS(DatabaseSchemaTest);
 
 TEST_P(DatabaseSchemaTest, NewDatabaseHasEveryTableAtTheLatestVersion) {
   auto db = Open();

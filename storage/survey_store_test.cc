@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/testing/test_env.h"
+#include "storage/testing/backend_test.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::storage {
@@ -60,11 +61,10 @@ struct Collector {
   }
 };
 
-class SurveyStoreTest : public ::testing::Test {
+class SurveyStoreTest : public testing::BackendTest {
  protected:
   void SetUp() override {
-    auto db = Database::Open(dir_.path() / "surveys.db",
-                             testing::ScratchOpenOptions());
+    auto db = OpenScratchDatabase();
     ASSERT_TRUE(db.ok()) << db.status();
     db_.emplace(std::move(*db));
     store_.emplace(*db_);
@@ -96,13 +96,14 @@ class SurveyStoreTest : public ::testing::Test {
 
   SurveyStore& store() { return *store_; }
 
-  rfs::testing::TempDir dir_;
   std::optional<Database> db_;
   std::optional<SurveyStore> store_;
   const SurveyId id_{"survey-1"};
 };
 
-TEST_F(SurveyStoreTest, SurveyRoundTripsExactly) {
+RFS_INSTANTIATE_BACKEND_TESTS(SurveyStoreTest);
+
+TEST_P(SurveyStoreTest, SurveyRoundTripsExactly) {
   const SurveyRecord record = MakeRecord(id_.value());
   const int64_t key = AddSurvey(record);
   EXPECT_GT(key, 0);
@@ -122,7 +123,7 @@ TEST_F(SurveyStoreTest, SurveyRoundTripsExactly) {
   EXPECT_TRUE(store().FindByBundle(std::string(64, 'c'))->empty());
 }
 
-TEST_F(SurveyStoreTest, InsertRefusesDuplicatesBadIdsAndMissingTransaction) {
+TEST_P(SurveyStoreTest, InsertRefusesDuplicatesBadIdsAndMissingTransaction) {
   AddSurvey(MakeRecord(id_.value()));
   auto outside = store().InsertSurvey(MakeRecord("other"));
   EXPECT_EQ(outside.status().code(), StatusCode::kFailedPrecondition);
@@ -137,7 +138,7 @@ TEST_F(SurveyStoreTest, InsertRefusesDuplicatesBadIdsAndMissingTransaction) {
   EXPECT_EQ(bad_id.status().code(), StatusCode::kInvalidArgument);
 }
 
-TEST_F(SurveyStoreTest, UpdateRewritesTheSummaryOfTheKeyedRow) {
+TEST_P(SurveyStoreTest, UpdateRewritesTheSummaryOfTheKeyedRow) {
   SurveyRecord record = MakeRecord(id_.value());
   const int64_t key = AddSurvey(record);
   record.frame_count = 1000;
@@ -155,7 +156,7 @@ TEST_F(SurveyStoreTest, UpdateRewritesTheSummaryOfTheKeyedRow) {
             StatusCode::kNotFound);
 }
 
-TEST_F(SurveyStoreTest, ListOrdersByIngestTimeThenIdAndPages) {
+TEST_P(SurveyStoreTest, ListOrdersByIngestTimeThenIdAndPages) {
   AddSurvey(MakeRecord("c", 200));
   AddSurvey(MakeRecord("b", 100));
   AddSurvey(MakeRecord("a", 200));
@@ -174,7 +175,7 @@ TEST_F(SurveyStoreTest, ListOrdersByIngestTimeThenIdAndPages) {
   EXPECT_EQ(*store().CountSurveys(), 3);
 }
 
-TEST_F(SurveyStoreTest, RollbackLeavesNothingBehind) {
+TEST_P(SurveyStoreTest, RollbackLeavesNothingBehind) {
   {
     auto tx = Transaction::Begin(*db_);
     ASSERT_TRUE(tx.ok());
@@ -196,40 +197,53 @@ TEST_F(SurveyStoreTest, RollbackLeavesNothingBehind) {
   EXPECT_EQ(Rows("wifi_readings"), 0);
 }
 
-TEST_F(SurveyStoreTest, WritersNeedATransactionAndAnExistingSurvey) {
+TEST_P(SurveyStoreTest, WritersNeedATransactionAndAnExistingSurvey) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   const std::vector<OdometrySample> odometry = {{T(1), 0.5}};
   EXPECT_EQ(store().Append<streams::Odometry>(key, odometry).code(),
             StatusCode::kFailedPrecondition);
 
-  auto tx = Transaction::Begin(*db_);
-  ASSERT_TRUE(tx.ok());
-  const Status fk = store().Append<streams::Odometry>(key + 100, odometry);
+  // Each failure in a transaction of its own, rolled back: on PostgreSQL an
+  // error aborts the whole transaction, on SQLite only the statement.
+  auto in_transaction = [&](auto write) {
+    auto tx = Transaction::Begin(*db_);
+    EXPECT_TRUE(tx.ok()) << tx.status();
+    return write();
+  };
+  const Status fk = in_transaction(
+      [&] { return store().Append<streams::Odometry>(key + 100, odometry); });
   EXPECT_EQ(fk.code(), StatusCode::kFailedPrecondition) << fk;
-  EXPECT_THAT(fk.message(), HasSubstr("FOREIGN KEY"));
+  EXPECT_THAT(fk.message(), HasSubstr(pg() ? "foreign key" : "FOREIGN KEY"));
   EXPECT_EQ(fk.context(), "odometry[0]");
 
   const std::vector<OdometrySample> nan = {{T(1), 0.5}, {T(2), std::nan("")}};
-  const Status s = store().Append<streams::Odometry>(key, nan);
+  const Status s = in_transaction(
+      [&] { return store().Append<streams::Odometry>(key, nan); });
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s;
   EXPECT_EQ(s.context(), "odometry[1]");
 
   const std::vector<StoredFrame> frames = {
       {0, T(1), "r0", "d0", "rgb/0.jpg", "depth/0.png"},
       {0, T(2), "r1", "d1", "rgb/1.jpg", "depth/1.png"}};
-  EXPECT_EQ(store().Append<streams::Frames>(key, frames).code(),
+  EXPECT_EQ(in_transaction([&] {
+              return store().Append<streams::Frames>(key, frames);
+            }).code(),
             StatusCode::kAlreadyExists);
   const std::vector<StoredLandmark> landmarks = {
       {LandmarkId(1), "i001 x0 y0 t0", 0, 0, 0, std::nullopt},
       {LandmarkId(1), "i001 x1 y0 t0", 1, 0, 0, std::nullopt}};
-  EXPECT_EQ(store().AppendLandmarks(key, landmarks).code(),
+  EXPECT_EQ(in_transaction([&] {
+              return store().AppendLandmarks(key, landmarks);
+            }).code(),
             StatusCode::kAlreadyExists);
   const std::vector<WifiScan> wide_bssid = {
       {T(1), {{Bssid(0xffff'ffff'ffffULL), "max", 5180, -40, -95.0}}}};
-  EXPECT_TRUE(store().Append<streams::Wifi>(key, wide_bssid).ok());
+  EXPECT_TRUE(in_transaction([&] {
+                return store().Append<streams::Wifi>(key, wide_bssid);
+              }).ok());
 }
 
-TEST_F(SurveyStoreTest, EveryStreamRoundTripsExactly) {
+TEST_P(SurveyStoreTest, EveryStreamRoundTripsExactly) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   const std::vector<OdometrySample> odometry = {
       {T(-5), 0.0}, {T(10), 0.1 + 0.2}, {T(10), 1e-300}, {T(20), 12.345678}};
@@ -380,7 +394,7 @@ TEST_F(SurveyStoreTest, EveryStreamRoundTripsExactly) {
             StatusCode::kNotFound);
 }
 
-TEST_F(SurveyStoreTest, NanRangesSurviveBitForBit) {
+TEST_P(SurveyStoreTest, NanRangesSurviveBitForBit) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const std::vector<Scan2d> scans = {{T(1), 0, 0.1, 4, {nan, 1.0f}}};
@@ -395,7 +409,7 @@ TEST_F(SurveyStoreTest, NanRangesSurviveBitForBit) {
             0);
 }
 
-TEST_F(SurveyStoreTest, GeneralQuaternionsComeBackToTheLastBit) {
+TEST_P(SurveyStoreTest, GeneralQuaternionsComeBackToTheLastBit) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   std::mt19937 rng(3);
   std::normal_distribution<double> normal;
@@ -421,7 +435,7 @@ TEST_F(SurveyStoreTest, GeneralQuaternionsComeBackToTheLastBit) {
   }
 }
 
-TEST_F(SurveyStoreTest, TimeRangeIsInclusiveAtBothEnds) {
+TEST_P(SurveyStoreTest, TimeRangeIsInclusiveAtBothEnds) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   std::vector<OdometrySample> odometry;
   std::vector<WifiScan> wifi;
@@ -466,7 +480,7 @@ TEST_F(SurveyStoreTest, TimeRangeIsInclusiveAtBothEnds) {
             StatusCode::kInvalidArgument);
 }
 
-TEST_F(SurveyStoreTest, BatchesAreBoundedAndCoverEveryRowOnce) {
+TEST_P(SurveyStoreTest, BatchesAreBoundedAndCoverEveryRowOnce) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   std::vector<OdometrySample> odometry;
   // Equal times keep insertion order.
@@ -489,7 +503,7 @@ TEST_F(SurveyStoreTest, BatchesAreBoundedAndCoverEveryRowOnce) {
   EXPECT_THAT(huge.batch_sizes, ElementsAre(10));
 }
 
-TEST_F(SurveyStoreTest, WifiScansAreNeverSplitAcrossBatches) {
+TEST_P(SurveyStoreTest, WifiScansAreNeverSplitAcrossBatches) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   std::vector<WifiScan> wifi;
   for (int i = 0; i < 7; ++i) {
@@ -517,7 +531,7 @@ TEST_F(SurveyStoreTest, WifiScansAreNeverSplitAcrossBatches) {
   }
 }
 
-TEST_F(SurveyStoreTest, CallbackErrorStopsTheIteration) {
+TEST_P(SurveyStoreTest, CallbackErrorStopsTheIteration) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   std::vector<SonarReading> sonar;
   for (int i = 0; i < 20; ++i) sonar.push_back({T(i), i % 4, 1.0 + i});
@@ -535,7 +549,7 @@ TEST_F(SurveyStoreTest, CallbackErrorStopsTheIteration) {
   EXPECT_EQ(calls, 1);
 }
 
-TEST_F(SurveyStoreTest, UnknownSurveyIsNotFoundForEveryReader) {
+TEST_P(SurveyStoreTest, UnknownSurveyIsNotFoundForEveryReader) {
   const SurveyId unknown("ghost");
   Collector<OdometrySample> o;
   EXPECT_EQ(store().ForEach<streams::Odometry>(unknown, {}, o.fn()).code(),
@@ -569,7 +583,7 @@ TEST_F(SurveyStoreTest, UnknownSurveyIsNotFoundForEveryReader) {
   EXPECT_EQ(store().Delete(unknown).code(), StatusCode::kNotFound);
 }
 
-TEST_F(SurveyStoreTest, SurveysAreIsolatedAndDeleteCascades) {
+TEST_P(SurveyStoreTest, SurveysAreIsolatedAndDeleteCascades) {
   const int64_t a = AddSurvey(MakeRecord("a"));
   const int64_t b = AddSurvey(MakeRecord("b"));
   const std::vector<OdometrySample> odo_a = {{T(1), 1}, {T(2), 2}};
@@ -605,7 +619,7 @@ TEST_F(SurveyStoreTest, SurveysAreIsolatedAndDeleteCascades) {
   EXPECT_EQ(store().Landmarks(SurveyId("b"))->size(), 1u);
 }
 
-TEST_F(SurveyStoreTest, FrameObjectReferencesFollowEverySurvey) {
+TEST_P(SurveyStoreTest, FrameObjectReferencesFollowEverySurvey) {
   const int64_t a = AddSurvey(MakeRecord("a"));
   const int64_t b = AddSurvey(MakeRecord("b"));
   const std::string shared(64, 's');
@@ -629,18 +643,24 @@ TEST_F(SurveyStoreTest, FrameObjectReferencesFollowEverySurvey) {
   EXPECT_FALSE(*store().IsFrameObjectReferenced(only_a));
 }
 
-TEST_F(SurveyStoreTest, CorruptStoredValuesAreDataLoss) {
+TEST_P(SurveyStoreTest, CorruptStoredValuesAreDataLoss) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   // Written behind the store's back, as a damaged or foreign database would
-  // hold them; the CHECK constraints are bypassed by turning them off.
-  ASSERT_TRUE(db_->Exec("PRAGMA ignore_check_constraints = ON").ok());
+  // hold them; the CHECK constraints are bypassed by turning them off
+  // (SQLite) or dropping them (PostgreSQL).
+  ASSERT_TRUE(db_->Exec(pg() ? "ALTER TABLE commands DROP CONSTRAINT"
+                               " commands_command_check; ALTER TABLE scans"
+                               " DROP CONSTRAINT scans_ranges_check"
+                             : "PRAGMA ignore_check_constraints = ON")
+                  .ok());
   ASSERT_TRUE(
       db_->Exec("INSERT INTO commands (survey, t_ns, command) VALUES (" +
                 std::to_string(key) + ", 1, 'jump')")
           .ok());
   ASSERT_TRUE(db_->Exec("INSERT INTO scans (survey, t_ns, angle_min_rad,"
                         " angle_increment_rad, max_range_m, ranges) VALUES (" +
-                        std::to_string(key) + ", 1, 0, 0, 0, x'000000')")
+                        std::to_string(key) + ", 1, 0, 0, 0, " +
+                        (pg() ? "'\\x000000'" : "x'000000'") + ")")
                   .ok());
   Collector<MotorCommand> c;
   const Status command = store().ForEach<streams::Commands>(id_, {}, c.fn());
@@ -651,7 +671,7 @@ TEST_F(SurveyStoreTest, CorruptStoredValuesAreDataLoss) {
             StatusCode::kDataLoss);
 }
 
-TEST_F(SurveyStoreTest, HundredThousandOdometryRowsStreamInBoundedBatches) {
+TEST_P(SurveyStoreTest, HundredThousandOdometryRowsStreamInBoundedBatches) {
   const int64_t key = AddSurvey(MakeRecord(id_.value()));
   constexpr int kRows = 100'000;
   std::vector<OdometrySample> odometry(kRows);

@@ -5,24 +5,25 @@
 
 #include "core/testing/test_env.h"
 #include "storage/sha256.h"
+#include "storage/testing/backend_test.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::storage {
 namespace {
 
-class TokenStoreTest : public ::testing::Test {
+class TokenStoreTest : public testing::BackendTest {
  protected:
   void SetUp() override {
-    auto db =
-        Database::Open(dir_.path() / "t.db", testing::ScratchOpenOptions());
+    auto db = OpenScratchDatabase();
     ASSERT_TRUE(db.ok()) << db.status();
     db_.emplace(std::move(*db));
   }
-  rfs::testing::TempDir dir_;
   std::optional<Database> db_;
 };
 
-TEST_F(TokenStoreTest, FindsActiveTokensByHashOnly) {
+RFS_INSTANTIATE_BACKEND_TESTS(TokenStoreTest);
+
+TEST_P(TokenStoreTest, FindsActiveTokensByHashOnly) {
   TokenStore store(*db_);
   const std::string hash = Sha256Hex("rfs_secret");
   auto key =
@@ -43,7 +44,7 @@ TEST_F(TokenStoreTest, FindsActiveTokensByHashOnly) {
             1);
 }
 
-TEST_F(TokenStoreTest, RevokedTokensAreNotFoundAndFreeTheirName) {
+TEST_P(TokenStoreTest, RevokedTokensAreNotFoundAndFreeTheirName) {
   TokenStore store(*db_);
   const std::string h1 = Sha256Hex("one"), h2 = Sha256Hex("two");
   ASSERT_TRUE(
@@ -66,7 +67,7 @@ TEST_F(TokenStoreTest, RevokedTokensAreNotFoundAndFreeTheirName) {
   EXPECT_EQ((*all)[0].revoked_at, Time::FromNs(3));
 }
 
-TEST_F(TokenStoreTest, RefusesBadNamesHashesAndScopes) {
+TEST_P(TokenStoreTest, RefusesBadNamesHashesAndScopes) {
   TokenStore store(*db_);
   const std::string h = Sha256Hex("x");
   EXPECT_EQ(store.Insert("", TokenScope::kUpload, h, {}).status().code(),

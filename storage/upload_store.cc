@@ -143,9 +143,10 @@ StatusOr<std::vector<UploadRecord>> UploadStore::List(
   RFS_ASSIGN_OR_RETURN(
       Statement stmt,
       db_.Prepare("SELECT " + std::string(kColumns) +
-                  " FROM uploads WHERE (?1 IS NULL OR state = ?1) AND (?2 IS "
-                  "NULL OR sha256 = ?2) AND (?3 IS NULL OR owner_token = ?3) "
-                  "ORDER BY key DESC LIMIT ?4 OFFSET ?5"));
+                  " FROM uploads WHERE (CAST(?1 AS TEXT) IS NULL OR state = ?1)"
+                  " AND (CAST(?2 AS TEXT) IS NULL OR sha256 = ?2) AND (CAST(?3"
+                  " AS BIGINT) IS NULL OR owner_token = ?3) ORDER BY key DESC"
+                  " LIMIT ?4 OFFSET ?5"));
   RFS_RETURN_IF_ERROR(filter.state
                           ? stmt.Bind(1, UploadStateName(*filter.state))
                           : stmt.BindNull(1));

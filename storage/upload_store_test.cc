@@ -6,6 +6,7 @@
 #include "core/testing/test_env.h"
 #include "storage/job_store.h"
 #include "storage/sha256.h"
+#include "storage/testing/backend_test.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::storage {
@@ -26,22 +27,22 @@ UploadRecord MakeUpload(const std::string& id, int64_t expires_s = 100) {
   return r;
 }
 
-class UploadStoreTest : public ::testing::Test {
+class UploadStoreTest : public testing::BackendTest {
  protected:
   void SetUp() override {
-    auto db =
-        Database::Open(dir_.path() / "u.db", testing::ScratchOpenOptions());
+    auto db = OpenScratchDatabase();
     ASSERT_TRUE(db.ok()) << db.status();
     db_.emplace(std::move(*db));
   }
-  rfs::testing::TempDir dir_;
   std::optional<Database> db_;
 };
+
+RFS_INSTANTIATE_BACKEND_TESTS(UploadStoreTest);
 
 const std::string kA(32, 'a');
 const std::string kB(32, 'b');
 
-TEST_F(UploadStoreTest, RoundTripsAndSavesProgress) {
+TEST_P(UploadStoreTest, RoundTripsAndSavesProgress) {
   UploadStore store(*db_);
   const UploadRecord r = MakeUpload(kA);
   ASSERT_TRUE(store.Insert(r).ok());
@@ -59,7 +60,7 @@ TEST_F(UploadStoreTest, RoundTripsAndSavesProgress) {
   EXPECT_FALSE(store.Find(kB)->has_value());
 }
 
-TEST_F(UploadStoreTest, CompletesWithItsJobOnlyOnce) {
+TEST_P(UploadStoreTest, CompletesWithItsJobOnlyOnce) {
   UploadStore store(*db_);
   JobStore jobs(*db_);
   ASSERT_TRUE(store.Insert(MakeUpload(kA)).ok());
@@ -81,7 +82,7 @@ TEST_F(UploadStoreTest, CompletesWithItsJobOnlyOnce) {
             StatusCode::kFailedPrecondition);
 }
 
-TEST_F(UploadStoreTest, ExpiryFailureListingAndDelete) {
+TEST_P(UploadStoreTest, ExpiryFailureListingAndDelete) {
   UploadStore store(*db_);
   ASSERT_TRUE(store.Insert(MakeUpload(kA, 10)).ok());
   ASSERT_TRUE(store.Insert(MakeUpload(kB, 50)).ok());
@@ -97,7 +98,9 @@ TEST_F(UploadStoreTest, ExpiryFailureListingAndDelete) {
 
   UploadFilter f;
   f.state = UploadState::kExpired;
-  ASSERT_EQ(store.List(f)->size(), 1u);
+  auto listed = store.List(f);
+  ASSERT_TRUE(listed.ok()) << listed.status();
+  ASSERT_EQ(listed->size(), 1u);
   f.state.reset();
   f.sha256 = Sha256Hex(kB);
   auto by_sha = store.List(f);
@@ -108,7 +111,7 @@ TEST_F(UploadStoreTest, ExpiryFailureListingAndDelete) {
   EXPECT_EQ(store.List({})->size(), 1u);
 }
 
-TEST_F(UploadStoreTest, RefusesMalformedRecords) {
+TEST_P(UploadStoreTest, RefusesMalformedRecords) {
   UploadStore store(*db_);
   EXPECT_EQ(store.Insert(MakeUpload("short")).code(),
             StatusCode::kInvalidArgument);
