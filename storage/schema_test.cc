@@ -188,19 +188,23 @@ TEST_P(DatabaseSchemaTest, FailingStepLeavesThePreviousVersionUntouched) {
   EXPECT_FALSE(db->InTransaction());
 }
 
+// A step that makes a parent table p with one row and a child c referring
+// to it.
+constexpr Migration kParentAndChild{
+    0,
+    "parent and child",
+    "CREATE TABLE p (key INTEGER PRIMARY KEY, name TEXT) STRICT;"
+    "CREATE TABLE c (key INTEGER PRIMARY KEY, p INTEGER NOT NULL"
+    " REFERENCES p (key) ON DELETE CASCADE) STRICT;"
+    "INSERT INTO p VALUES (1, 'a'); INSERT INTO c VALUES (1, 1);"};
+
 // SQLite finds the dangling row with foreign_key_check before the commit,
 // PostgreSQL at the INSERT; either way the step is rolled back.
 TEST_P(DatabaseSchemaTest, StepThatLeavesADanglingReferenceIsRolledBack) {
   auto db = Open();
   ASSERT_TRUE(db.ok());
   std::vector<Migration> steps = WithExtraSteps(
-      {{0,
-        "parent and child",
-        "CREATE TABLE p (key INTEGER PRIMARY KEY, name TEXT) STRICT;"
-        "CREATE TABLE c (key INTEGER PRIMARY KEY, p INTEGER NOT NULL"
-        " REFERENCES p (key) ON DELETE CASCADE) STRICT;"
-        "INSERT INTO p VALUES (1, 'a'); INSERT INTO c VALUES (1, 1);"},
-       {0, "orphan a child", "INSERT INTO c VALUES (2, 99)"}});
+      {kParentAndChild, {0, "orphan a child", "INSERT INTO c VALUES (2, 99)"}});
   const Status orphaned = Migrate(*db, steps);
   EXPECT_EQ(orphaned.code(), StatusCode::kFailedPrecondition) << orphaned;
   EXPECT_THAT(orphaned.message(),
@@ -215,21 +219,16 @@ TEST(SqliteSchemaTest, StepMayRebuildAParentTableWithoutCascading) {
   rfs::testing::TempDir dir;
   auto db = Database::Open(dir.path() / "s.db", testing::ScratchOpenOptions());
   ASSERT_TRUE(db.ok());
-  std::vector<Migration> steps = WithExtraSteps(
-      {{0,
-        "parent and child",
-        "CREATE TABLE p (key INTEGER PRIMARY KEY, name TEXT) STRICT;"
-        "CREATE TABLE c (key INTEGER PRIMARY KEY, p INTEGER NOT NULL"
-        " REFERENCES p (key) ON DELETE CASCADE) STRICT;"
-        "INSERT INTO p VALUES (1, 'a'); INSERT INTO c VALUES (1, 1);"},
-       // SQLite's table rebuild: the DROP would delete the child row if
-       // foreign keys were enforced.
-       {0,
-        "rebuild the parent",
-        "CREATE TABLE p_new (key INTEGER PRIMARY KEY, name TEXT,"
-        " extra INTEGER) STRICT;"
-        "INSERT INTO p_new SELECT key, name, 0 FROM p;"
-        "DROP TABLE p; ALTER TABLE p_new RENAME TO p;"}});
+  std::vector<Migration> steps =
+      WithExtraSteps({kParentAndChild,
+                      // SQLite's table rebuild: the DROP would delete the child
+                      // row if foreign keys were enforced.
+                      {0,
+                       "rebuild the parent",
+                       "CREATE TABLE p_new (key INTEGER PRIMARY KEY, name TEXT,"
+                       " extra INTEGER) STRICT;"
+                       "INSERT INTO p_new SELECT key, name, 0 FROM p;"
+                       "DROP TABLE p; ALTER TABLE p_new RENAME TO p;"}});
   const Status rebuilt = Migrate(*db, steps);
   ASSERT_TRUE(rebuilt.ok()) << rebuilt;
   const int rebuilt_version = LatestSchemaVersion() + 2;

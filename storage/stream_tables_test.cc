@@ -10,6 +10,7 @@
 #include "core/streams.h"
 #include "core/testing/test_env.h"
 #include "storage/database.h"
+#include "storage/testing/postgres_server.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::storage {
@@ -112,6 +113,67 @@ TEST(StreamTablesTest, GeneratedTablesMatchTheMigratedSchema) {
     if (!items.empty()) {
       EXPECT_EQ(ShapeOf(*db, gen_items), ShapeOf(*db, items)) << items;
       EXPECT_EQ(Checks(*db, gen_items), Checks(*db, items)) << items;
+      ++compared;
+    }
+  });
+  EXPECT_EQ(compared, 10);
+}
+
+// What a PostgreSQL table is, from the catalogue: its columns (name, type,
+// nullable, identity), its constraints' definitions and its indexes'
+// definitions without their names.
+std::set<std::string> PostgresShapeOf(Database& db, const std::string& table) {
+  std::set<std::string> shape;
+  const auto add = [&](const std::string& sql) {
+    auto rows = Rows(db, sql, 1);
+    EXPECT_TRUE(rows.ok()) << rows.status();
+    for (const auto& r : *rows) {
+      // A generated item table points at the generated record table.
+      std::string text = r[0];
+      for (size_t at = text.find("gen_"); at != std::string::npos;
+           at = text.find("gen_"))
+        text.erase(at, 4);
+      shape.insert(text);
+    }
+  };
+  const std::string where = "'" + table + "'";
+  add("SELECT column_name || ' ' || data_type || ' ' || is_nullable || ' ' ||"
+      " is_identity FROM information_schema.columns WHERE table_name = " +
+      where);
+  add("SELECT pg_get_constraintdef(oid) FROM pg_constraint WHERE conrelid = " +
+      where + "::regclass");
+  add("SELECT regexp_replace(indexdef, 'INDEX \\S+ ON', 'INDEX ON') FROM"
+      " pg_indexes WHERE tablename = " +
+      where);
+  return shape;
+}
+
+// The same check on PostgreSQL: the generator in kPostgresDialect makes what
+// the rendered migrations made.
+TEST(StreamTablesTest, GeneratedTablesMatchTheMigratedSchemaOnPostgresql) {
+  rfs::testing::TempDir dir;
+  auto url = testing::ScratchDatabaseUrl(
+      SqlBackend::kPostgres, dir.path(), "stream_tables");
+  ASSERT_TRUE(url.ok()) << url.status();
+  auto db = Database::OpenUrl(*url, testing::ScratchOpenOptions());
+  ASSERT_TRUE(db.ok()) << db.status();
+  int compared = 0;
+  streams::BuiltinStreams::Visit([&](auto stream) {
+    StreamTableSpec spec = TableSpecOf<decltype(stream)>();
+    const std::string table(spec.table), items(spec.item_table);
+    StreamTableSpec renamed = spec;
+    const std::string gen_table = "gen_" + table, gen_items = "gen_" + items;
+    renamed.table = gen_table;
+    if (!items.empty()) renamed.item_table = gen_items;
+    ASSERT_TRUE(db->Exec(CreateStreamTablesSql(renamed, kPostgresDialect)).ok())
+        << table;
+    EXPECT_EQ(PostgresShapeOf(*db, gen_table), PostgresShapeOf(*db, table))
+        << table;
+    EXPECT_FALSE(PostgresShapeOf(*db, table).empty()) << table;
+    ++compared;
+    if (!items.empty()) {
+      EXPECT_EQ(PostgresShapeOf(*db, gen_items), PostgresShapeOf(*db, items))
+          << items;
       ++compared;
     }
   });
