@@ -171,10 +171,11 @@ struct OpenOptions {
 
 // One connection, to a SQLite database file in WAL mode with foreign keys on
 // (Open) or to a PostgreSQL database (OpenUrl), migrated to the schema
-// version of this build (storage/schema.h) when opened. Move-only; closes on destruction (statements still alive keep the
-// connection open until they are finalized). A connection is not thread-safe:
-// use one per thread. Several connections, also from other processes, may
-// use the same file: WAL lets readers run while one writer writes.
+// version of this build (storage/schema.h) when opened. Move-only; closes on
+// destruction (statements still alive keep the connection open until they are
+// finalized). A connection is not thread-safe: use one per thread. Several
+// connections, also from other processes, may use the same file: WAL lets
+// readers run while one writer writes.
 //
 // Moving a Database invalidates references to it held by stores; create the
 // stores after the Database has its final home.
