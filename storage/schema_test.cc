@@ -259,12 +259,13 @@ TEST_P(DatabaseSchemaTest, MisnumberedStepsAndOpenTransactionsAreRefused) {
 
 // Two connections open a new database at once: each step is applied once.
 TEST_P(DatabaseSchemaTest, ConcurrentOpensMigrateOnce) {
+  const std::string database = url();  // Made once, before the threads.
   std::vector<StatusOr<Database>> opened;
   std::vector<std::thread> threads;
   std::mutex mu;
   for (int i = 0; i < 3; ++i) {
     threads.emplace_back([&] {
-      auto db = Open();
+      auto db = Database::OpenUrl(database, testing::ScratchOpenOptions());
       std::lock_guard lock(mu);
       opened.push_back(std::move(db));
     });
@@ -272,7 +273,9 @@ TEST_P(DatabaseSchemaTest, ConcurrentOpensMigrateOnce) {
   for (auto& t : threads) t.join();
   for (auto& db : opened) {
     ASSERT_TRUE(db.ok()) << db.status();
-    EXPECT_EQ(*SchemaVersion(*db), LatestSchemaVersion());
+    auto version = SchemaVersion(*db);
+    ASSERT_TRUE(version.ok()) << version.status();
+    EXPECT_EQ(*version, LatestSchemaVersion());
   }
 }
 

@@ -19,8 +19,8 @@ class BackendTest : public ::testing::TestWithParam<SqlBackend> {
  protected:
   bool pg() const { return GetParam() == SqlBackend::kPostgres; }
 
-  // This test's database, made at the first call; every connection opened
-  // by the test goes to the same one.
+  // This test's database, made at the first call (on the test's thread: it
+  // is not thread-safe); every connection opened by the test goes to it.
   const std::string& url() {
     if (url_.empty()) {
       auto url = ScratchDatabaseUrl(
