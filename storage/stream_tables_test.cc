@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <set>
 #include <string>
 #include <tuple>
@@ -94,10 +95,13 @@ std::vector<std::string> Checks(Database& db, const std::string& table) {
 
 // The tables the stream table generates are the tables the versioned schema
 // made, so stores written before the stream table keep working.
-TEST(StreamTablesTest, GeneratedTablesMatchTheMigratedSchema) {
-  rfs::testing::TempDir dir;
-  auto db = Database::Open(dir.path() / "s.db", testing::ScratchOpenOptions());
-  ASSERT_TRUE(db.ok()) << db.status();
+// Creates every stream's tables under "gen_" names in `dialect` and calls
+// `compare(generated, migrated)` for each of them; returns how many.
+int CompareGeneratedTables(
+    Database& db,
+    const SqlDialect& dialect,
+    const std::function<void(const std::string&, const std::string&)>&
+        compare) {
   int compared = 0;
   streams::BuiltinStreams::Visit([&](auto stream) {
     StreamTableSpec spec = TableSpecOf<decltype(stream)>();
@@ -106,17 +110,31 @@ TEST(StreamTablesTest, GeneratedTablesMatchTheMigratedSchema) {
     const std::string gen_table = "gen_" + table, gen_items = "gen_" + items;
     renamed.table = gen_table;
     if (!items.empty()) renamed.item_table = gen_items;
-    ASSERT_TRUE(db->Exec(CreateStreamTablesSql(renamed)).ok()) << table;
-    EXPECT_EQ(ShapeOf(*db, gen_table), ShapeOf(*db, table)) << table;
-    EXPECT_EQ(Checks(*db, gen_table), Checks(*db, table)) << table;
+    ASSERT_TRUE(db.Exec(CreateStreamTablesSql(renamed, dialect)).ok()) << table;
+    compare(gen_table, table);
     ++compared;
     if (!items.empty()) {
-      EXPECT_EQ(ShapeOf(*db, gen_items), ShapeOf(*db, items)) << items;
-      EXPECT_EQ(Checks(*db, gen_items), Checks(*db, items)) << items;
+      compare(gen_items, items);
       ++compared;
     }
   });
-  EXPECT_EQ(compared, 10);
+  return compared;
+}
+
+TEST(StreamTablesTest, GeneratedTablesMatchTheMigratedSchema) {
+  rfs::testing::TempDir dir;
+  auto db = Database::Open(dir.path() / "s.db", testing::ScratchOpenOptions());
+  ASSERT_TRUE(db.ok()) << db.status();
+  EXPECT_EQ(CompareGeneratedTables(
+                *db,
+                kSqliteDialect,
+                [&](const std::string& generated, const std::string& migrated) {
+                  EXPECT_EQ(ShapeOf(*db, generated), ShapeOf(*db, migrated))
+                      << migrated;
+                  EXPECT_EQ(Checks(*db, generated), Checks(*db, migrated))
+                      << migrated;
+                }),
+            10);
 }
 
 // What a PostgreSQL table is, from the catalogue: its columns (name, type,
@@ -157,27 +175,15 @@ TEST(StreamTablesTest, GeneratedTablesMatchTheMigratedSchemaOnPostgresql) {
   ASSERT_TRUE(url.ok()) << url.status();
   auto db = Database::OpenUrl(*url, testing::ScratchOpenOptions());
   ASSERT_TRUE(db.ok()) << db.status();
-  int compared = 0;
-  streams::BuiltinStreams::Visit([&](auto stream) {
-    StreamTableSpec spec = TableSpecOf<decltype(stream)>();
-    const std::string table(spec.table), items(spec.item_table);
-    StreamTableSpec renamed = spec;
-    const std::string gen_table = "gen_" + table, gen_items = "gen_" + items;
-    renamed.table = gen_table;
-    if (!items.empty()) renamed.item_table = gen_items;
-    ASSERT_TRUE(db->Exec(CreateStreamTablesSql(renamed, kPostgresDialect)).ok())
-        << table;
-    EXPECT_EQ(PostgresShapeOf(*db, gen_table), PostgresShapeOf(*db, table))
-        << table;
-    EXPECT_FALSE(PostgresShapeOf(*db, table).empty()) << table;
-    ++compared;
-    if (!items.empty()) {
-      EXPECT_EQ(PostgresShapeOf(*db, gen_items), PostgresShapeOf(*db, items))
-          << items;
-      ++compared;
-    }
-  });
-  EXPECT_EQ(compared, 10);
+  EXPECT_EQ(CompareGeneratedTables(
+                *db,
+                kPostgresDialect,
+                [&](const std::string& generated, const std::string& migrated) {
+                  const auto shape = PostgresShapeOf(*db, migrated);
+                  EXPECT_FALSE(shape.empty()) << migrated;
+                  EXPECT_EQ(PostgresShapeOf(*db, generated), shape) << migrated;
+                }),
+            10);
 }
 
 TEST(StreamTablesTest, StatementsNameTheTraitsColumns) {
