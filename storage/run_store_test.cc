@@ -3,32 +3,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "core/testing/test_env.h"
 #include "storage/survey_store.h"
-#include "storage/testing/backend_test.h"
-#include "storage/testing/scratch_database.h"
+#include "storage/testing/survey_database.h"
 
 namespace rfs::storage {
 namespace {
 
-class RunStoreTest : public testing::BackendTest {
- protected:
-  void SetUp() override {
-    auto db = OpenScratchDatabase();
-    ASSERT_TRUE(db.ok()) << db.status();
-    db_.emplace(std::move(*db));
-    SurveyRecord s;
-    s.id = SurveyId("s1");
-    s.bundle_sha256 = std::string(64, 'a');
-    s.manifest_json = "{}";
-    auto tx = Transaction::Begin(*db_);
-    ASSERT_TRUE(tx.ok());
-    auto inserted = SurveyStore(*db_).InsertSurvey(s);
-    ASSERT_TRUE(inserted.ok()) << inserted.status();
-    ASSERT_TRUE(tx->Commit().ok());
-  }
-  std::optional<Database> db_;
-};
+class RunStoreTest : public testing::SurveyDatabaseTest {};
 
 RFS_INSTANTIATE_BACKEND_TESTS(RunStoreTest);
 
