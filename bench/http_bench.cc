@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
     }
   }
   rfs::server::ServerOptions o;
-  o.data_dir = data;
+  o.store.data = data;
   o.http.port = 0;
   o.access_log = (work / "access.log").string();
   auto server = rfs::server::Server::Create(o);

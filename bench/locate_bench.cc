@@ -244,7 +244,7 @@ int main(int argc, char** argv) {
   auto campus_localizer = fp::Localizer::Create(std::move(campus_map));
   if (campus_id.empty() || !campus_localizer.ok()) return 1;
   rfs::server::ServerOptions o;
-  o.data_dir = data;
+  o.store.data = data;
   o.http.port = 0;
   o.access_log = "";
   auto server = rfs::server::Server::Create(o);

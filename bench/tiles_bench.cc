@@ -237,7 +237,7 @@ int main(int argc, char** argv) {
     run_id = id->value();
   }
   rfs::server::ServerOptions o;
-  o.data_dir = data;
+  o.store.data = data;
   o.http.port = 0;
   o.access_log = (work / "access.log").string();
   o.job_workers = 0;

@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
     token = t->secret;
   }
   rfs::server::ServerOptions o;
-  o.data_dir = data;
+  o.store.data = data;
   o.http.port = 0;
   o.job_workers = 0;
   o.access_log = (work / "access.log").string();

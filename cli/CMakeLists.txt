@@ -18,6 +18,7 @@ rfs_add_module(cli
     run_commands.cc
     export_commands.cc
     slam_commands.cc
+    store_commands.cc
     serve_options.cc
     server_commands.cc
     service.cc

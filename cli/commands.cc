@@ -1,5 +1,6 @@
 #include "cli/commands.h"
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string_view>
@@ -88,6 +89,43 @@ Status WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes) {
   return WriteFile(path,
                    std::string_view(reinterpret_cast<const char*>(bytes.data()),
                                     bytes.size()));
+}
+
+void ProgressPrinter::Report(double f, const std::string& stage) {
+  if (quiet_) return;
+  std::lock_guard lock(mu_);
+  const int pct = static_cast<int>(std::floor(f * 100));
+  if (stage == stage_ && pct < last_pct_ + 5) return;
+  last_pct_ = pct;
+  stage_ = stage;
+  const double s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_)
+          .count();
+  std::fprintf(stderr, "[%3d%%] %6.1fs %s\n", pct, s, stage.c_str());
+}
+
+void AddStoreFlags(CLI::App* command,
+                   storage::StoreLocation& location,
+                   const std::string& data_help) {
+  command->add_option("--data", location.data, data_help);
+  command->add_option("--db",
+                      location.db,
+                      "Where the metadata lives: sqlite:DIR (the default: "
+                      "DATA's) or postgresql://USER@HOST:PORT/DB");
+  command->add_option("--objects",
+                      location.objects,
+                      "Where frames live: file:DIR (the default: DATA/frames) "
+                      "or s3://BUCKET/PREFIX (credentials from "
+                      "AWS_ACCESS_KEY_ID and AWS_SECRET_ACCESS_KEY)");
+  command->add_option("--s3-endpoint",
+                      location.s3_endpoint,
+                      "The S3 server of --objects s3://, e.g. "
+                      "https://s3.eu-west-1.amazonaws.com");
+  command
+      ->add_option("--s3-region",
+                   location.s3_region,
+                   "The region S3 requests are signed for")
+      ->capture_default_str();
 }
 
 }  // namespace rfs::cli

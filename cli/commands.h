@@ -2,11 +2,14 @@
 #define RFS_SERVER_CLI_COMMANDS_H_
 
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <functional>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "core/status.h"
+#include "storage/store_location.h"
 
 namespace rfs::cli {
 
@@ -58,6 +61,30 @@ Status WriteText(const std::string& path, const std::string& text);
 // the path when it cannot.
 Status WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes);
 
+// Progress lines on stderr: one per stage change or 5% step, with the
+// seconds since it was made. Thread-safe.
+class ProgressPrinter {
+ public:
+  explicit ProgressPrinter(bool quiet) : quiet_(quiet) {}
+  void Report(double fraction, const std::string& stage);
+
+ private:
+  const bool quiet_;
+  std::mutex mu_;
+  int last_pct_ = -100;
+  std::string stage_;
+  const std::chrono::steady_clock::time_point start_ =
+      std::chrono::steady_clock::now();
+};
+
+// Adds --data (described by `data_help`), --db, --objects, --s3-endpoint
+// and --s3-region, bound to `location` (storage/store_location.h says what
+// each means); DataDir::Open checks them together. Every command that reads
+// or writes an installation's stores takes its location this way.
+void AddStoreFlags(CLI::App* command,
+                   storage::StoreLocation& location,
+                   const std::string& data_help = "The data directory");
+
 // Each module's commands, in cli/<module>_commands.cc.
 void RegisterCoreCommands(CommandRegistry& registry);
 void RegisterGraphCommands(CommandRegistry& registry);
@@ -72,6 +99,7 @@ void RegisterBackupCommands(CommandRegistry& registry);
 void RegisterRunCommands(CommandRegistry& registry);
 void RegisterExportCommands(CommandRegistry& registry);
 void RegisterDemoCommands(CommandRegistry& registry);
+void RegisterStoreCommands(CommandRegistry& registry);
 // After the import and slam commands: it adds to their "import" and "eval".
 void RegisterFingerprintCommands(CommandRegistry& registry);
 
@@ -85,6 +113,7 @@ inline void RegisterAllCommands(CommandRegistry& registry) {
   RegisterServerCommands(registry);
   RegisterConfigCommands(registry);
   RegisterBackupCommands(registry);
+  RegisterStoreCommands(registry);
   RegisterRunCommands(registry);
   RegisterDemoCommands(registry);
   RegisterGraphCommands(registry);

@@ -42,7 +42,7 @@ void RegisterConfigCommands(CommandRegistry& registry) {
         std::printf("%s: ok (%d keys; data %s, listen %s)\n",
                     check->file.string().c_str(),
                     *applied,
-                    resolved->data_dir.string().c_str(),
+                    resolved->store.Describe().c_str(),
                     args.listen.c_str());
         return kExitOk;
       });

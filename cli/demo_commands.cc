@@ -219,7 +219,7 @@ Status StartServer(Demo& d) {
   pthread_sigmask(SIG_BLOCK, &d.stop_signals, nullptr);
   ::signal(SIGPIPE, SIG_IGN);
   server::ServerOptions so;
-  so.data_dir = d.data;
+  so.store.data = d.data;
   so.http.host = d.a.listen_host;
   so.http.port = d.a.port;
   so.access_log = "";

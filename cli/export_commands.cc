@@ -37,11 +37,11 @@ StatusOr<RunId> ParseRunId(const std::string& text, const char* what) {
 
 StatusOr<storage::RunRecord> FindRun(storage::RunStore& store,
                                      RunId id,
-                                     const std::string& data) {
+                                     const storage::StoreLocation& data) {
   RFS_ASSIGN_OR_RETURN(auto run, store.Find(id));
   if (!run) {
     return NotFoundError("no run " + std::to_string(id.value()) + " in " +
-                         data);
+                         data.Describe());
   }
   return *run;
 }
@@ -54,7 +54,8 @@ struct StoredRun {
 
 // Opens `data` and finds the run `text` names: kInvalidArgument for a bad id,
 // kNotFound when `data` has no such run.
-StatusOr<StoredRun> OpenRun(const std::string& text, const std::string& data) {
+StatusOr<StoredRun> OpenRun(const std::string& text,
+                            const storage::StoreLocation& data) {
   RFS_ASSIGN_OR_RETURN(const RunId id, ParseRunId(text, "RUN"));
   RFS_ASSIGN_OR_RETURN(storage::DataDir dir,
                        storage::DataDir::Open(data, /*create=*/false));
@@ -77,7 +78,7 @@ int WriteOutput(const std::string& output,
 
 struct ExportArgs {
   std::string what;  // A run id or a survey id.
-  std::string data;
+  storage::StoreLocation data;
   std::string format = "tum";
   std::string frame = "map";
   std::string output = "-";
@@ -184,7 +185,7 @@ int RunExportGraph(const ExportArgs& a) {
 struct GeoJsonArgs {
   std::string run;
   std::string survey;
-  std::string data;
+  storage::StoreLocation data;
   std::string output = "-";
 };
 
@@ -354,7 +355,7 @@ void RegisterPoseExports(CommandRegistry& registry, CLI::App* group) {
         return RunExportTrajectory(*traj);
       });
   c->add_option("RUN", traj->what, "Run id")->required();
-  c->add_option("--data", traj->data, "Data directory")->required();
+  AddStoreFlags(c, traj->data);
   c->add_option("--format", traj->format, "tum or csv")->capture_default_str();
   c->add_option("--frame", traj->frame, "map or building")
       ->capture_default_str();
@@ -366,7 +367,7 @@ void RegisterPoseExports(CommandRegistry& registry, CLI::App* group) {
                    "An rgbd run's fused coloured point cloud (binary PLY)",
                    [cloud] { return RunExportCloud(*cloud); });
   c->add_option("RUN", cloud->what, "Run id")->required();
-  c->add_option("--data", cloud->data, "Data directory")->required();
+  AddStoreFlags(c, cloud->data);
   c->add_option("-o,--output", cloud->output, "Output file ('-': stdout)")
       ->required();
   auto gt = std::make_shared<ExportArgs>();
@@ -375,7 +376,7 @@ void RegisterPoseExports(CommandRegistry& registry, CLI::App* group) {
                    "A survey's ground truth or reference poses (TUM or CSV)",
                    [gt] { return RunExportGroundTruth(*gt); });
   c->add_option("SURVEY", gt->what, "Survey id")->required();
-  c->add_option("--data", gt->data, "Data directory")->required();
+  AddStoreFlags(c, gt->data);
   c->add_option("--format", gt->format, "tum or csv")->capture_default_str();
   c->add_option("-o,--output", gt->output, "Output file ('-': stdout)")
       ->capture_default_str();
@@ -391,7 +392,7 @@ void RegisterMapExports(CommandRegistry& registry, CLI::App* group) {
                    "otherwise its trajectory's keyframes and odometry edges)",
                    [graph] { return RunExportGraph(*graph); });
   c->add_option("RUN", graph->what, "Run id")->required();
-  c->add_option("--data", graph->data, "Data directory")->required();
+  AddStoreFlags(c, graph->data);
   c->add_option("-o,--output", graph->output, "Output file ('-': stdout)")
       ->capture_default_str();
   auto geo = std::make_shared<GeoJsonArgs>();
@@ -403,7 +404,7 @@ void RegisterMapExports(CommandRegistry& registry, CLI::App* group) {
                    [geo] { return RunExportGeoJson(*geo); });
   c->add_option("RUN", geo->run, "Run id");
   c->add_option("--survey", geo->survey, "Every run of this survey instead");
-  c->add_option("--data", geo->data, "Data directory")->required();
+  AddStoreFlags(c, geo->data);
   c->add_option("-o,--output", geo->output, "Output file ('-': stdout)")
       ->capture_default_str();
   auto map = std::make_shared<ExportArgs>();
@@ -414,7 +415,7 @@ void RegisterMapExports(CommandRegistry& registry, CLI::App* group) {
                    "PGM next to it)",
                    [map] { return RunExportMap(*map); });
   c->add_option("RUN", map->what, "Run id")->required();
-  c->add_option("--data", map->data, "Data directory")->required();
+  AddStoreFlags(c, map->data);
   c->add_option("-o,--output", map->output, "The YAML file (floor.yaml)")
       ->required();
 }

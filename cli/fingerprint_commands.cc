@@ -42,7 +42,7 @@ struct LocateArgs {
   std::string dataset;
   // Or a built map and a walk with ground truth.
   std::string map;
-  std::string data;
+  storage::StoreLocation data;
   double window_s = 3;
   double step_s = 2;
   // With --map: only windows whose true position is this close to a site
@@ -514,7 +514,7 @@ void AddLocateInputOptions(CLI::App* c, LocateArgs& args) {
                 args.map,
                 "Or a fingerprint map: a file from `rfsurvey fingerprint "
                 "export`, or a map id with --data");
-  c->add_option("--data", args.data, "Data directory (for map and survey ids)");
+  AddStoreFlags(c, args.data, "Data directory (for map and survey ids)");
   c->add_option("--window-s",
                 args.window_s,
                 "With --map: query windows of this many seconds (default 3)");

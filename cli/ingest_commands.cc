@@ -54,7 +54,7 @@ void PrintReport(const ingest::ValidationReport& report) {
 void RegisterIngestCommands(CommandRegistry& registry) {
   struct Args {
     std::string bundle;
-    std::string data_dir;
+    storage::StoreLocation data_dir;
     int limit = 100;
     int offset = 0;
   };
@@ -95,10 +95,8 @@ void RegisterIngestCommands(CommandRegistry& registry) {
       });
   ingest->add_option("bundle", args->bundle, "The bundle (.tar or .tar.zst)")
       ->required();
-  ingest
-      ->add_option(
-          "--data", args->data_dir, "The data directory (created when missing)")
-      ->required();
+  AddStoreFlags(
+      ingest, args->data_dir, "The data directory (created when missing)");
 
   CLI::App* surveys = registry.Add(
       nullptr,
@@ -132,8 +130,7 @@ void RegisterIngestCommands(CommandRegistry& registry) {
         }
         return kExitOk;
       });
-  surveys->add_option("--data", args->data_dir, "The data directory")
-      ->required();
+  AddStoreFlags(surveys, args->data_dir);
   surveys->add_option("--limit", args->limit, "At most this many surveys")
       ->check(CLI::Range(1, 100000));
   surveys->add_option("--offset", args->offset, "Skip this many surveys")

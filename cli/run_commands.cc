@@ -48,7 +48,11 @@ class ServeLock {
   ~ServeLock() {
     if (fd_ >= 0) ::close(fd_);
   }
-  Status Take(const std::filesystem::path& root) {
+  // Only an embedded database needs it: PostgreSQL's job claims are atomic
+  // across processes.
+  Status Take(const storage::StoreLocation& location) {
+    if (!location.embedded_db()) return Status::Ok();
+    const std::filesystem::path root = location.DatabaseDir();
     const auto path = root / "serve.lock";
     fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd_ < 0) {
@@ -80,39 +84,13 @@ StatusOr<nlohmann::json> ReadOptionsFile(const std::string& path) {
 }
 
 struct RunArgs {
-  std::string data;
+  storage::StoreLocation data;
   std::string survey;
   std::string variant;
   std::string options_file;
   std::string options_json;
   int64_t seed = 0;
   bool quiet = false;
-};
-
-// Progress lines on stderr: one per stage change or 5% step.
-class ProgressPrinter {
- public:
-  explicit ProgressPrinter(bool quiet) : quiet_(quiet) {}
-  void Report(double f, const std::string& stage) {
-    if (quiet_) return;
-    std::lock_guard lock(mu_);
-    const int pct = static_cast<int>(std::floor(f * 100));
-    if (stage == stage_ && pct < last_pct_ + 5) return;
-    last_pct_ = pct;
-    stage_ = stage;
-    const double s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_)
-            .count();
-    std::fprintf(stderr, "[%3d%%] %6.1fs %s\n", pct, s, stage.c_str());
-  }
-
- private:
-  const bool quiet_;
-  std::mutex mu_;
-  int last_pct_ = -100;
-  std::string stage_;
-  const std::chrono::steady_clock::time_point start_ =
-      std::chrono::steady_clock::now();
 };
 
 void PrintMetrics(const nlohmann::json& metrics) {
@@ -180,7 +158,7 @@ StatusOr<storage::JobRecord> RunJobHere(
 }
 
 int RunRun(const RunArgs& a) {
-  const std::filesystem::path root(a.data);
+  const storage::StoreLocation& root = a.data;
   {
     auto dir = storage::DataDir::Open(root, /*create=*/false);
     if (!dir.ok()) return ReportError(dir.status());
@@ -299,7 +277,7 @@ int RunVariants(bool json) {
 }
 
 struct RunsArgs {
-  std::string data;
+  storage::StoreLocation data;
   std::string survey;
   bool json = false;
 };
@@ -382,7 +360,7 @@ int RunRuns(const RunsArgs& a) {
 }
 
 struct FingerprintBuildArgs {
-  std::string data;
+  storage::StoreLocation data;
   int64_t run = 0;
   std::string name;
   std::string options_json;
@@ -391,7 +369,7 @@ struct FingerprintBuildArgs {
 
 struct FingerprintCombineArgs {
   std::vector<int64_t> maps;
-  std::string data;
+  storage::StoreLocation data;
   std::string name;
   std::string weighting = "chosen";
 };
@@ -411,7 +389,7 @@ int RunFingerprintCombine(const FingerprintCombineArgs& a) {
     return ReportError(
         InvalidArgumentError("must be chosen or age", "--weighting"));
   }
-  const std::filesystem::path root(a.data);
+  const storage::StoreLocation& root = a.data;
   ServeLock lock;
   if (Status s = lock.Take(root); !s.ok()) return ReportError(s);
   auto dir = storage::DataDir::Open(root, /*create=*/false);
@@ -445,7 +423,7 @@ int RunFingerprintCombine(const FingerprintCombineArgs& a) {
 
 // rfsurvey fingerprint build: the server's fingerprint-map job, here.
 int RunFingerprintBuild(const FingerprintBuildArgs& a) {
-  const std::filesystem::path root(a.data);
+  const storage::StoreLocation& root = a.data;
   {
     auto dir = storage::DataDir::Open(root, /*create=*/false);
     if (!dir.ok()) return ReportError(dir.status());
@@ -513,7 +491,7 @@ int RunFingerprintBuild(const FingerprintBuildArgs& a) {
   return kExitOk;
 }
 
-int RunFingerprintList(const std::string& data) {
+int RunFingerprintList(const storage::StoreLocation& data) {
   auto dir = storage::DataDir::Open(data, /*create=*/false);
   if (!dir.ok()) return ReportError(dir.status());
   auto maps = storage::FingerprintStore(dir->db()).List();
@@ -542,7 +520,7 @@ int RunFingerprintList(const std::string& data) {
 }
 
 struct FingerprintExportArgs {
-  std::string data;
+  storage::StoreLocation data;
   int64_t map = 0;
   std::string output;
   std::string format = "json";
@@ -586,7 +564,7 @@ void RegisterRunAndRuns(CommandRegistry& registry) {
       "Run a SLAM variant on a stored survey (locally, with the server's job "
       "code); prints the new run's id",
       [run] { return RunRun(*run); });
-  c->add_option("--data", run->data, "Data directory")->required();
+  AddStoreFlags(c, run->data);
   c->add_option("--survey", run->survey, "Survey id")->required();
   c->add_option("--variant",
                 run->variant,
@@ -614,7 +592,7 @@ void RegisterRunAndRuns(CommandRegistry& registry) {
       nullptr, "runs", "List the stored runs with their ATE", [runs] {
         return RunRuns(*runs);
       });
-  c->add_option("--data", runs->data, "Data directory")->required();
+  AddStoreFlags(c, runs->data);
   c->add_option("--survey", runs->survey, "Only this survey's runs");
   c->add_flag("--json",
               runs->json,
@@ -635,7 +613,7 @@ void RegisterFingerprintMapCommands(CommandRegistry& registry) {
                    "and its survey's WiFi scans (the server's fingerprint-map "
                    "job, locally); prints the map's id",
                    [build] { return RunFingerprintBuild(*build); });
-  c->add_option("--data", build->data, "Data directory")->required();
+  AddStoreFlags(c, build->data);
   c->add_option("--run", build->run, "Run id")->required();
   c->add_option("--name", build->name, "Map name (default: variant and run)");
   c->add_option("--options-json",
@@ -651,25 +629,25 @@ void RegisterFingerprintMapCommands(CommandRegistry& registry) {
                    "building and floor); prints the new map's id",
                    [combine] { return RunFingerprintCombine(*combine); });
   c->add_option("MAPS", combine->maps, "Map ids (2 or more)")->required();
-  c->add_option("--data", combine->data, "Data directory")->required();
+  AddStoreFlags(c, combine->data);
   c->add_option("--name", combine->name, "Map name");
   c->add_option("--weighting",
                 combine->weighting,
                 "chosen (every map weighs 1) or age (newer surveys weigh "
                 "more)")
       ->capture_default_str();
-  auto list = std::make_shared<std::string>();
+  auto list = std::make_shared<storage::StoreLocation>();
   c = registry.Add(fp, "list", "List the fingerprint maps", [list] {
     return RunFingerprintList(*list);
   });
-  c->add_option("--data", *list, "Data directory")->required();
+  AddStoreFlags(c, *list);
   auto fexport = std::make_shared<FingerprintExportArgs>();
   c = registry.Add(fp,
                    "export",
                    "Write a fingerprint map to a file (for eval locate --map)",
                    [fexport] { return RunFingerprintExport(*fexport); });
   c->add_option("MAP", fexport->map, "Map id")->required();
-  c->add_option("--data", fexport->data, "Data directory")->required();
+  AddStoreFlags(c, fexport->data);
   c->add_option("-o,--output", fexport->output, "Output file")->required();
   c->add_option("--format", fexport->format, "json or cbor")
       ->capture_default_str();

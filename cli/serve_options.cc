@@ -3,6 +3,8 @@
 #include <string>
 #include <utility>
 
+#include "cli/commands.h"
+
 namespace rfs::cli {
 namespace {
 
@@ -60,7 +62,7 @@ void ConnectionOptionsFlags(CLI::App* c, server::http::ConnectionOptions& o) {
 void ListenAndTlsFlags(CLI::App* c, ServeArgs& a) {
   server::ServerOptions& o = a.options;
   c->option_defaults()->group("Data and listening");
-  c->add_option("--data", o.data_dir, "The data directory (required)");
+  AddStoreFlags(c, o.store, "The data directory (required)");
   c->add_option("--listen",
                 a.listen,
                 "HOST:PORT to listen on; port 0 picks a free one (the line "
@@ -140,6 +142,18 @@ void JobAndUploadFlags(CLI::App* c, ServeArgs& a) {
                 "Seconds between looks for expired uploads")
       ->check(CLI::Range(0.05, 86400.0))
       ->capture_default_str();
+  c->add_option("--gc-interval",
+                o.gc_interval_s,
+                "Seconds between garbage collections of the object store "
+                "(0: none; rfsurvey gc runs one by hand)")
+      ->check(CLI::Range(0.0, 365 * 86400.0))
+      ->capture_default_str();
+  c->add_option("--gc-grace",
+                o.gc_grace_s,
+                "Seconds an object no survey names is kept (it may belong "
+                "to an ingest still running)")
+      ->check(CLI::Range(0.0, 365 * 86400.0))
+      ->capture_default_str();
   c->add_option("--job-stale-after",
                 o.job_stale_after_s,
                 "Seconds without a heartbeat after which another worker's "
@@ -209,7 +223,7 @@ const std::set<std::string>& ServeFileRefusedKeys() {
 
 StatusOr<server::ServerOptions> ResolveServeArgs(const ServeArgs& a) {
   server::ServerOptions o = a.options;
-  if (o.data_dir.empty()) {
+  if (o.store.data.empty()) {
     return InvalidArgumentError(
         "give the data directory (--data DIR, or data = \"DIR\" in the "
         "config file)",

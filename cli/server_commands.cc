@@ -107,7 +107,7 @@ int RunServe(CLI::App& command, ServeArgs& a) {
   if (!srv.ok()) return ReportError(srv.status());
   if (Status s = (*srv)->Start(); !s.ok()) return ReportError(s);
   spdlog::info("serving {} on {} ({} HTTP workers, {} job workers)",
-               o.data_dir.string(),
+               o.store.Describe(),
                (*srv)->url(),
                o.http.workers,
                o.job_workers);
@@ -159,7 +159,7 @@ void RegisterServe(CommandRegistry& registry) {
 
 void RegisterTokens(CommandRegistry& registry) {
   struct Args {
-    std::string data_dir;
+    storage::StoreLocation data_dir;
     std::string scope;
     std::string name;
     bool all = false;
@@ -192,7 +192,7 @@ void RegisterTokens(CommandRegistry& registry) {
       ->check(CLI::IsMember({"upload", "analyst", "locate", "admin"}));
   create->add_option("--name", a->name, "A name for people: robot-1, alice")
       ->required();
-  create->add_option("--data", a->data_dir, "The data directory")->required();
+  AddStoreFlags(create, a->data_dir);
 
   CLI::App* list = registry.Add(
       group, "list", "List tokens (never their secrets)", [a]() -> int {
@@ -216,7 +216,7 @@ void RegisterTokens(CommandRegistry& registry) {
         }
         return kExitOk;
       });
-  list->add_option("--data", a->data_dir, "The data directory")->required();
+  AddStoreFlags(list, a->data_dir);
   list->add_flag("--all", a->all, "Include revoked tokens");
 
   CLI::App* revoke = registry.Add(
@@ -229,7 +229,7 @@ void RegisterTokens(CommandRegistry& registry) {
         return kExitOk;
       });
   revoke->add_option("name", a->name, "The token's name")->required();
-  revoke->add_option("--data", a->data_dir, "The data directory")->required();
+  AddStoreFlags(revoke, a->data_dir);
 }
 
 std::string Megabytes(uint64_t bytes) {

@@ -56,7 +56,7 @@ struct EvalArgs {
   std::string estimate;
   std::string ground_truth;
   int64_t run = 0;  // A stored run instead of --est.
-  std::string data;
+  storage::StoreLocation data;
   std::string frame = "map";
   std::string align = "se3";
   double max_dt_s = 0.02;
@@ -101,7 +101,7 @@ StatusOr<std::pair<slam::Trajectory, slam::Trajectory>> EvalInputs(
                        runs.Find(RunId(args.run)));
   if (!run) {
     return NotFoundError("no run " + std::to_string(args.run) + " in " +
-                         args.data);
+                         args.data.Describe());
   }
   RFS_ASSIGN_OR_RETURN(std::vector<storage::RunPose> poses,
                        runs.Poses(RunId(args.run), frame));
@@ -410,7 +410,7 @@ void AddEvalOptions(CLI::App* command, EvalArgs& args) {
                       "Ground-truth trajectory (TUM format; with --run, the "
                       "survey's own by default)");
   command->add_option("--run", args.run, "A stored run instead of --est");
-  command->add_option("--data", args.data, "Data directory of --run");
+  AddStoreFlags(command, args.data, "Data directory of --run");
   command->add_option("--frame",
                       args.frame,
                       "Frame of --run's trajectory: map (default) or "

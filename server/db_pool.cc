@@ -2,10 +2,10 @@
 
 namespace rfs::server {
 
-DbPool::DbPool(std::filesystem::path root,
+DbPool::DbPool(storage::StoreLocation location,
                storage::OpenOptions options,
                size_t max_idle)
-    : root_(std::move(root)), options_(options), max_idle_(max_idle) {}
+    : location_(std::move(location)), options_(options), max_idle_(max_idle) {}
 
 DbPool::Lease::~Lease() {
   if (pool_ != nullptr && dir_ != nullptr) pool_->Return(std::move(dir_));
@@ -22,7 +22,7 @@ StatusOr<DbPool::Lease> DbPool::Acquire() {
   }
   RFS_ASSIGN_OR_RETURN(
       storage::DataDir dir,
-      storage::DataDir::Open(root_, /*create=*/false, options_));
+      storage::DataDir::Open(location_, /*create=*/false, options_));
   return Lease(this, std::make_unique<storage::DataDir>(std::move(dir)));
 }
 

@@ -10,17 +10,19 @@
 #include "core/status.h"
 #include "storage/data_dir.h"
 #include "storage/database.h"
+#include "storage/store_location.h"
 
 namespace rfs::server {
 
-// Connections to one data directory for the server's threads to borrow: a
-// Database is not thread-safe, so each request or job takes one for as long
-// as it needs it and gives it back. Thread-safe.
+// Connections to one installation's stores (a data directory, or PostgreSQL
+// and an object store) for the server's threads to borrow: a Database is not
+// thread-safe, so each request or job takes one for as long as it needs it
+// and gives it back. Thread-safe.
 class DbPool {
  public:
-  // `root` must hold a database already (the server creates it at startup).
-  // At most `max_idle` returned connections are kept open.
-  DbPool(std::filesystem::path root,
+  // The location's database must exist already (the server creates it at
+  // startup). At most `max_idle` returned connections are kept open.
+  DbPool(storage::StoreLocation location,
          storage::OpenOptions options,
          size_t max_idle = 64);
 
@@ -44,12 +46,14 @@ class DbPool {
   // An idle connection, or a new one. Errors of DataDir::Open.
   StatusOr<Lease> Acquire();
 
-  const std::filesystem::path& root() const { return root_; }
+  // The local working directory (spool, uploads in progress).
+  const std::filesystem::path& root() const { return location_.data; }
+  const storage::StoreLocation& location() const { return location_; }
 
  private:
   void Return(std::unique_ptr<storage::DataDir> dir);
 
-  const std::filesystem::path root_;
+  const storage::StoreLocation location_;
   const storage::OpenOptions options_;
   const size_t max_idle_;
   std::mutex mu_;

@@ -24,11 +24,13 @@
 #include "server/fingerprints/locator.h"
 #include "server/http/metrics.h"
 #include "server/jobs/ingest_job.h"
+#include "server/periodic_task.h"
 #include "server/runs/run_job.h"
 #include "server/tiles/tile_http.h"
 #include "server/tus/tus_service.h"
 #include "storage/data_dir.h"
 #include "storage/job_store.h"
+#include "storage/object_gc.h"
 
 namespace rfs::server {
 
@@ -86,6 +88,7 @@ struct Server::Impl {
   std::unique_ptr<fingerprints::FingerprintRoutes> fingerprint_routes;
   std::unique_ptr<fingerprints::FingerprintApi> fingerprint_api;
   std::unique_ptr<http::HttpServer> http;
+  PeriodicTask gc;
   int port = 0;
   bool started = false;
   bool shut_down = false;
@@ -135,13 +138,15 @@ Server::~Server() {
 
 namespace {
 
-// Creates the data directory when missing and takes its exclusive lock
-// (held by impl.lock_fd until the server goes).
-Status LockDataDir(Server::Impl& impl, const std::filesystem::path& root) {
+// Creates the data directory (and an embedded database) when missing and
+// takes the directory's exclusive lock (held by impl.lock_fd until the server
+// goes).
+Status LockDataDir(Server::Impl& impl, const storage::StoreLocation& store) {
   {
     RFS_ASSIGN_OR_RETURN(storage::DataDir dir,
-                         storage::DataDir::Open(root, /*create=*/true));
+                         storage::DataDir::Open(store, /*create=*/true));
   }
+  const std::filesystem::path& root = store.data;
   const auto lock_path = root / "serve.lock";
   impl.lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (impl.lock_fd < 0) {
@@ -161,10 +166,8 @@ void OpenPool(Server::Impl& impl, const ServerOptions& options) {
   storage::OpenOptions db_options;
   db_options.busy_timeout_ms = options.db_busy_timeout_ms;
   db_options.create_if_missing = false;
-  impl.pool =
-      std::make_unique<DbPool>(options.data_dir,
-                               db_options,
-                               static_cast<size_t>(options.http.workers) + 8);
+  impl.pool = std::make_unique<DbPool>(
+      options.store, db_options, static_cast<size_t>(options.http.workers) + 8);
   DbPool* pool = impl.pool.get();
   impl.metrics.AddCollector([pool](std::string& out) {
     auto lease = pool->Acquire();
@@ -188,7 +191,7 @@ Status StartJobs(Server::Impl& impl,
                  const ServerOptions& options,
                  const jobs::IngestJobOptions& ingest) {
   RFS_RETURN_IF_ERROR(
-      impl.kinds.Register(jobs::MakeIngestJobKind(options.data_dir, ingest)));
+      impl.kinds.Register(jobs::MakeIngestJobKind(options.store.data, ingest)));
   impl.variants =
       options.variants != nullptr ? options.variants : &slam::BuiltInVariants();
   RFS_RETURN_IF_ERROR(
@@ -233,7 +236,7 @@ void MakeRouteSets(Server::Impl& impl,
 
   tiles::TileCacheOptions tile_cache;
   tile_cache.memory_bytes = options.tile_cache_bytes;
-  tile_cache.disk_dir = options.data_dir / "cache" / "tiles";
+  tile_cache.disk_dir = options.store.data / "cache" / "tiles";
   auto tiles = std::make_shared<tiles::TileResponder>(std::move(tile_cache));
   api::ViewerOptions viewer;
   viewer.web_dir = options.web_dir;
@@ -271,7 +274,7 @@ Status MakeHttp(Server::Impl& impl, const ServerOptions& options) {
       impl.metrics,
       std::move(access));
   for (const std::filesystem::path& folder :
-       {options.data_dir, options.web_dir}) {
+       {options.store.data, options.web_dir}) {
     if (folder.empty()) continue;
     std::error_code ec;
     http::RedactInAnswers(std::filesystem::absolute(folder, ec).string());
@@ -281,12 +284,37 @@ Status MakeHttp(Server::Impl& impl, const ServerOptions& options) {
   return Status::Ok();
 }
 
+// One garbage collection of the object store, logged.
+void CollectGarbage(DbPool& pool, double grace_s) {
+  auto lease = pool.Acquire();
+  if (!lease.ok()) {
+    spdlog::warn("gc: {}", lease.status().ToString());
+    return;
+  }
+  storage::ObjectGcOptions options;
+  options.grace = Duration::FromSeconds(grace_s);
+  options.now = Now();
+  auto report = storage::CollectObjectGarbage(
+      lease->db(), lease->dir().frames(), options);
+  if (!report.ok()) {
+    spdlog::warn("gc: {}", report.status().ToString());
+    return;
+  }
+  spdlog::info(
+      "gc: {} objects, {} referenced, {} young kept; removed {} ({} bytes)",
+      report->listed,
+      report->referenced,
+      report->young,
+      report->removed,
+      report->removed_bytes);
+}
+
 }  // namespace
 
 StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options) {
   auto impl = std::make_unique<Impl>();
   impl->options = options;
-  RFS_RETURN_IF_ERROR(LockDataDir(*impl, options.data_dir));
+  RFS_RETURN_IF_ERROR(LockDataDir(*impl, options.store));
   OpenPool(*impl, options);
   const jobs::IngestJobOptions ingest{};
   RFS_RETURN_IF_ERROR(StartJobs(*impl, options, ingest));
@@ -341,6 +369,14 @@ Status Server::Start() {
         requeued.cancelled.size());
   }
   impl_->tus->StartSweeper();
+  if (impl_->options.gc_interval_s > 0) {
+    impl_->gc.Start(
+        std::chrono::milliseconds(
+            static_cast<int64_t>(impl_->options.gc_interval_s * 1000)),
+        [pool = impl_->pool.get(), grace = impl_->options.gc_grace_s] {
+          CollectGarbage(*pool, grace);
+        });
+  }
   impl_->http->Start();
   impl_->started = true;
   return Status::Ok();
@@ -356,6 +392,7 @@ bool Server::Shutdown(std::chrono::milliseconds grace) {
   const bool http_done = impl_->http->Stop(grace);
   const bool runner_done = jobs_done.get();
   impl_->tus->StopSweeper();
+  impl_->gc.Stop();
   impl_->clean = http_done && runner_done;
   return impl_->clean;
 }

@@ -14,11 +14,15 @@
 #include "server/jobs/job_runner.h"
 #include "server/tiles/fingerprint_source.h"
 #include "slam/variant.h"
+#include "storage/store_location.h"
 
 namespace rfs::server {
 
 struct ServerOptions {
-  std::filesystem::path data_dir;  // Created with its database when missing.
+  // Where the metadata and objects live; its data directory (required: the
+  // spool, uploads in progress, the tile cache and the lock) and a SQLite
+  // database are created when missing.
+  storage::StoreLocation store;
   http::HttpOptions http;
   int job_workers = 2;  // 0: jobs are queued but not run by this server.
   // The SLAM variants runs may name; null: slam::BuiltInVariants(). Must
@@ -29,6 +33,11 @@ struct ServerOptions {
   double job_poll_s = 1.0;
   double job_stale_after_s = 300;
   double job_retry_base_s = 2.0;
+  // The object store's garbage collection (storage/object_gc.h): every
+  // gc_interval_s (0: never; the first one interval after start), objects no
+  // row names that are older than gc_grace_s are deleted.
+  double gc_interval_s = 24 * 3600;
+  double gc_grace_s = 24 * 3600;
   uint64_t max_upload_bytes = 64ull << 30;
   double upload_lifetime_s = 24 * 3600;
   double upload_sweep_s = 30;

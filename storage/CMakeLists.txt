@@ -5,11 +5,13 @@ find_package(EXPAT REQUIRED)
 rfs_add_module(storage
   SOURCES
     data_dir.cc
+    store_location.cc
     database.cc
     fingerprint_store.cc
     frame_store.cc
     internal/s3_xml.cc
     job_store.cc
+    object_gc.cc
     postgres_database.cc
     postgres_error.cc
     run_store.cc
@@ -19,6 +21,7 @@ rfs_add_module(storage
     sha256.cc
     sql_dialect.cc
     sqlite_database.cc
+    store_copy.cc
     stream_tables.cc
     survey_store.cc
     token_store.cc
@@ -34,10 +37,13 @@ rfs_add_tests(storage_test
     fingerprint_store_test.cc
     frame_store_test.cc
     job_store_test.cc
+    object_gc_test.cc
     run_store_test.cc
     s3_client_test.cc
     s3_xml_test.cc
     schema_test.cc
+    store_copy_test.cc
+    store_location_test.cc
     sha256_test.cc
     stream_tables_test.cc
     survey_store_test.cc

@@ -120,8 +120,7 @@ Status Api::CheckReady() {
   // The database: a connection from the pool answers a query that reads the
   // schema (a missing, locked-out or corrupt file fails here).
   RFS_ASSIGN_OR_RETURN(DbPool::Lease lease, pool_.Acquire());
-  RFS_ASSIGN_OR_RETURN(const int64_t version,
-                       lease.db().QueryInt64("PRAGMA user_version"));
+  RFS_ASSIGN_OR_RETURN(const int version, storage::SchemaVersion(lease.db()));
   if (version != storage::LatestSchemaVersion()) {
     return FailedPreconditionError(
         "the database is at schema version " + std::to_string(version) +
@@ -130,8 +129,9 @@ Status Api::CheckReady() {
   }
   // The data directory: the frame store and the spool must be writable (a
   // file system remounted read-only, or gone, fails here).
-  for (const char* sub : {"frames", "spool"}) {
-    const auto dir = pool_.root() / sub;
+  const storage::StoreLocation& store = pool_.location();
+  for (const auto& dir : {store.ObjectsDir(), pool_.root() / "spool"}) {
+    if (dir.empty()) continue;  // Objects in S3.
     if (::access(dir.c_str(), W_OK | X_OK) != 0) {
       return IoError(std::string("not writable: ") + std::strerror(errno),
                      dir.string());
@@ -156,12 +156,14 @@ void Api::MetricsText(http::Exchange& ex) {
 }
 
 std::optional<int64_t> Api::DataVersion() {
+  // SQLite's counter of other connections' commits; PostgreSQL has none
+  // that cheap, so its lists are not cached.
+  if (!pool_.location().embedded_db()) return std::nullopt;
   std::lock_guard lock(list_cache_.mu);
   if (!list_cache_.probe) {
     storage::OpenOptions o;
     o.create_if_missing = false;
-    auto db = storage::Database::Open(
-        pool_.root() / storage::DataDir::kDatabaseName, o);
+    auto db = pool_.location().OpenDatabase(o);
     if (!db.ok()) return std::nullopt;
     list_cache_.probe.emplace(std::move(*db));
   }

@@ -49,6 +49,11 @@ class CancellableFrames final : public storage::FrameStore {
     return inner_.Remove(sha256);
   }
   StatusOr<uint64_t> TotalBytes() override { return inner_.TotalBytes(); }
+  Status ForEachObject(
+      const std::function<Status(const storage::StoredObject&)>& visit)
+      override {
+    return inner_.ForEachObject(visit);
+  }
   void BeginBatch() override { inner_.BeginBatch(); }
   Status EndBatch() override {
     // The last moment to stop: after this the survey commits.
@@ -117,8 +122,9 @@ StatusOr<nlohmann::json> RunIngest(JobContext& ctx,
   storage::OpenOptions open;
   open.busy_timeout_ms = 60'000;
   open.create_if_missing = false;
-  RFS_ASSIGN_OR_RETURN(storage::DataDir dir,
-                       storage::DataDir::Open(ctx.pool().root(), false, open));
+  RFS_ASSIGN_OR_RETURN(
+      storage::DataDir dir,
+      storage::DataDir::Open(ctx.pool().location(), false, open));
   ctx.SetProgress(0, "reading the bundle");
   CancellableFrames frames(dir.frames(), ctx, size);
   ingest::IngestOptions ingest_options;

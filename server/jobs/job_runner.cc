@@ -450,8 +450,7 @@ void JobRunner::HeartbeatLoop() {
       if (stopping_) break;
     }
     if (!db) {
-      auto opened = storage::Database::Open(
-          pool_.root() / storage::DataDir::kDatabaseName, fast);
+      auto opened = pool_.location().OpenDatabase(fast);
       if (!opened.ok()) continue;
       db.emplace(std::move(*opened));
     }

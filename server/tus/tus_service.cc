@@ -99,8 +99,7 @@ void TusService::PersistProgress(const UploadRecord& r) {
     storage::OpenOptions fast;
     fast.busy_timeout_ms = 50;
     fast.create_if_missing = false;
-    auto db = storage::Database::Open(
-        pool_.root() / storage::DataDir::kDatabaseName, fast);
+    auto db = pool_.location().OpenDatabase(fast);
     if (!db.ok()) return;
     progress_db_.emplace(std::move(*db));
   }
@@ -288,31 +287,17 @@ StatusOr<int> TusService::Sweep() {
 }
 
 void TusService::StartSweeper() {
-  sweeper_ = std::thread([this] {
-    std::unique_lock lock(sweeper_mu_);
-    while (!sweeper_stop_) {
-      sweeper_wake_.wait_for(lock,
-                             std::chrono::milliseconds(static_cast<int64_t>(
-                                 options_.sweep_interval_s * 1000)),
-                             [&] { return sweeper_stop_; });
-      if (sweeper_stop_) break;
-      lock.unlock();
-      auto swept = Sweep();
-      if (!swept.ok()) {
-        spdlog::warn("upload sweep: {}", swept.status().ToString());
-      }
-      lock.lock();
-    }
-  });
+  sweeper_.Start(std::chrono::milliseconds(
+                     static_cast<int64_t>(options_.sweep_interval_s * 1000)),
+                 [this] {
+                   auto swept = Sweep();
+                   if (!swept.ok()) {
+                     spdlog::warn("upload sweep: {}",
+                                  swept.status().ToString());
+                   }
+                 });
 }
 
-void TusService::StopSweeper() {
-  {
-    std::lock_guard lock(sweeper_mu_);
-    sweeper_stop_ = true;
-  }
-  sweeper_wake_.notify_all();
-  if (sweeper_.joinable()) sweeper_.join();
-}
+void TusService::StopSweeper() { sweeper_.Stop(); }
 
 }  // namespace rfs::server::tus

@@ -46,7 +46,7 @@ Env* MakeEnv() {
   if (!seeded.ok()) Die(seeded.status().ToString());
   env->seeded = std::move(*seeded);
   rfs::server::ServerOptions o;
-  o.data_dir = env->dir / "data";
+  o.store.data = env->dir / "data";
   o.http.port = 0;
   o.http.workers = 1;
   o.job_workers = 0;

@@ -38,7 +38,7 @@ TestServer::TestServer(
   data_dir_ = tmp_.path() / "data";
   tokens_ = CreateTokens(data_dir_);
   server::ServerOptions o;
-  o.data_dir = data_dir_;
+  o.store.data = data_dir_;
   o.http.host = "127.0.0.1";
   o.http.port = 0;
   o.http.workers = 16;
