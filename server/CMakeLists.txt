@@ -26,6 +26,7 @@ rfs_add_module(server
     fingerprints/fingerprint_routes.cc
     fingerprints/fingerprint_service.cc
     fingerprints/map_codec.cc
+    periodic_task.cc
     runs/export.cc
     runs/geojson.cc
     runs/run_job.cc

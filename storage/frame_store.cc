@@ -171,6 +171,14 @@ std::string RandomHex() {
   return out;
 }
 
+// Marks an object that a put found already stored as wanted now: the
+// garbage collector measures its grace period from this time.
+Status Refresh(const fs::path& object) {
+  if (::utimensat(AT_FDCWD, object.c_str(), nullptr, 0) != 0)
+    return ErrnoStatus(errno, "touch", object);
+  return Status::Ok();
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------
@@ -236,7 +244,10 @@ StatusOr<bool> FileFrameStore::PutBytes(const std::string& sha256,
   const std::string actual = Sha256Hex(bytes);
   if (actual != sha256) return HashMismatch(sha256, actual, "PutBytes");
   RFS_ASSIGN_OR_RETURN(const bool present, Exists(object));
-  if (present) return false;
+  if (present) {
+    RFS_RETURN_IF_ERROR(Refresh(object));
+    return false;
+  }
   RFS_RETURN_IF_ERROR(EnsureDirectories(object.parent_path()));
   const fs::path temp = TempPath();
   Fd fd(::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644));
@@ -283,6 +294,7 @@ StatusOr<bool> FileFrameStore::Put(const std::string& sha256,
     // BeginBatch) and is replaced; one of the right size holds these bytes.
     const bool torn = present && SizeOf(object) != SizeOf(file);
     if (present && !torn) {
+      RFS_RETURN_IF_ERROR(Refresh(object));
       if (move && ::unlink(file.c_str()) != 0)
         return ErrnoStatus(errno, "remove the moved file", file);
       return false;
@@ -366,9 +378,18 @@ Status FileFrameStore::Remove(const std::string& sha256) {
 }
 
 StatusOr<uint64_t> FileFrameStore::TotalBytes() {
-  std::error_code ec;
-  if (!fs::exists(root_, ec)) return uint64_t{0};
   uint64_t total = 0;
+  RFS_RETURN_IF_ERROR(ForEachObject([&total](const StoredObject& object) {
+    total += object.size_bytes;
+    return Status::Ok();
+  }));
+  return total;
+}
+
+Status FileFrameStore::ForEachObject(
+    const std::function<Status(const StoredObject&)>& visit) {
+  std::error_code ec;
+  if (!fs::exists(root_, ec)) return Status::Ok();
   fs::recursive_directory_iterator it(root_, ec);
   if (ec) return ErrnoStatus(ec.value(), "list", root_);
   for (const fs::recursive_directory_iterator end; it != end;
@@ -379,15 +400,21 @@ StatusOr<uint64_t> FileFrameStore::TotalBytes() {
       it.disable_recursion_pending();
       continue;
     }
-    if (!entry.is_regular_file(ec) ||
-        !IsSha256Hex(entry.path().filename().string()))
-      continue;
-    const uint64_t size = entry.file_size(ec);
-    if (ec) return ErrnoStatus(ec.value(), "stat", entry.path());
-    total += size;
+    std::string name = entry.path().filename().string();
+    if (!entry.is_regular_file(ec) || !IsSha256Hex(name)) continue;
+    struct stat st;
+    if (::stat(entry.path().c_str(), &st) != 0) {
+      if (errno == ENOENT) continue;  // Collected meanwhile.
+      return ErrnoStatus(errno, "stat", entry.path());
+    }
+    RFS_RETURN_IF_ERROR(visit(StoredObject{
+        .sha256 = std::move(name),
+        .size_bytes = static_cast<uint64_t>(st.st_size),
+        .written = Time::FromNs(int64_t{st.st_mtim.tv_sec} * 1'000'000'000 +
+                                st.st_mtim.tv_nsec)}));
   }
   if (ec) return ErrnoStatus(ec.value(), "list", root_);
-  return total;
+  return Status::Ok();
 }
 
 StatusOr<int64_t> FileFrameStore::RemoveStaleTemporaries(Duration min_age) {
@@ -497,6 +524,19 @@ StatusOr<uint64_t> SqliteBlobFrameStore::TotalBytes() {
       const int64_t total,
       db_.QueryInt64("SELECT COALESCE(SUM(size_bytes), 0) FROM blobs"));
   return static_cast<uint64_t>(total);
+}
+
+Status SqliteBlobFrameStore::ForEachObject(
+    const std::function<Status(const StoredObject&)>& visit) {
+  RFS_ASSIGN_OR_RETURN(Statement stmt,
+                       db_.Prepare("SELECT sha256, size_bytes FROM blobs"));
+  while (true) {
+    RFS_ASSIGN_OR_RETURN(const bool has_row, stmt.Step());
+    if (!has_row) return Status::Ok();
+    RFS_RETURN_IF_ERROR(visit(StoredObject{
+        .sha256 = std::string(stmt.ColumnText(0)),
+        .size_bytes = static_cast<uint64_t>(stmt.ColumnInt64(1))}));
+  }
 }
 
 }  // namespace rfs::storage

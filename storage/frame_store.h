@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <string_view>
@@ -13,6 +14,17 @@
 #include "storage/database.h"
 
 namespace rfs::storage {
+
+// One object of a store, as a listing reports it.
+struct StoredObject {
+  std::string sha256;
+  uint64_t size_bytes = 0;
+  // When it was last written or put again: a put of an object that is
+  // already there refreshes it (or, in S3, sends it again once it is an hour
+  // old), so that the garbage collector's grace period (storage/gc.h) counts
+  // from the last ingest that wanted it.
+  Time written;
+};
 
 // A content-addressed store for image bytes: every object is named by the
 // SHA-256 of its bytes (64 lower-case hex digits; anything else is
@@ -60,6 +72,19 @@ class FrameStore {
   // Bytes of all objects (their contents, not the space the medium uses).
   virtual StatusOr<uint64_t> TotalBytes() = 0;
 
+  // Calls `visit` for every object, in no set order; stops at the first
+  // error `visit` returns and returns it. Objects put meanwhile may or may
+  // not be visited.
+  virtual Status ForEachObject(
+      const std::function<Status(const StoredObject&)>& visit) = 0;
+
+  // Removes what crashed writers left behind that is older than `min_age`
+  // and returns how many pieces; a store whose puts are atomic (S3, SQLite)
+  // leaves nothing.
+  virtual StatusOr<int64_t> RemoveStaleTemporaries(Duration /*min_age*/) {
+    return int64_t{0};
+  }
+
   // A batch of puts (one survey's images): until EndBatch() objects are
   // published without flushing each to disk, and EndBatch() makes all of them
   // durable with one flush. Callers must not rely on a batched object
@@ -92,6 +117,8 @@ class FileFrameStore final : public FrameStore {
   StatusOr<bool> Contains(const std::string& sha256) override;
   Status Remove(const std::string& sha256) override;
   StatusOr<uint64_t> TotalBytes() override;
+  Status ForEachObject(
+      const std::function<Status(const StoredObject&)>& visit) override;
   // Batched puts skip the two fsyncs per object; EndBatch() is one syncfs()
   // of the store's file system. An object torn by a crash inside a batch is
   // unreferenced, and a later put of the same key finds its size wrong and
@@ -103,7 +130,7 @@ class FileFrameStore final : public FrameStore {
   // Deletes temporary files left by crashed writers that are older than
   // `min_age` (young ones may belong to a write in progress in another
   // process). Returns how many it deleted.
-  StatusOr<int64_t> RemoveStaleTemporaries(Duration min_age);
+  StatusOr<int64_t> RemoveStaleTemporaries(Duration min_age) override;
 
   // Where the object with this key lives (whether or not it exists).
   // kInvalidArgument for a malformed key.
@@ -151,6 +178,10 @@ class SqliteBlobFrameStore final : public FrameStore {
   StatusOr<bool> Contains(const std::string& sha256) override;
   Status Remove(const std::string& sha256) override;
   StatusOr<uint64_t> TotalBytes() override;
+  // Rows have no time of writing: `written` is the epoch, and they share the
+  // database's transactions, so nothing is ever half-ingested among them.
+  Status ForEachObject(
+      const std::function<Status(const StoredObject&)>& visit) override;
 
  private:
   Database& db_;

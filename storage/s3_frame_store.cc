@@ -109,8 +109,11 @@ StatusOr<bool> S3FrameStore::HasObject(const std::string& key,
   RFS_ASSIGN_OR_RETURN(const std::optional<S3ObjectInfo> head,
                        client_->HeadObject(key));
   // An object of another size was written by someone else under our name
-  // (the store's own puts are atomic) and is replaced.
-  return head.has_value() && head->size_bytes == size_bytes;
+  // (the store's own puts are atomic) and is replaced. One that has not been
+  // written for kRefreshAfter is sent again, so that its time tells the
+  // garbage collector that an ingest wants it (S3 has no cheap "touch").
+  return head.has_value() && head->size_bytes == size_bytes &&
+         Now() - head->last_modified < kRefreshAfter;
 }
 
 StatusOr<bool> S3FrameStore::PutBytes(const std::string& sha256,
@@ -197,11 +200,21 @@ Status S3FrameStore::List(
 
 StatusOr<uint64_t> S3FrameStore::TotalBytes() {
   uint64_t total = 0;
-  RFS_RETURN_IF_ERROR(List("", [&](const S3StoredObject& object) {
-    if (!object.sha256.empty()) total += object.size_bytes;
+  RFS_RETURN_IF_ERROR(ForEachObject([&](const StoredObject& object) {
+    total += object.size_bytes;
     return Status::Ok();
   }));
   return total;
+}
+
+Status S3FrameStore::ForEachObject(
+    const std::function<Status(const StoredObject&)>& visit) {
+  return List("", [&](const S3StoredObject& object) {
+    if (object.sha256.empty()) return Status::Ok();
+    return visit(StoredObject{.sha256 = object.sha256,
+                              .size_bytes = object.size_bytes,
+                              .written = object.last_modified});
+  });
 }
 
 }  // namespace rfs::storage

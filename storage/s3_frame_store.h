@@ -42,7 +42,8 @@ struct S3StoredObject {
 // before sending them (kDataLoss otherwise; nothing is sent), so a retried
 // or repeated put stores the same bytes under the same name and is harmless.
 // A put first asks (HEAD) whether the object is there with the right size
-// and then sends nothing; an object of another size is replaced. Get checks
+// and written within kRefreshAfter, and then sends nothing; an object of
+// another size is replaced, an older one sent again. Get checks
 // the SHA-256 of what it read (kDataLoss when the stored bytes are not the
 // key's). Remove is a HEAD (kNotFound when absent, since S3's DELETE answers
 // 204 for a missing key too) and a DELETE. An object is durable when its put
@@ -53,6 +54,10 @@ struct S3StoredObject {
 // Thread-safe: one instance may serve all threads.
 class S3FrameStore final : public FrameStore {
  public:
+  // A put of an object stored longer ago sends it again (see StoredObject).
+  static constexpr Duration kRefreshAfter =
+      Duration::FromMilliseconds(3600 * 1000);
+
   // Checks the options and then the bucket and credentials with one listing:
   // kFailedPrecondition (with the S3 error code, e.g. SignatureDoesNotMatch
   // or NoSuchBucket, the endpoint and bucket) when the store refuses it.
@@ -74,6 +79,8 @@ class S3FrameStore final : public FrameStore {
   Status Remove(const std::string& sha256) override;
   // One listing of the whole prefix: a request per 1000 objects.
   StatusOr<uint64_t> TotalBytes() override;
+  Status ForEachObject(
+      const std::function<Status(const StoredObject&)>& visit) override;
 
   // Calls `visit` for every object under key_prefix/`store_prefix` in key
   // order ("" lists the whole store, "ab/" one fan-out folder), with its

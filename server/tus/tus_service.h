@@ -18,6 +18,7 @@
 #include "server/http/http_server.h"
 #include "server/http/metrics.h"
 #include "server/jobs/job_runner.h"
+#include "server/periodic_task.h"
 #include "storage/upload_store.h"
 
 namespace rfs::server::tus {
@@ -137,10 +138,7 @@ class TusService {
   std::mutex progress_mu_;
   std::optional<storage::Database> progress_db_;
 
-  std::mutex sweeper_mu_;
-  std::condition_variable sweeper_wake_;
-  bool sweeper_stop_ = false;
-  std::thread sweeper_;
+  PeriodicTask sweeper_;
 };
 
 }  // namespace rfs::server::tus

@@ -2,7 +2,9 @@
 
 #include <gmock/gmock.h>
 
+#include <cmath>
 #include <fstream>
+#include <map>
 
 namespace rfs::storage::testing {
 
@@ -115,6 +117,37 @@ TEST_P(FrameStoreTest, PutFileCopiesOrMoves) {
   EXPECT_FALSE(fs::exists(moved));
   EXPECT_EQ(*store().Get(depth_key), depth);
   EXPECT_EQ(*store().TotalBytes(), bytes_.size() + depth.size());
+}
+
+TEST_P(FrameStoreTest, ForEachObjectListsEveryObjectOnce) {
+  const std::string other = "other bytes";
+  ASSERT_TRUE(store().PutBytes(key_, bytes_).ok());
+  ASSERT_TRUE(store().PutBytes(Sha256Hex(other), other).ok());
+  const Time before_listing = Now();
+  std::map<std::string, StoredObject> listed;
+  ASSERT_TRUE(store()
+                  .ForEachObject([&](const StoredObject& object) {
+                    EXPECT_TRUE(listed.emplace(object.sha256, object).second)
+                        << object.sha256;
+                    return Status::Ok();
+                  })
+                  .ok());
+  ASSERT_EQ(listed.size(), 2u);
+  EXPECT_EQ(listed[key_].size_bytes, bytes_.size());
+  EXPECT_EQ(listed[Sha256Hex(other)].size_bytes, other.size());
+  // A store that keeps times reports when the object was written: within
+  // the S3 server's one-second resolution of this test's puts.
+  if (listed[key_].written != Time()) {
+    EXPECT_LT(std::abs((before_listing - listed[key_].written).seconds()), 5.0);
+  }
+  // A visitor's error stops the listing and comes back.
+  int visits = 0;
+  const Status stopped = store().ForEachObject([&](const StoredObject&) {
+    ++visits;
+    return InvalidArgumentError("stop");
+  });
+  EXPECT_EQ(stopped.code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(visits, 1);
 }
 
 }  // namespace rfs::storage::testing
