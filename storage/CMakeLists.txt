@@ -57,9 +57,10 @@ rfs_add_tests(storage_test
 # process by the test itself): one ctest for the binary, not one per TEST, so
 # that Swift starts once.
 if(RFS_BUILD_TESTS)
-  add_library(rfs_storage_testing STATIC testing/swift_server.cc)
+  add_library(rfs_storage_testing STATIC testing/swift_server.cc
+    testing/postgres_server.cc)
   target_link_libraries(rfs_storage_testing PUBLIC rfs::storage rfs_testing
-    PRIVATE CURL::libcurl rfs_warnings)
+    PRIVATE CURL::libcurl PostgreSQL::PostgreSQL rfs_warnings)
 
   add_executable(s3_frame_store_test s3_frame_store_test.cc
     testing/frame_store_contract.cc)

@@ -287,6 +287,21 @@ TEST_P(DatabaseTest, InfinityRoundTrips) {
                                  std::numeric_limits<double>::max()}));
 }
 
+TEST_P(DatabaseTest, NegativeZeroReadsAsZeroOnEveryBackend) {
+  // SQLite stores an integral REAL as an integer; a run must read the same
+  // inputs, bit for bit, from either backend.
+  ASSERT_TRUE(db().Exec(Ddl("CREATE TABLE f (v REAL) STRICT")).ok());
+  auto insert = db().Prepare("INSERT INTO f (v) VALUES (?)");
+  ASSERT_TRUE(insert.ok());
+  ASSERT_TRUE(insert->Bind(1, -0.0).ok());
+  ASSERT_TRUE(insert->Run().ok());
+  auto select = db().Prepare("SELECT v FROM f");
+  ASSERT_TRUE(select.ok());
+  ASSERT_TRUE(*select->Step());
+  EXPECT_EQ(select->ColumnDouble(0), 0.0);
+  EXPECT_FALSE(std::signbit(select->ColumnDouble(0)));
+}
+
 TEST_P(DatabaseTest, BadSqlIsInternalAndNamesTheSql) {
   auto bad = db().Prepare("SELEKT 1");
   ASSERT_FALSE(bad.ok());

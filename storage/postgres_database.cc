@@ -94,6 +94,10 @@ std::string DecodeBytea(std::string_view hex) {
 
 std::string DoubleText(double v) {
   if (std::isinf(v)) return v > 0 ? "Infinity" : "-Infinity";
+  // SQLite stores an integral REAL as an integer and so reads -0.0 back as
+  // 0.0; PostgreSQL keeps the sign. Both backends must give runs the same
+  // inputs, bit for bit.
+  if (v == 0) return "0";
   char buf[32];
   const int n = std::snprintf(buf, sizeof(buf), "%.17g", v);
   return std::string(buf, static_cast<size_t>(n));

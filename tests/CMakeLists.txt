@@ -92,6 +92,18 @@ rfs_add_tests(locate_soak_test
   LABEL long TIMEOUT 300)
 add_dependencies(locate_soak_test rfsurvey)
 
+# The CLI and the server on PostgreSQL and S3 (Swift), real servers started
+# once per process by the test: one ctest for the binary.
+if(RFS_BUILD_TESTS)
+  add_executable(shared_stores_test shared_stores_test.cc)
+  target_link_libraries(shared_stores_test PRIVATE rfs_server_testing
+    rfs_storage_testing rfs_testing GTest::gtest GTest::gmock GTest::gtest_main
+    rfs_warnings)
+  add_dependencies(shared_stores_test rfsurvey)
+  add_test(NAME shared_stores_test COMMAND shared_stores_test)
+  set_tests_properties(shared_stores_test PROPERTIES TIMEOUT 900)
+endif()
+
 rfs_add_tests(server_process_test
   SOURCES server_process_test.cc
   DEPS rfs_server_testing)
