@@ -76,3 +76,11 @@ target_link_libraries(rfs_dpslam_bench PRIVATE rfs_bench_util rfs::slam rfs_slam
 add_executable(rfs_slam2d_bench slam2d_bench.cc)
 target_link_libraries(rfs_slam2d_bench PRIVATE rfs_bench_util rfs::slam rfs_slam_testing rfs_warnings)
 
+
+# The embedded stores against PostgreSQL and S3 (Swift), servers started by the bench: ingest and a
+# run's input loading side by side; docs/storage.md records its figures.
+if(RFS_BUILD_TESTS)
+  add_executable(rfs_storage_bench storage_bench.cc)
+  target_link_libraries(rfs_storage_bench PRIVATE rfs_bench_util rfs::server rfs::ingest
+    rfs_ingest_testing rfs_storage_testing rfs_warnings)
+endif()

@@ -17,18 +17,27 @@ StatusOr<DbPool::Lease> DbPool::Acquire() {
     if (!idle_.empty()) {
       std::unique_ptr<storage::DataDir> dir = std::move(idle_.back());
       idle_.pop_back();
+      ++in_use_;
       return Lease(this, std::move(dir));
     }
   }
   RFS_ASSIGN_OR_RETURN(
       storage::DataDir dir,
       storage::DataDir::Open(location_, /*create=*/false, options_));
+  std::lock_guard lock(mu_);
+  ++in_use_;
   return Lease(this, std::make_unique<storage::DataDir>(std::move(dir)));
 }
 
-void DbPool::Return(std::unique_ptr<storage::DataDir> dir) {
-  if (dir->db().InTransaction()) return;  // A leaked transaction: drop it.
+DbPool::Counts DbPool::counts() const {
   std::lock_guard lock(mu_);
+  return {.idle = idle_.size(), .in_use = in_use_};
+}
+
+void DbPool::Return(std::unique_ptr<storage::DataDir> dir) {
+  std::lock_guard lock(mu_);
+  --in_use_;
+  if (dir->db().InTransaction()) return;  // A leaked transaction: drop it.
   if (idle_.size() < max_idle_) idle_.push_back(std::move(dir));
 }
 

@@ -46,6 +46,13 @@ class DbPool {
   // An idle connection, or a new one. Errors of DataDir::Open.
   StatusOr<Lease> Acquire();
 
+  struct Counts {
+    size_t idle = 0;
+    size_t in_use = 0;
+  };
+  // Connections kept idle and lent out now, for /metrics.
+  Counts counts() const;
+
   // The local working directory (spool, uploads in progress).
   const std::filesystem::path& root() const { return location_.data; }
   const storage::StoreLocation& location() const { return location_; }
@@ -56,8 +63,9 @@ class DbPool {
   const storage::StoreLocation location_;
   const storage::OpenOptions options_;
   const size_t max_idle_;
-  std::mutex mu_;
-  std::vector<std::unique_ptr<storage::DataDir>> idle_;
+  mutable std::mutex mu_;
+  std::vector<std::unique_ptr<storage::DataDir>> idle_;  // Guarded by mu_.
+  size_t in_use_ = 0;                                    // Guarded by mu_.
 };
 
 }  // namespace rfs::server

@@ -31,6 +31,7 @@
 #include "storage/data_dir.h"
 #include "storage/job_store.h"
 #include "storage/object_gc.h"
+#include "storage/store_metrics.h"
 
 namespace rfs::server {
 
@@ -169,6 +170,17 @@ void OpenPool(Server::Impl& impl, const ServerOptions& options) {
   impl.pool = std::make_unique<DbPool>(
       options.store, db_options, static_cast<size_t>(options.http.workers) + 8);
   DbPool* pool = impl.pool.get();
+  impl.metrics.AddCollector([pool](std::string& out) {
+    const DbPool::Counts counts = pool->counts();
+    out +=
+        "# HELP rfs_db_pool_connections The database pool's connections.\n"
+        "# TYPE rfs_db_pool_connections gauge\n"
+        "rfs_db_pool_connections{state=\"idle\"} " +
+        std::to_string(counts.idle) +
+        "\nrfs_db_pool_connections{state=\"in_use\"} " +
+        std::to_string(counts.in_use) + "\n";
+    storage::StoreMetrics::Global().Render(out);
+  });
   impl.metrics.AddCollector([pool](std::string& out) {
     auto lease = pool->Acquire();
     if (!lease.ok()) return;

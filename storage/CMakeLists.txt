@@ -5,7 +5,6 @@ find_package(EXPAT REQUIRED)
 rfs_add_module(storage
   SOURCES
     data_dir.cc
-    store_location.cc
     database.cc
     fingerprint_store.cc
     frame_store.cc
@@ -22,6 +21,8 @@ rfs_add_module(storage
     sql_dialect.cc
     sqlite_database.cc
     store_copy.cc
+    store_location.cc
+    store_metrics.cc
     stream_tables.cc
     survey_store.cc
     token_store.cc

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -16,6 +17,7 @@
 
 #include "storage/internal/database_impl.h"
 #include "storage/internal/postgres_error.h"
+#include "storage/store_metrics.h"
 
 namespace rfs::storage {
 namespace {
@@ -218,6 +220,7 @@ StatusOr<bool> PostgresStatement::Step() {
         formats[i] = values_[i]->binary ? 1 : 0;
       }
     }
+    const auto sent = std::chrono::steady_clock::now();
     result_ = Own(PQexecPrepared(c_->conn,
                                  prepared_.name.c_str(),
                                  static_cast<int>(n),
@@ -225,6 +228,9 @@ StatusOr<bool> PostgresStatement::Step() {
                                  lengths.data(),
                                  formats.data(),
                                  /*resultFormat=*/0));
+    StoreMetrics::Global().ObserveQuery(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - sent)
+            .count());
     if (Status s = ResultStatus(*c_, result_.get(), sql()); !s.ok()) {
       result_.reset();
       return s;

@@ -17,6 +17,7 @@
 
 #include "storage/internal/s3_xml.h"
 #include "storage/sha256.h"
+#include "storage/store_metrics.h"
 
 namespace rfs::storage {
 namespace {
@@ -498,8 +499,14 @@ StatusOr<S3Client::Response> S3Client::Send(
     const Request& request, std::initializer_list<long> ok_statuses) {
   const std::string context = options_.endpoint_url + "/" + options_.bucket +
                               (request.key.empty() ? "" : "/" + request.key);
+  StoreMetrics& metrics = StoreMetrics::Global();
   for (int attempt = 1;; ++attempt) {
+    const auto sent = std::chrono::steady_clock::now();
     Attempted a = Attempt(request);
+    metrics.ObserveObjectRequest(
+        request.method,
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - sent)
+            .count());
     if (!a.body_error.ok()) return a.body_error.WithContext(context);
     const bool last = attempt >= options_.retry.max_attempts;
     if (a.curl_code != CURLE_OK) {
@@ -508,6 +515,7 @@ StatusOr<S3Client::Response> S3Client::Send(
             std::chrono::nanoseconds(Backoff(attempt + 1).ns()));
         continue;
       }
+      metrics.CountObjectError(request.method);
       const std::string what = IsRetryableCurl(a.curl_code)
                                    ? "object store unavailable: "
                                    : "object store request failed: ";
@@ -528,6 +536,8 @@ StatusOr<S3Client::Response> S3Client::Send(
           std::chrono::nanoseconds(Backoff(attempt + 1).ns()));
       continue;
     }
+    // A missing key is an answer, not a failure of the store.
+    if (status != 404) metrics.CountObjectError(request.method);
     std::string message = (retryable ? "object store unavailable: " : "") +
                           request.method + " answered HTTP " +
                           std::to_string(status);

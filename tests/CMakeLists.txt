@@ -97,7 +97,7 @@ add_dependencies(locate_soak_test rfsurvey)
 if(RFS_BUILD_TESTS)
   add_executable(shared_stores_test shared_stores_test.cc)
   target_link_libraries(shared_stores_test PRIVATE rfs_server_testing
-    rfs_storage_testing rfs_testing GTest::gtest GTest::gmock GTest::gtest_main
+    rfs_storage_testing rfs_ingest_testing rfs_testing GTest::gtest GTest::gmock GTest::gtest_main
     rfs_warnings)
   add_dependencies(shared_stores_test rfsurvey)
   add_test(NAME shared_stores_test COMMAND shared_stores_test)

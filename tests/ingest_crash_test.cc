@@ -17,20 +17,6 @@
 namespace rfs {
 namespace {
 
-pid_t Spawn(const std::vector<std::string>& argv) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    freopen("/dev/null", "w", stdout);
-    freopen("/dev/null", "w", stderr);
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    execv(args[0], args.data());
-    _exit(127);
-  }
-  return pid;
-}
-
 TEST(IngestCrashTest, SigkillLeavesWholeSurveyOrNone) {
   rfs::testing::TempDir tmp;
   ingest::testing::SyntheticOptions o;
@@ -65,8 +51,8 @@ TEST(IngestCrashTest, SigkillLeavesWholeSurveyOrNone) {
   const int kKills = 8;
   for (int k = 0; k < kKills; ++k) {
     const auto data = tmp.path() / ("data-" + std::to_string(k));
-    const pid_t pid =
-        Spawn({binary, "ingest", bundle.string(), "--data", data.string()});
+    const pid_t pid = testing::SpawnCommand(
+        {binary, "ingest", bundle.string(), "--data", data.string()});
     const double delay_ms = full_ms * (k + 0.5) / kKills;
     std::this_thread::sleep_for(
         std::chrono::microseconds(static_cast<int64_t>(delay_ms * 1000)));

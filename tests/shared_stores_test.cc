@@ -6,15 +6,21 @@
 // original does.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <stdlib.h>
+#include <sys/wait.h>
 
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/testing/test_env.h"
+#include "ingest/testing/synthetic_bundle.h"
 #include "storage/data_dir.h"
 #include "storage/survey_store.h"
 #include "storage/testing/postgres_server.h"
@@ -189,6 +195,161 @@ TEST_F(SharedStoresTest, AWrongSecretIsRefusedNamingTheEndpointAndBucket) {
   EXPECT_THAT(r.err, HasSubstr(kBucket));
 }
 
+// The survey's frame count and whether every object they name is in the
+// store, or nullopt when the survey is not there.
+std::optional<std::pair<int64_t, bool>> StoredSurvey(
+    const storage::StoreLocation& where, const std::string& id) {
+  auto dir = storage::DataDir::Open(where, /*create=*/false);
+  EXPECT_TRUE(dir.ok()) << dir.status();
+  if (!dir.ok()) return std::nullopt;
+  auto found = storage::SurveyStore(dir->db()).Find(SurveyId(id));
+  EXPECT_TRUE(found.ok()) << found.status();
+  std::set<std::string> objects;
+  EXPECT_TRUE(dir->frames()
+                  .ForEachObject([&](const storage::StoredObject& o) {
+                    objects.insert(o.sha256);
+                    return Status::Ok();
+                  })
+                  .ok());
+  auto names = dir->db().Prepare(
+      "SELECT rgb_sha256 FROM frames UNION SELECT depth_sha256 FROM frames");
+  EXPECT_TRUE(names.ok());
+  bool all_there = true;
+  while (names.ok() && *names->Step())
+    all_there &= objects.contains(std::string(names->ColumnText(0)));
+  const int64_t frames = *dir->db().QueryInt64("SELECT COUNT(*) FROM frames");
+  if (!found.ok() || !found->has_value()) {
+    EXPECT_EQ(frames, 0) << "frames of a survey that is not there";
+    return std::nullopt;
+  }
+  return std::make_pair(frames, all_there);
+}
+
+storage::StoreLocation LocationOf(const std::vector<std::string>& flags) {
+  storage::StoreLocation l;
+  l.db = flags[1];
+  l.objects = flags[3];
+  l.s3_endpoint = flags[5];
+  return l;
+}
+
+TEST_F(SharedStoresTest, SigkillDuringAnIngestLeavesTheSurveyWholeOrAbsent) {
+  ingest::testing::SyntheticOptions o;
+  o.frames = 120;
+  o.rgb_bytes = 60'000;
+  o.depth_bytes = 150'000;
+  o.duration_s = 40;
+  o.survey_id = "crash-shared";
+  const fs::path bundle = shared->tmp.path() / "crash.tar";
+  ASSERT_TRUE(ingest::testing::WriteSyntheticBundle(
+                  ingest::testing::MakeSyntheticSurvey(o), bundle)
+                  .ok());
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<std::string> reference = SharedFlags("crash-ref");
+  auto full = Rfs({"ingest", bundle.string()}, reference);
+  ASSERT_EQ(full.exit_code, 0) << full.err;
+  const double full_ms = std::chrono::duration<double, std::milli>(
+                             std::chrono::steady_clock::now() - start)
+                             .count();
+  int whole = 0, absent = 0;
+  constexpr int kKills = 4;
+  for (int k = 0; k < kKills; ++k) {
+    const std::vector<std::string> where =
+        SharedFlags("crash-" + std::to_string(k));
+    std::vector<std::string> argv = {Bin(), "ingest", bundle.string()};
+    argv.insert(argv.end(), where.begin(), where.end());
+    const pid_t pid = testing::SpawnCommand(argv);
+    std::this_thread::sleep_for(std::chrono::microseconds(
+        static_cast<int64_t>(full_ms * 1000 * (k + 0.5) / kKills)));
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    const auto stored = StoredSurvey(LocationOf(where), o.survey_id);
+    if (stored) {
+      EXPECT_EQ(stored->first, 120) << "kill " << k;
+      EXPECT_TRUE(stored->second)
+          << "kill " << k << ": a frame's object is missing";
+      ++whole;
+    } else {
+      ++absent;
+    }
+    auto again = Rfs({"ingest", bundle.string()}, where);
+    EXPECT_EQ(again.exit_code, 0) << again.err;
+    const auto after = StoredSurvey(LocationOf(where), o.survey_id);
+    ASSERT_TRUE(after.has_value());
+    EXPECT_EQ(after->first, 120);
+    EXPECT_TRUE(after->second);
+  }
+  EXPECT_GE(absent, 1) << "no kill interrupted the ingest";
+  std::printf(
+      "ingest into PostgreSQL + S3 %.0f ms; %d kills left no survey, "
+      "%d the whole survey\n",
+      full_ms,
+      absent,
+      whole);
+}
+
+TEST_F(SharedStoresTest, AnIngestJobOutlivesTheObjectStoreGoingAway) {
+  const std::vector<std::string> where = SharedFlags("outage");
+  std::vector<std::string> argv = {
+      Bin(),
+      "serve",
+      "--listen",
+      "127.0.0.1:0",
+      "--data",
+      (shared->tmp.path() / "outage-node").string(),
+      "--job-retry-base",
+      "0.5"};
+  argv.insert(argv.end(), where.begin(), where.end());
+  auto token =
+      Rfs({"token", "create", "--scope", "upload", "--name", "robot"}, where);
+  ASSERT_EQ(token.exit_code, 0) << token.err;
+  const std::string secret = token.out.substr(0, token.out.find('\n'));
+  auto node =
+      testing::ServerProcess::Launch(argv, shared->tmp.path() / "outage.log");
+  ASSERT_NE(node, nullptr) << testing::ReadFile(shared->tmp.path() /
+                                                "outage.log");
+  ASSERT_TRUE(shared->swift->StopObjectServer().ok());
+  auto upload = testing::RunUpload(
+      shared->bundle, node->url(), secret, {"--no-wait", "--quiet"});
+  ASSERT_EQ(upload.exit_code, 0) << upload.err;
+
+  // The first attempt fails with the store away; nothing is visible.
+  auto db = storage::Database::OpenUrl(where[1]);
+  ASSERT_TRUE(db.ok()) << db.status();
+  std::string error;
+  for (int i = 0; i < 240 && error.empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    auto stmt = db->Prepare(
+        "SELECT error_json FROM jobs WHERE kind = 'ingest' AND attempts >= 1 "
+        "AND error_json IS NOT NULL");
+    ASSERT_TRUE(stmt.ok());
+    if (*stmt->Step()) error = std::string(stmt->ColumnText(0));
+  }
+  // The job says where to look; the log names the store.
+  EXPECT_THAT(error, HasSubstr("could not read or write its storage"));
+  EXPECT_THAT(error, ::testing::Not(HasSubstr("invalid_bundle")));
+  EXPECT_THAT(testing::ReadFile(shared->tmp.path() / "outage.log"),
+              HasSubstr("object store unavailable"));
+  EXPECT_EQ(*db->QueryInt64("SELECT COUNT(*) FROM surveys"), 0);
+  EXPECT_EQ(*db->QueryInt64("SELECT COUNT(*) FROM frames"), 0);
+
+  ASSERT_TRUE(shared->swift->StartObjectServer().ok());
+  std::string state;
+  for (int i = 0; i < 240 && state != "done" && state != "failed"; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    auto stmt = db->Prepare("SELECT state FROM jobs WHERE kind = 'ingest'");
+    ASSERT_TRUE(stmt.ok());
+    if (*stmt->Step()) state = std::string(stmt->ColumnText(0));
+  }
+  ASSERT_EQ(state, "done") << testing::ReadFile(shared->tmp.path() /
+                                                "outage.log");
+  const auto stored = StoredSurvey(LocationOf(where), shared->survey_id);
+  ASSERT_TRUE(stored.has_value());
+  EXPECT_GT(stored->first, 100);
+  EXPECT_TRUE(stored->second);
+}
+
 // /locate on `server` with the survey's first WiFi scans as the query.
 json Locate(const std::string& url,
             const std::string& token,
@@ -292,6 +453,21 @@ TEST_F(SharedStoresTest, MigrateCopiesResumesAndTheCopyAnswersAlike) {
   const json b = Locate(migrated->url(), secret, map, readings);
   EXPECT_EQ(a["status"], 200) << a.dump();
   EXPECT_EQ(a.dump(), b.dump());
+
+  // The node reports both stores.
+  httplib::Client c(migrated->url());
+  c.set_bearer_token_auth(secret);
+  auto metrics = c.Get("/metrics");
+  ASSERT_TRUE(metrics);
+  ASSERT_EQ(metrics->status, 200);
+  EXPECT_THAT(metrics->body,
+              HasSubstr("rfs_db_pool_connections{state=\"idle\"}"));
+  EXPECT_THAT(metrics->body,
+              HasSubstr("rfs_db_query_seconds_bucket{le=\"0.001\"}"));
+  EXPECT_THAT(metrics->body,
+              ::testing::Not(HasSubstr("rfs_db_query_seconds_count 0\n")));
+  EXPECT_THAT(metrics->body,
+              HasSubstr("rfs_object_request_seconds_count{method=\"GET\"}"));
 }
 
 }  // namespace

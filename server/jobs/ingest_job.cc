@@ -140,7 +140,10 @@ StatusOr<nlohmann::json> RunIngest(JobContext& ctx,
     }
     if (result.status().code() == StatusCode::kAlreadyExists) {
       ctx.SetError("conflict", Problems(report));
-    } else if (report.error_count() > 0) {
+    } else if (report.error_count() > 0 &&
+               result.status().code() != StatusCode::kIoError) {
+      // A store that failed under a good bundle is the server's trouble
+      // (retried), not the bundle's.
       ctx.SetError("invalid_bundle", Problems(report));
     }
     return result.status();

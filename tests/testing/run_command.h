@@ -1,6 +1,8 @@
 #ifndef RFS_TESTS_TESTING_RUN_COMMAND_H_
 #define RFS_TESTS_TESTING_RUN_COMMAND_H_
 
+#include <sys/types.h>
+
 #include <chrono>
 #include <filesystem>
 #include <string>
@@ -21,6 +23,10 @@ struct CommandResult {
 CommandResult RunCommand(
     const std::vector<std::string>& argv,
     std::chrono::milliseconds timeout = std::chrono::seconds(60));
+
+// Starts argv[0] (a path) with the arguments, its output thrown away, and
+// returns at once with its pid, for a test that kills it.
+pid_t SpawnCommand(const std::vector<std::string>& argv);
 
 // build/rfsurvey, from $RFS_BINARY_DIR.
 std::filesystem::path RfsurveyBinary();
