@@ -28,7 +28,9 @@ class FingerprintStoreTest : public testing::SurveyDatabaseTest {
   RunId run_;
 };
 
-TEST_F(FingerprintStoreTest, InsertsSavesLoadsAndBumpsVersions) {
+RFS_INSTANTIATE_BACKEND_TESTS(FingerprintStoreTest);
+
+TEST_P(FingerprintStoreTest, InsertsSavesLoadsAndBumpsVersions) {
   FingerprintStore store(*db_);
   NewFingerprintMap m;
   m.survey_id = SurveyId("s1");
@@ -71,7 +73,7 @@ TEST_F(FingerprintStoreTest, InsertsSavesLoadsAndBumpsVersions) {
   EXPECT_EQ(store.List(JobState::kQueued)->size(), 0u);
 }
 
-TEST_F(FingerprintStoreTest, RefusesBadInputNamingTheField) {
+TEST_P(FingerprintStoreTest, RefusesBadInputNamingTheField) {
   FingerprintStore store(*db_);
   NewFingerprintMap m;
   m.survey_id = SurveyId("s1");
@@ -93,7 +95,7 @@ TEST_F(FingerprintStoreTest, RefusesBadInputNamingTheField) {
   EXPECT_EQ(store.SaveContent(99, {}, {}).code(), StatusCode::kInvalidArgument);
 }
 
-TEST_F(FingerprintStoreTest, MapsGoWithTheirSurvey) {
+TEST_P(FingerprintStoreTest, MapsGoWithTheirSurvey) {
   FingerprintStore store(*db_);
   NewFingerprintMap m;
   m.survey_id = SurveyId("s1");

@@ -11,7 +11,9 @@ namespace {
 
 class RunStoreTest : public testing::SurveyDatabaseTest {};
 
-TEST_F(RunStoreTest, InsertsFindsListsAndCascadesWithTheSurvey) {
+RFS_INSTANTIATE_BACKEND_TESTS(RunStoreTest);
+
+TEST_P(RunStoreTest, InsertsFindsListsAndCascadesWithTheSurvey) {
   RunStore store(*db_);
   NewRun run;
   run.survey_id = SurveyId("s1");
@@ -43,7 +45,7 @@ TEST_F(RunStoreTest, InsertsFindsListsAndCascadesWithTheSurvey) {
   EXPECT_FALSE(store.Find(*id)->has_value());
 }
 
-TEST_F(RunStoreTest, ResultsRoundTripAreReplacedAndCascade) {
+TEST_P(RunStoreTest, ResultsRoundTripAreReplacedAndCascade) {
   RunStore store(*db_);
   NewRun run;
   run.survey_id = SurveyId("s1");

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <set>
 #include <string>
 #include <tuple>
@@ -10,6 +11,7 @@
 #include "core/streams.h"
 #include "core/testing/test_env.h"
 #include "storage/database.h"
+#include "storage/testing/postgres_server.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::storage {
@@ -93,10 +95,13 @@ std::vector<std::string> Checks(Database& db, const std::string& table) {
 
 // The tables the stream table generates are the tables the versioned schema
 // made, so stores written before the stream table keep working.
-TEST(StreamTablesTest, GeneratedTablesMatchTheMigratedSchema) {
-  rfs::testing::TempDir dir;
-  auto db = Database::Open(dir.path() / "s.db", testing::ScratchOpenOptions());
-  ASSERT_TRUE(db.ok()) << db.status();
+// Creates every stream's tables under "gen_" names in `dialect` and calls
+// `compare(generated, migrated)` for each of them; returns how many.
+int CompareGeneratedTables(
+    Database& db,
+    const SqlDialect& dialect,
+    const std::function<void(const std::string&, const std::string&)>&
+        compare) {
   int compared = 0;
   streams::BuiltinStreams::Visit([&](auto stream) {
     StreamTableSpec spec = TableSpecOf<decltype(stream)>();
@@ -105,17 +110,80 @@ TEST(StreamTablesTest, GeneratedTablesMatchTheMigratedSchema) {
     const std::string gen_table = "gen_" + table, gen_items = "gen_" + items;
     renamed.table = gen_table;
     if (!items.empty()) renamed.item_table = gen_items;
-    ASSERT_TRUE(db->Exec(CreateStreamTablesSql(renamed)).ok()) << table;
-    EXPECT_EQ(ShapeOf(*db, gen_table), ShapeOf(*db, table)) << table;
-    EXPECT_EQ(Checks(*db, gen_table), Checks(*db, table)) << table;
+    ASSERT_TRUE(db.Exec(CreateStreamTablesSql(renamed, dialect)).ok()) << table;
+    compare(gen_table, table);
     ++compared;
     if (!items.empty()) {
-      EXPECT_EQ(ShapeOf(*db, gen_items), ShapeOf(*db, items)) << items;
-      EXPECT_EQ(Checks(*db, gen_items), Checks(*db, items)) << items;
+      compare(gen_items, items);
       ++compared;
     }
   });
-  EXPECT_EQ(compared, 10);
+  return compared;
+}
+
+TEST(StreamTablesTest, GeneratedTablesMatchTheMigratedSchema) {
+  rfs::testing::TempDir dir;
+  auto db = Database::Open(dir.path() / "s.db", testing::ScratchOpenOptions());
+  ASSERT_TRUE(db.ok()) << db.status();
+  EXPECT_EQ(CompareGeneratedTables(
+                *db,
+                kSqliteDialect,
+                [&](const std::string& generated, const std::string& migrated) {
+                  EXPECT_EQ(ShapeOf(*db, generated), ShapeOf(*db, migrated))
+                      << migrated;
+                  EXPECT_EQ(Checks(*db, generated), Checks(*db, migrated))
+                      << migrated;
+                }),
+            10);
+}
+
+// What a PostgreSQL table is, from the catalogue: its columns (name, type,
+// nullable, identity), its constraints' definitions and its indexes'
+// definitions without their names.
+std::set<std::string> PostgresShapeOf(Database& db, const std::string& table) {
+  std::set<std::string> shape;
+  const auto add = [&](const std::string& sql) {
+    auto rows = Rows(db, sql, 1);
+    EXPECT_TRUE(rows.ok()) << rows.status();
+    for (const auto& r : *rows) {
+      // A generated item table points at the generated record table.
+      std::string text = r[0];
+      for (size_t at = text.find("gen_"); at != std::string::npos;
+           at = text.find("gen_"))
+        text.erase(at, 4);
+      shape.insert(text);
+    }
+  };
+  const std::string where = "'" + table + "'";
+  add("SELECT column_name || ' ' || data_type || ' ' || is_nullable || ' ' ||"
+      " is_identity FROM information_schema.columns WHERE table_name = " +
+      where);
+  add("SELECT pg_get_constraintdef(oid) FROM pg_constraint WHERE conrelid = " +
+      where + "::regclass");
+  add("SELECT regexp_replace(indexdef, 'INDEX \\S+ ON', 'INDEX ON') FROM"
+      " pg_indexes WHERE tablename = " +
+      where);
+  return shape;
+}
+
+// The same check on PostgreSQL: the generator in kPostgresDialect makes what
+// the rendered migrations made.
+TEST(StreamTablesTest, GeneratedTablesMatchTheMigratedSchemaOnPostgresql) {
+  rfs::testing::TempDir dir;
+  auto url = testing::ScratchDatabaseUrl(
+      SqlBackend::kPostgres, dir.path(), "stream_tables");
+  ASSERT_TRUE(url.ok()) << url.status();
+  auto db = Database::OpenUrl(*url, testing::ScratchOpenOptions());
+  ASSERT_TRUE(db.ok()) << db.status();
+  EXPECT_EQ(CompareGeneratedTables(
+                *db,
+                kPostgresDialect,
+                [&](const std::string& generated, const std::string& migrated) {
+                  const auto shape = PostgresShapeOf(*db, migrated);
+                  EXPECT_FALSE(shape.empty()) << migrated;
+                  EXPECT_EQ(PostgresShapeOf(*db, generated), shape) << migrated;
+                }),
+            10);
 }
 
 TEST(StreamTablesTest, StatementsNameTheTraitsColumns) {

@@ -49,6 +49,11 @@ class CancellableFrames final : public storage::FrameStore {
     return inner_.Remove(sha256);
   }
   StatusOr<uint64_t> TotalBytes() override { return inner_.TotalBytes(); }
+  Status ForEachObject(
+      const std::function<Status(const storage::StoredObject&)>& visit)
+      override {
+    return inner_.ForEachObject(visit);
+  }
   void BeginBatch() override { inner_.BeginBatch(); }
   Status EndBatch() override {
     // The last moment to stop: after this the survey commits.
@@ -117,8 +122,9 @@ StatusOr<nlohmann::json> RunIngest(JobContext& ctx,
   storage::OpenOptions open;
   open.busy_timeout_ms = 60'000;
   open.create_if_missing = false;
-  RFS_ASSIGN_OR_RETURN(storage::DataDir dir,
-                       storage::DataDir::Open(ctx.pool().root(), false, open));
+  RFS_ASSIGN_OR_RETURN(
+      storage::DataDir dir,
+      storage::DataDir::Open(ctx.pool().location(), false, open));
   ctx.SetProgress(0, "reading the bundle");
   CancellableFrames frames(dir.frames(), ctx, size);
   ingest::IngestOptions ingest_options;
@@ -134,7 +140,10 @@ StatusOr<nlohmann::json> RunIngest(JobContext& ctx,
     }
     if (result.status().code() == StatusCode::kAlreadyExists) {
       ctx.SetError("conflict", Problems(report));
-    } else if (report.error_count() > 0) {
+    } else if (report.error_count() > 0 &&
+               result.status().code() != StatusCode::kIoError) {
+      // A store that failed under a good bundle is the server's trouble
+      // (retried), not the bundle's.
       ctx.SetError("invalid_bundle", Problems(report));
     }
     return result.status();

@@ -6,19 +6,19 @@
 #include <optional>
 #include <string>
 
-#include "core/testing/test_env.h"
 #include "storage/database.h"
 #include "storage/survey_store.h"
-#include "storage/testing/scratch_database.h"
+#include "storage/testing/backend_test.h"
 
 namespace rfs::storage::testing {
 
-// A fresh scratch database holding one empty survey, "s1": the fixture of the
-// stores whose rows belong to a survey (runs, fingerprint maps).
-class SurveyDatabaseTest : public ::testing::Test {
+// A fresh scratch database, on each backend, holding one empty survey, "s1":
+// the fixture of the stores whose rows belong to a survey (runs, fingerprint
+// maps).
+class SurveyDatabaseTest : public BackendTest {
  protected:
   void SetUp() override {
-    auto db = Database::Open(dir_.path() / "s.db", ScratchOpenOptions());
+    auto db = OpenScratchDatabase();
     ASSERT_TRUE(db.ok()) << db.status();
     db_.emplace(std::move(*db));
     SurveyRecord s;
@@ -32,7 +32,6 @@ class SurveyDatabaseTest : public ::testing::Test {
     ASSERT_TRUE(tx->Commit().ok());
   }
 
-  rfs::testing::TempDir dir_;
   std::optional<Database> db_;
 };
 
