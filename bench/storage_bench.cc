@@ -69,9 +69,8 @@ rfs::StatusOr<Timing> IngestAndLoad(const StoreLocation& location,
   rfs::ingest::ValidationReport report;
   const auto [db0, objects0] = StoreSeconds();
   auto start = std::chrono::steady_clock::now();
-  RFS_RETURN_IF_ERROR(
-      rfs::ingest::IngestBundle(bundle, dir.db(), dir.frames(), options, report)
-          .status());
+  RFS_RETURN_IF_ERROR(rfs::ingest::IngestBundle(
+      bundle, dir.db(), dir.frames(), options, report));
   t.ingest_s = SecondsSince(start);
   const auto [db1, objects1] = StoreSeconds();
   t.ingest_db_s = db1 - db0;

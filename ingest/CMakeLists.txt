@@ -52,4 +52,4 @@ rfs_add_tests(ingest_test
     importers/ujiindoorloc_test.cc
     internal/csv_test.cc
     manifest_test.cc
-  DEPS rfs::ingest rfs_ingest_testing LibArchive::LibArchive ZLIB::ZLIB)
+  DEPS rfs::ingest rfs_ingest_testing rfs_storage_testing LibArchive::LibArchive ZLIB::ZLIB)

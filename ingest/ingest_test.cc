@@ -10,6 +10,7 @@
 #include "ingest/testing/synthetic_bundle.h"
 #include "storage/data_dir.h"
 #include "storage/sha256.h"
+#include "storage/testing/backend_test.h"
 #include "storage/testing/scratch_database.h"
 
 namespace rfs::ingest {
@@ -51,11 +52,37 @@ std::vector<T> All(Fn for_each) {
   return out;
 }
 
-class IngestTest : public ::testing::Test {
+// Every row count the ingest writes: with the files of the data directory,
+// the state a failed ingest must leave as it was on either backend.
+std::map<std::string, int64_t> RowCounts(storage::Database& db) {
+  std::map<std::string, int64_t> out;
+  for (const char* table : {"surveys",
+                            "frames",
+                            "odometry",
+                            "wifi_scans",
+                            "wifi_readings",
+                            "landmarks",
+                            "groundtruth"}) {
+    auto n = db.QueryInt64(std::string("SELECT COUNT(*) FROM ") + table);
+    EXPECT_TRUE(n.ok()) << n.status();
+    out[table] = n.ok() ? *n : -1;
+  }
+  return out;
+}
+
+// On each backend: the data directory holds the objects (and on SQLite the
+// database); on PostgreSQL the rows are in the test's database.
+class IngestTest : public storage::testing::BackendTest {
  protected:
+  storage::StoreLocation Location() {
+    auto location = storage::StoreLocation::Directory(tmp_.path() / "data");
+    if (pg()) location.db = url();
+    return location;
+  }
+
   void SetUp() override {
-    auto dir = DataDir::Open(
-        tmp_.path() / "data", true, storage::testing::ScratchOpenOptions());
+    auto dir =
+        DataDir::Open(Location(), true, storage::testing::ScratchOpenOptions());
     ASSERT_TRUE(dir.ok()) << dir.status();
     dir_ = std::make_unique<DataDir>(std::move(*dir));
     options_.spool_dir = dir_->spool_dir();
@@ -72,7 +99,7 @@ class IngestTest : public ::testing::Test {
   IngestOptions options_;
 };
 
-TEST_F(IngestTest, StoresEveryStreamLosslessly) {
+TEST_P(IngestTest, StoresEveryStreamLosslessly) {
   const auto s = testing::MakeSyntheticSurvey({.frames = 6});
   const auto bundle = tmp_.path() / "s.tar";
   ASSERT_TRUE(testing::WriteSyntheticBundle(s, bundle).ok());
@@ -142,7 +169,7 @@ TEST_F(IngestTest, StoresEveryStreamLosslessly) {
   EXPECT_TRUE(std::filesystem::is_empty(dir_->spool_dir()));
 }
 
-TEST_F(IngestTest, SameBundleIsANoOpAndSameIdWithOtherContentIsAConflict) {
+TEST_P(IngestTest, SameBundleIsANoOpAndSameIdWithOtherContentIsAConflict) {
   const auto bundle = tmp_.path() / "a.tar";
   ASSERT_TRUE(testing::WriteSyntheticBundle(
                   testing::MakeSyntheticSurvey({.seed = 1}), bundle)
@@ -151,6 +178,7 @@ TEST_F(IngestTest, SameBundleIsANoOpAndSameIdWithOtherContentIsAConflict) {
   auto first = Ingest(bundle, r1);
   ASSERT_TRUE(first.ok()) << first.status();
   const auto before = Snapshot(tmp_.path() / "data");
+  const auto rows = RowCounts(dir_->db());
 
   ValidationReport r2;
   auto again = Ingest(bundle, r2);
@@ -172,9 +200,10 @@ TEST_F(IngestTest, SameBundleIsANoOpAndSameIdWithOtherContentIsAConflict) {
   SurveyStore store(dir_->db());
   EXPECT_EQ(*store.CountSurveys(), 1);
   EXPECT_EQ(before, Snapshot(tmp_.path() / "data"));
+  EXPECT_EQ(rows, RowCounts(dir_->db()));
 }
 
-TEST_F(IngestTest, MalformedBundlesLeaveTheDataDirectoryUntouched) {
+TEST_P(IngestTest, MalformedBundlesLeaveTheDataDirectoryUntouched) {
   // A stored survey first, so the check covers a database with content, not
   // only an empty one.
   const auto good = tmp_.path() / "good.tar";
@@ -189,12 +218,13 @@ TEST_F(IngestTest, MalformedBundlesLeaveTheDataDirectoryUntouched) {
   const auto cases = testing::BuildMalformedCorpus(tmp_.path() / "corpus");
   // Closing the connection checkpoints the WAL, so the files compared are the
   // database itself.
+  const auto rows = RowCounts(dir_->db());
   dir_.reset();
   const auto before = Snapshot(tmp_.path() / "data");
   for (const auto& c : cases) {
     SCOPED_TRACE(c.name);
     auto dir = DataDir::Open(
-        tmp_.path() / "data", false, storage::testing::ScratchOpenOptions());
+        Location(), false, storage::testing::ScratchOpenOptions());
     ASSERT_TRUE(dir.ok()) << dir.status();
     IngestOptions options = options_;
     options.limits = c.limits;
@@ -207,7 +237,13 @@ TEST_F(IngestTest, MalformedBundlesLeaveTheDataDirectoryUntouched) {
   }
   EXPECT_EQ(before, Snapshot(tmp_.path() / "data"))
       << "a failed ingest changed the data directory";
+  auto dir =
+      DataDir::Open(Location(), false, storage::testing::ScratchOpenOptions());
+  ASSERT_TRUE(dir.ok()) << dir.status();
+  EXPECT_EQ(rows, RowCounts(dir->db())) << "a failed ingest wrote rows";
 }
+
+RFS_INSTANTIATE_BACKEND_TESTS(IngestTest);
 
 }  // namespace
 }  // namespace rfs::ingest

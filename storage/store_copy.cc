@@ -366,11 +366,12 @@ Status CopyObjects(const std::vector<std::string>& names,
     if (!present.contains(name)) {
       RFS_ASSIGN_OR_RETURN(const std::string bytes, from.Get(name));
       // PutBytes checks that the bytes hash to the name.
-      RFS_RETURN_IF_ERROR(to.PutBytes(name, bytes).status());
+      RFS_RETURN_IF_ERROR(to.PutBytes(name, bytes));
       ++report.objects_copied;
       report.bytes_copied += bytes.size();
     }
-    if (options.progress && (++done % 100 == 0 || done == names.size()))
+    if (options.progress &&
+        (++done % 100 == 0 || done == static_cast<int64_t>(names.size())))
       options.progress({"objects", done, static_cast<int64_t>(names.size())});
   }
   return Status::Ok();
@@ -386,7 +387,8 @@ Status VerifyObjects(const std::vector<std::string>& names,
     if (Sha256Hex(bytes) != name)
       return DataLossError("the copied object does not hash to its name", name);
     ++report.objects_verified;
-    if (options.progress && (++done % 100 == 0 || done == names.size()))
+    if (options.progress &&
+        (++done % 100 == 0 || done == static_cast<int64_t>(names.size())))
       options.progress(
           {"verify objects", done, static_cast<int64_t>(names.size())});
   }
@@ -425,7 +427,7 @@ StatusOr<StoreCopyReport> CopyStore(Database& from_db,
   }
   for (const Table& table : tables) {
     TableCopier verifier(from_db, to_db, table, options);
-    RFS_RETURN_IF_ERROR(verifier.Run(true).status());
+    RFS_RETURN_IF_ERROR(verifier.Run(true));
   }
   RFS_RETURN_IF_ERROR(VerifyObjects(objects, to_objects, options, report));
   return report;

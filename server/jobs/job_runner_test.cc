@@ -22,8 +22,9 @@ class JobRunnerTest : public ::testing::Test {
     auto dir = storage::DataDir::Open(
         tmp_.path(), true, storage::testing::ScratchOpenOptions());
     ASSERT_TRUE(dir.ok()) << dir.status();
-    pool_ = std::make_unique<DbPool>(tmp_.path(),
-                                     storage::testing::ScratchOpenOptions());
+    pool_ =
+        std::make_unique<DbPool>(storage::StoreLocation::Directory(tmp_.path()),
+                                 storage::testing::ScratchOpenOptions());
   }
   RunnerOptions Options(int workers = 2) {
     RunnerOptions o;
