@@ -18,6 +18,8 @@
 //          graph) with option overrides, for exploring; OUT gets "key value"
 //          lines.
 
+#include <bit>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -319,6 +321,19 @@ int Child(const std::string& log_name,
                errors->Summary().c_str());
   const double deg = 180.0 / 3.14159265358979323846;
   o << "cpu_s " << cpu << "\n";
+  // FNV-1a over the poses' bits: an identical-seed run of a refactored
+  // filter must reproduce it.
+  uint64_t digest = 1469598103934665603ull;
+  for (const rfs::OdometryPose& p : trajectory) {
+    for (const double v : {p.odom_T_base.x(), p.odom_T_base.y(),
+                           p.odom_T_base.theta()}) {
+      const uint64_t bits = std::bit_cast<uint64_t>(v);
+      for (int b = 0; b < 64; b += 8) {
+        digest = (digest ^ ((bits >> b) & 0xff)) * 1099511628211ull;
+      }
+    }
+  }
+  o << "trajectory_digest " << std::hex << digest << std::dec << "\n";
   o << "data_s " << (log->scans.back().t - log->scans.front().t).seconds()
     << "\n";
   o << "relations " << errors->used << "\n";

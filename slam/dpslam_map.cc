@@ -121,15 +121,6 @@ StatusOr<std::vector<DpSlam::Impl::Particle>> DpSlam::Impl::SpawnParticles(
   const std::vector<size_t>& kept = draws.kept;
   std::vector<int> child_count(particles.size(), 0);
   for (size_t k : kept) ++child_count[static_cast<size_t>(samples[k].parent)];
-  // Lineages without surviving children go, with their entries, before the
-  // children draw theirs: the map never holds two generations of leaves, which
-  // would set the peak memory.
-  const auto prune_start = std::chrono::steady_clock::now();
-  for (size_t i = 0; i < particles.size(); ++i) {
-    if (child_count[i] == 0) map.RemoveDeadLeaf(particles[i].node);
-  }
-  map.ForgetLookups();
-  step.prune_ms = MsSince(prune_start);
   std::vector<Particle> next;
   next.reserve(kept.size());
   double kept_total = 0;
@@ -152,6 +143,17 @@ StatusOr<std::vector<DpSlam::Impl::Particle>> DpSlam::Impl::SpawnParticles(
     RFS_RETURN_IF_ERROR(DrawIntoMap(p.node, s.ordinal, p.map_T_base, beams));
     map.AppendPath(p.node, generation, p.map_T_base);
   }
+  // Lineages without surviving children go, with their entries, after the
+  // children drew theirs: removal moves entries within their cells, and
+  // pruning first would have the children rebuild the lookup slots the
+  // scoring built (a quarter of the step's time on Freiburg 079), at the
+  // price of holding both generations' leaves for the moment of the update.
+  const auto prune_start = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < particles.size(); ++i) {
+    if (child_count[i] == 0) map.RemoveDeadLeaf(particles[i].node);
+  }
+  map.ForgetLookups();
+  step.prune_ms = MsSince(prune_start);
   return next;
 }
 

@@ -425,12 +425,14 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
     return a.lo != b.lo ? a.lo < b.lo : a.hi > b.hi;
   });
   const size_t first = segments_.size();
-  auto emit = [&](int start, int32_t pos) {
+  const float prior = static_cast<float>(options_.prior_density_per_cell);
+  auto emit = [&](int start, int32_t pos, float rho) {
     if (start >= num_leaves_) return;
     if (segments_.size() > first) {
       Segment& last = segments_.back();
       if (last.start == start) {
         last.pos_plus_one = static_cast<uint16_t>(pos + 1);
+        last.rho = rho;
         if (segments_.size() > first + 1 &&
             segments_[segments_.size() - 2].pos() == pos) {
           segments_.pop_back();
@@ -439,30 +441,31 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
       }
       if (last.pos() == pos) return;
     }
-    segments_.push_back(MakeSegment(start, pos));
+    segments_.push_back(MakeSegment(start, pos, rho));
   };
-  emit(0, -1);
+  emit(0, -1, prior);
   stack_.clear();
   auto close_until = [&](int limit) {
     while (!stack_.empty() && ranges_[stack_.back()].hi <= limit) {
       const int end = ranges_[stack_.back()].hi;
       stack_.pop_back();
       if (stack_.empty()) {
-        emit(end, -1);
+        emit(end, -1, prior);
       } else {
-        emit(end, ranges_[stack_.back()].pos);
+        const Range& outer = ranges_[stack_.back()];
+        emit(end, outer.pos, outer.rho);
       }
     }
   };
   for (size_t r = 0; r < ranges_.size(); ++r) {
     close_until(ranges_[r].lo);
-    emit(ranges_[r].lo, ranges_[r].pos);
+    emit(ranges_[r].lo, ranges_[r].pos, ranges_[r].rho);
     stack_.push_back(static_cast<int>(r));
   }
   close_until(num_leaves_ + 1);
   const size_t count = segments_.size() - first;
   if (count == 1) {
-    slot.rho = SegmentDensity(slot, segments_[first]);
+    slot.rho = segments_[first].rho;
     slot.pos = segments_[first].pos();
     segments_.pop_back();
     return index;
@@ -574,7 +577,7 @@ Status AncestryMap::EndParticleUpdate() {
       if (slot.cached_ordinal != update_ordinal_) {
         const Segment& segment = FindSegment(slot, update_ordinal_);
         slot.cached_ordinal = update_ordinal_;
-        slot.cached_rho = SegmentDensity(slot, segment);
+        slot.cached_rho = segment.rho;
         slot.cached_pos = segment.pos();
       }
       pos = slot.cached_pos;

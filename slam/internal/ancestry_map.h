@@ -92,7 +92,7 @@ class AncestryMap {
     if (slot.cached_ordinal != ordinal) {
       const Segment& segment = FindSegment(slot, ordinal);
       slot.cached_ordinal = ordinal;
-      slot.cached_rho = SegmentDensity(slot, segment);
+      slot.cached_rho = segment.rho;
       slot.cached_pos = segment.pos();
     }
     return slot.cached_rho;
@@ -235,17 +235,19 @@ class AncestryMap {
     float own_distance = 0;
     int32_t own_x = 0, own_y = 0;
   };
-  // 4 bytes: a window holds about as many segments as the entries around
-  // the robot, which is where the particles' memory goes. Ordinals fit in 16
-  // bits (at most 10,000 particles), positions too (Cell::size). The density
-  // is read from the entry on a lookup that changes ordinal.
+  // 8 bytes. Ordinals fit in 16 bits (at most 10,000 particles), positions
+  // too (Cell::size). The density is copied from the entry when the slot is
+  // built: a lookup that changes ordinal then reads only the segments, where
+  // reading the entry (through the tile and the entry pool) was the filter's
+  // most frequent cache miss (over half of Density's time on Freiburg 079).
   struct Segment {
     uint16_t start;         // First ordinal.
     uint16_t pos_plus_one;  // Entry position in the cell + 1, 0 for the prior.
+    float rho;              // The entry's density at the slot's building.
     int32_t pos() const { return static_cast<int32_t>(pos_plus_one) - 1; }
   };
-  static Segment MakeSegment(int start, int32_t pos) {
-    return {static_cast<uint16_t>(start), static_cast<uint16_t>(pos + 1)};
+  static Segment MakeSegment(int start, int32_t pos, float rho) {
+    return {static_cast<uint16_t>(start), static_cast<uint16_t>(pos + 1), rho};
   }
   // What a lookup outside the window finds.
   struct Found {
@@ -320,12 +322,6 @@ class AncestryMap {
   Found LookupFrom(int ix, int iy, int leaf) const;
   Found SlowLookup(int ix, int iy, int ordinal) const {
     return LookupFrom(ix, iy, leaf_of_ordinal_[ordinal]);
-  }
-  float SegmentDensity(const Slot& slot, const Segment& segment) const {
-    if (segment.pos_plus_one == 0) {
-      return static_cast<float>(options_.prior_density_per_cell);
-    }
-    return DensityOf(Entries(CellAt(slot.cell_id))[segment.pos()]);
   }
   int FreshNodeSlot();
   Status AddObservationOutside(int ix, int iy, float distance, bool hit);
