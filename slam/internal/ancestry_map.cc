@@ -239,8 +239,18 @@ void AncestryMap::RemoveDeadLeaf(int id) {
   while (id >= 0 && nodes_[id].alive && nodes_[id].children == 0) {
     Node& node = nodes_[id];
     // One entry per node per cell, so removing one never moves another of
-    // this node's entries.
-    for (const Ref& ref : node.refs) RemoveEntry(ref.cell, ref.pos);
+    // this node's entries. Prefetched ahead as in EndParticleUpdate; the
+    // entry that moves into the hole is the cell's last.
+    const size_t n = node.refs.size();
+    for (size_t i = 0; i < n; ++i) {
+      if (i + kPrefetchAhead < n) {
+        __builtin_prefetch(&CellAt(node.refs[i + kPrefetchAhead].cell));
+      }
+      if (i + kPrefetchAhead / 2 < n) {
+        PrefetchEntries(node.refs[i + kPrefetchAhead / 2].cell);
+      }
+      RemoveEntry(node.refs[i].cell, node.refs[i].pos);
+    }
     const int parent = node.parent;
     ReleaseNode(id);
     if (parent < 0) break;
@@ -271,7 +281,15 @@ void AncestryMap::BuildChildren() {
 void AncestryMap::Absorb(int parent_id, int child_id) {
   Node& parent = nodes_[parent_id];
   Node& child = nodes_[child_id];
-  for (const Ref& ref : child.refs) {
+  const size_t n = child.refs.size();
+  for (size_t i = 0; i < n; ++i) {
+    if (i + kPrefetchAhead < n) {
+      __builtin_prefetch(&CellAt(child.refs[i + kPrefetchAhead].cell));
+    }
+    if (i + kPrefetchAhead / 2 < n) {
+      PrefetchEntries(child.refs[i + kPrefetchAhead / 2].cell);
+    }
+    const Ref ref = child.refs[i];
     Cell& cell = CellAt(ref.cell);
     Entry* entries = Entries(cell);
     Entry& e = entries[ref.pos];
@@ -384,6 +402,7 @@ void AncestryMap::ForgetLookups() {
   for (uint32_t w : touched_) window_index_[w] = 0;
   touched_.clear();
   slots_.clear();
+  slot_states_.clear();
   segments_.clear();
   own_touched_.clear();
 }
@@ -392,18 +411,20 @@ void AncestryMap::ForgetLookups() {
 
 uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
   slots_.emplace_back();
+  slot_states_.emplace_back();
   const uint32_t index = static_cast<uint32_t>(slots_.size());
   window_index_[static_cast<size_t>(w)] = index;
   touched_.push_back(static_cast<uint32_t>(w));
   Slot& slot = slots_.back();
+  SlotState& state = slot_states_.back();
   slot.count = 1;
   slot.rho = static_cast<float>(options_.prior_density_per_cell);
-  slot.pos = -1;
+  state.pos = -1;
   const int32_t tile_index = FindTileIndex(ix, iy);
   if (tile_index < 0) return index;
   const uint32_t local = static_cast<uint32_t>(
       (iy & (kTileSide - 1)) << kTileBits | (ix & (kTileSide - 1)));
-  slot.cell_id = static_cast<uint32_t>(tile_index) << (2 * kTileBits) | local;
+  state.cell_id = static_cast<uint32_t>(tile_index) << (2 * kTileBits) | local;
   const Cell& cell = tiles_[tile_index]->cells[local];
   if (cell.size == 0) return index;
   const Entry* entries = Entries(cell);
@@ -417,7 +438,7 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
   if (ranges_.size() == 1 && ranges_[0].lo == 0 &&
       ranges_[0].hi >= num_leaves_) {
     slot.rho = ranges_[0].rho;
-    slot.pos = ranges_[0].pos;
+    state.pos = ranges_[0].pos;
     return index;
   }
   // Innermost-range segments of [0, num_leaves): outer ranges first.
@@ -466,12 +487,12 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
   const size_t count = segments_.size() - first;
   if (count == 1) {
     slot.rho = segments_[first].rho;
-    slot.pos = segments_[first].pos();
+    state.pos = segments_[first].pos();
     segments_.pop_back();
     return index;
   }
   slot.first = static_cast<int32_t>(first);
-  slot.count = static_cast<int32_t>(count);
+  slot.count = static_cast<uint16_t>(count);
   return index;
 }
 
@@ -504,7 +525,7 @@ void AncestryMap::BeginParticleUpdate(int node, int parent_ordinal) {
   update_ordinal_ = parent_ordinal;
   own_touched_.clear();
   if (++own_stamp_ == 0) {
-    for (Slot& slot : slots_) slot.own_stamp = 0;
+    for (SlotState& state : slot_states_) state.own_stamp = 0;
     own_stamp_ = 1;
   }
 }
@@ -567,21 +588,29 @@ Status AncestryMap::EndParticleUpdate() {
   // particles' memory sits in the leaves of the tree.
   std::vector<Ref>& refs = nodes_[update_node_].refs;
   if (refs.empty()) refs.reserve(own_touched_.size());
-  for (const uint32_t index : own_touched_) {
-    Slot& slot = slots_[index - 1];
+  const size_t n = own_touched_.size();
+  for (size_t i = 0; i < n; ++i) {
+    // The cells are scattered over the map: fetch a cell kPrefetchAhead
+    // slots ahead and its entries half as far ahead, so that WriteEntry
+    // (which reads the entry it derives from, then appends) seldom waits.
+    if (i + kPrefetchAhead < n) {
+      const SlotState& ahead =
+          slot_states_[own_touched_[i + kPrefetchAhead] - 1];
+      if (ahead.cell_id != kNoBlock) __builtin_prefetch(&CellAt(ahead.cell_id));
+    }
+    if (i + kPrefetchAhead / 2 < n) {
+      const SlotState& ahead =
+          slot_states_[own_touched_[i + kPrefetchAhead / 2] - 1];
+      if (ahead.cell_id != kNoBlock) PrefetchEntries(ahead.cell_id);
+    }
+    const Slot& lookup = slots_[own_touched_[i] - 1];
+    SlotState& slot = slot_states_[own_touched_[i] - 1];
     if (slot.cell_id == kNoBlock) {
       RFS_ASSIGN_OR_RETURN(slot.cell_id, CellIdFor(slot.own_x, slot.own_y));
     }
-    int32_t pos = slot.pos;
-    if (slot.count != 1) {
-      if (slot.cached_ordinal != update_ordinal_) {
-        const Segment& segment = FindSegment(slot, update_ordinal_);
-        slot.cached_ordinal = update_ordinal_;
-        slot.cached_rho = segment.rho;
-        slot.cached_pos = segment.pos();
-      }
-      pos = slot.cached_pos;
-    }
+    const int32_t pos = lookup.count == 1
+                            ? slot.pos
+                            : FindSegment(lookup, update_ordinal_).pos();
     WriteEntry(slot.cell_id, pos, slot.own_hits, slot.own_distance);
   }
   own_touched_.clear();
@@ -637,6 +666,7 @@ AncestryMap::Memory AncestryMap::MemoryUse() const {
       (chunks_.size() << kMaxBlockLog2) * (sizeof(Entry) + 1) +
       window_index_.capacity() * 4 + touched_.capacity() * 4 +
       slots_.capacity() * sizeof(Slot) +
+      slot_states_.capacity() * sizeof(SlotState) +
       segments_.capacity() * sizeof(Segment) +
       nodes_.capacity() * sizeof(Node));
   for (const Node& node : nodes_) {

@@ -90,10 +90,8 @@ class AncestryMap {
     Slot& slot = slots_[index - 1];
     if (slot.count == 1) return slot.rho;
     if (slot.cached_ordinal != ordinal) {
-      const Segment& segment = FindSegment(slot, ordinal);
-      slot.cached_ordinal = ordinal;
-      slot.cached_rho = segment.rho;
-      slot.cached_pos = segment.pos();
+      slot.cached_ordinal = static_cast<uint16_t>(ordinal);
+      slot.cached_rho = FindSegment(slot, ordinal).rho;
     }
     return slot.cached_rho;
   }
@@ -118,7 +116,7 @@ class AncestryMap {
     if (w < 0) return AddObservationOutside(ix, iy, distance_cells, hit);
     uint32_t index = window_index_[static_cast<size_t>(w)];
     if (index == 0) index = BuildSlot(w, ix, iy);
-    Slot& slot = slots_[index - 1];
+    SlotState& slot = slot_states_[index - 1];
     if (slot.own_stamp != own_stamp_) {
       slot.own_stamp = own_stamp_;
       slot.own_hits = 0;
@@ -219,16 +217,19 @@ class AncestryMap {
   // The lookup cache of one window cell for one step, in the step's arena
   // (slots_), created at the cell's first lookup: the arena is filled in
   // the order rays first cross cells, and later samples trace nearly the
-  // same rays, so its accesses stay local.
+  // same rays, so its accesses stay local. 16 bytes, four to a cache line:
+  // the scoring reads nothing else of a cell (the rest is in slot_states_,
+  // for the map update).
   struct Slot {
-    int32_t count = 0;  // Segments; 1: the inline values hold for all.
-    int32_t first = 0;  // Into segments_.
+    int32_t first = 0;   // Into segments_.
+    uint16_t count = 0;  // Segments; 1: rho holds for all.
+    uint16_t cached_ordinal = 0xffff;  // The last multi-segment lookup.
     float rho = 0;
-    int32_t pos = -1;             // Entry position, -1 for the prior.
-    uint32_t cell_id = kNoBlock;  // kNoBlock: no tile there yet.
-    int32_t cached_ordinal = -1;  // The last multi-segment lookup.
     float cached_rho = 0;
-    int32_t cached_pos = -1;
+  };
+  struct SlotState {
+    int32_t pos = -1;             // Entry position (count 1), -1: the prior.
+    uint32_t cell_id = kNoBlock;  // kNoBlock: no tile there yet.
     // The particle update being summed here, and its sums.
     uint32_t own_stamp = 0;
     float own_hits = 0;
@@ -268,6 +269,16 @@ class AncestryMap {
   Entry* EntryAt(uint32_t offset) const {
     return chunks_[offset >> kMaxBlockLog2].get() +
            (offset & ((1u << kMaxBlockLog2) - 1));
+  }
+  // Asks for a cell's entries (the first and the last, where appends and
+  // swap-removals go) to be brought into the cache.
+  static constexpr size_t kPrefetchAhead = 16;
+  void PrefetchEntries(uint32_t cell_id) const {
+    const Cell& cell = CellAt(cell_id);
+    if (cell.block == kNoBlock) return;
+    const Entry* entries = EntryAt(cell.block);
+    __builtin_prefetch(entries);
+    __builtin_prefetch(entries + cell.size);
   }
   Entry* Entries(const Cell& cell) { return EntryAt(cell.block); }
   const Entry* Entries(const Cell& cell) const { return EntryAt(cell.block); }
@@ -364,6 +375,7 @@ class AncestryMap {
   std::vector<uint32_t> window_index_;  // Slot index + 1; 0: none yet.
   std::vector<uint32_t> touched_;       // Window positions with a slot.
   std::vector<Slot> slots_;
+  std::vector<SlotState> slot_states_;  // Beside slots_, index for index.
   std::vector<Segment> segments_;
   uint32_t own_stamp_ = 0;
   std::vector<uint32_t> own_touched_;  // Slots the current particle summed.
