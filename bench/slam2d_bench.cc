@@ -114,6 +114,13 @@ rfs::slam::DpSlamOptions DpSlamOptionsFor(const std::string& variant,
                        : rfs::slam::DpSlamResampling::kEveryStep;
   }
   d.resample_threshold = Take(o, "resample_threshold", d.resample_threshold);
+  d.likelihood_exponent =
+      Take(o, "likelihood_exponent", d.likelihood_exponent);
+  d.scan_match.match_beam_stride = static_cast<int>(
+      Take(o, "match_beam_stride", d.scan_match.match_beam_stride));
+  d.scan_match.kernel_xy_m = Take(o, "kernel_xy_m", d.scan_match.kernel_xy_m);
+  d.scan_match.kernel_theta_rad =
+      Take(o, "kernel_theta_rad", d.scan_match.kernel_theta_rad);
   d.seed = static_cast<uint64_t>(Take(o, "seed", 1));
   return d;
 }

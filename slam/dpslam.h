@@ -311,6 +311,13 @@ struct DpSlamOptions {
   // (fewer degenerate particles, faster loss of diversity: a loop closed
   // late may find its right hypothesis gone); 1 resamples every step.
   double resample_threshold = 0.5;
+  // Each step's scan likelihood enters the weights raised to this power
+  // (GMapping's obsSigmaGain tempers its weights the same way, by far more:
+  // 1 / (3 x particles)). Below 1 the weights stay more even: fewer
+  // resamplings, and a resampling keeps more of the hypotheses a loop may
+  // need; too low, and the weights stop telling right maps from wrong. 1:
+  // the likelihood itself.
+  double likelihood_exponent = 1.0;
   // The lookup window of the map cache reaches this far beyond the sensor's
   // range around the robot (covering the particles' spread); lookups outside
   // it are correct but slower.

@@ -195,6 +195,13 @@ void AddSampling(OptionSchema<DpSlamOptions>& s) {
             .max = 1,
             .doc = "Adaptive resampling's share of the particles (0.5); "
                    "raising it resamples more often."})
+      .Add("likelihood_exponent",
+           RFS_OPTION_FIELD(likelihood_exponent),
+           {.min = 0.001,
+            .max = 1,
+            .doc = "Power of each step's scan likelihood in the weights "
+                   "(1); lowering it evens the weights: fewer resamplings, "
+                   "more hypotheses kept through a loop."})
       .Add("particles",
            RFS_OPTION_FIELD(particles),
            {.min = 1,

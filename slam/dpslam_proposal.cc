@@ -402,7 +402,7 @@ void DpSlam::Impl::DrawSamples(const std::vector<Beam>& beams,
         const Eigen::Vector3d x = proposal.mean + proposal.chol * z;
         s.map_T_base = Rigid2d(x.x(), x.y(), x.z());
         s.weighted = true;
-        s.log_w = log_prior + proposal.log_eta;
+        s.log_w = log_prior + options.likelihood_exponent * proposal.log_eta;
       } else {
         // Taken as odometry: the stretch's motion applied as it is, then
         // one ordinary step's floors of noise around it.

@@ -134,6 +134,12 @@ std::vector<double> DpSlam::Impl::ScoreSamples(const std::vector<Beam>& beams,
   }
   step.quick_survivors = alive;
   CullingPasses(beams, false);
+  if (options.likelihood_exponent != 1.0) {
+    for (Sample& s : samples) {
+      if (s.weighted) continue;  // Tempered when drawn.
+      s.log_w = s.log_prior + options.likelihood_exponent * (s.log_w - s.log_prior);
+    }
+  }
   double best_log = -std::numeric_limits<double>::infinity();
   alive = 0;
   for (const Sample& s : samples) {

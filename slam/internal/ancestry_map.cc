@@ -353,7 +353,7 @@ StatusOr<std::vector<int>> AncestryMap::BeginStep(
     const std::vector<int>& leaves, int center_ix, int center_iy) {
   BuildChildren();
   // Depth-first numbering of the leaves.
-  int ordinal = 0;
+  int ordinal = 0, visited = 0;
   leaf_of_ordinal_.clear();
   std::vector<std::pair<int, bool>> stack = {{root_, false}};
   while (!stack.empty()) {
@@ -365,6 +365,7 @@ StatusOr<std::vector<int>> AncestryMap::BeginStep(
       continue;
     }
     node.lo = ordinal;
+    node.preorder = visited++;
     const int first = child_start_[n], last = child_start_[n + 1];
     if (first == last) {
       node.hi = ++ordinal;
@@ -432,7 +433,8 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
   for (int k = 0; k < cell.size; ++k) {
     const Node& node = nodes_[entries[k].node];
     if (node.fresh) continue;  // This step's children: not seen by others.
-    ranges_.push_back({node.lo, node.hi, k, DensityOf(entries[k])});
+    ranges_.push_back(
+        {node.preorder, node.lo, node.hi, k, DensityOf(entries[k])});
   }
   if (ranges_.empty()) return index;
   if (ranges_.size() == 1 && ranges_[0].lo == 0 &&
@@ -441,10 +443,27 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
     state.pos = ranges_[0].pos;
     return index;
   }
-  // Innermost-range segments of [0, num_leaves): outer ranges first.
-  std::sort(ranges_.begin(), ranges_.end(), [](const Range& a, const Range& b) {
-    return a.lo != b.lo ? a.lo < b.lo : a.hi > b.hi;
-  });
+  // Innermost-range segments of [0, num_leaves): outer ranges first, i.e.
+  // by lo and then by hi downwards, which for the tree's nested ranges is
+  // the nodes' depth-first order (no two live nodes share a range: every
+  // inner node has two children or more). An insertion sort on that one
+  // key for the few entries most cells hold.
+  if (ranges_.size() > 24) {
+    std::sort(ranges_.begin(),
+              ranges_.end(),
+              [](const Range& a, const Range& b) {
+                return a.preorder < b.preorder;
+              });
+  } else {
+    for (size_t i = 1; i < ranges_.size(); ++i) {
+      const Range r = ranges_[i];
+      size_t j = i;
+      for (; j > 0 && ranges_[j - 1].preorder > r.preorder; --j) {
+        ranges_[j] = ranges_[j - 1];
+      }
+      ranges_[j] = r;
+    }
+  }
   const size_t first = segments_.size();
   const float prior = static_cast<float>(options_.prior_density_per_cell);
   auto emit = [&](int start, int32_t pos, float rho) {

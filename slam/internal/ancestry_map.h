@@ -211,6 +211,7 @@ class AncestryMap {
     bool fresh = false;  // Created this step.
     int lo = 0;
     int hi = 0;
+    int preorder = 0;  // Depth-first visiting order this step.
     std::vector<Ref> refs;
     std::vector<PathPose> path;
   };
@@ -384,6 +385,7 @@ class AncestryMap {
   int update_ordinal_ = 0;
   // Scratch.
   struct Range {
+    int preorder;
     int lo, hi;
     int32_t pos;
     float rho;
