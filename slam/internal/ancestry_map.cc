@@ -11,6 +11,7 @@ AncestryMap::AncestryMap(const Options& options) : options_(options) {
   // A multiple of the 8-cell blocks.
   window_side_ = 16 * ((std::max(1, options_.window_half_cells) + 7) / 8);
   window_index_.assign(static_cast<size_t>(window_side_) * window_side_, 0);
+  free_bits_.assign((window_index_.size() + 63) / 64, 0);
 }
 AncestryMap::AncestryMap(AncestryMap&&) noexcept = default;
 AncestryMap& AncestryMap::operator=(AncestryMap&&) noexcept = default;
@@ -400,7 +401,10 @@ StatusOr<std::vector<int>> AncestryMap::BeginStep(
 }
 
 void AncestryMap::ForgetLookups() {
-  for (uint32_t w : touched_) window_index_[w] = 0;
+  for (uint32_t w : touched_) {
+    window_index_[w] = 0;
+    free_bits_[w >> 6] = 0;
+  }
   touched_.clear();
   slots_.clear();
   slot_states_.clear();
@@ -441,6 +445,7 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
       ranges_[0].hi >= num_leaves_) {
     slot.rho = ranges_[0].rho;
     state.pos = ranges_[0].pos;
+    if (slot.rho == 0) MarkFree(w);
     return index;
   }
   // Innermost-range segments of [0, num_leaves): outer ranges first, i.e.
@@ -508,7 +513,13 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
     slot.rho = segments_[first].rho;
     state.pos = segments_[first].pos();
     segments_.pop_back();
+    if (slot.rho == 0) MarkFree(w);
     return index;
+  }
+  if (std::all_of(segments_.begin() + static_cast<std::ptrdiff_t>(first),
+                  segments_.end(),
+                  [](const Segment& s) { return s.rho == 0; })) {
+    MarkFree(w);
   }
   slot.first = static_cast<int32_t>(first);
   slot.count = static_cast<uint16_t>(count);
@@ -683,7 +694,8 @@ AncestryMap::Memory AncestryMap::MemoryUse() const {
   int64_t bytes = static_cast<int64_t>(
       tiles_.size() * sizeof(Tile) + directory_.capacity() * sizeof(int32_t) +
       (chunks_.size() << kMaxBlockLog2) * (sizeof(Entry) + 1) +
-      window_index_.capacity() * 4 + touched_.capacity() * 4 +
+      window_index_.capacity() * 4 + free_bits_.capacity() * 8 +
+      touched_.capacity() * 4 +
       slots_.capacity() * sizeof(Slot) +
       slot_states_.capacity() * sizeof(SlotState) +
       segments_.capacity() * sizeof(Segment) +

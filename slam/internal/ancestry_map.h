@@ -85,6 +85,7 @@ class AncestryMap {
   float Density(int ix, int iy, int ordinal) {
     const int w = WindowIndex(ix, iy);
     if (w < 0) return SlowLookup(ix, iy, ordinal).rho;
+    if ((free_bits_[static_cast<size_t>(w) >> 6] >> (w & 63)) & 1) return 0;
     uint32_t index = window_index_[static_cast<size_t>(w)];
     if (index == 0) index = BuildSlot(w, ix, iy);
     Slot& slot = slots_[index - 1];
@@ -314,6 +315,9 @@ class AncestryMap {
   // Creates the slot of window position w (cell ix, iy); returns its index
   // + 1.
   uint32_t BuildSlot(int w, int ix, int iy);
+  void MarkFree(int w) {
+    free_bits_[static_cast<size_t>(w) >> 6] |= uint64_t{1} << (w & 63);
+  }
   const Segment& FindSegment(const Slot& slot, int ordinal) const {
     // The last segment starting at or before the ordinal.
     const Segment* it = segments_.data() + slot.first;
@@ -374,6 +378,11 @@ class AncestryMap {
   int window_side_ = 0;
   int window_x0_ = 0, window_y0_ = 0;
   std::vector<uint32_t> window_index_;  // Slot index + 1; 0: none yet.
+  // One bit per window position: its slot is built and every lineage sees
+  // density 0 there (free space, which most of a ray crosses). 1/32 of
+  // window_index_'s size, so that it stays in the cache where the index and
+  // the slots do not.
+  std::vector<uint64_t> free_bits_;
   std::vector<uint32_t> touched_;       // Window positions with a slot.
   std::vector<Slot> slots_;
   std::vector<SlotState> slot_states_;  // Beside slots_, index for index.
