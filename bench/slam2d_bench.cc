@@ -82,7 +82,7 @@ double Take(const Overrides& o, const std::string& key, double fallback) {
 // (slam::ScanMatchDpSlamOptions: the variant with {"proposal":
 // "scan-match", "resampling": "adaptive", "particles": 100, "beam_stride":
 // 1, "min_beam_spacing_deg": 1, "min_travel_m": 0.5, "min_turn_rad":
-// 0.25}), with overrides.
+// 0.25, "likelihood_exponent": 0.1}), with overrides.
 rfs::slam::DpSlamOptions DpSlamOptionsFor(const std::string& variant,
                                           const Overrides& o) {
   rfs::slam::DpSlamOptions d = rfs::slam::LaserLogDpSlamOptions();
@@ -114,8 +114,7 @@ rfs::slam::DpSlamOptions DpSlamOptionsFor(const std::string& variant,
                        : rfs::slam::DpSlamResampling::kEveryStep;
   }
   d.resample_threshold = Take(o, "resample_threshold", d.resample_threshold);
-  d.likelihood_exponent =
-      Take(o, "likelihood_exponent", d.likelihood_exponent);
+  d.likelihood_exponent = Take(o, "likelihood_exponent", d.likelihood_exponent);
   d.scan_match.match_beam_stride = static_cast<int>(
       Take(o, "match_beam_stride", d.scan_match.match_beam_stride));
   d.scan_match.kernel_xy_m = Take(o, "kernel_xy_m", d.scan_match.kernel_xy_m);
@@ -332,8 +331,8 @@ int Child(const std::string& log_name,
   // filter must reproduce it.
   uint64_t digest = 1469598103934665603ull;
   for (const rfs::OdometryPose& p : trajectory) {
-    for (const double v : {p.odom_T_base.x(), p.odom_T_base.y(),
-                           p.odom_T_base.theta()}) {
+    for (const double v :
+         {p.odom_T_base.x(), p.odom_T_base.y(), p.odom_T_base.theta()}) {
       const uint64_t bits = std::bit_cast<uint64_t>(v);
       for (int b = 0; b < 64; b += 8) {
         digest = (digest ^ ((bits >> b) & 0xff)) * 1099511628211ull;

@@ -137,7 +137,8 @@ std::vector<double> DpSlam::Impl::ScoreSamples(const std::vector<Beam>& beams,
   if (options.likelihood_exponent != 1.0) {
     for (Sample& s : samples) {
       if (s.weighted) continue;  // Tempered when drawn.
-      s.log_w = s.log_prior + options.likelihood_exponent * (s.log_w - s.log_prior);
+      s.log_w =
+          s.log_prior + options.likelihood_exponent * (s.log_w - s.log_prior);
     }
   }
   double best_log = -std::numeric_limits<double>::infinity();

@@ -306,6 +306,36 @@ TEST(DpSlamSyntheticTest, AdaptiveResamplingCarriesWeights) {
   EXPECT_EQ(again->map.occupancy, run->map.occupancy);
 }
 
+// Tempered weights (likelihood_exponent below 1, as GMapping's
+// obsSigmaGain): the weights stay more even, so adaptive resampling resamples
+// far less often, the tree keeps more lineages (still fewer than 2P nodes)
+// and the room loop is still tracked.
+TEST(DpSlamSyntheticTest, TemperedWeightsResampleLess) {
+  const RoomLoop loop = MakeRoomLoop();
+  DpSlamOptions options = ScanMatchRoomOptions(20);
+  auto plain = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  options.likelihood_exponent = 0.1;
+  auto run = RunDpSlam(loop.scans, loop.odometry, Rigid2d(), options);
+  ASSERT_TRUE(run.ok()) << run.status();
+  std::printf("%s\n", run->summary.ToString().c_str());
+  double max_deg = 0;
+  const double max_m = MaxError(run->trajectory, loop.truth, &max_deg);
+  std::printf("tempered: within %.3f m and %.2f deg, %d resamplings (%d)\n",
+              max_m,
+              max_deg,
+              run->summary.resamplings,
+              plain->summary.resamplings);
+  EXPECT_LT(max_m, 0.08);
+  EXPECT_LT(max_deg, 1.0);
+  EXPECT_LT(3 * run->summary.resamplings, plain->summary.resamplings);
+  EXPECT_GT(run->summary.mean_effective_particles,
+            plain->summary.mean_effective_particles);
+  for (const DpSlamStep& step : run->steps) {
+    ASSERT_LT(step.memory.ancestry_nodes, 2 * options.particles);
+  }
+}
+
 // The improved proposal (Grisetti et al. 2007) tracks the room loop with
 // 5 particles, where DP-SLAM's odometry proposal with as few samples loses
 // it: each particle's sample is drawn around its scan match.

@@ -454,11 +454,10 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
   // inner node has two children or more). An insertion sort on that one
   // key for the few entries most cells hold.
   if (ranges_.size() > 24) {
-    std::sort(ranges_.begin(),
-              ranges_.end(),
-              [](const Range& a, const Range& b) {
-                return a.preorder < b.preorder;
-              });
+    std::sort(
+        ranges_.begin(), ranges_.end(), [](const Range& a, const Range& b) {
+          return a.preorder < b.preorder;
+        });
   } else {
     for (size_t i = 1; i < ranges_.size(); ++i) {
       const Range r = ranges_[i];
@@ -695,8 +694,7 @@ AncestryMap::Memory AncestryMap::MemoryUse() const {
       tiles_.size() * sizeof(Tile) + directory_.capacity() * sizeof(int32_t) +
       (chunks_.size() << kMaxBlockLog2) * (sizeof(Entry) + 1) +
       window_index_.capacity() * 4 + free_bits_.capacity() * 8 +
-      touched_.capacity() * 4 +
-      slots_.capacity() * sizeof(Slot) +
+      touched_.capacity() * 4 + slots_.capacity() * sizeof(Slot) +
       slot_states_.capacity() * sizeof(SlotState) +
       segments_.capacity() * sizeof(Segment) +
       nodes_.capacity() * sizeof(Node));

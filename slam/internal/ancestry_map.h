@@ -223,8 +223,8 @@ class AncestryMap {
   // the scoring reads nothing else of a cell (the rest is in slot_states_,
   // for the map update).
   struct Slot {
-    int32_t first = 0;   // Into segments_.
-    uint16_t count = 0;  // Segments; 1: rho holds for all.
+    int32_t first = 0;                 // Into segments_.
+    uint16_t count = 0;                // Segments; 1: rho holds for all.
     uint16_t cached_ordinal = 0xffff;  // The last multi-segment lookup.
     float rho = 0;
     float cached_rho = 0;
@@ -383,7 +383,7 @@ class AncestryMap {
   // window_index_'s size, so that it stays in the cache where the index and
   // the slots do not.
   std::vector<uint64_t> free_bits_;
-  std::vector<uint32_t> touched_;       // Window positions with a slot.
+  std::vector<uint32_t> touched_;  // Window positions with a slot.
   std::vector<Slot> slots_;
   std::vector<SlotState> slot_states_;  // Beside slots_, index for index.
   std::vector<Segment> segments_;
