@@ -282,7 +282,7 @@ TEST(DpSlamSyntheticTest, AdaptiveResamplingCarriesWeights) {
   double max_deg = 0;
   const double max_m = MaxError(run->trajectory, loop.truth, &max_deg);
   std::printf("adaptive: within %.3f m and %.2f deg\n", max_m, max_deg);
-  // Measured 0.048 m, 0.50 degrees; 90 resamplings in 149 steps.
+  // Measured 0.051 m, 0.43 degrees; 95 resamplings in 149 steps.
   EXPECT_LT(max_m, 0.08);
   EXPECT_LT(max_deg, 1.0);
   int quiet = 0;

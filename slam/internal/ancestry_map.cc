@@ -244,12 +244,7 @@ void AncestryMap::RemoveDeadLeaf(int id) {
     // entry that moves into the hole is the cell's last.
     const size_t n = node.refs.size();
     for (size_t i = 0; i < n; ++i) {
-      if (i + kPrefetchAhead < n) {
-        __builtin_prefetch(&CellAt(node.refs[i + kPrefetchAhead].cell));
-      }
-      if (i + kPrefetchAhead / 2 < n) {
-        PrefetchEntries(node.refs[i + kPrefetchAhead / 2].cell);
-      }
+      PrefetchAhead(node.refs, i);
       RemoveEntry(node.refs[i].cell, node.refs[i].pos);
     }
     const int parent = node.parent;
@@ -284,12 +279,7 @@ void AncestryMap::Absorb(int parent_id, int child_id) {
   Node& child = nodes_[child_id];
   const size_t n = child.refs.size();
   for (size_t i = 0; i < n; ++i) {
-    if (i + kPrefetchAhead < n) {
-      __builtin_prefetch(&CellAt(child.refs[i + kPrefetchAhead].cell));
-    }
-    if (i + kPrefetchAhead / 2 < n) {
-      PrefetchEntries(child.refs[i + kPrefetchAhead / 2].cell);
-    }
+    PrefetchAhead(child.refs, i);
     const Ref ref = child.refs[i];
     Cell& cell = CellAt(ref.cell);
     Entry* entries = Entries(cell);

@@ -282,6 +282,16 @@ class AncestryMap {
     __builtin_prefetch(entries);
     __builtin_prefetch(entries + cell.size);
   }
+  // In a loop over a node's refs at i: the cell kPrefetchAhead refs ahead,
+  // the entries of the one half as far.
+  void PrefetchAhead(const std::vector<Ref>& refs, size_t i) const {
+    if (i + kPrefetchAhead < refs.size()) {
+      __builtin_prefetch(&CellAt(refs[i + kPrefetchAhead].cell));
+    }
+    if (i + kPrefetchAhead / 2 < refs.size()) {
+      PrefetchEntries(refs[i + kPrefetchAhead / 2].cell);
+    }
+  }
   Entry* Entries(const Cell& cell) { return EntryAt(cell.block); }
   const Entry* Entries(const Cell& cell) const { return EntryAt(cell.block); }
   // A buddy allocator of entry blocks of 2^k entries (k <= kMaxBlockLog2)
