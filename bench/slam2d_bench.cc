@@ -82,7 +82,7 @@ double Take(const Overrides& o, const std::string& key, double fallback) {
 // (slam::ScanMatchDpSlamOptions: the variant with {"proposal":
 // "scan-match", "resampling": "adaptive", "particles": 100, "beam_stride":
 // 1, "min_beam_spacing_deg": 1, "min_travel_m": 0.5, "min_turn_rad":
-// 0.25, "likelihood_exponent": 0.1}), with overrides.
+// 0.25}), with overrides.
 rfs::slam::DpSlamOptions DpSlamOptionsFor(const std::string& variant,
                                           const Overrides& o) {
   rfs::slam::DpSlamOptions d = rfs::slam::LaserLogDpSlamOptions();

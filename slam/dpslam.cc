@@ -107,12 +107,11 @@ DpSlamOptions ScanMatchDpSlamOptions() {
   // Intel unchanged (0.0435 m, its scans are 0.55 m apart).
   o.min_travel_m = 0.5;
   o.min_turn_rad = 0.25;
-  // Tempered weights: with the likelihood itself Intel's big loop held or
-  // not by the seed (seeds 1-3: pairs 0.54, 1.10 and 0.67 m off); at 0.1
-  // seeds 2 and 3 kept every pair within 0.41 m (mean 0.034 and 0.041 m),
-  // at 3-4x the CPU (more lineages stay apart between the fewer
-  // resamplings; docs/algorithms.md).
-  o.likelihood_exponent = 0.1;
+  // The weights are not tempered (likelihood_exponent 1): at 0.1 Intel
+  // seeds 2 and 3 kept every pair within 0.41 m where the likelihood itself
+  // left pairs 1.10 and 0.67 m off, but seed 1 got worse (0.83 m against
+  // 0.54) and the CPU grew 3-4x (Freiburg 079 at 1.75x real time;
+  // docs/algorithms.md, "Tempered weights").
   return o;
 }
 

@@ -496,9 +496,9 @@ DpSlamOptions DepthSurveyDpSlamOptions();
 // rad). On the depth survey the same change cost accuracy (ATE 0.191 m
 // against 0.145 m), so the depth options keep the release's.
 DpSlamOptions LaserLogDpSlamOptions();
-// The variant's options with the improved proposal, adaptive resampling
-// and tempered weights (likelihood_exponent 0.1) (docs/algorithms.md: 100
-// particles, chosen by measurement on the shared logs).
+// The variant's options with the improved proposal and adaptive resampling
+// (docs/algorithms.md: 100 particles, chosen by measurement on the shared
+// logs).
 DpSlamOptions ScanMatchDpSlamOptions();
 
 // Runs DP-SLAM over a log: the motion input is an odometry pose stream
