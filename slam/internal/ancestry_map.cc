@@ -11,6 +11,7 @@ AncestryMap::AncestryMap(const Options& options) : options_(options) {
   // A multiple of the 8-cell blocks.
   window_side_ = 16 * ((std::max(1, options_.window_half_cells) + 7) / 8);
   window_index_.assign(static_cast<size_t>(window_side_) * window_side_, 0);
+  free_bits_.assign((window_index_.size() + 63) / 64, 0);
 }
 AncestryMap::AncestryMap(AncestryMap&&) noexcept = default;
 AncestryMap& AncestryMap::operator=(AncestryMap&&) noexcept = default;
@@ -239,8 +240,13 @@ void AncestryMap::RemoveDeadLeaf(int id) {
   while (id >= 0 && nodes_[id].alive && nodes_[id].children == 0) {
     Node& node = nodes_[id];
     // One entry per node per cell, so removing one never moves another of
-    // this node's entries.
-    for (const Ref& ref : node.refs) RemoveEntry(ref.cell, ref.pos);
+    // this node's entries. Prefetched ahead as in EndParticleUpdate; the
+    // entry that moves into the hole is the cell's last.
+    const size_t n = node.refs.size();
+    for (size_t i = 0; i < n; ++i) {
+      PrefetchAhead(node.refs, i);
+      RemoveEntry(node.refs[i].cell, node.refs[i].pos);
+    }
     const int parent = node.parent;
     ReleaseNode(id);
     if (parent < 0) break;
@@ -271,7 +277,10 @@ void AncestryMap::BuildChildren() {
 void AncestryMap::Absorb(int parent_id, int child_id) {
   Node& parent = nodes_[parent_id];
   Node& child = nodes_[child_id];
-  for (const Ref& ref : child.refs) {
+  const size_t n = child.refs.size();
+  for (size_t i = 0; i < n; ++i) {
+    PrefetchAhead(child.refs, i);
+    const Ref ref = child.refs[i];
     Cell& cell = CellAt(ref.cell);
     Entry* entries = Entries(cell);
     Entry& e = entries[ref.pos];
@@ -335,7 +344,7 @@ StatusOr<std::vector<int>> AncestryMap::BeginStep(
     const std::vector<int>& leaves, int center_ix, int center_iy) {
   BuildChildren();
   // Depth-first numbering of the leaves.
-  int ordinal = 0;
+  int ordinal = 0, visited = 0;
   leaf_of_ordinal_.clear();
   std::vector<std::pair<int, bool>> stack = {{root_, false}};
   while (!stack.empty()) {
@@ -347,6 +356,7 @@ StatusOr<std::vector<int>> AncestryMap::BeginStep(
       continue;
     }
     node.lo = ordinal;
+    node.preorder = visited++;
     const int first = child_start_[n], last = child_start_[n + 1];
     if (first == last) {
       node.hi = ++ordinal;
@@ -381,9 +391,13 @@ StatusOr<std::vector<int>> AncestryMap::BeginStep(
 }
 
 void AncestryMap::ForgetLookups() {
-  for (uint32_t w : touched_) window_index_[w] = 0;
+  for (uint32_t w : touched_) {
+    window_index_[w] = 0;
+    free_bits_[w >> 6] = 0;
+  }
   touched_.clear();
   slots_.clear();
+  slot_states_.clear();
   segments_.clear();
   own_touched_.clear();
 }
@@ -392,18 +406,20 @@ void AncestryMap::ForgetLookups() {
 
 uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
   slots_.emplace_back();
+  slot_states_.emplace_back();
   const uint32_t index = static_cast<uint32_t>(slots_.size());
   window_index_[static_cast<size_t>(w)] = index;
   touched_.push_back(static_cast<uint32_t>(w));
   Slot& slot = slots_.back();
+  SlotState& state = slot_states_.back();
   slot.count = 1;
   slot.rho = static_cast<float>(options_.prior_density_per_cell);
-  slot.pos = -1;
+  state.pos = -1;
   const int32_t tile_index = FindTileIndex(ix, iy);
   if (tile_index < 0) return index;
   const uint32_t local = static_cast<uint32_t>(
       (iy & (kTileSide - 1)) << kTileBits | (ix & (kTileSide - 1)));
-  slot.cell_id = static_cast<uint32_t>(tile_index) << (2 * kTileBits) | local;
+  state.cell_id = static_cast<uint32_t>(tile_index) << (2 * kTileBits) | local;
   const Cell& cell = tiles_[tile_index]->cells[local];
   if (cell.size == 0) return index;
   const Entry* entries = Entries(cell);
@@ -411,26 +427,46 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
   for (int k = 0; k < cell.size; ++k) {
     const Node& node = nodes_[entries[k].node];
     if (node.fresh) continue;  // This step's children: not seen by others.
-    ranges_.push_back({node.lo, node.hi, k, DensityOf(entries[k])});
+    ranges_.push_back(
+        {node.preorder, node.lo, node.hi, k, DensityOf(entries[k])});
   }
   if (ranges_.empty()) return index;
   if (ranges_.size() == 1 && ranges_[0].lo == 0 &&
       ranges_[0].hi >= num_leaves_) {
     slot.rho = ranges_[0].rho;
-    slot.pos = ranges_[0].pos;
+    state.pos = ranges_[0].pos;
+    if (slot.rho == 0) MarkFree(w);
     return index;
   }
-  // Innermost-range segments of [0, num_leaves): outer ranges first.
-  std::sort(ranges_.begin(), ranges_.end(), [](const Range& a, const Range& b) {
-    return a.lo != b.lo ? a.lo < b.lo : a.hi > b.hi;
-  });
+  // Innermost-range segments of [0, num_leaves): outer ranges first, i.e.
+  // by lo and then by hi downwards, which for the tree's nested ranges is
+  // the nodes' depth-first order (no two live nodes share a range: every
+  // inner node has two children or more). An insertion sort on that one
+  // key for the few entries most cells hold.
+  if (ranges_.size() > 24) {
+    std::sort(
+        ranges_.begin(), ranges_.end(), [](const Range& a, const Range& b) {
+          return a.preorder < b.preorder;
+        });
+  } else {
+    for (size_t i = 1; i < ranges_.size(); ++i) {
+      const Range r = ranges_[i];
+      size_t j = i;
+      for (; j > 0 && ranges_[j - 1].preorder > r.preorder; --j) {
+        ranges_[j] = ranges_[j - 1];
+      }
+      ranges_[j] = r;
+    }
+  }
   const size_t first = segments_.size();
-  auto emit = [&](int start, int32_t pos) {
+  const float prior = static_cast<float>(options_.prior_density_per_cell);
+  auto emit = [&](int start, int32_t pos, float rho) {
     if (start >= num_leaves_) return;
     if (segments_.size() > first) {
       Segment& last = segments_.back();
       if (last.start == start) {
         last.pos_plus_one = static_cast<uint16_t>(pos + 1);
+        last.rho = rho;
         if (segments_.size() > first + 1 &&
             segments_[segments_.size() - 2].pos() == pos) {
           segments_.pop_back();
@@ -439,36 +475,43 @@ uint32_t AncestryMap::BuildSlot(int w, int ix, int iy) {
       }
       if (last.pos() == pos) return;
     }
-    segments_.push_back(MakeSegment(start, pos));
+    segments_.push_back(MakeSegment(start, pos, rho));
   };
-  emit(0, -1);
+  emit(0, -1, prior);
   stack_.clear();
   auto close_until = [&](int limit) {
     while (!stack_.empty() && ranges_[stack_.back()].hi <= limit) {
       const int end = ranges_[stack_.back()].hi;
       stack_.pop_back();
       if (stack_.empty()) {
-        emit(end, -1);
+        emit(end, -1, prior);
       } else {
-        emit(end, ranges_[stack_.back()].pos);
+        const Range& outer = ranges_[stack_.back()];
+        emit(end, outer.pos, outer.rho);
       }
     }
   };
   for (size_t r = 0; r < ranges_.size(); ++r) {
     close_until(ranges_[r].lo);
-    emit(ranges_[r].lo, ranges_[r].pos);
+    emit(ranges_[r].lo, ranges_[r].pos, ranges_[r].rho);
     stack_.push_back(static_cast<int>(r));
   }
   close_until(num_leaves_ + 1);
   const size_t count = segments_.size() - first;
   if (count == 1) {
-    slot.rho = SegmentDensity(slot, segments_[first]);
-    slot.pos = segments_[first].pos();
+    slot.rho = segments_[first].rho;
+    state.pos = segments_[first].pos();
     segments_.pop_back();
+    if (slot.rho == 0) MarkFree(w);
     return index;
   }
+  if (std::all_of(segments_.begin() + static_cast<std::ptrdiff_t>(first),
+                  segments_.end(),
+                  [](const Segment& s) { return s.rho == 0; })) {
+    MarkFree(w);
+  }
   slot.first = static_cast<int32_t>(first);
-  slot.count = static_cast<int32_t>(count);
+  slot.count = static_cast<uint16_t>(count);
   return index;
 }
 
@@ -501,7 +544,7 @@ void AncestryMap::BeginParticleUpdate(int node, int parent_ordinal) {
   update_ordinal_ = parent_ordinal;
   own_touched_.clear();
   if (++own_stamp_ == 0) {
-    for (Slot& slot : slots_) slot.own_stamp = 0;
+    for (SlotState& state : slot_states_) state.own_stamp = 0;
     own_stamp_ = 1;
   }
 }
@@ -564,21 +607,29 @@ Status AncestryMap::EndParticleUpdate() {
   // particles' memory sits in the leaves of the tree.
   std::vector<Ref>& refs = nodes_[update_node_].refs;
   if (refs.empty()) refs.reserve(own_touched_.size());
-  for (const uint32_t index : own_touched_) {
-    Slot& slot = slots_[index - 1];
+  const size_t n = own_touched_.size();
+  for (size_t i = 0; i < n; ++i) {
+    // The cells are scattered over the map: fetch a cell kPrefetchAhead
+    // slots ahead and its entries half as far ahead, so that WriteEntry
+    // (which reads the entry it derives from, then appends) seldom waits.
+    if (i + kPrefetchAhead < n) {
+      const SlotState& ahead =
+          slot_states_[own_touched_[i + kPrefetchAhead] - 1];
+      if (ahead.cell_id != kNoBlock) __builtin_prefetch(&CellAt(ahead.cell_id));
+    }
+    if (i + kPrefetchAhead / 2 < n) {
+      const SlotState& ahead =
+          slot_states_[own_touched_[i + kPrefetchAhead / 2] - 1];
+      if (ahead.cell_id != kNoBlock) PrefetchEntries(ahead.cell_id);
+    }
+    const Slot& lookup = slots_[own_touched_[i] - 1];
+    SlotState& slot = slot_states_[own_touched_[i] - 1];
     if (slot.cell_id == kNoBlock) {
       RFS_ASSIGN_OR_RETURN(slot.cell_id, CellIdFor(slot.own_x, slot.own_y));
     }
-    int32_t pos = slot.pos;
-    if (slot.count != 1) {
-      if (slot.cached_ordinal != update_ordinal_) {
-        const Segment& segment = FindSegment(slot, update_ordinal_);
-        slot.cached_ordinal = update_ordinal_;
-        slot.cached_rho = SegmentDensity(slot, segment);
-        slot.cached_pos = segment.pos();
-      }
-      pos = slot.cached_pos;
-    }
+    const int32_t pos = lookup.count == 1
+                            ? slot.pos
+                            : FindSegment(lookup, update_ordinal_).pos();
     WriteEntry(slot.cell_id, pos, slot.own_hits, slot.own_distance);
   }
   own_touched_.clear();
@@ -632,8 +683,9 @@ AncestryMap::Memory AncestryMap::MemoryUse() const {
   int64_t bytes = static_cast<int64_t>(
       tiles_.size() * sizeof(Tile) + directory_.capacity() * sizeof(int32_t) +
       (chunks_.size() << kMaxBlockLog2) * (sizeof(Entry) + 1) +
-      window_index_.capacity() * 4 + touched_.capacity() * 4 +
-      slots_.capacity() * sizeof(Slot) +
+      window_index_.capacity() * 4 + free_bits_.capacity() * 8 +
+      touched_.capacity() * 4 + slots_.capacity() * sizeof(Slot) +
+      slot_states_.capacity() * sizeof(SlotState) +
       segments_.capacity() * sizeof(Segment) +
       nodes_.capacity() * sizeof(Node));
   for (const Node& node : nodes_) {

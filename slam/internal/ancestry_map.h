@@ -85,15 +85,14 @@ class AncestryMap {
   float Density(int ix, int iy, int ordinal) {
     const int w = WindowIndex(ix, iy);
     if (w < 0) return SlowLookup(ix, iy, ordinal).rho;
+    if ((free_bits_[static_cast<size_t>(w) >> 6] >> (w & 63)) & 1) return 0;
     uint32_t index = window_index_[static_cast<size_t>(w)];
     if (index == 0) index = BuildSlot(w, ix, iy);
     Slot& slot = slots_[index - 1];
     if (slot.count == 1) return slot.rho;
     if (slot.cached_ordinal != ordinal) {
-      const Segment& segment = FindSegment(slot, ordinal);
-      slot.cached_ordinal = ordinal;
-      slot.cached_rho = SegmentDensity(slot, segment);
-      slot.cached_pos = segment.pos();
+      slot.cached_ordinal = static_cast<uint16_t>(ordinal);
+      slot.cached_rho = FindSegment(slot, ordinal).rho;
     }
     return slot.cached_rho;
   }
@@ -118,7 +117,7 @@ class AncestryMap {
     if (w < 0) return AddObservationOutside(ix, iy, distance_cells, hit);
     uint32_t index = window_index_[static_cast<size_t>(w)];
     if (index == 0) index = BuildSlot(w, ix, iy);
-    Slot& slot = slots_[index - 1];
+    SlotState& slot = slot_states_[index - 1];
     if (slot.own_stamp != own_stamp_) {
       slot.own_stamp = own_stamp_;
       slot.own_hits = 0;
@@ -213,39 +212,45 @@ class AncestryMap {
     bool fresh = false;  // Created this step.
     int lo = 0;
     int hi = 0;
+    int preorder = 0;  // Depth-first visiting order this step.
     std::vector<Ref> refs;
     std::vector<PathPose> path;
   };
   // The lookup cache of one window cell for one step, in the step's arena
   // (slots_), created at the cell's first lookup: the arena is filled in
   // the order rays first cross cells, and later samples trace nearly the
-  // same rays, so its accesses stay local.
+  // same rays, so its accesses stay local. 16 bytes, four to a cache line:
+  // the scoring reads nothing else of a cell (the rest is in slot_states_,
+  // for the map update).
   struct Slot {
-    int32_t count = 0;  // Segments; 1: the inline values hold for all.
-    int32_t first = 0;  // Into segments_.
+    int32_t first = 0;                 // Into segments_.
+    uint16_t count = 0;                // Segments; 1: rho holds for all.
+    uint16_t cached_ordinal = 0xffff;  // The last multi-segment lookup.
     float rho = 0;
-    int32_t pos = -1;             // Entry position, -1 for the prior.
-    uint32_t cell_id = kNoBlock;  // kNoBlock: no tile there yet.
-    int32_t cached_ordinal = -1;  // The last multi-segment lookup.
     float cached_rho = 0;
-    int32_t cached_pos = -1;
+  };
+  struct SlotState {
+    int32_t pos = -1;             // Entry position (count 1), -1: the prior.
+    uint32_t cell_id = kNoBlock;  // kNoBlock: no tile there yet.
     // The particle update being summed here, and its sums.
     uint32_t own_stamp = 0;
     float own_hits = 0;
     float own_distance = 0;
     int32_t own_x = 0, own_y = 0;
   };
-  // 4 bytes: a window holds about as many segments as the entries around
-  // the robot, which is where the particles' memory goes. Ordinals fit in 16
-  // bits (at most 10,000 particles), positions too (Cell::size). The density
-  // is read from the entry on a lookup that changes ordinal.
+  // 8 bytes. Ordinals fit in 16 bits (at most 10,000 particles), positions
+  // too (Cell::size). The density is copied from the entry when the slot is
+  // built: a lookup that changes ordinal then reads only the segments, where
+  // reading the entry (through the tile and the entry pool) was the filter's
+  // most frequent cache miss (over half of Density's time on Freiburg 079).
   struct Segment {
     uint16_t start;         // First ordinal.
     uint16_t pos_plus_one;  // Entry position in the cell + 1, 0 for the prior.
+    float rho;              // The entry's density at the slot's building.
     int32_t pos() const { return static_cast<int32_t>(pos_plus_one) - 1; }
   };
-  static Segment MakeSegment(int start, int32_t pos) {
-    return {static_cast<uint16_t>(start), static_cast<uint16_t>(pos + 1)};
+  static Segment MakeSegment(int start, int32_t pos, float rho) {
+    return {static_cast<uint16_t>(start), static_cast<uint16_t>(pos + 1), rho};
   }
   // What a lookup outside the window finds.
   struct Found {
@@ -266,6 +271,26 @@ class AncestryMap {
   Entry* EntryAt(uint32_t offset) const {
     return chunks_[offset >> kMaxBlockLog2].get() +
            (offset & ((1u << kMaxBlockLog2) - 1));
+  }
+  // Asks for a cell's entries (the first and the last, where appends and
+  // swap-removals go) to be brought into the cache.
+  static constexpr size_t kPrefetchAhead = 16;
+  void PrefetchEntries(uint32_t cell_id) const {
+    const Cell& cell = CellAt(cell_id);
+    if (cell.block == kNoBlock) return;
+    const Entry* entries = EntryAt(cell.block);
+    __builtin_prefetch(entries);
+    __builtin_prefetch(entries + cell.size);
+  }
+  // In a loop over a node's refs at i: the cell kPrefetchAhead refs ahead,
+  // the entries of the one half as far.
+  void PrefetchAhead(const std::vector<Ref>& refs, size_t i) const {
+    if (i + kPrefetchAhead < refs.size()) {
+      __builtin_prefetch(&CellAt(refs[i + kPrefetchAhead].cell));
+    }
+    if (i + kPrefetchAhead / 2 < refs.size()) {
+      PrefetchEntries(refs[i + kPrefetchAhead / 2].cell);
+    }
   }
   Entry* Entries(const Cell& cell) { return EntryAt(cell.block); }
   const Entry* Entries(const Cell& cell) const { return EntryAt(cell.block); }
@@ -300,6 +325,9 @@ class AncestryMap {
   // Creates the slot of window position w (cell ix, iy); returns its index
   // + 1.
   uint32_t BuildSlot(int w, int ix, int iy);
+  void MarkFree(int w) {
+    free_bits_[static_cast<size_t>(w) >> 6] |= uint64_t{1} << (w & 63);
+  }
   const Segment& FindSegment(const Slot& slot, int ordinal) const {
     // The last segment starting at or before the ordinal.
     const Segment* it = segments_.data() + slot.first;
@@ -320,12 +348,6 @@ class AncestryMap {
   Found LookupFrom(int ix, int iy, int leaf) const;
   Found SlowLookup(int ix, int iy, int ordinal) const {
     return LookupFrom(ix, iy, leaf_of_ordinal_[ordinal]);
-  }
-  float SegmentDensity(const Slot& slot, const Segment& segment) const {
-    if (segment.pos_plus_one == 0) {
-      return static_cast<float>(options_.prior_density_per_cell);
-    }
-    return DensityOf(Entries(CellAt(slot.cell_id))[segment.pos()]);
   }
   int FreshNodeSlot();
   Status AddObservationOutside(int ix, int iy, float distance, bool hit);
@@ -366,8 +388,14 @@ class AncestryMap {
   int window_side_ = 0;
   int window_x0_ = 0, window_y0_ = 0;
   std::vector<uint32_t> window_index_;  // Slot index + 1; 0: none yet.
-  std::vector<uint32_t> touched_;       // Window positions with a slot.
+  // One bit per window position: its slot is built and every lineage sees
+  // density 0 there (free space, which most of a ray crosses). 1/32 of
+  // window_index_'s size, so that it stays in the cache where the index and
+  // the slots do not.
+  std::vector<uint64_t> free_bits_;
+  std::vector<uint32_t> touched_;  // Window positions with a slot.
   std::vector<Slot> slots_;
+  std::vector<SlotState> slot_states_;  // Beside slots_, index for index.
   std::vector<Segment> segments_;
   uint32_t own_stamp_ = 0;
   std::vector<uint32_t> own_touched_;  // Slots the current particle summed.
@@ -376,6 +404,7 @@ class AncestryMap {
   int update_ordinal_ = 0;
   // Scratch.
   struct Range {
+    int preorder;
     int lo, hi;
     int32_t pos;
     float rho;
