@@ -39,7 +39,7 @@ void RegisterConfigCommands(CommandRegistry& registry) {
           return ReportError(
               resolved.status().WithContext(check->file.string()));
         }
-        std::printf("%s: ok (%d keys; data %s, listen %s)\n",
+        std::printf("%s: ok (%d keys; %s, listen %s)\n",
                     check->file.string().c_str(),
                     *applied,
                     resolved->store.Describe().c_str(),

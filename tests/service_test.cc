@@ -261,7 +261,9 @@ TEST(ServiceTest, ExampleConfigDocumentsEveryFlagOfServe) {
                            "check",
                            shipped.string()});
   EXPECT_EQ(check.exit_code, 0) << check.err;
-  EXPECT_THAT(check.out, HasSubstr("ok (1 keys; data /var/lib/rfsurvey"));
+  EXPECT_THAT(check.out,
+              HasSubstr("ok (1 keys; database sqlite:/var/lib/rfsurvey/"
+                        "rfsurvey.db, objects file:/var/lib/rfsurvey/frames"));
 }
 
 }  // namespace
