@@ -30,8 +30,9 @@ TEST(StoreLocationTest, TheDataDirectoryIsTheEmbeddedDefault) {
   EXPECT_TRUE(l.file_objects());
   EXPECT_EQ(l.DatabaseUrl(), "sqlite:/srv/rfs/rfsurvey.db");
   EXPECT_EQ(l.ObjectsDir(), "/srv/rfs/frames");
-  EXPECT_EQ(l.Describe(),
-            "database sqlite:/srv/rfs/rfsurvey.db, objects file:/srv/rfs/frames");
+  EXPECT_EQ(
+      l.Describe(),
+      "database sqlite:/srv/rfs/rfsurvey.db, objects file:/srv/rfs/frames");
 }
 
 TEST(StoreLocationTest, UrlsNameEachStore) {
@@ -42,8 +43,10 @@ TEST(StoreLocationTest, UrlsNameEachStore) {
   EXPECT_EQ(l.ObjectsDir(), "/mnt/objects");
 
   const StoreLocation shared =
-      Location("", "postgresql://rfs:secret@db.example:5432/rfsurvey",
-               "s3://surveys/site-a/", "https://s3.example");
+      Location("",
+               "postgresql://rfs:secret@db.example:5432/rfsurvey",
+               "s3://surveys/site-a/",
+               "https://s3.example");
   ASSERT_TRUE(shared.Validate().ok()) << shared.Validate();
   EXPECT_FALSE(shared.embedded_db());
   EXPECT_FALSE(shared.file_objects());
@@ -95,7 +98,8 @@ TEST(StoreLocationTest, AnS3StoreWithoutCredentialsSaysWhichVariable) {
 
 TEST(StoreLocationTest, WithoutADataDirectoryTheSpoolIsTemporary) {
   rfs::testing::TempDir tmp;
-  StoreLocation l = Location("", "sqlite:" + (tmp.path() / "db").string(),
+  StoreLocation l = Location("",
+                             "sqlite:" + (tmp.path() / "db").string(),
                              "file:" + (tmp.path() / "objects").string());
   std::filesystem::path spool;
   {
