@@ -10,36 +10,30 @@
 #include "storage/frame_store.h"
 #include "storage/sha256.h"
 #include "storage/survey_store.h"
-#include "storage/testing/backend_test.h"
+#include "storage/testing/survey_database.h"
 
 namespace rfs::storage {
 namespace {
 
 // One survey whose frame names two objects, beside two objects no row names.
-class ObjectGcTest : public testing::BackendTest {
+class ObjectGcTest : public testing::SurveyDatabaseTest {
  protected:
   void SetUp() override {
-    auto db = OpenScratchDatabase();
-    ASSERT_TRUE(db.ok()) << db.status();
-    db_.emplace(std::move(*db));
+    testing::SurveyDatabaseTest::SetUp();
     for (const char* bytes : {"rgb", "depth", "orphan-1", "orphan-22"})
       ASSERT_TRUE(objects_.PutBytes(Sha256Hex(bytes), bytes).ok());
-    SurveyRecord s;
-    s.id = SurveyId("s1");
-    s.bundle_sha256 = std::string(64, 'a');
-    s.manifest_json = "{}";
-    auto tx = Transaction::Begin(*db_);
-    ASSERT_TRUE(tx.ok());
-    SurveyStore store(*db_);
-    auto key = store.InsertSurvey(s);
-    ASSERT_TRUE(key.ok()) << key.status();
     const std::vector<StoredFrame> frames = {{0,
                                               Time::FromSeconds(1),
                                               Sha256Hex("rgb"),
                                               Sha256Hex("depth"),
                                               "rgb/0.png",
                                               "depth/0.png"}};
-    ASSERT_TRUE(store.Append<streams::Frames>(*key, frames).ok());
+    auto tx = Transaction::Begin(*db_);
+    ASSERT_TRUE(tx.ok());
+    auto key =
+        db_->QueryInt64("SELECT key FROM surveys WHERE survey_id = 's1'");
+    ASSERT_TRUE(key.ok()) << key.status();
+    ASSERT_TRUE(SurveyStore(*db_).Append<streams::Frames>(*key, frames).ok());
     ASSERT_TRUE(tx->Commit().ok());
   }
 
@@ -60,7 +54,6 @@ class ObjectGcTest : public testing::BackendTest {
     return CollectObjectGarbage(*db_, objects_, options);
   }
 
-  std::optional<Database> db_;
   rfs::testing::TempDir objects_dir_;
   FileFrameStore objects_{objects_dir_.path()};
 };

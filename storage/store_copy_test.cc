@@ -11,6 +11,7 @@
 #include "storage/survey_store.h"
 #include "storage/testing/backend_test.h"
 #include "storage/testing/frame_store_contract.h"
+#include "storage/testing/survey_database.h"
 
 namespace rfs::storage {
 namespace {
@@ -120,16 +121,9 @@ TEST_P(StoreCopyTest, CopiesEveryRowAndObjectWithTheirKeys) {
 
   // A survey added in the target after the copy gets a new key, not one of
   // the copied rows' (PostgreSQL's identity was moved past them).
-  SurveyRecord later;
-  later.id = SurveyId("later");
-  later.bundle_sha256 = std::string(64, 'b');
-  later.manifest_json = "{}";
-  auto tx = Transaction::Begin(*target_);
-  ASSERT_TRUE(tx.ok());
-  auto key = copied.InsertSurvey(later);
+  auto key = testing::InsertEmptySurvey(*target_, "later");
   ASSERT_TRUE(key.ok()) << key.status();
   EXPECT_EQ(*key, 3);
-  EXPECT_TRUE(tx->Commit().ok());
 }
 
 TEST_P(StoreCopyTest, ARerunResumesAndCopiesNothingTwice) {
@@ -159,16 +153,7 @@ TEST_P(StoreCopyTest, AnInterruptedCopyResumesWhereItStopped) {
 }
 
 TEST_P(StoreCopyTest, RefusesATargetWithOtherDataUnderTheSameIds) {
-  SurveyRecord other;
-  other.id = SurveyId("someone-else");
-  other.bundle_sha256 = std::string(64, 'c');
-  other.manifest_json = "{}";
-  {
-    auto tx = Transaction::Begin(*target_);
-    ASSERT_TRUE(tx.ok());
-    ASSERT_TRUE(SurveyStore(*target_).InsertSurvey(other).ok());
-    ASSERT_TRUE(tx->Commit().ok());
-  }
+  ASSERT_TRUE(testing::InsertEmptySurvey(*target_, "someone-else").ok());
   auto report = Copy();
   ASSERT_FALSE(report.ok());
   EXPECT_EQ(report.status().code(), StatusCode::kAlreadyExists);

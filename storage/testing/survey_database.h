@@ -12,6 +12,20 @@
 
 namespace rfs::storage::testing {
 
+// Inserts a survey with no streams (id `id`, a made-up bundle hash) in a
+// transaction of its own; its key.
+inline StatusOr<int64_t> InsertEmptySurvey(Database& db,
+                                           const std::string& id) {
+  SurveyRecord s;
+  s.id = SurveyId(id);
+  s.bundle_sha256 = std::string(64, 'a');
+  s.manifest_json = "{}";
+  RFS_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(db));
+  RFS_ASSIGN_OR_RETURN(const int64_t key, SurveyStore(db).InsertSurvey(s));
+  RFS_RETURN_IF_ERROR(tx.Commit());
+  return key;
+}
+
 // A fresh scratch database, on each backend, holding one empty survey, "s1":
 // the fixture of the stores whose rows belong to a survey (runs, fingerprint
 // maps).
@@ -21,15 +35,8 @@ class SurveyDatabaseTest : public BackendTest {
     auto db = OpenScratchDatabase();
     ASSERT_TRUE(db.ok()) << db.status();
     db_.emplace(std::move(*db));
-    SurveyRecord s;
-    s.id = SurveyId("s1");
-    s.bundle_sha256 = std::string(64, 'a');
-    s.manifest_json = "{}";
-    auto tx = Transaction::Begin(*db_);
-    ASSERT_TRUE(tx.ok());
-    auto inserted = SurveyStore(*db_).InsertSurvey(s);
+    auto inserted = InsertEmptySurvey(*db_, "s1");
     ASSERT_TRUE(inserted.ok()) << inserted.status();
-    ASSERT_TRUE(tx->Commit().ok());
   }
 
   std::optional<Database> db_;
