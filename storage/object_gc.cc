@@ -5,31 +5,27 @@
 #include <vector>
 
 namespace rfs::storage {
-namespace {
-
-// Every object a row refers to: the frames' colour and depth images. One
-// statement reads one snapshot on both backends.
-StatusOr<std::unordered_set<std::string>> ReferencedObjects(Database& db) {
-  RFS_ASSIGN_OR_RETURN(Statement stmt,
-                       db.Prepare("SELECT rgb_sha256 FROM frames UNION "
-                                  "SELECT depth_sha256 FROM frames"));
-  std::unordered_set<std::string> referenced;
+StatusOr<std::vector<std::string>> ReferencedObjects(Database& db) {
+  RFS_ASSIGN_OR_RETURN(
+      Statement stmt,
+      db.Prepare("SELECT rgb_sha256 FROM frames UNION "
+                 "SELECT depth_sha256 FROM frames ORDER BY 1"));
+  std::vector<std::string> names;
   while (true) {
     RFS_ASSIGN_OR_RETURN(const bool has_row, stmt.Step());
-    if (!has_row) return referenced;
-    referenced.emplace(stmt.ColumnText(0));
+    if (!has_row) return names;
+    names.emplace_back(stmt.ColumnText(0));
   }
 }
-
-}  // namespace
 
 StatusOr<ObjectGcReport> CollectObjectGarbage(
     Database& db,
     FrameStore& objects,
     const ObjectGcOptions& options,
     const std::function<void(int64_t listed)>& progress) {
-  RFS_ASSIGN_OR_RETURN(const std::unordered_set<std::string> referenced,
+  RFS_ASSIGN_OR_RETURN(const std::vector<std::string> names,
                        ReferencedObjects(db));
+  const std::unordered_set<std::string> referenced(names.begin(), names.end());
   ObjectGcReport report;
   std::vector<StoredObject> garbage;
   const Time cutoff = options.now - options.grace;

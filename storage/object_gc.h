@@ -3,6 +3,8 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
+#include <vector>
 
 #include "core/status.h"
 #include "core/time.h"
@@ -10,6 +12,10 @@
 #include "storage/frame_store.h"
 
 namespace rfs::storage {
+
+// Every object a row names (the frames' colour and depth images), once
+// each, in name order: one statement, so one snapshot on both backends.
+StatusOr<std::vector<std::string>> ReferencedObjects(Database& db);
 
 struct ObjectGcOptions {
   // Unreferenced objects written (or put again) less than this long ago are

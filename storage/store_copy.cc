@@ -8,6 +8,7 @@
 #include <unordered_map>
 #include <utility>
 
+#include "storage/object_gc.h"
 #include "storage/schema.h"
 #include "storage/sha256.h"
 
@@ -334,20 +335,6 @@ Status AdvanceIdentity(Database& to, const Table& t) {
   RFS_ASSIGN_OR_RETURN(const bool has_row, stmt.Step());
   (void)has_row;
   return Status::Ok();
-}
-
-// Every object the source's frames name, in name order.
-StatusOr<std::vector<std::string>> ReferencedObjects(Database& db) {
-  RFS_ASSIGN_OR_RETURN(
-      Statement stmt,
-      db.Prepare("SELECT rgb_sha256 FROM frames UNION "
-                 "SELECT depth_sha256 FROM frames ORDER BY 1"));
-  std::vector<std::string> names;
-  while (true) {
-    RFS_ASSIGN_OR_RETURN(const bool has_row, stmt.Step());
-    if (!has_row) return names;
-    names.emplace_back(stmt.ColumnText(0));
-  }
 }
 
 Status CopyObjects(const std::vector<std::string>& names,

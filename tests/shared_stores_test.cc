@@ -22,6 +22,7 @@
 #include "core/testing/test_env.h"
 #include "ingest/testing/synthetic_bundle.h"
 #include "storage/data_dir.h"
+#include "storage/object_gc.h"
 #include "storage/survey_store.h"
 #include "storage/testing/postgres_server.h"
 #include "storage/testing/swift_server.h"
@@ -211,12 +212,12 @@ std::optional<std::pair<int64_t, bool>> StoredSurvey(
                     return Status::Ok();
                   })
                   .ok());
-  auto names = dir->db().Prepare(
-      "SELECT rgb_sha256 FROM frames UNION SELECT depth_sha256 FROM frames");
-  EXPECT_TRUE(names.ok());
+  auto names = storage::ReferencedObjects(dir->db());
+  EXPECT_TRUE(names.ok()) << names.status();
   bool all_there = true;
-  while (names.ok() && *names->Step())
-    all_there &= objects.contains(std::string(names->ColumnText(0)));
+  for (const std::string& name :
+       names.ok() ? *names : std::vector<std::string>{})
+    all_there &= objects.contains(name);
   const int64_t frames = *dir->db().QueryInt64("SELECT COUNT(*) FROM frames");
   if (!found.ok() || !found->has_value()) {
     EXPECT_EQ(frames, 0) << "frames of a survey that is not there";
